@@ -1,0 +1,1 @@
+//! armd library.

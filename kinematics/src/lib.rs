@@ -1,0 +1,37 @@
+//! Pure kinematics of the Inchworm walking arm.
+//!
+//! No I/O on the per-tick paths, no clocks, no allocation in `Chain::fk`,
+//! `solve_closed_form`, `solve_nearest`, or segment evaluation.
+//!
+//! Joint vectors are always in *model* numbering: index 0 is joint 1 (next to
+//! end 0), index 6 is joint 7 (next to end 1). A [`Chain`] knows which end is
+//! its base and maps internally.
+
+pub mod chain;
+pub mod error;
+pub mod ik_closed_form;
+pub mod ik_numeric;
+pub mod model;
+pub mod quintic;
+pub mod cartesian;
+pub mod span;
+pub mod urdf;
+pub mod world;
+
+pub use chain::{ArmEnd, Chain};
+pub use error::{IkError, ModelError, WorldError};
+pub use ik_closed_form::{solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
+pub use ik_numeric::{solve_numeric, NumericIkOptions};
+pub use model::{ArmModel, DhRow, JointLimits};
+pub use quintic::{JointQuintic, JointState, ScalarQuintic};
+pub use cartesian::CartesianQuintic;
+pub use world::{Base, CaptureEnvelope, World};
+
+/// Number of joints of the arm.
+pub const JOINTS: usize = 7;
+
+/// A joint vector in model numbering (radians).
+pub type JointVector = nalgebra::SVector<f64, JOINTS>;
+
+/// A rigid transform (metres, radians).
+pub type Pose = nalgebra::Isometry3<f64>;

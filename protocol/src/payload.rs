@@ -1,0 +1,313 @@
+//! Zero-copy payloads. `#[repr(C)]`, fixed size, `Copy`, explicit type names.
+//! Booleans travel as `u8` (0 or 1) so that every bit pattern is valid.
+use crate::text::FixedText;
+use crate::PROTOCOL_VERSION;
+use iceoryx2::prelude::*;
+
+pub const JOINTS: usize = 7;
+/// Longest base name on the wire (bytes).
+pub const NAME_BYTES: usize = 32;
+/// Longest reason text on the wire (bytes).
+pub const REASON_BYTES: usize = 160;
+/// Most bases in one `walk` goal.
+pub const MAX_WALK_BASES: usize = 16;
+
+pub type Name = FixedText<NAME_BYTES>;
+pub type Reason = FixedText<REASON_BYTES>;
+
+/// Daemon to backend, once per tick.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("inchworm::Setpoint")]
+#[repr(C)]
+pub struct Setpoint {
+    pub version: u32,
+    /// 1 = magnet on, per end (index 0 = end 0).
+    pub magnet_on: [u8; 2],
+    pub _pad: [u8; 2],
+    pub seq: u64,
+    /// CLOCK_MONOTONIC ns when the daemon sent it.
+    pub sent_ns: u64,
+    pub q: [f64; JOINTS],
+    pub qd: [f64; JOINTS],
+    pub qdd: [f64; JOINTS],
+}
+
+impl Setpoint {
+    pub fn new(seq: u64, sent_ns: u64, q: [f64; JOINTS], qd: [f64; JOINTS], qdd: [f64; JOINTS], magnet_on: [bool; 2]) -> Setpoint {
+        Setpoint {
+            version: PROTOCOL_VERSION,
+            magnet_on: [magnet_on[0] as u8, magnet_on[1] as u8],
+            _pad: [0; 2],
+            seq,
+            sent_ns,
+            q,
+            qd,
+            qdd,
+        }
+    }
+    pub fn magnet(&self, end: usize) -> bool {
+        self.magnet_on[end] != 0
+    }
+}
+
+/// Why a backend refused a setpoint (it then holds).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum SetpointVerdict {
+    Applied = 0,
+    RejectedNotFinite = 1,
+    RejectedOutsideLimits = 2,
+    RejectedVersion = 3,
+}
+
+impl SetpointVerdict {
+    pub fn from_u8(v: u8) -> SetpointVerdict {
+        match v {
+            0 => SetpointVerdict::Applied,
+            1 => SetpointVerdict::RejectedNotFinite,
+            2 => SetpointVerdict::RejectedOutsideLimits,
+            _ => SetpointVerdict::RejectedVersion,
+        }
+    }
+}
+
+/// Backend to daemon, one per applied (or refused) setpoint.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("inchworm::Feedback")]
+#[repr(C)]
+pub struct Feedback {
+    pub version: u32,
+    /// 1 = magnet energised, per end.
+    pub magnet_on: [u8; 2],
+    /// 1 = latch confirmed, per end.
+    pub latched: [u8; 2],
+    /// Index of the base each end is latched to, -1 when not latched.
+    pub latched_base: [i32; 2],
+    /// A [`SetpointVerdict`] as u8.
+    pub verdict: u8,
+    /// 1 = the last latch attempt of that end failed (magnet on, outside envelope).
+    pub latch_failed: [u8; 2],
+    pub _pad: [u8; 5],
+    /// Sequence number of the setpoint this answers.
+    pub seq: u64,
+    /// The setpoint's `sent_ns`, echoed.
+    pub setpoint_sent_ns: u64,
+    /// CLOCK_MONOTONIC ns when the backend took the setpoint.
+    pub received_ns: u64,
+    /// CLOCK_MONOTONIC ns when the backend sent this feedback.
+    pub sent_ns: u64,
+    pub q: [f64; JOINTS],
+    pub qd: [f64; JOINTS],
+}
+
+impl Feedback {
+    pub fn is_latched(&self, end: usize) -> bool {
+        self.latched[end] != 0
+    }
+    pub fn verdict(&self) -> SetpointVerdict {
+        SetpointVerdict::from_u8(self.verdict)
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum CommandKind {
+    Step = 1,
+    Walk = 2,
+    Stop = 3,
+}
+
+/// Client to daemon (request-response request).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("inchworm::Command")]
+#[repr(C)]
+pub struct Command {
+    pub version: u32,
+    /// A [`CommandKind`] as u8; anything else is refused as malformed.
+    pub kind: u8,
+    pub base_count: u8,
+    pub _pad: [u8; 2],
+    pub bases: [Name; MAX_WALK_BASES],
+}
+
+impl Command {
+    fn empty(kind: CommandKind) -> Command {
+        Command { version: PROTOCOL_VERSION, kind: kind as u8, base_count: 0, _pad: [0; 2], bases: [Name::empty(); MAX_WALK_BASES] }
+    }
+    pub fn stop() -> Command {
+        Command::empty(CommandKind::Stop)
+    }
+    pub fn step(base: &str) -> Command {
+        let mut c = Command::empty(CommandKind::Step);
+        c.bases[0] = Name::new(base);
+        c.base_count = 1;
+        c
+    }
+    /// At most [`MAX_WALK_BASES`] bases; more is an error for the caller to report.
+    pub fn walk(bases: &[&str]) -> Option<Command> {
+        if bases.is_empty() || bases.len() > MAX_WALK_BASES {
+            return None;
+        }
+        let mut c = Command::empty(CommandKind::Walk);
+        for (slot, b) in c.bases.iter_mut().zip(bases) {
+            *slot = Name::new(b);
+        }
+        c.base_count = bases.len() as u8;
+        Some(c)
+    }
+    pub fn kind(&self) -> Option<CommandKind> {
+        match self.kind {
+            1 => Some(CommandKind::Step),
+            2 => Some(CommandKind::Walk),
+            3 => Some(CommandKind::Stop),
+            _ => None,
+        }
+    }
+    pub fn base_names(&self) -> &[Name] {
+        &self.bases[..(self.base_count as usize).min(MAX_WALK_BASES)]
+    }
+}
+
+/// Daemon to client (request-response response).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("inchworm::CommandResponse")]
+#[repr(C)]
+pub struct CommandResponse {
+    pub version: u32,
+    /// 1 = accepted.
+    pub accepted: u8,
+    pub _pad: [u8; 3],
+    /// Id of the accepted goal (0 when rejected).
+    pub goal_id: u64,
+    pub reason: Reason,
+}
+
+impl CommandResponse {
+    pub fn accepted(goal_id: u64) -> CommandResponse {
+        CommandResponse { version: PROTOCOL_VERSION, accepted: 1, _pad: [0; 3], goal_id, reason: Reason::empty() }
+    }
+    pub fn rejected(reason: &str) -> CommandResponse {
+        CommandResponse { version: PROTOCOL_VERSION, accepted: 0, _pad: [0; 3], goal_id: 0, reason: Reason::new(reason) }
+    }
+    pub fn is_accepted(&self) -> bool {
+        self.accepted != 0
+    }
+}
+
+/// Phase of the step state machine, on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum PhaseCode {
+    Idle = 0,
+    Release = 1,
+    Retreat = 2,
+    Transfer = 3,
+    Approach = 4,
+    Latch = 5,
+    BackOff = 6,
+    DoubleSupport = 7,
+    SupportSwap = 8,
+    Stopping = 9,
+}
+
+impl PhaseCode {
+    pub fn from_u8(v: u8) -> PhaseCode {
+        match v {
+            1 => PhaseCode::Release,
+            2 => PhaseCode::Retreat,
+            3 => PhaseCode::Transfer,
+            4 => PhaseCode::Approach,
+            5 => PhaseCode::Latch,
+            6 => PhaseCode::BackOff,
+            7 => PhaseCode::DoubleSupport,
+            8 => PhaseCode::SupportSwap,
+            9 => PhaseCode::Stopping,
+            _ => PhaseCode::Idle,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            PhaseCode::Idle => "idle",
+            PhaseCode::Release => "release",
+            PhaseCode::Retreat => "retreat",
+            PhaseCode::Transfer => "transfer",
+            PhaseCode::Approach => "approach",
+            PhaseCode::Latch => "latch",
+            PhaseCode::BackOff => "back-off",
+            PhaseCode::DoubleSupport => "double-support",
+            PhaseCode::SupportSwap => "support-swap",
+            PhaseCode::Stopping => "stopping",
+        }
+    }
+}
+
+/// How a goal ended, on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum OutcomeCode {
+    None = 0,
+    Succeeded = 1,
+    Rejected = 2,
+    Aborted = 3,
+}
+
+impl OutcomeCode {
+    pub fn from_u8(v: u8) -> OutcomeCode {
+        match v {
+            1 => OutcomeCode::Succeeded,
+            2 => OutcomeCode::Rejected,
+            3 => OutcomeCode::Aborted,
+            _ => OutcomeCode::None,
+        }
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            OutcomeCode::None => "none",
+            OutcomeCode::Succeeded => "succeeded",
+            OutcomeCode::Rejected => "rejected",
+            OutcomeCode::Aborted => "aborted",
+        }
+    }
+}
+
+/// Daemon to clients, published continuously.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("inchworm::Status")]
+#[repr(C)]
+pub struct Status {
+    pub version: u32,
+    /// A [`PhaseCode`] as u8.
+    pub phase: u8,
+    /// Index of the support end (0 or 1).
+    pub support_end: u8,
+    /// 1 = latched, per end.
+    pub latched: [u8; 2],
+    /// Base index per end, -1 when free.
+    pub latched_base: [i32; 2],
+    /// Outcome of the last finished goal (an [`OutcomeCode`]).
+    pub last_outcome: u8,
+    /// 1 = a goal is active.
+    pub goal_active: u8,
+    /// Steps of the active goal done / total.
+    pub steps_done: u8,
+    pub steps_total: u8,
+    /// Progress of the active step in [0, 1].
+    pub step_progress: f32,
+    pub tick: u64,
+    pub missed_deadlines: u64,
+    pub active_goal_id: u64,
+    pub last_goal_id: u64,
+    pub q: [f64; JOINTS],
+    /// Base the active step is heading to.
+    pub target_base: Name,
+    pub last_reason: Reason,
+}
+
+impl Status {
+    pub fn phase(&self) -> PhaseCode {
+        PhaseCode::from_u8(self.phase)
+    }
+    pub fn last_outcome(&self) -> OutcomeCode {
+        OutcomeCode::from_u8(self.last_outcome)
+    }
+}

@@ -1,0 +1,1 @@
+//! Thin iceoryx2 port wrappers (filled in by the protocol work).

@@ -1,0 +1,1 @@
+//! Helpers for locating the binaries under test.
