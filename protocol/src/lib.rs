@@ -1,20 +1,33 @@
 //! The Inchworm wire: payload types, service names under an instance prefix,
 //! event ids, the protocol version, and thin iceoryx2 port wrappers so that
 //! every part opens the services the same way.
+//!
+//! Start with [`Node::open`], then open the ports a part needs:
+//! [`TopicPublisher`] / [`TopicSubscriber`] for setpoints, feedback and status,
+//! [`EventNotifier`] / [`EventListener`] for [`DaemonEvent`]s, and
+//! [`CommandServer`] / [`CommandClient`] for commands. See [`ports`] for which calls
+//! are real-time safe.
 
+pub mod clock;
 pub mod error;
 pub mod events;
+pub mod logging;
 pub mod payload;
 pub mod ports;
 pub mod services;
 pub mod text;
+pub mod validation;
 
+pub use clock::monotonic_ns;
 pub use error::*;
 pub use events::DaemonEvent;
+pub use iceoryx2::prelude::LogLevel;
+pub use logging::{set_log_level_exactly, set_log_level_quiet};
 pub use payload::*;
 pub use ports::*;
 pub use services::ServiceNames;
 pub use text::FixedText;
+pub use validation::*;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
 pub const PROTOCOL_VERSION: u32 = 1;

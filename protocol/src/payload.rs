@@ -33,7 +33,14 @@ pub struct Setpoint {
 }
 
 impl Setpoint {
-    pub fn new(seq: u64, sent_ns: u64, q: [f64; JOINTS], qd: [f64; JOINTS], qdd: [f64; JOINTS], magnet_on: [bool; 2]) -> Setpoint {
+    pub fn new(
+        seq: u64,
+        sent_ns: u64,
+        q: [f64; JOINTS],
+        qd: [f64; JOINTS],
+        qdd: [f64; JOINTS],
+        magnet_on: [bool; 2],
+    ) -> Setpoint {
         Setpoint {
             version: PROTOCOL_VERSION,
             magnet_on: [magnet_on[0] as u8, magnet_on[1] as u8],
@@ -132,7 +139,13 @@ pub struct Command {
 
 impl Command {
     fn empty(kind: CommandKind) -> Command {
-        Command { version: PROTOCOL_VERSION, kind: kind as u8, base_count: 0, _pad: [0; 2], bases: [Name::empty(); MAX_WALK_BASES] }
+        Command {
+            version: PROTOCOL_VERSION,
+            kind: kind as u8,
+            base_count: 0,
+            _pad: [0; 2],
+            bases: [Name::empty(); MAX_WALK_BASES],
+        }
     }
     pub fn stop() -> Command {
         Command::empty(CommandKind::Stop)
@@ -184,10 +197,22 @@ pub struct CommandResponse {
 
 impl CommandResponse {
     pub fn accepted(goal_id: u64) -> CommandResponse {
-        CommandResponse { version: PROTOCOL_VERSION, accepted: 1, _pad: [0; 3], goal_id, reason: Reason::empty() }
+        CommandResponse {
+            version: PROTOCOL_VERSION,
+            accepted: 1,
+            _pad: [0; 3],
+            goal_id,
+            reason: Reason::empty(),
+        }
     }
     pub fn rejected(reason: &str) -> CommandResponse {
-        CommandResponse { version: PROTOCOL_VERSION, accepted: 0, _pad: [0; 3], goal_id: 0, reason: Reason::new(reason) }
+        CommandResponse {
+            version: PROTOCOL_VERSION,
+            accepted: 0,
+            _pad: [0; 3],
+            goal_id: 0,
+            reason: Reason::new(reason),
+        }
     }
     pub fn is_accepted(&self) -> bool {
         self.accepted != 0

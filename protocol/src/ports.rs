@@ -1,1 +1,26 @@
-//! Thin iceoryx2 port wrappers (filled in by the protocol work).
+//! Thin iceoryx2 port wrappers, so that every part opens the services the same way.
+//!
+//! Open one [`Node`] per process (or per thread) for an instance, then the typed ports
+//! from it. Every service is opened with the protocol version attribute (see
+//! [`PROTOCOL_VERSION_ATTRIBUTE`]), so a peer of another version gets
+//! [`OpenError::VersionMismatch`](crate::OpenError::VersionMismatch) at connect.
+//!
+//! Real-time safe (no allocation, no lock, no I/O on the steady-state path, once the port
+//! is open): [`TopicPublisher::send`], [`TopicPublisher::notify`],
+//! [`TopicPublisher::send_and_notify`], [`TopicSubscriber::try_recv`],
+//! [`TopicSubscriber::latest`], [`EventNotifier::notify`], [`EventListener::try_wait`].
+//! The waiting calls do not allocate either, but they block. Opening ports, the command
+//! server and the command client allocate and are not for a real-time loop.
+mod command_port;
+mod event_port;
+mod event_service;
+mod node;
+mod protocol_attribute;
+mod topic;
+
+pub use command_port::{CommandClient, CommandServer};
+pub use event_port::{EventListener, EventNotifier};
+pub use event_service::EVENT_ID_MAX;
+pub use node::Node;
+pub use protocol_attribute::PROTOCOL_VERSION_ATTRIBUTE;
+pub use topic::{Topic, TopicPublisher, TopicSpec, TopicSubscriber};

@@ -8,7 +8,9 @@ pub struct ServiceNames {
 
 impl ServiceNames {
     pub fn new(instance: &str) -> ServiceNames {
-        ServiceNames { instance: instance.to_string() }
+        ServiceNames {
+            instance: instance.to_string(),
+        }
     }
     pub fn setpoints(&self) -> String {
         format!("{}/setpoints", self.instance)
@@ -24,6 +26,11 @@ impl ServiceNames {
     }
     pub fn commands(&self) -> String {
         format!("{}/commands", self.instance)
+    }
+    /// Event service a client signals after sending a command, so the daemon's command
+    /// thread can sleep until a request arrives.
+    pub fn command_events(&self) -> String {
+        format!("{}/commands/ready", self.instance)
     }
     pub fn status(&self) -> String {
         format!("{}/status", self.instance)

@@ -11,7 +11,10 @@ pub struct FixedText<const N: usize> {
 
 impl<const N: usize> FixedText<N> {
     pub const fn empty() -> Self {
-        FixedText { len: 0, bytes: [0; N] }
+        FixedText {
+            len: 0,
+            bytes: [0; N],
+        }
     }
 
     /// Copies `text`, cutting at the last char boundary that fits. No allocation.
@@ -22,7 +25,10 @@ impl<const N: usize> FixedText<N> {
         }
         let mut bytes = [0u8; N];
         bytes[..end].copy_from_slice(&text.as_bytes()[..end]);
-        FixedText { len: end as u32, bytes }
+        FixedText {
+            len: end as u32,
+            bytes,
+        }
     }
 
     pub fn as_str(&self) -> &str {

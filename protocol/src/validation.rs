@@ -1,0 +1,380 @@
+//! Checks a receiver runs on a payload before acting on it: the protocol version, finite
+//! numbers, flags that are 0 or 1, known codes. No allocation: the errors are `Copy`.
+use crate::payload::{
+    Command, CommandKind, CommandResponse, Feedback, Setpoint, Status, JOINTS, MAX_WALK_BASES,
+};
+use crate::PROTOCOL_VERSION;
+
+/// Why a [`Setpoint`] is refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum SetpointError {
+    /// Sent by a peer of another protocol version.
+    #[error("setpoint has protocol version {found}, expected {expected}")]
+    Version {
+        /// The version in the payload.
+        found: u32,
+        /// Our version.
+        expected: u32,
+    },
+    /// A position, velocity or acceleration is NaN or infinite.
+    #[error("setpoint {quantity} of joint {joint} is not finite: {value}")]
+    NotFinite {
+        /// `position`, `velocity` or `acceleration`.
+        quantity: &'static str,
+        /// The joint index (0-based).
+        joint: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A magnet command is neither 0 nor 1.
+    #[error("setpoint magnet command of end {end} is {value}, expected 0 or 1")]
+    MagnetFlag {
+        /// The arm end (0 or 1).
+        end: usize,
+        /// The offending byte.
+        value: u8,
+    },
+}
+
+/// Why a [`Feedback`] is refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum FeedbackError {
+    /// Sent by a peer of another protocol version.
+    #[error("feedback has protocol version {found}, expected {expected}")]
+    Version {
+        /// The version in the payload.
+        found: u32,
+        /// Our version.
+        expected: u32,
+    },
+    /// A measured position or velocity is NaN or infinite.
+    #[error("feedback {quantity} of joint {joint} is not finite: {value}")]
+    NotFinite {
+        /// `position` or `velocity`.
+        quantity: &'static str,
+        /// The joint index (0-based).
+        joint: usize,
+        /// The offending value.
+        value: f64,
+    },
+    /// A per-end flag is neither 0 nor 1.
+    #[error("feedback flag `{flag}` of end {end} is {value}, expected 0 or 1")]
+    Flag {
+        /// `magnet_on`, `latched` or `latch_failed`.
+        flag: &'static str,
+        /// The arm end (0 or 1).
+        end: usize,
+        /// The offending byte.
+        value: u8,
+    },
+    /// The verdict byte is not a known [`SetpointVerdict`](crate::SetpointVerdict).
+    #[error("feedback verdict {value} is not a known verdict")]
+    UnknownVerdict {
+        /// The offending byte.
+        value: u8,
+    },
+}
+
+/// Why a [`Command`] is malformed.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum CommandError {
+    /// Sent by a peer of another protocol version.
+    #[error("command has protocol version {found}, expected {expected}")]
+    Version {
+        /// The version in the payload.
+        found: u32,
+        /// Our version.
+        expected: u32,
+    },
+    /// The kind byte is not a known [`CommandKind`].
+    #[error("command kind {kind} is unknown")]
+    UnknownKind {
+        /// The offending byte.
+        kind: u8,
+    },
+    /// The number of bases does not fit the kind (step: 1, walk: 1 to 16, stop: 0).
+    #[error("a {kind:?} command cannot carry {count} bases")]
+    BaseCount {
+        /// The command kind.
+        kind: CommandKind,
+        /// The number of bases it carries.
+        count: u8,
+    },
+    /// A base name is empty.
+    #[error("base name {index} of the command is empty")]
+    EmptyBaseName {
+        /// Index of the base in the command.
+        index: usize,
+    },
+}
+
+/// Why a [`CommandResponse`] or a [`Status`] is refused.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum ReportError {
+    /// Sent by a peer of another protocol version.
+    #[error("{payload} has protocol version {found}, expected {expected}")]
+    Version {
+        /// `command response` or `status`.
+        payload: &'static str,
+        /// The version in the payload.
+        found: u32,
+        /// Our version.
+        expected: u32,
+    },
+    /// A joint position is NaN or infinite.
+    #[error("status position of joint {joint} is not finite: {value}")]
+    NotFinite {
+        /// The joint index (0-based).
+        joint: usize,
+        /// The offending value.
+        value: f64,
+    },
+}
+
+fn first_non_finite(values: &[f64; JOINTS]) -> Option<(usize, f64)> {
+    values
+        .iter()
+        .copied()
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+}
+
+fn first_non_flag(flags: &[u8; 2]) -> Option<(usize, u8)> {
+    flags.iter().copied().enumerate().find(|(_, v)| *v > 1)
+}
+
+impl Setpoint {
+    /// Checks the version, that every position, velocity and acceleration is finite, and
+    /// that the magnet commands are 0 or 1. Real-time safe.
+    pub fn validate(&self) -> Result<(), SetpointError> {
+        if self.version != PROTOCOL_VERSION {
+            return Err(SetpointError::Version {
+                found: self.version,
+                expected: PROTOCOL_VERSION,
+            });
+        }
+        for (quantity, values) in [
+            ("position", &self.q),
+            ("velocity", &self.qd),
+            ("acceleration", &self.qdd),
+        ] {
+            if let Some((joint, value)) = first_non_finite(values) {
+                return Err(SetpointError::NotFinite {
+                    quantity,
+                    joint,
+                    value,
+                });
+            }
+        }
+        if let Some((end, value)) = first_non_flag(&self.magnet_on) {
+            return Err(SetpointError::MagnetFlag { end, value });
+        }
+        Ok(())
+    }
+}
+
+impl Feedback {
+    /// Checks the version, finite joints, 0/1 flags and a known verdict. Real-time safe.
+    pub fn validate(&self) -> Result<(), FeedbackError> {
+        if self.version != PROTOCOL_VERSION {
+            return Err(FeedbackError::Version {
+                found: self.version,
+                expected: PROTOCOL_VERSION,
+            });
+        }
+        for (quantity, values) in [("position", &self.q), ("velocity", &self.qd)] {
+            if let Some((joint, value)) = first_non_finite(values) {
+                return Err(FeedbackError::NotFinite {
+                    quantity,
+                    joint,
+                    value,
+                });
+            }
+        }
+        for (flag, flags) in [
+            ("magnet_on", &self.magnet_on),
+            ("latched", &self.latched),
+            ("latch_failed", &self.latch_failed),
+        ] {
+            if let Some((end, value)) = first_non_flag(flags) {
+                return Err(FeedbackError::Flag { flag, end, value });
+            }
+        }
+        if self.verdict > 3 {
+            return Err(FeedbackError::UnknownVerdict {
+                value: self.verdict,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Command {
+    /// Checks the version, a known kind, a base count that fits the kind and non-empty
+    /// base names.
+    pub fn validate(&self) -> Result<(), CommandError> {
+        if self.version != PROTOCOL_VERSION {
+            return Err(CommandError::Version {
+                found: self.version,
+                expected: PROTOCOL_VERSION,
+            });
+        }
+        let kind = self
+            .kind()
+            .ok_or(CommandError::UnknownKind { kind: self.kind })?;
+        let count = self.base_count as usize;
+        let fits = match kind {
+            CommandKind::Step => count == 1,
+            CommandKind::Walk => (1..=MAX_WALK_BASES).contains(&count),
+            CommandKind::Stop => count == 0,
+        };
+        if !fits {
+            return Err(CommandError::BaseCount {
+                kind,
+                count: self.base_count,
+            });
+        }
+        if let Some(index) = self.base_names().iter().position(|name| name.is_empty()) {
+            return Err(CommandError::EmptyBaseName { index });
+        }
+        Ok(())
+    }
+}
+
+impl CommandResponse {
+    /// Checks the version.
+    pub fn validate(&self) -> Result<(), ReportError> {
+        if self.version != PROTOCOL_VERSION {
+            return Err(ReportError::Version {
+                payload: "command response",
+                found: self.version,
+                expected: PROTOCOL_VERSION,
+            });
+        }
+        Ok(())
+    }
+}
+
+impl Status {
+    /// Checks the version and that the joint positions are finite.
+    pub fn validate(&self) -> Result<(), ReportError> {
+        if self.version != PROTOCOL_VERSION {
+            return Err(ReportError::Version {
+                payload: "status",
+                found: self.version,
+                expected: PROTOCOL_VERSION,
+            });
+        }
+        if let Some((joint, value)) = first_non_finite(&self.q) {
+            return Err(ReportError::NotFinite { joint, value });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn still_setpoint() -> Setpoint {
+        Setpoint::new(
+            1,
+            0,
+            [0.0; JOINTS],
+            [0.0; JOINTS],
+            [0.0; JOINTS],
+            [true, false],
+        )
+    }
+
+    #[test]
+    fn a_finite_setpoint_is_valid() {
+        assert_eq!(still_setpoint().validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_setpoint_with_nan_names_the_joint() {
+        let mut setpoint = still_setpoint();
+        setpoint.qd[4] = f64::NAN;
+        match setpoint.validate() {
+            Err(SetpointError::NotFinite {
+                quantity: "velocity",
+                joint: 4,
+                value,
+            }) => assert!(value.is_nan()),
+            other => panic!("expected a NaN velocity in joint 4, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn a_setpoint_of_another_version_is_refused() {
+        let mut setpoint = still_setpoint();
+        setpoint.version = PROTOCOL_VERSION + 1;
+        assert_eq!(
+            setpoint.validate(),
+            Err(SetpointError::Version {
+                found: PROTOCOL_VERSION + 1,
+                expected: PROTOCOL_VERSION
+            })
+        );
+    }
+
+    #[test]
+    fn a_magnet_flag_other_than_zero_or_one_is_refused() {
+        let mut setpoint = still_setpoint();
+        setpoint.magnet_on[1] = 7;
+        assert_eq!(
+            setpoint.validate(),
+            Err(SetpointError::MagnetFlag { end: 1, value: 7 })
+        );
+    }
+
+    #[test]
+    fn a_command_of_unknown_kind_is_malformed() {
+        let mut command = Command::stop();
+        command.kind = 42;
+        assert_eq!(
+            command.validate(),
+            Err(CommandError::UnknownKind { kind: 42 })
+        );
+    }
+
+    #[test]
+    fn a_step_without_a_base_name_is_malformed() {
+        assert_eq!(
+            Command::step("").validate(),
+            Err(CommandError::EmptyBaseName { index: 0 })
+        );
+        assert_eq!(Command::step("base_2").validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_status_with_an_infinite_joint_is_refused() {
+        let status = Status {
+            version: PROTOCOL_VERSION,
+            phase: 0,
+            support_end: 0,
+            latched: [1, 0],
+            latched_base: [0, -1],
+            last_outcome: 0,
+            goal_active: 0,
+            steps_done: 0,
+            steps_total: 0,
+            step_progress: 0.0,
+            tick: 0,
+            missed_deadlines: 0,
+            active_goal_id: 0,
+            last_goal_id: 0,
+            q: [0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0],
+            target_base: crate::Name::empty(),
+            last_reason: crate::Reason::empty(),
+        };
+        assert_eq!(
+            status.validate(),
+            Err(ReportError::NotFinite {
+                joint: 2,
+                value: f64::INFINITY
+            })
+        );
+    }
+}
