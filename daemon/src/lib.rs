@@ -1,1 +1,27 @@
-//! armd library.
+//! armd: the Inchworm control daemon as a library, so that `armctl demo` and
+//! the tests can host it in-process. The binary in `main.rs` is a thin shell.
+//!
+//! Where things are:
+//! - `control_loop`: the fixed-rate loop (deadlines in `deadline_clock`).
+//! - `step_machine`: the step state machine; `step_plan`: planning a step before motion.
+//! - `command_service`: the command thread (requests, status, events).
+//! - `handoff`: the lock-free queues between them; `telemetry`, `latency`,
+//!   `histogram_files`: what the loop measures and where it goes.
+
+pub mod cartesian_track;
+pub mod command_service;
+pub mod control_loop;
+pub mod daemon;
+pub mod deadline_clock;
+pub mod handoff;
+pub mod histogram_files;
+pub mod latency;
+pub mod reason;
+pub mod rt_settings;
+pub mod stance;
+pub mod step_machine;
+pub mod step_plan;
+pub mod telemetry;
+pub mod tuning;
+
+pub use daemon::{run, DaemonConfig, DaemonError, DaemonReport, DaemonSummary};

@@ -1,0 +1,235 @@
+//! The command thread: serves requests (step, walk, stop), plans goals and
+//! hands them to the loop, publishes status and events. Everything here may
+//! allocate and block; the loop never waits for it.
+use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
+use crate::stance::Stance;
+use crate::step_machine::GoalEnd;
+use crate::step_plan::Planner;
+use crate::tuning::StepTuning;
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{
+    Command, CommandKind, CommandResponse, DaemonEvent, EventNotifier, Name, Node, OutcomeCode, Reason, Status,
+    TopicPublisher, PROTOCOL_VERSION,
+};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+pub struct ServiceConfig {
+    pub instance: String,
+    pub model: ArmModel,
+    pub world: World,
+    pub tuning: StepTuning,
+    pub rate_hz: f64,
+    /// How often status is published.
+    pub status_period: Duration,
+    /// Print goal and latch events to stderr.
+    pub log_events: bool,
+}
+
+/// Runs until the loop has finished. Errors opening ports are returned at once.
+pub fn run(config: &ServiceConfig, handoff: &Handoff, shutdown: &AtomicBool) -> Result<(), String> {
+    let node = Node::open_named(&config.instance, "armd-commands").map_err(|e| e.to_string())?;
+    let server = inchworm_protocol::CommandServer::open(&node).map_err(|e| e.to_string())?;
+    let status_pub = TopicPublisher::<Status>::open(&node).map_err(|e| e.to_string())?;
+    let notifier = EventNotifier::open(&node).map_err(|e| e.to_string())?;
+    let mut service = CommandService {
+        config,
+        handoff,
+        latest: None,
+        next_goal_id: 1,
+        last_end: None,
+        shutdown,
+    };
+    let mut last_status = Instant::now() - config.status_period;
+    while !handoff.loop_finished.load(Ordering::Acquire) {
+        let _ = server.wait_for_requests(Duration::from_millis(2));
+        service.refresh();
+        let _ = server.serve_pending(|cmd| service.handle(cmd));
+        for event in service.drain_events() {
+            let _ = notifier.notify(event);
+        }
+        if last_status.elapsed() >= config.status_period {
+            if let Some(status) = service.status() {
+                if status_pub.send(&status).is_ok() {
+                    let _ = notifier.notify(DaemonEvent::StatusUpdated);
+                }
+            }
+            last_status = Instant::now();
+        }
+    }
+    // Last words: the final status and any events still queued.
+    service.refresh();
+    for event in service.drain_events() {
+        let _ = notifier.notify(event);
+    }
+    if let Some(status) = service.status() {
+        let _ = status_pub.send(&status);
+        let _ = notifier.notify(DaemonEvent::StatusUpdated);
+    }
+    Ok(())
+}
+
+struct CommandService<'a> {
+    config: &'a ServiceConfig,
+    handoff: &'a Handoff,
+    latest: Option<LoopSnapshot>,
+    next_goal_id: u64,
+    last_end: Option<GoalEnd>,
+    shutdown: &'a AtomicBool,
+}
+
+impl CommandService<'_> {
+    fn refresh(&mut self) {
+        if let Some(s) = self.handoff.latest_snapshot() {
+            self.latest = Some(s);
+        }
+    }
+
+    fn planner(&self) -> Planner<'_> {
+        Planner { model: &self.config.model, world: &self.config.world, tuning: &self.config.tuning, dt: 1.0 / self.config.rate_hz }
+    }
+
+    fn handle(&mut self, cmd: &Command) -> CommandResponse {
+        if cmd.version != PROTOCOL_VERSION {
+            return CommandResponse::rejected(&format!("protocol version {} not supported (daemon speaks {PROTOCOL_VERSION})", cmd.version));
+        }
+        let Some(kind) = cmd.kind() else {
+            return CommandResponse::rejected(&format!("malformed command: unknown kind {}", cmd.kind));
+        };
+        if kind == CommandKind::Stop {
+            self.handoff.stop_requested.store(true, Ordering::Release);
+            return CommandResponse::accepted(0);
+        }
+        if self.shutdown.load(Ordering::Relaxed) {
+            return CommandResponse::rejected("the daemon is shutting down");
+        }
+        let names = cmd.base_names();
+        let count_ok = match kind {
+            CommandKind::Step => names.len() == 1,
+            _ => !names.is_empty(),
+        };
+        if !count_ok {
+            return CommandResponse::rejected(&format!("malformed command: {} takes {} base name(s), got {}", kind_name(kind), if kind == CommandKind::Step { "1" } else { "1 or more" }, names.len()));
+        }
+        if self.handoff.goal_busy.load(Ordering::Acquire) {
+            return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
+        }
+        self.refresh();
+        let Some(snapshot) = self.latest else {
+            return CommandResponse::rejected("the control loop has not started yet");
+        };
+        if snapshot.goal_id.is_some() {
+            return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
+        }
+        let planner = self.planner();
+        let mut targets = Vec::with_capacity(names.len());
+        for name in names {
+            match planner.resolve(name.as_str()) {
+                Ok(i) => targets.push(i),
+                Err(e) => return CommandResponse::rejected(&e.to_string()),
+            }
+        }
+        let plan = match planner.plan_walk(snapshot.stance, snapshot.q, &targets) {
+            Ok(plan) => plan,
+            Err(e) => return CommandResponse::rejected(&e.to_string()),
+        };
+        let goal_id = self.next_goal_id;
+        self.next_goal_id += 1;
+        self.handoff.goal_busy.store(true, Ordering::Release);
+        if self.handoff.goals.push(GoalHandoff { goal_id, plan }).is_err() {
+            self.handoff.goal_busy.store(false, Ordering::Release);
+            return CommandResponse::rejected("busy: the loop has not taken the previous goal yet");
+        }
+        if self.config.log_events {
+            let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
+            eprintln!("armd: goal {goal_id} accepted: {} {}", kind_name(kind), list.join(" "));
+        }
+        CommandResponse::accepted(goal_id)
+    }
+
+    fn drain_events(&mut self) -> Vec<DaemonEvent> {
+        let mut out = Vec::new();
+        while let Some(e) = self.handoff.events.pop() {
+            let log = self.config.log_events;
+            match e {
+                LoopEvent::GoalStarted { goal_id } => {
+                    if log {
+                        eprintln!("armd: goal {goal_id} started");
+                    }
+                }
+                LoopEvent::GoalFinished(end) => {
+                    if log {
+                        eprintln!("armd: goal {} {}{}{}", end.goal_id, end.outcome.name(), if end.reason.is_empty() { "" } else { ": " }, end.reason);
+                    }
+                    self.last_end = Some(end);
+                    out.push(DaemonEvent::GoalFinished);
+                }
+                LoopEvent::Latched { end, base } => {
+                    if log {
+                        eprintln!("armd: end {end} latched on {}", self.base_name(base));
+                    }
+                    out.push(DaemonEvent::Latched);
+                }
+                LoopEvent::Unlatched { end } => {
+                    if log {
+                        eprintln!("armd: end {end} unlatched");
+                    }
+                    out.push(DaemonEvent::Unlatched);
+                }
+                LoopEvent::Fault { reason } => {
+                    if log {
+                        eprintln!("armd: fault: {reason}");
+                    }
+                    out.push(DaemonEvent::Fault);
+                }
+            }
+        }
+        out
+    }
+
+    fn base_name(&self, base: i32) -> String {
+        usize::try_from(base).ok().and_then(|i| self.config.world.bases.get(i)).map_or_else(|| format!("base #{base}"), |b| b.name.clone())
+    }
+
+    fn status(&self) -> Option<Status> {
+        let s = self.latest?;
+        let latched_base = s.latched_base;
+        let target = s.target_base.and_then(|i| self.config.world.bases.get(i)).map_or(Name::empty(), |b| Name::new(&b.name));
+        let (last_outcome, last_goal_id, last_reason) = match self.last_end {
+            Some(e) => (e.outcome, e.goal_id, e.reason),
+            None => (OutcomeCode::None, 0, Reason::empty()),
+        };
+        Some(Status {
+            version: PROTOCOL_VERSION,
+            phase: s.phase as u8,
+            support_end: s.stance.support.index() as u8,
+            latched: [s.latched[0] as u8, s.latched[1] as u8],
+            latched_base,
+            last_outcome: last_outcome as u8,
+            goal_active: s.goal_id.is_some() as u8,
+            steps_done: s.steps_done,
+            steps_total: s.steps_total,
+            step_progress: s.step_progress,
+            tick: s.tick,
+            missed_deadlines: s.missed_deadlines,
+            active_goal_id: s.goal_id.unwrap_or(0),
+            last_goal_id,
+            q: [s.q[0], s.q[1], s.q[2], s.q[3], s.q[4], s.q[5], s.q[6]],
+            target_base: target,
+            last_reason,
+        })
+    }
+}
+
+fn kind_name(kind: CommandKind) -> &'static str {
+    match kind {
+        CommandKind::Step => "step",
+        CommandKind::Walk => "walk",
+        CommandKind::Stop => "stop",
+    }
+}
+
+/// The stance the daemon starts in, for the log.
+pub fn describe_stance(world: &World, stance: &Stance) -> String {
+    format!("end {} latched on {}", stance.support.index(), world.bases[stance.support_base].name)
+}

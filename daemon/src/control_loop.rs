@@ -1,0 +1,370 @@
+//! The fixed-rate control loop. Per tick: wake at the absolute deadline, take
+//! the newest feedback and any new goal, advance the step machine, publish one
+//! setpoint, await its feedback until the next deadline at the latest, and
+//! record the timings. After start-up it allocates nothing, takes no locks and
+//! writes nothing but shared memory.
+use crate::deadline_clock::{monotonic_ns, DeadlineClock};
+use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
+use crate::latency::{Figure, LatencyHistograms};
+use crate::reason;
+use crate::rt_settings::{self, RtReport, RtRequest};
+use crate::stance::Stance;
+use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
+use crate::telemetry::{TelemetryRecord, TelemetrySender};
+use crate::tuning::StepTuning;
+use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World};
+use inchworm_protocol::{Feedback, Node, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::Duration;
+use thiserror::Error;
+
+/// What the loop needs, fixed before it starts.
+#[derive(Debug, Clone)]
+pub struct LoopConfig {
+    pub instance: String,
+    pub model: ArmModel,
+    pub world: World,
+    pub tuning: StepTuning,
+    pub rate_hz: f64,
+    pub rt: RtRequest,
+    /// Longest wait for the backend's first feedback.
+    pub startup_timeout: Duration,
+    /// Feedback older than this during a goal stops the arm (s).
+    pub feedback_timeout_s: f64,
+}
+
+#[derive(Debug, Error)]
+pub enum LoopError {
+    #[error("cannot open the control loop's ports on instance `{instance}`: {reason}")]
+    Ports { instance: String, reason: String },
+    #[error("no backend answered on instance `{instance}` within {waited_s:.1} s: is armsim running with --instance {instance}?")]
+    NoBackend { instance: String, waited_s: f64 },
+    #[error("the backend's state does not match the world's start (end 0 latched on `{first_base}`, end 1 free): backend reports latched {latched:?} on bases {bases:?}")]
+    StartMismatch { first_base: String, latched: [bool; 2], bases: [i32; 2] },
+    #[error("rate must be positive and at most 100 kHz, got {rate_hz}")]
+    Rate { rate_hz: f64 },
+}
+
+/// What the loop measured and counted.
+#[derive(Debug, Clone)]
+pub struct LoopReport {
+    pub histograms: LatencyHistograms,
+    pub ticks: u64,
+    pub missed_deadlines: u64,
+    pub late_wakes: u64,
+    pub setpoints_sent: u64,
+    pub setpoints_refused_by_backend: u64,
+    pub feedback_received: u64,
+    pub send_errors: u64,
+    pub guard_trips: u64,
+    pub telemetry_dropped: u64,
+    pub rt: RtReport,
+    pub final_stance: Stance,
+    pub final_q: JointVector,
+}
+
+/// Opens the loop's ports, waits for the backend, then runs until `shutdown`
+/// is set and the arm is at rest.
+pub fn run(
+    config: &LoopConfig,
+    handoff: &Handoff,
+    telemetry: TelemetrySender,
+    shutdown: &AtomicBool,
+) -> Result<LoopReport, LoopError> {
+    if !(config.rate_hz > 0.0 && config.rate_hz <= 100_000.0) {
+        return Err(LoopError::Rate { rate_hz: config.rate_hz });
+    }
+    let ports_err = |reason: String| LoopError::Ports { instance: config.instance.clone(), reason };
+    let node = Node::open_named(&config.instance, "armd").map_err(|e| ports_err(e.to_string()))?;
+    let setpoints = TopicPublisher::<Setpoint>::open(&node).map_err(|e| ports_err(e.to_string()))?;
+    let feedback = TopicSubscriber::<Feedback>::open(&node).map_err(|e| ports_err(e.to_string()))?;
+
+    let first = wait_for_backend(config, &feedback, shutdown)?;
+    let stance = Stance::initial(&config.world);
+    if !(first.is_latched(0) && first.latched_base[0] == 0 && !first.is_latched(1)) {
+        return Err(LoopError::StartMismatch {
+            first_base: config.world.bases[0].name.clone(),
+            latched: [first.is_latched(0), first.is_latched(1)],
+            bases: first.latched_base,
+        });
+    }
+    let dt = 1.0 / config.rate_hz;
+    let q0 = JointVector::from_column_slice(&first.q);
+    let mut machine = StepMachine::new(&config.model, &config.world, config.tuning, dt, stance, q0);
+    let mut state = LoopState::new(config, first);
+    let rt = rt_settings::apply(&config.rt);
+    let period_ns = (1e9 / config.rate_hz).round() as u64;
+    let mut clock = DeadlineClock::new(period_ns, monotonic_ns());
+    let mut stopping_for_shutdown = false;
+
+    loop {
+        let wake = clock.wait();
+        state.histograms.record(Figure::WakeLatency, wake.latency_ns());
+        state.ticks += 1;
+
+        if shutdown.load(Ordering::Relaxed) && !stopping_for_shutdown {
+            stopping_for_shutdown = true;
+            machine.request_stop();
+        }
+        if handoff.stop_requested.swap(false, Ordering::AcqRel) {
+            machine.request_stop();
+        }
+        if let Some(goal) = handoff.goals.pop() {
+            state.start_goal(&mut machine, handoff, goal.goal_id, goal.plan, stopping_for_shutdown);
+        }
+        state.take_feedback(&feedback, handoff, None);
+        state.watch_feedback_age(&mut machine, handoff);
+
+        let out = machine.tick(&state.view);
+        if out.ik_ns > 0 {
+            state.histograms.record(Figure::Ik, out.ik_ns);
+        }
+        state.guard_trips += out.guard_tripped as u64;
+
+        let sent_ns = state.publish(&setpoints, &machine);
+        state.histograms.record(Figure::TickCompute, monotonic_ns().saturating_sub(wake.woke_ns));
+
+        state.record_telemetry(&telemetry, &machine, wake.latency_ns(), dt);
+        let _ = handoff.snapshots.force_push(state.snapshot(&machine, clock.missed_deadlines()));
+        if let Some(end) = out.finished {
+            state.finish_goal(handoff, end);
+        }
+
+        // Await this setpoint's feedback, at most until shortly before the next deadline.
+        let budget = clock.next_deadline_ns().saturating_sub(monotonic_ns()).saturating_sub(period_ns / 10);
+        if budget > 0 {
+            if let Ok(Some(fb)) = feedback.wait(Duration::from_nanos(budget)) {
+                state.accept_feedback(fb, handoff, Some((state.seq, sent_ns)));
+            }
+        }
+
+        if stopping_for_shutdown && !machine.is_busy() {
+            break;
+        }
+    }
+
+    handoff.loop_finished.store(true, Ordering::Release);
+    Ok(LoopReport {
+        histograms: state.histograms,
+        ticks: state.ticks,
+        missed_deadlines: clock.missed_deadlines(),
+        late_wakes: clock.late_wakes(),
+        setpoints_sent: state.seq,
+        setpoints_refused_by_backend: state.refused,
+        feedback_received: state.feedback_received,
+        send_errors: state.send_errors,
+        guard_trips: state.guard_trips,
+        telemetry_dropped: telemetry.dropped(),
+        rt,
+        final_stance: machine.stance(),
+        final_q: machine.setpoint().q,
+    })
+}
+
+fn wait_for_backend(
+    config: &LoopConfig,
+    feedback: &TopicSubscriber<Feedback>,
+    shutdown: &AtomicBool,
+) -> Result<Feedback, LoopError> {
+    let start = monotonic_ns();
+    let limit_ns = config.startup_timeout.as_nanos() as u64;
+    loop {
+        if let Ok(Some(fb)) = feedback.wait_latest(Duration::from_millis(50)) {
+            return Ok(fb);
+        }
+        let waited = monotonic_ns() - start;
+        if waited >= limit_ns || shutdown.load(Ordering::Relaxed) {
+            return Err(LoopError::NoBackend { instance: config.instance.clone(), waited_s: waited as f64 * 1e-9 });
+        }
+    }
+}
+
+/// Everything the loop keeps between ticks.
+struct LoopState {
+    histograms: LatencyHistograms,
+    view: FeedbackView,
+    last_feedback: Feedback,
+    last_feedback_ns: u64,
+    feedback_lost_reported: bool,
+    feedback_timeout_ns: u64,
+    chains: [Chain; 2],
+    world: World,
+    seq: u64,
+    ticks: u64,
+    refused: u64,
+    feedback_received: u64,
+    send_errors: u64,
+    guard_trips: u64,
+}
+
+impl LoopState {
+    fn new(config: &LoopConfig, first: Feedback) -> LoopState {
+        LoopState {
+            histograms: LatencyHistograms::new(),
+            view: view_of(&first),
+            last_feedback: first,
+            last_feedback_ns: monotonic_ns(),
+            feedback_lost_reported: false,
+            feedback_timeout_ns: (config.feedback_timeout_s * 1e9) as u64,
+            chains: [Chain::new(&config.model, ArmEnd::End0), Chain::new(&config.model, ArmEnd::End1)],
+            world: config.world.clone(),
+            seq: 0,
+            ticks: 0,
+            refused: 0,
+            feedback_received: 0,
+            send_errors: 0,
+            guard_trips: 0,
+        }
+    }
+
+    fn start_goal(&mut self, machine: &mut StepMachine, handoff: &Handoff, goal_id: u64, plan: crate::step_plan::WalkPlan, shutting_down: bool) {
+        let refusal = if shutting_down {
+            Some(reason!("the daemon is shutting down"))
+        } else {
+            match machine.start(goal_id, plan) {
+                Ok(()) => None,
+                Err(StartRefusal::Busy) => Some(reason!("busy")),
+                Err(StartRefusal::StanceChanged) => Some(reason!("the arm moved after the goal was planned; send it again")),
+            }
+        };
+        match refusal {
+            None => handoff.push_event(LoopEvent::GoalStarted { goal_id }),
+            Some(reason) => {
+                handoff.push_event(LoopEvent::GoalFinished(GoalEnd { goal_id, outcome: OutcomeCode::Rejected, reason }));
+                if !machine.is_busy() {
+                    handoff.goal_busy.store(false, Ordering::Release);
+                }
+            }
+        }
+    }
+
+    fn finish_goal(&mut self, handoff: &Handoff, end: GoalEnd) {
+        handoff.push_event(LoopEvent::GoalFinished(end));
+        handoff.goal_busy.store(false, Ordering::Release);
+    }
+
+    /// Drains the feedback buffer (non-blocking).
+    fn take_feedback(&mut self, feedback: &TopicSubscriber<Feedback>, handoff: &Handoff, awaited: Option<(u64, u64)>) {
+        while let Ok(Some(fb)) = feedback.try_recv() {
+            self.accept_feedback(fb, handoff, awaited);
+        }
+    }
+
+    fn accept_feedback(&mut self, fb: Feedback, handoff: &Handoff, awaited: Option<(u64, u64)>) {
+        let now = monotonic_ns();
+        if fb.seq != 0 {
+            self.histograms.record(Figure::SetpointOneWay, fb.received_ns.saturating_sub(fb.setpoint_sent_ns));
+        }
+        if let Some((seq, sent_ns)) = awaited {
+            if fb.seq == seq {
+                self.histograms.record(Figure::RoundTrip, now.saturating_sub(sent_ns));
+            }
+        }
+        if fb.seq != 0 && fb.verdict() != SetpointVerdict::Applied {
+            self.refused += 1;
+            handoff.push_event(LoopEvent::Fault { reason: reason!("backend refused setpoint {}: {:?}", fb.seq, fb.verdict()) });
+        }
+        for end in 0..2 {
+            let was = self.last_feedback.is_latched(end);
+            let is = fb.is_latched(end);
+            if is && !was {
+                handoff.push_event(LoopEvent::Latched { end, base: fb.latched_base[end] });
+            } else if was && !is {
+                handoff.push_event(LoopEvent::Unlatched { end });
+            }
+        }
+        self.feedback_received += 1;
+        self.last_feedback = fb;
+        self.last_feedback_ns = now;
+        self.feedback_lost_reported = false;
+        self.view = view_of(&fb);
+    }
+
+    fn watch_feedback_age(&mut self, machine: &mut StepMachine, handoff: &Handoff) {
+        let age = monotonic_ns().saturating_sub(self.last_feedback_ns);
+        if age > self.feedback_timeout_ns && !self.feedback_lost_reported {
+            self.feedback_lost_reported = true;
+            if machine.is_busy() {
+                machine.request_stop();
+            }
+            handoff.push_event(LoopEvent::Fault { reason: reason!("no feedback from the backend for {} ms", age / 1_000_000) });
+        }
+    }
+
+    fn publish(&mut self, setpoints: &TopicPublisher<Setpoint>, machine: &StepMachine) -> u64 {
+        self.seq += 1;
+        let s = machine.setpoint();
+        let sent_ns = monotonic_ns();
+        let sp = Setpoint::new(self.seq, sent_ns, array(&s.q), array(&s.qd), array(&s.qdd), machine.magnet_on());
+        if setpoints.send_and_notify(&sp).is_err() {
+            self.send_errors += 1;
+        }
+        sent_ns
+    }
+
+    fn end_poses(&self, stance: &Stance, q: &JointVector) -> [Pose; 2] {
+        let root = stance.root_in_world(&self.world);
+        let tip = root * self.chains[stance.support.index()].fk(q);
+        let mut poses = [root, root];
+        poses[stance.swing().index()] = tip;
+        poses
+    }
+
+    fn record_telemetry(&self, telemetry: &TelemetrySender, machine: &StepMachine, wake_latency_ns: u64, dt: f64) {
+        let stance = machine.stance();
+        let q_measured = self.view.q;
+        let poses = self.end_poses(&stance, &q_measured);
+        let mut end_position = [[0.0; 3]; 2];
+        let mut end_axis = [[0.0; 3]; 2];
+        for end in [ArmEnd::End0, ArmEnd::End1] {
+            let p = poses[end.index()];
+            let facing = p * end.latch_offset().inverse();
+            let axis = facing.rotation * nalgebra::Vector3::z();
+            end_position[end.index()] = [p.translation.x, p.translation.y, p.translation.z];
+            end_axis[end.index()] = [axis.x, axis.y, axis.z];
+        }
+        telemetry.send(TelemetryRecord {
+            tick: self.seq,
+            t_s: self.seq as f64 * dt,
+            phase: machine.phase_code() as u8,
+            support_end: stance.support.index() as u8,
+            q_set: array(&machine.setpoint().q),
+            q_measured: array(&q_measured),
+            end_position,
+            end_axis,
+            magnet_on: machine.magnet_on(),
+            latched: self.view.latched,
+            wake_latency_ns,
+        });
+    }
+
+    fn snapshot(&self, machine: &StepMachine, missed_deadlines: u64) -> LoopSnapshot {
+        let (done, total) = machine.steps();
+        LoopSnapshot {
+            tick: self.ticks,
+            phase: machine.phase_code(),
+            stance: machine.stance(),
+            latched: self.view.latched,
+            latched_base: self.last_feedback.latched_base,
+            q: machine.setpoint().q,
+            goal_id: machine.goal_id(),
+            steps_done: done as u8,
+            steps_total: total as u8,
+            step_progress: machine.step_progress(),
+            target_base: machine.target_base(),
+            missed_deadlines,
+        }
+    }
+}
+
+fn view_of(fb: &Feedback) -> FeedbackView {
+    FeedbackView {
+        latched: [fb.is_latched(0), fb.is_latched(1)],
+        latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
+        q: JointVector::from_column_slice(&fb.q),
+    }
+}
+
+fn array(v: &JointVector) -> [f64; 7] {
+    [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
+}

@@ -1,0 +1,190 @@
+//! The daemon as a whole: the control loop thread, the command thread and the
+//! telemetry writer, started together and stopped together.
+use crate::command_service::{self, ServiceConfig};
+use crate::control_loop::{self, LoopConfig, LoopError, LoopReport};
+use crate::handoff::Handoff;
+use crate::histogram_files;
+use crate::latency::{Figure, Summary};
+use crate::rt_settings::RtRequest;
+use crate::telemetry;
+use crate::tuning::StepTuning;
+use inchworm_kinematics::{ArmModel, World};
+use serde::Serialize;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+#[derive(Debug, Clone)]
+pub struct DaemonConfig {
+    pub instance: String,
+    pub model: ArmModel,
+    pub world: World,
+    pub tuning: StepTuning,
+    pub rate_hz: f64,
+    pub rt: RtRequest,
+    /// Where telemetry and histograms go.
+    pub out_dir: PathBuf,
+    pub startup_timeout: Duration,
+    /// Print goal, latch and fault events to stderr.
+    pub log_events: bool,
+}
+
+impl DaemonConfig {
+    pub fn new(instance: &str, model: ArmModel, world: World) -> DaemonConfig {
+        DaemonConfig {
+            instance: instance.to_string(),
+            model,
+            world,
+            tuning: StepTuning::default(),
+            rate_hz: 1000.0,
+            rt: RtRequest::default(),
+            out_dir: PathBuf::from("out").join(instance),
+            startup_timeout: Duration::from_secs(10),
+            log_events: true,
+        }
+    }
+}
+
+#[derive(Debug, Error)]
+pub enum DaemonError {
+    #[error(transparent)]
+    Loop(#[from] LoopError),
+    #[error("command thread: {reason}")]
+    Commands { reason: String },
+    #[error("cannot write to {path}: {reason}")]
+    Output { path: PathBuf, reason: String },
+    #[error("a daemon thread panicked: {which}")]
+    Panicked { which: &'static str },
+}
+
+/// What a run measured, as written to `summary.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct DaemonSummary {
+    pub instance: String,
+    pub rate_hz: f64,
+    pub duration_s: f64,
+    pub ticks: u64,
+    pub missed_deadlines: u64,
+    pub late_wakes: u64,
+    pub setpoints_sent: u64,
+    pub setpoints_refused_by_backend: u64,
+    pub feedback_received: u64,
+    pub send_errors: u64,
+    pub guard_trips: u64,
+    pub telemetry_rows: u64,
+    pub telemetry_dropped: u64,
+    pub events_dropped: u64,
+    pub latency_us: Vec<(String, Summary)>,
+    pub realtime: String,
+}
+
+pub struct DaemonReport {
+    pub loop_report: LoopReport,
+    pub summary: DaemonSummary,
+    pub out_dir: PathBuf,
+}
+
+/// Runs the daemon until `shutdown` is set; then decelerates to a hold,
+/// writes telemetry and histograms into `config.out_dir`, and returns.
+pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonReport, DaemonError> {
+    std::fs::create_dir_all(&config.out_dir).map_err(|e| output_error(&config.out_dir, e))?;
+    let handoff = Arc::new(Handoff::default());
+    let (telemetry_tx, telemetry_rx) = telemetry::channel(1 << 16);
+    let telemetry_path = config.out_dir.join("telemetry.csv");
+    let writer = {
+        let path = telemetry_path.clone();
+        std::thread::Builder::new()
+            .name("armd-telemetry".into())
+            .spawn(move || telemetry::write_csv(&path, telemetry_rx))
+            .expect("spawn telemetry writer")
+    };
+
+    let service = {
+        let cfg = ServiceConfig {
+            instance: config.instance.clone(),
+            model: config.model.clone(),
+            world: config.world.clone(),
+            tuning: config.tuning,
+            rate_hz: config.rate_hz,
+            status_period: Duration::from_millis(10),
+            log_events: config.log_events,
+        };
+        let handoff = handoff.clone();
+        let shutdown = shutdown.clone();
+        std::thread::Builder::new()
+            .name("armd-commands".into())
+            .spawn(move || command_service::run(&cfg, &handoff, &shutdown))
+            .expect("spawn command thread")
+    };
+
+    let started = Instant::now();
+    let loop_cfg = LoopConfig {
+        instance: config.instance.clone(),
+        model: config.model.clone(),
+        world: config.world.clone(),
+        tuning: config.tuning,
+        rate_hz: config.rate_hz,
+        rt: config.rt,
+        startup_timeout: config.startup_timeout,
+        feedback_timeout_s: 0.25,
+    };
+    let control = {
+        let handoff = handoff.clone();
+        let shutdown = shutdown.clone();
+        let log = config.log_events;
+        std::thread::Builder::new()
+            .name("armd-loop".into())
+            .spawn(move || {
+                let result = control_loop::run(&loop_cfg, &handoff, telemetry_tx, &shutdown);
+                handoff.loop_finished.store(true, Ordering::Release);
+                if let (true, Ok(r)) = (log, &result) {
+                    eprintln!("armd: loop stopped after {} ticks", r.ticks);
+                }
+                result
+            })
+            .expect("spawn control loop")
+    };
+
+    let loop_result = control.join().map_err(|_| DaemonError::Panicked { which: "control loop" })?;
+    let service_result = service.join().map_err(|_| DaemonError::Panicked { which: "command thread" })?;
+    let telemetry_rows = writer
+        .join()
+        .map_err(|_| DaemonError::Panicked { which: "telemetry writer" })?
+        .map_err(|e| output_error(&telemetry_path, e))?;
+    let loop_report = loop_result?;
+    service_result.map_err(|reason| DaemonError::Commands { reason })?;
+
+    let duration = started.elapsed();
+    for figure in Figure::ALL {
+        histogram_files::write_histogram(&config.out_dir, figure.name(), loop_report.histograms.get(figure), duration)
+            .map_err(|e| output_error(&config.out_dir, e))?;
+    }
+    let summary = DaemonSummary {
+        instance: config.instance.clone(),
+        rate_hz: config.rate_hz,
+        duration_s: duration.as_secs_f64(),
+        ticks: loop_report.ticks,
+        missed_deadlines: loop_report.missed_deadlines,
+        late_wakes: loop_report.late_wakes,
+        setpoints_sent: loop_report.setpoints_sent,
+        setpoints_refused_by_backend: loop_report.setpoints_refused_by_backend,
+        feedback_received: loop_report.feedback_received,
+        send_errors: loop_report.send_errors,
+        guard_trips: loop_report.guard_trips,
+        telemetry_rows,
+        telemetry_dropped: loop_report.telemetry_dropped,
+        events_dropped: handoff.events_dropped.load(Ordering::Relaxed),
+        latency_us: Figure::ALL.iter().map(|f| (f.name().to_string(), loop_report.histograms.summary(*f))).collect(),
+        realtime: loop_report.rt.line(),
+    };
+    let summary_path = config.out_dir.join("summary.json");
+    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
+    std::fs::write(&summary_path, json).map_err(|e| output_error(&summary_path, e))?;
+    Ok(DaemonReport { loop_report, summary, out_dir: config.out_dir })
+}
+
+fn output_error(path: &Path, e: std::io::Error) -> DaemonError {
+    DaemonError::Output { path: path.to_path_buf(), reason: e.to_string() }
+}

@@ -1,0 +1,90 @@
+//! What crosses between the control loop and the other threads: bounded,
+//! lock-free crossbeam queues and atomics, filled before the loop starts. The
+//! loop only pushes and pops; it never blocks on them.
+use crate::stance::Stance;
+use crate::step_machine::GoalEnd;
+use crate::step_plan::WalkPlan;
+use crossbeam::queue::ArrayQueue;
+use inchworm_kinematics::JointVector;
+use inchworm_protocol::{PhaseCode, Reason};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
+
+/// A planned goal on its way to the loop.
+#[derive(Debug, Clone, Copy)]
+pub struct GoalHandoff {
+    pub goal_id: u64,
+    pub plan: WalkPlan,
+}
+
+/// The loop's state as the command thread sees it (newest wins).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LoopSnapshot {
+    pub tick: u64,
+    pub phase: PhaseCode,
+    pub stance: Stance,
+    /// Latch state as the backend reports it.
+    pub latched: [bool; 2],
+    pub latched_base: [i32; 2],
+    pub q: JointVector,
+    pub goal_id: Option<u64>,
+    pub steps_done: u8,
+    pub steps_total: u8,
+    pub step_progress: f32,
+    pub target_base: Option<usize>,
+    pub missed_deadlines: u64,
+}
+
+/// Things that happened on the loop, in order.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum LoopEvent {
+    GoalStarted { goal_id: u64 },
+    GoalFinished(GoalEnd),
+    Latched { end: usize, base: i32 },
+    Unlatched { end: usize },
+    Fault { reason: Reason },
+}
+
+pub struct Handoff {
+    pub goals: ArrayQueue<GoalHandoff>,
+    pub snapshots: ArrayQueue<LoopSnapshot>,
+    pub events: ArrayQueue<LoopEvent>,
+    /// Set by the command thread when it accepts a goal, cleared by the loop when it ends.
+    pub goal_busy: AtomicBool,
+    pub stop_requested: AtomicBool,
+    /// Events the loop could not queue (the queue was full); reported, never silent.
+    pub events_dropped: AtomicU64,
+    /// Set by the loop once it has left.
+    pub loop_finished: AtomicBool,
+}
+
+impl Default for Handoff {
+    fn default() -> Self {
+        Handoff {
+            goals: ArrayQueue::new(2),
+            snapshots: ArrayQueue::new(8),
+            events: ArrayQueue::new(1024),
+            goal_busy: AtomicBool::new(false),
+            stop_requested: AtomicBool::new(false),
+            events_dropped: AtomicU64::new(0),
+            loop_finished: AtomicBool::new(false),
+        }
+    }
+}
+
+impl Handoff {
+    /// Queues an event from the loop; counts it when the queue is full.
+    pub fn push_event(&self, event: LoopEvent) {
+        if self.events.push(event).is_err() {
+            self.events_dropped.fetch_add(1, Ordering::Relaxed);
+        }
+    }
+
+    /// The newest snapshot, dropping older ones.
+    pub fn latest_snapshot(&self) -> Option<LoopSnapshot> {
+        let mut newest = None;
+        while let Some(s) = self.snapshots.pop() {
+            newest = Some(s);
+        }
+        newest
+    }
+}

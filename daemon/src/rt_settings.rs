@@ -1,0 +1,153 @@
+//! Real-time settings for the loop thread: SCHED_FIFO, mlockall, a prefaulted
+//! stack, CPU affinity. Each is applied when permitted and reported when not;
+//! the daemon runs either way.
+use serde::Serialize;
+
+/// What to ask for.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+pub struct RtRequest {
+    /// SCHED_FIFO priority (1..=99); `None` keeps the default scheduler.
+    pub fifo_priority: Option<i32>,
+    /// Lock all current and future memory (mlockall).
+    pub lock_memory: bool,
+    /// Pin the loop thread to this CPU.
+    pub cpu: Option<usize>,
+    /// Touch this many bytes of stack up front so page faults happen now.
+    pub prefault_stack_bytes: usize,
+}
+
+impl Default for RtRequest {
+    fn default() -> Self {
+        RtRequest { fifo_priority: Some(80), lock_memory: true, cpu: None, prefault_stack_bytes: 256 * 1024 }
+    }
+}
+
+/// The outcome of one setting.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub enum RtOutcome {
+    Applied,
+    NotRequested,
+    Refused { reason: String },
+}
+
+impl RtOutcome {
+    fn from_rc(rc: i32) -> RtOutcome {
+        if rc == 0 {
+            RtOutcome::Applied
+        } else {
+            RtOutcome::Refused { reason: std::io::Error::from_raw_os_error(rc).to_string() }
+        }
+    }
+    fn from_errno(ok: bool) -> RtOutcome {
+        if ok {
+            RtOutcome::Applied
+        } else {
+            RtOutcome::Refused { reason: std::io::Error::last_os_error().to_string() }
+        }
+    }
+    fn describe(&self) -> String {
+        match self {
+            RtOutcome::Applied => "yes".to_string(),
+            RtOutcome::NotRequested => "not requested".to_string(),
+            RtOutcome::Refused { reason } => format!("refused ({reason})"),
+        }
+    }
+}
+
+/// What the loop thread got.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct RtReport {
+    pub fifo: RtOutcome,
+    pub fifo_priority: Option<i32>,
+    pub memory_locked: RtOutcome,
+    pub affinity: RtOutcome,
+    pub cpu: Option<usize>,
+    pub stack_prefaulted_bytes: usize,
+}
+
+impl RtReport {
+    /// One line for people.
+    pub fn line(&self) -> String {
+        format!(
+            "real-time: SCHED_FIFO{} {}; mlockall {}; cpu{} {}; stack prefaulted {} KiB",
+            self.fifo_priority.map(|p| format!("({p})")).unwrap_or_default(),
+            self.fifo.describe(),
+            self.memory_locked.describe(),
+            self.cpu.map(|c| format!(" {c}")).unwrap_or_default(),
+            self.affinity.describe(),
+            self.stack_prefaulted_bytes / 1024
+        )
+    }
+}
+
+/// Applies `request` to the calling thread.
+pub fn apply(request: &RtRequest) -> RtReport {
+    let memory_locked = if request.lock_memory {
+        // SAFETY: plain syscall with constant flags.
+        RtOutcome::from_errno(unsafe { libc::mlockall(libc::MCL_CURRENT | libc::MCL_FUTURE) } == 0)
+    } else {
+        RtOutcome::NotRequested
+    };
+    let stack_prefaulted_bytes = prefault_stack(request.prefault_stack_bytes);
+    let affinity = match request.cpu {
+        Some(cpu) => {
+            // SAFETY: the cpu_set_t is ours and zeroed before use.
+            unsafe {
+                let mut set: libc::cpu_set_t = core::mem::zeroed();
+                libc::CPU_SET(cpu, &mut set);
+                RtOutcome::from_errno(libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0)
+            }
+        }
+        None => RtOutcome::NotRequested,
+    };
+    let fifo = match request.fifo_priority {
+        Some(priority) => {
+            let param = libc::sched_param { sched_priority: priority };
+            // SAFETY: pthread_self is always valid; param lives across the call.
+            RtOutcome::from_rc(unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) })
+        }
+        None => RtOutcome::NotRequested,
+    };
+    RtReport { fifo, fifo_priority: request.fifo_priority, memory_locked, affinity, cpu: request.cpu, stack_prefaulted_bytes }
+}
+
+#[inline(never)]
+fn prefault_stack(bytes: usize) -> usize {
+    const CHUNK: usize = 16 * 1024;
+    let mut touched = 0;
+    let mut buf = [0u8; CHUNK];
+    while touched + CHUNK <= bytes {
+        // Touch a page-strided pattern; black_box keeps the writes.
+        for i in (0..CHUNK).step_by(4096) {
+            buf[i] = 1;
+        }
+        std::hint::black_box(&mut buf);
+        touched += CHUNK;
+        if touched + CHUNK > bytes {
+            break;
+        }
+        return touched + prefault_stack(bytes - touched);
+    }
+    touched
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn settings_not_asked_for_are_reported_as_such() {
+        let r = apply(&RtRequest { fifo_priority: None, lock_memory: false, cpu: None, prefault_stack_bytes: 64 * 1024 });
+        assert_eq!(r.fifo, RtOutcome::NotRequested);
+        assert_eq!(r.memory_locked, RtOutcome::NotRequested);
+        assert_eq!(r.affinity, RtOutcome::NotRequested);
+        assert_eq!(r.stack_prefaulted_bytes, 64 * 1024);
+        assert!(r.line().contains("not requested"));
+    }
+
+    #[test]
+    fn pinning_to_a_cpu_that_does_not_exist_is_refused_not_fatal() {
+        let r = apply(&RtRequest { fifo_priority: None, lock_memory: false, cpu: Some(1000), prefault_stack_bytes: 0 });
+        assert!(matches!(r.affinity, RtOutcome::Refused { .. }), "{r:?}");
+    }
+}

@@ -1,0 +1,443 @@
+//! The step state machine: release, retreat, transfer, approach, latch (with
+//! bounded retries), double support, support swap. It advances once per tick,
+//! driven by the backend's latch and unlatch confirmations. No allocation.
+use crate::cartesian_track::CartesianTrack;
+use crate::reason;
+use crate::stance::Stance;
+use crate::step_plan::{StepPlan, WalkPlan};
+use crate::tuning::StepTuning;
+use inchworm_kinematics::{ArmEnd, ArmModel, CartesianQuintic, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS};
+use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
+
+/// The backend's latest word, as the machine reads it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FeedbackView {
+    pub latched: [bool; 2],
+    pub latch_failed: [bool; 2],
+    pub q: JointVector,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Phase {
+    Idle,
+    Release { waited: f64 },
+    Retreat(CartesianTrack),
+    Transfer { t: f64 },
+    Approach(CartesianTrack),
+    Latch { waited: f64 },
+    BackOff(CartesianTrack),
+    DoubleSupport { waited: f64 },
+    SupportSwap,
+    Decelerate { segment: JointQuintic, t: f64 },
+}
+
+/// How a goal ended.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GoalEnd {
+    pub goal_id: u64,
+    pub outcome: OutcomeCode,
+    pub reason: Reason,
+}
+
+/// What one tick produced besides the setpoint.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct TickOutput {
+    /// Time spent in inverse kinematics this tick (ns), 0 when none ran.
+    pub ik_ns: u64,
+    pub finished: Option<GoalEnd>,
+    /// Set when a safety guard overrode a command this tick.
+    pub guard_tripped: bool,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ActiveGoal {
+    id: u64,
+    plan: WalkPlan,
+    step: usize,
+    attempts: u32,
+    /// Set once the goal's fate is known while the arm still has to come to rest.
+    ending: Option<(OutcomeCode, Reason)>,
+}
+
+/// Why a goal could not start.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum StartRefusal {
+    Busy,
+    StanceChanged,
+}
+
+pub struct StepMachine {
+    chains: [Chain; 2],
+    limits: [JointLimits; JOINTS],
+    tuning: StepTuning,
+    dt: f64,
+    stance: Stance,
+    setpoint: JointState,
+    magnet_on: [bool; 2],
+    phase: Phase,
+    goal: Option<ActiveGoal>,
+    time_scale: f64,
+    stop_requested: bool,
+    base_names: Vec<Name>,
+}
+
+impl StepMachine {
+    /// Holding at `q` in `stance`, magnets on for every latched end.
+    pub fn new(model: &ArmModel, world: &World, tuning: StepTuning, dt: f64, stance: Stance, q: JointVector) -> StepMachine {
+        let latched = stance.latched_bases();
+        StepMachine {
+            chains: [Chain::new(model, ArmEnd::End0), Chain::new(model, ArmEnd::End1)],
+            limits: model.limits,
+            tuning,
+            dt,
+            stance,
+            setpoint: JointState::at_rest(q),
+            magnet_on: [latched[0].is_some(), latched[1].is_some()],
+            phase: Phase::Idle,
+            goal: None,
+            time_scale: 1.0,
+            stop_requested: false,
+            base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
+        }
+    }
+
+    pub fn stance(&self) -> Stance {
+        self.stance
+    }
+    pub fn setpoint(&self) -> &JointState {
+        &self.setpoint
+    }
+    pub fn magnet_on(&self) -> [bool; 2] {
+        self.magnet_on
+    }
+    pub fn is_busy(&self) -> bool {
+        self.goal.is_some()
+    }
+    pub fn goal_id(&self) -> Option<u64> {
+        self.goal.map(|g| g.id)
+    }
+    /// (steps done, steps in the goal).
+    pub fn steps(&self) -> (usize, usize) {
+        self.goal.map_or((0, 0), |g| (g.step, g.plan.len()))
+    }
+    /// Base the active step heads to.
+    pub fn target_base(&self) -> Option<usize> {
+        self.current_step().map(|s| s.target_base)
+    }
+
+    pub fn phase_code(&self) -> PhaseCode {
+        if self.stop_requested && self.goal.is_some() && self.time_scale < 1.0 {
+            return PhaseCode::Stopping;
+        }
+        match self.phase {
+            Phase::Idle => PhaseCode::Idle,
+            Phase::Release { .. } => PhaseCode::Release,
+            Phase::Retreat(_) => PhaseCode::Retreat,
+            Phase::Transfer { .. } => PhaseCode::Transfer,
+            Phase::Approach(_) => PhaseCode::Approach,
+            Phase::Latch { .. } => PhaseCode::Latch,
+            Phase::BackOff(_) => PhaseCode::BackOff,
+            Phase::DoubleSupport { .. } => PhaseCode::DoubleSupport,
+            Phase::SupportSwap => PhaseCode::SupportSwap,
+            Phase::Decelerate { .. } => PhaseCode::Stopping,
+        }
+    }
+
+    /// Progress of the active step's motion in [0, 1].
+    pub fn step_progress(&self) -> f32 {
+        let Some(step) = self.current_step() else { return 0.0 };
+        let retreat = step.retreat.map_or(0.0, |r| r.segment.duration());
+        let total = step.motion_duration().max(1e-9);
+        let done = match self.phase {
+            Phase::Idle | Phase::Release { .. } => 0.0,
+            Phase::Retreat(track) => track.t,
+            Phase::Transfer { t } => retreat + t,
+            Phase::Approach(track) => retreat + step.transfer.duration + track.t,
+            Phase::BackOff(track) => total - track.t,
+            _ => total,
+        };
+        (done / total).clamp(0.0, 1.0) as f32
+    }
+
+    fn current_step(&self) -> Option<&StepPlan> {
+        self.goal.as_ref().and_then(|g| g.plan.step(g.step))
+    }
+
+    /// Starts a planned goal. Refused when one runs or the arm is not where the plan starts.
+    pub fn start(&mut self, goal_id: u64, plan: WalkPlan) -> Result<(), StartRefusal> {
+        if self.goal.is_some() {
+            return Err(StartRefusal::Busy);
+        }
+        let first = plan.step(0).ok_or(StartRefusal::StanceChanged)?;
+        let drift = (first.start_q - self.setpoint.q).amax();
+        if first.before != self.stance || drift > 1e-9 {
+            return Err(StartRefusal::StanceChanged);
+        }
+        self.goal = Some(ActiveGoal { id: goal_id, plan, step: 0, attempts: 0, ending: None });
+        self.time_scale = 1.0;
+        self.stop_requested = false;
+        self.begin_step();
+        Ok(())
+    }
+
+    /// Decelerate to a hold and end the goal (aborted: stopped).
+    pub fn request_stop(&mut self) {
+        if self.goal.is_some() {
+            self.stop_requested = true;
+        }
+    }
+
+    fn begin_step(&mut self) {
+        let step = *self.current_step().expect("a step to begin");
+        self.phase = if step.retreat.is_some() { Phase::Release { waited: 0.0 } } else { Phase::Transfer { t: 0.0 } };
+    }
+
+    /// One tick: advances the phase and the setpoint. No allocation.
+    pub fn tick(&mut self, fb: &FeedbackView) -> TickOutput {
+        let mut out = TickOutput::default();
+        let dt = self.dt;
+        if self.stop_requested && self.is_moving() {
+            self.time_scale = (self.time_scale - dt / self.tuning.stop_time_s.max(dt)).max(0.0);
+        }
+        let dt_traj = dt * self.time_scale;
+        let swing = self.stance.swing();
+        let support = self.stance.support;
+
+        match self.phase {
+            Phase::Idle => self.hold(),
+            Phase::Release { waited } => {
+                if !fb.latched[support.index()] {
+                    self.magnet_on[swing.index()] = true;
+                    self.abort_at_rest(reason!("support end {} is not confirmed latched; release refused", support.index()));
+                } else if !fb.latched[swing.index()] {
+                    self.hold();
+                    self.next_phase_or_stop(self.current_step().and_then(|s| s.retreat).map(Phase::Retreat));
+                } else if waited > self.tuning.release_timeout_s {
+                    self.magnet_on[swing.index()] = true;
+                    self.abort_at_rest(reason!("unlatch of end {} not confirmed within {:.2} s", swing.index(), self.tuning.release_timeout_s));
+                } else {
+                    self.magnet_on[swing.index()] = false;
+                    self.hold();
+                    self.phase = Phase::Release { waited: waited + dt };
+                }
+            }
+            Phase::Retreat(mut track) | Phase::Approach(mut track) | Phase::BackOff(mut track) => {
+                let chain = self.chains[support.index()];
+                let start = crate::deadline_clock::monotonic_ns();
+                let solved = track.advance(&chain, &self.limits, &self.setpoint.q, dt_traj, dt);
+                out.ik_ns = crate::deadline_clock::monotonic_ns().saturating_sub(start).max(1);
+                match solved {
+                    Ok(q) => {
+                        self.follow(q);
+                        let was = self.phase;
+                        self.phase = match was {
+                            Phase::Retreat(_) => Phase::Retreat(track),
+                            Phase::Approach(_) => Phase::Approach(track),
+                            _ => Phase::BackOff(track),
+                        };
+                        if track.finished() {
+                            self.segment_finished(was);
+                        } else if self.time_scale <= 0.0 {
+                            self.stopped();
+                        }
+                    }
+                    Err(e) => {
+                        self.end_goal(OutcomeCode::Aborted, reason!("inverse kinematics failed at t = {:.3} s: {}", track.t, e));
+                        self.decelerate();
+                    }
+                }
+            }
+            Phase::Transfer { t } => {
+                let step = *self.current_step().expect("transfer belongs to a step");
+                let t = (t + dt_traj).min(step.transfer.duration);
+                let s = step.transfer.eval(t);
+                let k = self.time_scale;
+                self.setpoint = JointState { q: s.q, qd: s.qd * k, qdd: s.qdd * k * k };
+                self.phase = Phase::Transfer { t };
+                if t >= step.transfer.duration {
+                    self.setpoint = JointState::at_rest(s.q);
+                    self.next_phase_or_stop(Some(Phase::Approach(step.approach)));
+                } else if self.time_scale <= 0.0 {
+                    self.stopped();
+                }
+            }
+            Phase::Latch { waited } => {
+                self.magnet_on[swing.index()] = true;
+                self.hold();
+                let failed = fb.latch_failed[swing.index()] && waited > 0.05;
+                if fb.latched[swing.index()] {
+                    self.phase = Phase::DoubleSupport { waited: 0.0 };
+                } else if failed || waited > self.tuning.latch_timeout_s {
+                    self.magnet_on[swing.index()] = false;
+                    self.latch_attempt_failed();
+                } else {
+                    self.phase = Phase::Latch { waited: waited + dt };
+                }
+            }
+            Phase::DoubleSupport { waited } => {
+                self.hold();
+                if waited >= self.tuning.double_support_dwell_s {
+                    self.phase = Phase::SupportSwap;
+                } else {
+                    self.phase = Phase::DoubleSupport { waited: waited + dt };
+                }
+            }
+            Phase::SupportSwap => {
+                self.hold();
+                self.swap_support();
+            }
+            Phase::Decelerate { segment, t } => {
+                let t = (t + dt).min(segment.duration);
+                self.setpoint = segment.eval(t);
+                self.phase = Phase::Decelerate { segment, t };
+                if t >= segment.duration {
+                    self.setpoint = JointState::at_rest(self.setpoint.q);
+                    self.phase = Phase::Idle;
+                }
+            }
+        }
+
+        out.guard_tripped = self.guard_last_hold(fb);
+        out.finished = self.take_finished();
+        out
+    }
+
+    fn is_moving(&self) -> bool {
+        matches!(self.phase, Phase::Retreat(_) | Phase::Transfer { .. } | Phase::Approach(_) | Phase::BackOff(_))
+    }
+
+    fn hold(&mut self) {
+        self.setpoint = JointState::at_rest(self.setpoint.q);
+    }
+
+    /// Takes a new IK position; velocity and acceleration by finite differences.
+    fn follow(&mut self, q: JointVector) {
+        let qd = (q - self.setpoint.q) / self.dt;
+        let qdd = (qd - self.setpoint.qd) / self.dt;
+        self.setpoint = JointState { q, qd, qdd };
+    }
+
+    fn segment_finished(&mut self, was: Phase) {
+        let step = *self.current_step().expect("segment belongs to a step");
+        match was {
+            Phase::Retreat(_) => self.next_phase_or_stop(Some(Phase::Transfer { t: 0.0 })),
+            Phase::Approach(_) => {
+                self.hold();
+                self.phase = Phase::Latch { waited: 0.0 };
+            }
+            _ => {
+                // Backed off to the pre-approach pose.
+                self.hold();
+                let ending = self.goal.and_then(|g| g.ending).is_some();
+                if ending {
+                    self.phase = Phase::Idle;
+                } else {
+                    self.next_phase_or_stop(Some(Phase::Approach(step.approach)));
+                }
+            }
+        }
+    }
+
+    fn latch_attempt_failed(&mut self) {
+        let step = *self.current_step().expect("latch belongs to a step");
+        let name = self.base_names[step.target_base];
+        let attempts_allowed = self.tuning.latch_attempts;
+        let goal = self.goal.as_mut().expect("latch belongs to a goal");
+        goal.attempts += 1;
+        let a = step.approach.segment;
+        let back = CartesianTrack::new(CartesianQuintic::new(a.end, a.start, a.duration()), step.approach.lock);
+        if goal.attempts >= attempts_allowed {
+            let attempts = goal.attempts;
+            goal.ending = Some((OutcomeCode::Aborted, reason!("latch not confirmed on base {} after {} attempts", name, attempts)));
+        }
+        self.phase = Phase::BackOff(back);
+    }
+
+    fn swap_support(&mut self) {
+        let step = *self.current_step().expect("swap belongs to a step");
+        self.stance = step.after;
+        let goal = self.goal.as_mut().expect("swap belongs to a goal");
+        goal.step += 1;
+        goal.attempts = 0;
+        let (done, total) = (goal.step, goal.plan.len());
+        if done >= total {
+            self.phase = Phase::Idle;
+            self.end_goal(OutcomeCode::Succeeded, Reason::empty());
+        } else if self.stop_requested {
+            self.phase = Phase::Idle;
+            self.end_goal(OutcomeCode::Aborted, reason!("stopped by request after step {} of {}", done, total));
+        } else {
+            self.begin_step();
+        }
+    }
+
+    /// Enters `next` unless a stop is pending, in which case the goal ends here, at rest.
+    fn next_phase_or_stop(&mut self, next: Option<Phase>) {
+        if self.stop_requested {
+            self.stopped();
+        } else if let Some(p) = next {
+            self.phase = p;
+        }
+    }
+
+    fn stopped(&mut self) {
+        self.abort_at_rest(reason!("stopped by request"));
+    }
+
+    fn abort_at_rest(&mut self, reason: Reason) {
+        self.hold();
+        self.phase = Phase::Idle;
+        self.end_goal(OutcomeCode::Aborted, reason);
+    }
+
+    /// From the present state to rest within the acceleration limits.
+    fn decelerate(&mut self) {
+        let s = self.setpoint;
+        let mut duration: f64 = 2.0 * self.dt;
+        let mut end = s.q;
+        for i in 0..JOINTS {
+            let a = 0.5 * self.limits[i].max_acceleration;
+            duration = duration.max(1.875 * s.qd[i].abs() / a.max(1e-9));
+        }
+        for i in 0..JOINTS {
+            end[i] += 0.5 * s.qd[i] * duration;
+        }
+        let segment = JointQuintic::with_duration(&s, &JointState::at_rest(end), duration);
+        self.phase = Phase::Decelerate { segment, t: 0.0 };
+    }
+
+    /// Records the goal's outcome (the first one wins); it is reported once the phase is idle.
+    fn end_goal(&mut self, outcome: OutcomeCode, reason: Reason) {
+        if let Some(g) = self.goal.as_mut() {
+            if g.ending.is_none() {
+                g.ending = Some((outcome, reason));
+            }
+        }
+    }
+
+    fn take_finished(&mut self) -> Option<GoalEnd> {
+        if !matches!(self.phase, Phase::Idle) {
+            return None;
+        }
+        let g = self.goal.take()?;
+        self.stop_requested = false;
+        self.time_scale = 1.0;
+        let (outcome, reason) = g.ending.unwrap_or((OutcomeCode::Aborted, reason!("goal left idle without an outcome")));
+        Some(GoalEnd { goal_id: g.id, outcome, reason })
+    }
+
+    /// Never release the last hold: a magnet may be off on a latched end only
+    /// while the other end is confirmed latched.
+    fn guard_last_hold(&mut self, fb: &FeedbackView) -> bool {
+        let mut tripped = false;
+        for end in [ArmEnd::End0, ArmEnd::End1] {
+            let e = end.index();
+            let o = end.other().index();
+            if fb.latched[e] && !self.magnet_on[e] && !fb.latched[o] {
+                self.magnet_on[e] = true;
+                tripped = true;
+            }
+        }
+        tripped
+    }
+}

@@ -1,0 +1,88 @@
+//! Per-tick telemetry: the loop sends fixed-size records through a bounded
+//! crossbeam channel; a writer thread turns them into CSV. A full channel
+//! drops the record and counts it; the count is reported at the end.
+use crossbeam::channel::{Receiver, Sender, TrySendError};
+use std::io::{BufWriter, Write};
+use std::path::Path;
+use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::Arc;
+
+/// One tick as the loop saw it. End positions and axes are in the world frame;
+/// an end's axis is the direction that coincides with a base's axis when latched.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TelemetryRecord {
+    pub tick: u64,
+    /// Trajectory clock (s): one nominal period per tick.
+    pub t_s: f64,
+    pub phase: u8,
+    pub support_end: u8,
+    pub q_set: [f64; 7],
+    pub q_measured: [f64; 7],
+    pub end_position: [[f64; 3]; 2],
+    pub end_axis: [[f64; 3]; 2],
+    pub magnet_on: [bool; 2],
+    pub latched: [bool; 2],
+    pub wake_latency_ns: u64,
+}
+
+pub const CSV_HEADER: &str = "tick,t_s,phase,support_end,\
+q_set_1,q_set_2,q_set_3,q_set_4,q_set_5,q_set_6,q_set_7,\
+q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,q_meas_6,q_meas_7,\
+end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,\
+end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,\
+magnet0,magnet1,latched0,latched1,wake_latency_ns";
+
+/// The loop's end of the channel.
+#[derive(Clone)]
+pub struct TelemetrySender {
+    tx: Sender<TelemetryRecord>,
+    dropped: Arc<AtomicU64>,
+}
+
+impl TelemetrySender {
+    /// Never blocks, never allocates: a full channel counts a drop.
+    pub fn send(&self, record: TelemetryRecord) {
+        match self.tx.try_send(record) {
+            Ok(()) => {}
+            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
+                self.dropped.fetch_add(1, Ordering::Relaxed);
+            }
+        }
+    }
+
+    pub fn dropped(&self) -> u64 {
+        self.dropped.load(Ordering::Relaxed)
+    }
+}
+
+/// A channel of `capacity` records (allocated here, once).
+pub fn channel(capacity: usize) -> (TelemetrySender, Receiver<TelemetryRecord>) {
+    let (tx, rx) = crossbeam::channel::bounded(capacity);
+    (TelemetrySender { tx, dropped: Arc::new(AtomicU64::new(0)) }, rx)
+}
+
+/// Writes every record until the senders are gone; returns the count written.
+pub fn write_csv(path: &Path, rx: Receiver<TelemetryRecord>) -> std::io::Result<u64> {
+    let mut out = BufWriter::new(std::fs::File::create(path)?);
+    writeln!(out, "{CSV_HEADER}")?;
+    let mut written = 0;
+    for r in rx {
+        write!(out, "{},{:.6},{},{}", r.tick, r.t_s, r.phase, r.support_end)?;
+        for v in r.q_set.iter().chain(r.q_measured.iter()) {
+            write!(out, ",{v:.9}")?;
+        }
+        for e in 0..2 {
+            for v in r.end_position[e].iter().chain(r.end_axis[e].iter()) {
+                write!(out, ",{v:.9}")?;
+            }
+        }
+        writeln!(
+            out,
+            ",{},{},{},{},{}",
+            r.magnet_on[0] as u8, r.magnet_on[1] as u8, r.latched[0] as u8, r.latched[1] as u8, r.wake_latency_ns
+        )?;
+        written += 1;
+    }
+    out.flush()?;
+    Ok(written)
+}

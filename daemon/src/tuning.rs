@@ -1,0 +1,53 @@
+//! Tunable numbers of a step: distances, speeds, timeouts, retries.
+use serde::Serialize;
+
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct StepTuning {
+    /// How far the released end backs away along its base axis (m).
+    pub retreat_distance: f64,
+    /// How far out along the target axis the approach starts (m).
+    pub approach_distance: f64,
+    /// Peak linear speed and acceleration of retreat and approach (m/s, m/s²).
+    pub cartesian_speed: f64,
+    pub cartesian_acceleration: f64,
+    /// Peak angular speed and acceleration of retreat and approach (rad/s, rad/s²).
+    pub angular_speed: f64,
+    pub angular_acceleration: f64,
+    /// Fraction of the joint velocity and acceleration limits a transfer may use.
+    pub joint_limit_fraction: f64,
+    /// Longest wait for an unlatch confirmation (s).
+    pub release_timeout_s: f64,
+    /// Longest wait for a latch confirmation per attempt (s).
+    pub latch_timeout_s: f64,
+    /// Latch attempts before the goal is aborted.
+    pub latch_attempts: u32,
+    /// Time spent in double support before the support swap (s).
+    pub double_support_dwell_s: f64,
+    /// Time to decelerate to a hold on stop (s).
+    pub stop_time_s: f64,
+    /// Rolls about the target axis tried when planning (evenly spaced).
+    pub roll_candidates: usize,
+    /// Values of the locked support-side joint tried when planning.
+    pub lock_candidates: usize,
+}
+
+impl Default for StepTuning {
+    fn default() -> Self {
+        StepTuning {
+            retreat_distance: 0.05,
+            approach_distance: 0.05,
+            cartesian_speed: 0.08,
+            cartesian_acceleration: 0.3,
+            angular_speed: 0.5,
+            angular_acceleration: 1.0,
+            joint_limit_fraction: 0.8,
+            release_timeout_s: 1.0,
+            latch_timeout_s: 0.5,
+            latch_attempts: 3,
+            double_support_dwell_s: 0.1,
+            stop_time_s: 0.3,
+            roll_candidates: 12,
+            lock_candidates: 12,
+        }
+    }
+}
