@@ -325,6 +325,8 @@ pub struct Status {
     pub q: [f64; JOINTS],
     /// Base the active step is heading to.
     pub target_base: Name,
+    /// Name of the base each end is latched on (empty when free).
+    pub latched_base_names: [Name; 2],
     pub last_reason: Reason,
 }
 

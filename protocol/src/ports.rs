@@ -6,10 +6,15 @@
 //! [`OpenError::VersionMismatch`](crate::OpenError::VersionMismatch) at connect.
 //!
 //! Real-time safe (no allocation, no lock, no I/O on the steady-state path, once the port
-//! is open): [`TopicPublisher::send`], [`TopicPublisher::notify`],
-//! [`TopicPublisher::send_and_notify`], [`TopicSubscriber::try_recv`],
+//! is open): [`TopicPublisher::notify`], [`TopicSubscriber::try_recv`],
 //! [`TopicSubscriber::latest`], [`EventNotifier::notify`], [`EventListener::try_wait`].
-//! The waiting calls do not allocate either, but they block. Opening ports, the command
+//! The waiting calls do not allocate either, but they block.
+//!
+//! [`TopicPublisher::send`] (and `send_and_notify`) format nothing and lock nothing, but
+//! make exactly one small heap allocation per sample inside iceoryx2 0.10 itself:
+//! `Publisher::loan_uninit` boxes an `Rc` for the loaned sample, freed when it is sent.
+//! No public iceoryx2 0.10 call avoids it (`send_copy` loans the same way).
+//! `tests/allocation.rs` pins the count at one per send, so anything more fails a test. Opening ports, the command
 //! server and the command client allocate and are not for a real-time loop.
 mod command_port;
 mod event_port;

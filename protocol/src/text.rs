@@ -10,6 +10,7 @@ pub struct FixedText<const N: usize> {
 }
 
 impl<const N: usize> FixedText<N> {
+    /// No text.
     pub const fn empty() -> Self {
         FixedText {
             len: 0,
@@ -31,11 +32,13 @@ impl<const N: usize> FixedText<N> {
         }
     }
 
+    /// The text; empty if a peer sent bytes that are not UTF-8.
     pub fn as_str(&self) -> &str {
         let len = (self.len as usize).min(N);
         core::str::from_utf8(&self.bytes[..len]).unwrap_or("")
     }
 
+    /// Whether there is no text.
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }

@@ -132,8 +132,10 @@ fn open_topic<T: Copy + ZeroCopySend + Debug + 'static>(
 
 /// Sends samples of `T` on a topic.
 ///
-/// Not `Send`: create it on the thread that publishes. [`send`](Self::send) and
-/// [`notify`](Self::notify) are real-time safe (no allocation, no lock, no I/O).
+/// Not `Send`: create it on the thread that publishes. [`notify`](Self::notify) is
+/// real-time safe (no allocation, no lock, no I/O). [`send`](Self::send) locks nothing and
+/// formats nothing, but iceoryx2 0.10 allocates one small `Rc` per loaned sample (see
+/// [`ports`](crate::ports)).
 #[derive(Debug)]
 pub struct TopicPublisher<T: Copy + ZeroCopySend + Debug + 'static> {
     publisher: Publisher<ipc::Service, T, ()>,
@@ -186,7 +188,8 @@ impl<T: Copy + ZeroCopySend + Debug + 'static> TopicPublisher<T> {
     }
 
     /// Publishes one sample: loans shared memory, writes `value` into it, delivers it to
-    /// every connected subscriber. Real-time safe.
+    /// every connected subscriber. No lock, no formatting; one small allocation inside
+    /// iceoryx2 0.10 per sample.
     pub fn send(&self, value: &T) -> Result<(), SendError> {
         let sample = self
             .publisher
@@ -220,7 +223,7 @@ impl<T: Copy + ZeroCopySend + Debug + 'static> TopicPublisher<T> {
         }
     }
 
-    /// [`send`](Self::send), then [`notify`](Self::notify). Real-time safe.
+    /// [`send`](Self::send), then [`notify`](Self::notify).
     pub fn send_and_notify(&self, value: &T) -> Result<(), SendError> {
         self.send(value)?;
         // A failed wake-up is not a failed send: the sample is delivered and a polling
