@@ -367,6 +367,7 @@ mod tests {
             last_goal_id: 0,
             q: [0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0],
             target_base: crate::Name::empty(),
+            latched_base_names: [crate::Name::empty(); 2],
             last_reason: crate::Reason::empty(),
         };
         assert_eq!(
