@@ -1,10 +1,17 @@
 //! armctl: the Inchworm command line.
 use clap::{Parser, Subcommand};
 
+mod daemon_link;
+mod demo;
+mod goal_commands;
 mod offline;
+mod status_view;
 
+/// Command line for the Inchworm walking arm: offline kinematics (fk, ik,
+/// model, bases), goals for a running daemon (status, step, walk, stop), and
+/// a one-command demo that hosts the daemon and the simulator itself.
 #[derive(Debug, Parser)]
-#[command(name = "armctl", version, about = "Command line for the Inchworm walking arm")]
+#[command(name = "armctl", version)]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -14,12 +21,47 @@ struct Cli {
 enum Command {
     #[command(flatten)]
     Offline(offline::OfflineCommand),
+    /// Show the daemon's status.
+    Status(goal_commands::Connection),
+    /// Step the free end onto BASE; waits for the outcome unless --no-wait.
+    Step {
+        base: String,
+        #[command(flatten)]
+        goal: goal_commands::GoalArgs,
+    },
+    /// Step onto each BASE in turn; waits for the outcome unless --no-wait.
+    Walk {
+        #[arg(required = true)]
+        bases: Vec<String>,
+        #[command(flatten)]
+        goal: goal_commands::GoalArgs,
+    },
+    /// Decelerate to a hold and end the running goal (aborted: stopped).
+    Stop(goal_commands::Connection),
+    /// Walk two steps (first base to second to third) with armd and armsim in this process.
+    Demo(demo::DemoArgs),
 }
 
 fn main() {
     let cli = Cli::parse();
+    inchworm_protocol::set_log_level_quiet();
     let code = match cli.command {
         Command::Offline(cmd) => offline::run(cmd),
+        Command::Status(c) => report(goal_commands::status(&c)),
+        Command::Step { base, goal } => report(goal_commands::step(&goal, &base)),
+        Command::Walk { bases, goal } => report(goal_commands::walk(&goal, &bases)),
+        Command::Stop(c) => report(goal_commands::stop(&c)),
+        Command::Demo(args) => report(demo::run(&args)),
     };
     std::process::exit(code);
+}
+
+fn report<E: std::fmt::Display>(result: Result<i32, E>) -> i32 {
+    match result {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("armctl: {e}");
+            1
+        }
+    }
 }

@@ -1,0 +1,129 @@
+//! A client's connection to a running daemon: commands, status, outcomes.
+use inchworm_protocol::{CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status, TopicSubscriber};
+use std::time::{Duration, Instant};
+use thiserror::Error;
+
+#[derive(Debug, Error)]
+pub enum LinkError {
+    #[error("cannot open iceoryx2 ports for instance `{instance}`: {reason}")]
+    Open { instance: String, reason: String },
+    #[error("no daemon answers on instance `{instance}`: start armd (and armsim) with --instance {instance}, or run `armctl demo`")]
+    NoDaemon { instance: String },
+    #[error("the daemon on instance `{instance}` did not answer within {timeout_s:.1} s")]
+    Timeout { instance: String, timeout_s: f64 },
+    #[error("command to instance `{instance}` failed: {reason}")]
+    Call { instance: String, reason: String },
+    #[error("the daemon on instance `{instance}` stopped publishing status ({silent_s:.0} s of silence) before the goal ended")]
+    DaemonGone { instance: String, silent_s: f64 },
+    #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
+    NoStatus { instance: String, timeout_s: f64 },
+}
+
+/// How a goal ended, as the client saw it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GoalResult {
+    pub goal_id: u64,
+    pub outcome: OutcomeCode,
+    pub reason: String,
+    pub duration_s: f64,
+    pub final_status: Status,
+}
+
+pub struct DaemonLink {
+    instance: String,
+    client: CommandClient,
+    status: TopicSubscriber<Status>,
+    newest: Option<Status>,
+    // The node must outlive its ports.
+    _node: Node,
+}
+
+impl DaemonLink {
+    pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
+        let open_err = |e: &dyn std::fmt::Display| LinkError::Open { instance: instance.to_string(), reason: e.to_string() };
+        let node = Node::open_named(instance, "armctl").map_err(|e| open_err(&e))?;
+        let client = CommandClient::open(&node).map_err(|e| open_err(&e))?;
+        let status = TopicSubscriber::<Status>::open(&node).map_err(|e| open_err(&e))?;
+        Ok(DaemonLink { instance: instance.to_string(), client, status, newest: None, _node: node })
+    }
+
+    /// Whether a daemon serves commands on this instance.
+    pub fn daemon_present(&self) -> bool {
+        self.client.daemon_present()
+    }
+
+    pub fn instance(&self) -> &str {
+        &self.instance
+    }
+
+    pub fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
+        self.client.call(cmd, timeout).map_err(|e| match e {
+            CallError::NoDaemon { .. } => LinkError::NoDaemon { instance: self.instance.clone() },
+            CallError::Timeout { .. } => LinkError::Timeout { instance: self.instance.clone(), timeout_s: timeout.as_secs_f64() },
+            other => LinkError::Call { instance: self.instance.clone(), reason: other.to_string() },
+        })
+    }
+
+    /// Newest status, waiting up to `timeout` for the first one.
+    pub fn status(&mut self, timeout: Duration) -> Result<Status, LinkError> {
+        let start = Instant::now();
+        loop {
+            if let Ok(Some(s)) = self.status.latest() {
+                self.newest = Some(s);
+            }
+            if let Some(s) = self.newest {
+                if start.elapsed() >= Duration::from_millis(1) || timeout.is_zero() {
+                    return Ok(s);
+                }
+            }
+            if start.elapsed() >= timeout {
+                return match self.newest {
+                    Some(s) => Ok(s),
+                    None => Err(LinkError::NoStatus { instance: self.instance.clone(), timeout_s: timeout.as_secs_f64() }),
+                };
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+
+    /// Follows the daemon's status until goal `goal_id` ends; `on_status` sees every new status.
+    pub fn wait_for_goal(
+        &mut self,
+        goal_id: u64,
+        timeout: Duration,
+        mut on_status: impl FnMut(&Status),
+    ) -> Result<GoalResult, LinkError> {
+        let start = Instant::now();
+        let mut last_tick = None;
+        let mut last_news = Instant::now();
+        loop {
+            if let Ok(Some(s)) = self.status.latest() {
+                self.newest = Some(s);
+                if last_tick != Some(s.tick) {
+                    last_tick = Some(s.tick);
+                    last_news = Instant::now();
+                    on_status(&s);
+                }
+                if s.last_goal_id == goal_id && s.last_outcome() != OutcomeCode::None && s.goal_active == 0 {
+                    return Ok(GoalResult {
+                        goal_id,
+                        outcome: s.last_outcome(),
+                        reason: s.last_reason.as_str().to_string(),
+                        duration_s: start.elapsed().as_secs_f64(),
+                        final_status: s,
+                    });
+                }
+            }
+            if start.elapsed() >= timeout {
+                return Err(LinkError::Timeout { instance: self.instance.clone(), timeout_s: timeout.as_secs_f64() });
+            }
+            if last_news.elapsed() >= STATUS_SILENCE {
+                return Err(LinkError::DaemonGone { instance: self.instance.clone(), silent_s: STATUS_SILENCE.as_secs_f64() });
+            }
+            std::thread::sleep(Duration::from_millis(2));
+        }
+    }
+}
+
+/// The daemon publishes status every 10 ms; this much silence means it is gone.
+const STATUS_SILENCE: Duration = Duration::from_secs(3);

@@ -1,0 +1,193 @@
+//! `armctl demo`: armd and the kinematic armsim hosted in this process (still
+//! talking over iceoryx2), walking from the first base to the second, then to
+//! the third.
+use crate::daemon_link::DaemonLink;
+use clap::Args;
+use inchworm_daemon::{DaemonConfig, DaemonSummary};
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{Command, OutcomeCode, PhaseCode, Status};
+use serde_json::json;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[derive(Debug, Args)]
+pub struct DemoArgs {
+    /// Instance name [default: demo-<process id>, so a demo never meets a running daemon].
+    #[arg(long)]
+    instance: Option<String>,
+    /// Arm model: a preset (default, seed) or a TOML file.
+    #[arg(long, default_value = "default")]
+    arm: String,
+    /// World of bases: a preset (default) or a TOML file; the walk visits its first three bases.
+    #[arg(long, default_value = "default")]
+    world: String,
+    /// Control rate in Hz.
+    #[arg(long, default_value_t = 1000.0)]
+    rate: f64,
+    /// Folder for telemetry.csv, histograms and summary.json.
+    #[arg(long, default_value = "out/demo")]
+    out: PathBuf,
+    /// Print one JSON object at the end instead of text.
+    #[arg(long)]
+    json: bool,
+}
+
+struct StepRecord {
+    base: String,
+    axis: [f64; 3],
+    outcome: OutcomeCode,
+    reason: String,
+    duration_s: f64,
+}
+
+pub fn run(args: &DemoArgs) -> Result<i32, String> {
+    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
+    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    if world.bases.len() < 3 {
+        return Err(format!("the demo walks over three bases; world `{}` has {}", world.name, world.bases.len()));
+    }
+    let instance = args.instance.clone().unwrap_or_else(|| format!("demo-{}", std::process::id()));
+    let say = |line: String| {
+        if !args.json {
+            println!("{line}");
+        }
+    };
+    say(format!(
+        "demo: arm `{}` (span {:.3} m), world `{}`, {} Hz, instance {instance}",
+        model.name,
+        model.span(),
+        world.name,
+        args.rate
+    ));
+
+    let sim_stop = Arc::new(AtomicBool::new(false));
+    let sim = {
+        let cfg = inchworm_sim::SimConfig {
+            instance: instance.clone(),
+            arm: model.clone(),
+            world: world.clone(),
+            wait: inchworm_sim::WaitMode::Event,
+            backend: inchworm_sim::BackendKind::Kinematic,
+        };
+        let stop = sim_stop.clone();
+        std::thread::Builder::new().name("armsim".into()).spawn(move || inchworm_sim::run(cfg, &stop)).map_err(|e| e.to_string())?
+    };
+
+    let daemon_stop = Arc::new(AtomicBool::new(false));
+    let daemon = {
+        let mut cfg = DaemonConfig::new(&instance, model.clone(), world.clone());
+        cfg.rate_hz = args.rate;
+        cfg.out_dir = args.out.clone();
+        cfg.log_events = false;
+        let stop = daemon_stop.clone();
+        std::thread::Builder::new().name("armd".into()).spawn(move || inchworm_daemon::run(cfg, stop)).map_err(|e| e.to_string())?
+    };
+
+    let walk = walk_two_steps(&instance, &world, &say);
+    daemon_stop.store(true, Ordering::SeqCst);
+    let daemon_result = daemon.join().map_err(|_| "the daemon thread panicked".to_string())?;
+    sim_stop.store(true, Ordering::SeqCst);
+    let sim_result = sim.join().map_err(|_| "the simulator thread panicked".to_string())?;
+    let report = daemon_result.map_err(|e| format!("armd: {e}"))?;
+    sim_result.map_err(|e| format!("armsim: {e}"))?;
+    let (steps, final_status) = walk?;
+
+    let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
+    if args.json {
+        println!("{}", summary_json(&steps, &final_status, &report.summary, &args.out, ok));
+    } else {
+        print_summary(&steps, &final_status, &report.summary, &args.out, ok);
+    }
+    Ok(if ok { 0 } else { 1 })
+}
+
+type Walk = Result<(Vec<StepRecord>, Option<Status>), String>;
+
+fn walk_two_steps(instance: &str, world: &World, say: &dyn Fn(String)) -> Walk {
+    let mut link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
+    // The daemon publishes status once its loop runs.
+    link.status(Duration::from_secs(15)).map_err(|e| e.to_string())?;
+    let mut steps = Vec::new();
+    let mut final_status = None;
+    for (n, base) in world.bases[1..3].iter().enumerate() {
+        say(format!("step {}: end {} to {} (axis [{:.2}, {:.2}, {:.2}])", n + 1, if n == 0 { 1 } else { 0 }, base.name, base.axis.x, base.axis.y, base.axis.z));
+        let response = link.call(&Command::step(&base.name), Duration::from_secs(5)).map_err(|e| e.to_string())?;
+        let axis = [base.axis.x, base.axis.y, base.axis.z];
+        if !response.is_accepted() {
+            say(format!("  rejected: {}", response.reason));
+            steps.push(StepRecord { base: base.name.clone(), axis, outcome: OutcomeCode::Rejected, reason: response.reason.as_str().to_string(), duration_s: 0.0 });
+            break;
+        }
+        let started = Instant::now();
+        let mut phase = None;
+        let result = link
+            .wait_for_goal(response.goal_id, Duration::from_secs(120), |s| {
+                let p = s.phase();
+                if s.goal_active != 0 && phase != Some(p) && p != PhaseCode::Idle {
+                    phase = Some(p);
+                    say(format!("  {:>6.2} s  {}", started.elapsed().as_secs_f64(), p.name()));
+                }
+            })
+            .map_err(|e| e.to_string())?;
+        say(format!("  {:>6.2} s  {}{}", result.duration_s, result.outcome.name(), if result.reason.is_empty() { String::new() } else { format!(": {}", result.reason) }));
+        final_status = Some(result.final_status);
+        let failed = result.outcome != OutcomeCode::Succeeded;
+        steps.push(StepRecord { base: base.name.clone(), axis, outcome: result.outcome, reason: result.reason, duration_s: result.duration_s });
+        if failed {
+            break;
+        }
+    }
+    Ok((steps, final_status))
+}
+
+fn latch_state(s: &Option<Status>) -> serde_json::Value {
+    match s {
+        Some(s) => json!({
+            "support_end": s.support_end,
+            "latched": [s.latched[0] != 0, s.latched[1] != 0],
+            "latched_base": [s.latched_base_names[0].as_str(), s.latched_base_names[1].as_str()],
+        }),
+        None => serde_json::Value::Null,
+    }
+}
+
+fn summary_json(steps: &[StepRecord], status: &Option<Status>, summary: &DaemonSummary, out: &std::path::Path, ok: bool) -> serde_json::Value {
+    let latency: serde_json::Map<String, serde_json::Value> = summary
+        .latency_us
+        .iter()
+        .map(|(name, s)| {
+            (name.clone(), json!({"count": s.count, "p50_us": s.p50_us, "p90_us": s.p90_us, "p99_us": s.p99_us, "p999_us": s.p999_us, "max_us": s.max_us}))
+        })
+        .collect();
+    json!({
+        "succeeded": ok,
+        "steps": steps.iter().map(|s| json!({"base": s.base, "axis": s.axis, "outcome": s.outcome.name(), "reason": s.reason, "duration_s": s.duration_s})).collect::<Vec<_>>(),
+        "final": latch_state(status),
+        "latency": latency,
+        "ticks": summary.ticks,
+        "missed_deadlines": summary.missed_deadlines,
+        "telemetry_rows": summary.telemetry_rows,
+        "telemetry_dropped": summary.telemetry_dropped,
+        "realtime": summary.realtime,
+        "out_dir": out.display().to_string(),
+    })
+}
+
+fn print_summary(steps: &[StepRecord], status: &Option<Status>, summary: &DaemonSummary, out: &std::path::Path, ok: bool) {
+    println!("\nsummary: {}", if ok { "walk succeeded" } else { "walk FAILED" });
+    for (i, s) in steps.iter().enumerate() {
+        println!("  step {}: {:<10} axis [{:5.2} {:5.2} {:5.2}]  {:<9} {:6.2} s {}", i + 1, s.base, s.axis[0], s.axis[1], s.axis[2], s.outcome.name(), s.duration_s, s.reason);
+    }
+    if let Some(s) = status {
+        let end = |e: usize| if s.latched[e] != 0 { s.latched_base_names[e].as_str().to_string() } else { "free".to_string() };
+        println!("  final: support end {}; end 0 {}; end 1 {}", s.support_end, end(0), end(1));
+    }
+    println!("  {} ticks, {} missed deadlines; {}", summary.ticks, summary.missed_deadlines, summary.realtime);
+    println!("  latency (us)           p50        p99        max      count");
+    for (name, s) in &summary.latency_us {
+        println!("  {name:<17} {:>9.1}  {:>9.1}  {:>9.1}  {:>9}", s.p50_us, s.p99_us, s.max_us, s.count);
+    }
+    println!("  telemetry ({} rows, {} dropped) and histograms in {}", summary.telemetry_rows, summary.telemetry_dropped, out.display());
+}

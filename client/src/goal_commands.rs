@@ -1,0 +1,133 @@
+//! `armctl status`, `step`, `walk`, `stop`: talking to a running daemon.
+use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
+use crate::status_view;
+use clap::Args;
+use indicatif::{ProgressBar, ProgressStyle};
+use inchworm_protocol::{Command, OutcomeCode, MAX_WALK_BASES};
+use std::time::Duration;
+
+#[derive(Debug, Args)]
+pub struct Connection {
+    /// Instance name of the daemon (the prefix of its services).
+    #[arg(long, default_value = inchworm_protocol::DEFAULT_INSTANCE)]
+    pub instance: String,
+    /// Print JSON instead of text.
+    #[arg(long)]
+    pub json: bool,
+}
+
+#[derive(Debug, Args)]
+pub struct GoalArgs {
+    #[command(flatten)]
+    pub connection: Connection,
+    /// Return as soon as the daemon accepts or rejects the goal.
+    #[arg(long)]
+    pub no_wait: bool,
+    /// Give up waiting for the outcome after this many seconds.
+    #[arg(long, default_value_t = 300.0)]
+    pub timeout: f64,
+}
+
+const CALL_TIMEOUT: Duration = Duration::from_secs(5);
+
+pub fn status(c: &Connection) -> Result<i32, LinkError> {
+    let mut link = DaemonLink::open(&c.instance)?;
+    if !link.daemon_present() {
+        return Err(LinkError::NoDaemon { instance: c.instance.clone() });
+    }
+    let s = link.status(Duration::from_secs(2))?;
+    if c.json {
+        println!("{}", status_view::to_json(&s));
+    } else {
+        println!("{}", status_view::to_text(link.instance(), &s));
+    }
+    Ok(0)
+}
+
+pub fn stop(c: &Connection) -> Result<i32, LinkError> {
+    let link = DaemonLink::open(&c.instance)?;
+    let r = link.call(&Command::stop(), CALL_TIMEOUT)?;
+    if c.json {
+        println!("{}", serde_json::json!({"accepted": r.is_accepted(), "reason": r.reason.as_str()}));
+    } else if r.is_accepted() {
+        println!("stop sent: the arm decelerates to a hold");
+    } else {
+        println!("stop refused: {}", r.reason);
+    }
+    Ok(if r.is_accepted() { 0 } else { 1 })
+}
+
+pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {
+    run_goal(args, &Command::step(base), &format!("step to {base}"))
+}
+
+pub fn walk(args: &GoalArgs, bases: &[String]) -> Result<i32, LinkError> {
+    let names: Vec<&str> = bases.iter().map(String::as_str).collect();
+    let Some(cmd) = Command::walk(&names) else {
+        eprintln!("armctl: a walk takes 1 to {MAX_WALK_BASES} bases, got {}", bases.len());
+        return Ok(2);
+    };
+    run_goal(args, &cmd, &format!("walk {}", names.join(" ")))
+}
+
+fn run_goal(args: &GoalArgs, cmd: &Command, what: &str) -> Result<i32, LinkError> {
+    let c = &args.connection;
+    let mut link = DaemonLink::open(&c.instance)?;
+    let response = link.call(cmd, CALL_TIMEOUT)?;
+    if !response.is_accepted() {
+        if c.json {
+            println!("{}", serde_json::json!({"accepted": false, "outcome": "rejected", "reason": response.reason.as_str()}));
+        } else {
+            eprintln!("armctl: {what} rejected: {}", response.reason);
+        }
+        return Ok(1);
+    }
+    if args.no_wait {
+        if c.json {
+            println!("{}", serde_json::json!({"accepted": true, "goal_id": response.goal_id}));
+        } else {
+            println!("{what}: accepted as goal {}", response.goal_id);
+        }
+        return Ok(0);
+    }
+    let bar = (!c.json).then(|| {
+        let bar = ProgressBar::new(1000);
+        bar.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {msg}").expect("valid template").progress_chars("=> "));
+        bar.set_prefix(format!("goal {}", response.goal_id));
+        bar
+    });
+    let result = link.wait_for_goal(response.goal_id, Duration::from_secs_f64(args.timeout.max(0.1)), |s| {
+        if let Some(bar) = &bar {
+            if s.goal_active != 0 {
+                let total = s.steps_total.max(1) as f32;
+                bar.set_position((((s.steps_done as f32 + s.step_progress) / total) * 1000.0) as u64);
+                bar.set_message(format!("step {}/{} to {}: {}", s.steps_done as u32 + 1, s.steps_total, s.target_base, s.phase().name()));
+            }
+        }
+    })?;
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    print_result(c.json, what, &result);
+    Ok(if result.outcome == OutcomeCode::Succeeded { 0 } else { 1 })
+}
+
+fn print_result(json: bool, what: &str, r: &GoalResult) {
+    if json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "accepted": true,
+                "goal_id": r.goal_id,
+                "outcome": r.outcome.name(),
+                "reason": r.reason,
+                "duration_s": r.duration_s,
+                "status": status_view::to_json(&r.final_status),
+            })
+        );
+    } else if r.outcome == OutcomeCode::Succeeded {
+        println!("{what}: succeeded in {:.2} s", r.duration_s);
+    } else {
+        println!("{what}: {}: {}", r.outcome.name(), r.reason);
+    }
+}
