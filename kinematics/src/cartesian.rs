@@ -1,6 +1,10 @@
 //! Cartesian quintic: straight-line position, slerped rotation, one quintic
 //! time scaling for both.
-use crate::{quintic::ScalarQuintic, Pose};
+use crate::{
+    quintic::{ScalarQuintic, ACCELERATION_PEAK, VELOCITY_PEAK},
+    Pose,
+};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CartesianQuintic {
@@ -14,17 +18,35 @@ impl CartesianQuintic {
         CartesianQuintic { start, end, scaling: ScalarQuintic::time_scaling(duration) }
     }
     /// Shortest duration that keeps linear speed/acceleration and angular
-    /// speed/acceleration within the given bounds.
+    /// speed/acceleration within the given bounds (rest-to-rest peaks in
+    /// closed form: 1.875 D / T and 5.7735 D / T^2).
     pub fn shortest(start: Pose, end: Pose, max_speed: f64, max_acceleration: f64, max_angular_speed: f64, max_angular_acceleration: f64) -> CartesianQuintic {
-        let _ = (start, end, max_speed, max_acceleration, max_angular_speed, max_angular_acceleration);
-        todo!()
+        let distance = (end.translation.vector - start.translation.vector).norm();
+        let angle = start.rotation.angle_to(&end.rotation);
+        let mut duration = 0.0_f64;
+        for (d, v, a) in [(distance, max_speed, max_acceleration), (angle, max_angular_speed, max_angular_acceleration)] {
+            if d > 0.0 {
+                duration = duration.max(VELOCITY_PEAK * d / v).max((ACCELERATION_PEAK * d / a).sqrt());
+            }
+        }
+        CartesianQuintic::new(start, end, duration)
     }
     pub fn duration(&self) -> f64 {
         self.scaling.duration
     }
     /// Pose at t (clamped). No allocation.
     pub fn eval(&self, t: f64) -> Pose {
-        let _ = t;
-        todo!()
+        let [s, _, _] = self.scaling.eval(t);
+        let position = self.start.translation.vector.lerp(&self.end.translation.vector, s);
+        let delta = (self.start.rotation.inverse() * self.end.rotation).scaled_axis();
+        let rotation = self.start.rotation * UnitQuaternion::from_scaled_axis(delta * s);
+        Isometry3::from_parts(Translation3::from(position), rotation)
+    }
+    /// Linear and angular speed at t (m/s, rad/s).
+    pub fn speeds(&self, t: f64) -> (f64, f64) {
+        let [_, ds, _] = self.scaling.eval(t);
+        let distance = (self.end.translation.vector - self.start.translation.vector).norm();
+        let angle = self.start.rotation.angle_to(&self.end.rotation);
+        (distance * ds.abs(), angle * ds.abs())
     }
 }

@@ -35,6 +35,10 @@ pub enum IkError {
     OutsideLimits { joint: usize, value: f64, min: f64, max: f64 },
     #[error("nearest branch moves joint {joint} by {step:.5} rad in one tick, limit {max_step:.5} rad")]
     StepTooLarge { joint: usize, step: f64, max_step: f64 },
+    #[error("the wrist orientation is out of reach: cosine {cosine:.6} of the wrist angle")]
+    WristOutOfReach { cosine: f64 },
+    #[error("closed-form IK is not available for this model: {reason}")]
+    UnsupportedModel { reason: &'static str },
     #[error("target is not finite")]
     NotFinite,
     #[error("numeric solver did not converge: position residual {position_residual:.3e} m, rotation residual {rotation_residual:.3e} rad after {iterations} iterations")]

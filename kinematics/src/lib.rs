@@ -7,21 +7,22 @@
 //! end 0), index 6 is joint 7 (next to end 1). A [`Chain`] knows which end is
 //! its base and maps internally.
 
+pub mod cartesian;
 pub mod chain;
 pub mod error;
 pub mod ik_closed_form;
 pub mod ik_numeric;
 pub mod model;
 pub mod quintic;
-pub mod cartesian;
+
 pub mod span;
 pub mod urdf;
 pub mod world;
 
 pub use chain::{ArmEnd, Chain};
 pub use error::{IkError, ModelError, WorldError};
-pub use ik_closed_form::{solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
-pub use ik_numeric::{solve_numeric, NumericIkOptions};
+pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
+pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};
 pub use model::{ArmModel, DhRow, JointLimits};
 pub use quintic::{JointQuintic, JointState, ScalarQuintic};
 pub use cartesian::CartesianQuintic;

@@ -1,6 +1,27 @@
 //! The arm model: a standard-DH table loaded from TOML, joint limits, presets.
+//!
+//! File format (SI units, one `[[joint]]` table per joint, joint 1 first):
+//! ```toml
+//! name = "default"          # optional, defaults to the file stem
+//! [[joint]]
+//! a = 0.0                   # m
+//! alpha = -1.5707963267948966
+//! d = 0.06                  # m
+//! offset = 3.141592653589793
+//! sign = 1.0                # theta = offset + sign * q
+//! min = -4.71               # rad
+//! max = 4.71                # rad
+//! max_velocity = 1.0        # rad/s
+//! max_acceleration = 2.0    # rad/s^2
+//! ```
 use crate::{error::ModelError, JOINTS};
 use serde::{Deserialize, Serialize};
+
+/// The presets' TOML, embedded: the files under `config/arms/` are the one source.
+const PRESETS: [(&str, &str); 2] = [
+    ("default", include_str!("../../config/arms/default.toml")),
+    ("seed", include_str!("../../config/arms/seed.toml")),
+];
 
 /// One standard-DH row: `A_i = Rz(theta) Tz(d) Tx(a) Rx(alpha)` with
 /// `theta = offset + sign * q_i`. Metres and radians.
@@ -29,23 +50,124 @@ pub struct ArmModel {
     pub limits: [JointLimits; JOINTS],
 }
 
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct ArmFile {
+    name: Option<String>,
+    joint: Vec<JointEntry>,
+}
+
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct JointEntry {
+    a: f64,
+    alpha: f64,
+    d: f64,
+    offset: f64,
+    sign: f64,
+    min: f64,
+    max: f64,
+    max_velocity: f64,
+    max_acceleration: f64,
+}
+
 impl ArmModel {
     /// A built-in preset by name: `default` or `seed`.
     pub fn preset(name: &str) -> Option<ArmModel> {
-        let _ = name;
-        todo!()
+        let (_, text) = PRESETS.iter().find(|(preset, _)| *preset == name)?;
+        Some(ArmModel::from_toml_str(text, &format!("preset {name}")).expect("built-in arm presets are valid"))
+    }
+
+    /// The names of the built-in presets.
+    pub fn preset_names() -> [&'static str; 2] {
+        [PRESETS[0].0, PRESETS[1].0]
     }
 
     /// Parse a TOML text; `source_name` names the file in errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<ArmModel, ModelError> {
-        let _ = (text, source_name);
-        todo!()
+        let file: ArmFile = toml::from_str(text).map_err(|e| ModelError::Parse {
+            source_name: source_name.to_string(),
+            reason: e.to_string().trim_end().replace('\n', " "),
+        })?;
+        let invalid = |field: String, value: String, reason: &str| ModelError::InvalidField {
+            source_name: source_name.to_string(),
+            field,
+            value,
+            reason: reason.to_string(),
+        };
+        if file.joint.len() != JOINTS {
+            return Err(invalid(
+                "joint".to_string(),
+                format!("{} rows", file.joint.len()),
+                "the arm has exactly 7 joints",
+            ));
+        }
+        for (i, j) in file.joint.iter().enumerate() {
+            let fields = [
+                ("a", j.a),
+                ("alpha", j.alpha),
+                ("d", j.d),
+                ("offset", j.offset),
+                ("sign", j.sign),
+                ("min", j.min),
+                ("max", j.max),
+                ("max_velocity", j.max_velocity),
+                ("max_acceleration", j.max_acceleration),
+            ];
+            for (name, value) in fields {
+                if !value.is_finite() {
+                    return Err(invalid(format!("joint[{}].{name}", i + 1), value.to_string(), "must be a finite number"));
+                }
+            }
+            if j.sign != 1.0 && j.sign != -1.0 {
+                return Err(invalid(format!("joint[{}].sign", i + 1), j.sign.to_string(), "must be 1.0 or -1.0"));
+            }
+            if j.min > j.max {
+                return Err(invalid(
+                    format!("joint[{}].min", i + 1),
+                    j.min.to_string(),
+                    &format!("greater than max {}", j.max),
+                ));
+            }
+            for (name, value) in [("max_velocity", j.max_velocity), ("max_acceleration", j.max_acceleration)] {
+                if value <= 0.0 {
+                    return Err(invalid(format!("joint[{}].{name}", i + 1), value.to_string(), "must be positive"));
+                }
+            }
+        }
+        let name = file.name.unwrap_or_else(|| {
+            std::path::Path::new(source_name)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+                .unwrap_or_else(|| source_name.to_string())
+        });
+        Ok(ArmModel {
+            name,
+            rows: std::array::from_fn(|i| {
+                let j = &file.joint[i];
+                DhRow { a: j.a, alpha: j.alpha, d: j.d, offset: j.offset, sign: j.sign }
+            }),
+            limits: std::array::from_fn(|i| {
+                let j = &file.joint[i];
+                JointLimits { min: j.min, max: j.max, max_velocity: j.max_velocity, max_acceleration: j.max_acceleration }
+            }),
+        })
     }
 
     /// A preset name or a path to a TOML file.
     pub fn load(name_or_path: &str) -> Result<ArmModel, ModelError> {
-        let _ = name_or_path;
-        todo!()
+        if let Some(model) = ArmModel::preset(name_or_path) {
+            return Ok(model);
+        }
+        let path = std::path::Path::new(name_or_path);
+        if !path.exists() {
+            return Err(ModelError::UnknownArm { name: name_or_path.to_string() });
+        }
+        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Read {
+            source_name: name_or_path.to_string(),
+            reason: e.to_string(),
+        })?;
+        ArmModel::from_toml_str(&text, name_or_path)
     }
 
     /// Largest distance between the two end frames over the joint range (m).
