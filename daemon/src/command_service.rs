@@ -216,6 +216,9 @@ impl CommandService<'_> {
             last_goal_id,
             q: [s.q[0], s.q[1], s.q[2], s.q[3], s.q[4], s.q[5], s.q[6]],
             target_base: target,
+            latched_base_names: latched_base.map(|b| {
+                usize::try_from(b).ok().and_then(|i| self.config.world.bases.get(i)).map_or(Name::empty(), |base| Name::new(&base.name))
+            }),
             last_reason,
         })
     }

@@ -1,1 +1,237 @@
-//! Helpers for locating the binaries under test.
+//! Shared pieces of the end-to-end tests: locating (building) the real
+//! binaries, unique instance names, running processes with deadlines, and
+//! reading telemetry.
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitStatus, Output, Stdio};
+use std::sync::OnceLock;
+use std::time::{Duration, Instant};
+
+fn workspace_manifest() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("Cargo.toml")
+}
+
+fn build(package: &str, bin: &str) -> PathBuf {
+    let run = escargot::CargoBuild::new()
+        .manifest_path(workspace_manifest())
+        .package(package)
+        .bin(bin)
+        .current_release()
+        .current_target()
+        .run()
+        .unwrap_or_else(|e| panic!("building {bin}: {e}"));
+    run.path().to_path_buf()
+}
+
+/// Path of `armd`, built on first use.
+pub fn armd() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| build("inchworm-daemon", "armd"))
+}
+
+/// Path of `armsim`, built on first use.
+pub fn armsim() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| build("inchworm-sim", "armsim"))
+}
+
+/// Path of `armctl`, built on first use.
+pub fn armctl() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| build("inchworm-client", "armctl"))
+}
+
+/// An instance name no other test or run uses.
+pub fn unique_instance(test: &str) -> String {
+    format!("t{}-{test}", std::process::id())
+}
+
+/// A child process killed when dropped (so a failing test leaves nothing behind).
+pub struct Running {
+    pub child: Option<Child>,
+    pub name: String,
+}
+
+impl Running {
+    pub fn spawn(name: &str, program: &Path, args: &[&str]) -> Running {
+        let child = Command::new(program)
+            .args(args)
+            .stdin(Stdio::null())
+            .stdout(Stdio::piped())
+            .stderr(Stdio::piped())
+            .spawn()
+            .unwrap_or_else(|e| panic!("starting {name}: {e}"));
+        Running { child: Some(child), name: name.to_string() }
+    }
+
+    pub fn pid(&self) -> i32 {
+        self.child.as_ref().expect("running").id() as i32
+    }
+
+    /// Sends a signal (SIGTERM, SIGINT).
+    pub fn signal(&self, signal: i32) {
+        // SAFETY: kill on our own child's pid.
+        unsafe { libc::kill(self.pid(), signal) };
+    }
+
+    /// Waits up to `limit` for the exit; kills on overrun and panics.
+    pub fn wait_with_output(mut self, limit: Duration) -> (ExitStatus, String, String) {
+        let mut child = self.child.take().expect("running");
+        let start = Instant::now();
+        loop {
+            if let Some(_status) = child.try_wait().expect("try_wait") {
+                let out = child.wait_with_output().expect("output");
+                return (out.status, String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into());
+            }
+            if start.elapsed() > limit {
+                let _ = child.kill();
+                let out = child.wait_with_output().expect("output");
+                panic!(
+                    "{} did not exit within {limit:?}\nstdout:\n{}\nstderr:\n{}",
+                    self.name,
+                    String::from_utf8_lossy(&out.stdout),
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(mut c) = self.child.take() {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+/// Runs a command to completion within `limit`.
+pub fn run(program: &Path, args: &[&str], limit: Duration) -> Output {
+    let r = Running::spawn(&program.display().to_string(), program, args);
+    let (status, stdout, stderr) = r.wait_with_output(limit);
+    Output { status, stdout: stdout.into_bytes(), stderr: stderr.into_bytes() }
+}
+
+pub fn text(bytes: &[u8]) -> String {
+    String::from_utf8_lossy(bytes).into_owned()
+}
+
+/// Polls `armctl status --json` until the daemon answers.
+pub fn wait_for_daemon(instance: &str, limit: Duration) -> serde_json::Value {
+    let start = Instant::now();
+    loop {
+        let out = run(armctl(), &["status", "--json", "--instance", instance], Duration::from_secs(20));
+        if out.status.success() {
+            return serde_json::from_slice(&out.stdout).expect("status JSON");
+        }
+        if start.elapsed() > limit {
+            panic!("daemon on {instance} did not come up: {}", text(&out.stderr));
+        }
+        std::thread::sleep(Duration::from_millis(100));
+    }
+}
+
+/// Telemetry as columns of numbers by header name.
+pub struct Telemetry {
+    pub columns: HashMap<String, usize>,
+    pub rows: Vec<Vec<f64>>,
+}
+
+impl Telemetry {
+    pub fn read(path: &Path) -> Telemetry {
+        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+        let mut lines = text.lines();
+        let header = lines.next().expect("header");
+        let columns = header.split(',').enumerate().map(|(i, n)| (n.to_string(), i)).collect();
+        let rows = lines.map(|l| l.split(',').map(|v| v.parse::<f64>().expect("number")).collect()).collect();
+        Telemetry { columns, rows }
+    }
+
+    pub fn get(&self, row: usize, column: &str) -> f64 {
+        self.rows[row][*self.columns.get(column).unwrap_or_else(|| panic!("no column {column}"))]
+    }
+
+    pub fn len(&self) -> usize {
+        self.rows.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.rows.is_empty()
+    }
+}
+
+/// A world file written from a [`inchworm_kinematics::World`], so tests can
+/// move or add bases without knowing the preset's numbers.
+pub fn world_toml(world: &inchworm_kinematics::World) -> String {
+    let v = |x: f64| format!("{x:?}");
+    let mut s = format!(
+        "name = \"{}\"\nstart_roll = {}\nhome = [{}]\n[envelope]\nposition_tolerance = {}\nangle_tolerance = {}\n",
+        world.name,
+        v(world.start_roll),
+        world.home.iter().map(|x| v(*x)).collect::<Vec<_>>().join(", "),
+        v(world.envelope.position_tolerance),
+        v(world.envelope.angle_tolerance)
+    );
+    for b in &world.bases {
+        s += &format!(
+            "[[base]]\nname = \"{}\"\nposition = [{}, {}, {}]\naxis = [{}, {}, {}]\n",
+            b.name,
+            v(b.position.x),
+            v(b.position.y),
+            v(b.position.z),
+            v(b.axis.x),
+            v(b.axis.y),
+            v(b.axis.z)
+        );
+    }
+    s
+}
+
+/// armsim and armd running for one instance; both are killed when dropped.
+pub struct Station {
+    pub instance: String,
+    pub armsim: Option<Running>,
+    pub armd: Option<Running>,
+    pub out_dir: PathBuf,
+}
+
+impl Station {
+    /// Starts armsim with `sim_world` and armd with `daemon_world` (file paths or preset names),
+    /// and waits until the daemon answers.
+    pub fn start(test: &str, sim_world: &str, daemon_world: &str, out_dir: &Path) -> Station {
+        let instance = unique_instance(test);
+        let armsim = Running::spawn("armsim", armsim(), &["--instance", &instance, "--world", sim_world]);
+        let out = out_dir.to_str().expect("utf-8 path");
+        let armd = Running::spawn(
+            "armd",
+            armd(),
+            &["--instance", &instance, "--world", daemon_world, "--out", out, "--rt-priority", "0", "--no-mlock"],
+        );
+        let station = Station { instance, armsim: Some(armsim), armd: Some(armd), out_dir: out_dir.to_path_buf() };
+        wait_for_daemon(&station.instance, Duration::from_secs(60));
+        station
+    }
+
+    /// `armctl ARGS --instance <ours>`.
+    pub fn armctl(&self, args: &[&str], limit: Duration) -> Output {
+        let mut all: Vec<&str> = args.to_vec();
+        all.extend(["--instance", self.instance.as_str()]);
+        run(armctl(), &all, limit)
+    }
+
+    pub fn status(&self) -> serde_json::Value {
+        let out = self.armctl(&["status", "--json"], Duration::from_secs(20));
+        assert!(out.status.success(), "status failed: {}", text(&out.stderr));
+        serde_json::from_slice(&out.stdout).expect("status JSON")
+    }
+
+    /// SIGTERM to armd; returns its exit status and stderr.
+    pub fn terminate_daemon(&mut self) -> (ExitStatus, String) {
+        let armd = self.armd.take().expect("armd running");
+        armd.signal(libc::SIGTERM);
+        let (status, _out, err) = armd.wait_with_output(Duration::from_secs(30));
+        (status, err)
+    }
+}
