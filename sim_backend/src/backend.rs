@@ -59,7 +59,11 @@ impl BackendSetup {
     /// A setup starting where the world says ([`InitialState::from_world`]).
     pub fn at_world_start(arm: ArmModel, world: World) -> BackendSetup {
         let initial = InitialState::from_world(&world);
-        BackendSetup { arm, world, initial }
+        BackendSetup {
+            arm,
+            world,
+            initial,
+        }
     }
 }
 

@@ -31,13 +31,21 @@ pub fn capture_offset(end: ArmEnd, end_pose: &Pose, base: &Base) -> CaptureOffse
     let approach_axis = implied_base_frame.rotation * Vector3::z();
     let distance = (origin - base.position.coords).norm();
     let cos = approach_axis.dot(base.axis.as_ref()).clamp(-1.0, 1.0);
-    CaptureOffset { distance, angle: cos.acos() }
+    CaptureOffset {
+        distance,
+        angle: cos.acos(),
+    }
 }
 
 /// The base whose envelope holds `end` at `end_pose`, nearest first, skipping
 /// `occupied` (the base the other end is latched to: a base never holds two
 /// ends).
-pub fn capturing_base(world: &World, end: ArmEnd, end_pose: &Pose, occupied: Option<usize>) -> Option<usize> {
+pub fn capturing_base(
+    world: &World,
+    end: ArmEnd,
+    end_pose: &Pose,
+    occupied: Option<usize>,
+) -> Option<usize> {
     world
         .bases
         .iter()

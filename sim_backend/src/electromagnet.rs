@@ -32,7 +32,10 @@ impl MagnetTiming {
 
 impl Default for MagnetTiming {
     fn default() -> MagnetTiming {
-        MagnetTiming { settle_ns: Self::DEFAULT_SETTLE_NS, release_ns: Self::DEFAULT_RELEASE_NS }
+        MagnetTiming {
+            settle_ns: Self::DEFAULT_SETTLE_NS,
+            release_ns: Self::DEFAULT_RELEASE_NS,
+        }
     }
 }
 
@@ -56,10 +59,18 @@ enum MagnetPhase {
     Off,
     /// Energised, not latched; `candidate` has captured the end since `since_ns`
     /// (`None`: no base has, since `since_ns`).
-    Seeking { candidate: Option<usize>, since_ns: u64 },
-    Latched { base: usize },
+    Seeking {
+        candidate: Option<usize>,
+        since_ns: u64,
+    },
+    Latched {
+        base: usize,
+    },
     /// De-energised since `since_ns`, still holding `base`.
-    Releasing { base: usize, since_ns: u64 },
+    Releasing {
+        base: usize,
+        since_ns: u64,
+    },
 }
 
 /// One end's electromagnet.
@@ -73,17 +84,28 @@ pub struct Electromagnet {
 impl Electromagnet {
     /// A magnet that is off and holds nothing.
     pub fn off(timing: MagnetTiming) -> Electromagnet {
-        Electromagnet { timing, phase: MagnetPhase::Off, latch_failed: false }
+        Electromagnet {
+            timing,
+            phase: MagnetPhase::Off,
+            latch_failed: false,
+        }
     }
 
     /// A magnet that is on and already latched to `base` (the initial support).
     pub fn latched(timing: MagnetTiming, base: usize) -> Electromagnet {
-        Electromagnet { timing, phase: MagnetPhase::Latched { base }, latch_failed: false }
+        Electromagnet {
+            timing,
+            phase: MagnetPhase::Latched { base },
+            latch_failed: false,
+        }
     }
 
     /// The magnet is energised.
     pub fn is_on(&self) -> bool {
-        matches!(self.phase, MagnetPhase::Seeking { .. } | MagnetPhase::Latched { .. })
+        matches!(
+            self.phase,
+            MagnetPhase::Seeking { .. } | MagnetPhase::Latched { .. }
+        )
     }
 
     /// The base it holds, if latched (including while releasing).
@@ -103,14 +125,22 @@ impl Electromagnet {
     /// captured by `capturing` (a base index, or none). Returns the latch
     /// change this update caused, if any. Call it whenever the command or the
     /// end's pose changes, and at least once per settle time.
-    pub fn update(&mut self, now_ns: u64, on: bool, capturing: Option<usize>) -> Option<LatchChange> {
+    pub fn update(
+        &mut self,
+        now_ns: u64,
+        on: bool,
+        capturing: Option<usize>,
+    ) -> Option<LatchChange> {
         match self.phase {
             MagnetPhase::Off => {
                 if !on {
                     return None;
                 }
                 self.latch_failed = false;
-                self.phase = MagnetPhase::Seeking { candidate: capturing, since_ns: now_ns };
+                self.phase = MagnetPhase::Seeking {
+                    candidate: capturing,
+                    since_ns: now_ns,
+                };
                 self.settle(now_ns)
             }
             MagnetPhase::Seeking { candidate, .. } => {
@@ -119,7 +149,10 @@ impl Electromagnet {
                     return None;
                 }
                 if candidate != capturing {
-                    self.phase = MagnetPhase::Seeking { candidate: capturing, since_ns: now_ns };
+                    self.phase = MagnetPhase::Seeking {
+                        candidate: capturing,
+                        since_ns: now_ns,
+                    };
                 }
                 self.settle(now_ns)
             }
@@ -127,7 +160,10 @@ impl Electromagnet {
                 if on {
                     return None;
                 }
-                self.phase = MagnetPhase::Releasing { base, since_ns: now_ns };
+                self.phase = MagnetPhase::Releasing {
+                    base,
+                    since_ns: now_ns,
+                };
                 self.release(now_ns)
             }
             MagnetPhase::Releasing { base, .. } => {
@@ -141,7 +177,11 @@ impl Electromagnet {
     }
 
     fn settle(&mut self, now_ns: u64) -> Option<LatchChange> {
-        let MagnetPhase::Seeking { candidate, since_ns } = self.phase else {
+        let MagnetPhase::Seeking {
+            candidate,
+            since_ns,
+        } = self.phase
+        else {
             return None;
         };
         if now_ns.saturating_sub(since_ns) < self.timing.settle_ns {
@@ -179,7 +219,10 @@ mod tests {
     const MS: u64 = 1_000_000;
 
     fn timing() -> MagnetTiming {
-        MagnetTiming { settle_ns: 30 * MS, release_ns: 10 * MS }
+        MagnetTiming {
+            settle_ns: 30 * MS,
+            release_ns: 10 * MS,
+        }
     }
 
     #[test]
@@ -188,7 +231,10 @@ mod tests {
         assert_eq!(magnet.update(0, true, Some(2)), None);
         assert_eq!(magnet.update(29 * MS, true, Some(2)), None);
         assert_eq!(magnet.latched_base(), None);
-        assert_eq!(magnet.update(30 * MS, true, Some(2)), Some(LatchChange::Latched { base: 2 }));
+        assert_eq!(
+            magnet.update(30 * MS, true, Some(2)),
+            Some(LatchChange::Latched { base: 2 })
+        );
         assert_eq!(magnet.latched_base(), Some(2));
         assert!(!magnet.latch_failed());
     }
@@ -200,7 +246,10 @@ mod tests {
         magnet.update(20 * MS, true, None);
         magnet.update(25 * MS, true, Some(1));
         assert_eq!(magnet.update(50 * MS, true, Some(1)), None);
-        assert_eq!(magnet.update(55 * MS, true, Some(1)), Some(LatchChange::Latched { base: 1 }));
+        assert_eq!(
+            magnet.update(55 * MS, true, Some(1)),
+            Some(LatchChange::Latched { base: 1 })
+        );
     }
 
     #[test]
@@ -220,7 +269,10 @@ mod tests {
         magnet.update(0, true, None);
         magnet.update(30 * MS, true, None);
         magnet.update(31 * MS, false, None);
-        assert!(magnet.latch_failed(), "the last attempt stays reported while the magnet is off");
+        assert!(
+            magnet.latch_failed(),
+            "the last attempt stays reported while the magnet is off"
+        );
         magnet.update(32 * MS, true, Some(0));
         assert!(!magnet.latch_failed());
     }
@@ -232,7 +284,10 @@ mod tests {
         magnet.update(40 * MS, true, None);
         assert!(magnet.latch_failed());
         magnet.update(41 * MS, true, Some(3));
-        assert_eq!(magnet.update(71 * MS, true, Some(3)), Some(LatchChange::Latched { base: 3 }));
+        assert_eq!(
+            magnet.update(71 * MS, true, Some(3)),
+            Some(LatchChange::Latched { base: 3 })
+        );
         assert!(!magnet.latch_failed());
     }
 
@@ -240,9 +295,16 @@ mod tests {
     fn magnet_off_releases_after_the_release_time() {
         let mut magnet = Electromagnet::latched(timing(), 0);
         assert_eq!(magnet.update(0, false, Some(0)), None);
-        assert_eq!(magnet.latched_base(), Some(0), "still holding while releasing");
+        assert_eq!(
+            magnet.latched_base(),
+            Some(0),
+            "still holding while releasing"
+        );
         assert!(!magnet.is_on());
-        assert_eq!(magnet.update(10 * MS, false, Some(0)), Some(LatchChange::Released { base: 0 }));
+        assert_eq!(
+            magnet.update(10 * MS, false, Some(0)),
+            Some(LatchChange::Released { base: 0 })
+        );
         assert_eq!(magnet.latched_base(), None);
     }
 
@@ -264,8 +326,17 @@ mod tests {
 
     #[test]
     fn zero_settle_time_latches_on_the_first_update() {
-        let mut magnet = Electromagnet::off(MagnetTiming { settle_ns: 0, release_ns: 0 });
-        assert_eq!(magnet.update(7, true, Some(0)), Some(LatchChange::Latched { base: 0 }));
-        assert_eq!(magnet.update(8, false, Some(0)), Some(LatchChange::Released { base: 0 }));
+        let mut magnet = Electromagnet::off(MagnetTiming {
+            settle_ns: 0,
+            release_ns: 0,
+        });
+        assert_eq!(
+            magnet.update(7, true, Some(0)),
+            Some(LatchChange::Latched { base: 0 })
+        );
+        assert_eq!(
+            magnet.update(8, false, Some(0)),
+            Some(LatchChange::Released { base: 0 })
+        );
     }
 }

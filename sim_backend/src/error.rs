@@ -104,12 +104,4 @@ pub enum SimError {
         /// The underlying error, as text.
         reason: String,
     },
-    /// Publishing feedback or notifying its event failed.
-    #[error("cannot publish feedback on instance `{instance}`: {reason}")]
-    Publish {
-        /// The instance prefix.
-        instance: String,
-        /// The underlying error, as text.
-        reason: String,
-    },
 }

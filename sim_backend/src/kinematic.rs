@@ -103,11 +103,18 @@ impl KinematicBackend {
 
     /// An unconfigured backend with the given options.
     pub fn with_options(options: KinematicOptions) -> KinematicBackend {
-        KinematicBackend { options, simulation: None, active: false }
+        KinematicBackend {
+            options,
+            simulation: None,
+            active: false,
+        }
     }
 
     /// A backend configured with `setup` (not yet active).
-    pub fn configured(setup: BackendSetup, options: KinematicOptions) -> Result<KinematicBackend, BackendError> {
+    pub fn configured(
+        setup: BackendSetup,
+        options: KinematicOptions,
+    ) -> Result<KinematicBackend, BackendError> {
         let mut backend = KinematicBackend::with_options(options);
         backend.configure(setup)?;
         Ok(backend)
@@ -123,8 +130,13 @@ impl KinematicBackend {
         self.simulation.as_ref().map(|s| s.root)
     }
 
-    fn simulation_mut(&mut self, operation: &'static str) -> Result<&mut ArmSimulation, BackendError> {
-        self.simulation.as_mut().ok_or(BackendError::NotConfigured { operation })
+    fn simulation_mut(
+        &mut self,
+        operation: &'static str,
+    ) -> Result<&mut ArmSimulation, BackendError> {
+        self.simulation
+            .as_mut()
+            .ok_or(BackendError::NotConfigured { operation })
     }
 }
 
@@ -146,7 +158,10 @@ impl Backend for KinematicBackend {
             return Err(BackendError::AlreadyActive);
         }
         let options = self.options;
-        let simulation = self.simulation.as_mut().ok_or(BackendError::ActivateBeforeConfigure)?;
+        let simulation = self
+            .simulation
+            .as_mut()
+            .ok_or(BackendError::ActivateBeforeConfigure)?;
         simulation.advance(now_ns, &options)?;
         self.active = true;
         Ok(())
@@ -181,7 +196,9 @@ impl Backend for KinematicBackend {
 
     fn deactivate(&mut self) -> Result<(), BackendError> {
         if !self.active {
-            return Err(BackendError::NotActive { operation: "deactivate" });
+            return Err(BackendError::NotActive {
+                operation: "deactivate",
+            });
         }
         if let Some(simulation) = self.simulation.as_mut() {
             simulation.hold();
@@ -191,16 +208,27 @@ impl Backend for KinematicBackend {
     }
 
     fn end_pose_in_world(&self, end: ArmEnd) -> Result<Pose, BackendError> {
-        let simulation = self.simulation.as_ref().ok_or(BackendError::NotConfigured { operation: "end_pose_in_world" })?;
+        let simulation = self
+            .simulation
+            .as_ref()
+            .ok_or(BackendError::NotConfigured {
+                operation: "end_pose_in_world",
+            })?;
         Ok(simulation.end_pose(end))
     }
 }
 
 impl ArmSimulation {
     fn new(setup: BackendSetup, timing: MagnetTiming) -> Result<ArmSimulation, BackendError> {
-        let BackendSetup { arm, world, initial } = setup;
+        let BackendSetup {
+            arm,
+            world,
+            initial,
+        } = setup;
         if world.bases.is_empty() {
-            return Err(BackendError::WorldWithoutBases { world: world.name.clone() });
+            return Err(BackendError::WorldWithoutBases {
+                world: world.name.clone(),
+            });
         }
         let Some(base) = world.bases.get(initial.support_base) else {
             return Err(BackendError::UnknownBase {
@@ -210,7 +238,9 @@ impl ArmSimulation {
             });
         };
         if !initial.support_roll.is_finite() {
-            return Err(BackendError::InitialRollNotFinite { roll: initial.support_roll });
+            return Err(BackendError::InitialRollNotFinite {
+                roll: initial.support_roll,
+            });
         }
         for (joint, (value, limits)) in initial.q.iter().zip(arm.limits.iter()).enumerate() {
             if !(value.is_finite() && *value >= limits.min && *value <= limits.max) {
@@ -230,7 +260,10 @@ impl ArmSimulation {
         magnet_commands[support.index()] = true;
         let mut latched_pose = [None; 2];
         latched_pose[support.index()] = Some(root_pose);
-        let chains = [Chain::new(&arm, ArmEnd::End0), Chain::new(&arm, ArmEnd::End1)];
+        let chains = [
+            Chain::new(&arm, ArmEnd::End0),
+            Chain::new(&arm, ArmEnd::End1),
+        ];
         Ok(ArmSimulation {
             arm,
             world,
@@ -264,11 +297,18 @@ impl ArmSimulation {
             return Ok(());
         };
         if now_ns < t {
-            return Err(BackendError::TimeWentBackwards { previous_ns: t, now_ns });
+            return Err(BackendError::TimeWentBackwards {
+                previous_ns: t,
+                now_ns,
+            });
         }
         while t < now_ns {
             let moving = self.target != self.q;
-            let mut step_end = if moving { now_ns.min(t.saturating_add(options.max_substep_ns.max(1))) } else { now_ns };
+            let mut step_end = if moving {
+                now_ns.min(t.saturating_add(options.max_substep_ns.max(1)))
+            } else {
+                now_ns
+            };
             if let Some(deadline) = self.hold_deadline_ns {
                 if deadline > t && deadline < step_end {
                     step_end = deadline;
@@ -353,7 +393,11 @@ impl ArmSimulation {
     fn measured(&self) -> MeasuredState {
         let end_state = |end: ArmEnd| {
             let magnet = &self.magnets[end.index()];
-            EndState { magnet_on: magnet.is_on(), latched_base: magnet.latched_base(), latch_failed: magnet.latch_failed() }
+            EndState {
+                magnet_on: magnet.is_on(),
+                latched_base: magnet.latched_base(),
+                latch_failed: magnet.latch_failed(),
+            }
         };
         MeasuredState {
             time_ns: self.now_ns.unwrap_or(0),

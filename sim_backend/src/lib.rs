@@ -14,6 +14,7 @@ pub mod conformance;
 pub mod electromagnet;
 pub mod error;
 pub mod kinematic;
+pub mod runner;
 pub mod setpoint_validation;
 
 pub use backend::{Backend, BackendSetup, EndState, InitialState, MeasuredState};
@@ -21,4 +22,7 @@ pub use capture::{capture_offset, capturing_base, CaptureOffset};
 pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 pub use error::{BackendError, SimError};
 pub use kinematic::{KinematicBackend, KinematicOptions};
+pub use runner::{
+    feedback_from, run, BackendKind, SimConfig, SimReport, WaitMode, IDLE_FEEDBACK_PERIOD,
+};
 pub use setpoint_validation::validate_setpoint;

@@ -1,1 +1,75 @@
-fn main() {}
+//! `armsim`: the simulated arm as a process of its own. Everything it does
+//! is in the `inchworm_sim` library ([`inchworm_sim::run`]); this file only
+//! reads the command line and handles signals.
+use clap::Parser;
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::DEFAULT_INSTANCE;
+use inchworm_sim::{run, BackendKind, SimConfig, WaitMode};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// The Inchworm simulated arm: takes armd's setpoints over iceoryx2, applies
+/// them to a simulated backend, and answers each with feedback (also every
+/// 100 ms while no setpoint arrives). Stops cleanly on SIGINT or SIGTERM.
+#[derive(Debug, Parser)]
+#[command(name = "armsim", version)]
+struct Args {
+    /// Instance name: the prefix of every service; must match armd's `--instance`.
+    #[arg(long, value_name = "NAME", default_value = DEFAULT_INSTANCE)]
+    instance: String,
+    /// Arm model: a preset name (`default`, `seed`) or a path to a TOML file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
+    arm: String,
+    /// World of docking bases: a preset name (`default`) or a path to a TOML file.
+    /// The arm starts latched by end 0 on the world's first base.
+    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
+    world: String,
+    /// Which simulated backend answers the setpoints.
+    #[arg(long, value_enum, default_value_t = BackendKind::Kinematic)]
+    backend: BackendKind,
+    /// How to wait for setpoints: sleep on the setpoint event (`event`), or
+    /// busy-poll (`poll`, lowest latency, keeps one core at 100%).
+    #[arg(long, value_enum, default_value_t = WaitMode::Event)]
+    wait: WaitMode,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let arm = match ArmModel::load(&args.arm) {
+        Ok(arm) => arm,
+        Err(e) => {
+            eprintln!("armsim: --arm {}: {e}", args.arm);
+            return ExitCode::from(2);
+        }
+    };
+    let world = match World::load(&args.world) {
+        Ok(world) => world,
+        Err(e) => {
+            eprintln!("armsim: --world {}: {e}", args.world);
+            return ExitCode::from(2);
+        }
+    };
+    let config = SimConfig {
+        instance: args.instance,
+        arm,
+        world,
+        wait: args.wait,
+        backend: args.backend,
+    };
+
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let flag = shutdown.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+        eprintln!("armsim: cannot install the SIGINT/SIGTERM handler: {e}");
+        return ExitCode::FAILURE;
+    }
+    eprintln!("{}", config.describe());
+    match run(config, &shutdown) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("armsim: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -40,7 +40,12 @@ mod tests {
     use super::*;
 
     fn limits() -> [JointLimits; JOINTS] {
-        [JointLimits { min: -1.0, max: 1.0, max_velocity: 1.0, max_acceleration: 1.0 }; JOINTS]
+        [JointLimits {
+            min: -1.0,
+            max: 1.0,
+            max_velocity: 1.0,
+            max_acceleration: 1.0,
+        }; JOINTS]
     }
 
     fn setpoint(q: [f64; JOINTS]) -> Setpoint {
@@ -49,39 +54,57 @@ mod tests {
 
     #[test]
     fn a_setpoint_inside_limits_is_applied() {
-        assert_eq!(validate_setpoint(&setpoint([0.5; JOINTS]), &limits()), SetpointVerdict::Applied);
+        assert_eq!(
+            validate_setpoint(&setpoint([0.5; JOINTS]), &limits()),
+            SetpointVerdict::Applied
+        );
     }
 
     #[test]
     fn a_setpoint_exactly_on_a_limit_is_applied() {
-        assert_eq!(validate_setpoint(&setpoint([1.0; JOINTS]), &limits()), SetpointVerdict::Applied);
+        assert_eq!(
+            validate_setpoint(&setpoint([1.0; JOINTS]), &limits()),
+            SetpointVerdict::Applied
+        );
     }
 
     #[test]
     fn a_nan_velocity_is_refused_as_not_finite() {
         let mut s = setpoint([0.0; JOINTS]);
         s.qd[3] = f64::NAN;
-        assert_eq!(validate_setpoint(&s, &limits()), SetpointVerdict::RejectedNotFinite);
+        assert_eq!(
+            validate_setpoint(&s, &limits()),
+            SetpointVerdict::RejectedNotFinite
+        );
     }
 
     #[test]
     fn an_infinite_position_is_refused_as_not_finite() {
         let mut q = [0.0; JOINTS];
         q[6] = f64::INFINITY;
-        assert_eq!(validate_setpoint(&setpoint(q), &limits()), SetpointVerdict::RejectedNotFinite);
+        assert_eq!(
+            validate_setpoint(&setpoint(q), &limits()),
+            SetpointVerdict::RejectedNotFinite
+        );
     }
 
     #[test]
     fn a_position_past_a_limit_is_refused() {
         let mut q = [0.0; JOINTS];
         q[2] = -1.01;
-        assert_eq!(validate_setpoint(&setpoint(q), &limits()), SetpointVerdict::RejectedOutsideLimits);
+        assert_eq!(
+            validate_setpoint(&setpoint(q), &limits()),
+            SetpointVerdict::RejectedOutsideLimits
+        );
     }
 
     #[test]
     fn a_wrong_version_is_refused_before_anything_else() {
         let mut s = setpoint([f64::NAN; JOINTS]);
         s.version = PROTOCOL_VERSION + 1;
-        assert_eq!(validate_setpoint(&s, &limits()), SetpointVerdict::RejectedVersion);
+        assert_eq!(
+            validate_setpoint(&s, &limits()),
+            SetpointVerdict::RejectedVersion
+        );
     }
 }
