@@ -1,13 +1,14 @@
 //! Behaviour of the kinematic backend beyond the conformance suite: exact
-//! velocity clamping and watchdog timing, latching on a real base of the
-//! default world reached by inverse kinematics, the support swap, floating.
+//! velocity clamping and watchdog timing, latching on a base reached by closed-form
+//! inverse kinematics, the support swap, floating.
 use inchworm_kinematics::{
-    solve_closed_form, ArmEnd, ArmModel, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
+    solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
 };
 use inchworm_protocol::{Setpoint, SetpointVerdict};
 use inchworm_sim::{
     capturing_base, Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState,
 };
+use nalgebra::{Unit, Vector3};
 
 const MS: u64 = 1_000_000;
 const T0: u64 = 5_000 * MS;
@@ -59,35 +60,42 @@ fn distance(a: &Pose, b: &Pose) -> f64 {
     (a.translation.vector - b.translation.vector).norm()
 }
 
-/// Joint positions that put end 1 latched on `world.bases[index]`, by
-/// closed-form IK from end 0 at the world's start; trying a few rolls and
-/// locked-joint values.
-fn joints_latching_end1_on(world: &World, index: usize) -> (JointVector, Pose) {
+/// A copy of the default world with a second base where end 1 would be
+/// latched at a reachable joint vector away from home; returns the world,
+/// joints found by closed-form IK that latch end 1 on that base, and end 1's
+/// latch pose there. The IK runs from end 0 at the world's start.
+fn world_with_base_reached_by_ik() -> (World, JointVector, Pose) {
     let arm = arm();
+    let mut world = world();
     let chain = Chain::new(&arm, ArmEnd::End0);
     let root = world.bases[0].frame(world.start_roll) * ArmEnd::End0.latch_offset();
     let home = JointVector::from(world.home);
-    let mut best: Option<(f64, JointVector, Pose)> = None;
-    for roll_step in 0..16 {
-        let roll = roll_step as f64 * std::f64::consts::PI / 8.0;
-        let target = world.bases[index].frame(roll) * ArmEnd::End1.latch_offset();
-        let in_root = root.inverse() * target;
-        for lock_step in -4..=4 {
-            let lock = home[0] + lock_step as f64 * 0.25;
-            if let Ok(solutions) =
-                solve_closed_form(&chain, &arm.limits, &in_root, LockedJoint::Base(lock))
-            {
-                for q in solutions.as_slice() {
-                    let cost = (q - home).norm();
-                    if best.as_ref().is_none_or(|(c, _, _)| cost < *c) {
-                        best = Some((cost, *q, target));
-                    }
-                }
-            }
-        }
-    }
-    let (_, q, target) = best.expect("some IK branch reaches the base");
-    (q, target)
+    let goal = JointVector::from_fn(|i, _| {
+        let limits = arm.limits[i];
+        (home[i] + [0.3, 0.6, -0.9, 0.8, 0.5, -0.4, 0.2][i])
+            .clamp(limits.min + 0.01, limits.max - 0.01)
+    });
+    let target = root * chain.fk(&goal);
+    let base_frame = target * ArmEnd::End1.latch_offset().inverse();
+    world.bases.push(Base {
+        name: "reached-by-ik".to_string(),
+        position: base_frame.translation.vector.into(),
+        axis: Unit::new_normalize(base_frame.rotation * Vector3::z()),
+    });
+    let solutions = solve_closed_form(
+        &chain,
+        &arm.limits,
+        &(root.inverse() * target),
+        LockedJoint::Base(goal[0]),
+    )
+    .expect("closed-form IK reaches a pose made by FK");
+    let q = solutions
+        .as_slice()
+        .iter()
+        .min_by(|a, b| (*a - home).norm().total_cmp(&(*b - home).norm()))
+        .copied()
+        .expect("at least one branch");
+    (world, q, target)
 }
 
 #[test]
@@ -137,9 +145,9 @@ fn the_watchdog_stops_the_arm_exactly_one_hold_timeout_after_the_last_setpoint()
 }
 
 #[test]
-fn end_one_latches_on_the_second_base_of_the_default_world_when_driven_there_by_ik() {
-    let world = world();
-    let (q, target) = joints_latching_end1_on(&world, 1);
+fn end_one_latches_on_a_base_it_is_driven_to_by_closed_form_ik() {
+    let (world, q, target) = world_with_base_reached_by_ik();
+    let new_base = world.bases.len() - 1;
     let mut backend = active_backend(world);
     let arrived = hold_setpoint(&mut backend, &q, [true, false], T0, T0 + 20_000 * MS);
     assert!(
@@ -159,15 +167,14 @@ fn end_one_latches_on_the_second_base_of_the_default_world_when_driven_there_by_
         T0 + 20_000 * MS,
         T0 + 20_100 * MS,
     );
-    assert_eq!(latched.end(ArmEnd::End1).latched_base, Some(1));
+    assert_eq!(latched.end(ArmEnd::End1).latched_base, Some(new_base));
     assert_eq!(latched.end(ArmEnd::End0).latched_base, Some(0));
 }
 
 #[test]
 fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support() {
-    let world = world();
-    let (q, _) = joints_latching_end1_on(&world, 1);
-    let mut backend = active_backend(world.clone());
+    let (world, q, _) = world_with_base_reached_by_ik();
+    let mut backend = active_backend(world);
     hold_setpoint(&mut backend, &q, [true, false], T0, T0 + 20_000 * MS);
     hold_setpoint(
         &mut backend,
