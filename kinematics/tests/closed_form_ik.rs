@@ -1,0 +1,182 @@
+//! Closed-form IK with a locked end joint, from either end, and the numeric solver.
+use inchworm_kinematics::{
+    residuals, solve_closed_form, solve_nearest, solve_numeric, ArmEnd, ArmModel, Chain, IkError, JointVector,
+    LockedJoint, NumericIkOptions, Pose,
+};
+use proptest::prelude::*;
+use std::f64::consts::PI;
+
+fn joint_vector() -> impl Strategy<Value = JointVector> {
+    proptest::array::uniform7(-4.7f64..4.7).prop_map(JointVector::from)
+}
+
+fn same_angles(a: &JointVector, b: &JointVector, tolerance: f64) -> bool {
+    a.iter().zip(b.iter()).all(|(x, y)| {
+        let d = (x - y).rem_euclid(2.0 * PI);
+        d.min(2.0 * PI - d) < tolerance
+    })
+}
+
+fn locks(chain: &Chain, q: &JointVector) -> [LockedJoint; 2] {
+    let (first, last) = match chain.base {
+        ArmEnd::End0 => (0, 6),
+        ArmEnd::End1 => (6, 0),
+    };
+    [LockedJoint::Base(q[first]), LockedJoint::Tip(q[last])]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(96))]
+
+    #[test]
+    fn every_branch_maps_back_and_the_generating_vector_is_among_them(q in joint_vector()) {
+        for name in ["default", "seed"] {
+            let model = ArmModel::preset(name).unwrap();
+            for end in [ArmEnd::End0, ArmEnd::End1] {
+                let chain = Chain::new(&model, end);
+                let target = chain.fk(&q);
+                for lock in locks(&chain, &q) {
+                    let wrist = wrist_sine(&chain, &q, lock);
+                    match solve_closed_form(&chain, &model.limits, &target, lock) {
+                        Ok(all) => {
+                            for branch in all.as_slice() {
+                                let (dp, dr) = residuals(&chain, branch, &target);
+                                prop_assert!(dp < 1e-9 && dr < 1e-9);
+                                prop_assert!(branch.iter().zip(model.limits.iter()).all(|(v, l)| *v >= l.min && *v <= l.max));
+                            }
+                            if wrist > 1e-3 {
+                                prop_assert!(all.as_slice().iter().any(|b| same_angles(b, &q, 1e-6)),
+                                    "{name} {end:?} {lock:?}: {q} not among {:?}", all.as_slice());
+                            }
+                        }
+                        Err(e) => prop_assert!(wrist < 1e-3, "{name} {end:?} {lock:?} {q}: {e}"),
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn nearest_branch_from_a_nearby_vector_is_the_generating_one(q in joint_vector()) {
+        let model = ArmModel::preset("default").unwrap();
+        for end in [ArmEnd::End0, ArmEnd::End1] {
+            let chain = Chain::new(&model, end);
+            let target = chain.fk(&q);
+            let lock = locks(&chain, &q)[0];
+            if wrist_sine(&chain, &q, lock) < 1e-2 {
+                continue;
+            }
+            let previous = q.add_scalar(1e-4);
+            let found = solve_nearest(&chain, &model.limits, &target, lock, &previous, 0.001).unwrap();
+            prop_assert!((found - q).amax() < 1e-6, "{found} vs {q}");
+        }
+    }
+
+    #[test]
+    fn unreachable_targets_get_a_reason_never_nan(x in -3.0f64..3.0, y in -3.0f64..3.0, z in -3.0f64..3.0, r in proptest::array::uniform3(-PI..PI)) {
+        let model = ArmModel::preset("default").unwrap();
+        let chain = Chain::new(&model, ArmEnd::End0);
+        let target = Pose::new(nalgebra::Vector3::new(x, y, z), nalgebra::Vector3::from(r));
+        for lock in [LockedJoint::Base(0.0), LockedJoint::Tip(0.5)] {
+            match solve_closed_form(&chain, &model.limits, &target, lock) {
+                Ok(all) => prop_assert!(all.as_slice().iter().all(|b| b.iter().all(|v| v.is_finite()))),
+                Err(e) => prop_assert!(!format!("{e}").contains("NaN"), "{e}"),
+            }
+        }
+    }
+}
+
+/// |sin| of the angle between the wrist axis and the parallel axes, for the
+/// free joints left by `lock` (small near the wrist singularity).
+fn wrist_sine(chain: &Chain, q: &JointVector, lock: LockedJoint) -> f64 {
+    let mut frames = [Pose::identity(); 8];
+    chain.fk_frames(q, &mut frames);
+    // Parallel joints are model joints 3..5; the last free joint is model 7 (or 1).
+    let model_frames = |m: usize| -> nalgebra::Vector3<f64> {
+        // DH frame m-1 holds model joint m's axis; chain frames list DH frames from the base.
+        let index = match chain.base {
+            ArmEnd::End0 => m - 1,
+            ArmEnd::End1 => 8 - m,
+        };
+        frames[index].rotation * nalgebra::Vector3::z()
+    };
+    let parallel = model_frames(4);
+    let locked_is_joint1 = matches!((chain.base, lock), (ArmEnd::End0, LockedJoint::Base(_)) | (ArmEnd::End1, LockedJoint::Tip(_)));
+    let wrist = if locked_is_joint1 { model_frames(7) } else { model_frames(1) };
+    parallel.cross(&wrist).norm()
+}
+
+#[test]
+fn a_target_far_beyond_the_span_is_out_of_reach() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    let target = Pose::translation(2.0, 0.0, 0.0);
+    let err = solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err();
+    assert!(matches!(err, IkError::OutOfReach { .. }), "{err}");
+}
+
+#[test]
+fn at_a_wrist_singularity_only_the_regular_branches_are_returned_or_the_reason_is_singular() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    // q6 such that joint 7's axis is parallel to joints 3..5.
+    let mut singular = None;
+    for q6 in [0.0, PI / 2.0, -PI / 2.0, PI] {
+        let q = JointVector::from([0.0, 0.3, 0.4, -0.8, 0.2, q6, 0.1]);
+        if wrist_sine(&chain, &q, LockedJoint::Base(0.0)) < 1e-12 {
+            singular = Some(q);
+            break;
+        }
+    }
+    let q = singular.expect("a singular q6 exists");
+    match solve_closed_form(&chain, &model.limits, &chain.fk(&q), LockedJoint::Base(0.0)) {
+        Ok(all) => {
+            assert!(all.len < 8, "the singular branches are dropped");
+            for branch in all.as_slice() {
+                assert!(wrist_sine(&chain, branch, LockedJoint::Base(0.0)) > 1e-6, "{branch}");
+            }
+        }
+        Err(err) => assert!(matches!(err, IkError::Singular { .. }), "{err}"),
+    }
+}
+
+#[test]
+fn a_nan_target_is_refused_as_not_finite() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    let target = Pose::translation(f64::NAN, 0.0, 0.0);
+    assert_eq!(solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err(), IkError::NotFinite);
+}
+
+#[test]
+fn a_branch_that_moves_too_far_in_one_tick_is_refused() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    let q = JointVector::from([0.0, 0.3, 0.4, -0.8, 0.2, 0.7, 0.1]);
+    let previous = q.add_scalar(0.05);
+    let err = solve_nearest(&chain, &model.limits, &chain.fk(&q), LockedJoint::Base(0.0), &previous, 0.001).unwrap_err();
+    assert!(matches!(err, IkError::StepTooLarge { .. }), "{err}");
+}
+
+#[test]
+fn a_lock_outside_the_limits_is_refused() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    let err = solve_closed_form(&chain, &model.limits, &Pose::identity(), LockedJoint::Base(6.0)).unwrap_err();
+    assert!(matches!(err, IkError::OutsideLimits { joint: 1, .. }), "{err}");
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(32))]
+
+    #[test]
+    fn numeric_solver_reaches_a_reachable_pose_from_a_nearby_start(q in joint_vector(), offset in proptest::array::uniform7(-0.2f64..0.2)) {
+        let model = ArmModel::preset("default").unwrap();
+        let chain = Chain::new(&model, ArmEnd::End1);
+        let target = chain.fk(&q);
+        let start = (q + JointVector::from(offset)).map(|v| v.clamp(-4.71, 4.71));
+        let found = solve_numeric(&chain, &model.limits, &target, &start, &NumericIkOptions::default()).unwrap();
+        let (dp, dr) = residuals(&chain, &found, &target);
+        prop_assert!(dp < 1e-9 && dr < 1e-9);
+    }
+}
