@@ -1,6 +1,7 @@
 //! armctl: the Inchworm command line.
 use clap::{Parser, Subcommand};
 
+mod bench;
 mod daemon_link;
 mod demo;
 mod goal_commands;
@@ -40,6 +41,8 @@ enum Command {
     Stop(goal_commands::Connection),
     /// Walk two steps (first base to second to third) with armd and armsim in this process.
     Demo(demo::DemoArgs),
+    /// Latency benchmarks beside baselines measured in the same run.
+    Bench(bench::BenchArgs),
 }
 
 fn main() {
@@ -52,6 +55,7 @@ fn main() {
         Command::Walk { bases, goal } => report(goal_commands::walk(&goal, &bases)),
         Command::Stop(c) => report(goal_commands::stop(&c)),
         Command::Demo(args) => report(demo::run(&args)),
+        Command::Bench(args) => report(bench::run(&args)),
     };
     std::process::exit(code);
 }
