@@ -59,7 +59,7 @@ impl WaitMode {
 /// Which backend the loop drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
 pub enum BackendKind {
-    /// [`KinematicBackend`] with default options.
+    /// Ideal joints at their velocity limits, forward kinematics, magnets with a capture envelope.
     #[default]
     Kinematic,
 }
