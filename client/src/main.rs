@@ -1,6 +1,10 @@
 //! armctl: the Inchworm command line.
 use clap::{Parser, Subcommand};
 
+/// Keeps the hosted control loop off the system allocator (see armd's `rt_allocator`).
+#[global_allocator]
+static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator = inchworm_daemon::rt_allocator::PoolingAllocator;
+
 mod bench;
 mod daemon_link;
 mod demo;

@@ -3,10 +3,11 @@
 //! setpoint, await its feedback until the next deadline at the latest, and
 //! record the timings. After start-up it allocates nothing, takes no locks and
 //! writes nothing but shared memory.
-use crate::deadline_clock::{monotonic_ns, DeadlineClock};
+use crate::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
 use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
 use crate::latency::{Figure, LatencyHistograms};
 use crate::reason;
+use crate::rt_allocator::{self, AllocationCounts};
 use crate::rt_settings::{self, RtReport, RtRequest};
 use crate::stance::Stance;
 use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
@@ -31,6 +32,8 @@ pub struct LoopConfig {
     pub startup_timeout: Duration,
     /// Feedback older than this during a goal stops the arm (s).
     pub feedback_timeout_s: f64,
+    /// Print the real-time settings line when the loop starts.
+    pub log_realtime: bool,
 }
 
 #[derive(Debug, Error)]
@@ -45,9 +48,23 @@ pub enum LoopError {
     Rate { rate_hz: f64 },
 }
 
+/// Ticks before the steady state begins (ports warmed, first samples exchanged).
+pub const WARMUP_TICKS: u64 = 500;
+/// Pool blocks for the loop thread's small allocations (see `rt_allocator`).
+const POOL_BLOCKS: usize = 1024;
+
+/// Allocations made on the loop thread from the end of warm-up to the loop's exit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, serde::Serialize)]
+pub struct SteadyStateAllocations {
+    pub ticks: u64,
+    pub counts: AllocationCounts,
+}
+
 /// What the loop measured and counted.
 #[derive(Debug, Clone)]
 pub struct LoopReport {
+    /// `None` when the pooling allocator is not this process's global allocator.
+    pub steady_state_allocations: Option<SteadyStateAllocations>,
     pub histograms: LatencyHistograms,
     pub ticks: u64,
     pub missed_deadlines: u64,
@@ -93,6 +110,11 @@ pub fn run(
     let mut machine = StepMachine::new(&config.model, &config.world, config.tuning, dt, stance, q0);
     let mut state = LoopState::new(config, first);
     let rt = rt_settings::apply(&config.rt);
+    if config.log_realtime {
+        eprintln!("armd: {}", rt.line());
+    }
+    let pool = rt_allocator::serve_this_thread_from_pool(POOL_BLOCKS);
+    let mut counts_at_warmup = None;
     let period_ns = (1e9 / config.rate_hz).round() as u64;
     let mut clock = DeadlineClock::new(period_ns, monotonic_ns());
     let mut stopping_for_shutdown = false;
@@ -101,6 +123,9 @@ pub fn run(
         let wake = clock.wait();
         state.histograms.record(Figure::WakeLatency, wake.latency_ns());
         state.ticks += 1;
+        if state.ticks == WARMUP_TICKS {
+            counts_at_warmup = pool.map(|p| p.counts());
+        }
 
         if shutdown.load(Ordering::Relaxed) && !stopping_for_shutdown {
             stopping_for_shutdown = true;
@@ -124,7 +149,7 @@ pub fn run(
         let sent_ns = state.publish(&setpoints, &machine);
         state.histograms.record(Figure::TickCompute, monotonic_ns().saturating_sub(wake.woke_ns));
 
-        state.record_telemetry(&telemetry, &machine, wake.latency_ns(), dt);
+        state.record_telemetry(&telemetry, &machine, &wake, dt);
         let _ = handoff.snapshots.force_push(state.snapshot(&machine, clock.missed_deadlines()));
         if let Some(end) = out.finished {
             state.finish_goal(handoff, end);
@@ -143,8 +168,13 @@ pub fn run(
         }
     }
 
+    let steady_state_allocations = match (pool, counts_at_warmup) {
+        (Some(p), Some(at_warmup)) => Some(SteadyStateAllocations { ticks: state.ticks - WARMUP_TICKS, counts: p.counts().since(&at_warmup) }),
+        _ => None,
+    };
     handoff.loop_finished.store(true, Ordering::Release);
     Ok(LoopReport {
+        steady_state_allocations,
         histograms: state.histograms,
         ticks: state.ticks,
         missed_deadlines: clock.missed_deadlines(),
@@ -310,7 +340,7 @@ impl LoopState {
         poses
     }
 
-    fn record_telemetry(&self, telemetry: &TelemetrySender, machine: &StepMachine, wake_latency_ns: u64, dt: f64) {
+    fn record_telemetry(&self, telemetry: &TelemetrySender, machine: &StepMachine, wake: &Wake, dt: f64) {
         let stance = machine.stance();
         let q_measured = self.view.q;
         let poses = self.end_poses(&stance, &q_measured);
@@ -325,6 +355,7 @@ impl LoopState {
         }
         telemetry.send(TelemetryRecord {
             tick: self.seq,
+            wall_ns: wake.woke_ns,
             t_s: self.seq as f64 * dt,
             phase: machine.phase_code() as u8,
             support_end: stance.support.index() as u8,
@@ -334,7 +365,7 @@ impl LoopState {
             end_axis,
             magnet_on: machine.magnet_on(),
             latched: self.view.latched,
-            wake_latency_ns,
+            wake_latency_ns: wake.latency_ns(),
         });
     }
 

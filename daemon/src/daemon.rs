@@ -78,6 +78,8 @@ pub struct DaemonSummary {
     pub events_dropped: u64,
     pub latency_us: Vec<(String, Summary)>,
     pub realtime: String,
+    /// Loop-thread allocations in steady state (`None` without the pooling allocator).
+    pub steady_state_allocations: Option<crate::control_loop::SteadyStateAllocations>,
 }
 
 pub struct DaemonReport {
@@ -129,6 +131,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         rt: config.rt,
         startup_timeout: config.startup_timeout,
         feedback_timeout_s: 0.25,
+        log_realtime: config.log_events,
     };
     let control = {
         let handoff = handoff.clone();
@@ -178,6 +181,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         events_dropped: handoff.events_dropped.load(Ordering::Relaxed),
         latency_us: Figure::ALL.iter().map(|f| (f.name().to_string(), loop_report.histograms.summary(*f))).collect(),
         realtime: loop_report.rt.line(),
+        steady_state_allocations: loop_report.steady_state_allocations,
     };
     let summary_path = config.out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");

@@ -17,6 +17,7 @@ pub mod handoff;
 pub mod histogram_files;
 pub mod latency;
 pub mod reason;
+pub mod rt_allocator;
 pub mod rt_settings;
 pub mod stance;
 pub mod step_machine;

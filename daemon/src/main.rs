@@ -8,6 +8,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
+/// Keeps the control loop off the system allocator (see `rt_allocator`).
+#[global_allocator]
+static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator = inchworm_daemon::rt_allocator::PoolingAllocator;
+
 /// The Inchworm control daemon: a fixed-rate loop that plans and runs steps of
 /// the walking arm, publishing setpoints to a backend (armsim) over iceoryx2.
 ///
@@ -96,7 +100,6 @@ fn start(args: Args) -> Result<(), String> {
         config.rate_hz
     );
     let report = run(config, shutdown).map_err(|e| e.to_string())?;
-    eprintln!("armd: {}", report.summary.realtime);
     eprintln!(
         "armd: {} ticks, {} missed deadlines, {} telemetry rows ({} dropped); output in {}",
         report.summary.ticks,
@@ -105,6 +108,12 @@ fn start(args: Args) -> Result<(), String> {
         report.summary.telemetry_dropped,
         report.out_dir.display()
     );
+    if let Some(a) = report.summary.steady_state_allocations {
+        eprintln!(
+            "armd: loop thread in steady state ({} ticks): {} system allocations, {} system frees, {} pool blocks (iceoryx2's per-sample state)",
+            a.ticks, a.counts.system_allocs, a.counts.system_frees, a.counts.pool_allocs
+        );
+    }
     for (name, s) in &report.summary.latency_us {
         eprintln!("armd: {name:<17} p50 {:>9.1} us  p99 {:>9.1} us  max {:>9.1} us  (n = {})", s.p50_us, s.p99_us, s.max_us, s.count);
     }

@@ -1,17 +1,21 @@
-//! Per-tick telemetry: the loop sends fixed-size records through a bounded
-//! crossbeam channel; a writer thread turns them into CSV. A full channel
-//! drops the record and counts it; the count is reported at the end.
-use crossbeam::channel::{Receiver, Sender, TrySendError};
+//! Per-tick telemetry: the loop pushes fixed-size records into a bounded
+//! lock-free crossbeam queue; a writer thread drains it every few
+//! milliseconds into CSV. The loop never wakes the writer (no futex, no lock);
+//! a full queue drops the record and counts it; the count is reported.
+use crossbeam::queue::ArrayQueue;
 use std::io::{BufWriter, Write};
 use std::path::Path;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 /// One tick as the loop saw it. End positions and axes are in the world frame;
 /// an end's axis is the direction that coincides with a base's axis when latched.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TelemetryRecord {
     pub tick: u64,
+    /// CLOCK_MONOTONIC ns when the loop woke for this tick.
+    pub wall_ns: u64,
     /// Trajectory clock (s): one nominal period per tick.
     pub t_s: f64,
     pub phase: u8,
@@ -25,28 +29,25 @@ pub struct TelemetryRecord {
     pub wake_latency_ns: u64,
 }
 
-pub const CSV_HEADER: &str = "tick,t_s,phase,support_end,\
+pub const CSV_HEADER: &str = "tick,wall_ns,t_s,phase,support_end,\
 q_set_1,q_set_2,q_set_3,q_set_4,q_set_5,q_set_6,q_set_7,\
 q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,q_meas_6,q_meas_7,\
 end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,\
 end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,\
 magnet0,magnet1,latched0,latched1,wake_latency_ns";
 
-/// The loop's end of the channel.
-#[derive(Clone)]
+/// The loop's end of the queue. Dropping it tells the writer to finish.
 pub struct TelemetrySender {
-    tx: Sender<TelemetryRecord>,
+    queue: Arc<ArrayQueue<TelemetryRecord>>,
     dropped: Arc<AtomicU64>,
+    closed: Arc<AtomicBool>,
 }
 
 impl TelemetrySender {
-    /// Never blocks, never allocates: a full channel counts a drop.
+    /// Never blocks, never allocates: a full queue counts a drop.
     pub fn send(&self, record: TelemetryRecord) {
-        match self.tx.try_send(record) {
-            Ok(()) => {}
-            Err(TrySendError::Full(_)) | Err(TrySendError::Disconnected(_)) => {
-                self.dropped.fetch_add(1, Ordering::Relaxed);
-            }
+        if self.queue.push(record).is_err() {
+            self.dropped.fetch_add(1, Ordering::Relaxed);
         }
     }
 
@@ -55,34 +56,61 @@ impl TelemetrySender {
     }
 }
 
-/// A channel of `capacity` records (allocated here, once).
-pub fn channel(capacity: usize) -> (TelemetrySender, Receiver<TelemetryRecord>) {
-    let (tx, rx) = crossbeam::channel::bounded(capacity);
-    (TelemetrySender { tx, dropped: Arc::new(AtomicU64::new(0)) }, rx)
+impl Drop for TelemetrySender {
+    fn drop(&mut self) {
+        self.closed.store(true, Ordering::Release);
+    }
 }
 
-/// Writes every record until the senders are gone; returns the count written.
-pub fn write_csv(path: &Path, rx: Receiver<TelemetryRecord>) -> std::io::Result<u64> {
+/// The writer's end.
+pub struct TelemetryReceiver {
+    queue: Arc<ArrayQueue<TelemetryRecord>>,
+    closed: Arc<AtomicBool>,
+}
+
+/// A queue of `capacity` records (allocated here, once).
+pub fn channel(capacity: usize) -> (TelemetrySender, TelemetryReceiver) {
+    let queue = Arc::new(ArrayQueue::new(capacity));
+    let closed = Arc::new(AtomicBool::new(false));
+    (
+        TelemetrySender { queue: queue.clone(), dropped: Arc::new(AtomicU64::new(0)), closed: closed.clone() },
+        TelemetryReceiver { queue, closed },
+    )
+}
+
+/// Writes every record until the sender is gone and the queue empty; returns the count written.
+pub fn write_csv(path: &Path, rx: TelemetryReceiver) -> std::io::Result<u64> {
     let mut out = BufWriter::new(std::fs::File::create(path)?);
     writeln!(out, "{CSV_HEADER}")?;
     let mut written = 0;
-    for r in rx {
-        write!(out, "{},{:.6},{},{}", r.tick, r.t_s, r.phase, r.support_end)?;
-        for v in r.q_set.iter().chain(r.q_measured.iter()) {
-            write!(out, ",{v:.9}")?;
+    loop {
+        let closed = rx.closed.load(Ordering::Acquire);
+        while let Some(r) = rx.queue.pop() {
+            write_row(&mut out, &r)?;
+            written += 1;
         }
-        for e in 0..2 {
-            for v in r.end_position[e].iter().chain(r.end_axis[e].iter()) {
-                write!(out, ",{v:.9}")?;
-            }
+        if closed {
+            break;
         }
-        writeln!(
-            out,
-            ",{},{},{},{},{}",
-            r.magnet_on[0] as u8, r.magnet_on[1] as u8, r.latched[0] as u8, r.latched[1] as u8, r.wake_latency_ns
-        )?;
-        written += 1;
+        std::thread::sleep(Duration::from_millis(5));
     }
     out.flush()?;
     Ok(written)
+}
+
+fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
+    write!(out, "{},{},{:.6},{},{}", r.tick, r.wall_ns, r.t_s, r.phase, r.support_end)?;
+    for v in r.q_set.iter().chain(r.q_measured.iter()) {
+        write!(out, ",{v:.9}")?;
+    }
+    for e in 0..2 {
+        for v in r.end_position[e].iter().chain(r.end_axis[e].iter()) {
+            write!(out, ",{v:.9}")?;
+        }
+    }
+    writeln!(
+        out,
+        ",{},{},{},{},{}",
+        r.magnet_on[0] as u8, r.magnet_on[1] as u8, r.latched[0] as u8, r.latched[1] as u8, r.wake_latency_ns
+    )
 }
