@@ -15,18 +15,34 @@ pub struct CartesianQuintic {
 
 impl CartesianQuintic {
     pub fn new(start: Pose, end: Pose, duration: f64) -> CartesianQuintic {
-        CartesianQuintic { start, end, scaling: ScalarQuintic::time_scaling(duration) }
+        CartesianQuintic {
+            start,
+            end,
+            scaling: ScalarQuintic::time_scaling(duration),
+        }
     }
     /// Shortest duration that keeps linear speed/acceleration and angular
     /// speed/acceleration within the given bounds (rest-to-rest peaks in
     /// closed form: 1.875 D / T and 5.7735 D / T^2).
-    pub fn shortest(start: Pose, end: Pose, max_speed: f64, max_acceleration: f64, max_angular_speed: f64, max_angular_acceleration: f64) -> CartesianQuintic {
+    pub fn shortest(
+        start: Pose,
+        end: Pose,
+        max_speed: f64,
+        max_acceleration: f64,
+        max_angular_speed: f64,
+        max_angular_acceleration: f64,
+    ) -> CartesianQuintic {
         let distance = (end.translation.vector - start.translation.vector).norm();
         let angle = start.rotation.angle_to(&end.rotation);
         let mut duration = 0.0_f64;
-        for (d, v, a) in [(distance, max_speed, max_acceleration), (angle, max_angular_speed, max_angular_acceleration)] {
+        for (d, v, a) in [
+            (distance, max_speed, max_acceleration),
+            (angle, max_angular_speed, max_angular_acceleration),
+        ] {
             if d > 0.0 {
-                duration = duration.max(VELOCITY_PEAK * d / v).max((ACCELERATION_PEAK * d / a).sqrt());
+                duration = duration
+                    .max(VELOCITY_PEAK * d / v)
+                    .max((ACCELERATION_PEAK * d / a).sqrt());
             }
         }
         CartesianQuintic::new(start, end, duration)
@@ -37,7 +53,11 @@ impl CartesianQuintic {
     /// Pose at t (clamped). No allocation.
     pub fn eval(&self, t: f64) -> Pose {
         let [s, _, _] = self.scaling.eval(t);
-        let position = self.start.translation.vector.lerp(&self.end.translation.vector, s);
+        let position = self
+            .start
+            .translation
+            .vector
+            .lerp(&self.end.translation.vector, s);
         let delta = (self.start.rotation.inverse() * self.end.rotation).scaled_axis();
         let rotation = self.start.rotation * UnitQuaternion::from_scaled_axis(delta * s);
         Isometry3::from_parts(Translation3::from(position), rotation)

@@ -118,7 +118,10 @@ impl Chain {
             model_index,
             reduced: [None, None],
         };
-        chain.reduced = [reduce_for_lock(&chain, false), reduce_for_lock(&chain, true)];
+        chain.reduced = [
+            reduce_for_lock(&chain, false),
+            reduce_for_lock(&chain, true),
+        ];
         chain
     }
 
@@ -166,7 +169,10 @@ impl Chain {
     /// Joint axes (unit z of the frame each chain joint turns in, and a
     /// point on it), in the base frame, plus the tip pose. Used by the
     /// Jacobian. No allocation.
-    pub(crate) fn axes(&self, q: &JointVector) -> ([Vector3<f64>; JOINTS], [Vector3<f64>; JOINTS], Pose) {
+    pub(crate) fn axes(
+        &self,
+        q: &JointVector,
+    ) -> ([Vector3<f64>; JOINTS], [Vector3<f64>; JOINTS], Pose) {
         let mut directions = [Vector3::zeros(); JOINTS];
         let mut points = [Vector3::zeros(); JOINTS];
         let mut pose = self.head;

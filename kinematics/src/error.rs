@@ -8,7 +8,12 @@ pub enum ModelError {
     #[error("{source_name}: {reason}")]
     Parse { source_name: String, reason: String },
     #[error("{source_name}: field `{field}` has invalid value {value}: {reason}")]
-    InvalidField { source_name: String, field: String, value: String, reason: String },
+    InvalidField {
+        source_name: String,
+        field: String,
+        value: String,
+        reason: String,
+    },
     #[error("unknown arm `{name}`: not a preset (default, seed) and not a readable file")]
     UnknownArm { name: String },
 }
@@ -20,7 +25,12 @@ pub enum WorldError {
     #[error("{source_name}: {reason}")]
     Parse { source_name: String, reason: String },
     #[error("{source_name}: field `{field}` has invalid value {value}: {reason}")]
-    InvalidField { source_name: String, field: String, value: String, reason: String },
+    InvalidField {
+        source_name: String,
+        field: String,
+        value: String,
+        reason: String,
+    },
     #[error("unknown world `{name}`: not a preset (default) and not a readable file")]
     UnknownWorld { name: String },
 }
@@ -28,13 +38,28 @@ pub enum WorldError {
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 pub enum IkError {
     #[error("target out of reach: wrist point at {distance:.4} m, reachable {min_reach:.4}..{max_reach:.4} m")]
-    OutOfReach { distance: f64, min_reach: f64, max_reach: f64 },
+    OutOfReach {
+        distance: f64,
+        min_reach: f64,
+        max_reach: f64,
+    },
     #[error("target is singular: {kind}")]
     Singular { kind: &'static str },
     #[error("every branch is outside the joint limits (first: joint {joint} = {value:.4} rad, limits {min:.4}..{max:.4})")]
-    OutsideLimits { joint: usize, value: f64, min: f64, max: f64 },
-    #[error("nearest branch moves joint {joint} by {step:.5} rad in one tick, limit {max_step:.5} rad")]
-    StepTooLarge { joint: usize, step: f64, max_step: f64 },
+    OutsideLimits {
+        joint: usize,
+        value: f64,
+        min: f64,
+        max: f64,
+    },
+    #[error(
+        "nearest branch moves joint {joint} by {step:.5} rad in one tick, limit {max_step:.5} rad"
+    )]
+    StepTooLarge {
+        joint: usize,
+        step: f64,
+        max_step: f64,
+    },
     #[error("the wrist orientation is out of reach: cosine {cosine:.6} of the wrist angle")]
     WristOutOfReach { cosine: f64 },
     #[error("closed-form IK is not available for this model: {reason}")]
@@ -42,5 +67,9 @@ pub enum IkError {
     #[error("target is not finite")]
     NotFinite,
     #[error("numeric solver did not converge: position residual {position_residual:.3e} m, rotation residual {rotation_residual:.3e} rad after {iterations} iterations")]
-    NoConvergence { iterations: usize, position_residual: f64, rotation_residual: f64 },
+    NoConvergence {
+        iterations: usize,
+        position_residual: f64,
+        rotation_residual: f64,
+    },
 }

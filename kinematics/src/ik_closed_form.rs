@@ -179,7 +179,9 @@ impl Failure {
         self.limits
             .or(self.singular)
             .or(self.reach)
-            .unwrap_or(IkError::Singular { kind: "no branch passed the forward-kinematics check" })
+            .unwrap_or(IkError::Singular {
+                kind: "no branch passed the forward-kinematics check",
+            })
     }
 }
 
@@ -208,7 +210,8 @@ pub fn residuals(chain: &Chain, q: &JointVector, target: &Pose) -> (f64, f64) {
 }
 
 fn is_finite_pose(pose: &Pose) -> bool {
-    pose.translation.vector.iter().all(|v| v.is_finite()) && pose.rotation.coords.iter().all(|v| v.is_finite())
+    pose.translation.vector.iter().all(|v| v.is_finite())
+        && pose.rotation.coords.iter().all(|v| v.is_finite())
 }
 
 /// Every branch that reaches `target` (pose of the tip frame in the base
@@ -244,9 +247,15 @@ pub fn solve_closed_form(
     }
     let lock_theta = chain.signs[locked_chain] * lock_value;
     let (q0, q6) = if tip {
-        (chain.head, chain.tails[5] * rot_z(lock_theta) * chain.tails[6])
+        (
+            chain.head,
+            chain.tails[5] * rot_z(lock_theta) * chain.tails[6],
+        )
     } else {
-        (chain.head * rot_z(lock_theta) * chain.tails[0], chain.tails[6])
+        (
+            chain.head * rot_z(lock_theta) * chain.tails[0],
+            chain.tails[6],
+        )
     };
     let m = if reduced.inverted {
         q6 * target.inverse() * q0
@@ -254,7 +263,10 @@ pub fn solve_closed_form(
         q0.inverse() * target * q6.inverse()
     };
 
-    let mut out = IkSolutions { solutions: [JointVector::zeros(); 8], len: 0 };
+    let mut out = IkSolutions {
+        solutions: [JointVector::zeros(); 8],
+        len: 0,
+    };
     let mut failure = Failure::default();
     let mut phis = [[0.0; 6]; 8];
     let count = canonical_branches(&reduced, &m, &mut phis, &mut failure);
@@ -290,11 +302,16 @@ pub fn solve_closed_form(
             continue;
         }
         let (position, rotation) = residuals(chain, &q, target);
-        if position < BRANCH_TOLERANCE && rotation < BRANCH_TOLERANCE && q.iter().all(|v| v.is_finite()) {
+        if position < BRANCH_TOLERANCE
+            && rotation < BRANCH_TOLERANCE
+            && q.iter().all(|v| v.is_finite())
+        {
             out.solutions[out.len] = q;
             out.len += 1;
         } else if failure.singular.is_none() {
-            failure.singular = Some(IkError::Singular { kind: "branch inaccurate near a singularity" });
+            failure.singular = Some(IkError::Singular {
+                kind: "branch inaccurate near a singularity",
+            });
         }
     }
     if out.len == 0 {
@@ -304,7 +321,12 @@ pub fn solve_closed_form(
 }
 
 /// The canonical 6R solve; writes up to 8 angle sets, returns how many.
-fn canonical_branches(r: &ReducedChain, m: &Pose, out: &mut [[f64; 6]; 8], failure: &mut Failure) -> usize {
+fn canonical_branches(
+    r: &ReducedChain,
+    m: &Pose,
+    out: &mut [[f64; 6]; 8],
+    failure: &mut Failure,
+) -> usize {
     let z6 = m.rotation * Vector3::z();
     let wrist = m.translation.vector + r.lambda * z6;
     let rm: Matrix3<f64> = m.rotation.to_rotation_matrix().into_inner();
@@ -314,7 +336,9 @@ fn canonical_branches(r: &ReducedChain, m: &Pose, out: &mut [[f64; 6]; 8], failu
     let rhs = r.wrist_height - wrist.z * r.u.z;
     let radius = a.hypot(b);
     if radius < 1e-12 {
-        failure.singular = Some(IkError::Singular { kind: "wrist point on the axis of the first free joint" });
+        failure.singular = Some(IkError::Singular {
+            kind: "wrist point on the axis of the first free joint",
+        });
         return 0;
     }
     let c1 = rhs / radius;
@@ -356,7 +380,9 @@ fn canonical_branches(r: &ReducedChain, m: &Pose, out: &mut [[f64; 6]; 8], failu
             let av = x.row(2).transpose();
             let bv = n_mat.row(2).transpose();
             if av.x.hypot(av.y) < WRIST_SINGULARITY || bv.x.hypot(bv.y) < WRIST_SINGULARITY {
-                failure.singular = Some(IkError::Singular { kind: "wrist axis parallel to the parallel axes" });
+                failure.singular = Some(IkError::Singular {
+                    kind: "wrist axis parallel to the parallel axes",
+                });
                 continue;
             }
             let phi6 = av.y.atan2(av.x) - bv.y.atan2(bv.x);
@@ -431,7 +457,11 @@ pub fn solve_nearest(
         let step = (q[j] - previous[j]).abs();
         let max_step = limits[j].max_velocity * dt;
         if step > max_step {
-            return Err(IkError::StepTooLarge { joint: j + 1, step, max_step });
+            return Err(IkError::StepTooLarge {
+                joint: j + 1,
+                step,
+                max_step,
+            });
         }
     }
     Ok(q)

@@ -17,7 +17,12 @@ pub struct NumericIkOptions {
 
 impl Default for NumericIkOptions {
     fn default() -> Self {
-        NumericIkOptions { max_iterations: 200, position_tolerance: 1e-9, rotation_tolerance: 1e-9, damping: 1e-2 }
+        NumericIkOptions {
+            max_iterations: 200,
+            position_tolerance: 1e-9,
+            rotation_tolerance: 1e-9,
+            damping: 1e-2,
+        }
     }
 }
 
@@ -53,7 +58,12 @@ pub fn solve_numeric(
     initial: &JointVector,
     options: &NumericIkOptions,
 ) -> Result<JointVector, IkError> {
-    let finite = target.translation.vector.iter().chain(target.rotation.coords.iter()).all(|v| v.is_finite());
+    let finite = target
+        .translation
+        .vector
+        .iter()
+        .chain(target.rotation.coords.iter())
+        .all(|v| v.is_finite());
     if !finite || !initial.iter().all(|v| v.is_finite()) {
         return Err(IkError::NotFinite);
     }
@@ -69,7 +79,10 @@ pub fn solve_numeric(
     let mut mu = options.damping.max(1e-12);
     let mut iterations = 0;
     while iterations < options.max_iterations {
-        let (ep, er) = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
+        let (ep, er) = (
+            error.fixed_rows::<3>(0).norm(),
+            error.fixed_rows::<3>(3).norm(),
+        );
         if ep <= options.position_tolerance && er <= options.rotation_tolerance {
             return Ok(q);
         }
@@ -98,9 +111,16 @@ pub fn solve_numeric(
             mu = (mu * 4.0).min(1e3);
         }
     }
-    let (ep, er) = (error.fixed_rows::<3>(0).norm(), error.fixed_rows::<3>(3).norm());
+    let (ep, er) = (
+        error.fixed_rows::<3>(0).norm(),
+        error.fixed_rows::<3>(3).norm(),
+    );
     if ep <= options.position_tolerance && er <= options.rotation_tolerance {
         return Ok(q);
     }
-    Err(IkError::NoConvergence { iterations, position_residual: ep, rotation_residual: er })
+    Err(IkError::NoConvergence {
+        iterations,
+        position_residual: ep,
+        rotation_residual: er,
+    })
 }

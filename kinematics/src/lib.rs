@@ -19,13 +19,13 @@ pub mod span;
 pub mod urdf;
 pub mod world;
 
+pub use cartesian::CartesianQuintic;
 pub use chain::{ArmEnd, Chain};
 pub use error::{IkError, ModelError, WorldError};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
 pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};
 pub use model::{ArmModel, DhRow, JointLimits};
 pub use quintic::{JointQuintic, JointState, ScalarQuintic};
-pub use cartesian::CartesianQuintic;
 pub use world::{Base, CaptureEnvelope, World};
 
 /// Number of joints of the arm.

@@ -75,7 +75,10 @@ impl ArmModel {
     /// A built-in preset by name: `default` or `seed`.
     pub fn preset(name: &str) -> Option<ArmModel> {
         let (_, text) = PRESETS.iter().find(|(preset, _)| *preset == name)?;
-        Some(ArmModel::from_toml_str(text, &format!("preset {name}")).expect("built-in arm presets are valid"))
+        Some(
+            ArmModel::from_toml_str(text, &format!("preset {name}"))
+                .expect("built-in arm presets are valid"),
+        )
     }
 
     /// The names of the built-in presets.
@@ -116,11 +119,19 @@ impl ArmModel {
             ];
             for (name, value) in fields {
                 if !value.is_finite() {
-                    return Err(invalid(format!("joint[{}].{name}", i + 1), value.to_string(), "must be a finite number"));
+                    return Err(invalid(
+                        format!("joint[{}].{name}", i + 1),
+                        value.to_string(),
+                        "must be a finite number",
+                    ));
                 }
             }
             if j.sign != 1.0 && j.sign != -1.0 {
-                return Err(invalid(format!("joint[{}].sign", i + 1), j.sign.to_string(), "must be 1.0 or -1.0"));
+                return Err(invalid(
+                    format!("joint[{}].sign", i + 1),
+                    j.sign.to_string(),
+                    "must be 1.0 or -1.0",
+                ));
             }
             if j.min > j.max {
                 return Err(invalid(
@@ -129,9 +140,16 @@ impl ArmModel {
                     &format!("greater than max {}", j.max),
                 ));
             }
-            for (name, value) in [("max_velocity", j.max_velocity), ("max_acceleration", j.max_acceleration)] {
+            for (name, value) in [
+                ("max_velocity", j.max_velocity),
+                ("max_acceleration", j.max_acceleration),
+            ] {
                 if value <= 0.0 {
-                    return Err(invalid(format!("joint[{}].{name}", i + 1), value.to_string(), "must be positive"));
+                    return Err(invalid(
+                        format!("joint[{}].{name}", i + 1),
+                        value.to_string(),
+                        "must be positive",
+                    ));
                 }
             }
         }
@@ -145,11 +163,22 @@ impl ArmModel {
             name,
             rows: std::array::from_fn(|i| {
                 let j = &file.joint[i];
-                DhRow { a: j.a, alpha: j.alpha, d: j.d, offset: j.offset, sign: j.sign }
+                DhRow {
+                    a: j.a,
+                    alpha: j.alpha,
+                    d: j.d,
+                    offset: j.offset,
+                    sign: j.sign,
+                }
             }),
             limits: std::array::from_fn(|i| {
                 let j = &file.joint[i];
-                JointLimits { min: j.min, max: j.max, max_velocity: j.max_velocity, max_acceleration: j.max_acceleration }
+                JointLimits {
+                    min: j.min,
+                    max: j.max,
+                    max_velocity: j.max_velocity,
+                    max_acceleration: j.max_acceleration,
+                }
             }),
         })
     }
@@ -161,7 +190,9 @@ impl ArmModel {
         }
         let path = std::path::Path::new(name_or_path);
         if !path.exists() {
-            return Err(ModelError::UnknownArm { name: name_or_path.to_string() });
+            return Err(ModelError::UnknownArm {
+                name: name_or_path.to_string(),
+            });
         }
         let text = std::fs::read_to_string(path).map_err(|e| ModelError::Read {
             source_name: name_or_path.to_string(),

@@ -23,7 +23,11 @@ pub struct JointState {
 
 impl JointState {
     pub fn at_rest(q: JointVector) -> JointState {
-        JointState { q, qd: JointVector::zeros(), qdd: JointVector::zeros() }
+        JointState {
+            q,
+            qd: JointVector::zeros(),
+            qdd: JointVector::zeros(),
+        }
     }
 }
 
@@ -41,15 +45,22 @@ impl ScalarQuintic {
         let [p0, v0, a0] = start;
         let [p1, v1, a1] = end;
         if duration <= 0.0 || !duration.is_finite() {
-            return ScalarQuintic { coefficients: [p1, v1, a1 / 2.0, 0.0, 0.0, 0.0], duration: 0.0 };
+            return ScalarQuintic {
+                coefficients: [p1, v1, a1 / 2.0, 0.0, 0.0, 0.0],
+                duration: 0.0,
+            };
         }
         let t = duration;
         let (t2, t3) = (t * t, t * t * t);
         let dp = p1 - p0;
         let c3 = (20.0 * dp - (8.0 * v1 + 12.0 * v0) * t - (3.0 * a0 - a1) * t2) / (2.0 * t3);
-        let c4 = (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2) / (2.0 * t3 * t);
+        let c4 = (-30.0 * dp + (14.0 * v1 + 16.0 * v0) * t + (3.0 * a0 - 2.0 * a1) * t2)
+            / (2.0 * t3 * t);
         let c5 = (12.0 * dp - 6.0 * (v1 + v0) * t + (a1 - a0) * t2) / (2.0 * t3 * t2);
-        ScalarQuintic { coefficients: [p0, v0, a0 / 2.0, c3, c4, c5], duration }
+        ScalarQuintic {
+            coefficients: [p0, v0, a0 / 2.0, c3, c4, c5],
+            duration,
+        }
     }
     /// Rest-to-rest time scaling from 0 to 1.
     pub fn time_scaling(duration: f64) -> ScalarQuintic {
@@ -57,7 +68,11 @@ impl ScalarQuintic {
     }
     /// (position, velocity, acceleration) at t, clamped to [0, duration].
     pub fn eval(&self, t: f64) -> [f64; 3] {
-        let t = if t.is_nan() { 0.0 } else { t.clamp(0.0, self.duration) };
+        let t = if t.is_nan() {
+            0.0
+        } else {
+            t.clamp(0.0, self.duration)
+        };
         let [c0, c1, c2, c3, c4, c5] = self.coefficients;
         let p = c0 + t * (c1 + t * (c2 + t * (c3 + t * (c4 + t * c5))));
         let v = c1 + t * (2.0 * c2 + t * (3.0 * c3 + t * (4.0 * c4 + t * 5.0 * c5)));
@@ -66,7 +81,9 @@ impl ScalarQuintic {
     }
     /// Largest |velocity| over the segment.
     pub fn peak_velocity(&self) -> f64 {
-        let mut peak = self.eval(0.0)[1].abs().max(self.eval(self.duration)[1].abs());
+        let mut peak = self.eval(0.0)[1]
+            .abs()
+            .max(self.eval(self.duration)[1].abs());
         if self.duration <= 0.0 {
             return peak;
         }
@@ -98,7 +115,9 @@ impl ScalarQuintic {
     }
     /// Largest |acceleration| over the segment (jerk roots are exact).
     pub fn peak_acceleration(&self) -> f64 {
-        let mut peak = self.eval(0.0)[2].abs().max(self.eval(self.duration)[2].abs());
+        let mut peak = self.eval(0.0)[2]
+            .abs()
+            .max(self.eval(self.duration)[2].abs());
         let [_, _, _, c3, c4, c5] = self.coefficients;
         let (qa, qb, qc) = (60.0 * c5, 24.0 * c4, 6.0 * c3);
         let mut check = |t: f64| {
@@ -119,7 +138,8 @@ impl ScalarQuintic {
         peak
     }
     fn within(&self, max_velocity: f64, max_acceleration: f64) -> bool {
-        self.peak_velocity() <= max_velocity * (1.0 + 1e-9) && self.peak_acceleration() <= max_acceleration * (1.0 + 1e-9)
+        self.peak_velocity() <= max_velocity * (1.0 + 1e-9)
+            && self.peak_acceleration() <= max_acceleration * (1.0 + 1e-9)
     }
 }
 
@@ -161,29 +181,58 @@ pub(crate) fn shortest_duration(guess: f64, fits: impl Fn(f64) -> bool) -> f64 {
 impl JointQuintic {
     pub fn with_duration(start: &JointState, end: &JointState, duration: f64) -> JointQuintic {
         let joints = std::array::from_fn(|j| {
-            ScalarQuintic::new([start.q[j], start.qd[j], start.qdd[j]], [end.q[j], end.qd[j], end.qdd[j]], duration)
+            ScalarQuintic::new(
+                [start.q[j], start.qd[j], start.qdd[j]],
+                [end.q[j], end.qd[j], end.qdd[j]],
+                duration,
+            )
         });
-        JointQuintic { joints, duration: duration.max(0.0) }
+        JointQuintic {
+            joints,
+            duration: duration.max(0.0),
+        }
     }
     /// The shortest duration that keeps every joint within its velocity and
     /// acceleration limits (scaled by `limit_fraction` in (0, 1]). Two
     /// identical states at rest give a zero-duration segment.
-    pub fn shortest(start: &JointState, end: &JointState, limits: &[JointLimits; JOINTS], limit_fraction: f64) -> JointQuintic {
-        let fraction = if limit_fraction.is_finite() && limit_fraction > 0.0 { limit_fraction.min(1.0) } else { 1.0 };
-        let at_rest = start.qd.iter().chain(start.qdd.iter()).chain(end.qd.iter()).chain(end.qdd.iter()).all(|v| *v == 0.0);
+    pub fn shortest(
+        start: &JointState,
+        end: &JointState,
+        limits: &[JointLimits; JOINTS],
+        limit_fraction: f64,
+    ) -> JointQuintic {
+        let fraction = if limit_fraction.is_finite() && limit_fraction > 0.0 {
+            limit_fraction.min(1.0)
+        } else {
+            1.0
+        };
+        let at_rest = start
+            .qd
+            .iter()
+            .chain(start.qdd.iter())
+            .chain(end.qd.iter())
+            .chain(end.qdd.iter())
+            .all(|v| *v == 0.0);
         let mut guess = 0.0_f64;
         for j in 0..JOINTS {
             let distance = (end.q[j] - start.q[j]).abs();
             let v = limits[j].max_velocity * fraction;
             let a = limits[j].max_acceleration * fraction;
-            guess = guess.max(VELOCITY_PEAK * distance / v).max((ACCELERATION_PEAK * distance / a).sqrt());
+            guess = guess
+                .max(VELOCITY_PEAK * distance / v)
+                .max((ACCELERATION_PEAK * distance / a).sqrt());
         }
         if at_rest {
             return JointQuintic::with_duration(start, end, guess);
         }
         let duration = shortest_duration(guess, |t| {
             let segment = JointQuintic::with_duration(start, end, t);
-            (0..JOINTS).all(|j| segment.joints[j].within(limits[j].max_velocity * fraction, limits[j].max_acceleration * fraction))
+            (0..JOINTS).all(|j| {
+                segment.joints[j].within(
+                    limits[j].max_velocity * fraction,
+                    limits[j].max_acceleration * fraction,
+                )
+            })
         });
         JointQuintic::with_duration(start, end, duration)
     }

@@ -37,7 +37,8 @@ pub fn span(model: &ArmModel) -> f64 {
             _ => moves,
         }
     });
-    let start: JointVector = JointVector::from_fn(|j, _| 0.0_f64.clamp(model.limits[j].min, model.limits[j].max));
+    let start: JointVector =
+        JointVector::from_fn(|j, _| 0.0_f64.clamp(model.limits[j].min, model.limits[j].max));
     let active_joints: Vec<usize> = (0..JOINTS).filter(|&j| active[j]).collect();
     let total = SAMPLES.pow(active_joints.len() as u32);
     let mut best: Vec<(f64, JointVector)> = Vec::with_capacity(REFINED + 1);
@@ -65,7 +66,8 @@ pub fn span(model: &ArmModel) -> f64 {
             for &j in &active_joints {
                 for direction in [1.0, -1.0] {
                     let mut trial = q;
-                    trial[j] = (q[j] + direction * step).clamp(model.limits[j].min, model.limits[j].max);
+                    trial[j] =
+                        (q[j] + direction * step).clamp(model.limits[j].min, model.limits[j].max);
                     let trial_value = distance(&trial);
                     if trial_value > value {
                         value = trial_value;

@@ -12,12 +12,18 @@ use std::fmt::Write;
 fn origin(pose: &Pose) -> String {
     let t = pose.translation.vector;
     let (roll, pitch, yaw) = pose.rotation.euler_angles();
-    format!("<origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/>", t.x, t.y, t.z, roll, pitch, yaw)
+    format!(
+        "<origin xyz=\"{} {} {}\" rpy=\"{} {} {}\"/>",
+        t.x, t.y, t.z, roll, pitch, yaw
+    )
 }
 
 pub fn to_urdf(model: &ArmModel) -> String {
     let mut out = String::new();
-    let name = model.name.replace(|c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-', "_");
+    let name = model.name.replace(
+        |c: char| !c.is_ascii_alphanumeric() && c != '_' && c != '-',
+        "_",
+    );
     let _ = writeln!(out, "<?xml version=\"1.0\"?>");
     let _ = writeln!(out, "<!-- Inchworm arm `{name}`: standard DH exported by inchworm-kinematics; end0 = DH frame 0, end1 = DH frame 7 -->");
     let _ = writeln!(out, "<robot name=\"inchworm_{name}\">");
@@ -32,7 +38,11 @@ pub fn to_urdf(model: &ArmModel) -> String {
     for i in 1..=JOINTS {
         let row = &model.rows[i - 1];
         let limits = &model.limits[i - 1];
-        let joint_origin = if i == 1 { Pose::identity() } else { dh_constant(&model.rows[i - 2]) };
+        let joint_origin = if i == 1 {
+            Pose::identity()
+        } else {
+            dh_constant(&model.rows[i - 2])
+        };
         let _ = writeln!(out, "  <joint name=\"joint_{i}\" type=\"revolute\">");
         let _ = writeln!(out, "    <parent link=\"{}\"/>", link_name(i - 1));
         let _ = writeln!(out, "    <child link=\"{}\"/>", link_name(i));

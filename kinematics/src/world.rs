@@ -15,7 +15,9 @@
 //! axis = [0.0, 0.0, 1.0]           # outward normal, normalised on load
 //! ```
 use crate::{error::WorldError, Pose};
-use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3};
+use nalgebra::{
+    Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
+};
 use serde::Deserialize;
 
 const PRESETS: [(&str, &str); 1] = [("default", include_str!("../../config/worlds/default.toml"))];
@@ -53,7 +55,9 @@ impl Base {
         let e = Vector3::ith(pick, 1.0);
         let x = (e - z * z.dot(&e)).normalize();
         let y = z.cross(&x);
-        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z])));
+        let rotation = UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(
+            Matrix3::from_columns(&[x, y, z]),
+        ));
         let roll = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), roll);
         Isometry3::from_parts(Translation3::from(self.position.coords), rotation * roll)
     }
@@ -99,7 +103,10 @@ struct BaseEntry {
 impl World {
     pub fn preset(name: &str) -> Option<World> {
         let (_, text) = PRESETS.iter().find(|(preset, _)| *preset == name)?;
-        Some(World::from_toml_str(text, &format!("preset {name}")).expect("built-in world presets are valid"))
+        Some(
+            World::from_toml_str(text, &format!("preset {name}"))
+                .expect("built-in world presets are valid"),
+        )
     }
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<World, WorldError> {
         let file: WorldFile = toml::from_str(text).map_err(|e| WorldError::Parse {
@@ -113,39 +120,74 @@ impl World {
             reason: reason.to_string(),
         };
         if file.home.len() != 7 {
-            return Err(invalid("home".into(), format!("{} numbers", file.home.len()), "needs exactly 7 joint values"));
+            return Err(invalid(
+                "home".into(),
+                format!("{} numbers", file.home.len()),
+                "needs exactly 7 joint values",
+            ));
         }
         if let Some(v) = file.home.iter().find(|v| !v.is_finite()) {
             return Err(invalid("home".into(), v.to_string(), "must be finite"));
         }
         if !file.start_roll.is_finite() {
-            return Err(invalid("start_roll".into(), file.start_roll.to_string(), "must be finite"));
+            return Err(invalid(
+                "start_roll".into(),
+                file.start_roll.to_string(),
+                "must be finite",
+            ));
         }
         for (field, value) in [
-            ("envelope.position_tolerance", file.envelope.position_tolerance),
+            (
+                "envelope.position_tolerance",
+                file.envelope.position_tolerance,
+            ),
             ("envelope.angle_tolerance", file.envelope.angle_tolerance),
         ] {
             if !(value.is_finite() && value > 0.0) {
-                return Err(invalid(field.into(), value.to_string(), "must be a positive number"));
+                return Err(invalid(
+                    field.into(),
+                    value.to_string(),
+                    "must be a positive number",
+                ));
             }
         }
         if file.base.is_empty() {
-            return Err(invalid("base".into(), "0 bases".into(), "needs at least one base"));
+            return Err(invalid(
+                "base".into(),
+                "0 bases".into(),
+                "needs at least one base",
+            ));
         }
         let mut bases = Vec::with_capacity(file.base.len());
         for (i, b) in file.base.iter().enumerate() {
             if b.name.is_empty() || bases.iter().any(|other: &Base| other.name == b.name) {
-                return Err(invalid(format!("base[{}].name", i + 1), format!("{:?}", b.name), "must be non-empty and unique"));
+                return Err(invalid(
+                    format!("base[{}].name", i + 1),
+                    format!("{:?}", b.name),
+                    "must be non-empty and unique",
+                ));
             }
             if let Some(v) = b.position.iter().find(|v| !v.is_finite()) {
-                return Err(invalid(format!("base[{}].position", i + 1), v.to_string(), "must be finite"));
+                return Err(invalid(
+                    format!("base[{}].position", i + 1),
+                    v.to_string(),
+                    "must be finite",
+                ));
             }
             let axis = Vector3::from(b.axis);
             let norm = axis.norm();
             if !(norm.is_finite() && norm > 1e-9) {
-                return Err(invalid(format!("base[{}].axis", i + 1), format!("{:?}", b.axis), "must be a finite non-zero vector"));
+                return Err(invalid(
+                    format!("base[{}].axis", i + 1),
+                    format!("{:?}", b.axis),
+                    "must be a finite non-zero vector",
+                ));
             }
-            bases.push(Base { name: b.name.clone(), position: Point3::from(b.position), axis: Unit::new_normalize(axis) });
+            bases.push(Base {
+                name: b.name.clone(),
+                position: Point3::from(b.position),
+                axis: Unit::new_normalize(axis),
+            });
         }
         let name = file.name.unwrap_or_else(|| {
             std::path::Path::new(source_name)
@@ -170,7 +212,9 @@ impl World {
         }
         let path = std::path::Path::new(name_or_path);
         if !path.exists() {
-            return Err(WorldError::UnknownWorld { name: name_or_path.to_string() });
+            return Err(WorldError::UnknownWorld {
+                name: name_or_path.to_string(),
+            });
         }
         let text = std::fs::read_to_string(path).map_err(|e| WorldError::Read {
             source_name: name_or_path.to_string(),

@@ -1,7 +1,7 @@
 //! Closed-form IK with a locked end joint, from either end, and the numeric solver.
 use inchworm_kinematics::{
-    residuals, solve_closed_form, solve_nearest, solve_numeric, ArmEnd, ArmModel, Chain, IkError, JointVector,
-    LockedJoint, NumericIkOptions, Pose,
+    residuals, solve_closed_form, solve_nearest, solve_numeric, ArmEnd, ArmModel, Chain, IkError,
+    JointVector, LockedJoint, NumericIkOptions, Pose,
 };
 use proptest::prelude::*;
 use std::f64::consts::PI;
@@ -101,8 +101,15 @@ fn wrist_sine(chain: &Chain, q: &JointVector, lock: LockedJoint) -> f64 {
         frames[index].rotation * nalgebra::Vector3::z()
     };
     let parallel = model_frames(4);
-    let locked_is_joint1 = matches!((chain.base, lock), (ArmEnd::End0, LockedJoint::Base(_)) | (ArmEnd::End1, LockedJoint::Tip(_)));
-    let wrist = if locked_is_joint1 { model_frames(7) } else { model_frames(1) };
+    let locked_is_joint1 = matches!(
+        (chain.base, lock),
+        (ArmEnd::End0, LockedJoint::Base(_)) | (ArmEnd::End1, LockedJoint::Tip(_))
+    );
+    let wrist = if locked_is_joint1 {
+        model_frames(7)
+    } else {
+        model_frames(1)
+    };
     parallel.cross(&wrist).norm()
 }
 
@@ -111,7 +118,8 @@ fn a_target_far_beyond_the_span_is_out_of_reach() {
     let model = ArmModel::preset("default").unwrap();
     let chain = Chain::new(&model, ArmEnd::End0);
     let target = Pose::translation(2.0, 0.0, 0.0);
-    let err = solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err();
+    let err =
+        solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err();
     assert!(matches!(err, IkError::OutOfReach { .. }), "{err}");
 }
 
@@ -133,7 +141,10 @@ fn at_a_wrist_singularity_only_the_regular_branches_are_returned_or_the_reason_i
         Ok(all) => {
             assert!(all.len < 8, "the singular branches are dropped");
             for branch in all.as_slice() {
-                assert!(wrist_sine(&chain, branch, LockedJoint::Base(0.0)) > 1e-6, "{branch}");
+                assert!(
+                    wrist_sine(&chain, branch, LockedJoint::Base(0.0)) > 1e-6,
+                    "{branch}"
+                );
             }
         }
         Err(err) => assert!(matches!(err, IkError::Singular { .. }), "{err}"),
@@ -145,7 +156,10 @@ fn a_nan_target_is_refused_as_not_finite() {
     let model = ArmModel::preset("default").unwrap();
     let chain = Chain::new(&model, ArmEnd::End0);
     let target = Pose::translation(f64::NAN, 0.0, 0.0);
-    assert_eq!(solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err(), IkError::NotFinite);
+    assert_eq!(
+        solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err(),
+        IkError::NotFinite
+    );
 }
 
 #[test]
@@ -154,7 +168,15 @@ fn a_branch_that_moves_too_far_in_one_tick_is_refused() {
     let chain = Chain::new(&model, ArmEnd::End0);
     let q = JointVector::from([0.0, 0.3, 0.4, -0.8, 0.2, 0.7, 0.1]);
     let previous = q.add_scalar(0.05);
-    let err = solve_nearest(&chain, &model.limits, &chain.fk(&q), LockedJoint::Base(0.0), &previous, 0.001).unwrap_err();
+    let err = solve_nearest(
+        &chain,
+        &model.limits,
+        &chain.fk(&q),
+        LockedJoint::Base(0.0),
+        &previous,
+        0.001,
+    )
+    .unwrap_err();
     assert!(matches!(err, IkError::StepTooLarge { .. }), "{err}");
 }
 
@@ -162,8 +184,17 @@ fn a_branch_that_moves_too_far_in_one_tick_is_refused() {
 fn a_lock_outside_the_limits_is_refused() {
     let model = ArmModel::preset("default").unwrap();
     let chain = Chain::new(&model, ArmEnd::End0);
-    let err = solve_closed_form(&chain, &model.limits, &Pose::identity(), LockedJoint::Base(6.0)).unwrap_err();
-    assert!(matches!(err, IkError::OutsideLimits { joint: 1, .. }), "{err}");
+    let err = solve_closed_form(
+        &chain,
+        &model.limits,
+        &Pose::identity(),
+        LockedJoint::Base(6.0),
+    )
+    .unwrap_err();
+    assert!(
+        matches!(err, IkError::OutsideLimits { joint: 1, .. }),
+        "{err}"
+    );
 }
 
 proptest! {

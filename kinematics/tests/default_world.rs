@@ -1,7 +1,7 @@
 //! The default station is walkable by the default arm.
 use inchworm_kinematics::{
-    solve_closed_form, solve_nearest, ArmEnd, ArmModel, Base, CartesianQuintic, Chain, JointVector, LockedJoint, Pose,
-    World,
+    solve_closed_form, solve_nearest, ArmEnd, ArmModel, Base, CartesianQuintic, Chain, JointVector,
+    LockedJoint, Pose, World,
 };
 use nalgebra::Translation3;
 use std::f64::consts::PI;
@@ -9,7 +9,10 @@ use std::f64::consts::PI;
 const APPROACH: f64 = 0.05;
 
 fn setup() -> (ArmModel, World) {
-    (ArmModel::preset("default").unwrap(), World::preset("default").unwrap())
+    (
+        ArmModel::preset("default").unwrap(),
+        World::preset("default").unwrap(),
+    )
 }
 
 /// The support end for the step from bases[i] to bases[i + 1]: End0 on the
@@ -22,7 +25,13 @@ fn support_end(i: usize) -> ArmEnd {
     }
 }
 
-fn targets(support: &Base, support_end: ArmEnd, support_roll: f64, target: &Base, roll: f64) -> (Pose, Pose) {
+fn targets(
+    support: &Base,
+    support_end: ArmEnd,
+    support_roll: f64,
+    target: &Base,
+    roll: f64,
+) -> (Pose, Pose) {
     let world_support = support.frame(support_roll) * support_end.latch_offset();
     let swing = support_end.other();
     let latch = world_support.inverse() * target.frame(roll) * swing.latch_offset();
@@ -64,10 +73,15 @@ fn home_is_within_limits_and_keeps_end1_away_from_every_base() {
     for (j, l) in model.limits.iter().enumerate() {
         assert!(home[j] >= l.min && home[j] <= l.max);
     }
-    let world_end1 = world.bases[0].frame(world.start_roll) * Chain::new(&model, ArmEnd::End0).fk(&home);
+    let world_end1 =
+        world.bases[0].frame(world.start_roll) * Chain::new(&model, ArmEnd::End0).fk(&home);
     for base in &world.bases {
         let distance = (world_end1.translation.vector - base.position.coords).norm();
-        assert!(distance >= 0.1, "end 1 at home is {distance:.3} m from {}", base.name);
+        assert!(
+            distance >= 0.1,
+            "end 1 at home is {distance:.3} m from {}",
+            base.name
+        );
     }
 }
 
@@ -80,7 +94,13 @@ fn latch_and_pre_approach_poses_of_each_next_base_are_reachable_from_the_support
         let support_roll = if i == 0 { world.start_roll } else { 0.0 };
         let mut found = 0;
         for roll in grid(8) {
-            let (latch, pre) = targets(&world.bases[i], end, support_roll, &world.bases[i + 1], roll);
+            let (latch, pre) = targets(
+                &world.bases[i],
+                end,
+                support_roll,
+                &world.bases[i + 1],
+                roll,
+            );
             for lock in grid(8) {
                 let lock = LockedJoint::Base(lock);
                 if solve_closed_form(&chain, &model.limits, &latch, lock).is_ok()
@@ -90,7 +110,12 @@ fn latch_and_pre_approach_poses_of_each_next_base_are_reachable_from_the_support
                 }
             }
         }
-        assert!(found > 0, "{} -> {} unreachable", world.bases[i].name, world.bases[i + 1].name);
+        assert!(
+            found > 0,
+            "{} -> {} unreachable",
+            world.bases[i].name,
+            world.bases[i + 1].name
+        );
     }
 }
 
@@ -98,8 +123,20 @@ fn latch_and_pre_approach_poses_of_each_next_base_are_reachable_from_the_support
 fn latch_pose_is_reachable_from_the_first_base_at_the_start_roll() {
     let (model, world) = setup();
     let chain = Chain::new(&model, ArmEnd::End0);
-    let (latch, _) = targets(&world.bases[0], ArmEnd::End0, world.start_roll, &world.bases[1], 0.0);
-    assert!(solve_closed_form(&chain, &model.limits, &latch, LockedJoint::Base(world.home[0])).is_ok());
+    let (latch, _) = targets(
+        &world.bases[0],
+        ArmEnd::End0,
+        world.start_roll,
+        &world.bases[1],
+        0.0,
+    );
+    assert!(solve_closed_form(
+        &chain,
+        &model.limits,
+        &latch,
+        LockedJoint::Base(world.home[0])
+    )
+    .is_ok());
 }
 
 #[test]
@@ -112,15 +149,30 @@ fn per_tick_ik_tracks_every_approach_line_at_one_kilohertz() {
         let support_roll = if i == 0 { world.start_roll } else { 0.0 };
         let mut tracked = false;
         'search: for roll in grid(8) {
-            let (latch, pre) = targets(&world.bases[i], end, support_roll, &world.bases[i + 1], roll);
+            let (latch, pre) = targets(
+                &world.bases[i],
+                end,
+                support_roll,
+                &world.bases[i + 1],
+                roll,
+            );
             for lock_value in grid(8) {
                 let lock = LockedJoint::Base(lock_value);
-                let Ok(start) = solve_closed_form(&chain, &model.limits, &pre, lock) else { continue };
+                let Ok(start) = solve_closed_form(&chain, &model.limits, &pre, lock) else {
+                    continue;
+                };
                 let line = CartesianQuintic::new(pre, latch, 1.0);
                 for branch in start.as_slice() {
                     let mut q: JointVector = *branch;
                     let ok = (1..=1000).all(|tick| {
-                        match solve_nearest(&chain, &model.limits, &line.eval(tick as f64 * dt), lock, &q, dt) {
+                        match solve_nearest(
+                            &chain,
+                            &model.limits,
+                            &line.eval(tick as f64 * dt),
+                            lock,
+                            &q,
+                            dt,
+                        ) {
                             Ok(next) => {
                                 q = next;
                                 true
@@ -135,16 +187,26 @@ fn per_tick_ik_tracks_every_approach_line_at_one_kilohertz() {
                 }
             }
         }
-        assert!(tracked, "no smooth approach {} -> {}", world.bases[i].name, world.bases[i + 1].name);
+        assert!(
+            tracked,
+            "no smooth approach {} -> {}",
+            world.bases[i].name,
+            world.bases[i + 1].name
+        );
     }
 }
 
 #[test]
 fn a_malformed_world_is_refused_naming_the_field() {
-    let text = include_str!("../../config/worlds/default.toml").replace("home = [0.0, 0.3,", "home = [0.3,");
-    let err = World::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
+    let text = include_str!("../../config/worlds/default.toml")
+        .replace("home = [0.0, 0.3,", "home = [0.3,");
+    let err = World::from_toml_str(&text, "bad.toml")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("bad.toml") && err.contains("home"), "{err}");
     let text = include_str!("../../config/worlds/default.toml").replace("start_roll", "strat_roll");
-    let err = World::from_toml_str(&text, "bad.toml").unwrap_err().to_string();
+    let err = World::from_toml_str(&text, "bad.toml")
+        .unwrap_err()
+        .to_string();
     assert!(err.contains("strat_roll"), "{err}");
 }

@@ -12,14 +12,20 @@ fn joint_vector() -> impl Strategy<Value = JointVector> {
 }
 
 fn pose_distance(a: &Pose, b: &Pose) -> (f64, f64) {
-    ((a.translation.vector - b.translation.vector).norm(), a.rotation.angle_to(&b.rotation))
+    (
+        (a.translation.vector - b.translation.vector).norm(),
+        a.rotation.angle_to(&b.rotation),
+    )
 }
 
 #[test]
 fn seed_arm_at_zero_puts_the_far_end_at_minus_point_three_zero_one() {
     let pose = Chain::new(&seed(), ArmEnd::End0).fk(&JointVector::zeros());
     let p = pose.translation.vector;
-    assert!((p.x + 0.3).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - 1.0).abs() < 1e-12, "{p}");
+    assert!(
+        (p.x + 0.3).abs() < 1e-12 && p.y.abs() < 1e-12 && (p.z - 1.0).abs() < 1e-12,
+        "{p}"
+    );
 }
 
 #[test]
@@ -101,8 +107,9 @@ fn exported_urdf_loaded_by_the_k_crate_gives_the_same_fk() {
             let t = theirs.translation.vector;
             let dp = (nalgebra::Vector3::new(t.x, t.y, t.z) - ours.translation.vector).norm();
             let qk = theirs.rotation.coords;
-            let theirs_rotation =
-                nalgebra::UnitQuaternion::from_quaternion(nalgebra::Quaternion::new(qk.w, qk.x, qk.y, qk.z));
+            let theirs_rotation = nalgebra::UnitQuaternion::from_quaternion(
+                nalgebra::Quaternion::new(qk.w, qk.x, qk.y, qk.z),
+            );
             let dr = theirs_rotation.angle_to(&ours.rotation);
             assert!(dp < 1e-9 && dr < 1e-9, "q {q}: {dp} {dr}");
         }

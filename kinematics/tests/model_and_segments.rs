@@ -1,6 +1,7 @@
 //! Model loading, the span, and quintic segments.
 use inchworm_kinematics::{
-    ArmModel, CartesianQuintic, JointQuintic, JointState, JointVector, ModelError, Pose, ScalarQuintic,
+    ArmModel, CartesianQuintic, JointQuintic, JointState, JointVector, ModelError, Pose,
+    ScalarQuintic,
 };
 use proptest::prelude::*;
 
@@ -24,26 +25,43 @@ fn load_takes_a_preset_name_or_a_file_and_refuses_an_unknown_arm() {
     let model = ArmModel::load(path.to_str().unwrap()).unwrap();
     assert_eq!(model.name, "mine");
     assert_eq!(model.rows, ArmModel::preset("seed").unwrap().rows);
-    assert!(matches!(ArmModel::load("nonesuch"), Err(ModelError::UnknownArm { .. })));
+    assert!(matches!(
+        ArmModel::load("nonesuch"),
+        Err(ModelError::UnknownArm { .. })
+    ));
 }
 
 fn refused(text: &str) -> String {
-    ArmModel::from_toml_str(text, "arm.toml").unwrap_err().to_string()
+    ArmModel::from_toml_str(text, "arm.toml")
+        .unwrap_err()
+        .to_string()
 }
 
 #[test]
 fn a_malformed_arm_file_is_refused_naming_file_field_and_value() {
     let cut = SEED_TOML.rfind("[[joint]]").unwrap();
     let six_rows = refused(&SEED_TOML[..cut]);
-    assert!(six_rows.contains("arm.toml") && six_rows.contains("joint") && six_rows.contains("6 rows"), "{six_rows}");
+    assert!(
+        six_rows.contains("arm.toml") && six_rows.contains("joint") && six_rows.contains("6 rows"),
+        "{six_rows}"
+    );
     let nan = refused(&SEED_TOML.replacen("a = 0.5", "a = nan", 1));
     assert!(nan.contains("joint[3].a") && nan.contains("NaN"), "{nan}");
     let inverted = refused(&SEED_TOML.replacen("min = -4.71", "min = 5.0", 1));
-    assert!(inverted.contains("joint[1].min") && inverted.contains('5'), "{inverted}");
+    assert!(
+        inverted.contains("joint[1].min") && inverted.contains('5'),
+        "{inverted}"
+    );
     let unknown = refused(&SEED_TOML.replacen("sign = 1.0", "sign = 1.0\nlength = 2.0", 1));
-    assert!(unknown.contains("arm.toml") && unknown.contains("length"), "{unknown}");
+    assert!(
+        unknown.contains("arm.toml") && unknown.contains("length"),
+        "{unknown}"
+    );
     let sign = refused(&SEED_TOML.replacen("sign = 1.0", "sign = 0.5", 1));
-    assert!(sign.contains("joint[1].sign") && sign.contains("0.5"), "{sign}");
+    assert!(
+        sign.contains("joint[1].sign") && sign.contains("0.5"),
+        "{sign}"
+    );
 }
 
 fn state() -> impl Strategy<Value = [f64; 3]> {
@@ -95,12 +113,24 @@ fn rest_to_rest_quintic_peaks_match_the_closed_form() {
 
 #[test]
 fn cartesian_quintic_moves_on_a_straight_line_and_slerps_within_its_bounds() {
-    let start = Pose::new(nalgebra::Vector3::new(0.1, 0.2, 0.3), nalgebra::Vector3::new(0.0, 0.0, 0.2));
-    let end = Pose::new(nalgebra::Vector3::new(0.1, 0.2, 0.35), nalgebra::Vector3::new(0.3, 0.0, 0.2));
+    let start = Pose::new(
+        nalgebra::Vector3::new(0.1, 0.2, 0.3),
+        nalgebra::Vector3::new(0.0, 0.0, 0.2),
+    );
+    let end = Pose::new(
+        nalgebra::Vector3::new(0.1, 0.2, 0.35),
+        nalgebra::Vector3::new(0.3, 0.0, 0.2),
+    );
     let segment = CartesianQuintic::shortest(start, end, 0.05, 0.1, 0.2, 0.4);
     let mid = segment.eval(segment.duration() / 2.0);
     assert!((mid.translation.vector - nalgebra::Vector3::new(0.1, 0.2, 0.325)).norm() < 1e-12);
-    assert!(segment.eval(segment.duration()).rotation.angle_to(&end.rotation) < 1e-12);
+    assert!(
+        segment
+            .eval(segment.duration())
+            .rotation
+            .angle_to(&end.rotation)
+            < 1e-12
+    );
     assert!(segment.eval(-1.0).translation.vector == start.translation.vector);
     for i in 0..=200 {
         let (v, w) = segment.speeds(segment.duration() * i as f64 / 200.0);
