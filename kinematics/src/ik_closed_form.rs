@@ -273,9 +273,9 @@ pub fn solve_closed_form(
     for phi in &phis[..count] {
         let mut q = JointVector::zeros();
         q[locked_model] = lock_value;
-        for i in 0..6 {
+        for (i, angle) in phi.iter().enumerate() {
             let k = reduced.joint[i];
-            q[chain.model_index[k]] = chain.signs[k] * reduced.sign[i] * phi[i];
+            q[chain.model_index[k]] = chain.signs[k] * reduced.sign[i] * angle;
         }
         let mut inside = true;
         for j in 0..JOINTS {

@@ -214,10 +214,10 @@ impl JointQuintic {
             .chain(end.qdd.iter())
             .all(|v| *v == 0.0);
         let mut guess = 0.0_f64;
-        for j in 0..JOINTS {
+        for (j, limit) in limits.iter().enumerate() {
             let distance = (end.q[j] - start.q[j]).abs();
-            let v = limits[j].max_velocity * fraction;
-            let a = limits[j].max_acceleration * fraction;
+            let v = limit.max_velocity * fraction;
+            let a = limit.max_acceleration * fraction;
             guess = guess
                 .max(VELOCITY_PEAK * distance / v)
                 .max((ACCELERATION_PEAK * distance / a).sqrt());

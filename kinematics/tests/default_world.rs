@@ -18,7 +18,7 @@ fn setup() -> (ArmModel, World) {
 /// The support end for the step from bases[i] to bases[i + 1]: End0 on the
 /// first base, then alternating.
 fn support_end(i: usize) -> ArmEnd {
-    if i % 2 == 0 {
+    if i.is_multiple_of(2) {
         ArmEnd::End0
     } else {
         ArmEnd::End1

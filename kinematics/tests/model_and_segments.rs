@@ -95,9 +95,9 @@ proptest! {
             prop_assert!((last.q - end.q).amax() < 1e-9 && (last.qd - end.qd).amax() < 1e-9);
             for i in 0..=400 {
                 let s = segment.eval(segment.duration * i as f64 / 400.0);
-                for j in 0..7 {
-                    prop_assert!(s.qd[j].abs() <= limits[j].max_velocity * fraction * (1.0 + 1e-6));
-                    prop_assert!(s.qdd[j].abs() <= limits[j].max_acceleration * fraction * (1.0 + 1e-6));
+                for (j, limit) in limits.iter().enumerate() {
+                    prop_assert!(s.qd[j].abs() <= limit.max_velocity * fraction * (1.0 + 1e-6));
+                    prop_assert!(s.qdd[j].abs() <= limit.max_acceleration * fraction * (1.0 + 1e-6));
                 }
             }
         }
