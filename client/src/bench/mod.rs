@@ -1,11 +1,243 @@
 //! `armctl bench`: latency benchmarks against baselines measured in the same run.
-use clap::Args;
+//!
+//! Phases, one after another in this process (see each file):
+//! 1. `baseline_loop`: a bare absolute-deadline sleep loop at the rate.
+//! 2. `workload`: armd and armsim hosted here, walking base to base.
+//! 3. `bare_pubsub`: bare iceoryx2 ping-pong with a setpoint-sized payload, beside the
+//!    daemon's setpoint one-way and round trip, for each backend wait mode.
+//! 4. `sweep`: missed-deadline rates of loop and bare loop per rate.
+//!
+//! Then `figures` (rows and ratios), `aims`, `report_table` / `report_json`, `plot`.
+mod aims;
+mod bare_pubsub;
+mod baseline_loop;
+mod figures;
+mod plot;
+mod report;
+mod report_json;
+mod report_table;
+mod sweep;
+mod workload;
 
+use clap::Args;
+use figures::{Against, FigureSet};
+use inchworm_daemon::histogram_files::write_histogram;
+use inchworm_daemon::latency::Figure;
+use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_sim::WaitMode;
+use report::{BenchReport, WorkloadInfo};
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+use workload::{WorkloadRun, WorkloadSpec};
+
+/// The rate the "10 kHz sustained" aim is judged at (it must be one of --rates).
+const TOP_RATE_HZ: f64 = 10_000.0;
+
+/// Runs, one after another in this process: (1) a bare absolute-deadline sleep loop at
+/// --rate (the baseline wake latency and missed deadlines); (2) armd and the kinematic armsim
+/// hosted here, walking base to base (wake latency, tick compute, IK, missed deadlines);
+/// (3) bare iceoryx2 ping-pong with a setpoint-sized payload beside the daemon's setpoint
+/// one-way latency and round trip, with the backend blocking on an event and busy polling
+/// (these runs take SECS/2 each); (4) a rate sweep over --rates (SECS/4 per side and rate).
+/// Prints one table with ratios to the baselines, the sweep and the aims of issue 4, and writes
+/// each histogram as .hlog (HdrHistogram log) and .hgrm (percentile distribution) plus
+/// latency.svg into --out. The daemon runs' own telemetry goes to --out/runs/.
 #[derive(Debug, Args)]
-pub struct BenchArgs {}
+pub struct BenchArgs {
+    /// Seconds of phases 1 and 2; phase 3's runs take half, each sweep run a quarter.
+    #[arg(long, default_value_t = 10.0, value_name = "SECS")]
+    duration: f64,
+    /// Control rate in Hz for phases 1 to 3.
+    #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
+    rate: f64,
+    /// Rates of the sweep, comma separated; 10000 must be among them to judge the 10 kHz aim.
+    #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000", value_name = "HZ,...")]
+    rates: Vec<f64>,
+    /// Print one JSON object instead of the table (progress still goes to stderr).
+    #[arg(long)]
+    json: bool,
+    /// Folder for the histograms, the plot and the daemon runs' telemetry.
+    #[arg(long, default_value = "out/bench", value_name = "DIR")]
+    out: PathBuf,
+    /// Instance prefix of every service [default: bench-<process id>].
+    #[arg(long)]
+    instance: Option<String>,
+    /// Arm model: a preset (default, seed) or a TOML file.
+    #[arg(long, default_value = "default")]
+    arm: String,
+    /// World of bases: a preset (default) or a TOML file; the walk uses its first three bases.
+    #[arg(long, default_value = "default")]
+    world: String,
+    /// SCHED_FIFO priority of the loop threads (daemon loop, bare loop, bare pinger); 0: none.
+    #[arg(long, default_value_t = 80, value_name = "N")]
+    rt_priority: i32,
+    /// Do not lock memory (mlockall).
+    #[arg(long)]
+    no_mlock: bool,
+}
+
+impl BenchArgs {
+    fn validate(&self) -> Result<(), String> {
+        let rate_ok = |r: f64| r.is_finite() && r > 0.0 && r <= 100_000.0;
+        if !(self.duration.is_finite() && self.duration > 0.0) {
+            return Err(format!("--duration must be a positive number of seconds, not {}", self.duration));
+        }
+        if let Some(bad) = std::iter::once(self.rate).chain(self.rates.iter().copied()).find(|r| !rate_ok(*r)) {
+            return Err(format!("rates must be in (0, 100000] Hz, not {bad}"));
+        }
+        if self.rates.is_empty() {
+            return Err("--rates needs at least one rate".to_string());
+        }
+        if !(0..=99).contains(&self.rt_priority) {
+            return Err(format!("--rt-priority must be 0..=99, not {}", self.rt_priority));
+        }
+        Ok(())
+    }
+
+    fn rt(&self) -> RtRequest {
+        RtRequest {
+            fifo_priority: (self.rt_priority > 0).then_some(self.rt_priority),
+            lock_memory: !self.no_mlock,
+            ..RtRequest::default()
+        }
+    }
+}
+
+fn secs(s: f64) -> Duration {
+    Duration::from_secs_f64(s)
+}
+
+fn progress(line: &str) {
+    eprintln!("bench: {line}");
+}
 
 /// Runs the benchmark; returns the process exit code.
 pub fn run(args: &BenchArgs) -> Result<i32, String> {
-    let _ = args;
-    Err("armctl bench is not implemented yet".to_string())
+    args.validate()?;
+    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
+    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    let instance = args.instance.clone().unwrap_or_else(|| format!("bench-{}", std::process::id()));
+    let rt = args.rt();
+    std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    let runs_dir = args.out.join("runs");
+    let spec = |label: &str, rate_hz: f64, wait: WaitMode, seconds: f64| WorkloadSpec {
+        instance: &instance,
+        model: &model,
+        world: &world,
+        rate_hz,
+        wait,
+        duration: secs(seconds),
+        rt,
+        out_dir: runs_dir.join(label),
+    };
+    let d = args.duration;
+    let started = Instant::now();
+
+    progress(&format!("1/4 bare loop at {} Hz for {d} s", args.rate));
+    let bare = baseline_loop::run(args.rate, secs(d), rt)?;
+
+    progress(&format!("2/4 control loop under the walk (backend waits by event) for {d} s"));
+    let mut s = spec("event", args.rate, WaitMode::Event, d);
+    let event_instance = format!("{instance}-event");
+    s.instance = &event_instance;
+    let event_run = timed(|| workload::run(&s))?;
+
+    progress(&format!("3/4 bare iceoryx2 ping-pong (event, poll) and the loop with a polling backend, {} s each", d / 2.0));
+    let bare_event = bare_pubsub::run(&format!("{instance}-bare-event"), WaitMode::Event, args.rate, secs(d / 2.0), rt)?;
+    let bare_poll = bare_pubsub::run(&format!("{instance}-bare-poll"), WaitMode::Poll, args.rate, secs(d / 2.0), rt)?;
+    let poll_instance = format!("{instance}-poll");
+    let mut s = spec("poll", args.rate, WaitMode::Poll, d / 2.0);
+    s.instance = &poll_instance;
+    let poll_run = timed(|| workload::run(&s))?;
+
+    progress(&format!("4/4 rate sweep over {:?} Hz, {} s per side and rate", args.rates, d / 4.0));
+    let sweep_instances: Vec<String> = args.rates.iter().enumerate().map(|(n, _)| format!("{instance}-sweep{n}")).collect();
+    let points = sweep::run(
+        &args.rates,
+        secs(d / 4.0),
+        rt,
+        |rate, n| {
+            let mut s = spec(&format!("sweep-{rate:.0}"), rate, WaitMode::Event, d / 4.0);
+            s.instance = &sweep_instances[n];
+            s
+        },
+        |p| progress(&format!("  {:.0} Hz: loop missed {} of {}, bare missed {} of {}", p.rate_hz, p.loop_missed, p.loop_ticks + p.loop_missed, p.baseline_missed, p.baseline_ticks + p.baseline_missed)),
+    )?;
+    progress(&format!("done in {:.1} s", started.elapsed().as_secs_f64()));
+
+    let period_us = 1e6 / args.rate;
+    let (event, event_s) = &event_run;
+    let (poll, poll_s) = &poll_run;
+    let mut figures = FigureSet::default();
+    figures.baseline("bare_wake_latency", "bare sleep loop: wake minus deadline", &bare.wake_latency);
+    figures.measured("wake_latency", "control loop: wake minus deadline", event.histograms.get(Figure::WakeLatency), Against::Row("bare_wake_latency".into()));
+    figures.measured("tick_compute", "control loop: wake to setpoint published", event.histograms.get(Figure::TickCompute), Against::Period { period_us });
+    figures.measured("ik", "one inverse-kinematics call", event.histograms.get(Figure::Ik), Against::Period { period_us });
+    for (mode, bare_run, daemon) in [("event", &bare_event, event), ("poll", &bare_poll, poll)] {
+        let bare_one_way = format!("bare_one_way_{mode}");
+        let bare_round_trip = format!("bare_round_trip_{mode}");
+        figures.baseline(&bare_one_way, "bare iceoryx2: ping stamped to ping taken", &bare_run.one_way);
+        figures.measured(&format!("setpoint_one_way_{mode}"), "setpoint sent by armd to taken by armsim", daemon.histograms.get(Figure::SetpointOneWay), Against::Row(bare_one_way));
+        figures.baseline(&bare_round_trip, "bare iceoryx2: ping stamped to answer seen", &bare_run.round_trip);
+        figures.measured(&format!("round_trip_{mode}"), "setpoint sent to its feedback seen by armd", daemon.histograms.get(Figure::RoundTrip), Against::Row(bare_round_trip));
+    }
+
+    let files = write_files(&args.out, &figures, Duration::from_secs_f64(d))?;
+    let aims = aims::judge(&figures, &points, TOP_RATE_HZ);
+    let info = |mode: &'static str, w: &WorkloadRun, seconds: f64| WorkloadInfo {
+        wait_mode: mode,
+        walk: w.walk.name(),
+        steps_succeeded: w.steps_succeeded,
+        restarts: w.restarts,
+        duration_s: seconds,
+        deadlines: w.deadlines,
+    };
+    let report = BenchReport {
+        instance,
+        rate_hz: args.rate,
+        duration_s: d,
+        realtime: format!("loop threads: {}; bare loop: {}", event.realtime, bare.realtime),
+        figures,
+        baseline_deadlines: bare.deadlines,
+        workloads: vec![info("event", event, *event_s), info("poll", poll, *poll_s)],
+        sweep_duration_s: d / 4.0,
+        highest_rate_within: sweep::highest_rate_within(&points),
+        sweep: points,
+        aims,
+        out_dir: args.out.clone(),
+        files,
+    };
+    if args.json {
+        println!("{}", report_json::render(&report));
+    } else {
+        print!("{}", report_table::render(&report));
+    }
+    Ok(0)
+}
+
+fn timed(f: impl FnOnce() -> Result<WorkloadRun, String>) -> Result<(WorkloadRun, f64), String> {
+    let start = Instant::now();
+    let run = f()?;
+    Ok((run, start.elapsed().as_secs_f64()))
+}
+
+fn write_files(out: &Path, figures: &FigureSet, span: Duration) -> Result<Vec<PathBuf>, String> {
+    let mut files = Vec::new();
+    for row in &figures.rows {
+        let written = write_histogram(out, &row.name, &row.histogram, span).map_err(|e| format!("writing {} into {}: {e}", row.name, out.display()))?;
+        files.extend(written);
+    }
+    let get = |name: &str| figures.get(name).map(|r| &r.histogram);
+    let panel = |title, names: &[&'static str]| plot::Panel { title, curves: names.iter().filter_map(|n| get(n).map(|h| (*n, h))).collect() };
+    let svg = out.join("latency.svg");
+    plot::write_svg(
+        &svg,
+        &[
+            panel("wake latency: bare loop vs control loop", &["bare_wake_latency", "wake_latency"]),
+            panel("one-way: bare iceoryx2 vs setpoint", &["bare_one_way_event", "setpoint_one_way_event", "bare_one_way_poll", "setpoint_one_way_poll"]),
+        ],
+    )?;
+    files.push(svg);
+    Ok(files)
 }

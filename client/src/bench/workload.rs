@@ -1,0 +1,263 @@
+//! Phases 2 and 3 (and the sweep): the daemon and the kinematic simulator
+//! hosted in this process, talking over iceoryx2, walking base to base for the
+//! whole run. With the default world's bases A, B, C (start: support on A),
+//! the free end steps to B, C, A, B, ... If a step is rejected (for example
+//! out of reach), the station is restarted and the two-step demo walk
+//! (A to B to C) is repeated instead; the report says which workload ran.
+use super::baseline_loop::{latency_histogram, DeadlineCount};
+use hdrhistogram::Histogram;
+use crate::daemon_link::{DaemonLink, LinkError};
+use inchworm_daemon::latency::{Figure, LatencyHistograms};
+use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::{DaemonConfig, DaemonReport};
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{Command, OutcomeCode};
+use inchworm_sim::{BackendKind, SimConfig, WaitMode};
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+/// Which walk the run did.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum WalkKind {
+    /// Base to base without a restart: B, C, A, B, ...
+    BaseToBase,
+    /// A step was rejected: the two-step demo walk, repeated on a fresh station.
+    RepeatedDemoWalk,
+}
+
+impl WalkKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            WalkKind::BaseToBase => "base-to-base",
+            WalkKind::RepeatedDemoWalk => "repeated-demo-walk",
+        }
+    }
+}
+
+/// One workload run to do.
+pub struct WorkloadSpec<'a> {
+    pub instance: &'a str,
+    pub model: &'a ArmModel,
+    pub world: &'a World,
+    pub rate_hz: f64,
+    pub wait: WaitMode,
+    pub duration: Duration,
+    pub rt: RtRequest,
+    /// Where the daemon writes its own telemetry and histograms.
+    pub out_dir: PathBuf,
+}
+
+/// What the daemon measured over the run (summed over restarts).
+pub struct WorkloadRun {
+    pub histograms: FigureHistograms,
+    pub deadlines: DeadlineCount,
+    pub walk: WalkKind,
+    pub steps_succeeded: u32,
+    /// Stations started after the first (only for [`WalkKind::RepeatedDemoWalk`]).
+    pub restarts: u32,
+    /// The loop thread's real-time settings, as one line.
+    pub realtime: String,
+}
+
+/// The simulator and the daemon, each on its own thread.
+struct Station {
+    sim_stop: Arc<AtomicBool>,
+    sim: JoinHandle<Result<inchworm_sim::SimReport, inchworm_sim::SimError>>,
+    daemon_stop: Arc<AtomicBool>,
+    daemon: JoinHandle<Result<DaemonReport, inchworm_daemon::DaemonError>>,
+    instance: String,
+    link: Option<DaemonLink>,
+}
+
+impl Station {
+    fn start(spec: &WorkloadSpec, instance: String, out_dir: PathBuf) -> Result<Station, String> {
+        let sim_stop = Arc::new(AtomicBool::new(false));
+        let sim = {
+            let cfg = SimConfig {
+                instance: instance.clone(),
+                arm: spec.model.clone(),
+                world: spec.world.clone(),
+                wait: spec.wait,
+                backend: BackendKind::Kinematic,
+            };
+            let stop = sim_stop.clone();
+            std::thread::Builder::new()
+                .name("armsim".into())
+                .spawn(move || inchworm_sim::run(cfg, &stop))
+                .map_err(|e| format!("cannot start the simulator thread: {e}"))?
+        };
+        let daemon_stop = Arc::new(AtomicBool::new(false));
+        let mut cfg = DaemonConfig::new(&instance, spec.model.clone(), spec.world.clone());
+        cfg.rate_hz = spec.rate_hz;
+        cfg.out_dir = out_dir;
+        cfg.log_events = false;
+        cfg.rt = spec.rt;
+        let stop = daemon_stop.clone();
+        let daemon = std::thread::Builder::new()
+            .name("armd".into())
+            .spawn(move || inchworm_daemon::run(cfg, stop));
+        let daemon = match daemon {
+            Ok(d) => d,
+            Err(e) => {
+                sim_stop.store(true, Ordering::SeqCst);
+                let _ = sim.join();
+                return Err(format!("cannot start the daemon thread: {e}"));
+            }
+        };
+        let mut station = Station { sim_stop, sim, daemon_stop, daemon, instance, link: None };
+        // The daemon publishes status once its loop runs.
+        let link = DaemonLink::open(&station.instance).and_then(|mut link| link.status(Duration::from_secs(15)).map(|_| link));
+        match link {
+            Ok(link) => station.link = Some(link),
+            Err(e) => {
+                let stopped = station.stop();
+                return Err(match stopped {
+                    Err(stop_error) => stop_error,
+                    Ok(_) => e.to_string(),
+                });
+            }
+        }
+        Ok(station)
+    }
+
+    /// Stops the daemon (it decelerates to a hold), then the simulator.
+    fn stop(mut self) -> Result<DaemonReport, String> {
+        self.link = None;
+        self.daemon_stop.store(true, Ordering::SeqCst);
+        let daemon = self.daemon.join().map_err(|_| "the daemon thread panicked".to_string());
+        self.sim_stop.store(true, Ordering::SeqCst);
+        let sim = self.sim.join().map_err(|_| "the simulator thread panicked".to_string());
+        let report = daemon?.map_err(|e| format!("armd on `{}`: {e}", self.instance))?;
+        sim?.map_err(|e| format!("armsim on `{}`: {e}", self.instance))?;
+        Ok(report)
+    }
+}
+
+/// The daemon's histograms, one per [`Figure`], summed over the runs of one workload.
+pub struct FigureHistograms {
+    histograms: Vec<Histogram<u64>>,
+}
+
+impl FigureHistograms {
+    fn new() -> FigureHistograms {
+        FigureHistograms { histograms: Figure::ALL.iter().map(|_| latency_histogram()).collect() }
+    }
+
+    pub fn get(&self, figure: Figure) -> &Histogram<u64> {
+        let i = Figure::ALL.iter().position(|f| *f == figure).expect("every figure is in Figure::ALL");
+        &self.histograms[i]
+    }
+
+    fn add(&mut self, from: &LatencyHistograms) -> Result<(), String> {
+        for (h, figure) in self.histograms.iter_mut().zip(Figure::ALL) {
+            h.add(from.get(figure)).map_err(|e| format!("merging {}: {e:?}", figure.name()))?;
+        }
+        Ok(())
+    }
+}
+
+/// Sums what the runs of one workload measured.
+struct Tally {
+    histograms: FigureHistograms,
+    deadlines: DeadlineCount,
+    realtime: String,
+}
+
+impl Tally {
+    fn add(&mut self, report: &DaemonReport) -> Result<(), String> {
+        self.histograms.add(&report.loop_report.histograms)?;
+        self.deadlines.ticks += report.loop_report.ticks;
+        self.deadlines.missed += report.loop_report.missed_deadlines;
+        self.realtime = report.loop_report.rt.line();
+        Ok(())
+    }
+}
+
+/// Runs the walking workload for `spec.duration` (plus start-up and the final hold).
+pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
+    if spec.world.bases.len() < 3 {
+        return Err(format!("the bench walks over three bases; world `{}` has {}", spec.world.name, spec.world.bases.len()));
+    }
+    let mut tally = Tally { histograms: FigureHistograms::new(), deadlines: DeadlineCount::default(), realtime: String::new() };
+    let mut station_no = 0u32;
+    let open_station = |n: u32| {
+        let instance = format!("{}-s{n}", spec.instance);
+        let out_dir = if n == 0 { spec.out_dir.clone() } else { spec.out_dir.join(format!("restart-{n}")) };
+        Station::start(spec, instance, out_dir)
+    };
+    let mut station = open_station(station_no)?;
+    let deadline = Instant::now() + spec.duration;
+    let mut walk = WalkKind::BaseToBase;
+    let mut steps_succeeded = 0u32;
+    let mut step_no = 0usize;
+    let result = loop {
+        match drive_one_step(&mut station, spec.world, walk, step_no, deadline) {
+            Ok(StepOutcome::Succeeded) => {
+                steps_succeeded += 1;
+                step_no += 1;
+                let demo_walk_done = walk == WalkKind::RepeatedDemoWalk && step_no == 2;
+                if demo_walk_done && Instant::now() < deadline {
+                    tally.add(&station.stop()?)?;
+                    station_no += 1;
+                    station = open_station(station_no)?;
+                    step_no = 0;
+                }
+            }
+            Ok(StepOutcome::TimeUp) => break Ok(()),
+            Ok(StepOutcome::Refused { base, reason }) if walk == WalkKind::RepeatedDemoWalk => {
+                break Err(format!("the fallback demo walk's step to {base} failed: {reason}"));
+            }
+            Ok(StepOutcome::Refused { .. }) => {
+                walk = WalkKind::RepeatedDemoWalk;
+                tally.add(&station.stop()?)?;
+                station_no += 1;
+                station = open_station(station_no)?;
+                step_no = 0;
+            }
+            Err(e) => break Err(e),
+        }
+    };
+    let last = station.stop();
+    result?;
+    tally.add(&last?)?;
+    Ok(WorkloadRun {
+        histograms: tally.histograms,
+        deadlines: tally.deadlines,
+        walk,
+        steps_succeeded,
+        restarts: station_no,
+        realtime: tally.realtime,
+    })
+}
+
+enum StepOutcome {
+    Succeeded,
+    TimeUp,
+    Refused { base: String, reason: String },
+}
+
+fn drive_one_step(station: &mut Station, world: &World, walk: WalkKind, step_no: usize, deadline: Instant) -> Result<StepOutcome, String> {
+    let index = match walk {
+        WalkKind::BaseToBase => [1, 2, 0][step_no % 3],
+        WalkKind::RepeatedDemoWalk => [1, 2][step_no % 2],
+    };
+    let base = &world.bases[index].name;
+    let link = station.link.as_mut().ok_or("the station has no link to its daemon")?;
+    if Instant::now() >= deadline {
+        return Ok(StepOutcome::TimeUp);
+    }
+    let response = link.call(&Command::step(base), Duration::from_secs(5)).map_err(|e| e.to_string())?;
+    if !response.is_accepted() {
+        return Ok(StepOutcome::Refused { base: base.clone(), reason: response.reason.as_str().to_string() });
+    }
+    let remaining = deadline.saturating_duration_since(Instant::now());
+    match link.wait_for_goal(response.goal_id, remaining, |_| {}) {
+        Ok(r) if r.outcome == OutcomeCode::Succeeded => Ok(StepOutcome::Succeeded),
+        Ok(r) => Ok(StepOutcome::Refused { base: base.clone(), reason: format!("{}: {}", r.outcome.name(), r.reason) }),
+        Err(LinkError::Timeout { .. }) => Ok(StepOutcome::TimeUp),
+        Err(e) => Err(e.to_string()),
+    }
+}
