@@ -1,0 +1,90 @@
+//! The control loop allocates nothing in steady state: a counting, pooling
+//! global allocator watches the loop thread through a whole two-step walk
+//! (Cartesian phases with IK on every tick, joint-space transfers, latching,
+//! publish and receive over iceoryx2) and sees no call to the system
+//! allocator after warm-up.
+use inchworm_daemon::latency::Figure;
+use inchworm_daemon::rt_allocator::PoolingAllocator;
+use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::DaemonConfig;
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{Command, CommandClient, Node, OutcomeCode, Status, TopicSubscriber};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+#[global_allocator]
+static ALLOCATOR: PoolingAllocator = PoolingAllocator;
+
+fn wait_for_outcome(status: &TopicSubscriber<Status>, goal_id: u64) -> OutcomeCode {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(180) {
+        if let Ok(Some(s)) = status.latest() {
+            if s.last_goal_id == goal_id && s.goal_active == 0 && s.last_outcome() != OutcomeCode::None {
+                return s.last_outcome();
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    panic!("goal {goal_id} did not end");
+}
+
+#[test]
+fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc", std::process::id());
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let out = tempfile::tempdir().unwrap();
+
+    let sim_stop = Arc::new(AtomicBool::new(false));
+    let sim = {
+        let cfg = inchworm_sim::SimConfig {
+            instance: instance.clone(),
+            arm: model.clone(),
+            world: world.clone(),
+            wait: inchworm_sim::WaitMode::Event,
+            backend: inchworm_sim::BackendKind::Kinematic,
+        };
+        let stop = sim_stop.clone();
+        std::thread::spawn(move || inchworm_sim::run(cfg, &stop))
+    };
+    let daemon_stop = Arc::new(AtomicBool::new(false));
+    let daemon = {
+        let mut cfg = DaemonConfig::new(&instance, model, world.clone());
+        cfg.out_dir = out.path().to_path_buf();
+        cfg.log_events = false;
+        cfg.rt = RtRequest { fifo_priority: None, lock_memory: false, ..RtRequest::default() };
+        let stop = daemon_stop.clone();
+        std::thread::spawn(move || inchworm_daemon::run(cfg, stop))
+    };
+
+    let node = Node::open(&instance).unwrap();
+    let client = CommandClient::open(&node).unwrap();
+    let status = TopicSubscriber::<Status>::open(&node).unwrap();
+    let start = Instant::now();
+    while !client.daemon_present() || status.latest().ok().flatten().is_none() {
+        assert!(start.elapsed() < Duration::from_secs(60), "daemon did not start");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    for base in &world.bases[1..3] {
+        let r = client.call(&Command::step(&base.name), Duration::from_secs(60)).unwrap();
+        assert!(r.is_accepted(), "{}", r.reason);
+        assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Succeeded);
+    }
+
+    daemon_stop.store(true, Ordering::SeqCst);
+    let report = daemon.join().unwrap().expect("daemon ran");
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap().expect("simulator ran");
+
+    let a = report.loop_report.steady_state_allocations.expect("the pooling allocator is installed");
+    let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
+    eprintln!("steady state: {} ticks, {} IK calls, {:?}", a.ticks, ik_calls, a.counts);
+    assert!(a.ticks >= 10_000, "only {} steady-state ticks", a.ticks);
+    assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
+    assert_eq!(a.counts.system_allocs, 0, "the loop thread called the system allocator");
+    assert_eq!(a.counts.system_frees, 0, "the loop thread freed system memory");
+    // What the pool served is iceoryx2's per-sample state: at most one block per setpoint sent.
+    assert!(a.counts.pool_allocs <= a.ticks + 1, "{:?}", a.counts);
+}
