@@ -1,7 +1,9 @@
 //! Following a Cartesian segment by solving IK on every tick. The planner
 //! runs the very same code ahead of time, so a goal it accepts is one the
 //! loop can follow.
-use inchworm_kinematics::{solve_nearest, CartesianQuintic, Chain, IkError, JointLimits, JointVector, LockedJoint, JOINTS};
+use inchworm_kinematics::{
+    solve_nearest, CartesianQuintic, Chain, IkError, JointLimits, JointVector, LockedJoint, JOINTS,
+};
 
 /// Progress along one Cartesian segment.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -14,7 +16,11 @@ pub struct CartesianTrack {
 
 impl CartesianTrack {
     pub fn new(segment: CartesianQuintic, lock: LockedJoint) -> CartesianTrack {
-        CartesianTrack { segment, lock, t: 0.0 }
+        CartesianTrack {
+            segment,
+            lock,
+            t: 0.0,
+        }
     }
 
     pub fn finished(&self) -> bool {
@@ -56,7 +62,9 @@ impl CartesianTrack {
     ) -> Result<JointVector, RehearsalFailure> {
         let mut q = *start;
         while !self.finished() {
-            q = self.advance(chain, limits, &q, dt, dt).map_err(|error| RehearsalFailure { t: self.t, error })?;
+            q = self
+                .advance(chain, limits, &q, dt, dt)
+                .map_err(|error| RehearsalFailure { t: self.t, error })?;
         }
         Ok(q)
     }

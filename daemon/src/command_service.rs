@@ -8,8 +8,8 @@ use crate::step_plan::Planner;
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
-    Command, CommandKind, CommandResponse, DaemonEvent, EventNotifier, Name, Node, OutcomeCode, Reason, Status,
-    TopicPublisher, PROTOCOL_VERSION,
+    Command, CommandKind, CommandResponse, DaemonEvent, EventNotifier, Name, Node, OutcomeCode,
+    Reason, Status, TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -86,15 +86,26 @@ impl CommandService<'_> {
     }
 
     fn planner(&self) -> Planner<'_> {
-        Planner { model: &self.config.model, world: &self.config.world, tuning: &self.config.tuning, dt: 1.0 / self.config.rate_hz }
+        Planner {
+            model: &self.config.model,
+            world: &self.config.world,
+            tuning: &self.config.tuning,
+            dt: 1.0 / self.config.rate_hz,
+        }
     }
 
     fn handle(&mut self, cmd: &Command) -> CommandResponse {
         if cmd.version != PROTOCOL_VERSION {
-            return CommandResponse::rejected(&format!("protocol version {} not supported (daemon speaks {PROTOCOL_VERSION})", cmd.version));
+            return CommandResponse::rejected(&format!(
+                "protocol version {} not supported (daemon speaks {PROTOCOL_VERSION})",
+                cmd.version
+            ));
         }
         let Some(kind) = cmd.kind() else {
-            return CommandResponse::rejected(&format!("malformed command: unknown kind {}", cmd.kind));
+            return CommandResponse::rejected(&format!(
+                "malformed command: unknown kind {}",
+                cmd.kind
+            ));
         };
         if kind == CommandKind::Stop {
             self.handoff.stop_requested.store(true, Ordering::Release);
@@ -109,7 +120,16 @@ impl CommandService<'_> {
             _ => !names.is_empty(),
         };
         if !count_ok {
-            return CommandResponse::rejected(&format!("malformed command: {} takes {} base name(s), got {}", kind_name(kind), if kind == CommandKind::Step { "1" } else { "1 or more" }, names.len()));
+            return CommandResponse::rejected(&format!(
+                "malformed command: {} takes {} base name(s), got {}",
+                kind_name(kind),
+                if kind == CommandKind::Step {
+                    "1"
+                } else {
+                    "1 or more"
+                },
+                names.len()
+            ));
         }
         if self.handoff.goal_busy.load(Ordering::Acquire) {
             return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
@@ -136,13 +156,22 @@ impl CommandService<'_> {
         let goal_id = self.next_goal_id;
         self.next_goal_id += 1;
         self.handoff.goal_busy.store(true, Ordering::Release);
-        if self.handoff.goals.push(GoalHandoff { goal_id, plan }).is_err() {
+        if self
+            .handoff
+            .goals
+            .push(GoalHandoff { goal_id, plan })
+            .is_err()
+        {
             self.handoff.goal_busy.store(false, Ordering::Release);
             return CommandResponse::rejected("busy: the loop has not taken the previous goal yet");
         }
         if self.config.log_events {
             let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
-            eprintln!("armd: goal {goal_id} accepted: {} {}", kind_name(kind), list.join(" "));
+            eprintln!(
+                "armd: goal {goal_id} accepted: {} {}",
+                kind_name(kind),
+                list.join(" ")
+            );
         }
         CommandResponse::accepted(goal_id)
     }
@@ -159,7 +188,13 @@ impl CommandService<'_> {
                 }
                 LoopEvent::GoalFinished(end) => {
                     if log {
-                        eprintln!("armd: goal {} {}{}{}", end.goal_id, end.outcome.name(), if end.reason.is_empty() { "" } else { ": " }, end.reason);
+                        eprintln!(
+                            "armd: goal {} {}{}{}",
+                            end.goal_id,
+                            end.outcome.name(),
+                            if end.reason.is_empty() { "" } else { ": " },
+                            end.reason
+                        );
                     }
                     self.last_end = Some(end);
                     out.push(DaemonEvent::GoalFinished);
@@ -188,13 +223,19 @@ impl CommandService<'_> {
     }
 
     fn base_name(&self, base: i32) -> String {
-        usize::try_from(base).ok().and_then(|i| self.config.world.bases.get(i)).map_or_else(|| format!("base #{base}"), |b| b.name.clone())
+        usize::try_from(base)
+            .ok()
+            .and_then(|i| self.config.world.bases.get(i))
+            .map_or_else(|| format!("base #{base}"), |b| b.name.clone())
     }
 
     fn status(&self) -> Option<Status> {
         let s = self.latest?;
         let latched_base = s.latched_base;
-        let target = s.target_base.and_then(|i| self.config.world.bases.get(i)).map_or(Name::empty(), |b| Name::new(&b.name));
+        let target = s
+            .target_base
+            .and_then(|i| self.config.world.bases.get(i))
+            .map_or(Name::empty(), |b| Name::new(&b.name));
         let (last_outcome, last_goal_id, last_reason) = match self.last_end {
             Some(e) => (e.outcome, e.goal_id, e.reason),
             None => (OutcomeCode::None, 0, Reason::empty()),
@@ -217,7 +258,10 @@ impl CommandService<'_> {
             q: [s.q[0], s.q[1], s.q[2], s.q[3], s.q[4], s.q[5], s.q[6]],
             target_base: target,
             latched_base_names: latched_base.map(|b| {
-                usize::try_from(b).ok().and_then(|i| self.config.world.bases.get(i)).map_or(Name::empty(), |base| Name::new(&base.name))
+                usize::try_from(b)
+                    .ok()
+                    .and_then(|i| self.config.world.bases.get(i))
+                    .map_or(Name::empty(), |base| Name::new(&base.name))
             }),
             last_reason,
         })
@@ -234,5 +278,9 @@ fn kind_name(kind: CommandKind) -> &'static str {
 
 /// The stance the daemon starts in, for the log.
 pub fn describe_stance(world: &World, stance: &Stance) -> String {
-    format!("end {} latched on {}", stance.support.index(), world.bases[stance.support_base].name)
+    format!(
+        "end {} latched on {}",
+        stance.support.index(),
+        world.bases[stance.support_base].name
+    )
 }

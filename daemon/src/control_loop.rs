@@ -14,7 +14,9 @@ use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
 use crate::telemetry::{TelemetryRecord, TelemetrySender};
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World};
-use inchworm_protocol::{Feedback, Node, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber};
+use inchworm_protocol::{
+    Feedback, Node, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use thiserror::Error;
@@ -43,7 +45,11 @@ pub enum LoopError {
     #[error("no backend answered on instance `{instance}` within {waited_s:.1} s: is armsim running with --instance {instance}?")]
     NoBackend { instance: String, waited_s: f64 },
     #[error("the backend's state does not match the world's start (end 0 latched on `{first_base}`, end 1 free): backend reports latched {latched:?} on bases {bases:?}")]
-    StartMismatch { first_base: String, latched: [bool; 2], bases: [i32; 2] },
+    StartMismatch {
+        first_base: String,
+        latched: [bool; 2],
+        bases: [i32; 2],
+    },
     #[error("rate must be positive and at most 100 kHz, got {rate_hz}")]
     Rate { rate_hz: f64 },
 }
@@ -89,12 +95,19 @@ pub fn run(
     shutdown: &AtomicBool,
 ) -> Result<LoopReport, LoopError> {
     if !(config.rate_hz > 0.0 && config.rate_hz <= 100_000.0) {
-        return Err(LoopError::Rate { rate_hz: config.rate_hz });
+        return Err(LoopError::Rate {
+            rate_hz: config.rate_hz,
+        });
     }
-    let ports_err = |reason: String| LoopError::Ports { instance: config.instance.clone(), reason };
+    let ports_err = |reason: String| LoopError::Ports {
+        instance: config.instance.clone(),
+        reason,
+    };
     let node = Node::open_named(&config.instance, "armd").map_err(|e| ports_err(e.to_string()))?;
-    let setpoints = TopicPublisher::<Setpoint>::open(&node).map_err(|e| ports_err(e.to_string()))?;
-    let feedback = TopicSubscriber::<Feedback>::open(&node).map_err(|e| ports_err(e.to_string()))?;
+    let setpoints =
+        TopicPublisher::<Setpoint>::open(&node).map_err(|e| ports_err(e.to_string()))?;
+    let feedback =
+        TopicSubscriber::<Feedback>::open(&node).map_err(|e| ports_err(e.to_string()))?;
 
     let first = wait_for_backend(config, &feedback, shutdown)?;
     let stance = Stance::initial(&config.world);
@@ -121,7 +134,9 @@ pub fn run(
 
     loop {
         let wake = clock.wait();
-        state.histograms.record(Figure::WakeLatency, wake.latency_ns());
+        state
+            .histograms
+            .record(Figure::WakeLatency, wake.latency_ns());
         state.ticks += 1;
         if state.ticks == WARMUP_TICKS {
             counts_at_warmup = pool.map(|p| p.counts());
@@ -135,7 +150,13 @@ pub fn run(
             machine.request_stop();
         }
         if let Some(goal) = handoff.goals.pop() {
-            state.start_goal(&mut machine, handoff, goal.goal_id, goal.plan, stopping_for_shutdown);
+            state.start_goal(
+                &mut machine,
+                handoff,
+                goal.goal_id,
+                goal.plan,
+                stopping_for_shutdown,
+            );
         }
         state.take_feedback(&feedback, handoff, None);
         state.watch_feedback_age(&mut machine, handoff);
@@ -147,16 +168,24 @@ pub fn run(
         state.guard_trips += out.guard_tripped as u64;
 
         let sent_ns = state.publish(&setpoints, &machine);
-        state.histograms.record(Figure::TickCompute, monotonic_ns().saturating_sub(wake.woke_ns));
+        state.histograms.record(
+            Figure::TickCompute,
+            monotonic_ns().saturating_sub(wake.woke_ns),
+        );
 
         state.record_telemetry(&telemetry, &machine, &wake, dt);
-        let _ = handoff.snapshots.force_push(state.snapshot(&machine, clock.missed_deadlines()));
+        let _ = handoff
+            .snapshots
+            .force_push(state.snapshot(&machine, clock.missed_deadlines()));
         if let Some(end) = out.finished {
             state.finish_goal(handoff, end);
         }
 
         // Await this setpoint's feedback, at most until shortly before the next deadline.
-        let budget = clock.next_deadline_ns().saturating_sub(monotonic_ns()).saturating_sub(period_ns / 10);
+        let budget = clock
+            .next_deadline_ns()
+            .saturating_sub(monotonic_ns())
+            .saturating_sub(period_ns / 10);
         if budget > 0 {
             if let Ok(Some(fb)) = feedback.wait(Duration::from_nanos(budget)) {
                 state.accept_feedback(fb, handoff, Some((state.seq, sent_ns)));
@@ -169,7 +198,10 @@ pub fn run(
     }
 
     let steady_state_allocations = match (pool, counts_at_warmup) {
-        (Some(p), Some(at_warmup)) => Some(SteadyStateAllocations { ticks: state.ticks - WARMUP_TICKS, counts: p.counts().since(&at_warmup) }),
+        (Some(p), Some(at_warmup)) => Some(SteadyStateAllocations {
+            ticks: state.ticks - WARMUP_TICKS,
+            counts: p.counts().since(&at_warmup),
+        }),
         _ => None,
     };
     handoff.loop_finished.store(true, Ordering::Release);
@@ -204,7 +236,10 @@ fn wait_for_backend(
         }
         let waited = monotonic_ns() - start;
         if waited >= limit_ns || shutdown.load(Ordering::Relaxed) {
-            return Err(LoopError::NoBackend { instance: config.instance.clone(), waited_s: waited as f64 * 1e-9 });
+            return Err(LoopError::NoBackend {
+                instance: config.instance.clone(),
+                waited_s: waited as f64 * 1e-9,
+            });
         }
     }
 }
@@ -236,7 +271,10 @@ impl LoopState {
             last_feedback_ns: monotonic_ns(),
             feedback_lost_reported: false,
             feedback_timeout_ns: (config.feedback_timeout_s * 1e9) as u64,
-            chains: [Chain::new(&config.model, ArmEnd::End0), Chain::new(&config.model, ArmEnd::End1)],
+            chains: [
+                Chain::new(&config.model, ArmEnd::End0),
+                Chain::new(&config.model, ArmEnd::End1),
+            ],
             world: config.world.clone(),
             seq: 0,
             ticks: 0,
@@ -247,20 +285,33 @@ impl LoopState {
         }
     }
 
-    fn start_goal(&mut self, machine: &mut StepMachine, handoff: &Handoff, goal_id: u64, plan: crate::step_plan::WalkPlan, shutting_down: bool) {
+    fn start_goal(
+        &mut self,
+        machine: &mut StepMachine,
+        handoff: &Handoff,
+        goal_id: u64,
+        plan: crate::step_plan::WalkPlan,
+        shutting_down: bool,
+    ) {
         let refusal = if shutting_down {
             Some(reason!("the daemon is shutting down"))
         } else {
             match machine.start(goal_id, plan) {
                 Ok(()) => None,
                 Err(StartRefusal::Busy) => Some(reason!("busy")),
-                Err(StartRefusal::StanceChanged) => Some(reason!("the arm moved after the goal was planned; send it again")),
+                Err(StartRefusal::StanceChanged) => Some(reason!(
+                    "the arm moved after the goal was planned; send it again"
+                )),
             }
         };
         match refusal {
             None => handoff.push_event(LoopEvent::GoalStarted { goal_id }),
             Some(reason) => {
-                handoff.push_event(LoopEvent::GoalFinished(GoalEnd { goal_id, outcome: OutcomeCode::Rejected, reason }));
+                handoff.push_event(LoopEvent::GoalFinished(GoalEnd {
+                    goal_id,
+                    outcome: OutcomeCode::Rejected,
+                    reason,
+                }));
                 if !machine.is_busy() {
                     handoff.goal_busy.store(false, Ordering::Release);
                 }
@@ -274,7 +325,12 @@ impl LoopState {
     }
 
     /// Drains the feedback buffer (non-blocking).
-    fn take_feedback(&mut self, feedback: &TopicSubscriber<Feedback>, handoff: &Handoff, awaited: Option<(u64, u64)>) {
+    fn take_feedback(
+        &mut self,
+        feedback: &TopicSubscriber<Feedback>,
+        handoff: &Handoff,
+        awaited: Option<(u64, u64)>,
+    ) {
         while let Ok(Some(fb)) = feedback.try_recv() {
             self.accept_feedback(fb, handoff, awaited);
         }
@@ -283,22 +339,31 @@ impl LoopState {
     fn accept_feedback(&mut self, fb: Feedback, handoff: &Handoff, awaited: Option<(u64, u64)>) {
         let now = monotonic_ns();
         if fb.seq != 0 {
-            self.histograms.record(Figure::SetpointOneWay, fb.received_ns.saturating_sub(fb.setpoint_sent_ns));
+            self.histograms.record(
+                Figure::SetpointOneWay,
+                fb.received_ns.saturating_sub(fb.setpoint_sent_ns),
+            );
         }
         if let Some((seq, sent_ns)) = awaited {
             if fb.seq == seq {
-                self.histograms.record(Figure::RoundTrip, now.saturating_sub(sent_ns));
+                self.histograms
+                    .record(Figure::RoundTrip, now.saturating_sub(sent_ns));
             }
         }
         if fb.seq != 0 && fb.verdict() != SetpointVerdict::Applied {
             self.refused += 1;
-            handoff.push_event(LoopEvent::Fault { reason: reason!("backend refused setpoint {}: {:?}", fb.seq, fb.verdict()) });
+            handoff.push_event(LoopEvent::Fault {
+                reason: reason!("backend refused setpoint {}: {:?}", fb.seq, fb.verdict()),
+            });
         }
         for end in 0..2 {
             let was = self.last_feedback.is_latched(end);
             let is = fb.is_latched(end);
             if is && !was {
-                handoff.push_event(LoopEvent::Latched { end, base: fb.latched_base[end] });
+                handoff.push_event(LoopEvent::Latched {
+                    end,
+                    base: fb.latched_base[end],
+                });
             } else if was && !is {
                 handoff.push_event(LoopEvent::Unlatched { end });
             }
@@ -317,7 +382,9 @@ impl LoopState {
             if machine.is_busy() {
                 machine.request_stop();
             }
-            handoff.push_event(LoopEvent::Fault { reason: reason!("no feedback from the backend for {} ms", age / 1_000_000) });
+            handoff.push_event(LoopEvent::Fault {
+                reason: reason!("no feedback from the backend for {} ms", age / 1_000_000),
+            });
         }
     }
 
@@ -325,7 +392,14 @@ impl LoopState {
         self.seq += 1;
         let s = machine.setpoint();
         let sent_ns = monotonic_ns();
-        let sp = Setpoint::new(self.seq, sent_ns, array(&s.q), array(&s.qd), array(&s.qdd), machine.magnet_on());
+        let sp = Setpoint::new(
+            self.seq,
+            sent_ns,
+            array(&s.q),
+            array(&s.qd),
+            array(&s.qdd),
+            machine.magnet_on(),
+        );
         if setpoints.send_and_notify(&sp).is_err() {
             self.send_errors += 1;
         }
@@ -340,7 +414,13 @@ impl LoopState {
         poses
     }
 
-    fn record_telemetry(&self, telemetry: &TelemetrySender, machine: &StepMachine, wake: &Wake, dt: f64) {
+    fn record_telemetry(
+        &self,
+        telemetry: &TelemetrySender,
+        machine: &StepMachine,
+        wake: &Wake,
+        dt: f64,
+    ) {
         let stance = machine.stance();
         let q_measured = self.view.q;
         let poses = self.end_poses(&stance, &q_measured);

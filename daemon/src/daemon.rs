@@ -150,19 +150,30 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
             .expect("spawn control loop")
     };
 
-    let loop_result = control.join().map_err(|_| DaemonError::Panicked { which: "control loop" })?;
-    let service_result = service.join().map_err(|_| DaemonError::Panicked { which: "command thread" })?;
+    let loop_result = control.join().map_err(|_| DaemonError::Panicked {
+        which: "control loop",
+    })?;
+    let service_result = service.join().map_err(|_| DaemonError::Panicked {
+        which: "command thread",
+    })?;
     let telemetry_rows = writer
         .join()
-        .map_err(|_| DaemonError::Panicked { which: "telemetry writer" })?
+        .map_err(|_| DaemonError::Panicked {
+            which: "telemetry writer",
+        })?
         .map_err(|e| output_error(&telemetry_path, e))?;
     let loop_report = loop_result?;
     service_result.map_err(|reason| DaemonError::Commands { reason })?;
 
     let duration = started.elapsed();
     for figure in Figure::ALL {
-        histogram_files::write_histogram(&config.out_dir, figure.name(), loop_report.histograms.get(figure), duration)
-            .map_err(|e| output_error(&config.out_dir, e))?;
+        histogram_files::write_histogram(
+            &config.out_dir,
+            figure.name(),
+            loop_report.histograms.get(figure),
+            duration,
+        )
+        .map_err(|e| output_error(&config.out_dir, e))?;
     }
     let summary = DaemonSummary {
         instance: config.instance.clone(),
@@ -179,16 +190,26 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         telemetry_rows,
         telemetry_dropped: loop_report.telemetry_dropped,
         events_dropped: handoff.events_dropped.load(Ordering::Relaxed),
-        latency_us: Figure::ALL.iter().map(|f| (f.name().to_string(), loop_report.histograms.summary(*f))).collect(),
+        latency_us: Figure::ALL
+            .iter()
+            .map(|f| (f.name().to_string(), loop_report.histograms.summary(*f)))
+            .collect(),
         realtime: loop_report.rt.line(),
         steady_state_allocations: loop_report.steady_state_allocations,
     };
     let summary_path = config.out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     std::fs::write(&summary_path, json).map_err(|e| output_error(&summary_path, e))?;
-    Ok(DaemonReport { loop_report, summary, out_dir: config.out_dir })
+    Ok(DaemonReport {
+        loop_report,
+        summary,
+        out_dir: config.out_dir,
+    })
 }
 
 fn output_error(path: &Path, e: std::io::Error) -> DaemonError {
-    DaemonError::Output { path: path.to_path_buf(), reason: e.to_string() }
+    DaemonError::Output {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    }
 }

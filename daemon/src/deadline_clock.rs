@@ -4,7 +4,10 @@
 
 /// Now on CLOCK_MONOTONIC, in nanoseconds. No allocation.
 pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec { tv_sec: 0, tv_nsec: 0 };
+    let mut ts = libc::timespec {
+        tv_sec: 0,
+        tv_nsec: 0,
+    };
     // SAFETY: clock_gettime writes into the timespec we own.
     unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
     ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
@@ -19,7 +22,12 @@ pub fn sleep_until(deadline_ns: u64) {
     loop {
         // SAFETY: plain syscall on a timespec we own; no remaining-time pointer with TIMER_ABSTIME.
         let rc = unsafe {
-            libc::clock_nanosleep(libc::CLOCK_MONOTONIC, libc::TIMER_ABSTIME, &ts, core::ptr::null_mut())
+            libc::clock_nanosleep(
+                libc::CLOCK_MONOTONIC,
+                libc::TIMER_ABSTIME,
+                &ts,
+                core::ptr::null_mut(),
+            )
         };
         if rc != libc::EINTR {
             return;
@@ -57,7 +65,12 @@ impl DeadlineClock {
     /// The first deadline is one period after `start_ns`.
     pub fn new(period_ns: u64, start_ns: u64) -> DeadlineClock {
         assert!(period_ns > 0, "period must be positive");
-        DeadlineClock { period_ns, next_deadline_ns: start_ns + period_ns, missed_deadlines: 0, late_wakes: 0 }
+        DeadlineClock {
+            period_ns,
+            next_deadline_ns: start_ns + period_ns,
+            missed_deadlines: 0,
+            late_wakes: 0,
+        }
     }
 
     pub fn period_ns(&self) -> u64 {
@@ -94,7 +107,11 @@ impl DeadlineClock {
             self.missed_deadlines += behind;
         }
         self.next_deadline_ns = deadline_ns + (behind + 1) * self.period_ns;
-        Wake { deadline_ns, woke_ns, skipped: behind }
+        Wake {
+            deadline_ns,
+            woke_ns,
+            skipped: behind,
+        }
     }
 }
 

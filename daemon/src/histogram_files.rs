@@ -10,7 +10,12 @@ use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
 
 /// Writes `<dir>/<name>.hlog` and `<dir>/<name>.hgrm`; returns both paths.
-pub fn write_histogram(dir: &Path, name: &str, h: &Histogram<u64>, span: Duration) -> std::io::Result<[PathBuf; 2]> {
+pub fn write_histogram(
+    dir: &Path,
+    name: &str,
+    h: &Histogram<u64>,
+    span: Duration,
+) -> std::io::Result<[PathBuf; 2]> {
     let log_path = dir.join(format!("{name}.hlog"));
     let mut file = std::fs::File::create(&log_path)?;
     let mut serializer = V2DeflateSerializer::new();
@@ -33,24 +38,49 @@ pub fn write_histogram(dir: &Path, name: &str, h: &Histogram<u64>, span: Duratio
 /// The percentile distribution text, values divided by `scale`.
 pub fn percentile_distribution(h: &Histogram<u64>, scale: f64) -> String {
     let mut out = Vec::new();
-    let _ = writeln!(out, "{:>12} {:>14} {:>10} {:>14}\n", "Value", "Percentile", "TotalCount", "1/(1-Percentile)");
+    let _ = writeln!(
+        out,
+        "{:>12} {:>14} {:>10} {:>14}\n",
+        "Value", "Percentile", "TotalCount", "1/(1-Percentile)"
+    );
     if !h.is_empty() {
+        let mut total = 0u64;
         for v in h.iter_quantiles(5) {
+            total += v.count_since_last_iteration();
             let q = v.quantile_iterated_to();
-            let inv = if q < 1.0 { format!("{:>14.2}", 1.0 / (1.0 - q)) } else { String::new() };
+            let inv = if q < 1.0 {
+                format!("{:>14.2}", 1.0 / (1.0 - q))
+            } else {
+                String::new()
+            };
             let _ = writeln!(
                 out,
                 "{:>12.3} {:>14.12} {:>10} {}",
                 v.value_iterated_to() as f64 / scale,
                 q,
-                v.count_since_last_iteration() + 0,
+                total,
                 inv
             );
         }
     }
-    let _ = writeln!(out, "#[Mean    = {:>12.3}, StdDeviation   = {:>12.3}]", h.mean() / scale, h.stdev() / scale);
-    let _ = writeln!(out, "#[Max     = {:>12.3}, Total count    = {:>12}]", h.max() as f64 / scale, h.len());
-    let _ = writeln!(out, "#[Buckets = {:>12}, SubBuckets     = {:>12}]", h.buckets(), h.distinct_values());
+    let _ = writeln!(
+        out,
+        "#[Mean    = {:>12.3}, StdDeviation   = {:>12.3}]",
+        h.mean() / scale,
+        h.stdev() / scale
+    );
+    let _ = writeln!(
+        out,
+        "#[Max     = {:>12.3}, Total count    = {:>12}]",
+        h.max() as f64 / scale,
+        h.len()
+    );
+    let _ = writeln!(
+        out,
+        "#[Buckets = {:>12}, SubBuckets     = {:>12}]",
+        h.buckets(),
+        h.distinct_values()
+    );
     String::from_utf8(out).expect("ascii")
 }
 
@@ -67,13 +97,16 @@ mod tests {
         for v in [1_000u64, 2_000, 3_000, 50_000] {
             h.record(v).unwrap();
         }
-        let [log, text] = write_histogram(dir.path(), "wake_latency", &h, Duration::from_secs(1)).unwrap();
+        let [log, text] =
+            write_histogram(dir.path(), "wake_latency", &h, Duration::from_secs(1)).unwrap();
         let bytes = std::fs::read(&log).unwrap();
         let mut found = None;
         for entry in IntervalLogIterator::new(&bytes) {
             if let Ok(LogEntry::Interval(ih)) = entry {
                 let raw = base64_decode(ih.encoded_histogram());
-                let back: Histogram<u64> = Deserializer::new().deserialize(&mut raw.as_slice()).unwrap();
+                let back: Histogram<u64> = Deserializer::new()
+                    .deserialize(&mut raw.as_slice())
+                    .unwrap();
                 found = Some(back);
             }
         }
@@ -89,7 +122,10 @@ mod tests {
         let mut out = Vec::new();
         let (mut acc, mut bits) = (0u32, 0);
         for c in s.bytes().filter(|&c| c != b'=') {
-            let v = ALPHABET.iter().position(|&a| a == c).expect("base64 character") as u32;
+            let v = ALPHABET
+                .iter()
+                .position(|&a| a == c)
+                .expect("base64 character") as u32;
             acc = (acc << 6) | v;
             bits += 6;
             if bits >= 8 {

@@ -17,8 +17,13 @@ pub enum Figure {
 }
 
 impl Figure {
-    pub const ALL: [Figure; 5] =
-        [Figure::WakeLatency, Figure::TickCompute, Figure::Ik, Figure::SetpointOneWay, Figure::RoundTrip];
+    pub const ALL: [Figure; 5] = [
+        Figure::WakeLatency,
+        Figure::TickCompute,
+        Figure::Ik,
+        Figure::SetpointOneWay,
+        Figure::RoundTrip,
+    ];
 
     pub fn name(self) -> &'static str {
         match self {
@@ -52,8 +57,11 @@ impl Default for LatencyHistograms {
 
 impl LatencyHistograms {
     pub fn new() -> LatencyHistograms {
-        let make = || Histogram::<u64>::new_with_bounds(1, HIGHEST_NS, 3).expect("valid histogram bounds");
-        LatencyHistograms { histograms: [make(), make(), make(), make(), make()] }
+        let make =
+            || Histogram::<u64>::new_with_bounds(1, HIGHEST_NS, 3).expect("valid histogram bounds");
+        LatencyHistograms {
+            histograms: [make(), make(), make(), make(), make()],
+        }
     }
 
     /// Records one value; values above the range saturate. No allocation.
@@ -86,7 +94,14 @@ impl Summary {
     pub fn of(h: &Histogram<u64>) -> Summary {
         let us = |v: u64| v as f64 / 1_000.0;
         if h.is_empty() {
-            return Summary { count: 0, p50_us: 0.0, p90_us: 0.0, p99_us: 0.0, p999_us: 0.0, max_us: 0.0 };
+            return Summary {
+                count: 0,
+                p50_us: 0.0,
+                p90_us: 0.0,
+                p99_us: 0.0,
+                p999_us: 0.0,
+                max_us: 0.0,
+            };
         }
         Summary {
             count: h.len(),

@@ -10,7 +10,8 @@ use std::time::Duration;
 
 /// Keeps the control loop off the system allocator (see `rt_allocator`).
 #[global_allocator]
-static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator = inchworm_daemon::rt_allocator::PoolingAllocator;
+static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
+    inchworm_daemon::rt_allocator::PoolingAllocator;
 
 /// The Inchworm control daemon: a fixed-rate loop that plans and runs steps of
 /// the walking arm, publishing setpoints to a backend (armsim) over iceoryx2.
@@ -67,17 +68,28 @@ fn start(args: Args) -> Result<(), String> {
     let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
     let world = World::load(&args.world).map_err(|e| e.to_string())?;
     if !(args.rate > 0.0 && args.rate <= 100_000.0) {
-        return Err(format!("--rate must be in (0, 100000] Hz, got {}", args.rate));
+        return Err(format!(
+            "--rate must be in (0, 100000] Hz, got {}",
+            args.rate
+        ));
     }
     if !(args.wait_backend.is_finite() && args.wait_backend > 0.0) {
-        return Err(format!("--wait-backend must be a positive number of seconds, got {}", args.wait_backend));
+        return Err(format!(
+            "--wait-backend must be a positive number of seconds, got {}",
+            args.wait_backend
+        ));
     }
     if !(0..=99).contains(&args.rt_priority) {
-        return Err(format!("--rt-priority must be 0..=99, got {}", args.rt_priority));
+        return Err(format!(
+            "--rt-priority must be 0..=99, got {}",
+            args.rt_priority
+        ));
     }
     let mut config = DaemonConfig::new(&args.instance, model, world);
     config.rate_hz = args.rate;
-    config.out_dir = args.out.unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
+    config.out_dir = args
+        .out
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {
         fifo_priority: (args.rt_priority > 0).then_some(args.rt_priority),
@@ -88,7 +100,8 @@ fn start(args: Args) -> Result<(), String> {
     let shutdown = Arc::new(AtomicBool::new(false));
     {
         let shutdown = shutdown.clone();
-        ctrlc::set_handler(move || shutdown.store(true, Ordering::SeqCst)).map_err(|e| format!("cannot install the signal handler: {e}"))?;
+        ctrlc::set_handler(move || shutdown.store(true, Ordering::SeqCst))
+            .map_err(|e| format!("cannot install the signal handler: {e}"))?;
     }
     eprintln!(
         "armd: instance {}, arm {} (span {:.3} m), world {} ({} bases), {} Hz; waiting for the backend",
@@ -115,7 +128,10 @@ fn start(args: Args) -> Result<(), String> {
         );
     }
     for (name, s) in &report.summary.latency_us {
-        eprintln!("armd: {name:<17} p50 {:>9.1} us  p99 {:>9.1} us  max {:>9.1} us  (n = {})", s.p50_us, s.p99_us, s.max_us, s.count);
+        eprintln!(
+            "armd: {name:<17} p50 {:>9.1} us  p99 {:>9.1} us  max {:>9.1} us  (n = {})",
+            s.p50_us, s.p99_us, s.max_us, s.count
+        );
     }
     Ok(())
 }

@@ -10,7 +10,10 @@ pub struct ReasonWriter {
 
 impl Default for ReasonWriter {
     fn default() -> Self {
-        ReasonWriter { bytes: [0; inchworm_protocol::REASON_BYTES], len: 0 }
+        ReasonWriter {
+            bytes: [0; inchworm_protocol::REASON_BYTES],
+            len: 0,
+        }
     }
 }
 

@@ -73,7 +73,10 @@ impl Pool {
         while !head.is_null() {
             // SAFETY: blocks on the free list are ours and hold a FreeBlock.
             let next = unsafe { (*head).next };
-            match self.free.compare_exchange_weak(head, next, Ordering::AcqRel, Ordering::Acquire) {
+            match self
+                .free
+                .compare_exchange_weak(head, next, Ordering::AcqRel, Ordering::Acquire)
+            {
                 Ok(_) => return head as *mut u8,
                 Err(h) => head = h,
             }
@@ -87,7 +90,10 @@ impl Pool {
         loop {
             // SAFETY: the block came from this pool and is no longer used by its owner.
             unsafe { (*block).next = head };
-            match self.free.compare_exchange_weak(head, block, Ordering::AcqRel, Ordering::Acquire) {
+            match self
+                .free
+                .compare_exchange_weak(head, block, Ordering::AcqRel, Ordering::Acquire)
+            {
                 Ok(_) => return,
                 Err(h) => head = h,
             }
@@ -120,7 +126,9 @@ unsafe impl GlobalAlloc for PoolingAllocator {
         if !INSTALLED.load(Ordering::Relaxed) {
             INSTALLED.store(true, Ordering::Relaxed);
         }
-        let pool = THREAD_POOL.try_with(|p| p.get()).unwrap_or(std::ptr::null());
+        let pool = THREAD_POOL
+            .try_with(|p| p.get())
+            .unwrap_or(std::ptr::null());
         if !pool.is_null() {
             // SAFETY: pools are leaked, so the pointer stays valid.
             let pool = unsafe { &*pool };
@@ -149,7 +157,9 @@ unsafe impl GlobalAlloc for PoolingAllocator {
                 return;
             }
         }
-        let own = THREAD_POOL.try_with(|p| p.get()).unwrap_or(std::ptr::null());
+        let own = THREAD_POOL
+            .try_with(|p| p.get())
+            .unwrap_or(std::ptr::null());
         if !own.is_null() {
             // SAFETY: as above.
             unsafe { (*own).system_frees.fetch_add(1, Ordering::Relaxed) };

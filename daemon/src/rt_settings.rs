@@ -18,7 +18,12 @@ pub struct RtRequest {
 
 impl Default for RtRequest {
     fn default() -> Self {
-        RtRequest { fifo_priority: Some(80), lock_memory: true, cpu: None, prefault_stack_bytes: 256 * 1024 }
+        RtRequest {
+            fifo_priority: Some(80),
+            lock_memory: true,
+            cpu: None,
+            prefault_stack_bytes: 256 * 1024,
+        }
     }
 }
 
@@ -35,14 +40,18 @@ impl RtOutcome {
         if rc == 0 {
             RtOutcome::Applied
         } else {
-            RtOutcome::Refused { reason: std::io::Error::from_raw_os_error(rc).to_string() }
+            RtOutcome::Refused {
+                reason: std::io::Error::from_raw_os_error(rc).to_string(),
+            }
         }
     }
     fn from_errno(ok: bool) -> RtOutcome {
         if ok {
             RtOutcome::Applied
         } else {
-            RtOutcome::Refused { reason: std::io::Error::last_os_error().to_string() }
+            RtOutcome::Refused {
+                reason: std::io::Error::last_os_error().to_string(),
+            }
         }
     }
     fn describe(&self) -> String {
@@ -70,7 +79,9 @@ impl RtReport {
     pub fn line(&self) -> String {
         format!(
             "real-time: SCHED_FIFO{} {}; mlockall {}; cpu{} {}; stack prefaulted {} KiB",
-            self.fifo_priority.map(|p| format!("({p})")).unwrap_or_default(),
+            self.fifo_priority
+                .map(|p| format!("({p})"))
+                .unwrap_or_default(),
             self.fifo.describe(),
             self.memory_locked.describe(),
             self.cpu.map(|c| format!(" {c}")).unwrap_or_default(),
@@ -95,40 +106,48 @@ pub fn apply(request: &RtRequest) -> RtReport {
             unsafe {
                 let mut set: libc::cpu_set_t = core::mem::zeroed();
                 libc::CPU_SET(cpu, &mut set);
-                RtOutcome::from_errno(libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0)
+                RtOutcome::from_errno(
+                    libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set) == 0,
+                )
             }
         }
         None => RtOutcome::NotRequested,
     };
     let fifo = match request.fifo_priority {
         Some(priority) => {
-            let param = libc::sched_param { sched_priority: priority };
+            let param = libc::sched_param {
+                sched_priority: priority,
+            };
             // SAFETY: pthread_self is always valid; param lives across the call.
-            RtOutcome::from_rc(unsafe { libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param) })
+            RtOutcome::from_rc(unsafe {
+                libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_FIFO, &param)
+            })
         }
         None => RtOutcome::NotRequested,
     };
-    RtReport { fifo, fifo_priority: request.fifo_priority, memory_locked, affinity, cpu: request.cpu, stack_prefaulted_bytes }
+    RtReport {
+        fifo,
+        fifo_priority: request.fifo_priority,
+        memory_locked,
+        affinity,
+        cpu: request.cpu,
+        stack_prefaulted_bytes,
+    }
 }
 
+/// Touches `bytes` of stack (rounded down to 16 KiB chunks), one frame per chunk.
 #[inline(never)]
 fn prefault_stack(bytes: usize) -> usize {
     const CHUNK: usize = 16 * 1024;
-    let mut touched = 0;
-    let mut buf = [0u8; CHUNK];
-    while touched + CHUNK <= bytes {
-        // Touch a page-strided pattern; black_box keeps the writes.
-        for i in (0..CHUNK).step_by(4096) {
-            buf[i] = 1;
-        }
-        std::hint::black_box(&mut buf);
-        touched += CHUNK;
-        if touched + CHUNK > bytes {
-            break;
-        }
-        return touched + prefault_stack(bytes - touched);
+    if bytes < CHUNK {
+        return 0;
     }
-    touched
+    let mut buf = [0u8; CHUNK];
+    for i in (0..CHUNK).step_by(4096) {
+        buf[i] = 1;
+    }
+    std::hint::black_box(&mut buf);
+    CHUNK + prefault_stack(bytes - CHUNK)
 }
 
 #[cfg(test)]
@@ -137,7 +156,12 @@ mod tests {
 
     #[test]
     fn settings_not_asked_for_are_reported_as_such() {
-        let r = apply(&RtRequest { fifo_priority: None, lock_memory: false, cpu: None, prefault_stack_bytes: 64 * 1024 });
+        let r = apply(&RtRequest {
+            fifo_priority: None,
+            lock_memory: false,
+            cpu: None,
+            prefault_stack_bytes: 64 * 1024,
+        });
         assert_eq!(r.fifo, RtOutcome::NotRequested);
         assert_eq!(r.memory_locked, RtOutcome::NotRequested);
         assert_eq!(r.affinity, RtOutcome::NotRequested);
@@ -147,7 +171,12 @@ mod tests {
 
     #[test]
     fn pinning_to_a_cpu_that_does_not_exist_is_refused_not_fatal() {
-        let r = apply(&RtRequest { fifo_priority: None, lock_memory: false, cpu: Some(1000), prefault_stack_bytes: 0 });
+        let r = apply(&RtRequest {
+            fifo_priority: None,
+            lock_memory: false,
+            cpu: Some(1000),
+            prefault_stack_bytes: 0,
+        });
         assert!(matches!(r.affinity, RtOutcome::Refused { .. }), "{r:?}");
     }
 }

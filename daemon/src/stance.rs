@@ -15,7 +15,12 @@ pub struct Stance {
 impl Stance {
     /// The start of every run: end 0 latched on the first base, end 1 free.
     pub fn initial(world: &World) -> Stance {
-        Stance { support: ArmEnd::End0, support_base: 0, support_roll: world.start_roll, swing_base: None }
+        Stance {
+            support: ArmEnd::End0,
+            support_base: 0,
+            support_roll: world.start_roll,
+            swing_base: None,
+        }
     }
 
     pub fn swing(&self) -> ArmEnd {

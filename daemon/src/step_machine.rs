@@ -6,7 +6,10 @@ use crate::reason;
 use crate::stance::Stance;
 use crate::step_plan::{StepPlan, WalkPlan};
 use crate::tuning::StepTuning;
-use inchworm_kinematics::{ArmEnd, ArmModel, CartesianQuintic, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS};
+use inchworm_kinematics::{
+    ArmEnd, ArmModel, CartesianQuintic, Chain, JointLimits, JointQuintic, JointState, JointVector,
+    World, JOINTS,
+};
 use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
 
 /// The backend's latest word, as the machine reads it.
@@ -17,6 +20,9 @@ pub struct FeedbackView {
     pub q: JointVector,
 }
 
+// Decelerate carries a whole joint quintic; phases live inline in the machine
+// (no heap on the loop), so the size difference is the price of no boxing.
+#[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     Idle,
@@ -83,10 +89,20 @@ pub struct StepMachine {
 
 impl StepMachine {
     /// Holding at `q` in `stance`, magnets on for every latched end.
-    pub fn new(model: &ArmModel, world: &World, tuning: StepTuning, dt: f64, stance: Stance, q: JointVector) -> StepMachine {
+    pub fn new(
+        model: &ArmModel,
+        world: &World,
+        tuning: StepTuning,
+        dt: f64,
+        stance: Stance,
+        q: JointVector,
+    ) -> StepMachine {
         let latched = stance.latched_bases();
         StepMachine {
-            chains: [Chain::new(model, ArmEnd::End0), Chain::new(model, ArmEnd::End1)],
+            chains: [
+                Chain::new(model, ArmEnd::End0),
+                Chain::new(model, ArmEnd::End1),
+            ],
             limits: model.limits,
             tuning,
             dt,
@@ -145,7 +161,9 @@ impl StepMachine {
 
     /// Progress of the active step's motion in [0, 1].
     pub fn step_progress(&self) -> f32 {
-        let Some(step) = self.current_step() else { return 0.0 };
+        let Some(step) = self.current_step() else {
+            return 0.0;
+        };
         let retreat = step.retreat.map_or(0.0, |r| r.segment.duration());
         let total = step.motion_duration().max(1e-9);
         let done = match self.phase {
@@ -173,7 +191,13 @@ impl StepMachine {
         if first.before != self.stance || drift > 1e-9 {
             return Err(StartRefusal::StanceChanged);
         }
-        self.goal = Some(ActiveGoal { id: goal_id, plan, step: 0, attempts: 0, ending: None });
+        self.goal = Some(ActiveGoal {
+            id: goal_id,
+            plan,
+            step: 0,
+            attempts: 0,
+            ending: None,
+        });
         self.time_scale = 1.0;
         self.stop_requested = false;
         self.begin_step();
@@ -189,7 +213,11 @@ impl StepMachine {
 
     fn begin_step(&mut self) {
         let step = *self.current_step().expect("a step to begin");
-        self.phase = if step.retreat.is_some() { Phase::Release { waited: 0.0 } } else { Phase::Transfer { t: 0.0 } };
+        self.phase = if step.retreat.is_some() {
+            Phase::Release { waited: 0.0 }
+        } else {
+            Phase::Transfer { t: 0.0 }
+        };
     }
 
     /// One tick: advances the phase and the setpoint. No allocation.
@@ -208,24 +236,39 @@ impl StepMachine {
             Phase::Release { waited } => {
                 if !fb.latched[support.index()] {
                     self.magnet_on[swing.index()] = true;
-                    self.abort_at_rest(reason!("support end {} is not confirmed latched; release refused", support.index()));
+                    self.abort_at_rest(reason!(
+                        "support end {} is not confirmed latched; release refused",
+                        support.index()
+                    ));
                 } else if !fb.latched[swing.index()] {
                     self.hold();
-                    self.next_phase_or_stop(self.current_step().and_then(|s| s.retreat).map(Phase::Retreat));
+                    self.next_phase_or_stop(
+                        self.current_step()
+                            .and_then(|s| s.retreat)
+                            .map(Phase::Retreat),
+                    );
                 } else if waited > self.tuning.release_timeout_s {
                     self.magnet_on[swing.index()] = true;
-                    self.abort_at_rest(reason!("unlatch of end {} not confirmed within {:.2} s", swing.index(), self.tuning.release_timeout_s));
+                    self.abort_at_rest(reason!(
+                        "unlatch of end {} not confirmed within {:.2} s",
+                        swing.index(),
+                        self.tuning.release_timeout_s
+                    ));
                 } else {
                     self.magnet_on[swing.index()] = false;
                     self.hold();
-                    self.phase = Phase::Release { waited: waited + dt };
+                    self.phase = Phase::Release {
+                        waited: waited + dt,
+                    };
                 }
             }
             Phase::Retreat(mut track) | Phase::Approach(mut track) | Phase::BackOff(mut track) => {
                 let chain = self.chains[support.index()];
                 let start = crate::deadline_clock::monotonic_ns();
                 let solved = track.advance(&chain, &self.limits, &self.setpoint.q, dt_traj, dt);
-                out.ik_ns = crate::deadline_clock::monotonic_ns().saturating_sub(start).max(1);
+                out.ik_ns = crate::deadline_clock::monotonic_ns()
+                    .saturating_sub(start)
+                    .max(1);
                 match solved {
                     Ok(q) => {
                         self.follow(q);
@@ -242,7 +285,10 @@ impl StepMachine {
                         }
                     }
                     Err(e) => {
-                        self.end_goal(OutcomeCode::Aborted, reason!("inverse kinematics failed at t = {:.3} s: {}", track.t, e));
+                        self.end_goal(
+                            OutcomeCode::Aborted,
+                            reason!("inverse kinematics failed at t = {:.3} s: {}", track.t, e),
+                        );
                         self.decelerate();
                     }
                 }
@@ -252,7 +298,11 @@ impl StepMachine {
                 let t = (t + dt_traj).min(step.transfer.duration);
                 let s = step.transfer.eval(t);
                 let k = self.time_scale;
-                self.setpoint = JointState { q: s.q, qd: s.qd * k, qdd: s.qdd * k * k };
+                self.setpoint = JointState {
+                    q: s.q,
+                    qd: s.qd * k,
+                    qdd: s.qdd * k * k,
+                };
                 self.phase = Phase::Transfer { t };
                 if t >= step.transfer.duration {
                     self.setpoint = JointState::at_rest(s.q);
@@ -271,7 +321,9 @@ impl StepMachine {
                     self.magnet_on[swing.index()] = false;
                     self.latch_attempt_failed();
                 } else {
-                    self.phase = Phase::Latch { waited: waited + dt };
+                    self.phase = Phase::Latch {
+                        waited: waited + dt,
+                    };
                 }
             }
             Phase::DoubleSupport { waited } => {
@@ -279,7 +331,9 @@ impl StepMachine {
                 if waited >= self.tuning.double_support_dwell_s {
                     self.phase = Phase::SupportSwap;
                 } else {
-                    self.phase = Phase::DoubleSupport { waited: waited + dt };
+                    self.phase = Phase::DoubleSupport {
+                        waited: waited + dt,
+                    };
                 }
             }
             Phase::SupportSwap => {
@@ -303,7 +357,10 @@ impl StepMachine {
     }
 
     fn is_moving(&self) -> bool {
-        matches!(self.phase, Phase::Retreat(_) | Phase::Transfer { .. } | Phase::Approach(_) | Phase::BackOff(_))
+        matches!(
+            self.phase,
+            Phase::Retreat(_) | Phase::Transfer { .. } | Phase::Approach(_) | Phase::BackOff(_)
+        )
     }
 
     fn hold(&mut self) {
@@ -345,10 +402,20 @@ impl StepMachine {
         let goal = self.goal.as_mut().expect("latch belongs to a goal");
         goal.attempts += 1;
         let a = step.approach.segment;
-        let back = CartesianTrack::new(CartesianQuintic::new(a.end, a.start, a.duration()), step.approach.lock);
+        let back = CartesianTrack::new(
+            CartesianQuintic::new(a.end, a.start, a.duration()),
+            step.approach.lock,
+        );
         if goal.attempts >= attempts_allowed {
             let attempts = goal.attempts;
-            goal.ending = Some((OutcomeCode::Aborted, reason!("latch not confirmed on base {} after {} attempts", name, attempts)));
+            goal.ending = Some((
+                OutcomeCode::Aborted,
+                reason!(
+                    "latch not confirmed on base {} after {} attempts",
+                    name,
+                    attempts
+                ),
+            ));
         }
         self.phase = Phase::BackOff(back);
     }
@@ -365,7 +432,10 @@ impl StepMachine {
             self.end_goal(OutcomeCode::Succeeded, Reason::empty());
         } else if self.stop_requested {
             self.phase = Phase::Idle;
-            self.end_goal(OutcomeCode::Aborted, reason!("stopped by request after step {} of {}", done, total));
+            self.end_goal(
+                OutcomeCode::Aborted,
+                reason!("stopped by request after step {} of {}", done, total),
+            );
         } else {
             self.begin_step();
         }
@@ -422,8 +492,15 @@ impl StepMachine {
         let g = self.goal.take()?;
         self.stop_requested = false;
         self.time_scale = 1.0;
-        let (outcome, reason) = g.ending.unwrap_or((OutcomeCode::Aborted, reason!("goal left idle without an outcome")));
-        Some(GoalEnd { goal_id: g.id, outcome, reason })
+        let (outcome, reason) = g.ending.unwrap_or((
+            OutcomeCode::Aborted,
+            reason!("goal left idle without an outcome"),
+        ));
+        Some(GoalEnd {
+            goal_id: g.id,
+            outcome,
+            reason,
+        })
     }
 
     /// Never release the last hold: a magnet may be off on a latched end only

@@ -4,8 +4,8 @@ use crate::cartesian_track::{CartesianTrack, RehearsalFailure};
 use crate::stance::{joint_next_to, Stance};
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{
-    solve_closed_form, ArmEnd, ArmModel, CartesianQuintic, Chain, IkError, JointQuintic, JointState, JointVector,
-    LockedJoint, Pose, World,
+    solve_closed_form, ArmEnd, ArmModel, CartesianQuintic, Chain, IkError, JointQuintic,
+    JointState, JointVector, LockedJoint, Pose, World,
 };
 use inchworm_protocol::MAX_WALK_BASES;
 use nalgebra::{Isometry3, Translation3, Vector3};
@@ -32,7 +32,9 @@ pub struct StepPlan {
 impl StepPlan {
     /// Nominal duration of the motion phases (s).
     pub fn motion_duration(&self) -> f64 {
-        self.retreat.map_or(0.0, |r| r.segment.duration()) + self.transfer.duration + self.approach.segment.duration()
+        self.retreat.map_or(0.0, |r| r.segment.duration())
+            + self.transfer.duration
+            + self.approach.segment.duration()
     }
 }
 
@@ -67,11 +69,23 @@ pub enum PlanError {
     #[error("the swing end is already latched on base `{base}`")]
     AlreadyThere { base: String },
     #[error("base `{base}` is out of reach from base `{from}`: {reason}")]
-    OutOfReach { base: String, from: String, reason: IkError },
+    OutOfReach {
+        base: String,
+        from: String,
+        reason: IkError,
+    },
     #[error("cannot back away from base `{base}`: at t = {t:.3} s: {reason}")]
-    RetreatBlocked { base: String, t: f64, reason: IkError },
+    RetreatBlocked {
+        base: String,
+        t: f64,
+        reason: IkError,
+    },
     #[error("no approach to base `{base}` can be followed: at t = {t:.3} s: {reason}")]
-    ApproachBlocked { base: String, t: f64, reason: IkError },
+    ApproachBlocked {
+        base: String,
+        t: f64,
+        reason: IkError,
+    },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
 }
@@ -92,18 +106,37 @@ impl Planner<'_> {
 
     /// Resolves base names to indices, refusing unknown names.
     pub fn resolve(&self, name: &str) -> Result<usize, PlanError> {
-        self.world.base_index(name).ok_or_else(|| PlanError::UnknownBase {
-            name: name.to_string(),
-            known: self.world.bases.iter().map(|b| b.name.as_str()).collect::<Vec<_>>().join(", "),
-        })
+        self.world
+            .base_index(name)
+            .ok_or_else(|| PlanError::UnknownBase {
+                name: name.to_string(),
+                known: self
+                    .world
+                    .bases
+                    .iter()
+                    .map(|b| b.name.as_str())
+                    .collect::<Vec<_>>()
+                    .join(", "),
+            })
     }
 
     /// Plans the steps to `targets` in order, each from where the one before ends.
-    pub fn plan_walk(&self, stance: Stance, q: JointVector, targets: &[usize]) -> Result<WalkPlan, PlanError> {
+    pub fn plan_walk(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        targets: &[usize],
+    ) -> Result<WalkPlan, PlanError> {
         if targets.is_empty() || targets.len() > MAX_WALK_BASES {
-            return Err(PlanError::WalkLength { count: targets.len(), max: MAX_WALK_BASES });
+            return Err(PlanError::WalkLength {
+                count: targets.len(),
+                max: MAX_WALK_BASES,
+            });
         }
-        let mut plan = WalkPlan { steps: [None; MAX_WALK_BASES], len: 0 };
+        let mut plan = WalkPlan {
+            steps: [None; MAX_WALK_BASES],
+            len: 0,
+        };
         let (mut stance, mut q) = (stance, q);
         for &target in targets {
             let step = self.plan_step(stance, q, target)?;
@@ -116,12 +149,21 @@ impl Planner<'_> {
     }
 
     /// Plans one step of the swing end onto `target`.
-    pub fn plan_step(&self, stance: Stance, q: JointVector, target: usize) -> Result<StepPlan, PlanError> {
+    pub fn plan_step(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        target: usize,
+    ) -> Result<StepPlan, PlanError> {
         if target == stance.support_base {
-            return Err(PlanError::OccupiedBySupport { base: self.base_name(target) });
+            return Err(PlanError::OccupiedBySupport {
+                base: self.base_name(target),
+            });
         }
         if stance.swing_base == Some(target) {
-            return Err(PlanError::AlreadyThere { base: self.base_name(target) });
+            return Err(PlanError::AlreadyThere {
+                base: self.base_name(target),
+            });
         }
         let chain = Chain::new(self.model, stance.support);
         let limits = &self.model.limits;
@@ -138,9 +180,13 @@ impl Planner<'_> {
                 let end = translated(&start, axis * t.retreat_distance);
                 let segment = self.cartesian(start, end);
                 let track = CartesianTrack::new(segment, LockedJoint::Base(q[lock_index]));
-                let q_after = track.rehearse(&chain, limits, &q, self.dt).map_err(|RehearsalFailure { t, error }| {
-                    PlanError::RetreatBlocked { base: self.base_name(from), t, reason: error }
-                })?;
+                let q_after = track.rehearse(&chain, limits, &q, self.dt).map_err(
+                    |RehearsalFailure { t, error }| PlanError::RetreatBlocked {
+                        base: self.base_name(from),
+                        t,
+                        reason: error,
+                    },
+                )?;
                 (Some(track), q_after)
             }
             None => (None, q),
@@ -151,13 +197,18 @@ impl Planner<'_> {
         let axis = root_inv.rotation * base.axis.into_inner();
         let swing = stance.swing();
         let mut candidates: Vec<(f64, f64, JointVector)> = Vec::new();
-        let mut last_error = IkError::OutOfReach { distance: f64::NAN, min_reach: 0.0, max_reach: 0.0 };
+        let mut last_error = IkError::OutOfReach {
+            distance: f64::NAN,
+            min_reach: 0.0,
+            max_reach: 0.0,
+        };
         for r in 0..t.roll_candidates.max(1) {
             let roll = TAU * r as f64 / t.roll_candidates.max(1) as f64;
             let latch = latch_pose(&root_inv, self.world, target, roll, swing);
             let pre = translated(&latch, axis * t.approach_distance);
             for k in 0..t.lock_candidates.max(1) {
-                let lock = transfer_start[lock_index] + TAU * k as f64 / t.lock_candidates.max(1) as f64;
+                let lock =
+                    transfer_start[lock_index] + TAU * k as f64 / t.lock_candidates.max(1) as f64;
                 match solve_closed_form(&chain, limits, &pre, LockedJoint::Base(lock)) {
                     Ok(solutions) => {
                         for s in solutions.as_slice() {
@@ -169,7 +220,11 @@ impl Planner<'_> {
             }
         }
         if candidates.is_empty() {
-            return Err(PlanError::OutOfReach { base: base.name.clone(), from: self.base_name(stance.support_base), reason: last_error });
+            return Err(PlanError::OutOfReach {
+                base: base.name.clone(),
+                from: self.base_name(stance.support_base),
+                reason: last_error,
+            });
         }
         candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
 
@@ -178,7 +233,10 @@ impl Planner<'_> {
         for (_, roll, pre_q) in candidates.iter().take(24) {
             let latch = latch_pose(&root_inv, self.world, target, *roll, swing);
             let pre = chain.fk(pre_q);
-            let track = CartesianTrack::new(self.cartesian(pre, latch), LockedJoint::Base(pre_q[lock_index]));
+            let track = CartesianTrack::new(
+                self.cartesian(pre, latch),
+                LockedJoint::Base(pre_q[lock_index]),
+            );
             match track.rehearse(&chain, limits, pre_q, self.dt) {
                 Ok(latch_q) => {
                     let transfer = JointQuintic::shortest(
@@ -209,12 +267,23 @@ impl Planner<'_> {
             }
         }
         let f = blocked.expect("at least one candidate was tried");
-        Err(PlanError::ApproachBlocked { base: base.name.clone(), t: f.t, reason: f.error })
+        Err(PlanError::ApproachBlocked {
+            base: base.name.clone(),
+            t: f.t,
+            reason: f.error,
+        })
     }
 
     fn cartesian(&self, start: Pose, end: Pose) -> CartesianQuintic {
         let t = self.tuning;
-        CartesianQuintic::shortest(start, end, t.cartesian_speed, t.cartesian_acceleration, t.angular_speed, t.angular_acceleration)
+        CartesianQuintic::shortest(
+            start,
+            end,
+            t.cartesian_speed,
+            t.cartesian_acceleration,
+            t.angular_speed,
+            t.angular_acceleration,
+        )
     }
 
     /// Slowest joint's travel time at full speed: a proxy for the transfer's duration.
@@ -231,5 +300,8 @@ fn latch_pose(root_inv: &Pose, world: &World, target: usize, roll: f64, swing: A
 }
 
 fn translated(pose: &Pose, by: Vector3<f64>) -> Pose {
-    Isometry3::from_parts(Translation3::from(pose.translation.vector + by), pose.rotation)
+    Isometry3::from_parts(
+        Translation3::from(pose.translation.vector + by),
+        pose.rotation,
+    )
 }

@@ -73,7 +73,11 @@ pub fn channel(capacity: usize) -> (TelemetrySender, TelemetryReceiver) {
     let queue = Arc::new(ArrayQueue::new(capacity));
     let closed = Arc::new(AtomicBool::new(false));
     (
-        TelemetrySender { queue: queue.clone(), dropped: Arc::new(AtomicU64::new(0)), closed: closed.clone() },
+        TelemetrySender {
+            queue: queue.clone(),
+            dropped: Arc::new(AtomicU64::new(0)),
+            closed: closed.clone(),
+        },
         TelemetryReceiver { queue, closed },
     )
 }
@@ -99,7 +103,11 @@ pub fn write_csv(path: &Path, rx: TelemetryReceiver) -> std::io::Result<u64> {
 }
 
 fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
-    write!(out, "{},{},{:.6},{},{}", r.tick, r.wall_ns, r.t_s, r.phase, r.support_end)?;
+    write!(
+        out,
+        "{},{},{:.6},{},{}",
+        r.tick, r.wall_ns, r.t_s, r.phase, r.support_end
+    )?;
     for v in r.q_set.iter().chain(r.q_measured.iter()) {
         write!(out, ",{v:.9}")?;
     }
@@ -111,6 +119,10 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
     writeln!(
         out,
         ",{},{},{},{},{}",
-        r.magnet_on[0] as u8, r.magnet_on[1] as u8, r.latched[0] as u8, r.latched[1] as u8, r.wake_latency_ns
+        r.magnet_on[0] as u8,
+        r.magnet_on[1] as u8,
+        r.latched[0] as u8,
+        r.latched[1] as u8,
+        r.wake_latency_ns
     )
 }

@@ -20,7 +20,10 @@ fn wait_for_outcome(status: &TopicSubscriber<Status>, goal_id: u64) -> OutcomeCo
     let start = Instant::now();
     while start.elapsed() < Duration::from_secs(180) {
         if let Ok(Some(s)) = status.latest() {
-            if s.last_goal_id == goal_id && s.goal_active == 0 && s.last_outcome() != OutcomeCode::None {
+            if s.last_goal_id == goal_id
+                && s.goal_active == 0
+                && s.last_outcome() != OutcomeCode::None
+            {
                 return s.last_outcome();
             }
         }
@@ -54,7 +57,11 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
         let mut cfg = DaemonConfig::new(&instance, model, world.clone());
         cfg.out_dir = out.path().to_path_buf();
         cfg.log_events = false;
-        cfg.rt = RtRequest { fifo_priority: None, lock_memory: false, ..RtRequest::default() };
+        cfg.rt = RtRequest {
+            fifo_priority: None,
+            lock_memory: false,
+            ..RtRequest::default()
+        };
         let stop = daemon_stop.clone();
         std::thread::spawn(move || inchworm_daemon::run(cfg, stop))
     };
@@ -64,11 +71,16 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
     let status = TopicSubscriber::<Status>::open(&node).unwrap();
     let start = Instant::now();
     while !client.daemon_present() || status.latest().ok().flatten().is_none() {
-        assert!(start.elapsed() < Duration::from_secs(60), "daemon did not start");
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "daemon did not start"
+        );
         std::thread::sleep(Duration::from_millis(20));
     }
     for base in &world.bases[1..3] {
-        let r = client.call(&Command::step(&base.name), Duration::from_secs(60)).unwrap();
+        let r = client
+            .call(&Command::step(&base.name), Duration::from_secs(60))
+            .unwrap();
         assert!(r.is_accepted(), "{}", r.reason);
         assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Succeeded);
     }
@@ -78,13 +90,25 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
     sim_stop.store(true, Ordering::SeqCst);
     sim.join().unwrap().expect("simulator ran");
 
-    let a = report.loop_report.steady_state_allocations.expect("the pooling allocator is installed");
+    let a = report
+        .loop_report
+        .steady_state_allocations
+        .expect("the pooling allocator is installed");
     let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
-    eprintln!("steady state: {} ticks, {} IK calls, {:?}", a.ticks, ik_calls, a.counts);
+    eprintln!(
+        "steady state: {} ticks, {} IK calls, {:?}",
+        a.ticks, ik_calls, a.counts
+    );
     assert!(a.ticks >= 10_000, "only {} steady-state ticks", a.ticks);
     assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
-    assert_eq!(a.counts.system_allocs, 0, "the loop thread called the system allocator");
-    assert_eq!(a.counts.system_frees, 0, "the loop thread freed system memory");
+    assert_eq!(
+        a.counts.system_allocs, 0,
+        "the loop thread called the system allocator"
+    );
+    assert_eq!(
+        a.counts.system_frees, 0,
+        "the loop thread freed system memory"
+    );
     // What the pool served is iceoryx2's per-sample state: at most one block per setpoint sent.
     assert!(a.counts.pool_allocs <= a.ticks + 1, "{:?}", a.counts);
 }

@@ -375,6 +375,7 @@ fn status() -> Status {
         last_goal_id: 0,
         q: [0.0; JOINTS],
         target_base: Default::default(),
+        latched_base_names: Default::default(),
         last_reason: Default::default(),
     }
 }

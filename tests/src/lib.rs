@@ -8,7 +8,9 @@ use std::sync::OnceLock;
 use std::time::{Duration, Instant};
 
 fn workspace_manifest() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("..").join("Cargo.toml")
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("Cargo.toml")
 }
 
 fn build(package: &str, bin: &str) -> PathBuf {
@@ -61,7 +63,10 @@ impl Running {
             .stderr(Stdio::piped())
             .spawn()
             .unwrap_or_else(|e| panic!("starting {name}: {e}"));
-        Running { child: Some(child), name: name.to_string() }
+        Running {
+            child: Some(child),
+            name: name.to_string(),
+        }
     }
 
     pub fn pid(&self) -> i32 {
@@ -81,7 +86,11 @@ impl Running {
         loop {
             if let Some(_status) = child.try_wait().expect("try_wait") {
                 let out = child.wait_with_output().expect("output");
-                return (out.status, String::from_utf8_lossy(&out.stdout).into(), String::from_utf8_lossy(&out.stderr).into());
+                return (
+                    out.status,
+                    String::from_utf8_lossy(&out.stdout).into(),
+                    String::from_utf8_lossy(&out.stderr).into(),
+                );
             }
             if start.elapsed() > limit {
                 let _ = child.kill();
@@ -111,7 +120,11 @@ impl Drop for Running {
 pub fn run(program: &Path, args: &[&str], limit: Duration) -> Output {
     let r = Running::spawn(&program.display().to_string(), program, args);
     let (status, stdout, stderr) = r.wait_with_output(limit);
-    Output { status, stdout: stdout.into_bytes(), stderr: stderr.into_bytes() }
+    Output {
+        status,
+        stdout: stdout.into_bytes(),
+        stderr: stderr.into_bytes(),
+    }
 }
 
 pub fn text(bytes: &[u8]) -> String {
@@ -122,12 +135,19 @@ pub fn text(bytes: &[u8]) -> String {
 pub fn wait_for_daemon(instance: &str, limit: Duration) -> serde_json::Value {
     let start = Instant::now();
     loop {
-        let out = run(armctl(), &["status", "--json", "--instance", instance], Duration::from_secs(20));
+        let out = run(
+            armctl(),
+            &["status", "--json", "--instance", instance],
+            Duration::from_secs(20),
+        );
         if out.status.success() {
             return serde_json::from_slice(&out.stdout).expect("status JSON");
         }
         if start.elapsed() > limit {
-            panic!("daemon on {instance} did not come up: {}", text(&out.stderr));
+            panic!(
+                "daemon on {instance} did not come up: {}",
+                text(&out.stderr)
+            );
         }
         std::thread::sleep(Duration::from_millis(100));
     }
@@ -141,16 +161,30 @@ pub struct Telemetry {
 
 impl Telemetry {
     pub fn read(path: &Path) -> Telemetry {
-        let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
+        let text = std::fs::read_to_string(path)
+            .unwrap_or_else(|e| panic!("reading {}: {e}", path.display()));
         let mut lines = text.lines();
         let header = lines.next().expect("header");
-        let columns = header.split(',').enumerate().map(|(i, n)| (n.to_string(), i)).collect();
-        let rows = lines.map(|l| l.split(',').map(|v| v.parse::<f64>().expect("number")).collect()).collect();
+        let columns = header
+            .split(',')
+            .enumerate()
+            .map(|(i, n)| (n.to_string(), i))
+            .collect();
+        let rows = lines
+            .map(|l| {
+                l.split(',')
+                    .map(|v| v.parse::<f64>().expect("number"))
+                    .collect()
+            })
+            .collect();
         Telemetry { columns, rows }
     }
 
     pub fn get(&self, row: usize, column: &str) -> f64 {
-        self.rows[row][*self.columns.get(column).unwrap_or_else(|| panic!("no column {column}"))]
+        self.rows[row][*self
+            .columns
+            .get(column)
+            .unwrap_or_else(|| panic!("no column {column}"))]
     }
 
     pub fn len(&self) -> usize {
@@ -202,14 +236,33 @@ impl Station {
     /// and waits until the daemon answers.
     pub fn start(test: &str, sim_world: &str, daemon_world: &str, out_dir: &Path) -> Station {
         let instance = unique_instance(test);
-        let armsim = Running::spawn("armsim", armsim(), &["--instance", &instance, "--world", sim_world]);
+        let armsim = Running::spawn(
+            "armsim",
+            armsim(),
+            &["--instance", &instance, "--world", sim_world],
+        );
         let out = out_dir.to_str().expect("utf-8 path");
         let armd = Running::spawn(
             "armd",
             armd(),
-            &["--instance", &instance, "--world", daemon_world, "--out", out, "--rt-priority", "0", "--no-mlock"],
+            &[
+                "--instance",
+                &instance,
+                "--world",
+                daemon_world,
+                "--out",
+                out,
+                "--rt-priority",
+                "0",
+                "--no-mlock",
+            ],
         );
-        let station = Station { instance, armsim: Some(armsim), armd: Some(armd), out_dir: out_dir.to_path_buf() };
+        let station = Station {
+            instance,
+            armsim: Some(armsim),
+            armd: Some(armd),
+            out_dir: out_dir.to_path_buf(),
+        };
         wait_for_daemon(&station.instance, Duration::from_secs(60));
         station
     }

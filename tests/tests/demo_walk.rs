@@ -9,8 +9,17 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
     let out_dir = tempfile::tempdir().unwrap();
     let out_path = out_dir.path().to_str().unwrap();
     let instance = unique_instance("demo");
-    let out = run(armctl(), &["demo", "--json", "--instance", &instance, "--out", out_path], Duration::from_secs(240));
-    assert!(out.status.success(), "demo failed\nstdout:\n{}\nstderr:\n{}", text(&out.stdout), text(&out.stderr));
+    let out = run(
+        armctl(),
+        &["demo", "--json", "--instance", &instance, "--out", out_path],
+        Duration::from_secs(240),
+    );
+    assert!(
+        out.status.success(),
+        "demo failed\nstdout:\n{}\nstderr:\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
 
     let world = World::preset("default").expect("default world");
     let model = ArmModel::preset("default").expect("default arm");
@@ -25,9 +34,18 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
     }
     // The first step lands on a base orthogonal to the one the arm starts on.
     assert!(world.bases[0].axis.dot(&world.bases[1].axis).abs() < 1e-9);
-    for name in ["wake_latency", "tick_compute", "ik", "setpoint_one_way", "round_trip"] {
+    for name in [
+        "wake_latency",
+        "tick_compute",
+        "ik",
+        "setpoint_one_way",
+        "round_trip",
+    ] {
         let h = &report["latency"][name];
-        assert!(h["count"].as_u64().unwrap() > 0, "{name} recorded nothing: {h}");
+        assert!(
+            h["count"].as_u64().unwrap() > 0,
+            "{name} recorded nothing: {h}"
+        );
         assert!(h["p50_us"].as_f64().unwrap() <= h["p99_us"].as_f64().unwrap());
         assert!(h["p99_us"].as_f64().unwrap() <= h["max_us"].as_f64().unwrap());
         assert!(out_dir.path().join(format!("{name}.hlog")).exists());
@@ -35,8 +53,14 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
     }
     // After two steps the support is end 0 on the third base, end 1 latched on the second.
     assert_eq!(report["final"]["latched"], serde_json::json!([true, true]));
-    assert_eq!(report["final"]["latched_base"][0], world.bases[2].name.as_str());
-    assert_eq!(report["final"]["latched_base"][1], world.bases[1].name.as_str());
+    assert_eq!(
+        report["final"]["latched_base"][0],
+        world.bases[2].name.as_str()
+    );
+    assert_eq!(
+        report["final"]["latched_base"][1],
+        world.bases[1].name.as_str()
+    );
 
     let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
     assert!(t.len() > 1000, "only {} telemetry rows", t.len());
@@ -50,29 +74,52 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
         if i == 0 {
             continue;
         }
-        assert_eq!(t.get(i, "tick"), t.get(i - 1, "tick") + 1.0, "row {i}: ticks are consecutive");
+        assert_eq!(
+            t.get(i, "tick"),
+            t.get(i - 1, "tick") + 1.0,
+            "row {i}: ticks are consecutive"
+        );
         for j in 0..7 {
             let col = format!("q_set_{}", j + 1);
             let step = (t.get(i, &col) - t.get(i - 1, &col)).abs();
             let limit = model.limits[j].max_velocity * dt;
-            assert!(step <= limit * (1.0 + 1e-6) + 1e-12, "row {i}: joint {} stepped {step} rad > {limit}", j + 1);
+            assert!(
+                step <= limit * (1.0 + 1e-6) + 1e-12,
+                "row {i}: joint {} stepped {step} rad > {limit}",
+                j + 1
+            );
         }
         for e in 0..2 {
             let o = 1 - e;
             let was = t.get(i - 1, &format!("latched{e}")) > 0.5;
             if was && !latched[e] {
                 unlatches += 1;
-                assert!(latched[o] && t.get(i - 1, &format!("latched{o}")) > 0.5, "row {i}: end {e} unlatched while end {o} was not latched");
+                assert!(
+                    latched[o] && t.get(i - 1, &format!("latched{o}")) > 0.5,
+                    "row {i}: end {e} unlatched while end {o} was not latched"
+                );
             }
             if !was && latched[e] {
                 latches += 1;
-                let p = nalgebra::Point3::new(t.get(i, &format!("end{e}_x")), t.get(i, &format!("end{e}_y")), t.get(i, &format!("end{e}_z")));
-                let a = nalgebra::Vector3::new(t.get(i, &format!("end{e}_ax")), t.get(i, &format!("end{e}_ay")), t.get(i, &format!("end{e}_az")));
+                let p = nalgebra::Point3::new(
+                    t.get(i, &format!("end{e}_x")),
+                    t.get(i, &format!("end{e}_y")),
+                    t.get(i, &format!("end{e}_z")),
+                );
+                let a = nalgebra::Vector3::new(
+                    t.get(i, &format!("end{e}_ax")),
+                    t.get(i, &format!("end{e}_ay")),
+                    t.get(i, &format!("end{e}_az")),
+                );
                 let inside = world.bases.iter().any(|b| {
                     (b.position - p).norm() <= world.envelope.position_tolerance
-                        && a.normalize().dot(&b.axis).clamp(-1.0, 1.0).acos() <= world.envelope.angle_tolerance
+                        && a.normalize().dot(&b.axis).clamp(-1.0, 1.0).acos()
+                            <= world.envelope.angle_tolerance
                 });
-                assert!(inside, "row {i}: end {e} latched at {p:?} axis {a:?}, outside every capture envelope");
+                assert!(
+                    inside,
+                    "row {i}: end {e} latched at {p:?} axis {a:?}, outside every capture envelope"
+                );
             }
         }
     }

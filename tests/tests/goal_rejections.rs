@@ -6,7 +6,12 @@ use nalgebra::{Point3, Vector3};
 use std::time::Duration;
 
 fn q_of(status: &serde_json::Value) -> Vec<f64> {
-    status["q"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect()
+    status["q"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect()
 }
 
 #[test]
@@ -26,15 +31,27 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
 
     let unknown = station.armctl(&["step", "nowhere"], Duration::from_secs(30));
     assert!(!unknown.status.success());
-    assert!(text(&unknown.stderr).contains("unknown base `nowhere`"), "{}", text(&unknown.stderr));
+    assert!(
+        text(&unknown.stderr).contains("unknown base `nowhere`"),
+        "{}",
+        text(&unknown.stderr)
+    );
 
     let unreachable = station.armctl(&["step", "far_away"], Duration::from_secs(60));
     assert!(!unreachable.status.success());
-    assert!(text(&unreachable.stderr).contains("out of reach"), "{}", text(&unreachable.stderr));
+    assert!(
+        text(&unreachable.stderr).contains("out of reach"),
+        "{}",
+        text(&unreachable.stderr)
+    );
 
     let occupied = station.armctl(&["step", &world.bases[0].name], Duration::from_secs(30));
     assert!(!occupied.status.success());
-    assert!(text(&occupied.stderr).contains("occupied"), "{}", text(&occupied.stderr));
+    assert!(
+        text(&occupied.stderr).contains("occupied"),
+        "{}",
+        text(&occupied.stderr)
+    );
 
     // Malformed requests straight over the wire.
     let node = Node::open(&station.instance).unwrap();
@@ -42,15 +59,27 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
     let mut bad_kind = Command::stop();
     bad_kind.kind = 42;
     let r = client.call(&bad_kind, Duration::from_secs(5)).unwrap();
-    assert!(!r.is_accepted() && r.reason.as_str().contains("malformed"), "{:?}", r.reason);
+    assert!(
+        !r.is_accepted() && r.reason.as_str().contains("malformed"),
+        "{:?}",
+        r.reason
+    );
     let mut no_base = Command::step(&world.bases[1].name);
     no_base.base_count = 0;
     let r = client.call(&no_base, Duration::from_secs(5)).unwrap();
-    assert!(!r.is_accepted() && r.reason.as_str().contains("malformed"), "{:?}", r.reason);
+    assert!(
+        !r.is_accepted() && r.reason.as_str().contains("malformed"),
+        "{:?}",
+        r.reason
+    );
     let mut old = Command::step(&world.bases[1].name);
     old.version = PROTOCOL_VERSION + 1;
     let r = client.call(&old, Duration::from_secs(5)).unwrap();
-    assert!(!r.is_accepted() && r.reason.as_str().contains("version"), "{:?}", r.reason);
+    assert!(
+        !r.is_accepted() && r.reason.as_str().contains("version"),
+        "{:?}",
+        r.reason
+    );
 
     let after = station.status();
     assert_eq!(q_of(&before), q_of(&after), "a rejected goal moved the arm");
@@ -58,9 +87,16 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
     assert_eq!(after["goal"]["active"], false);
 
     // A goal while another runs is rejected as busy, not queued.
-    let first = station.armctl(&["step", &world.bases[1].name, "--no-wait"], Duration::from_secs(60));
+    let first = station.armctl(
+        &["step", &world.bases[1].name, "--no-wait"],
+        Duration::from_secs(60),
+    );
     assert!(first.status.success(), "{}", text(&first.stderr));
     let second = station.armctl(&["step", &world.bases[2].name], Duration::from_secs(30));
     assert!(!second.status.success());
-    assert!(text(&second.stderr).contains("busy"), "{}", text(&second.stderr));
+    assert!(
+        text(&second.stderr).contains("busy"),
+        "{}",
+        text(&second.stderr)
+    );
 }

@@ -10,6 +10,10 @@ fn commands_without_a_daemon_say_so_and_fail() {
         all.extend(["--instance", instance.as_str()]);
         let out = run(armctl(), &all, Duration::from_secs(30));
         assert!(!out.status.success(), "{args:?} succeeded without a daemon");
-        assert!(text(&out.stderr).contains("no daemon"), "{args:?}: {}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains("no daemon"),
+            "{args:?}: {}",
+            text(&out.stderr)
+        );
     }
 }

@@ -10,7 +10,10 @@ fn sigterm_during_a_step_holds_writes_the_records_and_exits_zero() {
     let model = ArmModel::preset("default").unwrap();
     let out = dir.path().join("out");
     let mut station = Station::start("sigterm", "default", "default", &out);
-    let go = station.armctl(&["step", &world.bases[1].name, "--no-wait"], Duration::from_secs(60));
+    let go = station.armctl(
+        &["step", &world.bases[1].name, "--no-wait"],
+        Duration::from_secs(60),
+    );
     assert!(go.status.success(), "{}", text(&go.stderr));
     // Let the arm get moving.
     let start = std::time::Instant::now();
@@ -24,11 +27,24 @@ fn sigterm_during_a_step_holds_writes_the_records_and_exits_zero() {
     std::thread::sleep(Duration::from_millis(300));
     let (status, stderr) = station.terminate_daemon();
     assert!(status.success(), "armd exit {status:?}: {stderr}");
-    for name in ["wake_latency", "tick_compute", "ik", "setpoint_one_way", "round_trip"] {
-        assert!(out.join(format!("{name}.hlog")).exists(), "{name}.hlog missing");
-        assert!(out.join(format!("{name}.hgrm")).exists(), "{name}.hgrm missing");
+    for name in [
+        "wake_latency",
+        "tick_compute",
+        "ik",
+        "setpoint_one_way",
+        "round_trip",
+    ] {
+        assert!(
+            out.join(format!("{name}.hlog")).exists(),
+            "{name}.hlog missing"
+        );
+        assert!(
+            out.join(format!("{name}.hgrm")).exists(),
+            "{name}.hgrm missing"
+        );
     }
-    let summary: serde_json::Value = serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["ticks"].as_u64().unwrap() > 0);
 
     // The arm came to rest without a velocity jump: the last rows hold still,
@@ -39,10 +55,16 @@ fn sigterm_during_a_step_holds_writes_the_records_and_exits_zero() {
     let dt = 1e-3;
     for j in 1..=7 {
         let col = format!("q_set_{j}");
-        assert!((t.get(last, &col) - t.get(last - 1, &col)).abs() < 1e-9, "joint {j} still moving at exit");
+        assert!(
+            (t.get(last, &col) - t.get(last - 1, &col)).abs() < 1e-9,
+            "joint {j} still moving at exit"
+        );
         for i in 1..t.len() {
             let step = (t.get(i, &col) - t.get(i - 1, &col)).abs();
-            assert!(step <= model.limits[j - 1].max_velocity * dt * (1.0 + 1e-6) + 1e-12, "row {i}: joint {j} stepped {step}");
+            assert!(
+                step <= model.limits[j - 1].max_velocity * dt * (1.0 + 1e-6) + 1e-12,
+                "row {i}: joint {j} stepped {step}"
+            );
         }
     }
     assert!(stderr.contains("missed deadlines"), "{stderr}");

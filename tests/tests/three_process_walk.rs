@@ -12,8 +12,16 @@ fn three_processes_walk_two_steps_and_the_daemon_exits_cleanly() {
     assert_eq!(before["phase"], "idle");
     assert_eq!(before["latched"], serde_json::json!([true, false]));
 
-    let walk = station.armctl(&["walk", &world.bases[1].name, &world.bases[2].name, "--json"], Duration::from_secs(180));
-    assert!(walk.status.success(), "walk failed\nstdout:\n{}\nstderr:\n{}", text(&walk.stdout), text(&walk.stderr));
+    let walk = station.armctl(
+        &["walk", &world.bases[1].name, &world.bases[2].name, "--json"],
+        Duration::from_secs(180),
+    );
+    assert!(
+        walk.status.success(),
+        "walk failed\nstdout:\n{}\nstderr:\n{}",
+        text(&walk.stdout),
+        text(&walk.stderr)
+    );
     let result: serde_json::Value = serde_json::from_slice(&walk.stdout).unwrap();
     assert_eq!(result["outcome"], "succeeded");
 
