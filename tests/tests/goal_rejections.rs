@@ -99,4 +99,29 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
         "{}",
         text(&second.stderr)
     );
+
+    // Stop: the running goal decelerates to a hold and ends aborted, with the reason.
+    let stop = station.armctl(&["stop"], Duration::from_secs(30));
+    assert!(stop.status.success(), "{}", text(&stop.stderr));
+    let start = std::time::Instant::now();
+    let last = loop {
+        let s = station.status();
+        if s["goal"]["active"] == false && s["last_goal"]["outcome"] != "none" {
+            break s;
+        }
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "the goal did not end after stop: {s}"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert_eq!(last["last_goal"]["outcome"], "aborted", "{last}");
+    assert!(
+        last["last_goal"]["reason"]
+            .as_str()
+            .unwrap()
+            .contains("stopped"),
+        "{last}"
+    );
+    assert_eq!(last["latched"][0], true);
 }

@@ -1,0 +1,166 @@
+//! The step state machine driven tick by tick against the kinematic backend
+//! (no processes, no clocks): property tests over stops at random ticks and
+//! targets the magnet cannot capture, checking the invariants on every tick.
+use inchworm_daemon::stance::Stance;
+use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
+use inchworm_daemon::step_plan::Planner;
+use inchworm_daemon::tuning::StepTuning;
+use inchworm_kinematics::{ArmModel, JointVector, World};
+use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
+use inchworm_sim::{Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState};
+use proptest::prelude::*;
+
+const DT: f64 = 1e-3;
+
+fn view(m: &MeasuredState) -> FeedbackView {
+    FeedbackView {
+        latched: [
+            m.ends[0].latched_base.is_some(),
+            m.ends[1].latched_base.is_some(),
+        ],
+        latch_failed: [m.ends[0].latch_failed, m.ends[1].latch_failed],
+        q: m.q,
+    }
+}
+
+fn array(v: &JointVector) -> [f64; 7] {
+    [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
+}
+
+struct Run {
+    ends: Vec<GoalEnd>,
+    final_latched: [bool; 2],
+    final_stance: Stance,
+    ticks: u64,
+}
+
+/// Runs a walk to `targets` with the backend seeing `sim_world`; stops at `stop_at` if given.
+fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let stance = Stance::initial(&world);
+    let q0 = JointVector::from_column_slice(&world.home);
+    let planner = Planner {
+        model: &model,
+        world: &world,
+        tuning: &tuning,
+        dt: DT,
+    };
+    let plan = planner
+        .plan_walk(stance, q0, targets)
+        .expect("the default walk plans");
+
+    let mut backend = KinematicBackend::configured(
+        BackendSetup::at_world_start(model.clone(), sim_world.clone()),
+        KinematicOptions::default(),
+    )
+    .unwrap();
+    backend.activate(0).unwrap();
+    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
+    machine
+        .start(7, plan)
+        .expect("the machine starts at the plan's start");
+
+    let mut ends = Vec::new();
+    let mut measured = backend.read(0).unwrap();
+    let mut previous = machine.setpoint().q;
+    let mut tick = 0u64;
+    while tick < 200_000 {
+        tick += 1;
+        if Some(tick) == stop_at {
+            machine.request_stop();
+        }
+        let out = machine.tick(&view(&measured));
+        assert!(
+            !out.guard_tripped,
+            "tick {tick}: the machine tried to release the last hold"
+        );
+        let s = *machine.setpoint();
+        for j in 0..7 {
+            let step = (s.q[j] - previous[j]).abs();
+            assert!(
+                step <= model.limits[j].max_velocity * DT * (1.0 + 1e-6) + 1e-12,
+                "tick {tick}: joint {} stepped {step}",
+                j + 1
+            );
+            assert!(s.q[j].is_finite() && s.qd[j].is_finite() && s.qdd[j].is_finite());
+        }
+        previous = s.q;
+        let now = (tick as f64 * DT * 1e9) as u64;
+        let sp = Setpoint::new(
+            tick,
+            now,
+            array(&s.q),
+            array(&s.qd),
+            array(&s.qdd),
+            machine.magnet_on(),
+        );
+        backend.write(&sp, now).unwrap();
+        measured = backend.read(now).unwrap();
+        let latched = view(&measured).latched;
+        assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
+        assert!(!measured.free_floating, "tick {tick}: the arm floats");
+        if let Some(end) = out.finished {
+            ends.push(end);
+        }
+        if !machine.is_busy() && machine.phase_code() == PhaseCode::Idle {
+            break;
+        }
+    }
+    let v = view(&measured);
+    Run {
+        ends,
+        final_latched: v.latched,
+        final_stance: machine.stance(),
+        ticks: tick,
+    }
+}
+
+#[test]
+fn a_two_step_walk_succeeds_and_ends_in_double_support_on_the_third_base() {
+    let world = World::preset("default").unwrap();
+    let run = run_walk(&[1, 2], &world, None);
+    assert_eq!(run.ends.len(), 1);
+    assert_eq!(
+        run.ends[0].outcome,
+        OutcomeCode::Succeeded,
+        "{:?}",
+        run.ends[0].reason
+    );
+    assert_eq!(run.ends[0].goal_id, 7);
+    assert_eq!(run.final_latched, [true, true]);
+    assert_eq!(run.final_stance.support_base, 2);
+    assert_eq!(run.final_stance.swing_base, Some(1));
+    assert!(run.ticks > 1000);
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 12, ..ProptestConfig::default() })]
+
+    #[test]
+    fn a_stop_at_any_tick_ends_the_goal_once_with_a_latched_end(stop_at in 1u64..14_000) {
+        let world = World::preset("default").unwrap();
+        let run = run_walk(&[1, 2], &world, Some(stop_at));
+        prop_assert_eq!(run.ends.len(), 1, "exactly one outcome");
+        let end = run.ends[0];
+        prop_assert!(end.outcome == OutcomeCode::Succeeded || (end.outcome == OutcomeCode::Aborted && end.reason.as_str().contains("stopped")), "{:?}", end);
+        prop_assert!(run.final_latched[0] || run.final_latched[1]);
+    }
+
+    #[test]
+    fn a_target_the_magnet_cannot_capture_aborts_after_retries_with_the_support_latched(shift in 1.2f64..4.0) {
+        let world = World::preset("default").unwrap();
+        let mut sim_world = world.clone();
+        let tol = world.envelope.position_tolerance;
+        let b = &mut sim_world.bases[1];
+        let sideways = b.axis.cross(&nalgebra::Vector3::new(0.3, 0.5, 0.8)).normalize();
+        b.position += sideways * (shift * tol);
+        let run = run_walk(&[1, 2], &sim_world, None);
+        prop_assert_eq!(run.ends.len(), 1);
+        prop_assert_eq!(run.ends[0].outcome, OutcomeCode::Aborted);
+        prop_assert!(run.ends[0].reason.as_str().contains("after 3 attempts"), "{:?}", run.ends[0].reason);
+        prop_assert_eq!(run.final_latched, [true, false]);
+        prop_assert_eq!(run.final_stance.support_base, 0);
+    }
+}
