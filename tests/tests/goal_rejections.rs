@@ -54,6 +54,7 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
     );
 
     // Malformed requests straight over the wire.
+    inchworm_protocol::set_log_level_quiet();
     let node = Node::open(&station.instance).unwrap();
     let client = CommandClient::open(&node).unwrap();
     let mut bad_kind = Command::stop();
