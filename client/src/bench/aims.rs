@@ -16,7 +16,13 @@ pub struct Aim {
 }
 
 fn at_most(name: &'static str, aim: String, measured: Option<f64>, limit: f64) -> Aim {
-    Aim { name, aim, measured, limit, met: measured.map(|m| m <= limit) }
+    Aim {
+        name,
+        aim,
+        measured,
+        limit,
+        met: measured.map(|m| m <= limit),
+    }
 }
 
 /// Indices of p50 and p99 in a row's ratios (see `figures::PERCENTILES`).
@@ -35,7 +41,10 @@ pub fn judge(figures: &FigureSet, sweep: &[SweepPoint], top_rate_hz: f64) -> Vec
         at_most(
             "tick_compute_p99_under_20us",
             "tick compute time p99 (IK included) under 20 us".into(),
-            figures.get("tick_compute").filter(|r| r.summary.count > 0).map(|r| r.summary.p99_us),
+            figures
+                .get("tick_compute")
+                .filter(|r| r.summary.count > 0)
+                .map(|r| r.summary.p99_us),
             20.0,
         ),
     ];

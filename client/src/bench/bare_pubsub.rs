@@ -11,7 +11,9 @@ use super::baseline_loop::latency_histogram;
 use hdrhistogram::Histogram;
 use inchworm_daemon::deadline_clock::{monotonic_ns, DeadlineClock};
 use inchworm_daemon::rt_settings::{self, RtRequest};
-use inchworm_protocol::{Feedback, Node, Setpoint, TopicPublisher, TopicSpec, TopicSubscriber, JOINTS, PROTOCOL_VERSION};
+use inchworm_protocol::{
+    Feedback, Node, Setpoint, TopicPublisher, TopicSpec, TopicSubscriber, JOINTS, PROTOCOL_VERSION,
+};
 use inchworm_sim::WaitMode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{mpsc, Arc};
@@ -43,7 +45,13 @@ fn echo_spec(instance: &str) -> TopicSpec {
 }
 
 /// Runs pinger and echo for `duration` at `rate_hz` on instance `instance`.
-pub fn run(instance: &str, wait: WaitMode, rate_hz: f64, duration: Duration, rt: RtRequest) -> Result<BarePubSubRun, String> {
+pub fn run(
+    instance: &str,
+    wait: WaitMode,
+    rate_hz: f64,
+    duration: Duration,
+    rt: RtRequest,
+) -> Result<BarePubSubRun, String> {
     let stop = Arc::new(AtomicBool::new(false));
     let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
     let echo = {
@@ -54,7 +62,9 @@ pub fn run(instance: &str, wait: WaitMode, rate_hz: f64, duration: Duration, rt:
             .spawn(move || echo(&instance, wait, &stop, ready_tx))
             .map_err(|e| format!("cannot start the echo thread: {e}"))?
     };
-    let ready = ready_rx.recv().unwrap_or_else(|_| Err("the echo thread ended before it was ready".to_string()));
+    let ready = ready_rx
+        .recv()
+        .unwrap_or_else(|_| Err("the echo thread ended before it was ready".to_string()));
     let pinger = match ready {
         Ok(()) => {
             let instance = instance.to_string();
@@ -66,21 +76,32 @@ pub fn run(instance: &str, wait: WaitMode, rate_hz: f64, duration: Duration, rt:
         Err(e) => Err(e),
     };
     let result = match pinger {
-        Ok(handle) => handle.join().unwrap_or_else(|_| Err("the pinger thread panicked".to_string())),
+        Ok(handle) => handle
+            .join()
+            .unwrap_or_else(|_| Err("the pinger thread panicked".to_string())),
         Err(e) => Err(e),
     };
     stop.store(true, Ordering::SeqCst);
-    let echo_result = echo.join().unwrap_or_else(|_| Err("the echo thread panicked".to_string()));
+    let echo_result = echo
+        .join()
+        .unwrap_or_else(|_| Err("the echo thread panicked".to_string()));
     let run = result?;
     echo_result?;
     Ok(run)
 }
 
-fn echo(instance: &str, wait: WaitMode, stop: &AtomicBool, ready: mpsc::Sender<Result<(), String>>) -> Result<(), String> {
+fn echo(
+    instance: &str,
+    wait: WaitMode,
+    stop: &AtomicBool,
+    ready: mpsc::Sender<Result<(), String>>,
+) -> Result<(), String> {
     let opened = (|| {
         let node = Node::open_named(instance, "bench-echo").map_err(|e| e.to_string())?;
-        let pings = TopicSubscriber::<Setpoint>::open_with(&node, &ping_spec(instance)).map_err(|e| e.to_string())?;
-        let answers = TopicPublisher::<Feedback>::open_with(&node, &echo_spec(instance)).map_err(|e| e.to_string())?;
+        let pings = TopicSubscriber::<Setpoint>::open_with(&node, &ping_spec(instance))
+            .map_err(|e| e.to_string())?;
+        let answers = TopicPublisher::<Feedback>::open_with(&node, &echo_spec(instance))
+            .map_err(|e| e.to_string())?;
         Ok::<_, String>((node, pings, answers))
     })();
     let (_node, pings, answers) = match opened {
@@ -127,17 +148,26 @@ fn echo(instance: &str, wait: WaitMode, stop: &AtomicBool, ready: mpsc::Sender<R
     Ok(())
 }
 
-fn ping(instance: &str, rate_hz: f64, duration: Duration, rt: RtRequest) -> Result<BarePubSubRun, String> {
+fn ping(
+    instance: &str,
+    rate_hz: f64,
+    duration: Duration,
+    rt: RtRequest,
+) -> Result<BarePubSubRun, String> {
     // The pinger plays the control loop: it gets the loop's real-time settings.
     rt_settings::apply(&rt);
     let node = Node::open_named(instance, "bench-pinger").map_err(|e| e.to_string())?;
-    let pings = TopicPublisher::<Setpoint>::open_with(&node, &ping_spec(instance)).map_err(|e| e.to_string())?;
-    let answers = TopicSubscriber::<Feedback>::open_with(&node, &echo_spec(instance)).map_err(|e| e.to_string())?;
+    let pings = TopicPublisher::<Setpoint>::open_with(&node, &ping_spec(instance))
+        .map_err(|e| e.to_string())?;
+    let answers = TopicSubscriber::<Feedback>::open_with(&node, &echo_spec(instance))
+        .map_err(|e| e.to_string())?;
     let zeros = [0.0; JOINTS];
     let mut seq = 0u64;
     let send = |seq: u64| {
         let sent_ns = monotonic_ns();
-        let _ = pings.send_and_notify(&Setpoint::new(seq, sent_ns, zeros, zeros, zeros, [false; 2]));
+        let _ = pings.send_and_notify(&Setpoint::new(
+            seq, sent_ns, zeros, zeros, zeros, [false; 2],
+        ));
         sent_ns
     };
 
@@ -146,11 +176,18 @@ fn ping(instance: &str, rate_hz: f64, duration: Duration, rt: RtRequest) -> Resu
     loop {
         seq += 1;
         send(seq);
-        if answers.wait(Duration::from_millis(10)).map_err(|e| e.to_string())?.is_some() {
+        if answers
+            .wait(Duration::from_millis(10))
+            .map_err(|e| e.to_string())?
+            .is_some()
+        {
             break;
         }
         if Instant::now() >= connect_deadline {
-            return Err(format!("bare pub/sub on `{instance}`: no answer within {:.0} s", CONNECT_TIMEOUT.as_secs_f64()));
+            return Err(format!(
+                "bare pub/sub on `{instance}`: no answer within {:.0} s",
+                CONNECT_TIMEOUT.as_secs_f64()
+            ));
         }
     }
     std::thread::sleep(Duration::from_millis(20));
@@ -181,9 +218,15 @@ fn ping(instance: &str, rate_hz: f64, duration: Duration, rt: RtRequest) -> Resu
         }
         seq += 1;
         let sent_ns = send(seq);
-        let budget = clock.next_deadline_ns().saturating_sub(monotonic_ns()).saturating_sub(period_ns / 10);
+        let budget = clock
+            .next_deadline_ns()
+            .saturating_sub(monotonic_ns())
+            .saturating_sub(period_ns / 10);
         if budget > 0 {
-            if let Some(fb) = answers.wait(Duration::from_nanos(budget)).map_err(|e| e.to_string())? {
+            if let Some(fb) = answers
+                .wait(Duration::from_nanos(budget))
+                .map_err(|e| e.to_string())?
+            {
                 record(&fb, Some((seq, sent_ns)));
             }
         }
@@ -191,5 +234,8 @@ fn ping(instance: &str, rate_hz: f64, duration: Duration, rt: RtRequest) -> Resu
             break;
         }
     }
-    Ok(BarePubSubRun { one_way, round_trip })
+    Ok(BarePubSubRun {
+        one_way,
+        round_trip,
+    })
 }

@@ -72,8 +72,17 @@ pub fn run(rate_hz: f64, duration: Duration, rt: RtRequest) -> Result<BareLoopRu
                     break;
                 }
             }
-            BareLoopRun { wake_latency, deadlines: DeadlineCount { ticks, missed: clock.missed_deadlines() }, realtime }
+            BareLoopRun {
+                wake_latency,
+                deadlines: DeadlineCount {
+                    ticks,
+                    missed: clock.missed_deadlines(),
+                },
+                realtime,
+            }
         })
         .map_err(|e| format!("cannot start the bare loop thread: {e}"))?;
-    thread.join().map_err(|_| "the bare loop thread panicked".to_string())
+    thread
+        .join()
+        .map_err(|_| "the bare loop thread panicked".to_string())
 }

@@ -73,15 +73,35 @@ impl FigureSet {
     }
 
     /// A measured row; `against` must name a row added before (or be the period).
-    pub fn measured(&mut self, name: &str, what: &'static str, histogram: &Histogram<u64>, against: Against) {
+    pub fn measured(
+        &mut self,
+        name: &str,
+        what: &'static str,
+        histogram: &Histogram<u64>,
+        against: Against,
+    ) {
         let summary = Summary::of(histogram);
         let base = match &against {
-            Against::Row(other) => self.get(other).map(|r| percentiles(&r.summary)).unwrap_or([0.0; 5]),
+            Against::Row(other) => self
+                .get(other)
+                .map(|r| percentiles(&r.summary))
+                .unwrap_or([0.0; 5]),
             Against::Period { period_us } => [*period_us; 5],
         };
         let values = percentiles(&summary);
-        let ratios = if summary.count == 0 { [None; 5] } else { std::array::from_fn(|i| ratio(values[i], base[i])) };
-        self.rows.push(FigureRow { name: name.to_string(), what, against: Some(against), histogram: histogram.clone(), summary, ratios });
+        let ratios = if summary.count == 0 {
+            [None; 5]
+        } else {
+            std::array::from_fn(|i| ratio(values[i], base[i]))
+        };
+        self.rows.push(FigureRow {
+            name: name.to_string(),
+            what,
+            against: Some(against),
+            histogram: histogram.clone(),
+            summary,
+            ratios,
+        });
     }
 
     pub fn get(&self, name: &str) -> Option<&FigureRow> {
@@ -105,7 +125,12 @@ mod tests {
     fn ratios_divide_each_percentile_by_the_baselines() {
         let mut set = FigureSet::default();
         set.baseline("bare", "b", &histogram(&[10_000; 10]));
-        set.measured("loop", "l", &histogram(&[20_000; 10]), Against::Row("bare".into()));
+        set.measured(
+            "loop",
+            "l",
+            &histogram(&[20_000; 10]),
+            Against::Row("bare".into()),
+        );
         let r = set.get("loop").unwrap();
         for x in r.ratios {
             assert!((x.unwrap() - 2.0).abs() < 0.01, "{x:?}");
@@ -117,7 +142,12 @@ mod tests {
     fn an_empty_baseline_gives_no_ratio_instead_of_infinity() {
         let mut set = FigureSet::default();
         set.baseline("bare", "b", &histogram(&[]));
-        set.measured("loop", "l", &histogram(&[5_000]), Against::Row("bare".into()));
+        set.measured(
+            "loop",
+            "l",
+            &histogram(&[5_000]),
+            Against::Row("bare".into()),
+        );
         assert!(set.get("loop").unwrap().ratios.iter().all(Option::is_none));
     }
 }

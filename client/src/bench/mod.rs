@@ -52,7 +52,12 @@ pub struct BenchArgs {
     #[arg(long, default_value_t = 1000.0, value_name = "HZ")]
     rate: f64,
     /// Rates of the sweep, comma separated; 10000 must be among them to judge the 10 kHz aim.
-    #[arg(long, value_delimiter = ',', default_value = "1000,2000,5000,10000", value_name = "HZ,...")]
+    #[arg(
+        long,
+        value_delimiter = ',',
+        default_value = "1000,2000,5000,10000",
+        value_name = "HZ,..."
+    )]
     rates: Vec<f64>,
     /// Print one JSON object instead of the table (progress still goes to stderr).
     #[arg(long)]
@@ -81,16 +86,25 @@ impl BenchArgs {
     fn validate(&self) -> Result<(), String> {
         let rate_ok = |r: f64| r.is_finite() && r > 0.0 && r <= 100_000.0;
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(format!("--duration must be a positive number of seconds, not {}", self.duration));
+            return Err(format!(
+                "--duration must be a positive number of seconds, not {}",
+                self.duration
+            ));
         }
-        if let Some(bad) = std::iter::once(self.rate).chain(self.rates.iter().copied()).find(|r| !rate_ok(*r)) {
+        if let Some(bad) = std::iter::once(self.rate)
+            .chain(self.rates.iter().copied())
+            .find(|r| !rate_ok(*r))
+        {
             return Err(format!("rates must be in (0, 100000] Hz, not {bad}"));
         }
         if self.rates.is_empty() {
             return Err("--rates needs at least one rate".to_string());
         }
         if !(0..=99).contains(&self.rt_priority) {
-            return Err(format!("--rt-priority must be 0..=99, not {}", self.rt_priority));
+            return Err(format!(
+                "--rt-priority must be 0..=99, not {}",
+                self.rt_priority
+            ));
         }
         Ok(())
     }
@@ -117,9 +131,13 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
     args.validate()?;
     let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
     let world = World::load(&args.world).map_err(|e| e.to_string())?;
-    let instance = args.instance.clone().unwrap_or_else(|| format!("bench-{}", std::process::id()));
+    let instance = args
+        .instance
+        .clone()
+        .unwrap_or_else(|| format!("bench-{}", std::process::id()));
     let rt = args.rt();
-    std::fs::create_dir_all(&args.out).map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out)
+        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let runs_dir = args.out.join("runs");
     let spec = |label: &str, rate_hz: f64, wait: WaitMode, seconds: f64| WorkloadSpec {
         instance: &instance,
@@ -137,22 +155,48 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
     progress(&format!("1/4 bare loop at {} Hz for {d} s", args.rate));
     let bare = baseline_loop::run(args.rate, secs(d), rt)?;
 
-    progress(&format!("2/4 control loop under the walk (backend waits by event) for {d} s"));
+    progress(&format!(
+        "2/4 control loop under the walk (backend waits by event) for {d} s"
+    ));
     let mut s = spec("event", args.rate, WaitMode::Event, d);
     let event_instance = format!("{instance}-event");
     s.instance = &event_instance;
     let event_run = timed(|| workload::run(&s))?;
 
-    progress(&format!("3/4 bare iceoryx2 ping-pong (event, poll) and the loop with a polling backend, {} s each", d / 2.0));
-    let bare_event = bare_pubsub::run(&format!("{instance}-bare-event"), WaitMode::Event, args.rate, secs(d / 2.0), rt)?;
-    let bare_poll = bare_pubsub::run(&format!("{instance}-bare-poll"), WaitMode::Poll, args.rate, secs(d / 2.0), rt)?;
+    progress(&format!(
+        "3/4 bare iceoryx2 ping-pong (event, poll) and the loop with a polling backend, {} s each",
+        d / 2.0
+    ));
+    let bare_event = bare_pubsub::run(
+        &format!("{instance}-bare-event"),
+        WaitMode::Event,
+        args.rate,
+        secs(d / 2.0),
+        rt,
+    )?;
+    let bare_poll = bare_pubsub::run(
+        &format!("{instance}-bare-poll"),
+        WaitMode::Poll,
+        args.rate,
+        secs(d / 2.0),
+        rt,
+    )?;
     let poll_instance = format!("{instance}-poll");
     let mut s = spec("poll", args.rate, WaitMode::Poll, d / 2.0);
     s.instance = &poll_instance;
     let poll_run = timed(|| workload::run(&s))?;
 
-    progress(&format!("4/4 rate sweep over {:?} Hz, {} s per side and rate", args.rates, d / 4.0));
-    let sweep_instances: Vec<String> = args.rates.iter().enumerate().map(|(n, _)| format!("{instance}-sweep{n}")).collect();
+    progress(&format!(
+        "4/4 rate sweep over {:?} Hz, {} s per side and rate",
+        args.rates,
+        d / 4.0
+    ));
+    let sweep_instances: Vec<String> = args
+        .rates
+        .iter()
+        .enumerate()
+        .map(|(n, _)| format!("{instance}-sweep{n}"))
+        .collect();
     let points = sweep::run(
         &args.rates,
         secs(d / 4.0),
@@ -162,7 +206,16 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
             s.instance = &sweep_instances[n];
             s
         },
-        |p| progress(&format!("  {:.0} Hz: loop missed {} of {}, bare missed {} of {}", p.rate_hz, p.loop_missed, p.loop_ticks + p.loop_missed, p.baseline_missed, p.baseline_ticks + p.baseline_missed)),
+        |p| {
+            progress(&format!(
+                "  {:.0} Hz: loop missed {} of {}, bare missed {} of {}",
+                p.rate_hz,
+                p.loop_missed,
+                p.loop_ticks + p.loop_missed,
+                p.baseline_missed,
+                p.baseline_ticks + p.baseline_missed
+            ))
+        },
     )?;
     progress(&format!("done in {:.1} s", started.elapsed().as_secs_f64()));
 
@@ -170,17 +223,54 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
     let (event, event_s) = &event_run;
     let (poll, poll_s) = &poll_run;
     let mut figures = FigureSet::default();
-    figures.baseline("bare_wake_latency", "bare sleep loop: wake minus deadline", &bare.wake_latency);
-    figures.measured("wake_latency", "control loop: wake minus deadline", event.histograms.get(Figure::WakeLatency), Against::Row("bare_wake_latency".into()));
-    figures.measured("tick_compute", "control loop: wake to setpoint published", event.histograms.get(Figure::TickCompute), Against::Period { period_us });
-    figures.measured("ik", "one inverse-kinematics call", event.histograms.get(Figure::Ik), Against::Period { period_us });
+    figures.baseline(
+        "bare_wake_latency",
+        "bare sleep loop: wake minus deadline",
+        &bare.wake_latency,
+    );
+    figures.measured(
+        "wake_latency",
+        "control loop: wake minus deadline",
+        event.histograms.get(Figure::WakeLatency),
+        Against::Row("bare_wake_latency".into()),
+    );
+    figures.measured(
+        "tick_compute",
+        "control loop: wake to setpoint published",
+        event.histograms.get(Figure::TickCompute),
+        Against::Period { period_us },
+    );
+    figures.measured(
+        "ik",
+        "one inverse-kinematics call",
+        event.histograms.get(Figure::Ik),
+        Against::Period { period_us },
+    );
     for (mode, bare_run, daemon) in [("event", &bare_event, event), ("poll", &bare_poll, poll)] {
         let bare_one_way = format!("bare_one_way_{mode}");
         let bare_round_trip = format!("bare_round_trip_{mode}");
-        figures.baseline(&bare_one_way, "bare iceoryx2: ping stamped to ping taken", &bare_run.one_way);
-        figures.measured(&format!("setpoint_one_way_{mode}"), "setpoint sent by armd to taken by armsim", daemon.histograms.get(Figure::SetpointOneWay), Against::Row(bare_one_way));
-        figures.baseline(&bare_round_trip, "bare iceoryx2: ping stamped to answer seen", &bare_run.round_trip);
-        figures.measured(&format!("round_trip_{mode}"), "setpoint sent to its feedback seen by armd", daemon.histograms.get(Figure::RoundTrip), Against::Row(bare_round_trip));
+        figures.baseline(
+            &bare_one_way,
+            "bare iceoryx2: ping stamped to ping taken",
+            &bare_run.one_way,
+        );
+        figures.measured(
+            &format!("setpoint_one_way_{mode}"),
+            "setpoint sent by armd to taken by armsim",
+            daemon.histograms.get(Figure::SetpointOneWay),
+            Against::Row(bare_one_way),
+        );
+        figures.baseline(
+            &bare_round_trip,
+            "bare iceoryx2: ping stamped to answer seen",
+            &bare_run.round_trip,
+        );
+        figures.measured(
+            &format!("round_trip_{mode}"),
+            "setpoint sent to its feedback seen by armd",
+            daemon.histograms.get(Figure::RoundTrip),
+            Against::Row(bare_round_trip),
+        );
     }
 
     let files = write_files(&args.out, &figures, Duration::from_secs_f64(d))?;
@@ -197,7 +287,10 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         instance,
         rate_hz: args.rate,
         duration_s: d,
-        realtime: format!("loop threads: {}; bare loop: {}", event.realtime, bare.realtime),
+        realtime: format!(
+            "loop threads: {}; bare loop: {}",
+            event.realtime, bare.realtime
+        ),
         figures,
         baseline_deadlines: bare.deadlines,
         workloads: vec![info("event", event, *event_s), info("poll", poll, *poll_s)],
@@ -225,17 +318,35 @@ fn timed(f: impl FnOnce() -> Result<WorkloadRun, String>) -> Result<(WorkloadRun
 fn write_files(out: &Path, figures: &FigureSet, span: Duration) -> Result<Vec<PathBuf>, String> {
     let mut files = Vec::new();
     for row in &figures.rows {
-        let written = write_histogram(out, &row.name, &row.histogram, span).map_err(|e| format!("writing {} into {}: {e}", row.name, out.display()))?;
+        let written = write_histogram(out, &row.name, &row.histogram, span)
+            .map_err(|e| format!("writing {} into {}: {e}", row.name, out.display()))?;
         files.extend(written);
     }
     let get = |name: &str| figures.get(name).map(|r| &r.histogram);
-    let panel = |title, names: &[&'static str]| plot::Panel { title, curves: names.iter().filter_map(|n| get(n).map(|h| (*n, h))).collect() };
+    let panel = |title, names: &[&'static str]| plot::Panel {
+        title,
+        curves: names
+            .iter()
+            .filter_map(|n| get(n).map(|h| (*n, h)))
+            .collect(),
+    };
     let svg = out.join("latency.svg");
     plot::write_svg(
         &svg,
         &[
-            panel("wake latency: bare loop vs control loop", &["bare_wake_latency", "wake_latency"]),
-            panel("one-way: bare iceoryx2 vs setpoint", &["bare_one_way_event", "setpoint_one_way_event", "bare_one_way_poll", "setpoint_one_way_poll"]),
+            panel(
+                "wake latency: bare loop vs control loop",
+                &["bare_wake_latency", "wake_latency"],
+            ),
+            panel(
+                "one-way: bare iceoryx2 vs setpoint",
+                &[
+                    "bare_one_way_event",
+                    "setpoint_one_way_event",
+                    "bare_one_way_poll",
+                    "setpoint_one_way_poll",
+                ],
+            ),
         ],
     )?;
     files.push(svg);

@@ -21,7 +21,11 @@ fn curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {
     h.iter_quantiles(5)
         .map(|v| {
             let q = v.quantile_iterated_to();
-            let nines = if q < 1.0 { (-(1.0 - q).log10()).min(last_nines) } else { last_nines };
+            let nines = if q < 1.0 {
+                (-(1.0 - q).log10()).min(last_nines)
+            } else {
+                last_nines
+            };
             (nines, (v.value_iterated_to() as f64 / 1000.0).max(0.01))
         })
         .collect()
@@ -35,7 +39,8 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), String> {
     root.fill(&WHITE).map_err(|e| fail(&e))?;
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (panel, area) in panels.iter().zip(areas.iter()) {
-        let curves: Vec<(&str, Vec<(f64, f64)>)> = panel.curves.iter().map(|(l, h)| (*l, curve(h))).collect();
+        let curves: Vec<(&str, Vec<(f64, f64)>)> =
+            panel.curves.iter().map(|(l, h)| (*l, curve(h))).collect();
         let points = curves.iter().flat_map(|(_, c)| c.iter());
         let (mut lo, mut hi, mut right) = (f64::MAX, f64::MIN, 1.0f64);
         for &(x, y) in points {
@@ -65,7 +70,9 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), String> {
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
                 .map_err(|e| fail(&e))?
                 .label(label)
-                .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2)));
+                .legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
+                });
         }
         chart
             .configure_series_labels()

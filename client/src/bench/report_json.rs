@@ -41,9 +41,7 @@ pub fn render(report: &BenchReport) -> Value {
             })
         })
         .collect();
-    let deadlines = |d: &super::baseline_loop::DeadlineCount| {
-        json!({"ticks": d.ticks, "missed": d.missed, "missed_rate": finite(d.missed_rate())})
-    };
+    let deadlines = |d: &super::baseline_loop::DeadlineCount| json!({"ticks": d.ticks, "missed": d.missed, "missed_rate": finite(d.missed_rate())});
     let workloads: Vec<Value> = report
         .workloads
         .iter()

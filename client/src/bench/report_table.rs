@@ -12,7 +12,11 @@ fn ratio_cell(r: Option<f64>) -> String {
 
 pub fn render(report: &BenchReport) -> String {
     let mut out = String::new();
-    let _ = writeln!(out, "armctl bench: {} Hz, {:.1} s per phase, instance {}", report.rate_hz, report.duration_s, report.instance);
+    let _ = writeln!(
+        out,
+        "armctl bench: {} Hz, {:.1} s per phase, instance {}",
+        report.rate_hz, report.duration_s, report.instance
+    );
     let _ = writeln!(out, "{}", report.realtime);
     for w in &report.workloads {
         let _ = writeln!(
@@ -22,7 +26,11 @@ pub fn render(report: &BenchReport) -> String {
         );
     }
     let _ = writeln!(out);
-    let _ = write!(out, "{:<26} {:<4} {:<24}", "figure (us)", "", "ratio against");
+    let _ = write!(
+        out,
+        "{:<26} {:<4} {:<24}",
+        "figure (us)", "", "ratio against"
+    );
     for p in PERCENTILES {
         let _ = write!(out, " {p:>9}");
     }
@@ -33,7 +41,11 @@ pub fn render(report: &BenchReport) -> String {
     let _ = writeln!(out);
     for row in &report.figures.rows {
         let mark = if row.is_baseline() { "[B]" } else { "" };
-        let against = row.against.as_ref().map(|a| a.describe()).unwrap_or_else(|| "(baseline)".to_string());
+        let against = row
+            .against
+            .as_ref()
+            .map(|a| a.describe())
+            .unwrap_or_else(|| "(baseline)".to_string());
         let _ = write!(out, "{:<26} {:<4} {:<24}", row.name, mark, against);
         for v in percentiles(&row.summary) {
             let _ = write!(out, " {v:>9.1}");
@@ -44,21 +56,47 @@ pub fn render(report: &BenchReport) -> String {
         }
         let _ = writeln!(out);
     }
-    let _ = writeln!(out, "[B] = baseline measured in this run; x = ratio to the row's baseline (- = none).");
-    let _ = writeln!(out, "tick_compute and ik have no same-run baseline: their ratio is the fraction of the period.");
+    let _ = writeln!(
+        out,
+        "[B] = baseline measured in this run; x = ratio to the row's baseline (- = none)."
+    );
+    let _ = writeln!(
+        out,
+        "tick_compute and ik have no same-run baseline: their ratio is the fraction of the period."
+    );
     let _ = writeln!(out, "{ROUND_TRIP_BASELINE}.");
 
     let _ = writeln!(out, "\nmissed deadlines at {} Hz:", report.rate_hz);
     let line = |who: &str, d: &super::baseline_loop::DeadlineCount| {
-        format!("  {who:<26} {:>8} missed of {:>9} due  ({:.5})", d.missed, d.ticks + d.missed, d.missed_rate())
+        format!(
+            "  {who:<26} {:>8} missed of {:>9} due  ({:.5})",
+            d.missed,
+            d.ticks + d.missed,
+            d.missed_rate()
+        )
     };
     let _ = writeln!(out, "{}", line("bare loop [B]", &report.baseline_deadlines));
     for w in &report.workloads {
-        let _ = writeln!(out, "{}", line(&format!("control loop ({} wait)", w.wait_mode), &w.deadlines));
+        let _ = writeln!(
+            out,
+            "{}",
+            line(
+                &format!("control loop ({} wait)", w.wait_mode),
+                &w.deadlines
+            )
+        );
     }
 
-    let _ = writeln!(out, "\nrate sweep ({:.2} s per side and rate):", report.sweep_duration_s);
-    let _ = writeln!(out, "  {:>8} {:>12} {:>12} {:>10} {:>7} {:>8}", "rate Hz", "bare [B]", "loop", "smoothed x", "within", "ik calls");
+    let _ = writeln!(
+        out,
+        "\nrate sweep ({:.2} s per side and rate):",
+        report.sweep_duration_s
+    );
+    let _ = writeln!(
+        out,
+        "  {:>8} {:>12} {:>12} {:>10} {:>7} {:>8}",
+        "rate Hz", "bare [B]", "loop", "smoothed x", "within", "ik calls"
+    );
     for p in &report.sweep {
         let _ = writeln!(
             out,
@@ -71,8 +109,14 @@ pub fn render(report: &BenchReport) -> String {
             p.loop_ik_count
         );
     }
-    let highest = report.highest_rate_within.map(|r| format!("{r:.0} Hz")).unwrap_or_else(|| "none".to_string());
-    let _ = writeln!(out, "  highest rate within 1.2 x the baseline's missed rate: {highest}");
+    let highest = report
+        .highest_rate_within
+        .map(|r| format!("{r:.0} Hz"))
+        .unwrap_or_else(|| "none".to_string());
+    let _ = writeln!(
+        out,
+        "  highest rate within 1.2 x the baseline's missed rate: {highest}"
+    );
     let _ = writeln!(out, "  {SWEEP_SMOOTHING}.");
 
     let _ = writeln!(out, "\naims (issue 4):");
@@ -82,9 +126,20 @@ pub fn render(report: &BenchReport) -> String {
             Some(false) => "NOT met",
             None => "not measured",
         };
-        let measured = aim.measured.map(|m| format!("{m:.3}")).unwrap_or_else(|| "-".to_string());
-        let _ = writeln!(out, "  {verdict:<12} {} (measured {measured}, limit {})", aim.aim, aim.limit);
+        let measured = aim
+            .measured
+            .map(|m| format!("{m:.3}"))
+            .unwrap_or_else(|| "-".to_string());
+        let _ = writeln!(
+            out,
+            "  {verdict:<12} {} (measured {measured}, limit {})",
+            aim.aim, aim.limit
+        );
     }
-    let _ = writeln!(out, "\nhistograms (.hlog, .hgrm) and latency plot in {}", report.out_dir.display());
+    let _ = writeln!(
+        out,
+        "\nhistograms (.hlog, .hgrm) and latency plot in {}",
+        report.out_dir.display()
+    );
     out
 }

@@ -1,8 +1,8 @@
 //! Phase 4: the rate sweep. At each rate, a short bare loop and a short run of
 //! the daemon under the walking workload; their missed-deadline rates are
-//! compared through the smoothed rate `(missed + 1) / (due + 1)` (due = ticks
-//! + missed), so that a baseline that missed nothing still gives a finite
-//! ratio.
+//! compared through the smoothed rate `(missed + 1) / (due + 1)`, where due is
+//! ticks plus missed, so that a baseline that missed nothing still gives a
+//! finite ratio.
 use super::baseline_loop::{self, DeadlineCount};
 use super::workload::{self, WorkloadSpec};
 use inchworm_daemon::latency::Figure;
@@ -31,7 +31,13 @@ pub struct SweepPoint {
 }
 
 impl SweepPoint {
-    fn of(rate_hz: f64, baseline: DeadlineCount, looped: DeadlineCount, loop_ik_count: u64, walk: &'static str) -> SweepPoint {
+    fn of(
+        rate_hz: f64,
+        baseline: DeadlineCount,
+        looped: DeadlineCount,
+        loop_ik_count: u64,
+        walk: &'static str,
+    ) -> SweepPoint {
         let smoothed_ratio = looped.smoothed_missed_rate() / baseline.smoothed_missed_rate();
         SweepPoint {
             rate_hz,
@@ -51,7 +57,11 @@ impl SweepPoint {
 
 /// The highest rate whose point is within [`WITHIN_FACTOR`], if any.
 pub fn highest_rate_within(points: &[SweepPoint]) -> Option<f64> {
-    points.iter().filter(|p| p.within).map(|p| p.rate_hz).reduce(f64::max)
+    points
+        .iter()
+        .filter(|p| p.within)
+        .map(|p| p.rate_hz)
+        .reduce(f64::max)
 }
 
 /// Runs the sweep; `spec_at(rate, n)` gives the workload of point `n`.
@@ -65,8 +75,15 @@ pub fn run<'a>(
     let mut points = Vec::new();
     for (n, &rate) in rates.iter().enumerate() {
         let bare = baseline_loop::run(rate, duration, rt)?;
-        let looped = workload::run(&spec_at(rate, n)).map_err(|e| format!("sweep at {rate} Hz: {e}"))?;
-        let point = SweepPoint::of(rate, bare.deadlines, looped.deadlines, looped.histograms.get(Figure::Ik).len(), looped.walk.name());
+        let looped =
+            workload::run(&spec_at(rate, n)).map_err(|e| format!("sweep at {rate} Hz: {e}"))?;
+        let point = SweepPoint::of(
+            rate,
+            bare.deadlines,
+            looped.deadlines,
+            looped.histograms.get(Figure::Ik).len(),
+            looped.walk.name(),
+        );
         progress(&point);
         points.push(point);
     }
@@ -79,17 +96,55 @@ mod tests {
 
     #[test]
     fn a_baseline_that_missed_nothing_still_gives_a_finite_ratio() {
-        let p = SweepPoint::of(1000.0, DeadlineCount { ticks: 999, missed: 0 }, DeadlineCount { ticks: 999, missed: 0 }, 0, "x");
+        let p = SweepPoint::of(
+            1000.0,
+            DeadlineCount {
+                ticks: 999,
+                missed: 0,
+            },
+            DeadlineCount {
+                ticks: 999,
+                missed: 0,
+            },
+            0,
+            "x",
+        );
         assert!(p.smoothed_ratio.is_finite());
         assert!(p.within);
-        let q = SweepPoint::of(1000.0, DeadlineCount { ticks: 999, missed: 0 }, DeadlineCount { ticks: 990, missed: 9 }, 0, "x");
+        let q = SweepPoint::of(
+            1000.0,
+            DeadlineCount {
+                ticks: 999,
+                missed: 0,
+            },
+            DeadlineCount {
+                ticks: 990,
+                missed: 9,
+            },
+            0,
+            "x",
+        );
         assert!((q.smoothed_ratio - 10.0).abs() < 1e-9);
         assert!(!q.within);
     }
 
     #[test]
     fn the_highest_rate_within_is_picked_even_when_a_lower_one_failed() {
-        let at = |rate, missed| SweepPoint::of(rate, DeadlineCount { ticks: 1000, missed: 0 }, DeadlineCount { ticks: 1000, missed }, 0, "x");
+        let at = |rate, missed| {
+            SweepPoint::of(
+                rate,
+                DeadlineCount {
+                    ticks: 1000,
+                    missed: 0,
+                },
+                DeadlineCount {
+                    ticks: 1000,
+                    missed,
+                },
+                0,
+                "x",
+            )
+        };
         let points = [at(1000.0, 5), at(2000.0, 0), at(5000.0, 50)];
         assert_eq!(highest_rate_within(&points), Some(2000.0));
         assert_eq!(highest_rate_within(&points[2..]), None);

@@ -5,8 +5,8 @@
 //! out of reach), the station is restarted and the two-step demo walk
 //! (A to B to C) is repeated instead; the report says which workload ran.
 use super::baseline_loop::{latency_histogram, DeadlineCount};
-use hdrhistogram::Histogram;
 use crate::daemon_link::{DaemonLink, LinkError};
+use hdrhistogram::Histogram;
 use inchworm_daemon::latency::{Figure, LatencyHistograms};
 use inchworm_daemon::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonReport};
@@ -107,9 +107,17 @@ impl Station {
                 return Err(format!("cannot start the daemon thread: {e}"));
             }
         };
-        let mut station = Station { sim_stop, sim, daemon_stop, daemon, instance, link: None };
+        let mut station = Station {
+            sim_stop,
+            sim,
+            daemon_stop,
+            daemon,
+            instance,
+            link: None,
+        };
         // The daemon publishes status once its loop runs.
-        let link = DaemonLink::open(&station.instance).and_then(|mut link| link.status(Duration::from_secs(15)).map(|_| link));
+        let link = DaemonLink::open(&station.instance)
+            .and_then(|mut link| link.status(Duration::from_secs(15)).map(|_| link));
         match link {
             Ok(link) => station.link = Some(link),
             Err(e) => {
@@ -127,9 +135,15 @@ impl Station {
     fn stop(mut self) -> Result<DaemonReport, String> {
         self.link = None;
         self.daemon_stop.store(true, Ordering::SeqCst);
-        let daemon = self.daemon.join().map_err(|_| "the daemon thread panicked".to_string());
+        let daemon = self
+            .daemon
+            .join()
+            .map_err(|_| "the daemon thread panicked".to_string());
         self.sim_stop.store(true, Ordering::SeqCst);
-        let sim = self.sim.join().map_err(|_| "the simulator thread panicked".to_string());
+        let sim = self
+            .sim
+            .join()
+            .map_err(|_| "the simulator thread panicked".to_string());
         let report = daemon?.map_err(|e| format!("armd on `{}`: {e}", self.instance))?;
         sim?.map_err(|e| format!("armsim on `{}`: {e}", self.instance))?;
         Ok(report)
@@ -143,17 +157,23 @@ pub struct FigureHistograms {
 
 impl FigureHistograms {
     fn new() -> FigureHistograms {
-        FigureHistograms { histograms: Figure::ALL.iter().map(|_| latency_histogram()).collect() }
+        FigureHistograms {
+            histograms: Figure::ALL.iter().map(|_| latency_histogram()).collect(),
+        }
     }
 
     pub fn get(&self, figure: Figure) -> &Histogram<u64> {
-        let i = Figure::ALL.iter().position(|f| *f == figure).expect("every figure is in Figure::ALL");
+        let i = Figure::ALL
+            .iter()
+            .position(|f| *f == figure)
+            .expect("every figure is in Figure::ALL");
         &self.histograms[i]
     }
 
     fn add(&mut self, from: &LatencyHistograms) -> Result<(), String> {
         for (h, figure) in self.histograms.iter_mut().zip(Figure::ALL) {
-            h.add(from.get(figure)).map_err(|e| format!("merging {}: {e:?}", figure.name()))?;
+            h.add(from.get(figure))
+                .map_err(|e| format!("merging {}: {e:?}", figure.name()))?;
         }
         Ok(())
     }
@@ -179,13 +199,25 @@ impl Tally {
 /// Runs the walking workload for `spec.duration` (plus start-up and the final hold).
 pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
     if spec.world.bases.len() < 3 {
-        return Err(format!("the bench walks over three bases; world `{}` has {}", spec.world.name, spec.world.bases.len()));
+        return Err(format!(
+            "the bench walks over three bases; world `{}` has {}",
+            spec.world.name,
+            spec.world.bases.len()
+        ));
     }
-    let mut tally = Tally { histograms: FigureHistograms::new(), deadlines: DeadlineCount::default(), realtime: String::new() };
+    let mut tally = Tally {
+        histograms: FigureHistograms::new(),
+        deadlines: DeadlineCount::default(),
+        realtime: String::new(),
+    };
     let mut station_no = 0u32;
     let open_station = |n: u32| {
         let instance = format!("{}-s{n}", spec.instance);
-        let out_dir = if n == 0 { spec.out_dir.clone() } else { spec.out_dir.join(format!("restart-{n}")) };
+        let out_dir = if n == 0 {
+            spec.out_dir.clone()
+        } else {
+            spec.out_dir.join(format!("restart-{n}"))
+        };
         Station::start(spec, instance, out_dir)
     };
     let mut station = open_station(station_no)?;
@@ -208,7 +240,9 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
             }
             Ok(StepOutcome::TimeUp) => break Ok(()),
             Ok(StepOutcome::Refused { base, reason }) if walk == WalkKind::RepeatedDemoWalk => {
-                break Err(format!("the fallback demo walk's step to {base} failed: {reason}"));
+                break Err(format!(
+                    "the fallback demo walk's step to {base} failed: {reason}"
+                ));
             }
             Ok(StepOutcome::Refused { .. }) => {
                 walk = WalkKind::RepeatedDemoWalk;
@@ -239,24 +273,41 @@ enum StepOutcome {
     Refused { base: String, reason: String },
 }
 
-fn drive_one_step(station: &mut Station, world: &World, walk: WalkKind, step_no: usize, deadline: Instant) -> Result<StepOutcome, String> {
+fn drive_one_step(
+    station: &mut Station,
+    world: &World,
+    walk: WalkKind,
+    step_no: usize,
+    deadline: Instant,
+) -> Result<StepOutcome, String> {
     let index = match walk {
         WalkKind::BaseToBase => [1, 2, 0][step_no % 3],
         WalkKind::RepeatedDemoWalk => [1, 2][step_no % 2],
     };
     let base = &world.bases[index].name;
-    let link = station.link.as_mut().ok_or("the station has no link to its daemon")?;
+    let link = station
+        .link
+        .as_mut()
+        .ok_or("the station has no link to its daemon")?;
     if Instant::now() >= deadline {
         return Ok(StepOutcome::TimeUp);
     }
-    let response = link.call(&Command::step(base), Duration::from_secs(5)).map_err(|e| e.to_string())?;
+    let response = link
+        .call(&Command::step(base), Duration::from_secs(5))
+        .map_err(|e| e.to_string())?;
     if !response.is_accepted() {
-        return Ok(StepOutcome::Refused { base: base.clone(), reason: response.reason.as_str().to_string() });
+        return Ok(StepOutcome::Refused {
+            base: base.clone(),
+            reason: response.reason.as_str().to_string(),
+        });
     }
     let remaining = deadline.saturating_duration_since(Instant::now());
     match link.wait_for_goal(response.goal_id, remaining, |_| {}) {
         Ok(r) if r.outcome == OutcomeCode::Succeeded => Ok(StepOutcome::Succeeded),
-        Ok(r) => Ok(StepOutcome::Refused { base: base.clone(), reason: format!("{}: {}", r.outcome.name(), r.reason) }),
+        Ok(r) => Ok(StepOutcome::Refused {
+            base: base.clone(),
+            reason: format!("{}: {}", r.outcome.name(), r.reason),
+        }),
         Err(LinkError::Timeout { .. }) => Ok(StepOutcome::TimeUp),
         Err(e) => Err(e.to_string()),
     }
