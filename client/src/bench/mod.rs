@@ -40,12 +40,16 @@ const TOP_RATE_HZ: f64 = 10_000.0;
 /// (3) bare iceoryx2 ping-pong with a setpoint-sized payload beside the daemon's setpoint
 /// one-way latency and round trip, with the backend blocking on an event and busy polling
 /// (these runs take SECS/2 each); (4) a rate sweep over --rates (SECS/4 per side and rate).
+/// Every run of the daemon lasts at least until its first step has succeeded (about 6 s
+/// with the default arm and world), so that each has a Cartesian phase with IK per tick.
 /// Prints one table with ratios to the baselines, the sweep and the aims of issue 4, and writes
 /// each histogram as .hlog (HdrHistogram log) and .hgrm (percentile distribution) plus
 /// latency.svg into --out. The daemon runs' own telemetry goes to --out/runs/.
 #[derive(Debug, Args)]
 pub struct BenchArgs {
-    /// Seconds of phases 1 and 2; phase 3's runs take half, each sweep run a quarter.
+    /// Seconds of phases 1 (bare loop) and 2 (daemon walking); phase 3's runs (bare iceoryx2
+    /// ping-pong, daemon with a polling backend) take half, each sweep run a quarter; every
+    /// daemon run lasts at least until its first step succeeded (about 6 s), so it has IK ticks.
     #[arg(long, default_value_t = 10.0, value_name = "SECS")]
     duration: f64,
     /// Control rate in Hz for phases 1 to 3.

@@ -19,6 +19,9 @@ use std::sync::Arc;
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
+/// Longest wait for the first step, which every run finishes whatever its duration.
+const FIRST_STEP_LIMIT: Duration = Duration::from_secs(120);
+
 /// Which walk the run did.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum WalkKind {
@@ -196,7 +199,8 @@ impl Tally {
     }
 }
 
-/// Runs the walking workload for `spec.duration` (plus start-up and the final hold).
+/// Runs the walking workload for `spec.duration`, but at least until the first step has
+/// succeeded (plus start-up and the final hold).
 pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
     if spec.world.bases.len() < 3 {
         return Err(format!(
@@ -226,7 +230,15 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
     let mut steps_succeeded = 0u32;
     let mut step_no = 0usize;
     let result = loop {
-        match drive_one_step(&mut station, spec.world, walk, step_no, deadline) {
+        // Every run finishes at least one whole step, so that even a short run has a
+        // Cartesian approach (IK per tick): the walk's first step starts with a long
+        // joint-space transfer.
+        let step_deadline = if steps_succeeded == 0 {
+            deadline.max(Instant::now() + FIRST_STEP_LIMIT)
+        } else {
+            deadline
+        };
+        match drive_one_step(&mut station, spec.world, walk, step_no, step_deadline) {
             Ok(StepOutcome::Succeeded) => {
                 steps_succeeded += 1;
                 step_no += 1;
