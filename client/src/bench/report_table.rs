@@ -89,7 +89,7 @@ pub fn render(report: &BenchReport) -> String {
 
     let _ = writeln!(
         out,
-        "\nrate sweep ({:.2} s per side and rate):",
+        "\nrate sweep (bare loop {0:.2} s; control loop at least {0:.2} s and one whole step):",
         report.sweep_duration_s
     );
     let _ = writeln!(
