@@ -1,5 +1,7 @@
 //! A client's connection to a running daemon: commands, status, outcomes.
-use inchworm_protocol::{CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status, TopicSubscriber};
+use inchworm_protocol::{
+    CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status, TopicSubscriber,
+};
 use std::time::{Duration, Instant};
 use thiserror::Error;
 
@@ -40,11 +42,20 @@ pub struct DaemonLink {
 
 impl DaemonLink {
     pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
-        let open_err = |e: &dyn std::fmt::Display| LinkError::Open { instance: instance.to_string(), reason: e.to_string() };
+        let open_err = |e: &dyn std::fmt::Display| LinkError::Open {
+            instance: instance.to_string(),
+            reason: e.to_string(),
+        };
         let node = Node::open_named(instance, "armctl").map_err(|e| open_err(&e))?;
         let client = CommandClient::open(&node).map_err(|e| open_err(&e))?;
         let status = TopicSubscriber::<Status>::open(&node).map_err(|e| open_err(&e))?;
-        Ok(DaemonLink { instance: instance.to_string(), client, status, newest: None, _node: node })
+        Ok(DaemonLink {
+            instance: instance.to_string(),
+            client,
+            status,
+            newest: None,
+            _node: node,
+        })
     }
 
     /// Whether a daemon serves commands on this instance.
@@ -58,9 +69,17 @@ impl DaemonLink {
 
     pub fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
         self.client.call(cmd, timeout).map_err(|e| match e {
-            CallError::NoDaemon { .. } => LinkError::NoDaemon { instance: self.instance.clone() },
-            CallError::Timeout { .. } => LinkError::Timeout { instance: self.instance.clone(), timeout_s: timeout.as_secs_f64() },
-            other => LinkError::Call { instance: self.instance.clone(), reason: other.to_string() },
+            CallError::NoDaemon { .. } => LinkError::NoDaemon {
+                instance: self.instance.clone(),
+            },
+            CallError::Timeout { .. } => LinkError::Timeout {
+                instance: self.instance.clone(),
+                timeout_s: timeout.as_secs_f64(),
+            },
+            other => LinkError::Call {
+                instance: self.instance.clone(),
+                reason: other.to_string(),
+            },
         })
     }
 
@@ -79,7 +98,10 @@ impl DaemonLink {
             if start.elapsed() >= timeout {
                 return match self.newest {
                     Some(s) => Ok(s),
-                    None => Err(LinkError::NoStatus { instance: self.instance.clone(), timeout_s: timeout.as_secs_f64() }),
+                    None => Err(LinkError::NoStatus {
+                        instance: self.instance.clone(),
+                        timeout_s: timeout.as_secs_f64(),
+                    }),
                 };
             }
             std::thread::sleep(Duration::from_millis(2));
@@ -104,7 +126,10 @@ impl DaemonLink {
                     last_news = Instant::now();
                     on_status(&s);
                 }
-                if s.last_goal_id == goal_id && s.last_outcome() != OutcomeCode::None && s.goal_active == 0 {
+                if s.last_goal_id == goal_id
+                    && s.last_outcome() != OutcomeCode::None
+                    && s.goal_active == 0
+                {
                     return Ok(GoalResult {
                         goal_id,
                         outcome: s.last_outcome(),
@@ -115,10 +140,16 @@ impl DaemonLink {
                 }
             }
             if start.elapsed() >= timeout {
-                return Err(LinkError::Timeout { instance: self.instance.clone(), timeout_s: timeout.as_secs_f64() });
+                return Err(LinkError::Timeout {
+                    instance: self.instance.clone(),
+                    timeout_s: timeout.as_secs_f64(),
+                });
             }
             if last_news.elapsed() >= STATUS_SILENCE {
-                return Err(LinkError::DaemonGone { instance: self.instance.clone(), silent_s: STATUS_SILENCE.as_secs_f64() });
+                return Err(LinkError::DaemonGone {
+                    instance: self.instance.clone(),
+                    silent_s: STATUS_SILENCE.as_secs_f64(),
+                });
             }
             std::thread::sleep(Duration::from_millis(2));
         }

@@ -46,9 +46,16 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
     let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
     let world = World::load(&args.world).map_err(|e| e.to_string())?;
     if world.bases.len() < 3 {
-        return Err(format!("the demo walks over three bases; world `{}` has {}", world.name, world.bases.len()));
+        return Err(format!(
+            "the demo walks over three bases; world `{}` has {}",
+            world.name,
+            world.bases.len()
+        ));
     }
-    let instance = args.instance.clone().unwrap_or_else(|| format!("demo-{}", std::process::id()));
+    let instance = args
+        .instance
+        .clone()
+        .unwrap_or_else(|| format!("demo-{}", std::process::id()));
     let say = |line: String| {
         if !args.json {
             println!("{line}");
@@ -72,7 +79,10 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
             backend: inchworm_sim::BackendKind::Kinematic,
         };
         let stop = sim_stop.clone();
-        std::thread::Builder::new().name("armsim".into()).spawn(move || inchworm_sim::run(cfg, &stop)).map_err(|e| e.to_string())?
+        std::thread::Builder::new()
+            .name("armsim".into())
+            .spawn(move || inchworm_sim::run(cfg, &stop))
+            .map_err(|e| e.to_string())?
     };
 
     let daemon_stop = Arc::new(AtomicBool::new(false));
@@ -82,21 +92,31 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         cfg.out_dir = args.out.clone();
         cfg.log_events = false;
         let stop = daemon_stop.clone();
-        std::thread::Builder::new().name("armd".into()).spawn(move || inchworm_daemon::run(cfg, stop)).map_err(|e| e.to_string())?
+        std::thread::Builder::new()
+            .name("armd".into())
+            .spawn(move || inchworm_daemon::run(cfg, stop))
+            .map_err(|e| e.to_string())?
     };
 
     let walk = walk_two_steps(&instance, &world, &say);
     daemon_stop.store(true, Ordering::SeqCst);
-    let daemon_result = daemon.join().map_err(|_| "the daemon thread panicked".to_string())?;
+    let daemon_result = daemon
+        .join()
+        .map_err(|_| "the daemon thread panicked".to_string())?;
     sim_stop.store(true, Ordering::SeqCst);
-    let sim_result = sim.join().map_err(|_| "the simulator thread panicked".to_string())?;
+    let sim_result = sim
+        .join()
+        .map_err(|_| "the simulator thread panicked".to_string())?;
     let report = daemon_result.map_err(|e| format!("armd: {e}"))?;
     sim_result.map_err(|e| format!("armsim: {e}"))?;
     let (steps, final_status) = walk?;
 
     let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
     if args.json {
-        println!("{}", summary_json(&steps, &final_status, &report.summary, &args.out, ok));
+        println!(
+            "{}",
+            summary_json(&steps, &final_status, &report.summary, &args.out, ok)
+        );
     } else {
         print_summary(&steps, &final_status, &report.summary, &args.out, ok);
     }
@@ -108,16 +128,33 @@ type Walk = Result<(Vec<StepRecord>, Option<Status>), String>;
 fn walk_two_steps(instance: &str, world: &World, say: &dyn Fn(String)) -> Walk {
     let mut link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
     // The daemon publishes status once its loop runs.
-    link.status(Duration::from_secs(15)).map_err(|e| e.to_string())?;
+    link.status(Duration::from_secs(15))
+        .map_err(|e| e.to_string())?;
     let mut steps = Vec::new();
     let mut final_status = None;
     for (n, base) in world.bases[1..3].iter().enumerate() {
-        say(format!("step {}: end {} to {} (axis [{:.2}, {:.2}, {:.2}])", n + 1, if n == 0 { 1 } else { 0 }, base.name, base.axis.x, base.axis.y, base.axis.z));
-        let response = link.call(&Command::step(&base.name), Duration::from_secs(5)).map_err(|e| e.to_string())?;
+        say(format!(
+            "step {}: end {} to {} (axis [{:.2}, {:.2}, {:.2}])",
+            n + 1,
+            if n == 0 { 1 } else { 0 },
+            base.name,
+            base.axis.x,
+            base.axis.y,
+            base.axis.z
+        ));
+        let response = link
+            .call(&Command::step(&base.name), Duration::from_secs(5))
+            .map_err(|e| e.to_string())?;
         let axis = [base.axis.x, base.axis.y, base.axis.z];
         if !response.is_accepted() {
             say(format!("  rejected: {}", response.reason));
-            steps.push(StepRecord { base: base.name.clone(), axis, outcome: OutcomeCode::Rejected, reason: response.reason.as_str().to_string(), duration_s: 0.0 });
+            steps.push(StepRecord {
+                base: base.name.clone(),
+                axis,
+                outcome: OutcomeCode::Rejected,
+                reason: response.reason.as_str().to_string(),
+                duration_s: 0.0,
+            });
             break;
         }
         let started = Instant::now();
@@ -127,14 +164,33 @@ fn walk_two_steps(instance: &str, world: &World, say: &dyn Fn(String)) -> Walk {
                 let p = s.phase();
                 if s.goal_active != 0 && phase != Some(p) && p != PhaseCode::Idle {
                     phase = Some(p);
-                    say(format!("  {:>6.2} s  {}", started.elapsed().as_secs_f64(), p.name()));
+                    say(format!(
+                        "  {:>6.2} s  {}",
+                        started.elapsed().as_secs_f64(),
+                        p.name()
+                    ));
                 }
             })
             .map_err(|e| e.to_string())?;
-        say(format!("  {:>6.2} s  {}{}", result.duration_s, result.outcome.name(), if result.reason.is_empty() { String::new() } else { format!(": {}", result.reason) }));
+        say(format!(
+            "  {:>6.2} s  {}{}",
+            result.duration_s,
+            result.outcome.name(),
+            if result.reason.is_empty() {
+                String::new()
+            } else {
+                format!(": {}", result.reason)
+            }
+        ));
         final_status = Some(result.final_status);
         let failed = result.outcome != OutcomeCode::Succeeded;
-        steps.push(StepRecord { base: base.name.clone(), axis, outcome: result.outcome, reason: result.reason, duration_s: result.duration_s });
+        steps.push(StepRecord {
+            base: base.name.clone(),
+            axis,
+            outcome: result.outcome,
+            reason: result.reason,
+            duration_s: result.duration_s,
+        });
         if failed {
             break;
         }
@@ -153,7 +209,13 @@ fn latch_state(s: &Option<Status>) -> serde_json::Value {
     }
 }
 
-fn summary_json(steps: &[StepRecord], status: &Option<Status>, summary: &DaemonSummary, out: &std::path::Path, ok: bool) -> serde_json::Value {
+fn summary_json(
+    steps: &[StepRecord],
+    status: &Option<Status>,
+    summary: &DaemonSummary,
+    out: &std::path::Path,
+    ok: bool,
+) -> serde_json::Value {
     let latency: serde_json::Map<String, serde_json::Value> = summary
         .latency_us
         .iter()
@@ -175,19 +237,60 @@ fn summary_json(steps: &[StepRecord], status: &Option<Status>, summary: &DaemonS
     })
 }
 
-fn print_summary(steps: &[StepRecord], status: &Option<Status>, summary: &DaemonSummary, out: &std::path::Path, ok: bool) {
-    println!("\nsummary: {}", if ok { "walk succeeded" } else { "walk FAILED" });
+fn print_summary(
+    steps: &[StepRecord],
+    status: &Option<Status>,
+    summary: &DaemonSummary,
+    out: &std::path::Path,
+    ok: bool,
+) {
+    println!(
+        "\nsummary: {}",
+        if ok { "walk succeeded" } else { "walk FAILED" }
+    );
     for (i, s) in steps.iter().enumerate() {
-        println!("  step {}: {:<10} axis [{:5.2} {:5.2} {:5.2}]  {:<9} {:6.2} s {}", i + 1, s.base, s.axis[0], s.axis[1], s.axis[2], s.outcome.name(), s.duration_s, s.reason);
+        println!(
+            "  step {}: {:<10} axis [{:5.2} {:5.2} {:5.2}]  {:<9} {:6.2} s {}",
+            i + 1,
+            s.base,
+            s.axis[0],
+            s.axis[1],
+            s.axis[2],
+            s.outcome.name(),
+            s.duration_s,
+            s.reason
+        );
     }
     if let Some(s) = status {
-        let end = |e: usize| if s.latched[e] != 0 { s.latched_base_names[e].as_str().to_string() } else { "free".to_string() };
-        println!("  final: support end {}; end 0 {}; end 1 {}", s.support_end, end(0), end(1));
+        let end = |e: usize| {
+            if s.latched[e] != 0 {
+                s.latched_base_names[e].as_str().to_string()
+            } else {
+                "free".to_string()
+            }
+        };
+        println!(
+            "  final: support end {}; end 0 {}; end 1 {}",
+            s.support_end,
+            end(0),
+            end(1)
+        );
     }
-    println!("  {} ticks, {} missed deadlines; {}", summary.ticks, summary.missed_deadlines, summary.realtime);
+    println!(
+        "  {} ticks, {} missed deadlines; {}",
+        summary.ticks, summary.missed_deadlines, summary.realtime
+    );
     println!("  latency (us)           p50        p99        max      count");
     for (name, s) in &summary.latency_us {
-        println!("  {name:<17} {:>9.1}  {:>9.1}  {:>9.1}  {:>9}", s.p50_us, s.p99_us, s.max_us, s.count);
+        println!(
+            "  {name:<17} {:>9.1}  {:>9.1}  {:>9.1}  {:>9}",
+            s.p50_us, s.p99_us, s.max_us, s.count
+        );
     }
-    println!("  telemetry ({} rows, {} dropped) and histograms in {}", summary.telemetry_rows, summary.telemetry_dropped, out.display());
+    println!(
+        "  telemetry ({} rows, {} dropped) and histograms in {}",
+        summary.telemetry_rows,
+        summary.telemetry_dropped,
+        out.display()
+    );
 }

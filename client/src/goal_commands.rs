@@ -2,8 +2,8 @@
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use inchworm_protocol::{Command, OutcomeCode, MAX_WALK_BASES};
+use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
 #[derive(Debug, Args)]
@@ -33,7 +33,9 @@ const CALL_TIMEOUT: Duration = Duration::from_secs(5);
 pub fn status(c: &Connection) -> Result<i32, LinkError> {
     let mut link = DaemonLink::open(&c.instance)?;
     if !link.daemon_present() {
-        return Err(LinkError::NoDaemon { instance: c.instance.clone() });
+        return Err(LinkError::NoDaemon {
+            instance: c.instance.clone(),
+        });
     }
     let s = link.status(Duration::from_secs(2))?;
     if c.json {
@@ -48,7 +50,10 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
     let link = DaemonLink::open(&c.instance)?;
     let r = link.call(&Command::stop(), CALL_TIMEOUT)?;
     if c.json {
-        println!("{}", serde_json::json!({"accepted": r.is_accepted(), "reason": r.reason.as_str()}));
+        println!(
+            "{}",
+            serde_json::json!({"accepted": r.is_accepted(), "reason": r.reason.as_str()})
+        );
     } else if r.is_accepted() {
         println!("stop sent: the arm decelerates to a hold");
     } else {
@@ -64,7 +69,10 @@ pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {
 pub fn walk(args: &GoalArgs, bases: &[String]) -> Result<i32, LinkError> {
     let names: Vec<&str> = bases.iter().map(String::as_str).collect();
     let Some(cmd) = Command::walk(&names) else {
-        eprintln!("armctl: a walk takes 1 to {MAX_WALK_BASES} bases, got {}", bases.len());
+        eprintln!(
+            "armctl: a walk takes 1 to {MAX_WALK_BASES} bases, got {}",
+            bases.len()
+        );
         return Ok(2);
     };
     run_goal(args, &cmd, &format!("walk {}", names.join(" ")))
@@ -76,7 +84,10 @@ fn run_goal(args: &GoalArgs, cmd: &Command, what: &str) -> Result<i32, LinkError
     let response = link.call(cmd, CALL_TIMEOUT)?;
     if !response.is_accepted() {
         if c.json {
-            println!("{}", serde_json::json!({"accepted": false, "outcome": "rejected", "reason": response.reason.as_str()}));
+            println!(
+                "{}",
+                serde_json::json!({"accepted": false, "outcome": "rejected", "reason": response.reason.as_str()})
+            );
         } else {
             eprintln!("armctl: {what} rejected: {}", response.reason);
         }
@@ -84,7 +95,10 @@ fn run_goal(args: &GoalArgs, cmd: &Command, what: &str) -> Result<i32, LinkError
     }
     if args.no_wait {
         if c.json {
-            println!("{}", serde_json::json!({"accepted": true, "goal_id": response.goal_id}));
+            println!(
+                "{}",
+                serde_json::json!({"accepted": true, "goal_id": response.goal_id})
+            );
         } else {
             println!("{what}: accepted as goal {}", response.goal_id);
         }
@@ -92,24 +106,44 @@ fn run_goal(args: &GoalArgs, cmd: &Command, what: &str) -> Result<i32, LinkError
     }
     let bar = (!c.json).then(|| {
         let bar = ProgressBar::new(1000);
-        bar.set_style(ProgressStyle::with_template("{prefix} [{bar:30}] {msg}").expect("valid template").progress_chars("=> "));
+        bar.set_style(
+            ProgressStyle::with_template("{prefix} [{bar:30}] {msg}")
+                .expect("valid template")
+                .progress_chars("=> "),
+        );
         bar.set_prefix(format!("goal {}", response.goal_id));
         bar
     });
-    let result = link.wait_for_goal(response.goal_id, Duration::from_secs_f64(args.timeout.max(0.1)), |s| {
-        if let Some(bar) = &bar {
-            if s.goal_active != 0 {
-                let total = s.steps_total.max(1) as f32;
-                bar.set_position((((s.steps_done as f32 + s.step_progress) / total) * 1000.0) as u64);
-                bar.set_message(format!("step {}/{} to {}: {}", s.steps_done as u32 + 1, s.steps_total, s.target_base, s.phase().name()));
+    let result = link.wait_for_goal(
+        response.goal_id,
+        Duration::from_secs_f64(args.timeout.max(0.1)),
+        |s| {
+            if let Some(bar) = &bar {
+                if s.goal_active != 0 {
+                    let total = s.steps_total.max(1) as f32;
+                    bar.set_position(
+                        (((s.steps_done as f32 + s.step_progress) / total) * 1000.0) as u64,
+                    );
+                    bar.set_message(format!(
+                        "step {}/{} to {}: {}",
+                        s.steps_done as u32 + 1,
+                        s.steps_total,
+                        s.target_base,
+                        s.phase().name()
+                    ));
+                }
             }
-        }
-    })?;
+        },
+    )?;
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
     print_result(c.json, what, &result);
-    Ok(if result.outcome == OutcomeCode::Succeeded { 0 } else { 1 })
+    Ok(if result.outcome == OutcomeCode::Succeeded {
+        0
+    } else {
+        1
+    })
 }
 
 fn print_result(json: bool, what: &str, r: &GoalResult) {

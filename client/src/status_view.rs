@@ -62,7 +62,11 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         out += "  goal: none\n";
     }
     if s.last_outcome() != OutcomeCode::None {
-        out += &format!("  last goal {}: {}", s.last_goal_id, s.last_outcome().name());
+        out += &format!(
+            "  last goal {}: {}",
+            s.last_goal_id,
+            s.last_outcome().name()
+        );
         if !s.last_reason.is_empty() {
             out += &format!(" ({})", s.last_reason);
         }
@@ -70,7 +74,10 @@ pub fn to_text(instance: &str, s: &Status) -> String {
     }
     out += &format!(
         "  q [rad]: {}\n  ticks {}, missed deadlines {}",
-        s.q.iter().map(|v| format!("{v:.4}")).collect::<Vec<_>>().join(" "),
+        s.q.iter()
+            .map(|v| format!("{v:.4}"))
+            .collect::<Vec<_>>()
+            .join(" "),
         s.tick,
         s.missed_deadlines
     );
