@@ -2,14 +2,15 @@
 //! talking over iceoryx2), walking from the first base to the second, then to
 //! the third.
 use crate::daemon_link::DaemonLink;
+use crate::hosted_station::{HostedConfig, HostedStation};
 use clap::Args;
-use inchworm_daemon::{DaemonConfig, DaemonSummary};
+use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::DaemonSummary;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, OutcomeCode, PhaseCode, Status};
+use inchworm_sim::WaitMode;
 use serde_json::json;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::time::{Duration, Instant};
 
 #[derive(Debug, Args)]
@@ -69,46 +70,17 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         args.rate
     ));
 
-    let sim_stop = Arc::new(AtomicBool::new(false));
-    let sim = {
-        let cfg = inchworm_sim::SimConfig {
-            instance: instance.clone(),
-            arm: model.clone(),
-            world: world.clone(),
-            wait: inchworm_sim::WaitMode::Event,
-            backend: inchworm_sim::BackendKind::Kinematic,
-        };
-        let stop = sim_stop.clone();
-        std::thread::Builder::new()
-            .name("armsim".into())
-            .spawn(move || inchworm_sim::run(cfg, &stop))
-            .map_err(|e| e.to_string())?
-    };
-
-    let daemon_stop = Arc::new(AtomicBool::new(false));
-    let daemon = {
-        let mut cfg = DaemonConfig::new(&instance, model.clone(), world.clone());
-        cfg.rate_hz = args.rate;
-        cfg.out_dir = args.out.clone();
-        cfg.log_events = false;
-        let stop = daemon_stop.clone();
-        std::thread::Builder::new()
-            .name("armd".into())
-            .spawn(move || inchworm_daemon::run(cfg, stop))
-            .map_err(|e| e.to_string())?
-    };
-
-    let walk = walk_two_steps(&instance, &world, &say);
-    daemon_stop.store(true, Ordering::SeqCst);
-    let daemon_result = daemon
-        .join()
-        .map_err(|_| "the daemon thread panicked".to_string())?;
-    sim_stop.store(true, Ordering::SeqCst);
-    let sim_result = sim
-        .join()
-        .map_err(|_| "the simulator thread panicked".to_string())?;
-    let report = daemon_result.map_err(|e| format!("armd: {e}"))?;
-    sim_result.map_err(|e| format!("armsim: {e}"))?;
+    let mut station = HostedStation::start(HostedConfig {
+        instance: instance.clone(),
+        model: &model,
+        world: &world,
+        rate_hz: args.rate,
+        wait: WaitMode::Event,
+        rt: RtRequest::default(),
+        out_dir: args.out.clone(),
+    })?;
+    let walk = walk_two_steps(station.link(), &world, &say);
+    let report = station.stop()?;
     let (steps, final_status) = walk?;
 
     let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
@@ -125,11 +97,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
 
 type Walk = Result<(Vec<StepRecord>, Option<Status>), String>;
 
-fn walk_two_steps(instance: &str, world: &World, say: &dyn Fn(String)) -> Walk {
-    let mut link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
-    // The daemon publishes status once its loop runs.
-    link.status(Duration::from_secs(15))
-        .map_err(|e| e.to_string())?;
+fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) -> Walk {
     let mut steps = Vec::new();
     let mut final_status = None;
     for (n, base) in world.bases[1..3].iter().enumerate() {

@@ -10,6 +10,7 @@ mod bench;
 mod daemon_link;
 mod demo;
 mod goal_commands;
+mod hosted_station;
 mod offline;
 mod status_view;
 

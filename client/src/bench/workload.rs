@@ -5,18 +5,16 @@
 //! out of reach), the station is restarted and the two-step demo walk
 //! (A to B to C) is repeated instead; the report says which workload ran.
 use super::baseline_loop::{latency_histogram, DeadlineCount};
-use crate::daemon_link::{DaemonLink, LinkError};
+use crate::daemon_link::LinkError;
+use crate::hosted_station::{HostedConfig, HostedStation};
 use hdrhistogram::Histogram;
 use inchworm_daemon::latency::{Figure, LatencyHistograms};
 use inchworm_daemon::rt_settings::RtRequest;
-use inchworm_daemon::{DaemonConfig, DaemonReport};
+use inchworm_daemon::DaemonReport;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, OutcomeCode};
-use inchworm_sim::{BackendKind, SimConfig, WaitMode};
+use inchworm_sim::WaitMode;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 /// Longest wait for the first step, which every run finishes whatever its duration.
@@ -63,94 +61,6 @@ pub struct WorkloadRun {
     pub restarts: u32,
     /// The loop thread's real-time settings, as one line.
     pub realtime: String,
-}
-
-/// The simulator and the daemon, each on its own thread.
-struct Station {
-    sim_stop: Arc<AtomicBool>,
-    sim: JoinHandle<Result<inchworm_sim::SimReport, inchworm_sim::SimError>>,
-    daemon_stop: Arc<AtomicBool>,
-    daemon: JoinHandle<Result<DaemonReport, inchworm_daemon::DaemonError>>,
-    instance: String,
-    link: Option<DaemonLink>,
-}
-
-impl Station {
-    fn start(spec: &WorkloadSpec, instance: String, out_dir: PathBuf) -> Result<Station, String> {
-        let sim_stop = Arc::new(AtomicBool::new(false));
-        let sim = {
-            let cfg = SimConfig {
-                instance: instance.clone(),
-                arm: spec.model.clone(),
-                world: spec.world.clone(),
-                wait: spec.wait,
-                backend: BackendKind::Kinematic,
-            };
-            let stop = sim_stop.clone();
-            std::thread::Builder::new()
-                .name("armsim".into())
-                .spawn(move || inchworm_sim::run(cfg, &stop))
-                .map_err(|e| format!("cannot start the simulator thread: {e}"))?
-        };
-        let daemon_stop = Arc::new(AtomicBool::new(false));
-        let mut cfg = DaemonConfig::new(&instance, spec.model.clone(), spec.world.clone());
-        cfg.rate_hz = spec.rate_hz;
-        cfg.out_dir = out_dir;
-        cfg.log_events = false;
-        cfg.rt = spec.rt;
-        let stop = daemon_stop.clone();
-        let daemon = std::thread::Builder::new()
-            .name("armd".into())
-            .spawn(move || inchworm_daemon::run(cfg, stop));
-        let daemon = match daemon {
-            Ok(d) => d,
-            Err(e) => {
-                sim_stop.store(true, Ordering::SeqCst);
-                let _ = sim.join();
-                return Err(format!("cannot start the daemon thread: {e}"));
-            }
-        };
-        let mut station = Station {
-            sim_stop,
-            sim,
-            daemon_stop,
-            daemon,
-            instance,
-            link: None,
-        };
-        // The daemon publishes status once its loop runs.
-        let link = DaemonLink::open(&station.instance)
-            .and_then(|mut link| link.status(Duration::from_secs(15)).map(|_| link));
-        match link {
-            Ok(link) => station.link = Some(link),
-            Err(e) => {
-                let stopped = station.stop();
-                return Err(match stopped {
-                    Err(stop_error) => stop_error,
-                    Ok(_) => e.to_string(),
-                });
-            }
-        }
-        Ok(station)
-    }
-
-    /// Stops the daemon (it decelerates to a hold), then the simulator.
-    fn stop(mut self) -> Result<DaemonReport, String> {
-        self.link = None;
-        self.daemon_stop.store(true, Ordering::SeqCst);
-        let daemon = self
-            .daemon
-            .join()
-            .map_err(|_| "the daemon thread panicked".to_string());
-        self.sim_stop.store(true, Ordering::SeqCst);
-        let sim = self
-            .sim
-            .join()
-            .map_err(|_| "the simulator thread panicked".to_string());
-        let report = daemon?.map_err(|e| format!("armd on `{}`: {e}", self.instance))?;
-        sim?.map_err(|e| format!("armsim on `{}`: {e}", self.instance))?;
-        Ok(report)
-    }
 }
 
 /// The daemon's histograms, one per [`Figure`], summed over the runs of one workload.
@@ -222,7 +132,15 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
         } else {
             spec.out_dir.join(format!("restart-{n}"))
         };
-        Station::start(spec, instance, out_dir)
+        HostedStation::start(HostedConfig {
+            instance,
+            model: spec.model,
+            world: spec.world,
+            rate_hz: spec.rate_hz,
+            wait: spec.wait,
+            rt: spec.rt,
+            out_dir,
+        })
     };
     let mut station = open_station(station_no)?;
     let deadline = Instant::now() + spec.duration;
@@ -286,7 +204,7 @@ enum StepOutcome {
 }
 
 fn drive_one_step(
-    station: &mut Station,
+    station: &mut HostedStation,
     world: &World,
     walk: WalkKind,
     step_no: usize,
@@ -297,10 +215,7 @@ fn drive_one_step(
         WalkKind::RepeatedDemoWalk => [1, 2][step_no % 2],
     };
     let base = &world.bases[index].name;
-    let link = station
-        .link
-        .as_mut()
-        .ok_or("the station has no link to its daemon")?;
+    let link = station.link();
     if Instant::now() >= deadline {
         return Ok(StepOutcome::TimeUp);
     }
