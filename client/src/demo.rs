@@ -196,10 +196,10 @@ fn summary_json(
         "steps": steps.iter().map(|s| json!({"base": s.base, "axis": s.axis, "outcome": s.outcome.name(), "reason": s.reason, "duration_s": s.duration_s})).collect::<Vec<_>>(),
         "final": latch_state(status),
         "latency": latency,
-        "ticks": summary.ticks,
-        "missed_deadlines": summary.missed_deadlines,
+        "ticks": summary.counters.ticks,
+        "missed_deadlines": summary.counters.missed_deadlines,
         "telemetry_rows": summary.telemetry_rows,
-        "telemetry_dropped": summary.telemetry_dropped,
+        "telemetry_dropped": summary.counters.telemetry_dropped,
         "realtime": summary.realtime,
         "out_dir": out.display().to_string(),
     })
@@ -246,7 +246,7 @@ fn print_summary(
     }
     println!(
         "  {} ticks, {} missed deadlines; {}",
-        summary.ticks, summary.missed_deadlines, summary.realtime
+        summary.counters.ticks, summary.counters.missed_deadlines, summary.realtime
     );
     println!("  latency (us)           p50        p99        max      count");
     for (name, s) in &summary.latency_us {
@@ -258,7 +258,7 @@ fn print_summary(
     println!(
         "  telemetry ({} rows, {} dropped) and histograms in {}",
         summary.telemetry_rows,
-        summary.telemetry_dropped,
+        summary.counters.telemetry_dropped,
         out.display()
     );
 }

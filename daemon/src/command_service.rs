@@ -1,12 +1,10 @@
 //! The command thread: serves requests (step, walk, stop), plans goals and
 //! hands them to the loop, publishes status and events. Everything here may
 //! allocate and block; the loop never waits for it.
+use crate::daemon::DaemonConfig;
 use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
-use crate::stance::Stance;
 use crate::step_machine::GoalEnd;
 use crate::step_plan::Planner;
-use crate::tuning::StepTuning;
-use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
     Command, CommandKind, CommandResponse, DaemonEvent, EventNotifier, Name, Node, OutcomeCode,
     Reason, Status, TopicPublisher, PROTOCOL_VERSION,
@@ -14,20 +12,11 @@ use inchworm_protocol::{
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-pub struct ServiceConfig {
-    pub instance: String,
-    pub model: ArmModel,
-    pub world: World,
-    pub tuning: StepTuning,
-    pub rate_hz: f64,
-    /// How often status is published.
-    pub status_period: Duration,
-    /// Print goal and latch events to stderr.
-    pub log_events: bool,
-}
+/// How often status is published.
+const STATUS_PERIOD: Duration = Duration::from_millis(10);
 
 /// Runs until the loop has finished. Errors opening ports are returned at once.
-pub fn run(config: &ServiceConfig, handoff: &Handoff, shutdown: &AtomicBool) -> Result<(), String> {
+pub fn run(config: &DaemonConfig, handoff: &Handoff, shutdown: &AtomicBool) -> Result<(), String> {
     let node = Node::open_named(&config.instance, "armd-commands").map_err(|e| e.to_string())?;
     let server = inchworm_protocol::CommandServer::open(&node).map_err(|e| e.to_string())?;
     let status_pub = TopicPublisher::<Status>::open(&node).map_err(|e| e.to_string())?;
@@ -40,7 +29,7 @@ pub fn run(config: &ServiceConfig, handoff: &Handoff, shutdown: &AtomicBool) -> 
         last_end: None,
         shutdown,
     };
-    let mut last_status = Instant::now() - config.status_period;
+    let mut last_status = Instant::now() - STATUS_PERIOD;
     while !handoff.loop_finished.load(Ordering::Acquire) {
         let _ = server.wait_for_requests(Duration::from_millis(2));
         service.refresh();
@@ -48,7 +37,7 @@ pub fn run(config: &ServiceConfig, handoff: &Handoff, shutdown: &AtomicBool) -> 
         for event in service.drain_events() {
             let _ = notifier.notify(event);
         }
-        if last_status.elapsed() >= config.status_period {
+        if last_status.elapsed() >= STATUS_PERIOD {
             if let Some(status) = service.status() {
                 if status_pub.send(&status).is_ok() {
                     let _ = notifier.notify(DaemonEvent::StatusUpdated);
@@ -70,7 +59,7 @@ pub fn run(config: &ServiceConfig, handoff: &Handoff, shutdown: &AtomicBool) -> 
 }
 
 struct CommandService<'a> {
-    config: &'a ServiceConfig,
+    config: &'a DaemonConfig,
     handoff: &'a Handoff,
     latest: Option<LoopSnapshot>,
     next_goal_id: u64,
@@ -274,13 +263,4 @@ fn kind_name(kind: CommandKind) -> &'static str {
         CommandKind::Walk => "walk",
         CommandKind::Stop => "stop",
     }
-}
-
-/// The stance the daemon starts in, for the log.
-pub fn describe_stance(world: &World, stance: &Stance) -> String {
-    format!(
-        "end {} latched on {}",
-        stance.support.index(),
-        world.bases[stance.support_base].name
-    )
 }

@@ -3,40 +3,23 @@
 //! setpoint, await its feedback until the next deadline at the latest, and
 //! record the timings. After start-up it allocates nothing, takes no locks and
 //! writes nothing but shared memory.
+use crate::daemon::DaemonConfig;
 use crate::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
 use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
 use crate::latency::{Figure, LatencyHistograms};
 use crate::reason;
 use crate::rt_allocator::{self, AllocationCounts};
-use crate::rt_settings::{self, RtReport, RtRequest};
+use crate::rt_settings::{self, RtReport};
 use crate::stance::Stance;
 use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
 use crate::telemetry::{TelemetryRecord, TelemetrySender};
-use crate::tuning::StepTuning;
-use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World};
+use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_protocol::{
     Feedback, Node, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
 use thiserror::Error;
-
-/// What the loop needs, fixed before it starts.
-#[derive(Debug, Clone)]
-pub struct LoopConfig {
-    pub instance: String,
-    pub model: ArmModel,
-    pub world: World,
-    pub tuning: StepTuning,
-    pub rate_hz: f64,
-    pub rt: RtRequest,
-    /// Longest wait for the backend's first feedback.
-    pub startup_timeout: Duration,
-    /// Feedback older than this during a goal stops the arm (s).
-    pub feedback_timeout_s: f64,
-    /// Print the real-time settings line when the loop starts.
-    pub log_realtime: bool,
-}
 
 #[derive(Debug, Error)]
 pub enum LoopError {
@@ -66,12 +49,9 @@ pub struct SteadyStateAllocations {
     pub counts: AllocationCounts,
 }
 
-/// What the loop measured and counted.
-#[derive(Debug, Clone)]
-pub struct LoopReport {
-    /// `None` when the pooling allocator is not this process's global allocator.
-    pub steady_state_allocations: Option<SteadyStateAllocations>,
-    pub histograms: LatencyHistograms,
+/// What the loop counted.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize)]
+pub struct LoopCounters {
     pub ticks: u64,
     pub missed_deadlines: u64,
     pub late_wakes: u64,
@@ -81,6 +61,15 @@ pub struct LoopReport {
     pub send_errors: u64,
     pub guard_trips: u64,
     pub telemetry_dropped: u64,
+}
+
+/// What the loop measured and counted.
+#[derive(Debug, Clone)]
+pub struct LoopReport {
+    /// `None` when the pooling allocator is not this process's global allocator.
+    pub steady_state_allocations: Option<SteadyStateAllocations>,
+    pub histograms: LatencyHistograms,
+    pub counters: LoopCounters,
     pub rt: RtReport,
     pub final_stance: Stance,
     pub final_q: JointVector,
@@ -89,7 +78,7 @@ pub struct LoopReport {
 /// Opens the loop's ports, waits for the backend, then runs until `shutdown`
 /// is set and the arm is at rest.
 pub fn run(
-    config: &LoopConfig,
+    config: &DaemonConfig,
     handoff: &Handoff,
     telemetry: TelemetrySender,
     shutdown: &AtomicBool,
@@ -123,7 +112,7 @@ pub fn run(
     let mut machine = StepMachine::new(&config.model, &config.world, config.tuning, dt, stance, q0);
     let mut state = LoopState::new(config, first);
     let rt = rt_settings::apply(&config.rt);
-    if config.log_realtime {
+    if config.log_events {
         eprintln!("armd: {}", rt.line());
     }
     let pool = rt_allocator::serve_this_thread_from_pool(POOL_BLOCKS);
@@ -208,15 +197,17 @@ pub fn run(
     Ok(LoopReport {
         steady_state_allocations,
         histograms: state.histograms,
-        ticks: state.ticks,
-        missed_deadlines: clock.missed_deadlines(),
-        late_wakes: clock.late_wakes(),
-        setpoints_sent: state.seq,
-        setpoints_refused_by_backend: state.refused,
-        feedback_received: state.feedback_received,
-        send_errors: state.send_errors,
-        guard_trips: state.guard_trips,
-        telemetry_dropped: telemetry.dropped(),
+        counters: LoopCounters {
+            ticks: state.ticks,
+            missed_deadlines: clock.missed_deadlines(),
+            late_wakes: clock.late_wakes(),
+            setpoints_sent: state.seq,
+            setpoints_refused_by_backend: state.refused,
+            feedback_received: state.feedback_received,
+            send_errors: state.send_errors,
+            guard_trips: state.guard_trips,
+            telemetry_dropped: telemetry.dropped(),
+        },
         rt,
         final_stance: machine.stance(),
         final_q: machine.setpoint().q,
@@ -224,7 +215,7 @@ pub fn run(
 }
 
 fn wait_for_backend(
-    config: &LoopConfig,
+    config: &DaemonConfig,
     feedback: &TopicSubscriber<Feedback>,
     shutdown: &AtomicBool,
 ) -> Result<Feedback, LoopError> {
@@ -263,7 +254,7 @@ struct LoopState {
 }
 
 impl LoopState {
-    fn new(config: &LoopConfig, first: Feedback) -> LoopState {
+    fn new(config: &DaemonConfig, first: Feedback) -> LoopState {
         LoopState {
             histograms: LatencyHistograms::new(),
             view: view_of(&first),

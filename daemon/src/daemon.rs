@@ -1,7 +1,7 @@
 //! The daemon as a whole: the control loop thread, the command thread and the
 //! telemetry writer, started together and stopped together.
-use crate::command_service::{self, ServiceConfig};
-use crate::control_loop::{self, LoopConfig, LoopError, LoopReport};
+use crate::command_service;
+use crate::control_loop::{self, LoopCounters, LoopError, LoopReport};
 use crate::handoff::Handoff;
 use crate::histogram_files;
 use crate::latency::{Figure, Summary};
@@ -27,7 +27,9 @@ pub struct DaemonConfig {
     /// Where telemetry and histograms go.
     pub out_dir: PathBuf,
     pub startup_timeout: Duration,
-    /// Print goal, latch and fault events to stderr.
+    /// Feedback older than this during a goal stops the arm (s).
+    pub feedback_timeout_s: f64,
+    /// Print goal, latch and fault events (and the real-time line) to stderr.
     pub log_events: bool,
 }
 
@@ -42,6 +44,7 @@ impl DaemonConfig {
             rt: RtRequest::default(),
             out_dir: PathBuf::from("out").join(instance),
             startup_timeout: Duration::from_secs(10),
+            feedback_timeout_s: 0.25,
             log_events: true,
         }
     }
@@ -65,16 +68,9 @@ pub struct DaemonSummary {
     pub instance: String,
     pub rate_hz: f64,
     pub duration_s: f64,
-    pub ticks: u64,
-    pub missed_deadlines: u64,
-    pub late_wakes: u64,
-    pub setpoints_sent: u64,
-    pub setpoints_refused_by_backend: u64,
-    pub feedback_received: u64,
-    pub send_errors: u64,
-    pub guard_trips: u64,
+    #[serde(flatten)]
+    pub counters: LoopCounters,
     pub telemetry_rows: u64,
-    pub telemetry_dropped: u64,
     pub events_dropped: u64,
     pub latency_us: Vec<(String, Summary)>,
     pub realtime: String,
@@ -104,15 +100,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     };
 
     let service = {
-        let cfg = ServiceConfig {
-            instance: config.instance.clone(),
-            model: config.model.clone(),
-            world: config.world.clone(),
-            tuning: config.tuning,
-            rate_hz: config.rate_hz,
-            status_period: Duration::from_millis(10),
-            log_events: config.log_events,
-        };
+        let cfg = config.clone();
         let handoff = handoff.clone();
         let shutdown = shutdown.clone();
         std::thread::Builder::new()
@@ -122,17 +110,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     };
 
     let started = Instant::now();
-    let loop_cfg = LoopConfig {
-        instance: config.instance.clone(),
-        model: config.model.clone(),
-        world: config.world.clone(),
-        tuning: config.tuning,
-        rate_hz: config.rate_hz,
-        rt: config.rt,
-        startup_timeout: config.startup_timeout,
-        feedback_timeout_s: 0.25,
-        log_realtime: config.log_events,
-    };
+    let loop_cfg = config.clone();
     let control = {
         let handoff = handoff.clone();
         let shutdown = shutdown.clone();
@@ -143,7 +121,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
                 let result = control_loop::run(&loop_cfg, &handoff, telemetry_tx, &shutdown);
                 handoff.loop_finished.store(true, Ordering::Release);
                 if let (true, Ok(r)) = (log, &result) {
-                    eprintln!("armd: loop stopped after {} ticks", r.ticks);
+                    eprintln!("armd: loop stopped after {} ticks", r.counters.ticks);
                 }
                 result
             })
@@ -179,16 +157,8 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         instance: config.instance.clone(),
         rate_hz: config.rate_hz,
         duration_s: duration.as_secs_f64(),
-        ticks: loop_report.ticks,
-        missed_deadlines: loop_report.missed_deadlines,
-        late_wakes: loop_report.late_wakes,
-        setpoints_sent: loop_report.setpoints_sent,
-        setpoints_refused_by_backend: loop_report.setpoints_refused_by_backend,
-        feedback_received: loop_report.feedback_received,
-        send_errors: loop_report.send_errors,
-        guard_trips: loop_report.guard_trips,
+        counters: loop_report.counters,
         telemetry_rows,
-        telemetry_dropped: loop_report.telemetry_dropped,
         events_dropped: handoff.events_dropped.load(Ordering::Relaxed),
         latency_us: Figure::ALL
             .iter()

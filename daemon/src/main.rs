@@ -115,10 +115,10 @@ fn start(args: Args) -> Result<(), String> {
     let report = run(config, shutdown).map_err(|e| e.to_string())?;
     eprintln!(
         "armd: {} ticks, {} missed deadlines, {} telemetry rows ({} dropped); output in {}",
-        report.summary.ticks,
-        report.summary.missed_deadlines,
+        report.summary.counters.ticks,
+        report.summary.counters.missed_deadlines,
         report.summary.telemetry_rows,
-        report.summary.telemetry_dropped,
+        report.summary.counters.telemetry_dropped,
         report.out_dir.display()
     );
     if let Some(a) = report.summary.steady_state_allocations {

@@ -102,8 +102,8 @@ struct Tally {
 impl Tally {
     fn add(&mut self, report: &DaemonReport) -> Result<(), String> {
         self.histograms.add(&report.loop_report.histograms)?;
-        self.deadlines.ticks += report.loop_report.ticks;
-        self.deadlines.missed += report.loop_report.missed_deadlines;
+        self.deadlines.ticks += report.loop_report.counters.ticks;
+        self.deadlines.missed += report.loop_report.counters.missed_deadlines;
         self.realtime = report.loop_report.rt.line();
         Ok(())
     }
