@@ -417,12 +417,15 @@ impl LoopState {
         let poses = self.end_poses(&stance, &q_measured);
         let mut end_position = [[0.0; 3]; 2];
         let mut end_axis = [[0.0; 3]; 2];
+        let mut end_orientation = [[0.0; 4]; 2];
         for end in [ArmEnd::End0, ArmEnd::End1] {
             let p = poses[end.index()];
             let facing = p * end.latch_offset().inverse();
             let axis = facing.rotation * nalgebra::Vector3::z();
             end_position[end.index()] = [p.translation.x, p.translation.y, p.translation.z];
             end_axis[end.index()] = [axis.x, axis.y, axis.z];
+            let r = p.rotation;
+            end_orientation[end.index()] = [r.w, r.i, r.j, r.k];
         }
         telemetry.send(TelemetryRecord {
             tick: self.seq,
@@ -434,6 +437,7 @@ impl LoopState {
             q_measured: array(&q_measured),
             end_position,
             end_axis,
+            end_orientation,
             magnet_on: machine.magnet_on(),
             latched: self.view.latched,
             wake_latency_ns: wake.latency_ns(),

@@ -24,6 +24,8 @@ pub struct TelemetryRecord {
     pub q_measured: [f64; 7],
     pub end_position: [[f64; 3]; 2],
     pub end_axis: [[f64; 3]; 2],
+    /// Orientation of each end's frame (DH frame 0 / 7) as a unit quaternion (w, x, y, z).
+    pub end_orientation: [[f64; 4]; 2],
     pub magnet_on: [bool; 2],
     pub latched: [bool; 2],
     pub wake_latency_ns: u64,
@@ -32,8 +34,8 @@ pub struct TelemetryRecord {
 pub const CSV_HEADER: &str = "tick,wall_ns,t_s,phase,support_end,\
 q_set_1,q_set_2,q_set_3,q_set_4,q_set_5,q_set_6,q_set_7,\
 q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,q_meas_6,q_meas_7,\
-end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,\
-end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,\
+end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,end0_qw,end0_qx,end0_qy,end0_qz,\
+end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,end1_qw,end1_qx,end1_qy,end1_qz,\
 magnet0,magnet1,latched0,latched1,wake_latency_ns";
 
 /// The loop's end of the queue. Dropping it tells the writer to finish.
@@ -112,7 +114,11 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
         write!(out, ",{v:.9}")?;
     }
     for e in 0..2 {
-        for v in r.end_position[e].iter().chain(r.end_axis[e].iter()) {
+        for v in r.end_position[e]
+            .iter()
+            .chain(r.end_axis[e].iter())
+            .chain(r.end_orientation[e].iter())
+        {
             write!(out, ",{v:.9}")?;
         }
     }
@@ -125,4 +131,49 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
         r.latched[1] as u8,
         r.wake_latency_ns
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_row_has_one_value_per_header_column_and_nothing_is_lost() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.csv");
+        let (tx, rx) = channel(4);
+        let record = TelemetryRecord {
+            tick: 1,
+            wall_ns: 2,
+            t_s: 0.001,
+            phase: 3,
+            support_end: 0,
+            q_set: [0.1; 7],
+            q_measured: [0.2; 7],
+            end_position: [[1.0, 2.0, 3.0]; 2],
+            end_axis: [[0.0, 0.0, 1.0]; 2],
+            end_orientation: [[1.0, 0.0, 0.0, 0.0]; 2],
+            magnet_on: [true, false],
+            latched: [true, false],
+            wake_latency_ns: 5,
+        };
+        let writer = std::thread::spawn(move || write_csv(&path, rx).map(|n| (n, path)));
+        for _ in 0..6 {
+            tx.send(record);
+        }
+        let dropped = tx.dropped();
+        drop(tx);
+        let (written, path) = writer.join().unwrap().unwrap();
+        assert_eq!(
+            written + dropped,
+            6,
+            "every record is written or counted as dropped"
+        );
+        let text = std::fs::read_to_string(path).unwrap();
+        let mut lines = text.lines();
+        let columns = lines.next().unwrap().split(',').count();
+        for line in lines {
+            assert_eq!(line.split(',').count(), columns, "{line}");
+        }
+    }
 }
