@@ -9,8 +9,10 @@
 //! `sigma_k = -sign_(8-k)`, `m(k) = 8 - k`. Both are the same data type, so
 //! FK, the Jacobian and the closed-form IK need no per-direction code.
 use crate::{
-    ik_closed_form::{reduce_for_lock, ReducedChain},
+    ik_reduced::{reduce_for_lock, ReducedChain},
     model::ArmModel,
+    transform::{Frame, Link},
+    trig::sin_cos,
     JointVector, Pose, JOINTS,
 };
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -64,17 +66,20 @@ pub struct Chain {
     pub(crate) signs: [f64; JOINTS],
     /// Model joint index (0-based) driven by chain joint k.
     pub(crate) model_index: [usize; JOINTS],
+    /// `head` and `tails` as matrices.
+    pub(crate) head_frame: Frame,
+    pub(crate) tail_frames: [Frame; JOINTS],
+    /// The same chain for the fast FK: `P_k = Rz(before_k) L_k Rz(after_k)`
+    /// with the z rotations moved into the joint angles, so that
+    /// `T(q) = P0 Rz(theta_1 + o_1) L_1 Rz(theta_2 + o_2) L_2 ... L_7 Rz(after_7)`,
+    /// `o_k = before_k + after_(k-1)` (`after_0 = 0`).
+    pub(crate) links: [Link; JOINTS],
+    pub(crate) link_offsets: [f64; JOINTS],
+    /// Cosine and sine of `after_7`.
+    pub(crate) end_turn: (f64, f64),
     /// The reduced 6R problems for a locked base joint and a locked tip
     /// joint; `None` when the model lacks the three-parallel-axes structure.
     pub(crate) reduced: [Option<ReducedChain>; 2],
-}
-
-/// Rotation about the local z axis.
-pub(crate) fn rot_z(angle: f64) -> Pose {
-    Isometry3::from_parts(
-        Translation3::identity(),
-        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), angle),
-    )
 }
 
 /// The constant part of a DH row: `Rz(offset) Tz(d) Tx(a) Rx(alpha)`.
@@ -110,12 +115,22 @@ impl Chain {
                 std::array::from_fn(|k| JOINTS - 1 - k),
             ),
         };
+        let tail_frames = tails.map(|tail| Frame::from_pose(&tail));
+        let split = tail_frames.map(|tail| tail.split_z_x_z());
+        let (end_sin, end_cos) = split[JOINTS - 1].2.sin_cos();
         let mut chain = Chain {
             base,
             head,
             tails,
             signs,
             model_index,
+            head_frame: Frame::from_pose(&head),
+            tail_frames,
+            links: split.map(|(_, link, _)| link),
+            link_offsets: std::array::from_fn(|k| {
+                split[k].0 + if k > 0 { split[k - 1].2 } else { 0.0 }
+            }),
+            end_turn: (end_cos, end_sin),
             reduced: [None, None],
         };
         chain.reduced = [
@@ -133,11 +148,60 @@ impl Chain {
 
     /// Pose of the tip end's frame in the base end's frame. No allocation.
     pub fn fk(&self, q: &JointVector) -> Pose {
-        let mut pose = self.head;
-        for k in 0..JOINTS {
-            pose = pose * rot_z(self.theta(k, q)) * self.tails[k];
+        self.fk_frame(q).to_pose()
+    }
+
+    /// `fk` as a matrix frame: one `sin_cos` and 33 products a joint.
+    pub(crate) fn fk_frame(&self, q: &JointVector) -> Frame {
+        // The sines and cosines first: they are independent of each other,
+        // so they overlap instead of waiting on the chain of products.
+        let trig: [(f64, f64); JOINTS] =
+            std::array::from_fn(|k| sin_cos(self.theta(k, q) + self.link_offsets[k]));
+        let mut frame = self.head_frame;
+        for (link, (s, c)) in self.links.iter().zip(trig) {
+            frame = frame.turn_link(c, s, link);
         }
-        pose
+        frame.turn(self.end_turn.0, self.end_turn.1)
+    }
+
+    /// The frames before the first and after the last of six free joints
+    /// when chain joint 0 (`tip = false`) or 6 is locked at `theta`, in the
+    /// form `fk_six` takes: (first free joint, head, tail). Computed once
+    /// per IK call, not once per branch.
+    pub(crate) fn fold_lock(&self, tip: bool, theta: f64) -> (usize, Frame, Frame) {
+        let (end_c, end_s) = self.end_turn;
+        let locked = if tip { JOINTS - 1 } else { 0 };
+        let (s, c) = sin_cos(theta + self.link_offsets[locked]);
+        if tip {
+            let tail = self.links[JOINTS - 2]
+                .frame()
+                .turn_link(c, s, &self.links[JOINTS - 1])
+                .turn(end_c, end_s);
+            (0, self.head_frame, tail)
+        } else {
+            let head = self.head_frame.turn_link(c, s, &self.links[0]);
+            (1, head, self.links[JOINTS - 1].frame().turn(end_c, end_s))
+        }
+    }
+
+    /// FK with the six chain joints `first..first + 6` free and the other
+    /// one folded into `head` and `tail` (from `fold_lock`).
+    pub(crate) fn fk_six(
+        &self,
+        q: &JointVector,
+        first: usize,
+        head: &Frame,
+        tail: &Frame,
+    ) -> Frame {
+        let trig: [(f64, f64); 6] = std::array::from_fn(|i| {
+            sin_cos(self.theta(first + i, q) + self.link_offsets[first + i])
+        });
+        let mut frame = *head;
+        for (i, &(s, c)) in trig[..5].iter().enumerate() {
+            frame = frame.turn_link(c, s, &self.links[first + i]);
+        }
+        let (s, c) = trig[5];
+        frame.turn_then(c, s, tail)
     }
 
     /// The DH frames of the model in order from the chain's base end,
@@ -146,23 +210,23 @@ impl Chain {
     /// DH frame k; for an `End1` chain it is DH frame 7 - k. No allocation.
     pub fn fk_frames(&self, q: &JointVector, out: &mut [Pose; JOINTS + 1]) {
         out[0] = Pose::identity();
-        match self.base {
-            ArmEnd::End0 => {
-                let mut pose = self.head;
-                for k in 0..JOINTS {
-                    pose = pose * rot_z(self.theta(k, q)) * self.tails[k];
-                    out[k + 1] = pose;
+        let mut frame = self.head_frame;
+        for k in 0..JOINTS {
+            let (s, c) = sin_cos(self.theta(k, q));
+            match self.base {
+                ArmEnd::End0 => {
+                    frame = frame.turn_then(c, s, &self.tail_frames[k]);
+                    out[k + 1] = frame.to_pose();
+                }
+                ArmEnd::End1 => {
+                    frame = frame.turn_then(c, s, &Frame::IDENTITY);
+                    out[k + 1] = frame.to_pose();
+                    frame = frame.then(&self.tail_frames[k]);
                 }
             }
-            ArmEnd::End1 => {
-                let mut pose = self.head;
-                for k in 0..JOINTS {
-                    pose *= rot_z(self.theta(k, q));
-                    out[k + 1] = pose;
-                    pose *= self.tails[k];
-                }
-                out[JOINTS] = pose;
-            }
+        }
+        if self.base == ArmEnd::End1 {
+            out[JOINTS] = frame.to_pose();
         }
     }
 
@@ -175,12 +239,15 @@ impl Chain {
     ) -> ([Vector3<f64>; JOINTS], [Vector3<f64>; JOINTS], Pose) {
         let mut directions = [Vector3::zeros(); JOINTS];
         let mut points = [Vector3::zeros(); JOINTS];
-        let mut pose = self.head;
+        let mut frame = self.head_frame;
         for k in 0..JOINTS {
-            directions[k] = pose.rotation * Vector3::z();
-            points[k] = pose.translation.vector;
-            pose = pose * rot_z(self.theta(k, q)) * self.tails[k];
+            // A turn about the joint's own z axis moves neither.
+            directions[k] = frame.r.column(2).into();
+            points[k] = frame.t;
+            let (s, c) = sin_cos(self.theta(k, q) + self.link_offsets[k]);
+            frame = frame.turn_link(c, s, &self.links[k]);
         }
-        (directions, points, pose)
+        let tip = frame.turn(self.end_turn.0, self.end_turn.1);
+        (directions, points, tip.to_pose())
     }
 }

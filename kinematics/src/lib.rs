@@ -12,10 +12,13 @@ pub mod chain;
 pub mod error;
 pub mod ik_closed_form;
 pub mod ik_numeric;
+mod ik_reduced;
 pub mod model;
 pub mod quintic;
 
 pub mod span;
+mod transform;
+mod trig;
 pub mod urdf;
 pub mod world;
 

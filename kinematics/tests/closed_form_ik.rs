@@ -211,3 +211,44 @@ proptest! {
         prop_assert!(dp < 1e-9 && dr < 1e-9);
     }
 }
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(64))]
+
+    /// `solve_nearest` checks branches lazily, nearest first: its answer must
+    /// be the nearest (wrapped to `previous`) of all the branches that
+    /// `solve_closed_form` returns, from any start, not only a nearby one.
+    #[test]
+    fn nearest_is_the_closest_of_all_branches_from_any_previous(q in joint_vector(), previous in joint_vector()) {
+        for name in ["default", "seed"] {
+            let model = ArmModel::preset(name).unwrap();
+            for end in [ArmEnd::End0, ArmEnd::End1] {
+                let chain = Chain::new(&model, end);
+                let target = chain.fk(&q);
+                for lock in locks(&chain, &q) {
+                    let Ok(all) = solve_closed_form(&chain, &model.limits, &target, lock) else {
+                        continue;
+                    };
+                    let wrap = |b: &JointVector| JointVector::from_fn(|j, _| {
+                        let (lo, hi) = (model.limits[j].min, model.limits[j].max);
+                        (-2..=2)
+                            .map(|k| b[j] + 2.0 * PI * f64::from(k))
+                            .filter(|v| *v >= lo && *v <= hi)
+                            .min_by(|x, y| (x - previous[j]).abs().total_cmp(&(y - previous[j]).abs()))
+                            .unwrap_or(b[j])
+                    });
+                    let best = all
+                        .as_slice()
+                        .iter()
+                        .map(wrap)
+                        .map(|w| (w - previous).norm_squared())
+                        .fold(f64::INFINITY, f64::min);
+                    let found = solve_nearest(&chain, &model.limits, &target, lock, &previous, 1e3).unwrap();
+                    prop_assert!((found - previous).norm_squared() <= best + 1e-12, "{name} {end:?} {lock:?}");
+                    let (dp, dr) = residuals(&chain, &found, &target);
+                    prop_assert!(dp < 1e-9 && dr < 1e-9);
+                }
+            }
+        }
+    }
+}
