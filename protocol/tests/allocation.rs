@@ -9,7 +9,6 @@
 //! one per send: anything more is ours and fails the test.
 use std::alloc::{GlobalAlloc, Layout, System};
 use std::cell::Cell;
-use std::sync::atomic::{AtomicUsize, Ordering};
 
 use inchworm_protocol::{
     DaemonEvent, EventListener, EventNotifier, Feedback, Node, Setpoint, TopicPublisher,
@@ -18,16 +17,17 @@ use inchworm_protocol::{
 
 struct CountingAllocator;
 
-static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
-
+// Both the switch and the count are per thread: the tests of this file run in
+// parallel threads, and one test's sends must not count against another's window.
 thread_local! {
     static WATCHING: Cell<bool> = const { Cell::new(false) };
+    static ALLOCATIONS: Cell<usize> = const { Cell::new(0) };
 }
 
 fn count_if_watching() {
     // `try_with`: thread-local storage may be gone while a thread shuts down.
     if WATCHING.try_with(|w| w.get()).unwrap_or(false) {
-        ALLOCATIONS.fetch_add(1, Ordering::Relaxed);
+        let _ = ALLOCATIONS.try_with(|a| a.set(a.get() + 1));
     }
 }
 
@@ -50,11 +50,11 @@ static GLOBAL: CountingAllocator = CountingAllocator;
 
 /// Runs `work` and returns how many allocations this thread made meanwhile.
 fn allocations_during(work: impl FnOnce()) -> usize {
-    let before = ALLOCATIONS.load(Ordering::Relaxed);
+    let before = ALLOCATIONS.with(|a| a.get());
     WATCHING.with(|w| w.set(true));
     work();
     WATCHING.with(|w| w.set(false));
-    ALLOCATIONS.load(Ordering::Relaxed) - before
+    ALLOCATIONS.with(|a| a.get()) - before
 }
 
 #[test]
