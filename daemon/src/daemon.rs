@@ -44,7 +44,7 @@ impl DaemonConfig {
             rt: RtRequest::default(),
             out_dir: PathBuf::from("out").join(instance),
             startup_timeout: Duration::from_secs(10),
-            feedback_timeout_s: 0.25,
+            feedback_timeout_s: 0.5,
             log_events: true,
         }
     }
