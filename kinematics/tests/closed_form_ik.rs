@@ -200,16 +200,62 @@ fn a_lock_outside_the_limits_is_refused() {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(32))]
 
+    /// A local solver may stall (a singular or limit-bound start); what it
+    /// must never do is return a wrong answer or a NaN.
     #[test]
-    fn numeric_solver_reaches_a_reachable_pose_from_a_nearby_start(q in joint_vector(), offset in proptest::array::uniform7(-0.2f64..0.2)) {
+    fn numeric_solver_returns_an_exact_solution_or_says_it_did_not_converge(q in joint_vector(), offset in proptest::array::uniform7(-0.2f64..0.2)) {
         let model = ArmModel::preset("default").unwrap();
         let chain = Chain::new(&model, ArmEnd::End1);
         let target = chain.fk(&q);
         let start = (q + JointVector::from(offset)).map(|v| v.clamp(-4.71, 4.71));
-        let found = solve_numeric(&chain, &model.limits, &target, &start, &NumericIkOptions::default()).unwrap();
-        let (dp, dr) = residuals(&chain, &found, &target);
-        prop_assert!(dp < 1e-9 && dr < 1e-9);
+        match solve_numeric(&chain, &model.limits, &target, &start, &NumericIkOptions::default()) {
+            Ok(found) => {
+                let (dp, dr) = residuals(&chain, &found, &target);
+                prop_assert!(dp < 1e-9 && dr < 1e-9, "returned a solution {dp} m / {dr} rad off");
+            }
+            Err(IkError::NoConvergence { position_residual, rotation_residual, .. }) => {
+                prop_assert!(position_residual.is_finite() && rotation_residual.is_finite());
+            }
+            Err(other) => prop_assert!(false, "unexpected error {other}"),
+        }
     }
+}
+
+/// Over a fixed, seeded sample of reachable poses and nearby starts, the
+/// numeric fallback converges nearly always.
+#[test]
+fn numeric_solver_converges_from_nearby_starts_on_a_fixed_sample() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End1);
+    let mut state: u64 = 0x5eed_1234_abcd_0042;
+    let mut uniform = |lo: f64, hi: f64| {
+        state = state
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        lo + (hi - lo) * ((state >> 11) as f64 / (1u64 << 53) as f64)
+    };
+    let trials = 300;
+    let mut converged = 0;
+    for _ in 0..trials {
+        let q = JointVector::from_fn(|_, _| uniform(-4.5, 4.5));
+        let start = JointVector::from_fn(|i, _| (q[i] + uniform(-0.2, 0.2)).clamp(-4.71, 4.71));
+        let target = chain.fk(&q);
+        if let Ok(found) = solve_numeric(
+            &chain,
+            &model.limits,
+            &target,
+            &start,
+            &NumericIkOptions::default(),
+        ) {
+            let (dp, dr) = residuals(&chain, &found, &target);
+            assert!(dp < 1e-9 && dr < 1e-9);
+            converged += 1;
+        }
+    }
+    assert!(
+        converged * 100 >= trials * 95,
+        "converged {converged} of {trials}"
+    );
 }
 
 proptest! {
