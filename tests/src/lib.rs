@@ -288,3 +288,22 @@ impl Station {
         (status, err)
     }
 }
+
+/// The latency figures armd records, by file name.
+pub const FIGURES: [&str; 5] = [
+    "wake_latency",
+    "tick_compute",
+    "ik",
+    "setpoint_one_way",
+    "round_trip",
+];
+
+/// Asserts that `dir` holds `<figure>.hlog` and `<figure>.hgrm` for every figure.
+pub fn assert_histogram_files(dir: &Path) {
+    for name in FIGURES {
+        for ext in ["hlog", "hgrm"] {
+            let path = dir.join(format!("{name}.{ext}"));
+            assert!(path.exists(), "{} missing", path.display());
+        }
+    }
+}

@@ -1,7 +1,9 @@
 //! The one-command demo walks two steps, and its telemetry shows that the
 //! safety invariants held on every tick.
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_tests::{armctl, run, text, unique_instance, Telemetry};
+use inchworm_tests::{
+    armctl, assert_histogram_files, run, text, unique_instance, Telemetry, FIGURES,
+};
 use std::time::Duration;
 
 #[test]
@@ -34,13 +36,7 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
     }
     // The first step lands on a base orthogonal to the one the arm starts on.
     assert!(world.bases[0].axis.dot(&world.bases[1].axis).abs() < 1e-9);
-    for name in [
-        "wake_latency",
-        "tick_compute",
-        "ik",
-        "setpoint_one_way",
-        "round_trip",
-    ] {
+    for name in FIGURES {
         let h = &report["latency"][name];
         assert!(
             h["count"].as_u64().unwrap() > 0,
@@ -48,9 +44,8 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
         );
         assert!(h["p50_us"].as_f64().unwrap() <= h["p99_us"].as_f64().unwrap());
         assert!(h["p99_us"].as_f64().unwrap() <= h["max_us"].as_f64().unwrap());
-        assert!(out_dir.path().join(format!("{name}.hlog")).exists());
-        assert!(out_dir.path().join(format!("{name}.hgrm")).exists());
     }
+    assert_histogram_files(out_dir.path());
     // After two steps the support is end 0 on the third base, end 1 latched on the second.
     assert_eq!(report["final"]["latched"], serde_json::json!([true, true]));
     assert_eq!(

@@ -1,6 +1,6 @@
 //! SIGTERM during a step: decelerate to a hold, write histograms and telemetry, exit 0.
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_tests::{text, Station, Telemetry};
+use inchworm_tests::{assert_histogram_files, text, Station, Telemetry};
 use std::time::Duration;
 
 #[test]
@@ -27,22 +27,7 @@ fn sigterm_during_a_step_holds_writes_the_records_and_exits_zero() {
     std::thread::sleep(Duration::from_millis(300));
     let (status, stderr) = station.terminate_daemon();
     assert!(status.success(), "armd exit {status:?}: {stderr}");
-    for name in [
-        "wake_latency",
-        "tick_compute",
-        "ik",
-        "setpoint_one_way",
-        "round_trip",
-    ] {
-        assert!(
-            out.join(format!("{name}.hlog")).exists(),
-            "{name}.hlog missing"
-        );
-        assert!(
-            out.join(format!("{name}.hgrm")).exists(),
-            "{name}.hgrm missing"
-        );
-    }
+    assert_histogram_files(&out);
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
     assert!(summary["ticks"].as_u64().unwrap() > 0);
