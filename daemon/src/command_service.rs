@@ -244,7 +244,7 @@ impl CommandService<'_> {
             missed_deadlines: s.missed_deadlines,
             active_goal_id: s.goal_id.unwrap_or(0),
             last_goal_id,
-            q: [s.q[0], s.q[1], s.q[2], s.q[3], s.q[4], s.q[5], s.q[6]],
+            q: s.q.into(),
             target_base: target,
             latched_base_names: latched_base.map(|b| {
                 usize::try_from(b)

@@ -386,9 +386,9 @@ impl LoopState {
         let sp = Setpoint::new(
             self.seq,
             sent_ns,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
+            s.q.into(),
+            s.qd.into(),
+            s.qdd.into(),
             machine.magnet_on(),
         );
         if setpoints.send_and_notify(&sp).is_err() {
@@ -433,8 +433,8 @@ impl LoopState {
             t_s: self.seq as f64 * dt,
             phase: machine.phase_code() as u8,
             support_end: stance.support.index() as u8,
-            q_set: array(&machine.setpoint().q),
-            q_measured: array(&q_measured),
+            q_set: machine.setpoint().q.into(),
+            q_measured: q_measured.into(),
             end_position,
             end_axis,
             end_orientation,
@@ -469,8 +469,4 @@ fn view_of(fb: &Feedback) -> FeedbackView {
         latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
         q: JointVector::from_column_slice(&fb.q),
     }
-}
-
-fn array(v: &JointVector) -> [f64; 7] {
-    [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
 }

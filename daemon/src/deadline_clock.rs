@@ -2,16 +2,8 @@
 //! `TIMER_ABSTIME`). A late wake is counted and the deadlines it missed are
 //! skipped, never replayed in a burst.
 
-/// Now on CLOCK_MONOTONIC, in nanoseconds. No allocation.
-pub fn monotonic_ns() -> u64 {
-    let mut ts = libc::timespec {
-        tv_sec: 0,
-        tv_nsec: 0,
-    };
-    // SAFETY: clock_gettime writes into the timespec we own.
-    unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-    ts.tv_sec as u64 * 1_000_000_000 + ts.tv_nsec as u64
-}
+/// Now on CLOCK_MONOTONIC (ns): the clock every timestamp on the wire uses.
+pub use inchworm_protocol::monotonic_ns;
 
 /// Sleeps until `deadline_ns` on CLOCK_MONOTONIC, retrying on signals.
 pub fn sleep_until(deadline_ns: u64) {

@@ -43,6 +43,11 @@ impl Figure {
 /// Highest value a histogram tracks (60 s); larger values saturate.
 const HIGHEST_NS: u64 = 60_000_000_000;
 
+/// An empty histogram with the loop's bounds: 1 ns .. 60 s, 3 significant digits.
+pub fn latency_histogram() -> Histogram<u64> {
+    Histogram::<u64>::new_with_bounds(1, HIGHEST_NS, 3).expect("valid histogram bounds")
+}
+
 /// One histogram per [`Figure`], 3 significant digits, 1 ns .. 60 s.
 #[derive(Debug, Clone)]
 pub struct LatencyHistograms {
@@ -57,8 +62,7 @@ impl Default for LatencyHistograms {
 
 impl LatencyHistograms {
     pub fn new() -> LatencyHistograms {
-        let make =
-            || Histogram::<u64>::new_with_bounds(1, HIGHEST_NS, 3).expect("valid histogram bounds");
+        let make = latency_histogram;
         LatencyHistograms {
             histograms: [make(), make(), make(), make(), make()],
         }

@@ -3,16 +3,9 @@
 //! settings, so its wake latency and missed deadlines are the platform's own.
 use hdrhistogram::Histogram;
 use inchworm_daemon::deadline_clock::{monotonic_ns, DeadlineClock};
+pub use inchworm_daemon::latency::latency_histogram;
 use inchworm_daemon::rt_settings::{self, RtRequest};
 use std::time::Duration;
-
-/// Highest latency a bench histogram tracks (60 s, as the daemon's); larger values saturate.
-const HIGHEST_NS: u64 = 60_000_000_000;
-
-/// An empty latency histogram with the daemon's bounds (1 ns .. 60 s, 3 digits).
-pub fn latency_histogram() -> Histogram<u64> {
-    Histogram::<u64>::new_with_bounds(1, HIGHEST_NS, 3).expect("valid histogram bounds")
-}
 
 /// Deadlines served and missed by one loop run.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
