@@ -341,7 +341,7 @@ impl LoopState {
                     .record(Figure::RoundTrip, now.saturating_sub(sent_ns));
             }
         }
-        if fb.seq != 0 && fb.verdict() != SetpointVerdict::Applied {
+        if fb.seq != 0 && fb.verdict() != Ok(SetpointVerdict::Applied) {
             self.refused += 1;
             handoff.push_event(LoopEvent::Fault {
                 reason: reason!("backend refused setpoint {}: {:?}", fb.seq, fb.verdict()),

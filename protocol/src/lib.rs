@@ -30,7 +30,7 @@ pub use text::FixedText;
 pub use validation::*;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
-pub const PROTOCOL_VERSION: u32 = 1;
+pub const PROTOCOL_VERSION: u32 = 2;
 
 /// Default instance name (service prefix).
 pub const DEFAULT_INSTANCE: &str = "inchworm";

@@ -27,6 +27,10 @@ pub struct Setpoint {
     pub seq: u64,
     /// CLOCK_MONOTONIC ns when the daemon sent it.
     pub sent_ns: u64,
+    /// The sending daemon's incarnation id (random per process start, never 0).
+    pub daemon_incarnation: u64,
+    /// Fingerprint of the arm model and world the daemon runs (0: not stated).
+    pub setup_fingerprint: u64,
     pub q: [f64; JOINTS],
     pub qd: [f64; JOINTS],
     pub qdd: [f64; JOINTS],
@@ -47,6 +51,8 @@ impl Setpoint {
             _pad: [0; 2],
             seq,
             sent_ns,
+            daemon_incarnation: 0,
+            setup_fingerprint: 0,
             q,
             qd,
             qdd,
@@ -67,13 +73,85 @@ pub enum SetpointVerdict {
     RejectedVersion = 3,
 }
 
-impl SetpointVerdict {
-    pub fn from_u8(v: u8) -> SetpointVerdict {
+/// A wire byte that is not a known code of the enum `what`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{what} code {value} is unknown")]
+pub struct UnknownCode {
+    /// The enum the byte was decoded as.
+    pub what: &'static str,
+    /// The offending byte.
+    pub value: u8,
+}
+
+impl TryFrom<u8> for SetpointVerdict {
+    type Error = UnknownCode;
+    fn try_from(v: u8) -> Result<SetpointVerdict, UnknownCode> {
         match v {
-            0 => SetpointVerdict::Applied,
-            1 => SetpointVerdict::RejectedNotFinite,
-            2 => SetpointVerdict::RejectedOutsideLimits,
-            _ => SetpointVerdict::RejectedVersion,
+            0 => Ok(SetpointVerdict::Applied),
+            1 => Ok(SetpointVerdict::RejectedNotFinite),
+            2 => Ok(SetpointVerdict::RejectedOutsideLimits),
+            3 => Ok(SetpointVerdict::RejectedVersion),
+            value => Err(UnknownCode {
+                what: "setpoint verdict",
+                value,
+            }),
+        }
+    }
+}
+
+/// A fault a backend reports in its feedback and keeps running (non-fatal).
+/// `None` means healthy. The detail text travels beside it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum FaultCode {
+    None = 0,
+    /// A latched end let go without being told to (holding force exceeded, sensor lost).
+    LatchDropped = 1,
+    /// A joint drive faulted (following error, drive error code).
+    DriveFault = 2,
+    /// Too many fieldbus frames lost in a row.
+    BusLost = 3,
+    /// The measured joints strayed from the setpoint beyond the backend's bound.
+    TrackingError = 4,
+    /// Setpoints from more than one daemon incarnation arrived.
+    ConflictingDaemons = 5,
+    /// The daemon's arm or world fingerprint differs from the backend's.
+    SetupMismatch = 6,
+    /// Any other backend fault; the detail says what.
+    Other = 255,
+}
+
+impl TryFrom<u8> for FaultCode {
+    type Error = UnknownCode;
+    fn try_from(v: u8) -> Result<FaultCode, UnknownCode> {
+        match v {
+            0 => Ok(FaultCode::None),
+            1 => Ok(FaultCode::LatchDropped),
+            2 => Ok(FaultCode::DriveFault),
+            3 => Ok(FaultCode::BusLost),
+            4 => Ok(FaultCode::TrackingError),
+            5 => Ok(FaultCode::ConflictingDaemons),
+            6 => Ok(FaultCode::SetupMismatch),
+            255 => Ok(FaultCode::Other),
+            value => Err(UnknownCode {
+                what: "fault",
+                value,
+            }),
+        }
+    }
+}
+
+impl FaultCode {
+    pub fn name(self) -> &'static str {
+        match self {
+            FaultCode::None => "none",
+            FaultCode::LatchDropped => "latch dropped",
+            FaultCode::DriveFault => "drive fault",
+            FaultCode::BusLost => "bus lost",
+            FaultCode::TrackingError => "tracking error",
+            FaultCode::ConflictingDaemons => "conflicting daemons",
+            FaultCode::SetupMismatch => "setup mismatch",
+            FaultCode::Other => "backend fault",
         }
     }
 }
@@ -94,7 +172,9 @@ pub struct Feedback {
     pub verdict: u8,
     /// 1 = the last latch attempt of that end failed (magnet on, outside envelope).
     pub latch_failed: [u8; 2],
-    pub _pad: [u8; 5],
+    /// A [`FaultCode`] as u8 (0: healthy). The backend keeps running.
+    pub fault_code: u8,
+    pub _pad: [u8; 4],
     /// Sequence number of the setpoint this answers.
     pub seq: u64,
     /// The setpoint's `sent_ns`, echoed.
@@ -103,16 +183,53 @@ pub struct Feedback {
     pub received_ns: u64,
     /// CLOCK_MONOTONIC ns when the backend sent this feedback.
     pub sent_ns: u64,
+    /// The backend's incarnation id (random per process start, never 0).
+    pub backend_incarnation: u64,
+    /// Fingerprint of the arm model and world the backend runs (0: not stated).
+    pub setup_fingerprint: u64,
     pub q: [f64; JOINTS],
     pub qd: [f64; JOINTS],
+    /// Measured joint efforts (N m); 0 where the backend has none.
+    pub effort: [f64; JOINTS],
+    /// What the fault is, for a person (empty when healthy).
+    pub fault_detail: Reason,
 }
 
 impl Feedback {
+    /// A healthy feedback of this version with every other field zero, both ends
+    /// free (`latched_base` -1): the start for a backend or a test to fill in.
+    pub fn empty() -> Feedback {
+        Feedback {
+            version: PROTOCOL_VERSION,
+            magnet_on: [0; 2],
+            latched: [0; 2],
+            latched_base: [-1; 2],
+            verdict: SetpointVerdict::Applied as u8,
+            latch_failed: [0; 2],
+            fault_code: FaultCode::None as u8,
+            _pad: [0; 4],
+            seq: 0,
+            setpoint_sent_ns: 0,
+            received_ns: 0,
+            sent_ns: 0,
+            backend_incarnation: 0,
+            setup_fingerprint: 0,
+            q: [0.0; JOINTS],
+            qd: [0.0; JOINTS],
+            effort: [0.0; JOINTS],
+            fault_detail: Reason::empty(),
+        }
+    }
     pub fn is_latched(&self, end: usize) -> bool {
         self.latched[end] != 0
     }
-    pub fn verdict(&self) -> SetpointVerdict {
-        SetpointVerdict::from_u8(self.verdict)
+    /// The verdict; an unknown byte is an error (see [`Feedback::validate`]).
+    pub fn verdict(&self) -> Result<SetpointVerdict, UnknownCode> {
+        SetpointVerdict::try_from(self.verdict)
+    }
+    /// The fault; an unknown byte is an error (see [`Feedback::validate`]).
+    pub fn fault(&self) -> Result<FaultCode, UnknownCode> {
+        FaultCode::try_from(self.fault_code)
     }
 }
 

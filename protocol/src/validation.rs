@@ -73,6 +73,12 @@ pub enum FeedbackError {
         /// The offending byte.
         value: u8,
     },
+    /// The fault byte is not a known [`FaultCode`](crate::FaultCode).
+    #[error("feedback fault code {value} is not a known fault")]
+    UnknownFault {
+        /// The offending byte.
+        value: u8,
+    },
 }
 
 /// Why a [`Command`] is malformed.
@@ -200,9 +206,21 @@ impl Feedback {
                 return Err(FeedbackError::Flag { flag, end, value });
             }
         }
-        if self.verdict > 3 {
+        if self.verdict().is_err() {
             return Err(FeedbackError::UnknownVerdict {
                 value: self.verdict,
+            });
+        }
+        if self.fault().is_err() {
+            return Err(FeedbackError::UnknownFault {
+                value: self.fault_code,
+            });
+        }
+        if let Some((joint, value)) = first_non_finite(&self.effort) {
+            return Err(FeedbackError::NotFinite {
+                quantity: "effort",
+                joint,
+                value,
             });
         }
         Ok(())

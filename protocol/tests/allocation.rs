@@ -88,15 +88,13 @@ fn the_real_time_calls_allocate_nothing_in_a_steady_state() {
             magnet_on: got.magnet_on,
             latched: [1, 0],
             latched_base: [0, -1],
-            verdict: 0,
-            latch_failed: [0, 0],
-            _pad: [0; 5],
             seq: got.seq,
             setpoint_sent_ns: got.sent_ns,
             received_ns: inchworm_protocol::monotonic_ns(),
             sent_ns: inchworm_protocol::monotonic_ns(),
             q: got.q,
             qd: got.qd,
+            ..Feedback::empty()
         };
         feedback_out.send(&feedback).unwrap();
         feedback_out.notify().unwrap();

@@ -341,19 +341,16 @@ fn an_instance_name_too_long_for_iceoryx2_is_refused_with_the_name() {
 
 fn feedback() -> Feedback {
     Feedback {
-        version: PROTOCOL_VERSION,
         magnet_on: [1, 0],
         latched: [1, 0],
         latched_base: [0, -1],
-        verdict: 0,
-        latch_failed: [0, 0],
-        _pad: [0; 5],
         seq: 0,
         setpoint_sent_ns: 0,
         received_ns: 0,
         sent_ns: 0,
         q: [0.0; JOINTS],
         qd: [0.0; JOINTS],
+        ..Feedback::empty()
     }
 }
 

@@ -23,8 +23,8 @@ use crate::error::SimError;
 use crate::kinematic::KinematicBackend;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
-    monotonic_ns, Feedback, Node, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
-    JOINTS, PROTOCOL_VERSION,
+    monotonic_ns, FaultCode, Feedback, Node, Reason, Setpoint, SetpointVerdict, TopicPublisher,
+    TopicSubscriber, JOINTS, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -257,12 +257,17 @@ pub fn feedback_from(
         latched_base: [base(end0.latched_base), base(end1.latched_base)],
         verdict: verdict as u8,
         latch_failed: [flag(end0.latch_failed), flag(end1.latch_failed)],
-        _pad: [0; 5],
+        fault_code: FaultCode::None as u8,
+        _pad: [0; 4],
         seq,
         setpoint_sent_ns,
         received_ns,
         sent_ns: 0,
+        backend_incarnation: 0,
+        setup_fingerprint: 0,
         q,
         qd,
+        effort: [0.0; JOINTS],
+        fault_detail: Reason::empty(),
     }
 }

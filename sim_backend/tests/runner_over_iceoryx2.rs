@@ -87,7 +87,7 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
         answer.received_ns >= sent_ns && answer.sent_ns >= answer.received_ns,
         "timestamps are in order"
     );
-    assert_eq!(answer.verdict(), SetpointVerdict::Applied);
+    assert_eq!(answer.verdict(), Ok(SetpointVerdict::Applied));
     assert_eq!(answer.q, world.home);
 
     let mut bad = Setpoint::new(
@@ -101,7 +101,7 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
     bad.q[1] = f64::NAN;
     setpoints.send_and_notify(&bad).expect("send setpoint");
     let refused = next_feedback(&feedback, |fb| fb.seq == 2);
-    assert_eq!(refused.verdict(), SetpointVerdict::RejectedNotFinite);
+    assert_eq!(refused.verdict(), Ok(SetpointVerdict::RejectedNotFinite));
     assert!(
         refused.is_latched(0),
         "a refused setpoint's magnet command is ignored"

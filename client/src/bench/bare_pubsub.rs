@@ -12,7 +12,7 @@ use hdrhistogram::Histogram;
 use inchworm_daemon::deadline_clock::{monotonic_ns, DeadlineClock};
 use inchworm_daemon::rt_settings::{self, RtRequest};
 use inchworm_protocol::{
-    Feedback, Node, Setpoint, TopicPublisher, TopicSpec, TopicSubscriber, JOINTS, PROTOCOL_VERSION,
+    Feedback, Node, Setpoint, TopicPublisher, TopicSpec, TopicSubscriber, JOINTS,
 };
 use inchworm_sim::WaitMode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -128,19 +128,13 @@ fn echo(
         let Some(sp) = received else { continue };
         let received_ns = monotonic_ns();
         let answer = Feedback {
-            version: PROTOCOL_VERSION,
-            magnet_on: [0; 2],
-            latched: [0; 2],
-            latched_base: [-1; 2],
-            verdict: 0,
-            latch_failed: [0; 2],
-            _pad: [0; 5],
             seq: sp.seq,
             setpoint_sent_ns: sp.sent_ns,
             received_ns,
             sent_ns: monotonic_ns(),
             q: sp.q,
             qd: sp.qd,
+            ..Feedback::empty()
         };
         // A lost answer shows as a missing round trip; nothing to do here.
         let _ = answers.send_and_notify(&answer);
