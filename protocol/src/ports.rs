@@ -22,6 +22,7 @@ mod event_service;
 mod node;
 mod protocol_attribute;
 mod topic;
+mod wait_timeout;
 
 pub use command_port::{CommandClient, CommandServer};
 pub use event_port::{EventListener, EventNotifier};
@@ -29,3 +30,4 @@ pub use event_service::EVENT_ID_MAX;
 pub use node::Node;
 pub use protocol_attribute::PROTOCOL_VERSION_ATTRIBUTE;
 pub use topic::{Topic, TopicPublisher, TopicSpec, TopicSubscriber};
+pub use wait_timeout::listener_timeout;

@@ -19,6 +19,7 @@ use crate::payload::{Command, CommandResponse};
 use crate::ports::event_service::open_event_service;
 use crate::ports::node::{service_name, Node};
 use crate::ports::protocol_attribute::{open_failure, version_requirement};
+use crate::ports::wait_timeout::listener_timeout;
 use crate::PROTOCOL_VERSION;
 
 type CommandService = PortFactory<ipc::Service, Command, (), CommandResponse, ()>;
@@ -148,6 +149,9 @@ impl CommandServer {
         if self.has_requests() {
             return Ok(true);
         }
+        let Some(timeout) = listener_timeout(timeout) else {
+            return Ok(false);
+        };
         match self.listener.timed_wait(|_| (), timeout) {
             Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(self.has_requests()),
             Err(reason) => Err(ServeError::Wait(WaitError::Listen {

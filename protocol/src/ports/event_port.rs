@@ -11,6 +11,7 @@ use crate::error::{NotifyError, OpenError, WaitError};
 use crate::events::DaemonEvent;
 use crate::ports::event_service::{open_event_service, EVENT_ID_MAX};
 use crate::ports::node::Node;
+use crate::ports::wait_timeout::listener_timeout;
 
 /// Signals [`DaemonEvent`]s on the instance's events service.
 ///
@@ -107,6 +108,9 @@ impl EventListener {
         if let Some(event) = self.take_pending() {
             return Ok(Some(event));
         }
+        let Some(timeout) = listener_timeout(timeout) else {
+            return self.try_wait();
+        };
         let mut pending = self.pending.get();
         let result = self
             .listener

@@ -15,6 +15,7 @@ use crate::payload::{Feedback, Setpoint, Status};
 use crate::ports::event_service::open_event_service;
 use crate::ports::node::{service_name, Node};
 use crate::ports::protocol_attribute::{open_failure, version_requirement};
+use crate::ports::wait_timeout::listener_timeout;
 use crate::services::ServiceNames;
 
 /// How a topic is laid out: its service, its paired ready event, its queue sizes.
@@ -349,8 +350,10 @@ impl<T: Copy + ZeroCopySend + Debug + 'static> TopicSubscriber<T> {
                 return Ok(None);
             }
             let remaining = deadline - now;
+            // `remaining` is positive here; rounded up so that iceoryx2 never reads it as forever.
+            let timeout = listener_timeout(remaining).unwrap_or(POLL_STEP);
             match &self.listener {
-                Some(listener) => match listener.timed_wait(|_| (), remaining) {
+                Some(listener) => match listener.timed_wait(|_| (), timeout) {
                     Ok(_) => {}
                     Err(ListenerWaitError::InterruptSignal) => {
                         return take(self).map_err(WaitError::from)
