@@ -10,6 +10,7 @@
 pub mod cartesian;
 pub mod chain;
 pub mod error;
+pub mod fingerprint;
 pub mod ik_closed_form;
 pub mod ik_numeric;
 mod ik_reduced;
@@ -25,6 +26,7 @@ pub mod world;
 pub use cartesian::CartesianQuintic;
 pub use chain::{ArmEnd, Chain};
 pub use error::{IkError, ModelError, WorldError};
+pub use fingerprint::{arm_fingerprint, setup_fingerprint, world_fingerprint};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
 pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};
 pub use model::{ArmModel, DhRow, JointLimits};

@@ -11,6 +11,7 @@
 pub mod clock;
 pub mod error;
 pub mod events;
+pub mod incarnation;
 pub mod logging;
 pub mod payload;
 pub mod ports;
@@ -22,6 +23,7 @@ pub use clock::monotonic_ns;
 pub use error::*;
 pub use events::DaemonEvent;
 pub use iceoryx2::prelude::LogLevel;
+pub use incarnation::new_incarnation_id;
 pub use logging::{set_log_level_exactly, set_log_level_quiet};
 pub use payload::*;
 pub use ports::*;

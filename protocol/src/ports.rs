@@ -19,6 +19,7 @@
 mod command_port;
 mod event_port;
 mod event_service;
+mod instance_owner;
 mod node;
 mod protocol_attribute;
 mod topic;
@@ -26,6 +27,7 @@ mod topic;
 pub use command_port::{CommandClient, CommandServer};
 pub use event_port::{EventListener, EventNotifier};
 pub use event_service::EVENT_ID_MAX;
+pub use instance_owner::{InstanceOwner, OwnerError, Role};
 pub use node::Node;
 pub use protocol_attribute::PROTOCOL_VERSION_ATTRIBUTE;
 pub use topic::{Topic, TopicPublisher, TopicSpec, TopicSubscriber};
