@@ -1,6 +1,7 @@
 //! A client's connection to a running daemon: commands, status, outcomes.
 use inchworm_protocol::{
-    CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status, TopicSubscriber,
+    goal_id, CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status,
+    TopicSubscriber,
 };
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -15,8 +16,14 @@ pub enum LinkError {
     Timeout { instance: String, timeout_s: f64 },
     #[error("command to instance `{instance}` failed: {reason}")]
     Call { instance: String, reason: String },
-    #[error("the daemon on instance `{instance}` stopped publishing status ({silent_s:.0} s of silence) before the goal ended")]
-    DaemonGone { instance: String, silent_s: f64 },
+    #[error("the daemon on instance `{instance}` is gone ({silent_s:.1} s without status); goal {goal_id} lost")]
+    DaemonGone {
+        instance: String,
+        goal_id: u64,
+        silent_s: f64,
+    },
+    #[error("daemon restarted on instance `{instance}`; goal {goal_id} lost")]
+    DaemonRestarted { instance: String, goal_id: u64 },
     #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
     NoStatus { instance: String, timeout_s: f64 },
 }
@@ -121,6 +128,12 @@ impl DaemonLink {
         loop {
             if let Ok(Some(s)) = self.status.latest() {
                 self.newest = Some(s);
+                if !goal_id::issued_by(goal_id, s.daemon_incarnation) {
+                    return Err(LinkError::DaemonRestarted {
+                        instance: self.instance.clone(),
+                        goal_id,
+                    });
+                }
                 if last_tick != Some(s.tick) {
                     last_tick = Some(s.tick);
                     last_news = Instant::now();
@@ -148,6 +161,7 @@ impl DaemonLink {
             if last_news.elapsed() >= STATUS_SILENCE {
                 return Err(LinkError::DaemonGone {
                     instance: self.instance.clone(),
+                    goal_id,
                     silent_s: STATUS_SILENCE.as_secs_f64(),
                 });
             }
@@ -157,4 +171,4 @@ impl DaemonLink {
 }
 
 /// The daemon publishes status every 10 ms; this much silence means it is gone.
-const STATUS_SILENCE: Duration = Duration::from_secs(3);
+const STATUS_SILENCE: Duration = Duration::from_millis(1500);

@@ -62,6 +62,22 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
     Ok(if r.is_accepted() { 0 } else { 1 })
 }
 
+pub fn reset(c: &Connection) -> Result<i32, LinkError> {
+    let link = DaemonLink::open(&c.instance)?;
+    let r = link.call(&Command::reset(), CALL_TIMEOUT)?;
+    if c.json {
+        println!(
+            "{}",
+            serde_json::json!({"accepted": r.is_accepted(), "reason": r.reason.as_str()})
+        );
+    } else if r.is_accepted() {
+        println!("reset sent: a latched fault whose cause is gone is cleared");
+    } else {
+        println!("reset refused: {}", r.reason);
+    }
+    Ok(if r.is_accepted() { 0 } else { 1 })
+}
+
 pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {
     run_goal(args, &Command::step(base), &format!("step to {base}"))
 }

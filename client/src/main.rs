@@ -45,6 +45,9 @@ enum Command {
     },
     /// Decelerate to a hold and end the running goal (aborted: stopped).
     Stop(goal_commands::Connection),
+    /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked;
+    /// refused while the fault's cause is still there.
+    Reset(goal_commands::Connection),
     /// Walk two steps (first base to second to third) with armd and armsim in this process.
     Demo(demo::DemoArgs),
     /// Latency benchmarks beside baselines measured in the same run.
@@ -60,6 +63,7 @@ fn main() {
         Command::Step { base, goal } => report(goal_commands::step(&goal, &base)),
         Command::Walk { bases, goal } => report(goal_commands::walk(&goal, &bases)),
         Command::Stop(c) => report(goal_commands::stop(&c)),
+        Command::Reset(c) => report(goal_commands::reset(&c)),
         Command::Demo(args) => report(demo::run(&args)),
         Command::Bench(args) => report(bench::run(&args)),
     };

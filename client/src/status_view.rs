@@ -1,5 +1,5 @@
 //! Status for people and for scripts.
-use inchworm_protocol::{OutcomeCode, Status};
+use inchworm_protocol::{DaemonFault, OutcomeCode, Status};
 use serde_json::{json, Value};
 
 fn base_or_none(s: &Status, end: usize) -> Option<String> {
@@ -20,7 +20,15 @@ pub fn to_json(s: &Status) -> Value {
         "support_base": base_or_none(s, s.support_end as usize),
         "latched": [s.latched[0] != 0, s.latched[1] != 0],
         "latched_base": [base_or_none(s, 0), base_or_none(s, 1)],
-        "q": s.q,
+        "q_commanded": s.q,
+        "q_measured": s.q_measured,
+        "backend": {
+            "alive": s.backend_alive != 0,
+            "feedback_age_ms": s.feedback_age_ms,
+            "incarnation": format!("{:016x}", s.backend_incarnation),
+        },
+        "fault": fault_json(s),
+        "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
             "active": s.goal_active != 0,
             "id": s.active_goal_id,
@@ -37,6 +45,21 @@ pub fn to_json(s: &Status) -> Value {
         "tick": s.tick,
         "missed_deadlines": s.missed_deadlines,
     })
+}
+
+fn fault_json(s: &Status) -> Value {
+    match s.fault() {
+        Ok(DaemonFault::None) => Value::Null,
+        Ok(kind) => json!({"kind": kind.name(), "detail": s.fault_detail.as_str()}),
+        Err(unknown) => json!({"kind": unknown.to_string(), "detail": s.fault_detail.as_str()}),
+    }
+}
+
+fn joints(q: &[f64]) -> String {
+    q.iter()
+        .map(|v| format!("{v:.4}"))
+        .collect::<Vec<_>>()
+        .join(" ")
 }
 
 pub fn to_text(instance: &str, s: &Status) -> String {
@@ -72,12 +95,25 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         }
         out += "\n";
     }
+    match s.fault() {
+        Ok(DaemonFault::None) => {}
+        Ok(kind) => out += &format!("  FAULT {}: {}\n", kind.name(), s.fault_detail),
+        Err(unknown) => out += &format!("  FAULT {unknown}: {}\n", s.fault_detail),
+    }
     out += &format!(
-        "  q [rad]: {}\n  ticks {}, missed deadlines {}",
-        s.q.iter()
-            .map(|v| format!("{v:.4}"))
-            .collect::<Vec<_>>()
-            .join(" "),
+        "  backend: {}, last feedback {} ms ago, incarnation {:016x}\n",
+        if s.backend_alive != 0 {
+            "alive"
+        } else {
+            "LOST"
+        },
+        s.feedback_age_ms,
+        s.backend_incarnation
+    );
+    out += &format!(
+        "  q commanded [rad]: {}\n  q measured  [rad]: {}\n  ticks {}, missed deadlines {}",
+        joints(&s.q),
+        joints(&s.q_measured),
         s.tick,
         s.missed_deadlines
     );

@@ -1,31 +1,51 @@
 //! The command thread: serves requests (step, walk, stop), plans goals and
 //! hands them to the loop, publishes status and events. Everything here may
 //! allocate and block; the loop never waits for it.
-use crate::daemon::DaemonConfig;
+use crate::config::DaemonConfig;
 use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
 use crate::step_machine::GoalEnd;
 use crate::step_plan::Planner;
 use inchworm_protocol::{
-    Command, CommandKind, CommandResponse, DaemonEvent, EventNotifier, Name, Node, OutcomeCode,
-    Reason, Status, TopicPublisher, PROTOCOL_VERSION,
+    goal_id, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault, EventNotifier, Name,
+    Node, OpenError, OutcomeCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
+use thiserror::Error;
 
 /// How often status is published.
 const STATUS_PERIOD: Duration = Duration::from_millis(10);
 
+/// Why the command thread could not start.
+#[derive(Debug, Error)]
+pub enum CommandError {
+    #[error("cannot open the command thread's ports on instance `{instance}`: {source}")]
+    Ports {
+        instance: String,
+        #[source]
+        source: OpenError,
+    },
+}
+
 /// Runs until the loop has finished. Errors opening ports are returned at once.
-pub fn run(config: &DaemonConfig, handoff: &Handoff, shutdown: &AtomicBool) -> Result<(), String> {
-    let node = Node::open_named(&config.instance, "armd-commands").map_err(|e| e.to_string())?;
-    let server = inchworm_protocol::CommandServer::open(&node).map_err(|e| e.to_string())?;
-    let status_pub = TopicPublisher::<Status>::open(&node).map_err(|e| e.to_string())?;
-    let notifier = EventNotifier::open(&node).map_err(|e| e.to_string())?;
+pub fn run(
+    config: &DaemonConfig,
+    handoff: &Handoff,
+    shutdown: &AtomicBool,
+) -> Result<(), CommandError> {
+    let ports = |source: OpenError| CommandError::Ports {
+        instance: config.instance.clone(),
+        source,
+    };
+    let node = Node::open_named(&config.instance, "armd-commands").map_err(ports)?;
+    let server = inchworm_protocol::CommandServer::open(&node).map_err(ports)?;
+    let status_pub = TopicPublisher::<Status>::open(&node).map_err(ports)?;
+    let notifier = EventNotifier::open(&node).map_err(ports)?;
     let mut service = CommandService {
         config,
         handoff,
         latest: None,
-        next_goal_id: 1,
+        goals_issued: 0,
         last_end: None,
         shutdown,
     };
@@ -62,7 +82,8 @@ struct CommandService<'a> {
     config: &'a DaemonConfig,
     handoff: &'a Handoff,
     latest: Option<LoopSnapshot>,
-    next_goal_id: u64,
+    /// Goals accepted so far; ids come from [`goal_id`] with this daemon's incarnation.
+    goals_issued: u32,
     last_end: Option<GoalEnd>,
     shutdown: &'a AtomicBool,
 }
@@ -100,6 +121,9 @@ impl CommandService<'_> {
             self.handoff.stop_requested.store(true, Ordering::Release);
             return CommandResponse::accepted(0);
         }
+        if kind == CommandKind::Reset {
+            return self.reset();
+        }
         if self.shutdown.load(Ordering::Relaxed) {
             return CommandResponse::rejected("the daemon is shutting down");
         }
@@ -130,6 +154,20 @@ impl CommandService<'_> {
         if snapshot.goal_id.is_some() {
             return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
         }
+        if let Some(f) = snapshot.fault {
+            return CommandResponse::rejected(&format!(
+                "fault: {}: {}; the arm holds ({})",
+                f.kind.name(),
+                f.detail,
+                remedy(f.kind)
+            ));
+        }
+        if !snapshot.backend_alive {
+            return CommandResponse::rejected(&format!(
+                "no live feedback from the backend ({} ms since the last); the arm holds",
+                snapshot.feedback_age_ns / 1_000_000
+            ));
+        }
         let planner = self.planner();
         let mut targets = Vec::with_capacity(names.len());
         for name in names {
@@ -142,8 +180,8 @@ impl CommandService<'_> {
             Ok(plan) => plan,
             Err(e) => return CommandResponse::rejected(&e.to_string()),
         };
-        let goal_id = self.next_goal_id;
-        self.next_goal_id += 1;
+        self.goals_issued += 1;
+        let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
         self.handoff.goal_busy.store(true, Ordering::Release);
         if self
             .handoff
@@ -163,6 +201,29 @@ impl CommandService<'_> {
             );
         }
         CommandResponse::accepted(goal_id)
+    }
+
+    /// `reset`: acknowledges a latched fault; refused while its cause is still there.
+    fn reset(&mut self) -> CommandResponse {
+        self.refresh();
+        match self.latest.and_then(|s| s.fault) {
+            None => CommandResponse::accepted(0),
+            Some(f)
+                if matches!(
+                    f.kind,
+                    DaemonFault::LatchMismatch | DaemonFault::TrackingError
+                ) =>
+            {
+                self.handoff.reset_requested.store(true, Ordering::Release);
+                CommandResponse::accepted(0)
+            }
+            Some(f) => CommandResponse::rejected(&format!(
+                "fault: {}: {}; reset cannot clear it ({})",
+                f.kind.name(),
+                f.detail,
+                remedy(f.kind)
+            )),
+        }
     }
 
     fn drain_events(&mut self) -> Vec<DaemonEvent> {
@@ -206,6 +267,11 @@ impl CommandService<'_> {
                     }
                     out.push(DaemonEvent::Fault);
                 }
+                LoopEvent::FaultCleared => {
+                    if log {
+                        eprintln!("armd: fault cleared by reset");
+                    }
+                }
             }
         }
         out
@@ -228,6 +294,10 @@ impl CommandService<'_> {
         let (last_outcome, last_goal_id, last_reason) = match self.last_end {
             Some(e) => (e.outcome, e.goal_id, e.reason),
             None => (OutcomeCode::None, 0, Reason::empty()),
+        };
+        let (fault_code, fault_detail) = match s.fault {
+            Some(f) => (f.kind, f.detail),
+            None => (DaemonFault::None, Reason::empty()),
         };
         Some(Status {
             version: PROTOCOL_VERSION,
@@ -253,7 +323,28 @@ impl CommandService<'_> {
                     .map_or(Name::empty(), |base| Name::new(&base.name))
             }),
             last_reason,
+            daemon_incarnation: self.config.incarnation,
+            backend_incarnation: s.backend_incarnation,
+            q_measured: s.q_measured.into(),
+            feedback_age_ms: u32::try_from(s.feedback_age_ns / 1_000_000).unwrap_or(u32::MAX),
+            backend_alive: s.backend_alive as u8,
+            fault_code: fault_code as u8,
+            _pad_fault: [0; 2],
+            fault_detail,
         })
+    }
+}
+
+/// What ends a fault, for the rejection text.
+fn remedy(kind: DaemonFault) -> &'static str {
+    match kind {
+        DaemonFault::None => "none",
+        DaemonFault::BackendLost => "it clears when the backend answers again",
+        DaemonFault::BackendFault => "it clears when the backend stops reporting it",
+        DaemonFault::LatchMismatch | DaemonFault::TrackingError => {
+            "check the arm, then `armctl reset`"
+        }
+        DaemonFault::SetupMismatch => "start both with the same --arm and --world",
     }
 }
 
@@ -262,5 +353,6 @@ fn kind_name(kind: CommandKind) -> &'static str {
         CommandKind::Step => "step",
         CommandKind::Walk => "walk",
         CommandKind::Stop => "stop",
+        CommandKind::Reset => "reset",
     }
 }

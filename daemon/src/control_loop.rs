@@ -1,21 +1,26 @@
 //! The fixed-rate control loop. Per tick: wake at the absolute deadline, take
-//! the newest feedback and any new goal, advance the step machine, publish one
-//! setpoint, await its feedback until the next deadline at the latest, and
-//! record the timings. After start-up it allocates nothing, takes no locks and
-//! writes nothing but shared memory.
-use crate::daemon::DaemonConfig;
-use crate::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
+//! the newest feedback and any new goal, let supervision judge the backend,
+//! advance the step machine, publish one setpoint, poll for its feedback until
+//! shortly before the next deadline, and record the timings. It waits only on
+//! its own clock (never on a listener whose wake-up the kernel rounds), so the
+//! backend being silent, slow or gone does not change its timing. After
+//! start-up it allocates nothing, takes no locks and writes nothing but shared
+//! memory.
+use crate::config::DaemonConfig;
+use crate::deadline_clock::{monotonic_ns, sleep_until, DeadlineClock, Wake};
 use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
 use crate::latency::{Figure, LatencyHistograms};
 use crate::reason;
 use crate::rt_allocator::{self, AllocationCounts};
 use crate::rt_settings::{self, RtReport};
-use crate::stance::Stance;
+use crate::stance::{latched_bases_of, AdoptError, Stance};
 use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
+use crate::supervision::{Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor};
 use crate::telemetry::{TelemetryRecord, TelemetrySender};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_protocol::{
-    Feedback, Node, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
+    Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher,
+    TopicSubscriber,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -23,19 +28,32 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum LoopError {
-    #[error("cannot open the control loop's ports on instance `{instance}`: {reason}")]
-    Ports { instance: String, reason: String },
+    #[error("cannot open the control loop's ports on instance `{instance}`: {source}")]
+    Ports {
+        instance: String,
+        #[source]
+        source: OpenError,
+    },
     #[error("no backend answered on instance `{instance}` within {waited_s:.1} s: is armsim running with --instance {instance}?")]
     NoBackend { instance: String, waited_s: f64 },
-    #[error("the backend's state does not match the world's start (end 0 latched on `{first_base}`, end 1 free): backend reports latched {latched:?} on bases {bases:?}")]
-    StartMismatch {
-        first_base: String,
-        latched: [bool; 2],
+    #[error("cannot take the arm's state from the backend on instance `{instance}` (latched bases {bases:?}): {source}")]
+    Adopt {
+        instance: String,
         bases: [i32; 2],
+        #[source]
+        source: AdoptError,
+    },
+    #[error("the backend on instance `{instance}` runs another {} than this daemon: start armd and the backend with the same --arm and --world", .differs.parts())]
+    SetupMismatch {
+        instance: String,
+        differs: SetupMismatch,
     },
     #[error("rate must be positive and at most 100 kHz, got {rate_hz}")]
     Rate { rate_hz: f64 },
 }
+
+/// How often the loop looks for the feedback of the setpoint it just sent (ns).
+const FEEDBACK_POLL_NS: u64 = 50_000;
 
 /// Ticks before the steady state begins (ports warmed, first samples exchanged).
 pub const WARMUP_TICKS: u64 = 500;
@@ -88,27 +106,41 @@ pub fn run(
             rate_hz: config.rate_hz,
         });
     }
-    let ports_err = |reason: String| LoopError::Ports {
+    let ports_err = |source: OpenError| LoopError::Ports {
         instance: config.instance.clone(),
-        reason,
+        source,
     };
-    let node = Node::open_named(&config.instance, "armd").map_err(|e| ports_err(e.to_string()))?;
-    let setpoints =
-        TopicPublisher::<Setpoint>::open(&node).map_err(|e| ports_err(e.to_string()))?;
-    let feedback =
-        TopicSubscriber::<Feedback>::open(&node).map_err(|e| ports_err(e.to_string()))?;
+    let node = Node::open_named(&config.instance, "armd").map_err(ports_err)?;
+    let setpoints = TopicPublisher::<Setpoint>::open(&node).map_err(ports_err)?;
+    let feedback = TopicSubscriber::<Feedback>::open(&node).map_err(ports_err)?;
 
     let first = wait_for_backend(config, &feedback, shutdown)?;
-    let stance = Stance::initial(&config.world);
-    if !(first.is_latched(0) && first.latched_base[0] == 0 && !first.is_latched(1)) {
-        return Err(LoopError::StartMismatch {
-            first_base: config.world.bases[0].name.clone(),
-            latched: [first.is_latched(0), first.is_latched(1)],
-            bases: first.latched_base,
+    if let Some(differs) = config
+        .fingerprints()
+        .mismatch(&SetupFingerprints::of_feedback(&first))
+    {
+        return Err(LoopError::SetupMismatch {
+            instance: config.instance.clone(),
+            differs,
         });
     }
-    let dt = 1.0 / config.rate_hz;
     let q0 = JointVector::from_column_slice(&first.q);
+    // The arm is where the backend says: a restarted daemon takes it from there.
+    let stance = latched_bases_of(&config.world, first.latched_base)
+        .and_then(|latched| {
+            Stance::from_backend(
+                &config.world,
+                &Chain::new(&config.model, ArmEnd::End0),
+                latched,
+                &q0,
+            )
+        })
+        .map_err(|source| LoopError::Adopt {
+            instance: config.instance.clone(),
+            bases: first.latched_base,
+            source,
+        })?;
+    let dt = 1.0 / config.rate_hz;
     let mut machine = StepMachine::new(&config.model, &config.world, config.tuning, dt, stance, q0);
     let mut state = LoopState::new(config, first);
     let rt = rt_settings::apply(&config.rt);
@@ -133,10 +165,19 @@ pub fn run(
 
         if shutdown.load(Ordering::Relaxed) && !stopping_for_shutdown {
             stopping_for_shutdown = true;
-            machine.request_stop();
+            machine.abort(reason!("the daemon is shutting down"));
         }
         if handoff.stop_requested.swap(false, Ordering::AcqRel) {
             machine.request_stop();
+        }
+        state.take_feedback(&feedback, handoff, &mut machine, None);
+        let action = state.supervisor.on_tick(monotonic_ns());
+        state.act(action, &mut machine, handoff);
+        if handoff.reset_requested.swap(false, Ordering::AcqRel) {
+            let measured = state.view.q;
+            if state.supervisor.reset(&machine.setpoint().q, &measured) {
+                handoff.push_event(LoopEvent::FaultCleared);
+            }
         }
         if let Some(goal) = handoff.goals.pop() {
             state.start_goal(
@@ -147,8 +188,6 @@ pub fn run(
                 stopping_for_shutdown,
             );
         }
-        state.take_feedback(&feedback, handoff, None);
-        state.watch_feedback_age(&mut machine, handoff);
 
         let out = machine.tick(&state.view);
         if out.ik_ns > 0 {
@@ -170,15 +209,18 @@ pub fn run(
             state.finish_goal(handoff, end);
         }
 
-        // Await this setpoint's feedback, at most until shortly before the next deadline.
-        let budget = clock
-            .next_deadline_ns()
-            .saturating_sub(monotonic_ns())
-            .saturating_sub(period_ns / 10);
-        if budget > 0 {
-            if let Ok(Some(fb)) = feedback.wait(Duration::from_nanos(budget)) {
-                state.accept_feedback(fb, handoff, Some((state.seq, sent_ns)));
+        // Poll for this setpoint's feedback on our own clock, at most until shortly before
+        // the next deadline, and only while the backend answers at all.
+        let until = clock.next_deadline_ns().saturating_sub(period_ns / 10);
+        while state.supervisor.alive() {
+            if state.take_feedback(&feedback, handoff, &mut machine, Some((state.seq, sent_ns))) {
+                break;
             }
+            let now = monotonic_ns();
+            if now + FEEDBACK_POLL_NS >= until {
+                break;
+            }
+            sleep_until(now + FEEDBACK_POLL_NS);
         }
 
         if stopping_for_shutdown && !machine.is_busy() {
@@ -240,9 +282,11 @@ struct LoopState {
     histograms: LatencyHistograms,
     view: FeedbackView,
     last_feedback: Feedback,
-    last_feedback_ns: u64,
-    feedback_lost_reported: bool,
-    feedback_timeout_ns: u64,
+    supervisor: Supervisor,
+    /// The fault last reported, so that each is said once.
+    reported_fault: Option<ActiveFault>,
+    incarnation: u64,
+    fingerprints: SetupFingerprints,
     chains: [Chain; 2],
     world: World,
     seq: u64,
@@ -259,9 +303,17 @@ impl LoopState {
             histograms: LatencyHistograms::new(),
             view: view_of(&first),
             last_feedback: first,
-            last_feedback_ns: monotonic_ns(),
-            feedback_lost_reported: false,
-            feedback_timeout_ns: (config.feedback_timeout_s * 1e9) as u64,
+            supervisor: Supervisor::new(
+                &config.model,
+                &config.world,
+                config.feedback_timeout_s,
+                config.fingerprints(),
+                &first,
+                monotonic_ns(),
+            ),
+            reported_fault: None,
+            incarnation: config.incarnation,
+            fingerprints: config.fingerprints(),
             chains: [
                 Chain::new(&config.model, ArmEnd::End0),
                 Chain::new(&config.model, ArmEnd::End1),
@@ -286,6 +338,8 @@ impl LoopState {
     ) {
         let refusal = if shutting_down {
             Some(reason!("the daemon is shutting down"))
+        } else if let Some(why) = self.supervisor.refusal() {
+            Some(why)
         } else {
             match machine.start(goal_id, plan) {
                 Ok(()) => None,
@@ -315,15 +369,50 @@ impl LoopState {
         handoff.goal_busy.store(false, Ordering::Release);
     }
 
-    /// Drains the feedback buffer (non-blocking).
+    /// Drains the feedback buffer (non-blocking). `true` when the awaited setpoint's
+    /// feedback was among it.
     fn take_feedback(
         &mut self,
         feedback: &TopicSubscriber<Feedback>,
         handoff: &Handoff,
+        machine: &mut StepMachine,
         awaited: Option<(u64, u64)>,
-    ) {
+    ) -> bool {
+        let mut answered = false;
         while let Ok(Some(fb)) = feedback.try_recv() {
+            answered |= awaited.is_some_and(|(seq, _)| fb.seq == seq);
             self.accept_feedback(fb, handoff, awaited);
+            let action = self.supervisor.on_feedback(
+                &fb,
+                monotonic_ns(),
+                machine.stance(),
+                &machine.setpoint().q,
+                machine.is_busy(),
+            );
+            self.act(action, machine, handoff);
+        }
+        answered
+    }
+
+    /// Carries out what supervision decided, and reports a new fault once.
+    fn act(&mut self, action: Action, machine: &mut StepMachine, handoff: &Handoff) {
+        match action {
+            Action::Nothing => {}
+            Action::Abort(reason) => machine.abort(reason),
+            Action::HoldAt { stance, q, reason } => {
+                if let Some(end) = machine.hold_at(stance, q, reason) {
+                    self.finish_goal(handoff, end);
+                }
+            }
+        }
+        let fault = self.supervisor.fault();
+        if fault != self.reported_fault {
+            if let Some(f) = fault {
+                handoff.push_event(LoopEvent::Fault {
+                    reason: reason!("{}: {}", f.kind.name(), f.detail),
+                });
+            }
+            self.reported_fault = fault;
         }
     }
 
@@ -361,29 +450,14 @@ impl LoopState {
         }
         self.feedback_received += 1;
         self.last_feedback = fb;
-        self.last_feedback_ns = now;
-        self.feedback_lost_reported = false;
         self.view = view_of(&fb);
-    }
-
-    fn watch_feedback_age(&mut self, machine: &mut StepMachine, handoff: &Handoff) {
-        let age = monotonic_ns().saturating_sub(self.last_feedback_ns);
-        if age > self.feedback_timeout_ns && !self.feedback_lost_reported {
-            self.feedback_lost_reported = true;
-            if machine.is_busy() {
-                machine.request_stop();
-            }
-            handoff.push_event(LoopEvent::Fault {
-                reason: reason!("no feedback from the backend for {} ms", age / 1_000_000),
-            });
-        }
     }
 
     fn publish(&mut self, setpoints: &TopicPublisher<Setpoint>, machine: &StepMachine) -> u64 {
         self.seq += 1;
         let s = machine.setpoint();
         let sent_ns = monotonic_ns();
-        let sp = Setpoint::new(
+        let mut sp = Setpoint::new(
             self.seq,
             sent_ns,
             s.q.into(),
@@ -391,6 +465,10 @@ impl LoopState {
             s.qdd.into(),
             machine.magnet_on(),
         );
+        sp.daemon_incarnation = self.incarnation;
+        sp.setup_fingerprint = self.fingerprints.setup;
+        sp.arm_fingerprint = self.fingerprints.arm;
+        sp.world_fingerprint = self.fingerprints.world;
         if setpoints.send_and_notify(&sp).is_err() {
             self.send_errors += 1;
         }
@@ -459,6 +537,11 @@ impl LoopState {
             step_progress: machine.step_progress(),
             target_base: machine.target_base(),
             missed_deadlines,
+            q_measured: self.view.q,
+            backend_alive: self.supervisor.alive(),
+            feedback_age_ns: self.supervisor.feedback_age_ns(monotonic_ns()),
+            backend_incarnation: self.supervisor.incarnation(),
+            fault: self.supervisor.fault(),
         }
     }
 }

@@ -1,63 +1,35 @@
 //! The daemon as a whole: the control loop thread, the command thread and the
 //! telemetry writer, started together and stopped together.
-use crate::command_service;
+use crate::command_service::{self, CommandError};
+use crate::config::DaemonConfig;
 use crate::control_loop::{self, LoopCounters, LoopError, LoopReport};
 use crate::handoff::Handoff;
 use crate::histogram_files;
 use crate::latency::{Figure, Summary};
-use crate::rt_settings::RtRequest;
 use crate::telemetry;
-use crate::tuning::StepTuning;
-use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{InstanceOwner, OwnerError, Role};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, Instant};
+use std::time::Instant;
 use thiserror::Error;
-
-#[derive(Debug, Clone)]
-pub struct DaemonConfig {
-    pub instance: String,
-    pub model: ArmModel,
-    pub world: World,
-    pub tuning: StepTuning,
-    pub rate_hz: f64,
-    pub rt: RtRequest,
-    /// Where telemetry and histograms go.
-    pub out_dir: PathBuf,
-    pub startup_timeout: Duration,
-    /// Feedback older than this during a goal stops the arm (s).
-    pub feedback_timeout_s: f64,
-    /// Print goal, latch and fault events (and the real-time line) to stderr.
-    pub log_events: bool,
-}
-
-impl DaemonConfig {
-    pub fn new(instance: &str, model: ArmModel, world: World) -> DaemonConfig {
-        DaemonConfig {
-            instance: instance.to_string(),
-            model,
-            world,
-            tuning: StepTuning::default(),
-            rate_hz: 1000.0,
-            rt: RtRequest::default(),
-            out_dir: PathBuf::from("out").join(instance),
-            startup_timeout: Duration::from_secs(10),
-            feedback_timeout_s: 0.5,
-            log_events: true,
-        }
-    }
-}
 
 #[derive(Debug, Error)]
 pub enum DaemonError {
+    /// Another daemon holds the instance (or the claim could not be made).
+    #[error(transparent)]
+    Owner(#[from] OwnerError),
     #[error(transparent)]
     Loop(#[from] LoopError),
-    #[error("command thread: {reason}")]
-    Commands { reason: String },
-    #[error("cannot write to {path}: {reason}")]
-    Output { path: PathBuf, reason: String },
+    #[error("command thread: {0}")]
+    Commands(#[from] CommandError),
+    #[error("cannot write to {path}: {source}")]
+    Output {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
     #[error("a daemon thread panicked: {which}")]
     Panicked { which: &'static str },
 }
@@ -86,7 +58,11 @@ pub struct DaemonReport {
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
 /// writes telemetry and histograms into `config.out_dir`, and returns.
+///
+/// First of all it claims the daemon role of the instance: a second daemon is refused here,
+/// before it opens a port or a file.
 pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonReport, DaemonError> {
+    let _owner = InstanceOwner::claim(&config.instance, Role::Daemon)?;
     std::fs::create_dir_all(&config.out_dir).map_err(|e| output_error(&config.out_dir, e))?;
     let handoff = Arc::new(Handoff::default());
     let (telemetry_tx, telemetry_rx) = telemetry::channel(1 << 16);
@@ -141,7 +117,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         })?
         .map_err(|e| output_error(&telemetry_path, e))?;
     let loop_report = loop_result?;
-    service_result.map_err(|reason| DaemonError::Commands { reason })?;
+    service_result?;
 
     let duration = started.elapsed();
     for figure in Figure::ALL {
@@ -177,9 +153,9 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     })
 }
 
-fn output_error(path: &Path, e: std::io::Error) -> DaemonError {
+fn output_error(path: &Path, source: std::io::Error) -> DaemonError {
     DaemonError::Output {
         path: path.to_path_buf(),
-        reason: e.to_string(),
+        source,
     }
 }

@@ -4,6 +4,7 @@
 use crate::stance::Stance;
 use crate::step_machine::GoalEnd;
 use crate::step_plan::WalkPlan;
+use crate::supervision::ActiveFault;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_protocol::{PhaseCode, Reason};
@@ -32,16 +33,33 @@ pub struct LoopSnapshot {
     pub step_progress: f32,
     pub target_base: Option<usize>,
     pub missed_deadlines: u64,
+    /// The backend's newest measured joints (`q` is the commanded ones).
+    pub q_measured: JointVector,
+    pub backend_alive: bool,
+    pub feedback_age_ns: u64,
+    pub backend_incarnation: u64,
+    pub fault: Option<ActiveFault>,
 }
 
 /// Things that happened on the loop, in order.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum LoopEvent {
-    GoalStarted { goal_id: u64 },
+    GoalStarted {
+        goal_id: u64,
+    },
     GoalFinished(GoalEnd),
-    Latched { end: usize, base: i32 },
-    Unlatched { end: usize },
-    Fault { reason: Reason },
+    Latched {
+        end: usize,
+        base: i32,
+    },
+    Unlatched {
+        end: usize,
+    },
+    Fault {
+        reason: Reason,
+    },
+    /// A latched fault was acknowledged by `reset`.
+    FaultCleared,
 }
 
 pub struct Handoff {
@@ -51,6 +69,8 @@ pub struct Handoff {
     /// Set by the command thread when it accepts a goal, cleared by the loop when it ends.
     pub goal_busy: AtomicBool,
     pub stop_requested: AtomicBool,
+    /// Set by the command thread on `reset`, taken by the loop.
+    pub reset_requested: AtomicBool,
     /// Events the loop could not queue (the queue was full); reported, never silent.
     pub events_dropped: AtomicU64,
     /// Set by the loop once it has left.
@@ -65,6 +85,7 @@ impl Default for Handoff {
             events: ArrayQueue::new(1024),
             goal_busy: AtomicBool::new(false),
             stop_requested: AtomicBool::new(false),
+            reset_requested: AtomicBool::new(false),
             events_dropped: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
         }

@@ -5,11 +5,13 @@
 //! - `control_loop`: the fixed-rate loop (deadlines in `deadline_clock`).
 //! - `step_machine`: the step state machine; `step_plan`: planning a step before motion.
 //! - `command_service`: the command thread (requests, status, events).
+//! - `supervision`: is the backend alive, restarted, faulted, following; `config`: `DaemonConfig`.
 //! - `handoff`: the lock-free queues between them; `telemetry`, `latency`,
 //!   `histogram_files`: what the loop measures and where it goes.
 
 pub mod cartesian_track;
 pub mod command_service;
+pub mod config;
 pub mod control_loop;
 pub mod daemon;
 pub mod deadline_clock;
@@ -22,7 +24,9 @@ pub mod rt_settings;
 pub mod stance;
 pub mod step_machine;
 pub mod step_plan;
+pub mod supervision;
 pub mod telemetry;
 pub mod tuning;
 
-pub use daemon::{run, DaemonConfig, DaemonError, DaemonReport, DaemonSummary};
+pub use config::DaemonConfig;
+pub use daemon::{run, DaemonError, DaemonReport, DaemonSummary};

@@ -211,6 +211,26 @@ impl StepMachine {
         }
     }
 
+    /// Ends the active goal `aborted` with `reason` (a stop with a cause: a lost or faulted
+    /// backend) and decelerates to a hold as [`request_stop`](Self::request_stop) does.
+    pub fn abort(&mut self, reason: Reason) {
+        self.end_goal(OutcomeCode::Aborted, reason);
+        self.request_stop();
+    }
+
+    /// Takes `q` (the backend's measured joints) as the setpoint, at rest, in `stance`, with
+    /// a magnet on for every latched end: no motion is commanded. Any active goal ends
+    /// `aborted` with `reason`, returned here.
+    pub fn hold_at(&mut self, stance: Stance, q: JointVector, reason: Reason) -> Option<GoalEnd> {
+        self.end_goal(OutcomeCode::Aborted, reason);
+        let latched = stance.latched_bases();
+        self.stance = stance;
+        self.setpoint = JointState::at_rest(q);
+        self.magnet_on = [latched[0].is_some(), latched[1].is_some()];
+        self.phase = Phase::Idle;
+        self.take_finished()
+    }
+
     fn begin_step(&mut self) {
         let step = *self.current_step().expect("a step to begin");
         self.phase = if step.retreat.is_some() {

@@ -11,6 +11,7 @@
 pub mod clock;
 pub mod error;
 pub mod events;
+pub mod goal_id;
 pub mod incarnation;
 pub mod logging;
 pub mod payload;

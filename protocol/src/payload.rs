@@ -31,6 +31,10 @@ pub struct Setpoint {
     pub daemon_incarnation: u64,
     /// Fingerprint of the arm model and world the daemon runs (0: not stated).
     pub setup_fingerprint: u64,
+    /// The arm's and the world's fingerprints apart, so that a mismatch can say which
+    /// differs (0: not stated).
+    pub arm_fingerprint: u64,
+    pub world_fingerprint: u64,
     pub q: [f64; JOINTS],
     pub qd: [f64; JOINTS],
     pub qdd: [f64; JOINTS],
@@ -53,6 +57,8 @@ impl Setpoint {
             sent_ns,
             daemon_incarnation: 0,
             setup_fingerprint: 0,
+            arm_fingerprint: 0,
+            world_fingerprint: 0,
             q,
             qd,
             qdd,
@@ -156,6 +162,55 @@ impl FaultCode {
     }
 }
 
+/// Why the daemon holds the arm and refuses goals, in its [`Status`]. `None`: no fault.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[repr(u8)]
+pub enum DaemonFault {
+    None = 0,
+    /// No feedback from the backend within the daemon's feedback timeout.
+    BackendLost = 1,
+    /// The backend reports a fault in its feedback (`Feedback::fault_code`).
+    BackendFault = 2,
+    /// The measured joints strayed from the commanded ones beyond the model's bound.
+    TrackingError = 3,
+    /// After a backend restart (or silence) its latches differ from what the daemon held;
+    /// the daemon adopted the backend's state and waits for `reset`.
+    LatchMismatch = 4,
+    /// The backend runs another arm or world.
+    SetupMismatch = 5,
+}
+
+impl TryFrom<u8> for DaemonFault {
+    type Error = UnknownCode;
+    fn try_from(v: u8) -> Result<DaemonFault, UnknownCode> {
+        match v {
+            0 => Ok(DaemonFault::None),
+            1 => Ok(DaemonFault::BackendLost),
+            2 => Ok(DaemonFault::BackendFault),
+            3 => Ok(DaemonFault::TrackingError),
+            4 => Ok(DaemonFault::LatchMismatch),
+            5 => Ok(DaemonFault::SetupMismatch),
+            value => Err(UnknownCode {
+                what: "daemon fault",
+                value,
+            }),
+        }
+    }
+}
+
+impl DaemonFault {
+    pub fn name(self) -> &'static str {
+        match self {
+            DaemonFault::None => "none",
+            DaemonFault::BackendLost => "backend lost",
+            DaemonFault::BackendFault => "backend fault",
+            DaemonFault::TrackingError => "tracking error",
+            DaemonFault::LatchMismatch => "latch mismatch",
+            DaemonFault::SetupMismatch => "setup mismatch",
+        }
+    }
+}
+
 /// Backend to daemon, one per applied (or refused) setpoint.
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Feedback")]
@@ -187,6 +242,9 @@ pub struct Feedback {
     pub backend_incarnation: u64,
     /// Fingerprint of the arm model and world the backend runs (0: not stated).
     pub setup_fingerprint: u64,
+    /// The arm's and the world's fingerprints apart (0: not stated).
+    pub arm_fingerprint: u64,
+    pub world_fingerprint: u64,
     pub q: [f64; JOINTS],
     pub qd: [f64; JOINTS],
     /// Measured joint efforts (N m); 0 where the backend has none.
@@ -214,6 +272,8 @@ impl Feedback {
             sent_ns: 0,
             backend_incarnation: 0,
             setup_fingerprint: 0,
+            arm_fingerprint: 0,
+            world_fingerprint: 0,
             q: [0.0; JOINTS],
             qd: [0.0; JOINTS],
             effort: [0.0; JOINTS],
@@ -239,6 +299,8 @@ pub enum CommandKind {
     Step = 1,
     Walk = 2,
     Stop = 3,
+    /// Acknowledge a latched fault (latch mismatch, tracking error) once its cause is gone.
+    Reset = 4,
 }
 
 /// Client to daemon (request-response request).
@@ -267,6 +329,9 @@ impl Command {
     pub fn stop() -> Command {
         Command::empty(CommandKind::Stop)
     }
+    pub fn reset() -> Command {
+        Command::empty(CommandKind::Reset)
+    }
     pub fn step(base: &str) -> Command {
         let mut c = Command::empty(CommandKind::Step);
         c.bases[0] = Name::new(base);
@@ -290,6 +355,7 @@ impl Command {
             1 => Some(CommandKind::Step),
             2 => Some(CommandKind::Walk),
             3 => Some(CommandKind::Stop),
+            4 => Some(CommandKind::Reset),
             _ => None,
         }
     }
@@ -439,15 +505,68 @@ pub struct Status {
     pub missed_deadlines: u64,
     pub active_goal_id: u64,
     pub last_goal_id: u64,
+    /// The commanded joints (the setpoint the daemon sends).
     pub q: [f64; JOINTS],
     /// Base the active step is heading to.
     pub target_base: Name,
     /// Name of the base each end is latched on (empty when free).
     pub latched_base_names: [Name; 2],
     pub last_reason: Reason,
+    /// The publishing daemon's incarnation id (random per process start, never 0).
+    pub daemon_incarnation: u64,
+    /// The backend's incarnation id from its newest feedback (0: not stated).
+    pub backend_incarnation: u64,
+    /// The measured joints from the backend's newest feedback.
+    pub q_measured: [f64; JOINTS],
+    /// Age of the backend's newest feedback (ms).
+    pub feedback_age_ms: u32,
+    /// 1 = the backend answers (feedback younger than the daemon's feedback timeout).
+    pub backend_alive: u8,
+    /// The active fault, a [`DaemonFault`] as u8 (0: none). While one is active the arm
+    /// holds and goals are rejected.
+    pub fault_code: u8,
+    pub _pad_fault: [u8; 2],
+    /// What the active fault is, for a person (empty when none).
+    pub fault_detail: Reason,
 }
 
 impl Status {
+    /// A status of this version with every field zero, both ends free (`latched_base`
+    /// -1): the start for the daemon or a test to fill in.
+    pub fn empty() -> Status {
+        Status {
+            version: PROTOCOL_VERSION,
+            phase: PhaseCode::Idle as u8,
+            support_end: 0,
+            latched: [0; 2],
+            latched_base: [-1; 2],
+            last_outcome: OutcomeCode::None as u8,
+            goal_active: 0,
+            steps_done: 0,
+            steps_total: 0,
+            step_progress: 0.0,
+            tick: 0,
+            missed_deadlines: 0,
+            active_goal_id: 0,
+            last_goal_id: 0,
+            q: [0.0; JOINTS],
+            target_base: Name::empty(),
+            latched_base_names: [Name::empty(); 2],
+            last_reason: Reason::empty(),
+            daemon_incarnation: 0,
+            backend_incarnation: 0,
+            q_measured: [0.0; JOINTS],
+            feedback_age_ms: 0,
+            backend_alive: 0,
+            fault_code: DaemonFault::None as u8,
+            _pad_fault: [0; 2],
+            fault_detail: Reason::empty(),
+        }
+    }
+    /// The active fault; an unknown byte is an error.
+    pub fn fault(&self) -> Result<DaemonFault, UnknownCode> {
+        DaemonFault::try_from(self.fault_code)
+    }
     pub fn phase(&self) -> PhaseCode {
         PhaseCode::from_u8(self.phase)
     }

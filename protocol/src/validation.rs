@@ -98,7 +98,7 @@ pub enum CommandError {
         /// The offending byte.
         kind: u8,
     },
-    /// The number of bases does not fit the kind (step: 1, walk: 1 to 16, stop: 0).
+    /// The number of bases does not fit the kind (step: 1, walk: 1 to 16, stop and reset: 0).
     #[error("a {kind:?} command cannot carry {count} bases")]
     BaseCount {
         /// The command kind.
@@ -244,7 +244,7 @@ impl Command {
         let fits = match kind {
             CommandKind::Step => count == 1,
             CommandKind::Walk => (1..=MAX_WALK_BASES).contains(&count),
-            CommandKind::Stop => count == 0,
+            CommandKind::Stop | CommandKind::Reset => count == 0,
         };
         if !fits {
             return Err(CommandError::BaseCount {
@@ -274,7 +274,7 @@ impl CommandResponse {
 }
 
 impl Status {
-    /// Checks the version and that the joint positions are finite.
+    /// Checks the version and that the commanded and measured joints are finite.
     pub fn validate(&self) -> Result<(), ReportError> {
         if self.version != PROTOCOL_VERSION {
             return Err(ReportError::Version {
@@ -283,8 +283,10 @@ impl Status {
                 expected: PROTOCOL_VERSION,
             });
         }
-        if let Some((joint, value)) = first_non_finite(&self.q) {
-            return Err(ReportError::NotFinite { joint, value });
+        for q in [&self.q, &self.q_measured] {
+            if let Some((joint, value)) = first_non_finite(q) {
+                return Err(ReportError::NotFinite { joint, value });
+            }
         }
         Ok(())
     }
@@ -369,24 +371,8 @@ mod tests {
     #[test]
     fn a_status_with_an_infinite_joint_is_refused() {
         let status = Status {
-            version: PROTOCOL_VERSION,
-            phase: 0,
-            support_end: 0,
-            latched: [1, 0],
-            latched_base: [0, -1],
-            last_outcome: 0,
-            goal_active: 0,
-            steps_done: 0,
-            steps_total: 0,
-            step_progress: 0.0,
-            tick: 0,
-            missed_deadlines: 0,
-            active_goal_id: 0,
-            last_goal_id: 0,
             q: [0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0],
-            target_base: crate::Name::empty(),
-            latched_base_names: [crate::Name::empty(); 2],
-            last_reason: crate::Reason::empty(),
+            ..Status::empty()
         };
         assert_eq!(
             status.validate(),

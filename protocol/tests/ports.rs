@@ -356,23 +356,8 @@ fn feedback() -> Feedback {
 
 fn status() -> Status {
     Status {
-        version: PROTOCOL_VERSION,
-        phase: 0,
-        support_end: 0,
         latched: [1, 0],
         latched_base: [0, -1],
-        last_outcome: 0,
-        goal_active: 0,
-        steps_done: 0,
-        steps_total: 0,
-        step_progress: 0.0,
-        tick: 0,
-        missed_deadlines: 0,
-        active_goal_id: 0,
-        last_goal_id: 0,
-        q: [0.0; JOINTS],
-        target_base: Default::default(),
-        latched_base_names: Default::default(),
-        last_reason: Default::default(),
+        ..Status::empty()
     }
 }

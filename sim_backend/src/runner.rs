@@ -21,10 +21,10 @@
 use crate::backend::{Backend, BackendSetup, MeasuredState};
 use crate::error::SimError;
 use crate::kinematic::KinematicBackend;
-use inchworm_kinematics::{ArmModel, World};
+use inchworm_kinematics::{arm_fingerprint, setup_fingerprint, world_fingerprint, ArmModel, World};
 use inchworm_protocol::{
-    monotonic_ns, FaultCode, Feedback, Node, Reason, Setpoint, SetpointVerdict, TopicPublisher,
-    TopicSubscriber, JOINTS, PROTOCOL_VERSION,
+    monotonic_ns, new_incarnation_id, FaultCode, Feedback, InstanceOwner, Node, Reason, Role,
+    Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber, JOINTS, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -146,6 +146,15 @@ fn run_backend<B: Backend>(
         instance: instance.clone(),
         reason,
     };
+    // One backend per instance: refused here, before any port is opened.
+    let _owner = InstanceOwner::claim(&instance, Role::Backend)
+        .map_err(|e| open_error("the backend role", e.to_string()))?;
+    let stamp = Stamp {
+        incarnation: new_incarnation_id(),
+        setup: setup_fingerprint(&arm, &world),
+        arm: arm_fingerprint(&arm),
+        world: world_fingerprint(&world),
+    };
     let node = Node::open_named(&instance, "armsim")
         .map_err(|e| open_error("iceoryx2 node", e.to_string()))?;
     let setpoints = TopicSubscriber::<Setpoint>::open(&node)
@@ -171,6 +180,7 @@ fn run_backend<B: Backend>(
     let idle_period_ns = IDLE_FEEDBACK_PERIOD.as_nanos() as u64;
     let mut last_feedback_ns = 0u64;
     let publish = |fb: &mut Feedback, report: &mut SimReport| {
+        stamp.apply(fb);
         fb.sent_ns = monotonic_ns();
         let ok = feedback.send_and_notify(fb).is_ok();
         if !ok {
@@ -234,6 +244,23 @@ fn run_backend<B: Backend>(
     Ok(report)
 }
 
+/// Who sent a feedback: this run's incarnation and the fingerprints of its arm and world.
+struct Stamp {
+    incarnation: u64,
+    setup: u64,
+    arm: u64,
+    world: u64,
+}
+
+impl Stamp {
+    fn apply(&self, fb: &mut Feedback) {
+        fb.backend_incarnation = self.incarnation;
+        fb.setup_fingerprint = self.setup;
+        fb.arm_fingerprint = self.arm;
+        fb.world_fingerprint = self.world;
+    }
+}
+
 /// The wire form of a measured state answering setpoint `seq` (0: none).
 /// `sent_ns` is left 0 for the publisher to stamp.
 pub fn feedback_from(
@@ -265,6 +292,8 @@ pub fn feedback_from(
         sent_ns: 0,
         backend_incarnation: 0,
         setup_fingerprint: 0,
+        arm_fingerprint: 0,
+        world_fingerprint: 0,
         q,
         qd,
         effort: [0.0; JOINTS],

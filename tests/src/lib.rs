@@ -1,6 +1,8 @@
 //! Shared pieces of the end-to-end tests: locating (building) the real
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
+pub mod scripted_backend;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
@@ -306,4 +308,89 @@ pub fn assert_histogram_files(dir: &Path) {
             assert!(path.exists(), "{} missing", path.display());
         }
     }
+}
+
+impl Station {
+    /// armd alone on a fresh instance (for a backend the test plays itself), not waited for.
+    pub fn daemon_only(test: &str, out_dir: &Path) -> Station {
+        let instance = unique_instance(test);
+        let armd = spawn_armd(&instance, "default", out_dir);
+        Station {
+            instance,
+            armsim: None,
+            armd: Some(armd),
+            out_dir: out_dir.to_path_buf(),
+        }
+    }
+
+    /// Starts (another) armsim on this instance with the default arm and world.
+    pub fn spawn_armsim(&self) -> Running {
+        Running::spawn("armsim", armsim(), &["--instance", &self.instance])
+    }
+
+    /// Starts (another) armd on this instance writing into `out_dir`.
+    pub fn spawn_armd(&self, out_dir: &Path) -> Running {
+        spawn_armd(&self.instance, "default", out_dir)
+    }
+
+    /// Polls `armctl status --json` until `done` holds; panics after `limit` with the last status.
+    pub fn wait_status(
+        &self,
+        limit: Duration,
+        done: impl Fn(&serde_json::Value) -> bool,
+    ) -> serde_json::Value {
+        let start = Instant::now();
+        loop {
+            let out = self.armctl(&["status", "--json"], Duration::from_secs(20));
+            let status: Option<serde_json::Value> = out
+                .status
+                .success()
+                .then(|| serde_json::from_slice(&out.stdout).expect("status JSON"));
+            if let Some(s) = &status {
+                if done(s) {
+                    return s.clone();
+                }
+            }
+            if start.elapsed() > limit {
+                panic!("status never met the condition within {limit:?}; last: {status:?}");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+}
+
+fn spawn_armd(instance: &str, world: &str, out_dir: &Path) -> Running {
+    let out = out_dir.to_str().expect("utf-8 path");
+    Running::spawn(
+        "armd",
+        armd(),
+        &[
+            "--instance",
+            instance,
+            "--world",
+            world,
+            "--out",
+            out,
+            "--rt-priority",
+            "0",
+            "--no-mlock",
+        ],
+    )
+}
+
+/// The largest gap between the commanded and the measured joints in a status.
+pub fn tracking_gap(status: &serde_json::Value) -> f64 {
+    let joints = |key: &str| -> Vec<f64> {
+        status[key]
+            .as_array()
+            .unwrap_or_else(|| panic!("status has no {key}"))
+            .iter()
+            .map(|v| v.as_f64().expect("a number"))
+            .collect()
+    };
+    joints("q_commanded")
+        .iter()
+        .zip(joints("q_measured"))
+        .map(|(c, m)| (c - m).abs())
+        .fold(0.0, f64::max)
 }

@@ -6,7 +6,7 @@ use nalgebra::{Point3, Vector3};
 use std::time::Duration;
 
 fn q_of(status: &serde_json::Value) -> Vec<f64> {
-    status["q"]
+    status["q_commanded"]
         .as_array()
         .unwrap()
         .iter()

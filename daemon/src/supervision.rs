@@ -1,0 +1,507 @@
+//! Supervision of the backend, on the control loop: is it alive, did it restart, does it
+//! report a fault, do the measured joints follow the commanded ones, do its latches match
+//! what the daemon holds. It decides; the loop acts ([`Action`]). No allocation, no lock.
+use crate::reason;
+use crate::stance::{latched_bases_of, Stance};
+use inchworm_kinematics::{ArmModel, Chain, JointVector, World, JOINTS};
+use inchworm_protocol::{DaemonFault, FaultCode, Feedback, Reason};
+
+/// How long the slowest joint may lag its setpoint at full speed before the gap is a
+/// tracking error (s). The kinematic backend lags by one tick.
+pub const TRACKING_WINDOW_S: f64 = 0.2;
+
+/// The largest gap (rad) between a measured and a commanded joint, per joint: what the joint
+/// covers at its velocity limit in [`TRACKING_WINDOW_S`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackingBound {
+    pub per_joint: [f64; JOINTS],
+}
+
+impl TrackingBound {
+    pub fn from_model(model: &ArmModel) -> TrackingBound {
+        TrackingBound {
+            per_joint: model.limits.map(|l| l.max_velocity * TRACKING_WINDOW_S),
+        }
+    }
+
+    /// The first joint whose gap exceeds its bound: (joint, gap).
+    pub fn exceeded(
+        &self,
+        commanded: &JointVector,
+        measured: &JointVector,
+    ) -> Option<(usize, f64)> {
+        (0..JOINTS)
+            .map(|j| (j, (measured[j] - commanded[j]).abs()))
+            .find(|&(j, gap)| !(gap <= self.per_joint[j]))
+    }
+}
+
+/// The arm's and world's fingerprints, apart and together, as they travel on the wire.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SetupFingerprints {
+    pub setup: u64,
+    pub arm: u64,
+    pub world: u64,
+}
+
+/// Which part of the setup differs between daemon and backend.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct SetupMismatch {
+    pub arm: bool,
+    pub world: bool,
+}
+
+impl SetupMismatch {
+    /// `arm`, `world`, `arm and world`, or `arm or world` when the backend does not say.
+    pub fn parts(&self) -> &'static str {
+        match (self.arm, self.world) {
+            (true, false) => "arm",
+            (false, true) => "world",
+            (true, true) => "arm and world",
+            (false, false) => "arm or world",
+        }
+    }
+}
+
+impl SetupFingerprints {
+    pub fn of(model: &ArmModel, world: &World) -> SetupFingerprints {
+        SetupFingerprints {
+            setup: inchworm_kinematics::setup_fingerprint(model, world),
+            arm: inchworm_kinematics::arm_fingerprint(model),
+            world: inchworm_kinematics::world_fingerprint(world),
+        }
+    }
+
+    pub fn of_feedback(fb: &Feedback) -> SetupFingerprints {
+        SetupFingerprints {
+            setup: fb.setup_fingerprint,
+            arm: fb.arm_fingerprint,
+            world: fb.world_fingerprint,
+        }
+    }
+
+    /// What differs from `theirs`; `None` when they agree or either side does not say.
+    pub fn mismatch(&self, theirs: &SetupFingerprints) -> Option<SetupMismatch> {
+        if self.setup == 0 || theirs.setup == 0 || self.setup == theirs.setup {
+            return None;
+        }
+        let differs = |ours: u64, other: u64| other != 0 && ours != other;
+        Some(SetupMismatch {
+            arm: differs(self.arm, theirs.arm),
+            world: differs(self.world, theirs.world),
+        })
+    }
+}
+
+/// The fault the daemon holds for, with its text.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ActiveFault {
+    pub kind: DaemonFault,
+    pub detail: Reason,
+}
+
+/// What the loop must do after supervision looked at a feedback or a tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Action {
+    Nothing,
+    /// Stop the goal (if any) decelerating; it ends `aborted` with this reason.
+    Abort(Reason),
+    /// Take the measured joints as the setpoint at rest in `stance` (no motion); any goal
+    /// ends `aborted` with `reason`.
+    HoldAt {
+        stance: Stance,
+        q: JointVector,
+        reason: Reason,
+    },
+}
+
+/// What the daemon knows of its backend.
+pub struct Supervisor {
+    bound: TrackingBound,
+    timeout_ns: u64,
+    world: World,
+    end0_chain: Chain,
+    fingerprints: SetupFingerprints,
+    last_feedback_ns: u64,
+    incarnation: u64,
+    alive: bool,
+    fault: Option<ActiveFault>,
+}
+
+impl Supervisor {
+    /// Supervision of a backend whose first feedback arrived at `now_ns`.
+    pub fn new(
+        model: &ArmModel,
+        world: &World,
+        feedback_timeout_s: f64,
+        fingerprints: SetupFingerprints,
+        first: &Feedback,
+        now_ns: u64,
+    ) -> Supervisor {
+        Supervisor {
+            bound: TrackingBound::from_model(model),
+            timeout_ns: (feedback_timeout_s * 1e9) as u64,
+            world: world.clone(),
+            end0_chain: Chain::new(model, inchworm_kinematics::ArmEnd::End0),
+            fingerprints,
+            last_feedback_ns: now_ns,
+            incarnation: first.backend_incarnation,
+            alive: true,
+            fault: None,
+        }
+    }
+
+    pub fn alive(&self) -> bool {
+        self.alive
+    }
+    pub fn incarnation(&self) -> u64 {
+        self.incarnation
+    }
+    pub fn fault(&self) -> Option<ActiveFault> {
+        self.fault
+    }
+    /// Age of the newest feedback at `now_ns` (ns).
+    pub fn feedback_age_ns(&self, now_ns: u64) -> u64 {
+        now_ns.saturating_sub(self.last_feedback_ns)
+    }
+    /// Goals start only with live feedback and no fault.
+    pub fn accepts_goals(&self) -> bool {
+        self.alive && self.fault.is_none()
+    }
+
+    /// Why a goal is refused now, if it is.
+    pub fn refusal(&self) -> Option<Reason> {
+        if let Some(f) = self.fault {
+            return Some(reason!("fault: {}: {}", f.kind.name(), f.detail));
+        }
+        (!self.alive).then(|| reason!("no live feedback from the backend"))
+    }
+
+    fn raise(&mut self, kind: DaemonFault, detail: Reason) -> bool {
+        let new = self.fault.map(|f| f.kind) != Some(kind);
+        self.fault = Some(ActiveFault { kind, detail });
+        new
+    }
+
+    fn clear(&mut self, kind: DaemonFault) {
+        if self.fault.map(|f| f.kind) == Some(kind) {
+            self.fault = None;
+        }
+    }
+
+    /// Once per tick: a backend silent for longer than the timeout is lost.
+    pub fn on_tick(&mut self, now_ns: u64) -> Action {
+        let age_ms = self.feedback_age_ns(now_ns) / 1_000_000;
+        if self.alive && self.feedback_age_ns(now_ns) > self.timeout_ns {
+            self.alive = false;
+            let detail = reason!("no feedback from the backend for {} ms", age_ms);
+            self.raise(DaemonFault::BackendLost, detail);
+            return Action::Abort(reason!("backend lost: no feedback for {} ms", age_ms));
+        }
+        Action::Nothing
+    }
+
+    /// `reset`: clears a latched fault whose cause is gone. `true` when one was cleared.
+    pub fn reset(&mut self, commanded: &JointVector, measured: &JointVector) -> bool {
+        let clearable = match self.fault.map(|f| f.kind) {
+            Some(DaemonFault::LatchMismatch) => true,
+            Some(DaemonFault::TrackingError) => self.bound.exceeded(commanded, measured).is_none(),
+            _ => false,
+        };
+        if clearable && self.alive {
+            self.fault = None;
+        }
+        clearable && self.alive
+    }
+
+    /// One feedback from the backend. `belief` and `commanded` are the daemon's stance and
+    /// setpoint, `busy` whether a goal runs.
+    pub fn on_feedback(
+        &mut self,
+        fb: &Feedback,
+        now_ns: u64,
+        belief: Stance,
+        commanded: &JointVector,
+        busy: bool,
+    ) -> Action {
+        let was_lost = !self.alive;
+        let restarted = fb.backend_incarnation != 0 && fb.backend_incarnation != self.incarnation;
+        let silent_ms = self.feedback_age_ns(now_ns) / 1_000_000;
+        self.last_feedback_ns = now_ns;
+        self.alive = true;
+        self.incarnation = fb.backend_incarnation;
+        let measured = JointVector::from_column_slice(&fb.q);
+
+        if was_lost || restarted {
+            self.clear(DaemonFault::BackendLost);
+            return self.resync(fb, belief, measured, restarted, silent_ms);
+        }
+        if let Some(m) = self
+            .fingerprints
+            .mismatch(&SetupFingerprints::of_feedback(fb))
+        {
+            let detail = reason!("the backend runs another {} than the daemon", m.parts());
+            if self.raise(DaemonFault::SetupMismatch, detail) {
+                return Action::Abort(reason!("setup mismatch: {}", detail));
+            }
+            return Action::Nothing;
+        }
+        match fb.fault() {
+            Ok(FaultCode::None) => self.clear(DaemonFault::BackendFault),
+            Ok(code) => {
+                let detail = reason!("{}: {}", code.name(), fb.fault_detail);
+                if self.raise(DaemonFault::BackendFault, detail) {
+                    return Action::Abort(reason!("backend fault: {}", detail));
+                }
+            }
+            Err(unknown) => {
+                let detail = reason!("{}", unknown);
+                if self.raise(DaemonFault::BackendFault, detail) {
+                    return Action::Abort(reason!("backend fault: {}", detail));
+                }
+            }
+        }
+        if let Some((joint, gap)) = self.bound.exceeded(commanded, &measured) {
+            let detail = reason!(
+                "joint {} is {:.3} rad from its setpoint (bound {:.3} rad)",
+                joint + 1,
+                gap,
+                self.bound.per_joint[joint]
+            );
+            let new = self.raise(DaemonFault::TrackingError, detail);
+            if busy && new {
+                return Action::Abort(reason!("tracking error: {}", detail));
+            }
+            if !busy {
+                // Holding where the arm is, not chasing the setpoint.
+                return Action::HoldAt {
+                    stance: belief,
+                    q: measured,
+                    reason: reason!("tracking error: {}", detail),
+                };
+            }
+        }
+        Action::Nothing
+    }
+
+    /// After a restart or a silence: hold at the measured joints, and compare the backend's
+    /// latches with the daemon's belief; on a mismatch adopt the backend's and raise a fault.
+    fn resync(
+        &mut self,
+        fb: &Feedback,
+        belief: Stance,
+        measured: JointVector,
+        restarted: bool,
+        silent_ms: u64,
+    ) -> Action {
+        let why = if restarted {
+            reason!("backend restarted")
+        } else {
+            reason!("backend silent for {} ms", silent_ms)
+        };
+        let believed = belief.latched_bases();
+        let reported = latched_bases_of(&self.world, fb.latched_base);
+        if reported == Ok(believed) {
+            return Action::HoldAt {
+                stance: belief,
+                q: measured,
+                reason: why,
+            };
+        }
+        let adopted = reported.and_then(|latched| {
+            Stance::from_backend(&self.world, &self.end0_chain, latched, &measured)
+        });
+        let detail = reason!(
+            "{}: the daemon held end 0 {}, end 1 {}; the backend reports end 0 {}, end 1 {}{}",
+            why,
+            self.base_text(believed[0]),
+            self.base_text(believed[1]),
+            self.base_text(reported.ok().and_then(|r| r[0])),
+            self.base_text(reported.ok().and_then(|r| r[1])),
+            if adopted.is_ok() {
+                "; adopted the backend's"
+            } else {
+                ""
+            }
+        );
+        self.raise(DaemonFault::LatchMismatch, detail);
+        Action::HoldAt {
+            stance: adopted.unwrap_or(belief),
+            q: measured,
+            reason: reason!("latch mismatch: {}", detail),
+        }
+    }
+
+    fn base_text(&self, base: Option<usize>) -> &str {
+        match base {
+            Some(i) => self
+                .world
+                .bases
+                .get(i)
+                .map_or("on an unknown base", |b| b.name.as_str()),
+            None => "free",
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inchworm_protocol::FaultCode;
+
+    fn setup() -> (ArmModel, World) {
+        (
+            ArmModel::preset("default").unwrap(),
+            World::preset("default").unwrap(),
+        )
+    }
+
+    fn start_feedback(world: &World, incarnation: u64) -> Feedback {
+        let mut fb = Feedback::empty();
+        fb.latched = [1, 0];
+        fb.latched_base = [0, -1];
+        fb.q = world.home;
+        fb.backend_incarnation = incarnation;
+        fb
+    }
+
+    fn supervisor(first: &Feedback) -> (Supervisor, Stance, JointVector) {
+        let (model, world) = setup();
+        let s = Supervisor::new(&model, &world, 0.5, SetupFingerprints::default(), first, 0);
+        (
+            s,
+            Stance::initial(&world),
+            JointVector::from_column_slice(&world.home),
+        )
+    }
+
+    #[test]
+    fn silence_past_the_timeout_loses_the_backend_and_aborts() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, _, _) = supervisor(&first);
+        assert_eq!(s.on_tick(400_000_000), Action::Nothing);
+        assert!(s.accepts_goals());
+        let Action::Abort(reason) = s.on_tick(600_000_000) else {
+            panic!("no abort")
+        };
+        assert!(reason.as_str().starts_with("backend lost"), "{reason}");
+        assert!(!s.alive() && !s.accepts_goals());
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendLost);
+        // Said once, not every tick.
+        assert_eq!(s.on_tick(700_000_000), Action::Nothing);
+    }
+
+    #[test]
+    fn a_new_incarnation_holds_at_the_measured_joints() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut again = start_feedback(&world, 8);
+        again.q[1] = 0.3;
+        let action = s.on_feedback(&again, 1_000_000, stance, &q, false);
+        let Action::HoldAt { q: held, .. } = action else {
+            panic!("{action:?}")
+        };
+        assert_eq!(held[1], 0.3);
+        // Same latches: consistent, no fault.
+        assert!(s.accepts_goals());
+        assert_eq!(s.incarnation(), 8);
+    }
+
+    #[test]
+    fn a_restart_with_other_latches_is_a_fault_until_reset() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, _, q) = supervisor(&first);
+        // The daemon believed end 1 on the wall as well.
+        let belief = Stance {
+            swing_base: Some(1),
+            ..Stance::initial(&world)
+        };
+        let action = s.on_feedback(&start_feedback(&world, 9), 1_000_000, belief, &q, false);
+        let Action::HoldAt { stance, .. } = action else {
+            panic!("{action:?}")
+        };
+        assert_eq!(
+            stance,
+            Stance::initial(&world),
+            "the backend's latches are adopted"
+        );
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::LatchMismatch);
+        assert!(!s.accepts_goals());
+        assert!(s.reset(&q, &q));
+        assert!(s.accepts_goals());
+    }
+
+    #[test]
+    fn a_backend_fault_aborts_once_and_clears_when_the_backend_does() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut faulty = first;
+        faulty.fault_code = FaultCode::DriveFault as u8;
+        faulty.fault_detail = Reason::new("joint 3 drive");
+        let Action::Abort(reason) = s.on_feedback(&faulty, 1, stance, &q, true) else {
+            panic!("no abort")
+        };
+        assert!(
+            reason.as_str().contains("drive fault: joint 3 drive"),
+            "{reason}"
+        );
+        assert_eq!(s.on_feedback(&faulty, 2, stance, &q, true), Action::Nothing);
+        assert!(!s.accepts_goals());
+        assert_eq!(s.on_feedback(&first, 3, stance, &q, false), Action::Nothing);
+        assert!(s.accepts_goals());
+    }
+
+    #[test]
+    fn a_gap_beyond_the_bound_is_a_tracking_error() {
+        let (model, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let bound = TrackingBound::from_model(&model).per_joint[2];
+        let mut near = first;
+        near.q[2] += 0.5 * bound;
+        assert_eq!(s.on_feedback(&near, 1, stance, &q, true), Action::Nothing);
+        let mut far = first;
+        far.q[2] += 2.0 * bound;
+        let Action::Abort(reason) = s.on_feedback(&far, 2, stance, &q, true) else {
+            panic!("no abort")
+        };
+        assert!(
+            reason.as_str().starts_with("tracking error: joint 3"),
+            "{reason}"
+        );
+        // Idle: hold where the arm is instead of chasing the setpoint.
+        let action = s.on_feedback(&far, 3, stance, &q, false);
+        assert!(matches!(action, Action::HoldAt { .. }), "{action:?}");
+    }
+
+    #[test]
+    fn a_different_setup_fingerprint_is_refused() {
+        let (model, world) = setup();
+        let first = start_feedback(&world, 7);
+        let ours = SetupFingerprints::of(&model, &world);
+        let mut s = Supervisor::new(&model, &world, 0.5, ours, &first, 0);
+        let mut other = first;
+        other.setup_fingerprint = ours.setup ^ 1;
+        other.arm_fingerprint = ours.arm;
+        other.world_fingerprint = ours.world ^ 1;
+        let action = s.on_feedback(
+            &other,
+            1,
+            Stance::initial(&world),
+            &JointVector::from_column_slice(&world.home),
+            true,
+        );
+        assert!(matches!(action, Action::Abort(_)), "{action:?}");
+        let fault = s.fault().unwrap();
+        assert_eq!(fault.kind, DaemonFault::SetupMismatch);
+        assert!(
+            fault.detail.as_str().contains("another world"),
+            "{}",
+            fault.detail
+        );
+    }
+}

@@ -1,0 +1,85 @@
+//! Issue 8, part 3: after a restart of either side, the daemon holds where the arm is and
+//! takes the arm's state from the backend; it never commands a jump.
+use inchworm_tests::{text, tracking_gap, wait_for_daemon, Station};
+use std::time::Duration;
+
+fn step(station: &Station, base: &str) {
+    let out = station.armctl(&["step", base], Duration::from_secs(180));
+    assert!(
+        out.status.success(),
+        "step {base}: {}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+}
+
+#[test]
+fn a_restarted_backend_is_held_at_its_measured_state_and_a_latch_mismatch_waits_for_reset() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut station = Station::start("sim_restart", "default", "default", &dir.path().join("out"));
+    step(&station, "wall");
+    let before = station.status();
+    let incarnation = before["backend"]["incarnation"].clone();
+
+    drop(station.armsim.take());
+    station.armsim = Some(station.spawn_armsim()); // comes up at the world's start
+    let after = station.wait_status(Duration::from_secs(30), |s| {
+        s["backend"]["alive"] == true && s["backend"]["incarnation"] != incarnation
+    });
+    // No chase: the setpoint is the measured state.
+    let settled = station.wait_status(Duration::from_secs(10), |s| s["fault"].is_object());
+    assert!(tracking_gap(&settled) < 1e-9, "{settled}");
+    assert_eq!(settled["fault"]["kind"], "latch mismatch", "{after}");
+    let detail = settled["fault"]["detail"].as_str().unwrap();
+    assert!(
+        detail.contains("backend restarted") && detail.contains("end 1 wall"),
+        "{detail}"
+    );
+    // The backend's latches are adopted: end 0 on the floor, end 1 free.
+    assert_eq!(settled["latched_base"], serde_json::json!(["floor", null]));
+
+    let refused = station.armctl(&["step", "wall"], Duration::from_secs(30));
+    assert!(
+        text(&refused.stderr).contains("latch mismatch"),
+        "{}",
+        text(&refused.stderr)
+    );
+    let reset = station.armctl(&["reset"], Duration::from_secs(20));
+    assert!(reset.status.success(), "{}", text(&reset.stdout));
+    station.wait_status(Duration::from_secs(10), |s| s["fault"].is_null());
+    step(&station, "wall");
+}
+
+#[test]
+fn a_restarted_daemon_adopts_the_arm_from_the_backend() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut station = Station::start(
+        "armd_restart",
+        "default",
+        "default",
+        &dir.path().join("out"),
+    );
+    step(&station, "wall");
+    let before = station.status();
+
+    drop(station.armd.take()); // SIGKILL: no clean shutdown
+    station.armd = Some(station.spawn_armd(&dir.path().join("out2")));
+    wait_for_daemon(&station.instance, Duration::from_secs(60));
+    let adopted = station.status();
+    assert_eq!(adopted["latched_base"], before["latched_base"], "{adopted}");
+    assert!(adopted["fault"].is_null(), "{adopted}");
+    assert!(tracking_gap(&adopted) < 1e-9, "{adopted}");
+    let moved = adopted["q_commanded"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(before["q_measured"].as_array().unwrap())
+        .map(|(a, b)| (a.as_f64().unwrap() - b.as_f64().unwrap()).abs())
+        .fold(0.0, f64::max);
+    assert!(
+        moved < 1e-6,
+        "the arm did not move across the restart: {moved}"
+    );
+    // And it walks on from there.
+    step(&station, "ceiling");
+}
