@@ -84,15 +84,16 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
     let (steps, final_status) = walk?;
 
     let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
+    let page = crate::replay::page_line(&report.page);
     if args.json {
-        println!(
-            "{}",
-            summary_json(&steps, &final_status, &report.summary, &args.out, ok)
-        );
+        let mut json = summary_json(&steps, &final_status, &report.summary, &args.out, ok);
+        json["walk_html"] = page.path.map_or(serde_json::Value::Null, |p| p.into());
+        println!("{json}");
     } else {
         print_summary(&steps, &final_status, &report.summary, &args.out, ok);
+        println!("{}", page.line);
     }
-    Ok(if ok { 0 } else { 1 })
+    Ok(if ok && page.written { 0 } else { 1 })
 }
 
 type Walk = Result<(Vec<StepRecord>, Option<Status>), String>;

@@ -12,7 +12,9 @@ mod demo;
 mod goal_commands;
 mod hosted_station;
 mod offline;
+mod replay;
 mod status_view;
+mod view;
 
 /// Command line for the Inchworm walking arm: offline kinematics (fk, ik,
 /// model, bases), goals for a running daemon (status, step, walk, stop), and
@@ -49,6 +51,10 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Latency benchmarks beside baselines measured in the same run.
     Bench(bench::BenchArgs),
+    /// Write (or rewrite) walk.html, the replay page, in a run's folder.
+    Replay(replay::ReplayArgs),
+    /// Serve the live 3D view of a running daemon in the browser.
+    View(view::ViewArgs),
 }
 
 fn main() {
@@ -62,6 +68,8 @@ fn main() {
         Command::Stop(c) => report(goal_commands::stop(&c)),
         Command::Demo(args) => report(demo::run(&args)),
         Command::Bench(args) => report(bench::run(&args)),
+        Command::Replay(args) => report(replay::run(&args)),
+        Command::View(args) => report(view::run(&args)),
     };
     std::process::exit(code);
 }

@@ -242,6 +242,7 @@ impl CommandService<'_> {
             step_progress: s.step_progress,
             tick: s.tick,
             missed_deadlines: s.missed_deadlines,
+            support_roll: s.stance.support_roll,
             active_goal_id: s.goal_id.unwrap_or(0),
             last_goal_id,
             q: s.q.into(),

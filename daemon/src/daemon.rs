@@ -82,10 +82,13 @@ pub struct DaemonReport {
     pub loop_report: LoopReport,
     pub summary: DaemonSummary,
     pub out_dir: PathBuf,
+    /// `walk.html` (and what it warns about), written from the files above after the loop ended.
+    pub page: Result<(PathBuf, Vec<String>), inchworm_walk_page::PageError>,
 }
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
-/// writes telemetry and histograms into `config.out_dir`, and returns.
+/// writes telemetry and histograms into `config.out_dir`, then the replay
+/// page `walk.html` from them, and returns.
 pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonReport, DaemonError> {
     std::fs::create_dir_all(&config.out_dir).map_err(|e| output_error(&config.out_dir, e))?;
     let handoff = Arc::new(Handoff::default());
@@ -170,10 +173,12 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let summary_path = config.out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     std::fs::write(&summary_path, json).map_err(|e| output_error(&summary_path, e))?;
+    let page = inchworm_walk_page::write_replay_page(&config.out_dir, &config.model, &config.world);
     Ok(DaemonReport {
         loop_report,
         summary,
         out_dir: config.out_dir,
+        page,
     })
 }
 

@@ -127,6 +127,15 @@ fn start(args: Args) -> Result<(), String> {
             a.ticks, a.counts.system_allocs, a.counts.system_frees, a.counts.pool_allocs
         );
     }
+    match &report.page {
+        Ok((path, warnings)) => {
+            eprintln!("armd: replay page {}", path.display());
+            for w in warnings {
+                eprintln!("armd: replay page warning: {w}");
+            }
+        }
+        Err(e) => eprintln!("armd: no replay page: {e}"),
+    }
     for (name, s) in &report.summary.latency_us {
         eprintln!(
             "armd: {name:<17} p50 {:>9.1} us  p99 {:>9.1} us  max {:>9.1} us  (n = {})",

@@ -437,6 +437,9 @@ pub struct Status {
     pub step_progress: f32,
     pub tick: u64,
     pub missed_deadlines: u64,
+    /// Roll of the support end about its base's axis (rad): with `support_end`
+    /// and `latched_base` it places the arm in the station.
+    pub support_roll: f64,
     pub active_goal_id: u64,
     pub last_goal_id: u64,
     pub q: [f64; JOINTS],

@@ -381,6 +381,7 @@ mod tests {
             step_progress: 0.0,
             tick: 0,
             missed_deadlines: 0,
+            support_roll: 0.0,
             active_goal_id: 0,
             last_goal_id: 0,
             q: [0.0, 0.0, f64::INFINITY, 0.0, 0.0, 0.0, 0.0],

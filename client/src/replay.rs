@@ -1,0 +1,66 @@
+//! `armctl replay DIR`: (re)writes `walk.html` in a run's folder from the
+//! files the run left there, so that old runs get a page too.
+use clap::Args;
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_walk_page::{write_replay_page, PageError};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Args)]
+pub struct ReplayArgs {
+    /// A run's folder: telemetry.csv, *.hgrm and summary.json (out/demo, out/<instance>, ...).
+    dir: PathBuf,
+    /// The arm model the run used: a preset (default, seed) or a TOML file.
+    #[arg(long, default_value = "default")]
+    arm: String,
+    /// The world the run used: a preset (default) or a TOML file.
+    #[arg(long, default_value = "default")]
+    world: String,
+}
+
+pub fn run(args: &ReplayArgs) -> Result<i32, String> {
+    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
+    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    let result = write_replay_page(&args.dir, &model, &world);
+    let page = page_line(&result);
+    if let Ok((_, warnings)) = &result {
+        for w in warnings {
+            eprintln!("armctl: warning: {w}");
+        }
+    }
+    if page.written {
+        println!("{}", page.line);
+        Ok(0)
+    } else {
+        Err(page.line)
+    }
+}
+
+/// How a written (or failed) page is reported to a person.
+pub struct PageLine {
+    pub written: bool,
+    pub path: Option<String>,
+    pub line: String,
+}
+
+/// The page's absolute path when it can be had, so that it opens from any folder.
+pub fn page_line(page: &Result<(PathBuf, Vec<String>), PageError>) -> PageLine {
+    match page {
+        Ok((path, _)) => {
+            let shown = absolute(path).display().to_string();
+            PageLine {
+                written: true,
+                line: format!("replay page: {shown}"),
+                path: Some(shown),
+            }
+        }
+        Err(e) => PageLine {
+            written: false,
+            path: None,
+            line: format!("no replay page: {e}"),
+        },
+    }
+}
+
+fn absolute(path: &Path) -> PathBuf {
+    std::fs::canonicalize(path).unwrap_or_else(|_| path.to_path_buf())
+}

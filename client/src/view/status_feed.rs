@@ -1,0 +1,143 @@
+//! The one thread that talks to the daemon: it follows the status topic,
+//! turns each new status into the page's message once (for every page), and
+//! runs the pages' step and stop commands through the same command service
+//! `armctl step` and `armctl stop` use.
+use crate::daemon_link::DaemonLink;
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{Command, CommandResponse};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::mpsc::{self, Receiver, Sender};
+use std::sync::{Arc, Condvar, Mutex};
+use std::time::{Duration, Instant};
+
+/// How often the feed looks for a new status (the daemon publishes every 10 ms).
+const POLL: Duration = Duration::from_millis(4);
+/// After this long without a new status the pages are told the daemon is silent.
+const SILENCE: Duration = Duration::from_secs(1);
+const CALL_TIMEOUT: Duration = Duration::from_secs(5);
+
+/// What the pages read: the newest message, numbered.
+#[derive(Debug, Clone, Default)]
+pub struct Latest {
+    pub seq: u64,
+    pub message: Option<Arc<str>>,
+    /// Set while the daemon is absent or silent, for a person.
+    pub note: Option<String>,
+}
+
+struct Call {
+    command: Command,
+    reply: Sender<Result<CommandResponse, String>>,
+}
+
+pub struct Feed {
+    latest: Mutex<Latest>,
+    changed: Condvar,
+    calls: Mutex<Sender<Call>>,
+    pub stop: AtomicBool,
+}
+
+impl Feed {
+    /// The newest state once its number passes `seen`, or `None` after `timeout`.
+    pub fn wait_newer(&self, seen: u64, timeout: Duration) -> Option<Latest> {
+        let guard = self.latest.lock().expect("feed lock");
+        let (guard, _) = self
+            .changed
+            .wait_timeout_while(guard, timeout, |l| l.seq <= seen)
+            .expect("feed lock");
+        (guard.seq > seen).then(|| guard.clone())
+    }
+
+    /// Runs `command` on the daemon; the error is for a person.
+    pub fn call(&self, command: Command) -> Result<CommandResponse, String> {
+        let (reply, answer) = mpsc::channel();
+        self.calls
+            .lock()
+            .expect("feed lock")
+            .send(Call { command, reply })
+            .map_err(|_| "the daemon link has stopped".to_string())?;
+        answer
+            .recv_timeout(CALL_TIMEOUT + Duration::from_secs(1))
+            .map_err(|_| "no answer from the daemon link".to_string())?
+    }
+
+    fn publish(&self, message: Option<Arc<str>>, note: Option<String>) {
+        let mut l = self.latest.lock().expect("feed lock");
+        l.seq += 1;
+        if message.is_some() {
+            l.message = message;
+        }
+        l.note = note;
+        self.changed.notify_all();
+    }
+}
+
+/// Starts the feed thread for `instance`.
+pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>, String> {
+    let (calls, incoming) = mpsc::channel();
+    let feed = Arc::new(Feed {
+        latest: Mutex::new(Latest::default()),
+        changed: Condvar::new(),
+        calls: Mutex::new(calls),
+        stop: AtomicBool::new(false),
+    });
+    let link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
+    drop(link); // opened once here so that a bad instance fails before serving
+    let thread_feed = feed.clone();
+    let instance = instance.to_string();
+    std::thread::Builder::new()
+        .name("view-feed".into())
+        .spawn(move || follow(&instance, &model, &world, &thread_feed, &incoming))
+        .map_err(|e| format!("cannot start the status thread: {e}"))?;
+    Ok(feed)
+}
+
+fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &Receiver<Call>) {
+    let started = Instant::now();
+    let mut link = match DaemonLink::open(instance) {
+        Ok(link) => link,
+        Err(e) => {
+            feed.publish(None, Some(e.to_string()));
+            return;
+        }
+    };
+    let mut last_tick = None;
+    let mut last_news = Instant::now();
+    let mut silent = false;
+    while !feed.stop.load(Ordering::Relaxed) {
+        while let Ok(call) = calls.try_recv() {
+            let answer = link
+                .call(&call.command, CALL_TIMEOUT)
+                .map_err(|e| e.to_string());
+            let _ = call.reply.send(answer);
+        }
+        match link.status(Duration::ZERO) {
+            Ok(s) if last_tick != Some(s.tick) => {
+                last_tick = Some(s.tick);
+                last_news = Instant::now();
+                silent = false;
+                let t = started.elapsed().as_secs_f64();
+                let message = super::live_status::message(&s, model, world, t)
+                    .map(|m| Arc::<str>::from(m.to_string()));
+                let note = message.is_none().then(|| {
+                    format!(
+                        "status names no base for support end {}: nothing to draw",
+                        s.support_end
+                    )
+                });
+                feed.publish(message, note);
+            }
+            _ if !silent && last_news.elapsed() > SILENCE => {
+                silent = true;
+                feed.publish(
+                    None,
+                    Some(format!(
+                        "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
+                    )),
+                );
+            }
+            _ => {}
+        }
+        std::thread::sleep(POLL);
+    }
+}

@@ -1,0 +1,106 @@
+//! A run's `telemetry.csv` (written by armd's `telemetry` module), read by
+//! column name from the file's own header so that added columns do no harm.
+use crate::PageError;
+use std::path::Path;
+
+/// The columns the page uses, one per tick.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Tick {
+    pub tick: u64,
+    /// Trajectory clock (s).
+    pub t_s: f64,
+    pub phase: u8,
+    pub support_end: u8,
+    pub q_set: [f64; 7],
+    pub q_measured: [f64; 7],
+    /// World position of each end's frame.
+    pub end_position: [[f64; 3]; 2],
+    /// World orientation of end 0's frame (DH frame 0), (w, x, y, z).
+    pub end0_orientation: [f64; 4],
+    pub magnet_on: [bool; 2],
+    pub latched: [bool; 2],
+}
+
+/// Every tick of the file, in order.
+pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
+    let text = std::fs::read_to_string(path).map_err(|e| PageError::Read {
+        path: path.to_path_buf(),
+        reason: e.to_string(),
+    })?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let col = |name: &str| {
+        header
+            .iter()
+            .position(|h| *h == name)
+            .ok_or_else(|| PageError::MissingColumn {
+                path: path.to_path_buf(),
+                column: name.to_string(),
+            })
+    };
+    let cols = |names: &[String]| names.iter().map(|n| col(n)).collect::<Result<Vec<_>, _>>();
+    let named = |prefix: &str, n: usize| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
+    let tick = col("tick")?;
+    let t_s = col("t_s")?;
+    let phase = col("phase")?;
+    let support = col("support_end")?;
+    let q_set = cols(&named("q_set_", 7))?;
+    let q_meas = cols(&named("q_meas_", 7))?;
+    let pos = [
+        cols(&["end0_x", "end0_y", "end0_z"].map(String::from))?,
+        cols(&["end1_x", "end1_y", "end1_z"].map(String::from))?,
+    ];
+    let orientation = cols(&["end0_qw", "end0_qx", "end0_qy", "end0_qz"].map(String::from))?;
+    let magnet = cols(&["magnet0", "magnet1"].map(String::from))?;
+    let latched = cols(&["latched0", "latched1"].map(String::from))?;
+
+    let mut ticks = Vec::new();
+    for (n, line) in lines.enumerate() {
+        if line.is_empty() {
+            continue;
+        }
+        let fields: Vec<&str> = line.split(',').collect();
+        let number = |i: usize| -> Result<f64, PageError> {
+            let raw = fields.get(i).copied().unwrap_or("");
+            raw.parse::<f64>().map_err(|_| PageError::BadNumber {
+                path: path.to_path_buf(),
+                line: n + 2,
+                column: header[i].to_string(),
+                value: raw.to_string(),
+            })
+        };
+        let array7 = |c: &[usize]| -> Result<[f64; 7], PageError> {
+            let mut out = [0.0; 7];
+            for (o, &i) in out.iter_mut().zip(c) {
+                *o = number(i)?;
+            }
+            Ok(out)
+        };
+        let point = |c: &[usize]| -> Result<[f64; 3], PageError> {
+            Ok([number(c[0])?, number(c[1])?, number(c[2])?])
+        };
+        ticks.push(Tick {
+            tick: number(tick)? as u64,
+            t_s: number(t_s)?,
+            phase: number(phase)? as u8,
+            support_end: number(support)? as u8,
+            q_set: array7(&q_set)?,
+            q_measured: array7(&q_meas)?,
+            end_position: [point(&pos[0])?, point(&pos[1])?],
+            end0_orientation: [
+                number(orientation[0])?,
+                number(orientation[1])?,
+                number(orientation[2])?,
+                number(orientation[3])?,
+            ],
+            magnet_on: [number(magnet[0])? > 0.5, number(magnet[1])? > 0.5],
+            latched: [number(latched[0])? > 0.5, number(latched[1])? > 0.5],
+        });
+    }
+    if ticks.is_empty() {
+        return Err(PageError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(ticks)
+}

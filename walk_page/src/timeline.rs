@@ -1,0 +1,164 @@
+//! The timeline under the 3D view, derived from the ticks of a run: phase
+//! segments, support-end segments, goals (runs of non-idle phases) and events
+//! (magnet switched, latched, unlatched, latch retried, stopping).
+use crate::telemetry_file::Tick;
+use inchworm_kinematics::World;
+use inchworm_protocol::PhaseCode;
+use serde::Serialize;
+
+/// An end counts as at a base within this distance of it (m).
+const AT_BASE_M: f64 = 0.02;
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Segment {
+    pub t0: f64,
+    pub t1: f64,
+    pub label: String,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Event {
+    pub t: f64,
+    pub label: String,
+}
+
+#[derive(Debug, Clone, Serialize, PartialEq)]
+pub struct Timeline {
+    pub phases: Vec<Segment>,
+    pub support: Vec<Segment>,
+    pub goals: Vec<Segment>,
+    pub events: Vec<Event>,
+}
+
+/// The base nearest to `p` within [`AT_BASE_M`], by name.
+fn base_at<'w>(world: &'w World, p: &[f64; 3]) -> Option<&'w str> {
+    world
+        .bases
+        .iter()
+        .map(|b| {
+            let d = (b.position.coords - nalgebra::Vector3::from(*p)).norm();
+            (d, b.name.as_str())
+        })
+        .filter(|(d, _)| *d <= AT_BASE_M)
+        .min_by(|a, b| a.0.total_cmp(&b.0))
+        .map(|(_, name)| name)
+}
+
+/// Segments of equal `key` over the ticks.
+fn segments(ticks: &[Tick], key: impl Fn(&Tick) -> String) -> Vec<Segment> {
+    let mut out: Vec<Segment> = Vec::new();
+    for t in ticks {
+        let label = key(t);
+        match out.last_mut() {
+            Some(s) if s.label == label => s.t1 = t.t_s,
+            _ => out.push(Segment {
+                t0: t.t_s,
+                t1: t.t_s,
+                label,
+            }),
+        }
+    }
+    out
+}
+
+pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
+    let phase_name = |t: &Tick| PhaseCode::from_u8(t.phase).name().to_string();
+    let phases = segments(ticks, phase_name);
+    let support = segments(ticks, |t| format!("end {}", t.support_end));
+    let mut events = Vec::new();
+    let mut goals: Vec<Segment> = Vec::new();
+    let mut goal_targets: Vec<String> = Vec::new();
+    for pair in ticks.windows(2) {
+        let (a, b) = (&pair[0], &pair[1]);
+        for end in 0..2 {
+            if a.magnet_on[end] != b.magnet_on[end] {
+                let state = if b.magnet_on[end] { "on" } else { "off" };
+                events.push(Event {
+                    t: b.t_s,
+                    label: format!("end {end} magnet {state}"),
+                });
+            }
+            if a.latched[end] != b.latched[end] {
+                let base = base_at(world, &b.end_position[end]).unwrap_or("no base");
+                let label = if b.latched[end] {
+                    goal_targets.push(base.to_string());
+                    format!("end {end} latched on {base}")
+                } else {
+                    format!("end {end} unlatched from {base}")
+                };
+                events.push(Event { t: b.t_s, label });
+            }
+        }
+        let (pa, pb) = (PhaseCode::from_u8(a.phase), PhaseCode::from_u8(b.phase));
+        if pa != pb && matches!(pb, PhaseCode::BackOff | PhaseCode::Stopping) {
+            events.push(Event {
+                t: b.t_s,
+                label: pb.name().to_string(),
+            });
+        }
+        if pa == PhaseCode::Idle && pb != PhaseCode::Idle {
+            goal_targets.clear();
+            goals.push(Segment {
+                t0: b.t_s,
+                t1: b.t_s,
+                label: String::new(),
+            });
+        }
+        if pb != PhaseCode::Idle {
+            if let Some(g) = goals.last_mut() {
+                g.t1 = b.t_s;
+                g.label = if goal_targets.is_empty() {
+                    "goal".to_string()
+                } else {
+                    format!("goal: {}", goal_targets.join(", "))
+                };
+            }
+        }
+    }
+    Timeline {
+        phases,
+        support,
+        goals,
+        events,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tick(t_s: f64, phase: PhaseCode, latched1: bool, end1: [f64; 3]) -> Tick {
+        Tick {
+            tick: (t_s * 1000.0) as u64,
+            t_s,
+            phase: phase as u8,
+            support_end: 0,
+            q_set: [0.0; 7],
+            q_measured: [0.0; 7],
+            end_position: [[0.0; 3], end1],
+            end0_orientation: [1.0, 0.0, 0.0, 0.0],
+            magnet_on: [true, latched1],
+            latched: [true, latched1],
+        }
+    }
+
+    #[test]
+    fn a_step_gives_one_goal_named_for_the_base_it_latched_on() {
+        let world = World::preset("default").unwrap();
+        let wall = world.bases[1].position.coords;
+        let wall = [wall.x, wall.y, wall.z];
+        let ticks = [
+            tick(0.0, PhaseCode::Idle, false, [0.1, 0.1, 0.5]),
+            tick(1.0, PhaseCode::Transfer, false, [0.2, 0.0, 0.4]),
+            tick(2.0, PhaseCode::Latch, true, wall),
+            tick(3.0, PhaseCode::Idle, true, wall),
+        ];
+        let t = timeline(&ticks, &world);
+        assert_eq!(t.phases.len(), 4);
+        assert_eq!(t.goals.len(), 1);
+        assert_eq!(t.goals[0].label, "goal: wall");
+        assert_eq!((t.goals[0].t0, t.goals[0].t1), (1.0, 2.0));
+        assert!(t.events.iter().any(|e| e.label == "end 1 latched on wall"));
+        assert!(t.events.iter().any(|e| e.label == "end 1 magnet on"));
+    }
+}
