@@ -1,6 +1,8 @@
 //! Shared pieces of the end-to-end tests: locating (building) the real
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
+pub mod chromium;
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};

@@ -114,7 +114,10 @@ mod tests {
         );
         assert!(page.contains("a<\\/script>b"));
         for vendored in [THREE_JS, UPLOT_JS] {
-            assert!(!vendored.contains("</script"), "vendored code would end its script");
+            assert!(
+                !vendored.contains("</script"),
+                "vendored code would end its script"
+            );
         }
     }
 }

@@ -75,7 +75,10 @@ impl ReplayData {
         };
         let latency = read_curves(dir)?;
         if latency.series.is_empty() {
-            warnings.push(format!("no latency histograms (*.hgrm) in {}", dir.display()));
+            warnings.push(format!(
+                "no latency histograms (*.hgrm) in {}",
+                dir.display()
+            ));
         }
         let period = period_s(&ticks);
         let plots = plots(&ticks, period);
@@ -128,9 +131,7 @@ fn plots(ticks: &[Tick], period: f64) -> Plots {
             let prev = &ticks[i.saturating_sub(1)];
             round((ticks[i].q_set[j] - prev.q_set[j]) / period, 4)
         }),
-        tracking_error: per_joint(&|i, j| {
-            round(ticks[i].q_set[j] - ticks[i].q_measured[j], 7)
-        }),
+        tracking_error: per_joint(&|i, j| round(ticks[i].q_set[j] - ticks[i].q_measured[j], 7)),
     }
 }
 
@@ -160,7 +161,8 @@ fn animation(ticks: &[Tick], model: &ArmModel, period: f64) -> (Animation, f64) 
         mismatch = mismatch.max(d);
         a.t.push(round(t.t_s, 4));
         a.poses.push(pose);
-        a.magnets.push([0, 1].map(|e| magnet_state(t.magnet_on[e], t.latched[e]) as u8));
+        a.magnets
+            .push([0, 1].map(|e| magnet_state(t.magnet_on[e], t.latched[e]) as u8));
         a.support_end.push(t.support_end);
         a.q.push(t.q_measured.map(|v| round(v, 5)));
     }

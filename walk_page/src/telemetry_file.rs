@@ -39,7 +39,8 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
             })
     };
     let cols = |names: &[String]| names.iter().map(|n| col(n)).collect::<Result<Vec<_>, _>>();
-    let named = |prefix: &str, n: usize| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
+    let named =
+        |prefix: &str, n: usize| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
     let tick = col("tick")?;
     let t_s = col("t_s")?;
     let phase = col("phase")?;

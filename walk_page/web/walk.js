@@ -156,7 +156,7 @@ function buildScene(THREE) {
   }
 
   // A small orbit: drag turns, wheel zooms, all about the station's centre.
-  const orbit = { azimuth: -1.15, elevation: 0.42, distance: span * 2.6, target: centre.clone() };
+  const orbit = { azimuth: -1.15, elevation: 0.42, distance: span * 2.1, target: centre.clone() };
   orbit.target.z = Math.max(orbit.target.z, span * 0.3);
   function placeCamera() {
     const ce = Math.cos(orbit.elevation);
@@ -281,11 +281,11 @@ function latencyPlot(curves) {
   const colours = ["#1f77b4", "#2ca02c", "#d62728", "#9467bd", "#17becf"];
   const data = [curves.x, ...curves.series.map((s) => s.values)];
   const opts = {
-    width: plotWidth(), height: 190,
+    width: plotWidth(), height: 150,
     scales: { x: { time: false, distr: 3 }, y: { distr: 3 } },
     series: [{ label: "1/(1-p)", value: (u, v) => (v === null ? "-" : `p${fmt(100 * (1 - 1 / v), 3)}`) },
       ...curves.series.map((s, i) => ({ label: `${s.name} (n=${s.count})`, stroke: colours[i % colours.length], width: 1.5 }))],
-    axes: [{ values: (u, vals) => vals.map((v) => (v >= 1000 ? `${v / 1000}k` : `${v}`)) }, { size: 56 }],
+    axes: [{ values: (u, vals) => vals.map((v) => (v >= 1000 ? `${v / 1000}k` : `${v}`)) }, { size: 70 }],
   };
   return new uPlot(opts, data, box);
 }
@@ -383,11 +383,11 @@ function startReplay(view) {
   const getT = () => state.t;
   const plots = [
     timePlot("Joint positions, measured (rad), against the limits", P.t, P.q_measured,
-      { series: [...jointSeries("q"), limitSeries("min"), limitSeries("max")], lines: [L.min, L.max] }, getT, 170),
+      { series: [...jointSeries("q"), limitSeries("min"), limitSeries("max")], lines: [L.min, L.max] }, getT, 125),
     timePlot("Joint velocities, commanded (rad/s), against the limits", P.t, P.qd_set,
-      { series: [...jointSeries("qd"), limitSeries("-max"), limitSeries("+max")], lines: [-L.vmax, L.vmax] }, getT, 150),
+      { series: [...jointSeries("qd"), limitSeries("-max"), limitSeries("+max")], lines: [-L.vmax, L.vmax] }, getT, 110),
     timePlot("Tracking error: setpoint minus measured (rad)", P.t, P.tracking_error,
-      { series: jointSeries("e"), lines: [] }, getT, 130),
+      { series: jointSeries("e"), lines: [] }, getT, 95),
   ];
   if (R.latency.series.length) latencyPlot(R.latency);
 
@@ -501,6 +501,8 @@ function startLive(view) {
     { series: [...jointSeries("q"), limitSeries("min"), limitSeries("max")], lines: [L.min, L.max] }, () => (latest ? latest.t : null), 220);
   let plotDue = 0;
 
+  // `?messages=N` stops following after N messages (a snapshot; what a headless test needs).
+  const limit = Number(new URLSearchParams(location.search).get("messages")) || Infinity;
   const arrivals = [];
   const source = new EventSource("status");
   source.onopen = () => { probe.connected = true; publishProbe(); };
@@ -532,6 +534,11 @@ function startLive(view) {
     if (now > plotDue) {
       plotDue = now + 200;
       plot.setData([buf[0], ...buf.slice(1), buf[0].map(() => L.min), buf[0].map(() => L.max)]);
+    }
+    if (probe.messages >= limit) {
+      source.close();
+      probe.connected = false;
+      outcome.textContent = `stopped following after ${limit} messages (?messages=${limit}); reload to follow again`;
     }
     publishProbe();
   };

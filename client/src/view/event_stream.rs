@@ -17,7 +17,11 @@ pub fn stream(out: &mut dyn Write, feed: &Feed) -> u64 {
     let mut sent = 0;
     let mut note: Option<String> = None;
     let mut last_message: Option<std::sync::Arc<str>> = None;
-    if out.write_all(HEAD.as_bytes()).and_then(|_| out.flush()).is_err() {
+    if out
+        .write_all(HEAD.as_bytes())
+        .and_then(|_| out.flush())
+        .is_err()
+    {
         return 0;
     }
     loop {
@@ -33,7 +37,10 @@ pub fn stream(out: &mut dyn Write, feed: &Feed) -> u64 {
                     text += &format!("event: daemon\ndata: {m}\n\n");
                 }
                 if let Some(m) = latest.message {
-                    if last_message.as_ref().is_none_or(|l| !std::sync::Arc::ptr_eq(l, &m)) {
+                    if last_message
+                        .as_ref()
+                        .is_none_or(|l| !std::sync::Arc::ptr_eq(l, &m))
+                    {
                         text += &format!("data: {m}\n\n");
                         last_message = Some(m);
                         sent += 1;

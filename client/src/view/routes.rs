@@ -50,13 +50,14 @@ pub fn serve(server: &Server, page: &str, feed: &Arc<Feed>) {
                 let feed = feed.clone();
                 let streams = streams.clone();
                 streams.fetch_add(1, Ordering::SeqCst);
-                let spawned = std::thread::Builder::new()
-                    .name("view-page".into())
-                    .spawn(move || {
-                        let mut out = request.into_writer();
-                        event_stream::stream(&mut *out, &feed);
-                        streams.fetch_sub(1, Ordering::SeqCst);
-                    });
+                let spawned =
+                    std::thread::Builder::new()
+                        .name("view-page".into())
+                        .spawn(move || {
+                            let mut out = request.into_writer();
+                            event_stream::stream(&mut *out, &feed);
+                            streams.fetch_sub(1, Ordering::SeqCst);
+                        });
                 if spawned.is_err() {
                     eprintln!("armctl view: cannot start a thread for a page");
                 }

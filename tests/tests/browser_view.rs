@@ -1,0 +1,378 @@
+//! The walk page in a real browser (headless Chromium): the replay page of a
+//! demo run, and the live view during a walk. Each loads without a script
+//! error, draws the arm (pixels of the link colour in the 3D view), and shows
+//! the pose of the run: the replay page the recorded joints at the time it was
+//! opened at, the live view the joints the daemon published.
+use inchworm_tests::chromium::{dump_dom, is_link_orange, probe, screenshot, Picture};
+use inchworm_tests::{armctl, run, text, unique_instance, Running, Station, Telemetry};
+use std::io::{BufRead, BufReader, Read, Write};
+use std::net::TcpStream;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+const WINDOW: (u32, u32) = (1400, 900);
+/// Link-coloured pixels a drawn arm gives at least in the 3D view (it gives thousands).
+const MIN_ARM_PIXELS: usize = 1500;
+
+/// Where the screenshots go: kept after the test for a person to look at.
+fn shots_dir() -> PathBuf {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("target")
+        .join("browser");
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Console lines that are the page's errors (Chromium logs them as CONSOLE ... "Uncaught ...").
+fn console_errors(console: &[String]) -> Vec<&String> {
+    console
+        .iter()
+        .filter(|l| l.contains("Uncaught") || l.contains("Error") || l.contains(":ERROR:CONSOLE"))
+        .collect()
+}
+
+/// The 3D view's rectangle (CSS pixels = screenshot pixels at scale 1), from the probe.
+fn canvas_rect(p: &serde_json::Value) -> [u32; 4] {
+    let r: Vec<u32> = p["canvas"]
+        .as_array()
+        .expect("probe.canvas")
+        .iter()
+        .map(|v| v.as_u64().unwrap() as u32)
+        .collect();
+    assert!(r[2] > 200 && r[3] > 200, "3D view too small: {r:?}");
+    [r[0], r[1], r[2], r[3]]
+}
+
+fn floats(v: &serde_json::Value) -> Vec<f64> {
+    v.as_array()
+        .unwrap_or_else(|| panic!("not an array: {v}"))
+        .iter()
+        .map(|x| x.as_f64().unwrap())
+        .collect()
+}
+
+#[test]
+fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
+    let out_dir = tempfile::tempdir().unwrap();
+    let instance = unique_instance("replay-page");
+    let out = run(
+        armctl(),
+        &[
+            "demo",
+            "--instance",
+            &instance,
+            "--out",
+            out_dir.path().to_str().unwrap(),
+        ],
+        Duration::from_secs(240),
+    );
+    let stdout = text(&out.stdout);
+    assert!(
+        out.status.success(),
+        "demo failed\n{stdout}\n{}",
+        text(&out.stderr)
+    );
+    let last = stdout.lines().last().unwrap_or("");
+    let page = last
+        .strip_prefix("replay page: ")
+        .unwrap_or_else(|| panic!("the demo's last line names no page: {last:?}"));
+    let page = PathBuf::from(page);
+    assert!(page.is_file(), "{} missing", page.display());
+    assert!(page.starts_with(std::fs::canonicalize(out_dir.path()).unwrap()));
+    let size = std::fs::metadata(&page).unwrap().len();
+    println!("replay page {} ({} KiB)", page.display(), size / 1024);
+
+    // Opened at 6 s into the walk (the first step's transfer), paused there.
+    let at_s = 6.0;
+    let url = format!("file://{}#t={at_s}", page.display());
+    let dom = dump_dom(&url, 5000, WINDOW);
+    let p = probe(&dom.dom);
+    println!("replay probe: {}", serde_json::to_string(&p).unwrap());
+    for line in &dom.console {
+        println!("replay console: {line}");
+    }
+    assert_eq!(p["ready"], true, "the page did not finish starting: {p}");
+    assert_eq!(p["errors"], serde_json::json!([]), "script errors: {p}");
+    assert!(
+        console_errors(&dom.console).is_empty(),
+        "console errors: {:?}",
+        dom.console
+    );
+    assert!(p["drawn_frames"].as_u64().unwrap() >= 1);
+
+    // The drawn joints are the recorded (measured) joints at the frame's time.
+    let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
+    let frame_t = p["t"].as_f64().unwrap();
+    assert!(
+        (frame_t - at_s).abs() < 0.05,
+        "frame at {frame_t} s, asked {at_s} s"
+    );
+    let row = (0..t.len())
+        .min_by(|&a, &b| {
+            (t.get(a, "t_s") - frame_t)
+                .abs()
+                .total_cmp(&(t.get(b, "t_s") - frame_t).abs())
+        })
+        .unwrap();
+    let q = floats(&p["q"]);
+    for (j, v) in q.iter().enumerate() {
+        let recorded = t.get(row, &format!("q_meas_{}", j + 1));
+        assert!(
+            (v - recorded).abs() < 1e-4,
+            "q{} drawn {v}, recorded {recorded}",
+            j + 1
+        );
+    }
+    let tip = floats(&p["tip"]);
+    let end1: Vec<f64> = ["end1_x", "end1_y", "end1_z"]
+        .iter()
+        .map(|c| t.get(row, c))
+        .collect();
+    let gap = (0..3)
+        .map(|k| (tip[k] - end1[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    println!(
+        "replay: drawn end 1 {tip:?}, recorded {end1:?}, {:.2} mm apart",
+        gap * 1e3
+    );
+    assert!(
+        gap < 1e-3,
+        "the drawn end 1 is {gap} m from the recorded one"
+    );
+
+    let png = shots_dir().join("walk_replay.png");
+    let shot = screenshot(&url, 5000, WINDOW, &png);
+    assert!(
+        console_errors(&shot.console).is_empty(),
+        "console errors: {:?}",
+        shot.console
+    );
+    let picture = Picture::read(&png);
+    let rect = canvas_rect(&p);
+    let orange = picture.count(rect, is_link_orange);
+    let outside = picture.count([0, 0, picture.width, rect[1]], is_link_orange);
+    println!(
+        "replay screenshot {} ({}x{}): {orange} link-coloured pixels in the 3D view {rect:?}",
+        png.display(),
+        picture.width,
+        picture.height
+    );
+    assert!(
+        orange >= MIN_ARM_PIXELS,
+        "the 3D view shows no arm ({orange} pixels)"
+    );
+    assert!(
+        outside < orange,
+        "link colour outside the 3D view ({outside}): the check is not about the arm"
+    );
+
+    // `armctl replay` rewrites the page from the same folder.
+    std::fs::remove_file(&page).unwrap();
+    let again = run(
+        armctl(),
+        &["replay", out_dir.path().to_str().unwrap()],
+        Duration::from_secs(60),
+    );
+    assert!(
+        again.status.success(),
+        "replay failed: {}",
+        text(&again.stderr)
+    );
+    assert_eq!(text(&again.stdout).trim(), last);
+    assert_eq!(std::fs::metadata(&page).unwrap().len(), size);
+}
+
+/// One HTTP request to the view; returns (status code, body).
+fn http(port: u16, method: &str, path: &str, body: &str) -> (u16, String) {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).expect("connect to armctl view");
+    s.set_read_timeout(Some(Duration::from_secs(15))).unwrap();
+    write!(
+        s,
+        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
+        body.len()
+    )
+    .unwrap();
+    let mut reply = String::new();
+    s.read_to_string(&mut reply).unwrap();
+    let code = reply
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or_else(|| panic!("no status line: {reply}"));
+    let body = reply
+        .split_once("\r\n\r\n")
+        .map_or("", |(_, b)| b)
+        .to_string();
+    (code, body)
+}
+
+/// Reads `n` status events from /status as a second page would; returns them and the time taken.
+fn read_events(port: u16, n: usize) -> (Vec<serde_json::Value>, Duration) {
+    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
+    write!(s, "GET /status HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
+    let mut lines = BufReader::new(s).lines();
+    let mut events = Vec::new();
+    let mut started = None;
+    while events.len() < n {
+        let line = lines.next().expect("the stream ended").expect("a line");
+        if let Some(data) = line.strip_prefix("data: ") {
+            started.get_or_insert_with(Instant::now);
+            events.push(serde_json::from_str(data).expect("JSON event"));
+        }
+    }
+    (events, started.unwrap().elapsed())
+}
+
+#[test]
+fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
+    let out_dir = tempfile::tempdir().unwrap();
+    let mut station = Station::start("live-view", "default", "default", out_dir.path());
+    let mut view = Running::spawn(
+        "armctl view",
+        armctl(),
+        &["view", "--instance", &station.instance, "--port", "0"],
+    );
+    let mut first = String::new();
+    BufReader::new(view.child.as_mut().unwrap().stdout.as_mut().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    println!("view: {}", first.trim());
+    let url = first
+        .split_whitespace()
+        .find(|w| w.starts_with("http://"))
+        .unwrap_or_else(|| panic!("armctl view printed no URL: {first:?}"))
+        .to_string();
+    let port: u16 = url
+        .trim_end_matches('/')
+        .rsplit(':')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+
+    // The command path: a base the world lacks is refused, a real one accepted.
+    let (code, body) = http(port, "POST", "/step", r#"{"base": "nowhere"}"#);
+    println!("POST /step nowhere: {code} {body}");
+    let refused: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(refused["accepted"], false);
+    assert!(
+        refused["reason"].as_str().unwrap().contains("nowhere"),
+        "{body}"
+    );
+    let (code, body) = http(port, "POST", "/step", r#"{"base": "wall"}"#);
+    println!("POST /step wall: {code} {body}");
+    let accepted: serde_json::Value = serde_json::from_str(&body).unwrap();
+    assert_eq!(accepted["accepted"], true, "{body}");
+    let goal_id = accepted["goal_id"].as_u64().unwrap();
+    assert!(goal_id > 0);
+
+    // A second watcher reads events, then goes away; the view and the daemon carry on.
+    let (events, took) = read_events(port, 40);
+    let ticks: Vec<u64> = events.iter().map(|e| e["tick"].as_u64().unwrap()).collect();
+    assert!(
+        ticks.windows(2).all(|w| w[0] < w[1]),
+        "ticks rise: {ticks:?}"
+    );
+    println!(
+        "second page: 40 events in {:.2} s ({:.0} per s), ticks {}..{}",
+        took.as_secs_f64(),
+        39.0 / took.as_secs_f64(),
+        ticks[0],
+        ticks[39]
+    );
+
+    // The page in the browser, during the walk.
+    // The page stops following after 60 messages, so the headless run can end.
+    let page_url = format!("{url}?messages=60");
+    let dom = dump_dom(&page_url, 3000, WINDOW);
+    let p = probe(&dom.dom);
+    println!("live probe: {}", serde_json::to_string(&p).unwrap());
+    for line in &dom.console {
+        println!("live console: {line}");
+    }
+    assert_eq!(p["ready"], true, "the page did not finish starting: {p}");
+    assert_eq!(p["errors"], serde_json::json!([]), "script errors: {p}");
+    assert!(
+        console_errors(&dom.console).is_empty(),
+        "console errors: {:?}",
+        dom.console
+    );
+    assert_eq!(
+        p["messages"], 60,
+        "the page drew {} status messages",
+        p["messages"]
+    );
+    let png = shots_dir().join("walk_live.png");
+    let shot = screenshot(&page_url, 3000, WINDOW, &png);
+    assert!(
+        console_errors(&shot.console).is_empty(),
+        "console errors: {:?}",
+        shot.console
+    );
+
+    // The goal ends; stop is accepted through the same path.
+    let status = loop {
+        let s = station.status();
+        if s["last_goal"]["id"] == goal_id && s["goal"]["active"] == false {
+            break s;
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    };
+    assert_eq!(status["last_goal"]["outcome"], "succeeded", "{status}");
+    let (code, body) = http(port, "POST", "/stop", "{}");
+    println!("POST /stop: {code} {body}");
+    assert_eq!(code, 200);
+    let (code, _) = http(port, "GET", "/nothing-here", "");
+    assert_eq!(code, 404);
+
+    let (exit, err) = station.terminate_daemon();
+    assert!(exit.success(), "armd: {err}");
+    view.signal(libc::SIGTERM);
+
+    // The joints the page drew are the daemon's setpoint at the tick it drew.
+    let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
+    let tick = p["tick"].as_f64().unwrap();
+    let row = (0..t.len())
+        .find(|&i| t.get(i, "tick") == tick)
+        .unwrap_or_else(|| panic!("tick {tick} not in the telemetry"));
+    let q = floats(&p["q"]);
+    for (j, v) in q.iter().enumerate() {
+        let daemon = t.get(row, &format!("q_set_{}", j + 1));
+        assert!(
+            (v - daemon).abs() < 1e-8,
+            "q{} drawn {v}, daemon {daemon}",
+            j + 1
+        );
+    }
+    let tip = floats(&p["tip"]);
+    let end1: Vec<f64> = ["end1_x", "end1_y", "end1_z"]
+        .iter()
+        .map(|c| t.get(row, c))
+        .collect();
+    let gap = (0..3)
+        .map(|k| (tip[k] - end1[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    println!(
+        "live: tick {tick}, drawn q {q:?}, daemon q_set matches; drawn end 1 {:.2} mm from the measured one",
+        gap * 1e3
+    );
+    assert!(gap < 5e-3, "the drawn end 1 is {gap} m from the daemon's");
+
+    let picture = Picture::read(&png);
+    let rect = canvas_rect(&p);
+    let orange = picture.count(rect, is_link_orange);
+    println!(
+        "live screenshot {} ({}x{}): {orange} link-coloured pixels in the 3D view {rect:?}",
+        png.display(),
+        picture.width,
+        picture.height
+    );
+    assert!(
+        orange >= MIN_ARM_PIXELS,
+        "the 3D view shows no arm ({orange} pixels)"
+    );
+}
