@@ -12,7 +12,9 @@ mod demo;
 mod goal_commands;
 mod hosted_station;
 mod offline;
+mod replay;
 mod status_view;
+mod view;
 
 /// Command line for the Inchworm walking arm: offline kinematics (fk, ik,
 /// model, bases), goals for a running daemon (status, step, walk, stop), and
@@ -52,6 +54,10 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Latency benchmarks beside baselines measured in the same run.
     Bench(bench::BenchArgs),
+    /// Write (or rewrite) walk.html, the replay page, in a run's folder.
+    Replay(replay::ReplayArgs),
+    /// Serve the live 3D view of a running daemon in the browser.
+    View(view::ViewArgs),
 }
 
 fn main() {
@@ -66,6 +72,8 @@ fn main() {
         Command::Reset(c) => report(goal_commands::reset(&c)),
         Command::Demo(args) => report(demo::run(&args)),
         Command::Bench(args) => report(bench::run(&args)),
+        Command::Replay(args) => report(replay::run(&args)),
+        Command::View(args) => report(view::run(&args)),
     };
     std::process::exit(code);
 }

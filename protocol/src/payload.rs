@@ -503,6 +503,9 @@ pub struct Status {
     pub step_progress: f32,
     pub tick: u64,
     pub missed_deadlines: u64,
+    /// Roll of the support end about its base's axis (rad): with `support_end`
+    /// and `latched_base` it places the arm in the station.
+    pub support_roll: f64,
     pub active_goal_id: u64,
     pub last_goal_id: u64,
     /// The commanded joints (the setpoint the daemon sends).
@@ -547,6 +550,7 @@ impl Status {
             step_progress: 0.0,
             tick: 0,
             missed_deadlines: 0,
+            support_roll: 0.0,
             active_goal_id: 0,
             last_goal_id: 0,
             q: [0.0; JOINTS],

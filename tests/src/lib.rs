@@ -2,6 +2,7 @@
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
 pub mod scripted_backend;
+pub mod chromium;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
