@@ -1,8 +1,8 @@
 //! Shared pieces of the end-to-end tests: locating (building) the real
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
-pub mod scripted_backend;
 pub mod chromium;
+pub mod scripted_backend;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
