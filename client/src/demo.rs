@@ -1,6 +1,6 @@
-//! `armctl demo`: armd and the kinematic armsim hosted in this process (still
-//! talking over iceoryx2), walking from the first base to the second, then to
-//! the third.
+//! `armctl demo`: armd and a simulator (`--backend`, kinematic by default)
+//! hosted in this process (still talking over iceoryx2), walking from the
+//! first base to the second, then to the third.
 use crate::daemon_link::DaemonLink;
 use crate::hosted_station::{HostedConfig, HostedStation};
 use clap::Args;
@@ -24,6 +24,10 @@ pub struct DemoArgs {
     /// World of bases: a preset (default) or a TOML file; the walk visits its first three bases.
     #[arg(long, default_value = "default")]
     world: String,
+    /// The simulator the daemon drives (`armsim --list-backends` says what each models).
+    #[arg(long, value_name = "NAME", default_value = inchworm_sim::SIMULATORS.default_name(),
+          value_parser = clap::builder::PossibleValuesParser::new(inchworm_sim::SIMULATORS.names()))]
+    backend: String,
     /// Control rate in Hz.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
@@ -63,10 +67,11 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         }
     };
     say(format!(
-        "demo: arm `{}` (span {:.3} m), world `{}`, {} Hz, instance {instance}",
+        "demo: arm `{}` (span {:.3} m), world `{}`, backend {}, {} Hz, instance {instance}",
         model.name,
         model.span(),
         world.name,
+        args.backend,
         args.rate
     ));
 
@@ -74,6 +79,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         instance: instance.clone(),
         model: &model,
         world: &world,
+        backend: &args.backend,
         rate_hz: args.rate,
         wait: WaitMode::Event,
         rt: RtRequest::default(),

@@ -1,10 +1,12 @@
-//! armd and the kinematic armsim hosted in this process, each on its own
-//! thread, still talking over iceoryx2; used by `armctl demo` and `armctl bench`.
+//! armd and a simulator (chosen by name from `inchworm_sim::SIMULATORS`)
+//! hosted in this process, each on its own thread, still talking over
+//! iceoryx2; used by `armctl demo` and `armctl bench`.
 use crate::daemon_link::DaemonLink;
 use inchworm_daemon::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonReport};
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_sim::{BackendKind, SimConfig, WaitMode};
+use inchworm_backend::{RunConfig, RunError, RunReport, WaitMode};
+use inchworm_sim::SIMULATORS;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -16,6 +18,8 @@ pub struct HostedConfig<'a> {
     pub instance: String,
     pub model: &'a ArmModel,
     pub world: &'a World,
+    /// The simulator's name in `inchworm_sim::SIMULATORS`.
+    pub backend: &'a str,
     pub rate_hz: f64,
     pub wait: WaitMode,
     pub rt: RtRequest,
@@ -26,7 +30,7 @@ pub struct HostedConfig<'a> {
 /// The simulator and the daemon, each on its own thread, and a link to the daemon.
 pub struct HostedStation {
     sim_stop: Arc<AtomicBool>,
-    sim: JoinHandle<Result<inchworm_sim::SimReport, inchworm_sim::SimError>>,
+    sim: JoinHandle<Result<RunReport, RunError>>,
     daemon_stop: Arc<AtomicBool>,
     daemon: JoinHandle<Result<DaemonReport, inchworm_daemon::DaemonError>>,
     instance: String,
@@ -38,18 +42,18 @@ impl HostedStation {
     pub fn start(spec: HostedConfig) -> Result<HostedStation, String> {
         let instance = spec.instance;
         let sim_stop = Arc::new(AtomicBool::new(false));
+        let backend = SIMULATORS.make(spec.backend).map_err(|e| e.to_string())?;
         let sim = {
-            let cfg = SimConfig {
+            let cfg = RunConfig {
                 instance: instance.clone(),
                 arm: spec.model.clone(),
                 world: spec.world.clone(),
                 wait: spec.wait,
-                backend: BackendKind::Kinematic,
             };
             let stop = sim_stop.clone();
             std::thread::Builder::new()
                 .name("armsim".into())
-                .spawn(move || inchworm_sim::run(cfg, &stop))
+                .spawn(move || inchworm_backend::run(cfg, backend, &stop))
                 .map_err(|e| format!("cannot start the simulator thread: {e}"))?
         };
         let daemon_stop = Arc::new(AtomicBool::new(false));

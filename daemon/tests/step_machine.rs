@@ -7,7 +7,8 @@ use inchworm_daemon::step_plan::Planner;
 use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
-use inchworm_sim::{Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState};
+use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
+use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
 const DT: f64 = 1e-3;
@@ -51,11 +52,10 @@ fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
         .plan_walk(stance, q0, targets)
         .expect("the default walk plans");
 
-    let mut backend = KinematicBackend::configured(
-        BackendSetup::at_world_start(model.clone(), sim_world.clone()),
-        KinematicOptions::default(),
-    )
-    .unwrap();
+    let mut backend = Driver::new(KinematicBackend::new());
+    backend
+        .configure(BackendSetup::at_world_start(model.clone(), sim_world.clone()))
+        .unwrap();
     backend.activate(0).unwrap();
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine
@@ -63,7 +63,7 @@ fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
         .expect("the machine starts at the plan's start");
 
     let mut ends = Vec::new();
-    let mut measured = backend.read(0).unwrap();
+    let mut measured = backend.read().unwrap();
     let mut previous = machine.setpoint().q;
     let mut tick = 0u64;
     while tick < 200_000 {
@@ -96,11 +96,11 @@ fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
             array(&s.qdd),
             machine.magnet_on(),
         );
-        backend.write(&sp, now).unwrap();
-        measured = backend.read(now).unwrap();
+        backend.apply(&sp, now).unwrap();
+        measured = backend.read().unwrap();
         let latched = view(&measured).latched;
         assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
-        assert!(!measured.free_floating, "tick {tick}: the arm floats");
+        assert!(!backend.backend().free_floating(), "tick {tick}: the arm floats");
         if let Some(end) = out.finished {
             ends.push(end);
         }

@@ -42,15 +42,15 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
 
     let sim_stop = Arc::new(AtomicBool::new(false));
     let sim = {
-        let cfg = inchworm_sim::SimConfig {
+        let cfg = inchworm_backend::RunConfig {
             instance: instance.clone(),
             arm: model.clone(),
             world: world.clone(),
-            wait: inchworm_sim::WaitMode::Event,
-            backend: inchworm_sim::BackendKind::Kinematic,
+            wait: inchworm_backend::WaitMode::Event,
         };
         let stop = sim_stop.clone();
-        std::thread::spawn(move || inchworm_sim::run(cfg, &stop))
+        let backend = inchworm_sim::KinematicBackend::new();
+        std::thread::spawn(move || inchworm_backend::run(cfg, backend, &stop))
     };
     let daemon_stop = Arc::new(AtomicBool::new(false));
     let daemon = {

@@ -42,6 +42,28 @@ impl<const N: usize> FixedText<N> {
     pub fn is_empty(&self) -> bool {
         self.len == 0
     }
+
+    /// Formats `args` into the field (`format_args!`), cutting what does not
+    /// fit at a char boundary. No allocation.
+    pub fn from_fmt(args: core::fmt::Arguments<'_>) -> Self {
+        let mut text = Self::empty();
+        let _ = core::fmt::Write::write_fmt(&mut text, args);
+        text
+    }
+}
+
+impl<const N: usize> core::fmt::Write for FixedText<N> {
+    /// Appends what fits; never fails, so a long text is cut, not lost.
+    fn write_str(&mut self, s: &str) -> core::fmt::Result {
+        let len = (self.len as usize).min(N);
+        let mut take = s.len().min(N - len);
+        while !s.is_char_boundary(take) {
+            take -= 1;
+        }
+        self.bytes[len..len + take].copy_from_slice(&s.as_bytes()[..take]);
+        self.len = (len + take) as u32;
+        Ok(())
+    }
 }
 
 impl<const N: usize> Default for FixedText<N> {
@@ -77,5 +99,13 @@ mod tests {
         assert_eq!(t.as_str(), "ab\u{e9}");
         let t = FixedText::<3>::new("abé");
         assert_eq!(t.as_str(), "ab");
+    }
+
+    #[test]
+    fn formatted_text_is_cut_at_a_char_boundary() {
+        let t = FixedText::<8>::from_fmt(format_args!("f={:.1} N", 12.31));
+        assert_eq!(t.as_str(), "f=12.3 N");
+        let t = FixedText::<5>::from_fmt(format_args!("ab{}", "cé!"));
+        assert_eq!(t.as_str(), "abc\u{e9}");
     }
 }

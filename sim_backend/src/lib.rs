@@ -1,28 +1,20 @@
-//! armsim: the simulated arm behind the daemon's setpoints.
+//! armsim: the simulators behind the daemon's setpoints. The boundary they
+//! plug into (the `Backend` trait, the runner, the conformance suite) is the
+//! `inchworm-backend` crate; this crate holds only simulators.
 //!
-//! - [`Backend`]: the lifecycle trait (configure, activate, read, write,
-//!   deactivate) every backend implements; [`conformance`] is the suite each
-//!   must pass.
 //! - [`KinematicBackend`]: ideal joints, forward kinematics from the latched
 //!   end, one [`Electromagnet`] per end with a capture envelope.
-//! - [`run`]: the armsim process loop over iceoryx2 (setpoints in, feedback
-//!   out), usable from the `armsim` binary or a thread of another process.
+//! - [`SIMULATORS`]: the simulators by name (`armsim --backend NAME`).
 
-pub mod backend;
 pub mod capture;
-pub mod conformance;
 pub mod electromagnet;
-pub mod error;
 pub mod kinematic;
-pub mod runner;
-pub mod setpoint_validation;
+pub mod registry;
 
-pub use backend::{Backend, BackendSetup, EndState, InitialState, MeasuredState};
 pub use capture::{capture_offset, capturing_base, CaptureOffset};
 pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
-pub use error::{BackendError, SimError};
+/// How the runner waits for setpoints (the boundary's; re-exported for the
+/// callers that pick it beside a simulator).
+pub use inchworm_backend::WaitMode;
 pub use kinematic::{KinematicBackend, KinematicOptions};
-pub use runner::{
-    feedback_from, run, BackendKind, SimConfig, SimReport, WaitMode, IDLE_FEEDBACK_PERIOD,
-};
-pub use setpoint_validation::validate_setpoint;
+pub use registry::SIMULATORS;

@@ -1,10 +1,13 @@
-//! `armsim`: the simulated arm as a process of its own. Everything it does
-//! is in the `inchworm_sim` library ([`inchworm_sim::run`]); this file only
-//! reads the command line and handles signals.
+//! `armsim`: a simulated arm as a process of its own: the boundary's runner
+//! ([`inchworm_backend::run`]) serving a simulator chosen by name from
+//! [`inchworm_sim::SIMULATORS`]. This file only reads the command line and
+//! handles signals.
+use clap::builder::PossibleValuesParser;
 use clap::Parser;
+use inchworm_backend::{run, RunConfig, WaitMode};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::DEFAULT_INSTANCE;
-use inchworm_sim::{run, BackendKind, SimConfig, WaitMode};
+use inchworm_sim::SIMULATORS;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -25,9 +28,13 @@ struct Args {
     /// The arm starts latched by end 0 on the world's first base.
     #[arg(long, value_name = "NAME|FILE", default_value = "default")]
     world: String,
-    /// Which simulated backend answers the setpoints.
-    #[arg(long, value_enum, default_value_t = BackendKind::Kinematic)]
-    backend: BackendKind,
+    /// Which simulator answers the setpoints (see `--list-backends`).
+    #[arg(long, value_name = "NAME", default_value = SIMULATORS.default_name(),
+          value_parser = PossibleValuesParser::new(SIMULATORS.names()))]
+    backend: String,
+    /// Print the simulators and what each models, then exit.
+    #[arg(long)]
+    list_backends: bool,
     /// How to wait for setpoints: sleep on the setpoint event (`event`), or
     /// busy-poll (`poll`, lowest latency, keeps one core at 100%).
     #[arg(long, value_enum, default_value_t = WaitMode::Event)]
@@ -36,6 +43,12 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if args.list_backends {
+        for entry in SIMULATORS.entries() {
+            println!("{:<10} {}", entry.name, entry.summary);
+        }
+        return ExitCode::SUCCESS;
+    }
     let arm = match ArmModel::load(&args.arm) {
         Ok(arm) => arm,
         Err(e) => {
@@ -50,12 +63,18 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let config = SimConfig {
+    let backend = match SIMULATORS.make(&args.backend) {
+        Ok(backend) => backend,
+        Err(e) => {
+            eprintln!("armsim: --backend: {e}");
+            return ExitCode::from(2);
+        }
+    };
+    let config = RunConfig {
         instance: args.instance,
         arm,
         world,
         wait: args.wait,
-        backend: args.backend,
     };
 
     let shutdown = Arc::new(AtomicBool::new(false));
@@ -64,8 +83,8 @@ fn main() -> ExitCode {
         eprintln!("armsim: cannot install the SIGINT/SIGTERM handler: {e}");
         return ExitCode::FAILURE;
     }
-    eprintln!("{}", config.describe());
-    match run(config, &shutdown) {
+    eprintln!("{}", config.describe(&args.backend));
+    match run(config, backend, &shutdown) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("armsim: {e}");

@@ -5,9 +5,10 @@ use inchworm_kinematics::{
     solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
 };
 use inchworm_protocol::{Setpoint, SetpointVerdict};
-use inchworm_sim::{
-    capturing_base, Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState,
+use inchworm_backend::{
+    BackendSetup, Driver, MeasuredState, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS,
 };
+use inchworm_sim::{capturing_base, KinematicBackend};
 use nalgebra::{Unit, Vector3};
 
 const MS: u64 = 1_000_000;
@@ -21,14 +22,18 @@ fn world() -> World {
     World::preset("default").expect("default world")
 }
 
-fn active_backend(world: World) -> KinematicBackend {
-    let mut backend = KinematicBackend::configured(
-        BackendSetup::at_world_start(arm(), world),
-        KinematicOptions::default(),
-    )
-    .expect("configure succeeds");
+fn active_backend(world: World) -> Driver<KinematicBackend> {
+    let mut backend = Driver::new(KinematicBackend::new());
+    backend
+        .configure(BackendSetup::at_world_start(arm(), world))
+        .expect("configure succeeds");
     backend.activate(T0).expect("activate succeeds");
     backend
+}
+
+fn read_at(backend: &mut Driver<KinematicBackend>, t: u64) -> MeasuredState {
+    backend.advance_to(t).expect("advance succeeds");
+    backend.read().expect("read succeeds")
 }
 
 fn setpoint(seq: u64, q: &JointVector, magnets: [bool; 2]) -> Setpoint {
@@ -39,7 +44,7 @@ fn setpoint(seq: u64, q: &JointVector, magnets: [bool; 2]) -> Setpoint {
 
 /// Send `q` every millisecond over `[from, to)`; return the state at `to`.
 fn hold_setpoint(
-    backend: &mut KinematicBackend,
+    backend: &mut Driver<KinematicBackend>,
     q: &JointVector,
     magnets: [bool; 2],
     from: u64,
@@ -48,12 +53,12 @@ fn hold_setpoint(
     let mut t = from;
     while t < to {
         assert_eq!(
-            backend.write(&setpoint(t, q, magnets), t),
-            Ok(SetpointVerdict::Applied)
+            backend.apply(&setpoint(t, q, magnets), t).ok(),
+            Some(SetpointVerdict::Applied)
         );
         t += MS;
     }
-    backend.read(to).expect("read succeeds")
+    read_at(backend, to)
 }
 
 fn distance(a: &Pose, b: &Pose) -> f64 {
@@ -135,10 +140,10 @@ fn the_watchdog_stops_the_arm_exactly_one_hold_timeout_after_the_last_setpoint()
     };
     target[0] = far;
     backend
-        .write(&setpoint(1, &target, [true, false]), T0)
+        .apply(&setpoint(1, &target, [true, false]), T0)
         .expect("write");
-    let state = backend.read(T0 + 1_000 * MS).expect("read");
-    let timeout_s = KinematicOptions::DEFAULT_HOLD_TIMEOUT_NS as f64 * 1e-9;
+    let state = read_at(&mut backend, T0 + 1_000 * MS);
+    let timeout_s = DEFAULT_HOLD_TIMEOUT_NS as f64 * 1e-9;
     let expected = (arm.limits[0].max_velocity * timeout_s).min((far - home[0]).abs());
     assert!(((state.q[0] - home[0]).abs() - expected).abs() < 1e-9);
     assert_eq!(state.qd[0], 0.0);
@@ -154,7 +159,7 @@ fn end_one_latches_on_a_base_it_is_driven_to_by_closed_form_ik() {
         (arrived.q - q).amax() < 1e-9,
         "the arm reaches the IK solution"
     );
-    let pose = backend.end_pose_in_world(ArmEnd::End1).expect("pose");
+    let pose = backend.backend().end_pose_in_world(ArmEnd::End1);
     assert!(
         distance(&pose, &target) < 1e-6,
         "end 1 is on the base: off by {} m",
@@ -183,8 +188,8 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
         T0 + 20_000 * MS,
         T0 + 20_100 * MS,
     );
-    let end0_before = backend.end_pose_in_world(ArmEnd::End0).expect("pose");
-    let end1_before = backend.end_pose_in_world(ArmEnd::End1).expect("pose");
+    let end0_before = backend.backend().end_pose_in_world(ArmEnd::End0);
+    let end1_before = backend.backend().end_pose_in_world(ArmEnd::End1);
 
     let released = hold_setpoint(
         &mut backend,
@@ -198,9 +203,9 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
         None,
         "end 0 let go"
     );
-    assert!(!released.free_floating);
-    assert_eq!(backend.root(), Some(ArmEnd::End1), "end 1 is now the root");
-    let end0_after = backend.end_pose_in_world(ArmEnd::End0).expect("pose");
+    assert!(!backend.backend().free_floating());
+    assert_eq!(backend.backend().root(), Some(ArmEnd::End1), "end 1 is now the root");
+    let end0_after = backend.backend().end_pose_in_world(ArmEnd::End0);
     assert!(
         distance(&end0_before, &end0_after) < 1e-9,
         "the swap itself moves nothing"
@@ -215,8 +220,8 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
         T0 + 20_200 * MS,
         T0 + 21_200 * MS,
     );
-    let end1_after = backend.end_pose_in_world(ArmEnd::End1).expect("pose");
-    let end0_moved = backend.end_pose_in_world(ArmEnd::End0).expect("pose");
+    let end1_after = backend.backend().end_pose_in_world(ArmEnd::End1);
+    let end0_moved = backend.backend().end_pose_in_world(ArmEnd::End0);
     assert!(
         distance(&end1_before, &end1_after) < 1e-12,
         "the new support stays where it latched"
@@ -232,14 +237,14 @@ fn releasing_the_only_latched_end_leaves_the_arm_floating_where_it_was() {
     let world = world();
     let mut backend = active_backend(world.clone());
     let home = JointVector::from(world.home);
-    let end1_before = backend.end_pose_in_world(ArmEnd::End1).expect("pose");
+    let end1_before = backend.backend().end_pose_in_world(ArmEnd::End1);
     let state = hold_setpoint(&mut backend, &home, [false, false], T0, T0 + 100 * MS);
     assert!(
-        state.free_floating,
+        backend.backend().free_floating(),
         "neither end is latched: reported floating"
     );
     assert_eq!(state.end(ArmEnd::End0).latched_base, None);
-    let end1_after = backend.end_pose_in_world(ArmEnd::End1).expect("pose");
+    let end1_after = backend.backend().end_pose_in_world(ArmEnd::End1);
     assert!(
         distance(&end1_before, &end1_after) < 1e-12,
         "the last root pose is kept"

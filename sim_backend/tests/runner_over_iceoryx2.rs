@@ -5,7 +5,8 @@ use inchworm_protocol::{
     monotonic_ns, Feedback, Node, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
     JOINTS,
 };
-use inchworm_sim::{run, BackendKind, SimConfig, WaitMode};
+use inchworm_backend::{run, RunConfig, WaitMode};
+use inchworm_sim::SIMULATORS;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -18,13 +19,12 @@ fn unique_instance(tag: &str) -> String {
     )
 }
 
-fn config(instance: &str, wait: WaitMode) -> SimConfig {
-    SimConfig {
+fn config(instance: &str, wait: WaitMode) -> RunConfig {
+    RunConfig {
         instance: instance.to_string(),
         arm: ArmModel::preset("default").expect("default arm"),
         world: World::preset("default").expect("default world"),
         wait,
-        backend: BackendKind::Kinematic,
     }
 }
 
@@ -52,7 +52,8 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
     let sim = {
         let config = config(&instance, wait);
         let shutdown = shutdown.clone();
-        std::thread::spawn(move || run(config, &shutdown))
+        let backend = SIMULATORS.make("kinematic").expect("kinematic is registered");
+        std::thread::spawn(move || run(config, backend, &shutdown))
     };
     let node = Node::open(&instance).expect("node");
     let feedback = TopicSubscriber::<Feedback>::open(&node).expect("feedback subscriber");
@@ -89,6 +90,8 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
     );
     assert_eq!(answer.verdict(), Ok(SetpointVerdict::Applied));
     assert_eq!(answer.q, world.home);
+    assert_eq!(answer.effort, [0.0; JOINTS], "the kinematic model has no forces");
+    assert_eq!(answer.fault(), Ok(inchworm_protocol::FaultCode::None));
 
     let mut bad = Setpoint::new(
         2,
@@ -107,15 +110,29 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
         "a refused setpoint's magnet command is ignored"
     );
 
+    let mut malformed = Setpoint::new(
+        3,
+        monotonic_ns(),
+        world.home,
+        [0.0; JOINTS],
+        [0.0; JOINTS],
+        [true, false],
+    );
+    malformed.magnet_on[1] = 7;
+    setpoints.send_and_notify(&malformed).expect("send setpoint");
+    let refused = next_feedback(&feedback, |fb| fb.seq == 3);
+    assert_eq!(refused.verdict(), Ok(SetpointVerdict::RejectedMalformed));
+    assert_eq!(refused.magnet_on[1], 0, "a magnet byte of 7 does not turn it on");
+
     shutdown.store(true, Ordering::SeqCst);
     let report = sim
         .join()
         .expect("sim thread does not panic")
         .expect("sim loop ends cleanly");
-    assert_eq!(report.setpoints_received, 2);
+    assert_eq!(report.setpoints_received, 3);
     assert_eq!(report.setpoints_applied, 1);
-    assert_eq!(report.setpoints_rejected, 1);
-    assert_eq!(report.feedback_published, 2);
+    assert_eq!(report.setpoints_rejected, 2);
+    assert_eq!(report.feedback_published, 3);
     assert!(report.idle_feedback_published >= 1);
 }
 

@@ -136,6 +136,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
             instance,
             model: spec.model,
             world: spec.world,
+            backend: "kinematic",
             rate_hz: spec.rate_hz,
             wait: spec.wait,
             rt: spec.rt,

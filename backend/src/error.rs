@@ -1,13 +1,14 @@
-//! Errors of the simulator: one enum for the backend lifecycle, one for the
-//! armsim process loop. Variants carry named fields saying what was wrong.
+//! Errors of the boundary: one enum for the backend lifecycle and setup, one
+//! for the runner. Variants carry named fields saying what was wrong.
+//!
+//! A *refused setpoint* is not an error (it is a verdict in the feedback and
+//! the arm holds), and neither is a *fault* (it is reported in the feedback
+//! and the backend keeps running). Errors here end the runner.
+use std::sync::Arc;
 use thiserror::Error;
 
-/// What a [`crate::Backend`] refuses to do, and why.
-///
-/// A *rejected setpoint* is not an error: it is reported as a
-/// [`inchworm_protocol::SetpointVerdict`] and the arm holds. Errors here are
-/// misuse of the lifecycle or an unusable setup.
-#[derive(Debug, Error, Clone, PartialEq)]
+/// What a backend (or the [`crate::Driver`] in front of it) refuses to do.
+#[derive(Debug, Error, Clone)]
 pub enum BackendError {
     /// `read`, `write` or a pose query before `configure`.
     #[error("backend is not configured: `{operation}` needs `configure` first")]
@@ -72,11 +73,21 @@ pub enum BackendError {
         /// The offending roll.
         roll: f64,
     },
+    /// The backend cannot build its model from this setup (its own typed
+    /// error says why: a link without mass, a bad motor gain, ...).
+    #[error("backend `{backend}` cannot use this setup: {source}")]
+    Model {
+        /// Which backend.
+        backend: &'static str,
+        /// Its reason.
+        #[source]
+        source: Arc<dyn std::error::Error + Send + Sync>,
+    },
 }
 
-/// Why the armsim process loop ([`crate::run`]) stopped with an error.
+/// Why the runner ([`crate::run`]) stopped with an error.
 #[derive(Debug, Error)]
-pub enum SimError {
+pub enum RunError {
     /// The backend refused a lifecycle call.
     #[error("backend `{backend}`: {source}")]
     Backend {
@@ -102,6 +113,14 @@ pub enum SimError {
         /// The instance prefix.
         instance: String,
         /// The underlying error, as text.
+        reason: String,
+    },
+    /// Another backend already serves this instance.
+    #[error("instance `{instance}` already has a backend: {reason}")]
+    InstanceTaken {
+        /// The instance prefix.
+        instance: String,
+        /// Who holds it, as text.
         reason: String,
     },
 }

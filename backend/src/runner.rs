@@ -1,30 +1,34 @@
-//! The armsim process loop: setpoints in over iceoryx2, one backend step per
-//! setpoint, feedback out.
+//! The runner: any [`Backend`] served over iceoryx2, setpoints in, feedback
+//! out. armsim runs it; so can a thread of another program.
 //!
 //! Feedback semantics:
-//! - For every setpoint received: stamp `received_ns`, `Backend::write`,
-//!   `Backend::read` at the same instant, publish a [`Feedback`] that echoes
-//!   the setpoint's `seq` and `sent_ns` (as `setpoint_sent_ns`), carries the
-//!   verdict, the measured joints, magnets, latches and latch-failed flags,
-//!   and `sent_ns` stamped just before sending; then notify the feedback
-//!   event.
+//! - For every setpoint received: stamp `received_ns`, [`Driver::apply`]
+//!   (advance to that instant, validate and decode once, write or hold),
+//!   read, and publish a [`Feedback`] that echoes the setpoint's `seq` and
+//!   `sent_ns` (as `setpoint_sent_ns`), carries the verdict, the measured
+//!   joints, efforts, magnets, latches, latch-failed flags and any standing
+//!   fault, the runner's incarnation and setup fingerprint, and `sent_ns`
+//!   stamped just before sending; then notify the feedback event.
 //! - When no setpoint has arrived for [`IDLE_FEEDBACK_PERIOD`] (and once right
 //!   after start), an *idle* feedback is published: `seq` 0 and
 //!   `setpoint_sent_ns` 0 mean "answers no setpoint", the verdict is
 //!   `Applied` (nothing was refused), `received_ns` is the time of the read.
 //!   This is how a daemon sees the initial state before it sends anything.
 //!   Daemons number setpoints from 1.
+//! - A backend fault is not an error: it travels in the feedback and the
+//!   loop goes on. Only lifecycle errors and iceoryx2 failures end the run.
 //!
 //! Wait modes: [`WaitMode::Event`] sleeps on the setpoint ready event (with a
 //! timeout so that shutdown and idle feedback are never late);
 //! [`WaitMode::Poll`] spins on the subscriber, which costs a whole core.
-use crate::backend::{Backend, BackendSetup, MeasuredState};
-use crate::error::SimError;
-use crate::kinematic::KinematicBackend;
+use crate::backend::Backend;
+use crate::driver::Driver;
+use crate::error::RunError;
+use crate::feedback::{feedback_from, BackendIdentity};
+use crate::setup::BackendSetup;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
-    monotonic_ns, FaultCode, Feedback, Node, Reason, Setpoint, SetpointVerdict, TopicPublisher,
-    TopicSubscriber, JOINTS, PROTOCOL_VERSION,
+    monotonic_ns, Feedback, Node, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -56,26 +60,9 @@ impl WaitMode {
     }
 }
 
-/// Which backend the loop drives.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum BackendKind {
-    /// Ideal joints at their velocity limits, forward kinematics, magnets with a capture envelope.
-    #[default]
-    Kinematic,
-}
-
-impl BackendKind {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            BackendKind::Kinematic => "kinematic",
-        }
-    }
-}
-
-/// Everything [`run`] needs.
+/// Everything [`run`] needs besides the backend.
 #[derive(Debug, Clone)]
-pub struct SimConfig {
+pub struct RunConfig {
     /// Service prefix (`--instance`).
     pub instance: String,
     /// The arm model.
@@ -84,17 +71,14 @@ pub struct SimConfig {
     pub world: World,
     /// How to wait for setpoints.
     pub wait: WaitMode,
-    /// Which backend to run.
-    pub backend: BackendKind,
 }
 
-impl SimConfig {
-    /// One line describing this configuration, for a startup message.
-    pub fn describe(&self) -> String {
+impl RunConfig {
+    /// One line describing this configuration with `backend`, for a startup message.
+    pub fn describe(&self, backend: &str) -> String {
         format!(
-            "armsim: instance `{}`, backend {}, wait {}, arm `{}`, world `{}` ({} bases)",
+            "armsim: instance `{}`, backend {backend}, wait {}, arm `{}`, world `{}` ({} bases)",
             self.instance,
-            self.backend.name(),
             self.wait.name(),
             self.arm.name,
             self.world.name,
@@ -105,7 +89,7 @@ impl SimConfig {
 
 /// What the loop did, returned on a clean shutdown.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
-pub struct SimReport {
+pub struct RunReport {
     /// Setpoints taken from the subscriber.
     pub setpoints_received: u64,
     /// Of those, applied by the backend.
@@ -118,34 +102,32 @@ pub struct SimReport {
     pub idle_feedback_published: u64,
     /// Feedback samples that could not be published (the loop goes on).
     pub feedback_failures: u64,
+    /// Feedback samples that carried a fault.
+    pub faulted_feedback: u64,
 }
 
-/// Run the armsim loop until `shutdown` is set; then deactivate the backend
-/// and return what was done. Opens its iceoryx2 node and ports on the
-/// calling thread, so it can run on a thread of its own in another program.
-pub fn run(config: SimConfig, shutdown: &AtomicBool) -> Result<SimReport, SimError> {
-    match config.backend {
-        BackendKind::Kinematic => run_backend(config, KinematicBackend::new(), shutdown),
-    }
-}
-
-fn run_backend<B: Backend>(
-    config: SimConfig,
-    mut backend: B,
+/// Serve `backend` until `shutdown` is set; then deactivate it and return
+/// what was done. Opens its iceoryx2 node and ports on the calling thread,
+/// so it can run on a thread of its own in another program.
+pub fn run<B: Backend>(
+    config: RunConfig,
+    backend: B,
     shutdown: &AtomicBool,
-) -> Result<SimReport, SimError> {
-    let SimConfig {
+) -> Result<RunReport, RunError> {
+    let RunConfig {
         instance,
         arm,
         world,
         wait,
-        ..
     } = config;
-    let open_error = |what: &'static str, reason: String| SimError::Open {
+    let open_error = |what: &'static str, reason: String| RunError::Open {
         what,
         instance: instance.clone(),
         reason,
     };
+    // TODO(issue 7, lead): claim the instance with
+    // `inchworm_protocol::InstanceOwner::claim(&instance, "backend")` once it
+    // is on main, so that a second backend on one instance is refused.
     let node = Node::open_named(&instance, "armsim")
         .map_err(|e| open_error("iceoryx2 node", e.to_string()))?;
     let setpoints = TopicSubscriber::<Setpoint>::open(&node)
@@ -153,25 +135,31 @@ fn run_backend<B: Backend>(
     let feedback = TopicPublisher::<Feedback>::open(&node)
         .map_err(|e| open_error("feedback publisher", e.to_string()))?;
 
-    let backend_error = |name: &'static str| {
-        move |source| SimError::Backend {
-            backend: name,
-            source,
-        }
+    let identity = BackendIdentity {
+        // TODO(issue 7, lead): `inchworm_protocol::new_incarnation_id()` and
+        // `inchworm_kinematics::setup_fingerprint(&arm, &world)` once on main.
+        incarnation: 0,
+        setup_fingerprint: 0,
     };
-    let name = backend.name();
-    backend
+    let mut driver = Driver::new(backend);
+    let name = driver.name();
+    let backend_error = |source| RunError::Backend {
+        backend: name,
+        source,
+    };
+    driver
         .configure(BackendSetup::at_world_start(arm, world))
-        .map_err(backend_error(name))?;
-    backend
-        .activate(monotonic_ns())
-        .map_err(backend_error(name))?;
+        .map_err(backend_error)?;
+    driver.activate(monotonic_ns()).map_err(backend_error)?;
 
-    let mut report = SimReport::default();
+    let mut report = RunReport::default();
     let idle_period_ns = IDLE_FEEDBACK_PERIOD.as_nanos() as u64;
     let mut last_feedback_ns = 0u64;
-    let publish = |fb: &mut Feedback, report: &mut SimReport| {
+    let publish = |fb: &mut Feedback, report: &mut RunReport| {
         fb.sent_ns = monotonic_ns();
+        if fb.fault_code != 0 {
+            report.faulted_feedback += 1;
+        }
         let ok = feedback.send_and_notify(fb).is_ok();
         if !ok {
             report.feedback_failures += 1;
@@ -182,8 +170,9 @@ fn run_backend<B: Backend>(
     while !shutdown.load(Ordering::Relaxed) {
         let now = monotonic_ns();
         if now.saturating_sub(last_feedback_ns) >= idle_period_ns {
-            let state = backend.read(now).map_err(backend_error(name))?;
-            let mut fb = feedback_from(&state, 0, 0, now, SetpointVerdict::Applied);
+            driver.advance_to(now).map_err(backend_error)?;
+            let state = driver.read().map_err(backend_error)?;
+            let mut fb = feedback_from(&state, identity, 0, 0, now, SetpointVerdict::Applied);
             if publish(&mut fb, &mut report) {
                 report.idle_feedback_published += 1;
             }
@@ -194,13 +183,13 @@ fn run_backend<B: Backend>(
                 let until_idle =
                     idle_period_ns.saturating_sub(monotonic_ns().saturating_sub(last_feedback_ns));
                 let timeout = Duration::from_nanos(until_idle).min(SHUTDOWN_POLL_PERIOD);
-                setpoints.wait(timeout).map_err(|e| SimError::Receive {
+                setpoints.wait(timeout).map_err(|e| RunError::Receive {
                     instance: instance.clone(),
                     reason: e.to_string(),
                 })?
             }
             WaitMode::Poll => {
-                let sample = setpoints.try_recv().map_err(|e| SimError::Receive {
+                let sample = setpoints.try_recv().map_err(|e| RunError::Receive {
                     instance: instance.clone(),
                     reason: e.to_string(),
                 })?;
@@ -215,59 +204,28 @@ fn run_backend<B: Backend>(
         };
         let received_ns = monotonic_ns();
         report.setpoints_received += 1;
-        let verdict = backend
-            .write(&setpoint, received_ns)
-            .map_err(backend_error(name))?;
+        let verdict = driver
+            .apply(&setpoint, received_ns)
+            .map_err(backend_error)?;
         if verdict == SetpointVerdict::Applied {
             report.setpoints_applied += 1;
         } else {
             report.setpoints_rejected += 1;
         }
-        let state = backend.read(received_ns).map_err(backend_error(name))?;
-        let mut fb = feedback_from(&state, setpoint.seq, setpoint.sent_ns, received_ns, verdict);
+        let state = driver.read().map_err(backend_error)?;
+        let mut fb = feedback_from(
+            &state,
+            identity,
+            setpoint.seq,
+            setpoint.sent_ns,
+            received_ns,
+            verdict,
+        );
         if publish(&mut fb, &mut report) {
             report.feedback_published += 1;
         }
         last_feedback_ns = received_ns;
     }
-    backend.deactivate().map_err(backend_error(name))?;
+    driver.deactivate().map_err(backend_error)?;
     Ok(report)
-}
-
-/// The wire form of a measured state answering setpoint `seq` (0: none).
-/// `sent_ns` is left 0 for the publisher to stamp.
-pub fn feedback_from(
-    state: &MeasuredState,
-    seq: u64,
-    setpoint_sent_ns: u64,
-    received_ns: u64,
-    verdict: SetpointVerdict,
-) -> Feedback {
-    let mut q = [0.0; JOINTS];
-    let mut qd = [0.0; JOINTS];
-    q.copy_from_slice(state.q.as_slice());
-    qd.copy_from_slice(state.qd.as_slice());
-    let flag = |b: bool| b as u8;
-    let [end0, end1] = state.ends;
-    let base = |b: Option<usize>| b.map_or(-1, |i| i as i32);
-    Feedback {
-        version: PROTOCOL_VERSION,
-        magnet_on: [flag(end0.magnet_on), flag(end1.magnet_on)],
-        latched: [flag(end0.is_latched()), flag(end1.is_latched())],
-        latched_base: [base(end0.latched_base), base(end1.latched_base)],
-        verdict: verdict as u8,
-        latch_failed: [flag(end0.latch_failed), flag(end1.latch_failed)],
-        fault_code: FaultCode::None as u8,
-        _pad: [0; 4],
-        seq,
-        setpoint_sent_ns,
-        received_ns,
-        sent_ns: 0,
-        backend_incarnation: 0,
-        setup_fingerprint: 0,
-        q,
-        qd,
-        effort: [0.0; JOINTS],
-        fault_detail: Reason::empty(),
-    }
 }

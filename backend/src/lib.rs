@@ -1,0 +1,39 @@
+//! The backend boundary: everything a backend plugs into, and nothing of any
+//! one backend. The simulators (`inchworm-sim`, armsim) and the hardware
+//! driver build on this crate; none depends on another backend.
+//!
+//! - [`Backend`]: the lifecycle trait (configure, activate, advance to a
+//!   time, read, write a typed [`BackendCommand`], hold, deactivate);
+//!   [`SimulatorQueries`]: ground truth only a simulator has.
+//! - [`Driver`]: what stands in front of every backend: lifecycle order,
+//!   time, the one decoding of the wire ([`decode_setpoint`]), the watchdog.
+//! - [`run`]: the runner over iceoryx2 (setpoints in, feedback out), with
+//!   the non-fatal fault path ([`BackendFault`] in the feedback).
+//! - [`conformance`]: the suite every backend passes, instantiated per
+//!   backend with [`conformance_suite!`] and its [`conformance::Tolerances`].
+//! - [`Registry`]: backends chosen by name.
+
+pub mod backend;
+pub mod command;
+pub mod conformance;
+pub mod driver;
+pub mod error;
+pub mod fault;
+pub mod feedback;
+pub mod registry;
+pub mod runner;
+pub mod setup;
+pub mod state;
+
+pub use backend::{Backend, SimulatorQueries};
+pub use command::{
+    decode_setpoint, BackendCommand, JointCommand, MagnetCommand, SetpointRefusal, LIMIT_SLACK_RAD,
+};
+pub use driver::{Driver, DEFAULT_HOLD_TIMEOUT_NS};
+pub use error::{BackendError, RunError};
+pub use fault::BackendFault;
+pub use feedback::{feedback_from, BackendIdentity};
+pub use registry::{BackendEntry, Registry, UnknownBackend};
+pub use runner::{run, RunConfig, RunReport, WaitMode, IDLE_FEEDBACK_PERIOD, SHUTDOWN_POLL_PERIOD};
+pub use setup::{BackendSetup, InitialState};
+pub use state::{EndState, MeasuredState};
