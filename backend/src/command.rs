@@ -61,7 +61,9 @@ pub enum SetpointRefusal {
     #[error(transparent)]
     Wire(#[from] SetpointError),
     /// A position is outside its joint limits.
-    #[error("setpoint position of joint {joint} is {value} rad, outside its limits {min}..{max} rad")]
+    #[error(
+        "setpoint position of joint {joint} is {value} rad, outside its limits {min}..{max} rad"
+    )]
     OutsideLimits {
         /// The joint index (0-based).
         joint: usize,
@@ -78,7 +80,9 @@ impl SetpointRefusal {
     /// The verdict the feedback carries for this refusal.
     pub fn verdict(&self) -> SetpointVerdict {
         match self {
-            SetpointRefusal::Wire(SetpointError::Version { .. }) => SetpointVerdict::RejectedVersion,
+            SetpointRefusal::Wire(SetpointError::Version { .. }) => {
+                SetpointVerdict::RejectedVersion
+            }
             SetpointRefusal::Wire(SetpointError::NotFinite { .. }) => {
                 SetpointVerdict::RejectedNotFinite
             }
@@ -173,7 +177,10 @@ mod tests {
                 max: 1.0
             })
         );
-        assert_eq!(verdict(&setpoint(q)), SetpointVerdict::RejectedOutsideLimits);
+        assert_eq!(
+            verdict(&setpoint(q)),
+            SetpointVerdict::RejectedOutsideLimits
+        );
     }
 
     #[test]

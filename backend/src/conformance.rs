@@ -305,7 +305,11 @@ impl SmoothReference {
             let verdict = driver
                 .apply(&setpoint(1 + t / PERIOD, &q, &qd, magnets), start_ns + t)
                 .expect("write while active succeeds");
-            assert_eq!(verdict, SetpointVerdict::Applied, "a smooth reference is applied");
+            assert_eq!(
+                verdict,
+                SetpointVerdict::Applied,
+                "a smooth reference is applied"
+            );
             // The state at `t` answers the reference written one period
             // before (the one just written has not acted yet).
             let state = driver.read().expect("read succeeds");
@@ -338,7 +342,10 @@ pub fn enforces_the_lifecycle<B: Backend>(make: &impl Fn() -> B, _tolerances: &T
         "read before configure is refused"
     );
     assert!(
-        matches!(driver.apply(&sp, T0), Err(BackendError::NotConfigured { .. })),
+        matches!(
+            driver.apply(&sp, T0),
+            Err(BackendError::NotConfigured { .. })
+        ),
         "write before configure is refused"
     );
 
@@ -364,7 +371,10 @@ pub fn enforces_the_lifecycle<B: Backend>(make: &impl Fn() -> B, _tolerances: &T
         driver.configure(BackendSetup::at_world_start(arm.clone(), world.clone())),
         Err(BackendError::ConfigureWhileActive)
     ));
-    assert_eq!(driver.apply(&sp, T0 + MS).ok(), Some(SetpointVerdict::Applied));
+    assert_eq!(
+        driver.apply(&sp, T0 + MS).ok(),
+        Some(SetpointVerdict::Applied)
+    );
     assert!(matches!(
         driver.advance_to(T0),
         Err(BackendError::TimeWentBackwards {
@@ -471,7 +481,10 @@ pub fn tracks_a_smooth_reference<B: Backend>(make: &impl Fn() -> B, tolerances: 
         Some(0),
         "the support stays latched while the arm moves"
     );
-    assert_eq!(settled.fault, None, "following a feasible reference is no fault");
+    assert_eq!(
+        settled.fault, None,
+        "following a feasible reference is no fault"
+    );
 }
 
 /// Magnet states follow the magnet commands.
@@ -659,10 +672,7 @@ pub fn holds_on_lost_commands<B: Backend>(make: &impl Fn() -> B, tolerances: &To
 /// A setpoint with a wrong version, a NaN, a malformed magnet flag or a
 /// position outside the limits is refused with the matching verdict; the arm
 /// holds near where it was and the refused magnet commands are ignored.
-pub fn rejects_bad_setpoints_and_holds<B: Backend>(
-    make: &impl Fn() -> B,
-    tolerances: &Tolerances,
-) {
+pub fn rejects_bad_setpoints_and_holds<B: Backend>(make: &impl Fn() -> B, tolerances: &Tolerances) {
     let arm = default_arm();
     let world = default_world();
     let start = home(&world);

@@ -111,7 +111,8 @@ impl<B: Backend> Driver<B> {
         }
         if let Some(deadline) = self.hold_deadline_ns {
             if deadline <= now_ns {
-                self.backend.advance_to(deadline.max(self.now_ns.unwrap_or(0)));
+                self.backend
+                    .advance_to(deadline.max(self.now_ns.unwrap_or(0)));
                 self.backend.hold();
                 self.hold_deadline_ns = None;
             }

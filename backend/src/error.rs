@@ -115,12 +115,11 @@ pub enum RunError {
         /// The underlying error, as text.
         reason: String,
     },
-    /// Another backend already serves this instance.
-    #[error("instance `{instance}` already has a backend: {reason}")]
+    /// Another backend already serves this instance (or the claim failed).
+    #[error("{source}")]
     InstanceTaken {
-        /// The instance prefix.
-        instance: String,
-        /// Who holds it, as text.
-        reason: String,
+        /// Who holds it, or why the claim failed.
+        #[source]
+        source: inchworm_protocol::OwnerError,
     },
 }

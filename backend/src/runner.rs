@@ -1,6 +1,11 @@
 //! The runner: any [`Backend`] served over iceoryx2, setpoints in, feedback
 //! out. armsim runs it; so can a thread of another program.
 //!
+//! At start it claims the instance's backend role ([`InstanceOwner`]: a
+//! second backend on one instance is refused), draws its incarnation id and
+//! computes the setup fingerprint of its arm and world; both go into every
+//! feedback.
+//!
 //! Feedback semantics:
 //! - For every setpoint received: stamp `received_ns`, [`Driver::apply`]
 //!   (advance to that instant, validate and decode once, write or hold),
@@ -26,9 +31,10 @@ use crate::driver::Driver;
 use crate::error::RunError;
 use crate::feedback::{feedback_from, BackendIdentity};
 use crate::setup::BackendSetup;
-use inchworm_kinematics::{ArmModel, World};
+use inchworm_kinematics::{setup_fingerprint, ArmModel, World};
 use inchworm_protocol::{
-    monotonic_ns, Feedback, Node, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
+    monotonic_ns, new_incarnation_id, Feedback, InstanceOwner, Node, Role, Setpoint,
+    SetpointVerdict, TopicPublisher, TopicSubscriber,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -125,9 +131,9 @@ pub fn run<B: Backend>(
         instance: instance.clone(),
         reason,
     };
-    // TODO(issue 7, lead): claim the instance with
-    // `inchworm_protocol::InstanceOwner::claim(&instance, "backend")` once it
-    // is on main, so that a second backend on one instance is refused.
+    // One backend per instance: held until this function returns.
+    let _owner = InstanceOwner::claim(&instance, Role::Backend)
+        .map_err(|source| RunError::InstanceTaken { source })?;
     let node = Node::open_named(&instance, "armsim")
         .map_err(|e| open_error("iceoryx2 node", e.to_string()))?;
     let setpoints = TopicSubscriber::<Setpoint>::open(&node)
@@ -136,10 +142,8 @@ pub fn run<B: Backend>(
         .map_err(|e| open_error("feedback publisher", e.to_string()))?;
 
     let identity = BackendIdentity {
-        // TODO(issue 7, lead): `inchworm_protocol::new_incarnation_id()` and
-        // `inchworm_kinematics::setup_fingerprint(&arm, &world)` once on main.
-        incarnation: 0,
-        setup_fingerprint: 0,
+        incarnation: new_incarnation_id(),
+        setup_fingerprint: setup_fingerprint(&arm, &world),
     };
     let mut driver = Driver::new(backend);
     let name = driver.name();

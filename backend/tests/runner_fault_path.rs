@@ -56,7 +56,10 @@ impl Backend for FaultOnFarReference {
         if q[0] > FAULT_ABOVE {
             state.fault = Some(BackendFault::formatted(
                 FaultCode::DriveFault,
-                format_args!("joint 1 reference {:.2} rad is past {FAULT_ABOVE} rad", q[0]),
+                format_args!(
+                    "joint 1 reference {:.2} rad is past {FAULT_ABOVE} rad",
+                    q[0]
+                ),
             ));
             return;
         }
@@ -70,7 +73,10 @@ impl Backend for FaultOnFarReference {
 fn next_feedback(feedback: &TopicSubscriber<Feedback>, seq: u64) -> Feedback {
     let deadline = Instant::now() + Duration::from_secs(10);
     while Instant::now() < deadline {
-        if let Some(fb) = feedback.wait(Duration::from_millis(50)).expect("wait works") {
+        if let Some(fb) = feedback
+            .wait(Duration::from_millis(50))
+            .expect("wait works")
+        {
             if fb.seq == seq {
                 return fb;
             }
@@ -82,7 +88,11 @@ fn next_feedback(feedback: &TopicSubscriber<Feedback>, seq: u64) -> Feedback {
 #[test]
 fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
     inchworm_protocol::set_log_level_quiet();
-    let instance = format!("runner-fault-{}-{}", std::process::id(), monotonic_ns() % 1_000_000_000);
+    let instance = format!(
+        "runner-fault-{}-{}",
+        std::process::id(),
+        monotonic_ns() % 1_000_000_000
+    );
     let arm = ArmModel::preset("default").expect("default arm");
     let world = World::preset("default").expect("default world");
     let config = RunConfig {
@@ -102,7 +112,14 @@ fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
     let send = |seq: u64, q0: f64| {
         let mut q = world.home;
         q[0] = q0;
-        let sp = Setpoint::new(seq, monotonic_ns(), q, [0.25; JOINTS], [0.0; JOINTS], [true, false]);
+        let sp = Setpoint::new(
+            seq,
+            monotonic_ns(),
+            q,
+            [0.25; JOINTS],
+            [0.0; JOINTS],
+            [true, false],
+        );
         setpoints.send_and_notify(&sp).expect("send");
         next_feedback(&feedback, seq)
     };
@@ -111,7 +128,10 @@ fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
     assert_eq!(healthy.fault(), Ok(FaultCode::None));
     assert!(healthy.fault_detail.is_empty());
     assert_eq!(healthy.effort, [0.25; JOINTS], "efforts are carried");
-    assert_ne!(healthy.backend_incarnation, 0, "the runner states its incarnation");
+    assert_ne!(
+        healthy.backend_incarnation, 0,
+        "the runner states its incarnation"
+    );
     assert_eq!(healthy.setup_fingerprint, setup_fingerprint(&arm, &world));
 
     let faulted = send(2, 0.9);
@@ -123,7 +143,11 @@ fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
     assert_eq!(faulted.q[0], 0.1, "the faulted backend held");
 
     let recovered = send(3, 0.2);
-    assert_eq!(recovered.fault(), Ok(FaultCode::None), "the backend kept running");
+    assert_eq!(
+        recovered.fault(),
+        Ok(FaultCode::None),
+        "the backend kept running"
+    );
     assert_eq!(recovered.q[0], 0.2);
     assert_eq!(recovered.backend_incarnation, healthy.backend_incarnation);
 
@@ -139,7 +163,11 @@ fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
 #[test]
 fn a_second_backend_on_one_instance_is_refused() {
     inchworm_protocol::set_log_level_quiet();
-    let instance = format!("runner-owner-{}-{}", std::process::id(), monotonic_ns() % 1_000_000_000);
+    let instance = format!(
+        "runner-owner-{}-{}",
+        std::process::id(),
+        monotonic_ns() % 1_000_000_000
+    );
     let config = RunConfig {
         instance: instance.clone(),
         arm: ArmModel::preset("default").expect("default arm"),
@@ -156,12 +184,19 @@ fn a_second_backend_on_one_instance_is_refused() {
     let node = Node::open(&instance).expect("node");
     let feedback = TopicSubscriber::<Feedback>::open(&node).expect("feedback subscriber");
     next_feedback(&feedback, 0);
-    let second = run(config, FaultOnFarReference { state: None }, &AtomicBool::new(true));
+    let second = run(
+        config,
+        FaultOnFarReference { state: None },
+        &AtomicBool::new(true),
+    );
     let error = second.expect_err("a second backend is refused").to_string();
     assert!(
         error.contains(&instance) && error.contains("backend"),
         "the refusal names the instance and the role: {error}"
     );
     shutdown.store(true, Ordering::SeqCst);
-    first.join().expect("no panic").expect("first runner ends cleanly");
+    first
+        .join()
+        .expect("no panic")
+        .expect("first runner ends cleanly");
 }

@@ -2,10 +2,10 @@
 //! hosted in this process, each on its own thread, still talking over
 //! iceoryx2; used by `armctl demo` and `armctl bench`.
 use crate::daemon_link::DaemonLink;
+use inchworm_backend::{RunConfig, RunError, RunReport, WaitMode};
 use inchworm_daemon::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonReport};
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_backend::{RunConfig, RunError, RunReport, WaitMode};
 use inchworm_sim::SIMULATORS;
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};

@@ -1,13 +1,13 @@
 //! The step state machine driven tick by tick against the kinematic backend
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
+use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
 use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_daemon::step_plan::Planner;
 use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
-use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
@@ -54,7 +54,10 @@ fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
 
     let mut backend = Driver::new(KinematicBackend::new());
     backend
-        .configure(BackendSetup::at_world_start(model.clone(), sim_world.clone()))
+        .configure(BackendSetup::at_world_start(
+            model.clone(),
+            sim_world.clone(),
+        ))
         .unwrap();
     backend.activate(0).unwrap();
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
@@ -100,7 +103,10 @@ fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
         measured = backend.read().unwrap();
         let latched = view(&measured).latched;
         assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
-        assert!(!backend.backend().free_floating(), "tick {tick}: the arm floats");
+        assert!(
+            !backend.backend().free_floating(),
+            "tick {tick}: the arm floats"
+        );
         if let Some(end) = out.finished {
             ends.push(end);
         }

@@ -22,8 +22,7 @@
 use crate::capture::capturing_base;
 use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendSetup, EndState, MeasuredState,
-    SimulatorQueries,
+    Backend, BackendCommand, BackendError, BackendSetup, EndState, MeasuredState, SimulatorQueries,
 };
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
 

@@ -10,6 +10,7 @@ fn kinematic() -> Box<dyn Backend> {
 /// Every simulator, the default first.
 pub const SIMULATORS: Registry = Registry::new(&[BackendEntry {
     name: "kinematic",
-    summary: "ideal joints at their velocity limits, forward kinematics, magnets with a capture envelope",
+    summary:
+        "ideal joints at their velocity limits, forward kinematics, magnets with a capture envelope",
     make: kinematic,
 }]);

@@ -3,4 +3,9 @@
 use inchworm_backend::conformance::Tolerances;
 use inchworm_sim::KinematicBackend;
 
-inchworm_backend::conformance_suite!(kinematic, KinematicBackend::new, Tolerances::IDEAL, simulator);
+inchworm_backend::conformance_suite!(
+    kinematic,
+    KinematicBackend::new,
+    Tolerances::IDEAL,
+    simulator
+);

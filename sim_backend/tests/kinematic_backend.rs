@@ -1,13 +1,13 @@
 //! Behaviour of the kinematic backend beyond the conformance suite: exact
 //! velocity clamping and watchdog timing, latching on a base reached by closed-form
 //! inverse kinematics, the support swap, floating.
+use inchworm_backend::{
+    BackendSetup, Driver, MeasuredState, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS,
+};
 use inchworm_kinematics::{
     solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
 };
 use inchworm_protocol::{Setpoint, SetpointVerdict};
-use inchworm_backend::{
-    BackendSetup, Driver, MeasuredState, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS,
-};
 use inchworm_sim::{capturing_base, KinematicBackend};
 use nalgebra::{Unit, Vector3};
 
@@ -204,7 +204,11 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
         "end 0 let go"
     );
     assert!(!backend.backend().free_floating());
-    assert_eq!(backend.backend().root(), Some(ArmEnd::End1), "end 1 is now the root");
+    assert_eq!(
+        backend.backend().root(),
+        Some(ArmEnd::End1),
+        "end 1 is now the root"
+    );
     let end0_after = backend.backend().end_pose_in_world(ArmEnd::End0);
     assert!(
         distance(&end0_before, &end0_after) < 1e-9,

@@ -1,11 +1,11 @@
 //! The armsim loop over real iceoryx2, hosted in a thread as `armctl demo`
 //! does, each test under an instance name of its own.
+use inchworm_backend::{run, RunConfig, WaitMode};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
     monotonic_ns, Feedback, Node, Setpoint, SetpointVerdict, TopicPublisher, TopicSubscriber,
     JOINTS,
 };
-use inchworm_backend::{run, RunConfig, WaitMode};
 use inchworm_sim::SIMULATORS;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -52,7 +52,9 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
     let sim = {
         let config = config(&instance, wait);
         let shutdown = shutdown.clone();
-        let backend = SIMULATORS.make("kinematic").expect("kinematic is registered");
+        let backend = SIMULATORS
+            .make("kinematic")
+            .expect("kinematic is registered");
         std::thread::spawn(move || run(config, backend, &shutdown))
     };
     let node = Node::open(&instance).expect("node");
@@ -90,7 +92,10 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
     );
     assert_eq!(answer.verdict(), Ok(SetpointVerdict::Applied));
     assert_eq!(answer.q, world.home);
-    assert_eq!(answer.effort, [0.0; JOINTS], "the kinematic model has no forces");
+    assert_eq!(
+        answer.effort, [0.0; JOINTS],
+        "the kinematic model has no forces"
+    );
     assert_eq!(answer.fault(), Ok(inchworm_protocol::FaultCode::None));
 
     let mut bad = Setpoint::new(
@@ -119,10 +124,15 @@ fn answers_setpoints_and_reports_idle_state(wait: WaitMode) {
         [true, false],
     );
     malformed.magnet_on[1] = 7;
-    setpoints.send_and_notify(&malformed).expect("send setpoint");
+    setpoints
+        .send_and_notify(&malformed)
+        .expect("send setpoint");
     let refused = next_feedback(&feedback, |fb| fb.seq == 3);
     assert_eq!(refused.verdict(), Ok(SetpointVerdict::RejectedMalformed));
-    assert_eq!(refused.magnet_on[1], 0, "a magnet byte of 7 does not turn it on");
+    assert_eq!(
+        refused.magnet_on[1], 0,
+        "a magnet byte of 7 does not turn it on"
+    );
 
     shutdown.store(true, Ordering::SeqCst);
     let report = sim
