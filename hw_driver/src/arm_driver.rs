@@ -1,0 +1,710 @@
+//! The master side: what a real driver for the arm does over any
+//! [`Fieldbus`], cycle by cycle.
+//!
+//! Lifecycle, as a real driver runs it:
+//! - **configure**: open the bus for the setup, write each drive's setup
+//!   ([`DriveSetup`]: mode 8, following window and timeout, interpolation
+//!   period = the bus cycle), run one cycle with the power stages off to
+//!   read the absolute encoders, and calibrate each joint so that what it
+//!   reads is the setup's initial angle;
+//! - **activate**: the enable sequence over as many cycles as it takes
+//!   ([`enable_step`]: fault reset on a rising edge, shutdown, switch on,
+//!   enable operation), every target written as the actual position so that
+//!   enabling never jumps; after [`DriverOptions::enable_timeout`] it fails
+//!   naming the first drive not enabled and its state;
+//! - **cyclic**: an applied setpoint's joints become target counts; each
+//!   cycle the target moves towards them by at most the joint's velocity
+//!   limit (in whole counts), so the drives never see a jump; statuswords and
+//!   actual positions become the measured state; a setpoint that is refused,
+//!   or none for [`DriverOptions::hold_timeout`], holds the arm where it is;
+//! - **deactivate**: disable operation (switched on), targets held;
+//! - **faults**: a drive leaving operation enabled, [`FrameLossMonitor`]'s
+//!   limit of frames lost in a row, or a latch sensor dropping while its
+//!   coil is on, puts every drive into quick stop and records a
+//!   [`DriverFault`]; setpoints are then ignored (the coils keep their last
+//!   command: a fault never drops the arm) until [`ArmDriver::reset`] runs
+//!   the enable sequence again where the arm is.
+//!
+//! Magnets: the coil output follows the setpoint; a latch is confirmed only
+//! by the debounced sensor, and the base it is on is the one whose capture
+//! envelope holds the end's measured pose (nearest base if none does). A
+//! coil on for [`DriverOptions::latch_timeout`] without a confirmation is a
+//! failed attempt. A magnet is reported on when its coil current is up.
+//!
+//! Cycles run on the caller's clock: every call advances the bus through the
+//! cycle instants that have passed. The enable sequence runs its cycles at
+//! once, so the bus clock then leads the caller's by that many cycles.
+use crate::cia402_state::{enable_step, Command, PowerState};
+use crate::cycle_time::CycleTime;
+use crate::encoder::{EncoderScale, JointEncoder};
+use crate::error::{BusError, DriverError};
+use crate::fieldbus::Fieldbus;
+use crate::frame_loss::{FrameLossMonitor, FrameVerdict, FRAME_LOSS_LIMIT};
+use crate::latch_debounce::Debounced;
+use crate::latched_poses::LatchedPoses;
+use crate::object_dictionary::{DriveSetup, MODE_CYCLIC_SYNCHRONOUS_POSITION};
+use crate::process_image::{ProcessImage, ENDS};
+use inchworm_kinematics::{ArmEnd, JointVector, Pose, World, JOINTS};
+use inchworm_protocol::{FaultCode, Setpoint, SetpointVerdict};
+use inchworm_sim::{
+    capture_offset, capturing_base, validate_setpoint, BackendSetup, EndState, MeasuredState,
+};
+use std::time::Duration;
+
+const BOTH_ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
+
+/// Tuning of the driver.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriverOptions {
+    /// The bus cycle.
+    pub cycle: CycleTime,
+    /// Without a setpoint for this long, the arm holds.
+    pub hold_timeout: Duration,
+    /// The enable sequence gives up after this long.
+    pub enable_timeout: Duration,
+    /// 0x6065, in radians of joint motion.
+    pub following_window_rad: f64,
+    /// 0x6066.
+    pub following_timeout_ms: u16,
+    /// The latch sensor must read the same this long to count.
+    pub latch_debounce: Duration,
+    /// A coil on this long without a confirmed latch is a failed attempt.
+    pub latch_timeout: Duration,
+    /// Frames lost in a row that make a bus fault.
+    pub frame_loss_limit: u32,
+    /// Coil current from which a magnet is reported on (mA).
+    pub coil_on_ma: u16,
+}
+
+impl Default for DriverOptions {
+    fn default() -> DriverOptions {
+        DriverOptions {
+            cycle: CycleTime::DEFAULT,
+            hold_timeout: Duration::from_millis(50),
+            enable_timeout: Duration::from_millis(250),
+            following_window_rad: 0.05,
+            following_timeout_ms: 20,
+            latch_debounce: Duration::from_millis(3),
+            latch_timeout: Duration::from_millis(100),
+            frame_loss_limit: FRAME_LOSS_LIMIT,
+            coil_on_ma: 750,
+        }
+    }
+}
+
+/// A fault the driver holds the arm for until reset.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriverFault {
+    /// A drive left operation enabled.
+    Drive {
+        /// Joint (model numbering, 0 = joint 1).
+        joint: usize,
+        /// The state it reported.
+        state: PowerState,
+        /// Its error code (0x603F).
+        error_code: u16,
+    },
+    /// Too many frames lost in a row.
+    BusLost {
+        /// Lost in a row when the fault was declared.
+        consecutive: u32,
+    },
+    /// A latch sensor went off with its coil on.
+    LatchDropped {
+        /// The end.
+        end: ArmEnd,
+    },
+}
+
+impl DriverFault {
+    /// The wire code of this fault.
+    pub fn code(&self) -> FaultCode {
+        match self {
+            DriverFault::Drive { .. } => FaultCode::DriveFault,
+            DriverFault::BusLost { .. } => FaultCode::BusLost,
+            DriverFault::LatchDropped { .. } => FaultCode::LatchDropped,
+        }
+    }
+}
+
+impl std::fmt::Display for DriverFault {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DriverFault::Drive {
+                joint,
+                state,
+                error_code,
+            } => write!(
+                f,
+                "drive of joint {} is in `{state}`, error code 0x{error_code:04X}",
+                joint + 1
+            ),
+            DriverFault::BusLost { consecutive } => {
+                write!(f, "{consecutive} bus frames lost in a row")
+            }
+            DriverFault::LatchDropped { end } => write!(
+                f,
+                "latch sensor of end {} went off with its coil on",
+                end.index()
+            ),
+        }
+    }
+}
+
+/// One drive as the driver last saw it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct DriveStatus {
+    /// The CiA 402 state from the statusword.
+    pub state: PowerState,
+    /// 0x603F.
+    pub error_code: u16,
+    /// 0x6064 (counts).
+    pub position_counts: i32,
+}
+
+/// One magnet controller as the driver last saw it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct MagnetStatus {
+    /// The coil output as commanded.
+    pub coil: bool,
+    /// The latch sensor, debounced.
+    pub sensor: bool,
+    /// The coil current (mA).
+    pub current_ma: u16,
+}
+
+/// What the driver is doing with the drives.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Mode {
+    /// Power stages off (disable voltage), before the first activation.
+    PowerOff,
+    /// The enable sequence is running.
+    Enabling,
+    /// Operation enabled, following the targets.
+    Operating,
+    /// Deactivated: disable operation, targets held.
+    Disabled,
+    /// Faulted: quick stop.
+    QuickStopped,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct EndTracker {
+    sensor: Debounced,
+    latched_base: Option<usize>,
+    coil_on_since_ns: Option<u64>,
+    latch_failed: bool,
+    current_ma: u16,
+}
+
+#[derive(Debug, Clone)]
+struct Arm {
+    world: World,
+    encoders: [JointEncoder; JOINTS],
+    limits: [inchworm_kinematics::JointLimits; JOINTS],
+    max_step_counts: [i64; JOINTS],
+    desired: [i32; JOINTS],
+    coil: [bool; ENDS],
+    ends: [EndTracker; ENDS],
+    poses: LatchedPoses,
+    q: JointVector,
+    qd: JointVector,
+    hold_deadline_ns: Option<u64>,
+}
+
+/// Opens the bus for a setup (the simulated bus builds its arm there; a real
+/// master would ignore the setup and open its network interface).
+pub type BusOpener<B> = Box<dyn FnMut(&BackendSetup, CycleTime) -> Result<B, BusError> + Send>;
+
+/// The driver of seven drives and two magnet controllers over a bus.
+pub struct ArmDriver<B: Fieldbus> {
+    open_bus: BusOpener<B>,
+    options: DriverOptions,
+    bus: Option<B>,
+    image: ProcessImage,
+    arm: Option<Arm>,
+    mode: Mode,
+    active: bool,
+    fault: Option<DriverFault>,
+    frame_loss: FrameLossMonitor,
+    next_cycle_ns: Option<u64>,
+    last_now_ns: Option<u64>,
+}
+
+/// The caller's time went backwards.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TimeWentBackwards {
+    /// The latest time seen.
+    pub previous_ns: u64,
+    /// The earlier time handed in.
+    pub now_ns: u64,
+}
+
+impl<B: Fieldbus> ArmDriver<B> {
+    /// An unconfigured driver that opens its bus with `open_bus` at configure.
+    pub fn new(options: DriverOptions, open_bus: BusOpener<B>) -> ArmDriver<B> {
+        ArmDriver {
+            open_bus,
+            options,
+            bus: None,
+            image: ProcessImage::default(),
+            arm: None,
+            mode: Mode::PowerOff,
+            active: false,
+            fault: None,
+            frame_loss: FrameLossMonitor::with_limit(options.frame_loss_limit),
+            next_cycle_ns: None,
+            last_now_ns: None,
+        }
+    }
+
+    /// The options.
+    pub fn options(&self) -> &DriverOptions {
+        &self.options
+    }
+
+    /// Configured (a bus is open).
+    pub fn is_configured(&self) -> bool {
+        self.arm.is_some()
+    }
+
+    /// Active (activated and not deactivated; a fault does not deactivate).
+    pub fn is_active(&self) -> bool {
+        self.active
+    }
+
+    /// The fault the arm is held for, if any.
+    pub fn fault(&self) -> Option<&DriverFault> {
+        self.fault.as_ref()
+    }
+
+    /// The bus, for in-process fault injection and inspection.
+    pub fn bus_mut(&mut self) -> Option<&mut B> {
+        self.bus.as_mut()
+    }
+
+    /// The bus.
+    pub fn bus(&self) -> Option<&B> {
+        self.bus.as_ref()
+    }
+
+    /// Lost-frame counters.
+    pub fn frame_loss(&self) -> &FrameLossMonitor {
+        &self.frame_loss
+    }
+
+    /// Each drive as last seen.
+    pub fn drive_status(&self) -> [DriveStatus; JOINTS] {
+        std::array::from_fn(|joint| {
+            let inputs = &self.image.drive_inputs[joint];
+            DriveStatus {
+                state: PowerState::from_statusword(inputs.statusword),
+                error_code: inputs.error_code,
+                position_counts: inputs.position_actual,
+            }
+        })
+    }
+
+    /// Each magnet controller as last seen.
+    pub fn magnet_status(&self) -> [MagnetStatus; ENDS] {
+        std::array::from_fn(|end| MagnetStatus {
+            coil: self.image.magnet_outputs[end].coil,
+            sensor: self
+                .arm
+                .as_ref()
+                .is_some_and(|arm| arm.ends[end].sensor.level()),
+            current_ma: self.image.magnet_inputs[end].coil_current_ma,
+        })
+    }
+
+    /// Open the bus for `setup`, write every drive's setup, read the
+    /// encoders and calibrate. Refused while active (the caller checks).
+    pub fn configure(&mut self, setup: &BackendSetup) -> Result<(), DriverError> {
+        let cycle = self.options.cycle;
+        let mut bus =
+            (self.open_bus)(setup, cycle).map_err(|source| DriverError::Setup { source })?;
+        let scale = EncoderScale::STUB;
+        let window = (self.options.following_window_rad / scale.rad_per_count()).round() as u32;
+        let drive_setup = DriveSetup {
+            mode: MODE_CYCLIC_SYNCHRONOUS_POSITION,
+            following_window_counts: window,
+            following_timeout_ms: self.options.following_timeout_ms,
+            interpolation_period_us: cycle.micros(),
+        };
+        for joint in 0..JOINTS {
+            bus.write_drive_setup(joint, &drive_setup)
+                .map_err(|source| DriverError::Setup { source })?;
+        }
+        let mut image = ProcessImage::default();
+        for joint in 0..JOINTS {
+            image.drive_outputs[joint].controlword = Command::DisableVoltage.controlword();
+            image.drive_outputs[joint].mode = MODE_CYCLIC_SYNCHRONOUS_POSITION;
+        }
+        let support = setup.initial.support;
+        image.magnet_outputs[support.index()].coil = true;
+        let read = bus.exchange(&mut image) == bus.expected_working_counter();
+        if !read {
+            return Err(DriverError::BusSilent { cycles: 1 });
+        }
+        let encoders: [JointEncoder; JOINTS] = std::array::from_fn(|joint| {
+            JointEncoder::calibrated(
+                scale,
+                image.drive_inputs[joint].position_actual,
+                setup.initial.q[joint],
+            )
+        });
+        let debounce = cycle.cycles_in(self.options.latch_debounce);
+        let ends = std::array::from_fn(|end| {
+            let is_support = end == support.index();
+            EndTracker {
+                sensor: Debounced::new(is_support, debounce),
+                latched_base: is_support.then_some(setup.initial.support_base),
+                coil_on_since_ns: None,
+                latch_failed: false,
+                current_ma: image.magnet_inputs[end].coil_current_ma,
+            }
+        });
+        let support_pose = setup
+            .world
+            .bases
+            .get(setup.initial.support_base)
+            .map(|base| base.frame(setup.initial.support_roll) * support.latch_offset())
+            .unwrap_or_else(Pose::identity);
+        let mut coil = [false; ENDS];
+        coil[support.index()] = true;
+        let arm = &setup.arm;
+        self.arm = Some(Arm {
+            world: setup.world.clone(),
+            encoders,
+            limits: arm.limits,
+            max_step_counts: std::array::from_fn(|joint| {
+                let per_s = scale.counts_per_s_floor(arm.limits[joint].max_velocity);
+                (per_s as f64 * cycle.seconds()).floor() as i64
+            }),
+            desired: std::array::from_fn(|joint| image.drive_inputs[joint].position_actual),
+            coil,
+            ends,
+            poses: LatchedPoses::new(arm, support, support_pose),
+            q: std::array::from_fn::<f64, JOINTS, _>(|joint| {
+                encoders[joint].to_rad(image.drive_inputs[joint].position_actual)
+            })
+            .into(),
+            qd: JointVector::zeros(),
+            hold_deadline_ns: None,
+        });
+        self.bus = Some(bus);
+        self.image = image;
+        self.mode = Mode::PowerOff;
+        self.fault = None;
+        self.frame_loss = FrameLossMonitor::with_limit(self.options.frame_loss_limit);
+        self.next_cycle_ns = None;
+        self.last_now_ns = None;
+        Ok(())
+    }
+
+    /// Advance the bus to `now_ns`, then run the enable sequence.
+    pub fn activate(&mut self, now_ns: u64) -> Result<(), DriverError> {
+        self.advance(now_ns).ok();
+        self.fault = None;
+        self.enable_sequence()?;
+        self.active = true;
+        Ok(())
+    }
+
+    /// Clear a fault: the enable sequence again, where the arm is. The arm
+    /// holds until a new setpoint arrives.
+    pub fn reset(&mut self, now_ns: u64) -> Result<(), DriverError> {
+        self.advance(now_ns).ok();
+        self.fault = None;
+        self.frame_loss.clear_run();
+        self.enable_sequence()
+    }
+
+    /// Disable operation; targets held.
+    pub fn deactivate(&mut self) {
+        self.hold();
+        self.mode = Mode::Disabled;
+        self.active = false;
+    }
+
+    /// Run the bus up to `now_ns`.
+    pub fn advance(&mut self, now_ns: u64) -> Result<(), TimeWentBackwards> {
+        if let Some(previous_ns) = self.last_now_ns {
+            if now_ns < previous_ns {
+                return Err(TimeWentBackwards {
+                    previous_ns,
+                    now_ns,
+                });
+            }
+        }
+        self.last_now_ns = Some(now_ns);
+        if self.arm.is_none() {
+            return Ok(());
+        }
+        let cycle_ns = self.options.cycle.nanos();
+        let mut next = self
+            .next_cycle_ns
+            .unwrap_or(now_ns.saturating_add(cycle_ns));
+        while next <= now_ns {
+            self.cycle_at(next);
+            next += cycle_ns;
+        }
+        self.next_cycle_ns = Some(next);
+        Ok(())
+    }
+
+    /// Apply one setpoint at `now_ns` (already advanced to). Returns the
+    /// verdict; a refused setpoint holds the arm. While faulted, setpoints
+    /// are ignored (the verdict is still given).
+    pub fn apply(&mut self, setpoint: &Setpoint, now_ns: u64) -> SetpointVerdict {
+        let hold_timeout_ns = self.options.hold_timeout.as_nanos() as u64;
+        let faulted = self.fault.is_some();
+        let Some(arm) = self.arm.as_mut() else {
+            return SetpointVerdict::Applied;
+        };
+        let verdict = validate_setpoint(setpoint, &arm.limits);
+        if faulted {
+            return verdict;
+        }
+        if verdict != SetpointVerdict::Applied {
+            self.hold();
+            return verdict;
+        }
+        for joint in 0..JOINTS {
+            arm.desired[joint] = arm.encoders[joint].to_counts(setpoint.q[joint]);
+        }
+        for end in 0..ENDS {
+            let on = setpoint.magnet(end);
+            if on && !arm.coil[end] {
+                arm.ends[end].coil_on_since_ns = Some(now_ns);
+                arm.ends[end].latch_failed = false;
+            }
+            if !on {
+                arm.ends[end].coil_on_since_ns = None;
+            }
+            arm.coil[end] = on;
+        }
+        arm.hold_deadline_ns = Some(now_ns.saturating_add(hold_timeout_ns));
+        verdict
+    }
+
+    /// The measured state as of the last whole frame, stamped `time_ns`.
+    pub fn measured(&self, time_ns: u64) -> Option<MeasuredState> {
+        let arm = self.arm.as_ref()?;
+        let end_state = |end: ArmEnd| {
+            let tracker = &arm.ends[end.index()];
+            EndState {
+                magnet_on: tracker.current_ma >= self.options.coil_on_ma,
+                latched_base: tracker.latched_base,
+                latch_failed: tracker.latch_failed,
+            }
+        };
+        Some(MeasuredState {
+            time_ns,
+            q: arm.q,
+            qd: arm.qd,
+            ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
+            free_floating: arm.poses.free_floating(),
+        })
+    }
+
+    /// World pose of `end` as the driver estimates it.
+    pub fn end_pose(&self, end: ArmEnd) -> Option<Pose> {
+        let arm = self.arm.as_ref()?;
+        Some(arm.poses.end_pose(end, &arm.q))
+    }
+
+    /// Hold where the drives are: desired := actual.
+    fn hold(&mut self) {
+        if let Some(arm) = self.arm.as_mut() {
+            for joint in 0..JOINTS {
+                let actual = self.image.drive_inputs[joint].position_actual;
+                arm.desired[joint] = actual;
+                self.image.drive_outputs[joint].target_position = actual;
+            }
+            arm.hold_deadline_ns = None;
+        }
+    }
+
+    fn enable_sequence(&mut self) -> Result<(), DriverError> {
+        let cycles = self.options.cycle.cycles_in(self.options.enable_timeout);
+        let cycle_ns = self.options.cycle.nanos();
+        self.mode = Mode::Enabling;
+        let mut answered = false;
+        for _ in 0..cycles {
+            let t = self.next_cycle_ns.unwrap_or(0);
+            let whole = self.cycle_at(t);
+            self.next_cycle_ns = Some(t + cycle_ns);
+            answered |= whole;
+            let enabled = self
+                .drive_status()
+                .iter()
+                .all(|d| d.state == PowerState::OperationEnabled);
+            if whole && enabled {
+                self.hold();
+                self.mode = Mode::Operating;
+                return Ok(());
+            }
+        }
+        self.mode = Mode::QuickStopped;
+        if !answered {
+            return Err(DriverError::BusSilent { cycles });
+        }
+        let status = self.drive_status();
+        let (joint, drive) = status
+            .iter()
+            .enumerate()
+            .find(|(_, d)| d.state != PowerState::OperationEnabled)
+            .map(|(joint, d)| (joint, *d))
+            .unwrap_or((0, status[0]));
+        Err(DriverError::EnableTimeout {
+            joint,
+            state: drive.state,
+            error_code: drive.error_code,
+            cycles,
+        })
+    }
+
+    /// One bus cycle at `t_ns`; true when the frame came back whole.
+    fn cycle_at(&mut self, t_ns: u64) -> bool {
+        if self.mode == Mode::Operating {
+            let due = self
+                .arm
+                .as_ref()
+                .and_then(|arm| arm.hold_deadline_ns)
+                .is_some_and(|deadline| t_ns >= deadline);
+            if due {
+                self.hold();
+            }
+        }
+        self.fill_outputs();
+        let (Some(bus), Some(_)) = (self.bus.as_mut(), self.arm.as_ref()) else {
+            return false;
+        };
+        let whole = bus.exchange(&mut self.image) == bus.expected_working_counter();
+        match self.frame_loss.record(whole) {
+            FrameVerdict::Fault { consecutive } if self.mode == Mode::Operating => {
+                self.declare(DriverFault::BusLost { consecutive });
+            }
+            _ => {}
+        }
+        if whole {
+            self.take_inputs(t_ns);
+        }
+        whole
+    }
+
+    fn fill_outputs(&mut self) {
+        let Some(arm) = self.arm.as_ref() else {
+            return;
+        };
+        for joint in 0..JOINTS {
+            let inputs = self.image.drive_inputs[joint];
+            let outputs = &mut self.image.drive_outputs[joint];
+            let actual = inputs.position_actual;
+            outputs.mode = MODE_CYCLIC_SYNCHRONOUS_POSITION;
+            let (controlword, target) = match self.mode {
+                Mode::PowerOff => (Command::DisableVoltage.controlword(), actual),
+                Mode::Enabling => (
+                    enable_step(
+                        PowerState::from_statusword(inputs.statusword),
+                        outputs.controlword,
+                    ),
+                    actual,
+                ),
+                Mode::Operating => {
+                    let previous = i64::from(outputs.target_position);
+                    let step = (i64::from(arm.desired[joint]) - previous)
+                        .clamp(-arm.max_step_counts[joint], arm.max_step_counts[joint]);
+                    (
+                        Command::EnableOperation.controlword(),
+                        (previous + step) as i32,
+                    )
+                }
+                Mode::Disabled => (Command::SwitchOn.controlword(), outputs.target_position),
+                Mode::QuickStopped => (Command::QuickStop.controlword(), actual),
+            };
+            outputs.controlword = controlword;
+            outputs.target_position = target;
+        }
+        for end in 0..ENDS {
+            self.image.magnet_outputs[end].coil = arm.coil[end];
+        }
+    }
+
+    fn take_inputs(&mut self, t_ns: u64) {
+        let latch_timeout_ns = self.options.latch_timeout.as_nanos() as u64;
+        let mut new_fault = None;
+        let Some(arm) = self.arm.as_mut() else {
+            return;
+        };
+        for joint in 0..JOINTS {
+            let inputs = self.image.drive_inputs[joint];
+            arm.q[joint] = arm.encoders[joint].to_rad(inputs.position_actual);
+            arm.qd[joint] = arm.encoders[joint].velocity_to_rad_per_s(inputs.velocity_actual);
+            let state = PowerState::from_statusword(inputs.statusword);
+            if self.mode == Mode::Operating
+                && new_fault.is_none()
+                && state != PowerState::OperationEnabled
+            {
+                new_fault = Some(DriverFault::Drive {
+                    joint,
+                    state,
+                    error_code: inputs.error_code,
+                });
+            }
+        }
+        for end in BOTH_ENDS {
+            let e = end.index();
+            let inputs = self.image.magnet_inputs[e];
+            let was = arm.ends[e].sensor.level();
+            let now = arm.ends[e].sensor.update(inputs.latch_sensor);
+            arm.ends[e].current_ma = inputs.coil_current_ma;
+            if now && !was {
+                let occupied = arm.ends[end.other().index()].latched_base;
+                let pose = arm.poses.end_pose(end, &arm.q);
+                let base = capturing_base(&arm.world, end, &pose, occupied)
+                    .or_else(|| nearest_base(&arm.world, end, &pose, occupied));
+                arm.ends[e].latched_base = base;
+                arm.ends[e].latch_failed = false;
+                arm.ends[e].coil_on_since_ns = None;
+                arm.poses.latch(end, &arm.q);
+            } else if was && !now {
+                arm.ends[e].latched_base = None;
+                arm.poses.release(end);
+                if arm.coil[e] && new_fault.is_none() && self.mode == Mode::Operating {
+                    new_fault = Some(DriverFault::LatchDropped { end });
+                }
+            }
+            let attempt_expired = arm.ends[e]
+                .coil_on_since_ns
+                .is_some_and(|since| t_ns.saturating_sub(since) >= latch_timeout_ns);
+            if attempt_expired && !now {
+                arm.ends[e].latch_failed = true;
+            }
+        }
+        if let Some(fault) = new_fault {
+            self.declare(fault);
+        }
+    }
+
+    /// Record `fault` (the first one stays), quick-stop every drive, hold.
+    fn declare(&mut self, fault: DriverFault) {
+        if self.fault.is_none() {
+            self.fault = Some(fault);
+        }
+        self.hold();
+        self.mode = Mode::QuickStopped;
+    }
+}
+
+fn nearest_base(world: &World, end: ArmEnd, pose: &Pose, occupied: Option<usize>) -> Option<usize> {
+    world
+        .bases
+        .iter()
+        .enumerate()
+        .filter(|(index, _)| Some(*index) != occupied)
+        .map(|(index, base)| (index, capture_offset(end, pose, base).distance))
+        .min_by(|a, b| a.1.total_cmp(&b.1))
+        .map(|(index, _)| index)
+}

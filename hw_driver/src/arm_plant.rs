@@ -1,0 +1,73 @@
+//! The physical arm behind the simulated bus: joint angles from the drives'
+//! motors, end poses from them ([`LatchedPoses`]), and one electromagnet per
+//! end that latches by the simulator's rules (the capture envelope,
+//! [`inchworm_sim::capturing_base`], and the settle and release times,
+//! [`inchworm_sim::Electromagnet`]). It is what the latch sensors sense.
+use crate::latched_poses::LatchedPoses;
+use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, Pose, World};
+use inchworm_sim::{capturing_base, Electromagnet, LatchChange, MagnetTiming};
+
+const ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
+
+/// The simulated physical arm.
+#[derive(Debug, Clone)]
+pub struct ArmPlant {
+    world: World,
+    poses: LatchedPoses,
+    magnets: [Electromagnet; 2],
+    q: JointVector,
+}
+
+impl ArmPlant {
+    /// The arm at `q`, `support` latched on `world.bases[support_base]` with its
+    /// frame at `support_pose`.
+    pub fn new(
+        arm: &ArmModel,
+        world: World,
+        q: JointVector,
+        support: ArmEnd,
+        support_base: usize,
+        support_pose: Pose,
+    ) -> ArmPlant {
+        let timing = MagnetTiming::default();
+        let mut magnets = [Electromagnet::off(timing); 2];
+        magnets[support.index()] = Electromagnet::latched(timing, support_base);
+        ArmPlant {
+            world,
+            poses: LatchedPoses::new(arm, support, support_pose),
+            magnets,
+            q,
+        }
+    }
+
+    /// Advance to `now_ns` with the joints at `q` and the magnets energised as
+    /// `energised` says.
+    pub fn update(&mut self, now_ns: u64, q: JointVector, energised: [bool; 2]) {
+        self.q = q;
+        for end in ENDS {
+            let occupied = self.magnets[end.other().index()].latched_base();
+            let pose = self.poses.end_pose(end, &self.q);
+            let capturing = capturing_base(&self.world, end, &pose, occupied);
+            match self.magnets[end.index()].update(now_ns, energised[end.index()], capturing) {
+                Some(LatchChange::Latched { .. }) => self.poses.latch(end, &self.q),
+                Some(LatchChange::Released { .. }) => self.poses.release(end),
+                None => {}
+            }
+        }
+    }
+
+    /// The base `end` is physically latched to.
+    pub fn latched_base(&self, end: ArmEnd) -> Option<usize> {
+        self.magnets[end.index()].latched_base()
+    }
+
+    /// The true world pose of `end`'s frame.
+    pub fn end_pose(&self, end: ArmEnd) -> Pose {
+        self.poses.end_pose(end, &self.q)
+    }
+
+    /// Neither end is latched.
+    pub fn free_floating(&self) -> bool {
+        self.poses.free_floating()
+    }
+}

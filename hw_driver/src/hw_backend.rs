@@ -1,0 +1,1 @@
+//! The driver behind the backend trait (placeholder until the boundary lands).
