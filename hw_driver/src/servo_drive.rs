@@ -7,7 +7,8 @@
 //!    (not ready to switch on → switch on disabled), a fault occurs
 //!    (→ fault reaction active), the fault reaction ends (→ fault);
 //! 3. the motor moves: in operation enabled and mode 8 the position
-//!    controller's demand is the target, otherwise the motor holds. The
+//!    controller's demand is the target, otherwise the motor stands (held
+//!    at the encoder's reading in quick stop, braked otherwise). The
 //!    motor closes a first-order lag on the demand (time constant
 //!    [`DriveModel::lag_time_constant_s`]) limited to the drive's speed, in
 //!    whole counts, so the actual position lags the target;
@@ -178,14 +179,14 @@ impl ServoDrive {
     }
 
     fn move_motor(&mut self, cycle: CycleTime) {
-        let demand = if self.following() {
-            i64::from(self.outputs.target_position)
-        } else {
-            // Holding (or stopping, braking): the demand is where the motor is.
-            self.position
-        };
+        if !self.following() {
+            // Holding where the encoder reads (quick stop) or braked with the
+            // power stage off: the motor does not move.
+            self.velocity = 0;
+            return;
+        }
         // The position loop sees the encoder: a stuck encoder makes it push on.
-        let error = demand - i64::from(self.reading());
+        let error = i64::from(self.outputs.target_position) - i64::from(self.reading());
         let gain = 1.0 - (-cycle.seconds() / self.model.lag_time_constant_s).exp();
         let max_step = (self.model.max_speed_counts_per_s as f64 * cycle.seconds()).floor() as i64;
         let mut step = (error as f64 * gain).round() as i64;

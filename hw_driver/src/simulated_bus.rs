@@ -13,6 +13,7 @@
 //!    currents; the magnet controllers sense the latches;
 //! 4. a whole frame writes the inputs into the image and returns the
 //!    expected working counter (3 per device: read once, written once).
+use crate::arm_driver::BusOpener;
 use crate::arm_plant::ArmPlant;
 use crate::cycle_time::CycleTime;
 use crate::encoder::{EncoderScale, JointEncoder};
@@ -104,6 +105,18 @@ impl SimulatedBus {
             cycles: 0,
             frames_lost: 0,
         }
+    }
+
+    /// A [`BusOpener`] that builds a simulated bus for each setup and
+    /// injects `injections` into it.
+    pub fn opener(injections: Vec<Injection>) -> BusOpener<SimulatedBus> {
+        Box::new(move |setup, cycle| {
+            let mut bus = SimulatedBus::new(&setup.arm, &setup.world, &setup.initial, cycle);
+            for injection in &injections {
+                bus.inject(*injection);
+            }
+            Ok(bus)
+        })
     }
 
     /// Add a fault to inject; timed ones fire once the bus time reaches them
