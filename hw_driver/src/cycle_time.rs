@@ -21,7 +21,7 @@ impl CycleTime {
     /// `micros` if it is 125 µs × 2^k with k in 0..=6; otherwise the error
     /// names the value and the accepted ones.
     pub fn from_micros(micros: u32) -> Result<CycleTime, CycleTimeError> {
-        let valid = micros % BASE_CYCLE_US == 0
+        let valid = micros.is_multiple_of(BASE_CYCLE_US)
             && (micros / BASE_CYCLE_US).is_power_of_two()
             && (micros / BASE_CYCLE_US).trailing_zeros() <= MAX_CYCLE_EXPONENT;
         if valid {

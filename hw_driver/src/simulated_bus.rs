@@ -65,19 +65,19 @@ impl SimulatedBus {
         cycle: CycleTime,
     ) -> SimulatedBus {
         let scale = EncoderScale::STUB;
-        let mut motor_encoders = [JointEncoder::calibrated(scale, 0, 0.0); JOINTS];
-        let mut drives = Vec::with_capacity(JOINTS);
-        for joint in 0..JOINTS {
-            let counts = JointEncoder::calibrated(scale, 0, 0.0).to_counts(initial.q[joint]);
-            motor_encoders[joint] = JointEncoder::calibrated(scale, counts, initial.q[joint]);
+        let uncalibrated = JointEncoder::calibrated(scale, 0, 0.0);
+        let motor_encoders: [JointEncoder; JOINTS] = std::array::from_fn(|joint| {
+            let counts = uncalibrated.to_counts(initial.q[joint]);
+            JointEncoder::calibrated(scale, counts, initial.q[joint])
+        });
+        let drives: [ServoDrive; JOINTS] = std::array::from_fn(|joint| {
             let model = DriveModel {
                 max_speed_counts_per_s: scale.counts_per_s_floor(arm.limits[joint].max_velocity),
                 lag_time_constant_s: DriveModel::DEFAULT_LAG_S,
                 self_test_cycles: DriveModel::DEFAULT_SELF_TEST_CYCLES,
             };
-            drives.push(ServoDrive::powered_on(model, counts));
-        }
-        let drives: [ServoDrive; JOINTS] = drives.try_into().expect("seven drives");
+            ServoDrive::powered_on(model, uncalibrated.to_counts(initial.q[joint]))
+        });
         let support = initial.support;
         let support_pose = world
             .bases
