@@ -15,8 +15,9 @@
 //! - **cyclic**: an applied setpoint's joints become target counts; each
 //!   cycle the target moves towards them by at most the joint's velocity
 //!   limit (in whole counts), so the drives never see a jump; statuswords and
-//!   actual positions become the measured state; a setpoint that is refused,
-//!   or none for [`DriverOptions::hold_timeout`], holds the arm where it is;
+//!   actual positions become the measured state; [`ArmDriver::hold`], or no
+//!   new reference for [`DriverOptions::hold_timeout`], holds the arm where
+//!   it is;
 //! - **deactivate**: disable operation (switched on), targets held;
 //! - **faults**: a drive leaving operation enabled, [`FrameLossMonitor`]'s
 //!   limit of frames lost in a row, or a latch sensor dropping while its
@@ -44,11 +45,9 @@ use crate::latch_debounce::Debounced;
 use crate::latched_poses::LatchedPoses;
 use crate::object_dictionary::{DriveSetup, MODE_CYCLIC_SYNCHRONOUS_POSITION};
 use crate::process_image::{ProcessImage, ENDS};
-use inchworm_kinematics::{ArmEnd, JointVector, Pose, World, JOINTS};
-use inchworm_protocol::{FaultCode, Setpoint, SetpointVerdict};
-use inchworm_sim::{
-    capture_offset, capturing_base, validate_setpoint, BackendSetup, EndState, MeasuredState,
-};
+use inchworm_kinematics::{ArmEnd, JointLimits, JointVector, Pose, World, JOINTS};
+use inchworm_protocol::FaultCode;
+use inchworm_sim::{capture_offset, capturing_base, BackendSetup};
 use std::time::Duration;
 
 const BOTH_ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
@@ -58,8 +57,9 @@ const BOTH_ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
 pub struct DriverOptions {
     /// The bus cycle.
     pub cycle: CycleTime,
-    /// Without a setpoint for this long, the arm holds.
-    pub hold_timeout: Duration,
+    /// Without a new reference for this long, the arm holds (`None`: the
+    /// caller runs the watchdog).
+    pub hold_timeout: Option<Duration>,
     /// The enable sequence gives up after this long.
     pub enable_timeout: Duration,
     /// 0x6065, in radians of joint motion.
@@ -80,7 +80,7 @@ impl Default for DriverOptions {
     fn default() -> DriverOptions {
         DriverOptions {
             cycle: CycleTime::DEFAULT,
-            hold_timeout: Duration::from_millis(50),
+            hold_timeout: Some(Duration::from_millis(50)),
             enable_timeout: Duration::from_millis(250),
             following_window_rad: 0.05,
             following_timeout_ms: 20,
@@ -173,6 +173,32 @@ pub struct MagnetStatus {
     pub current_ma: u16,
 }
 
+/// One arm end as the driver measured it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct EndReading {
+    /// The coil current is up.
+    pub magnet_on: bool,
+    /// The base the debounced sensor confirms this end latched to.
+    pub latched_base: Option<usize>,
+    /// The coil was on for the latch timeout without a confirmation.
+    pub latch_failed: bool,
+}
+
+/// What the driver measured.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriverReading {
+    /// Joint positions (rad).
+    pub q: JointVector,
+    /// Joint velocities (rad/s).
+    pub qd: JointVector,
+    /// Per end.
+    pub ends: [EndReading; ENDS],
+    /// Neither end's sensor confirms a latch.
+    pub free_floating: bool,
+    /// The standing fault.
+    pub fault: Option<DriverFault>,
+}
+
 /// What the driver is doing with the drives.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Mode {
@@ -201,7 +227,7 @@ struct EndTracker {
 struct Arm {
     world: World,
     encoders: [JointEncoder; JOINTS],
-    limits: [inchworm_kinematics::JointLimits; JOINTS],
+    limits: [JointLimits; JOINTS],
     max_step_counts: [i64; JOINTS],
     desired: [i32; JOINTS],
     coil: [bool; ENDS],
@@ -453,28 +479,21 @@ impl<B: Fieldbus> ArmDriver<B> {
         Ok(())
     }
 
-    /// Apply one setpoint at `now_ns` (already advanced to). Returns the
-    /// verdict; a refused setpoint holds the arm. While faulted, setpoints
-    /// are ignored (the verdict is still given).
-    pub fn apply(&mut self, setpoint: &Setpoint, now_ns: u64) -> SetpointVerdict {
-        let hold_timeout_ns = self.options.hold_timeout.as_nanos() as u64;
-        let faulted = self.fault.is_some();
+    /// Take a new reference at `now_ns` (already advanced to): joint
+    /// positions (checked by the caller: finite, inside the limits) and the
+    /// magnet commands. Ignored while faulted: the arm holds until reset.
+    pub fn apply(&mut self, q: &JointVector, magnets: [bool; ENDS], now_ns: u64) {
+        let hold_timeout_ns = self.options.hold_timeout.map(|t| t.as_nanos() as u64);
+        if self.fault.is_some() {
+            return;
+        }
         let Some(arm) = self.arm.as_mut() else {
-            return SetpointVerdict::Applied;
+            return;
         };
-        let verdict = validate_setpoint(setpoint, &arm.limits);
-        if faulted {
-            return verdict;
-        }
-        if verdict != SetpointVerdict::Applied {
-            self.hold();
-            return verdict;
-        }
         for joint in 0..JOINTS {
-            arm.desired[joint] = arm.encoders[joint].to_counts(setpoint.q[joint]);
+            arm.desired[joint] = arm.encoders[joint].to_counts(q[joint]);
         }
-        for end in 0..ENDS {
-            let on = setpoint.magnet(end);
+        for (end, on) in magnets.into_iter().enumerate() {
             if on && !arm.coil[end] {
                 arm.ends[end].coil_on_since_ns = Some(now_ns);
                 arm.ends[end].latch_failed = false;
@@ -484,27 +503,31 @@ impl<B: Fieldbus> ArmDriver<B> {
             }
             arm.coil[end] = on;
         }
-        arm.hold_deadline_ns = Some(now_ns.saturating_add(hold_timeout_ns));
-        verdict
+        arm.hold_deadline_ns = hold_timeout_ns.map(|timeout| now_ns.saturating_add(timeout));
     }
 
-    /// The measured state as of the last whole frame, stamped `time_ns`.
-    pub fn measured(&self, time_ns: u64) -> Option<MeasuredState> {
+    /// The joint limits of the configured arm.
+    pub fn limits(&self) -> Option<&[JointLimits; JOINTS]> {
+        self.arm.as_ref().map(|arm| &arm.limits)
+    }
+
+    /// What the driver measured, as of the last whole frame.
+    pub fn reading(&self) -> Option<DriverReading> {
         let arm = self.arm.as_ref()?;
-        let end_state = |end: ArmEnd| {
-            let tracker = &arm.ends[end.index()];
-            EndState {
+        let end = |e: usize| {
+            let tracker = &arm.ends[e];
+            EndReading {
                 magnet_on: tracker.current_ma >= self.options.coil_on_ma,
                 latched_base: tracker.latched_base,
                 latch_failed: tracker.latch_failed,
             }
         };
-        Some(MeasuredState {
-            time_ns,
+        Some(DriverReading {
             q: arm.q,
             qd: arm.qd,
-            ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
+            ends: [end(0), end(1)],
             free_floating: arm.poses.free_floating(),
+            fault: self.fault,
         })
     }
 
@@ -514,8 +537,8 @@ impl<B: Fieldbus> ArmDriver<B> {
         Some(arm.poses.end_pose(end, &arm.q))
     }
 
-    /// Hold where the drives are: desired := actual.
-    fn hold(&mut self) {
+    /// Hold where the drives are: desired := actual. Magnet commands stay.
+    pub fn hold(&mut self) {
         if let Some(arm) = self.arm.as_mut() {
             for joint in 0..JOINTS {
                 let actual = self.image.drive_inputs[joint].position_actual;

@@ -11,7 +11,6 @@ use inchworm_hw::{
     SimulatedBus, FRAME_LOSS_LIMIT,
 };
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World, JOINTS};
-use inchworm_protocol::Setpoint;
 use inchworm_sim::BackendSetup;
 use std::time::Duration;
 
@@ -41,18 +40,12 @@ fn active_driver(injections: Vec<Injection>) -> ArmDriver<SimulatedBus> {
     driver
 }
 
-fn setpoint(seq: u64, q: &JointVector, magnets: [bool; 2]) -> Setpoint {
-    let mut array = [0.0; JOINTS];
-    array.copy_from_slice(q.as_slice());
-    Setpoint::new(seq, seq, array, [0.0; JOINTS], [0.0; JOINTS], magnets)
-}
-
 /// Send `q` every millisecond from `from` to `to` (exclusive) as the daemon would.
 fn send(driver: &mut ArmDriver<SimulatedBus>, q: &JointVector, from: u64, to: u64) {
     let mut t = from;
     while t < to {
         driver.advance(t).expect("time goes forward");
-        driver.apply(&setpoint(t / MS, q, [true, false]), t);
+        driver.apply(q, [true, false], t);
         t += MS;
     }
     driver.advance(to).expect("time goes forward");
@@ -169,7 +162,7 @@ fn positions_are_quantised_within_one_count() {
         target[joint] += 0.01 + count * (0.137 + 0.1 * joint as f64);
     }
     send(&mut driver, &target, T0, T0 + 500 * MS);
-    let measured = driver.measured(T0 + 500 * MS).expect("configured").q;
+    let measured = driver.reading().expect("configured").q;
     for joint in 0..JOINTS {
         let off = (measured[joint] - target[joint]).abs();
         assert!(
@@ -191,7 +184,7 @@ fn the_actual_position_lags_the_target_while_moving() {
     target[2] += 0.5;
     send(&mut driver, &target, T0, T0 + 200 * MS);
     let status = driver.drive_status();
-    let measured = driver.measured(T0 + 200 * MS).expect("configured");
+    let measured = driver.reading().expect("configured");
     assert!(
         measured.qd[2] > 0.5,
         "joint 3 moves ({} rad/s)",
@@ -235,9 +228,9 @@ fn a_following_error_faults_the_drive_quick_stops_the_others_and_holds() {
     other[0] += 0.3;
     send(&mut driver, &other, T0 + 300 * MS, T0 + 600 * MS);
     assert_eq!(driver.bus().expect("bus").true_joints(), held);
-    let measured = driver.measured(T0 + 600 * MS).expect("configured");
+    let measured = driver.reading().expect("configured");
     assert_eq!(
-        measured.end(ArmEnd::End0).latched_base,
+        measured.ends[0].latched_base,
         Some(0),
         "the support stays latched"
     );
@@ -264,7 +257,7 @@ fn a_reset_clears_a_drive_fault_and_a_new_motion_succeeds() {
         ),
         "{fault:?}"
     );
-    let stopped_at = driver.measured(T0 + 200 * MS).expect("configured").q;
+    let stopped_at = driver.reading().expect("configured").q;
     assert!(
         (stopped_at[1] - target[1]).abs() > 0.05,
         "the fault stopped the motion short of the target"
@@ -276,10 +269,10 @@ fn a_reset_clears_a_drive_fault_and_a_new_motion_succeeds() {
     // No goal resumes by itself: without new setpoints, nothing moves.
     let t = T0 + 300 * MS;
     driver.advance(t).expect("forward");
-    let after_reset = driver.measured(t).expect("configured").q;
+    let after_reset = driver.reading().expect("configured").q;
     assert!((after_reset - stopped_at).amax() <= EncoderScale::STUB.rad_per_count());
     send(&mut driver, &target, t, t + 600 * MS);
-    let reached = driver.measured(t + 600 * MS).expect("configured").q;
+    let reached = driver.reading().expect("configured").q;
     assert!(
         (reached[1] - target[1]).abs() <= EncoderScale::STUB.rad_per_count(),
         "a new motion after the reset reaches its target"
@@ -300,7 +293,7 @@ fn frame_loss_under_the_limit_is_tolerated_and_counted() {
         "about a fifth of 2000 frames lost, counted {lost}"
     );
     assert_eq!(lost, bus_lost, "every frame the bus lost is counted");
-    let reached = driver.measured(T0 + 2_000 * MS).expect("configured").q;
+    let reached = driver.reading().expect("configured").q;
     assert!((reached[0] - target[0]).abs() <= EncoderScale::STUB.rad_per_count());
 }
 
