@@ -284,6 +284,11 @@ impl<B: Fieldbus> ArmDriver<B> {
         }
     }
 
+    /// The latest time handed in (ns, the caller's clock).
+    pub fn now_ns(&self) -> Option<u64> {
+        self.last_now_ns
+    }
+
     /// The options.
     pub fn options(&self) -> &DriverOptions {
         &self.options

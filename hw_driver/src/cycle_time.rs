@@ -58,6 +58,20 @@ impl CycleTime {
     }
 }
 
+impl std::str::FromStr for CycleTime {
+    type Err = CycleTimeError;
+
+    /// Microseconds, as `--cycle-us` takes them.
+    fn from_str(text: &str) -> Result<CycleTime, CycleTimeError> {
+        let micros = text
+            .parse::<u32>()
+            .map_err(|_| CycleTimeError::NotANumber {
+                text: text.to_string(),
+            })?;
+        CycleTime::from_micros(micros)
+    }
+}
+
 /// The accepted cycle times (µs), for messages.
 pub fn accepted_micros() -> impl Iterator<Item = u32> {
     (0..=MAX_CYCLE_EXPONENT).map(|k| BASE_CYCLE_US << k)
@@ -88,5 +102,20 @@ mod tests {
             assert_eq!(error, CycleTimeError::NotPowerOfTwo { micros });
             assert!(error.to_string().contains(&micros.to_string()));
         }
+    }
+
+    #[test]
+    fn the_command_line_form_is_microseconds() {
+        assert_eq!("500".parse::<CycleTime>().map(|c| c.micros()), Ok(500));
+        assert_eq!(
+            "1ms".parse::<CycleTime>(),
+            Err(CycleTimeError::NotANumber {
+                text: "1ms".to_string()
+            })
+        );
+        assert_eq!(
+            "1500".parse::<CycleTime>(),
+            Err(CycleTimeError::NotPowerOfTwo { micros: 1500 })
+        );
     }
 }

@@ -23,6 +23,15 @@ pub enum CycleTimeError {
         /// The value asked for (µs).
         micros: u32,
     },
+    /// Not a whole number of microseconds.
+    #[error(
+        "cycle time `{text}` is not a whole number of microseconds; accepted: {} us",
+        accepted_list()
+    )]
+    NotANumber {
+        /// The text given.
+        text: String,
+    },
 }
 
 /// A bus operation that failed.
