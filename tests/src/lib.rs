@@ -37,6 +37,12 @@ pub fn armsim() -> &'static Path {
     P.get_or_init(|| build("inchworm-sim", "armsim"))
 }
 
+/// Path of `armhw` (the hardware-driver stub), built on first use.
+pub fn armhw() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| build("inchworm-hw", "armhw"))
+}
+
 /// Path of `armctl`, built on first use.
 pub fn armctl() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
