@@ -33,8 +33,10 @@
 //! failed attempt. A magnet is reported on when its coil current is up.
 //!
 //! Cycles run on the caller's clock: every call advances the bus through the
-//! cycle instants that have passed. The enable sequence runs its cycles at
-//! once, so the bus clock then leads the caller's by that many cycles.
+//! cycle instants that have passed. The enable sequence (activate, reset)
+//! runs its cycles back to back at the instant it is called: on the
+//! simulated bus they take no time of the caller's (a real master would
+//! block for them, and its caller's clock would move on).
 use crate::cia402_state::{enable_step, Command, PowerState};
 use crate::cycle_time::CycleTime;
 use crate::encoder::{EncoderScale, JointEncoder};
@@ -556,13 +558,11 @@ impl<B: Fieldbus> ArmDriver<B> {
 
     fn enable_sequence(&mut self) -> Result<(), DriverError> {
         let cycles = self.options.cycle.cycles_in(self.options.enable_timeout);
-        let cycle_ns = self.options.cycle.nanos();
+        let t = self.last_now_ns.unwrap_or(0);
         self.mode = Mode::Enabling;
         let mut answered = false;
         for _ in 0..cycles {
-            let t = self.next_cycle_ns.unwrap_or(0);
             let whole = self.cycle_at(t);
-            self.next_cycle_ns = Some(t + cycle_ns);
             answered |= whole;
             let enabled = self
                 .drive_status()

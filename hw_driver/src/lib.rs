@@ -42,5 +42,6 @@ pub use error::{BusError, CycleTimeError, DriverError, InjectSpecError};
 pub use fault_injection::Injection;
 pub use fieldbus::{Fieldbus, WorkingCounter};
 pub use frame_loss::{FrameLossMonitor, FRAME_LOSS_LIMIT};
+pub use hw_backend::{HwBackend, HW_STUB_NAME};
 
 pub use simulated_bus::SimulatedBus;

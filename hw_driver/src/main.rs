@@ -1,1 +1,96 @@
-fn main() {}
+//! `armhw`: the hardware-driver stub as a backend process, in place of
+//! `armsim`. Everything it does is in the `inchworm_hw` library and the
+//! backend runner; this file only reads the command line and handles signals.
+use clap::Parser;
+use inchworm_hw::{CycleTime, DriverOptions, HwBackend, Injection, FRAME_LOSS_LIMIT};
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::DEFAULT_INSTANCE;
+use inchworm_sim::{run_backend, BackendKind, SimConfig, WaitMode};
+use std::process::ExitCode;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+
+/// The Inchworm hardware-driver stub: seven CiA 402 servo drives (cyclic
+/// synchronous position) and two electromagnet controllers on a simulated
+/// cyclic fieldbus, driven as a real master drives them. Takes armd's
+/// setpoints over iceoryx2 like armsim and answers each with feedback.
+/// Stops cleanly on SIGINT or SIGTERM.
+#[derive(Debug, Parser)]
+#[command(name = "armhw", version)]
+struct Args {
+    /// Instance name: the prefix of every service; must match armd's `--instance`.
+    #[arg(long, value_name = "NAME", default_value = DEFAULT_INSTANCE)]
+    instance: String,
+    /// Arm model: a preset name (`default`, `seed`) or a path to a TOML file.
+    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
+    arm: String,
+    /// World of docking bases: a preset name (`default`) or a path to a TOML file.
+    /// The arm starts latched by end 0 on the world's first base.
+    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
+    world: String,
+    /// Bus cycle in microseconds: 125 times a power of two, up to 8000.
+    #[arg(long, value_name = "US", default_value = "1000")]
+    cycle_us: CycleTime,
+    /// Inject a fault (repeatable): `drive-fault:joint=J,at=SECONDS`,
+    /// `frame-loss:rate=R`, `encoder-stuck:joint=J,at=SECONDS`,
+    /// `latch-sensor-dead:end=E`, `drive-stuck:joint=J`. Joints 1 to 7,
+    /// ends 0 and 1, times in seconds of bus time since armhw started.
+    #[arg(long, value_name = "SPEC")]
+    inject: Vec<Injection>,
+    /// How to wait for setpoints: sleep on the setpoint event (`event`), or
+    /// busy-poll (`poll`, lowest latency, keeps one core at 100%).
+    #[arg(long, value_enum, default_value_t = WaitMode::Event)]
+    wait: WaitMode,
+}
+
+fn main() -> ExitCode {
+    let args = Args::parse();
+    let arm = match ArmModel::load(&args.arm) {
+        Ok(arm) => arm,
+        Err(e) => {
+            eprintln!("armhw: --arm {}: {e}", args.arm);
+            return ExitCode::from(2);
+        }
+    };
+    let world = match World::load(&args.world) {
+        Ok(world) => world,
+        Err(e) => {
+            eprintln!("armhw: --world {}: {e}", args.world);
+            return ExitCode::from(2);
+        }
+    };
+    let options = DriverOptions {
+        cycle: args.cycle_us,
+        ..DriverOptions::default()
+    };
+    eprintln!(
+        "armhw: instance `{}`, simulated bus, cycle {} us, a fault after {} lost frames in a row, {} injected fault(s), arm `{}`, world `{}`",
+        args.instance,
+        options.cycle.micros(),
+        FRAME_LOSS_LIMIT,
+        args.inject.len(),
+        arm.name,
+        world.name,
+    );
+    let config = SimConfig {
+        instance: args.instance,
+        arm,
+        world,
+        wait: args.wait,
+        backend: BackendKind::Kinematic,
+    };
+    let shutdown = Arc::new(AtomicBool::new(false));
+    let flag = shutdown.clone();
+    if let Err(e) = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst)) {
+        eprintln!("armhw: cannot install the SIGINT/SIGTERM handler: {e}");
+        return ExitCode::FAILURE;
+    }
+    let backend = HwBackend::with_options(options, args.inject);
+    match run_backend(config, backend, &shutdown) {
+        Ok(_) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("armhw: {e}");
+            ExitCode::FAILURE
+        }
+    }
+}

@@ -23,6 +23,6 @@ pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 pub use error::{BackendError, SimError};
 pub use kinematic::{KinematicBackend, KinematicOptions};
 pub use runner::{
-    feedback_from, run, BackendKind, SimConfig, SimReport, WaitMode, IDLE_FEEDBACK_PERIOD,
+    feedback_from, run, run_backend, BackendKind, SimConfig, SimReport, WaitMode, IDLE_FEEDBACK_PERIOD,
 };
 pub use setpoint_validation::validate_setpoint;

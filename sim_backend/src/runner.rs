@@ -129,7 +129,9 @@ pub fn run(config: SimConfig, shutdown: &AtomicBool) -> Result<SimReport, SimErr
     }
 }
 
-fn run_backend<B: Backend>(
+/// [`run`] with a backend of the caller's (the hardware-driver stub's
+/// `armhw` runs its own); `config.backend` is not consulted.
+pub fn run_backend<B: Backend>(
     config: SimConfig,
     mut backend: B,
     shutdown: &AtomicBool,
