@@ -47,9 +47,10 @@ use crate::latch_debounce::Debounced;
 use crate::latched_poses::LatchedPoses;
 use crate::object_dictionary::{DriveSetup, MODE_CYCLIC_SYNCHRONOUS_POSITION};
 use crate::process_image::{ProcessImage, ENDS};
+use inchworm_backend::BackendSetup;
 use inchworm_kinematics::{ArmEnd, JointLimits, JointVector, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
-use inchworm_sim::{capture_offset, capturing_base, BackendSetup};
+use inchworm_sim::{capture_offset, capturing_base};
 use std::time::Duration;
 
 const BOTH_ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];

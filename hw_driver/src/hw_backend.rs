@@ -1,30 +1,27 @@
-//! The hardware-driver stub behind the backend trait: [`HwBackend`] is an
-//! [`ArmDriver`] over a [`Fieldbus`] (the [`SimulatedBus`] by default).
-//!
-//! This adapter implements today's `inchworm_sim::Backend` (wire setpoints
-//! in, lifecycle checks here) and is the one file to port when the
-//! redrawn boundary (typed commands, a non-fatal fault path) lands: the
-//! driver underneath already takes typed references and reports its fault
-//! in [`crate::arm_driver::DriverReading`]. Today's trait has no fault in
-//! its measured state, so faults are visible only through [`HwBackend::fault`].
+//! The hardware-driver stub behind the backend boundary: [`HwBackend`] is an
+//! [`ArmDriver`] over a [`Fieldbus`] (the [`SimulatedBus`] by default)
+//! implementing [`inchworm_backend::Backend`].
 //!
 //! - `configure`: the driver opens its bus for the setup, writes each
 //!   drive's setup, reads and calibrates the encoders;
-//! - `activate`: the enable sequence;
-//! - `write`: the setpoint is checked ([`validate_setpoint`]); an applied
-//!   one becomes target counts and coil outputs, a refused one holds;
-//! - `read`: measured joints, coil currents and sensor-confirmed latches;
-//! - `deactivate`: disable operation, targets held.
+//! - `activate`: the enable sequence; a drive that does not follow is an
+//!   error naming it;
+//! - `advance_to`: the bus cycles up to that time;
+//! - `write`: joint radians become target counts, the magnet commands the
+//!   coil outputs (the [`inchworm_backend::Driver`] in front has decoded and
+//!   checked them, and runs the command watchdog);
+//! - `read`: measured joints, coil currents and sensor-confirmed latches,
+//!   and the driver's fault, if any, on the non-fatal fault path;
+//! - `hold`, `deactivate`: targets := actual; disable operation.
 use crate::arm_driver::{ArmDriver, BusOpener, DriverFault, DriverOptions};
-use crate::error::DriverError;
 use crate::fault_injection::Injection;
 use crate::fieldbus::Fieldbus;
 use crate::simulated_bus::SimulatedBus;
-use inchworm_kinematics::{ArmEnd, JointVector, Pose};
-use inchworm_protocol::{Setpoint, SetpointVerdict};
-use inchworm_sim::{
-    validate_setpoint, Backend, BackendError, BackendSetup, EndState, MeasuredState,
+use inchworm_backend::{
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
 };
+use inchworm_kinematics::JointVector;
+use std::sync::Arc;
 
 /// The backend's name on the command line and in messages.
 pub const HW_STUB_NAME: &str = "hw-stub";
@@ -32,8 +29,6 @@ pub const HW_STUB_NAME: &str = "hw-stub";
 /// The stub as a backend.
 pub struct HwBackend<B: Fieldbus = SimulatedBus> {
     driver: ArmDriver<B>,
-    active: bool,
-    last_error: Option<DriverError>,
 }
 
 impl HwBackend<SimulatedBus> {
@@ -58,12 +53,15 @@ impl Default for HwBackend<SimulatedBus> {
 }
 
 impl<B: Fieldbus> HwBackend<B> {
-    /// The stub over any bus.
+    /// The stub over any bus. The watchdog is the boundary's, so the
+    /// driver's own is off.
     pub fn over(options: DriverOptions, open_bus: BusOpener<B>) -> HwBackend<B> {
+        let options = DriverOptions {
+            hold_timeout: None,
+            ..options
+        };
         HwBackend {
             driver: ArmDriver::new(options, open_bus),
-            active: false,
-            last_error: None,
         }
     }
 
@@ -76,158 +74,69 @@ impl<B: Fieldbus> HwBackend<B> {
     pub fn driver_mut(&mut self) -> &mut ArmDriver<B> {
         &mut self.driver
     }
+}
 
-    /// The standing fault.
-    pub fn fault(&self) -> Option<&DriverFault> {
-        self.driver.fault()
-    }
-
-    /// The driver error behind the last refused `configure` or `activate`
-    /// (today's trait has no variant to carry it).
-    pub fn last_error(&self) -> Option<&DriverError> {
-        self.last_error.as_ref()
-    }
-
-    fn advance(&mut self, now_ns: u64) -> Result<(), BackendError> {
-        self.driver
-            .advance(now_ns)
-            .map_err(|t| BackendError::TimeWentBackwards {
-                previous_ns: t.previous_ns,
-                now_ns: t.now_ns,
-            })
+fn model_error(source: crate::error::DriverError) -> BackendError {
+    BackendError::Model {
+        backend: HW_STUB_NAME,
+        source: Arc::new(source),
     }
 }
 
-/// The checks of a setup every backend makes (the same as the kinematic
-/// backend's; the redrawn boundary has one `BackendSetup::check` for all).
-fn check_setup(setup: &BackendSetup) -> Result<(), BackendError> {
-    let BackendSetup {
-        arm,
-        world,
-        initial,
-    } = setup;
-    if world.bases.is_empty() {
-        return Err(BackendError::WorldWithoutBases {
-            world: world.name.clone(),
-        });
-    }
-    if initial.support_base >= world.bases.len() {
-        return Err(BackendError::UnknownBase {
-            index: initial.support_base,
-            count: world.bases.len(),
-            world: world.name.clone(),
-        });
-    }
-    if !initial.support_roll.is_finite() {
-        return Err(BackendError::InitialRollNotFinite {
-            roll: initial.support_roll,
-        });
-    }
-    for (joint, (value, limits)) in initial.q.iter().zip(arm.limits.iter()).enumerate() {
-        if !(value.is_finite() && *value >= limits.min && *value <= limits.max) {
-            return Err(BackendError::InitialJointOutsideLimits {
-                joint,
-                value: *value,
-                min: limits.min,
-                max: limits.max,
-            });
-        }
-    }
-    Ok(())
+/// The wire form of a driver fault (formatted without allocating).
+pub fn backend_fault(fault: &DriverFault) -> BackendFault {
+    BackendFault::formatted(fault.code(), format_args!("{fault}"))
 }
 
-impl<B: Fieldbus> Backend for HwBackend<B> {
+impl<B: Fieldbus + Send> Backend for HwBackend<B> {
     fn name(&self) -> &'static str {
         HW_STUB_NAME
     }
 
-    fn configure(&mut self, setup: BackendSetup) -> Result<(), BackendError> {
-        if self.active {
-            return Err(BackendError::ConfigureWhileActive);
-        }
-        check_setup(&setup)?;
-        self.driver.configure(&setup).map_err(|e| {
-            self.last_error = Some(e);
-            BackendError::ActivateBeforeConfigure
-        })
+    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
+        self.driver.configure(setup).map_err(model_error)
     }
 
     fn activate(&mut self, now_ns: u64) -> Result<(), BackendError> {
-        if self.active {
-            return Err(BackendError::AlreadyActive);
-        }
-        if !self.driver.is_configured() {
-            return Err(BackendError::ActivateBeforeConfigure);
-        }
-        self.advance(now_ns)?;
-        self.driver.activate(now_ns).map_err(|e| {
-            self.last_error = Some(e);
-            BackendError::NotActive {
-                operation: "activate (the enable sequence failed)",
-            }
-        })?;
-        self.active = true;
-        Ok(())
+        self.driver.activate(now_ns).map_err(model_error)
     }
 
-    fn read(&mut self, now_ns: u64) -> Result<MeasuredState, BackendError> {
-        if !self.driver.is_configured() {
-            return Err(BackendError::NotConfigured { operation: "read" });
-        }
-        self.advance(now_ns)?;
+    fn advance_to(&mut self, now_ns: u64) {
+        // The boundary's driver never hands in an earlier time.
+        let _ = self.driver.advance(now_ns);
+    }
+
+    fn read(&self) -> MeasuredState {
         let reading = self
             .driver
             .reading()
-            .ok_or(BackendError::NotConfigured { operation: "read" })?;
+            .expect("read is called only once configured");
         let end = |e: usize| EndState {
             magnet_on: reading.ends[e].magnet_on,
             latched_base: reading.ends[e].latched_base,
             latch_failed: reading.ends[e].latch_failed,
         };
-        Ok(MeasuredState {
-            time_ns: now_ns,
+        MeasuredState {
+            time_ns: self.driver.now_ns().unwrap_or(0),
             q: reading.q,
             qd: reading.qd,
+            effort: JointVector::zeros(),
             ends: [end(0), end(1)],
-            free_floating: reading.free_floating,
-        })
+            fault: reading.fault.as_ref().map(backend_fault),
+        }
     }
 
-    fn write(&mut self, setpoint: &Setpoint, now_ns: u64) -> Result<SetpointVerdict, BackendError> {
-        let Some(limits) = self.driver.limits().copied() else {
-            return Err(BackendError::NotConfigured { operation: "write" });
-        };
-        if !self.active {
-            return Err(BackendError::NotActive { operation: "write" });
-        }
-        self.advance(now_ns)?;
-        let verdict = validate_setpoint(setpoint, &limits);
-        if verdict == SetpointVerdict::Applied {
-            let q = JointVector::from(setpoint.q);
-            self.driver
-                .apply(&q, [setpoint.magnet(0), setpoint.magnet(1)], now_ns);
-        } else {
-            self.driver.hold();
-        }
-        Ok(verdict)
-    }
-
-    fn deactivate(&mut self) -> Result<(), BackendError> {
-        if !self.active {
-            return Err(BackendError::NotActive {
-                operation: "deactivate",
-            });
-        }
-        self.driver.deactivate();
-        self.active = false;
-        Ok(())
-    }
-
-    fn end_pose_in_world(&self, end: ArmEnd) -> Result<Pose, BackendError> {
+    fn write(&mut self, command: &BackendCommand) {
+        let now_ns = self.driver.now_ns().unwrap_or(0);
         self.driver
-            .end_pose(end)
-            .ok_or(BackendError::NotConfigured {
-                operation: "end_pose_in_world",
-            })
+            .apply(&command.joints.q, command.magnets.on, now_ns);
+    }
+
+    fn hold(&mut self) {
+        self.driver.hold();
+    }
+
+    fn deactivate(&mut self) {
+        self.driver.deactivate();
     }
 }

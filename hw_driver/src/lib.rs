@@ -15,7 +15,7 @@
 //!   enable sequence, cyclic exchange, faults, reset), [`latch_debounce`],
 //!   [`latched_poses`].
 //! - [`fault_injection`]: the `--inject` knobs.
-//! - [`hw_backend`]: the driver behind the backend trait.
+//! - [`hw_backend`]: the driver behind the boundary's `Backend` trait.
 
 pub mod arm_driver;
 pub mod arm_plant;

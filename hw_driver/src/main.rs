@@ -1,11 +1,12 @@
 //! `armhw`: the hardware-driver stub as a backend process, in place of
 //! `armsim`. Everything it does is in the `inchworm_hw` library and the
-//! backend runner; this file only reads the command line and handles signals.
+//! boundary's runner ([`inchworm_backend::run`]); this file only reads the
+//! command line and handles signals.
 use clap::Parser;
+use inchworm_backend::{run, RunConfig, WaitMode};
 use inchworm_hw::{CycleTime, DriverOptions, HwBackend, Injection, FRAME_LOSS_LIMIT};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::DEFAULT_INSTANCE;
-use inchworm_sim::{run_backend, BackendKind, SimConfig, WaitMode};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -13,8 +14,9 @@ use std::sync::Arc;
 /// The Inchworm hardware-driver stub: seven CiA 402 servo drives (cyclic
 /// synchronous position) and two electromagnet controllers on a simulated
 /// cyclic fieldbus, driven as a real master drives them. Takes armd's
-/// setpoints over iceoryx2 like armsim and answers each with feedback.
-/// Stops cleanly on SIGINT or SIGTERM.
+/// setpoints over iceoryx2 like armsim and answers each with feedback;
+/// drive faults and lost frames are reported in the feedback and the
+/// process keeps running. Stops cleanly on SIGINT or SIGTERM.
 #[derive(Debug, Parser)]
 #[command(name = "armhw", version)]
 struct Args {
@@ -34,7 +36,7 @@ struct Args {
     /// Inject a fault (repeatable): `drive-fault:joint=J,at=SECONDS`,
     /// `frame-loss:rate=R`, `encoder-stuck:joint=J,at=SECONDS`,
     /// `latch-sensor-dead:end=E`, `drive-stuck:joint=J`. Joints 1 to 7,
-    /// ends 0 and 1, times in seconds of bus time since armhw started.
+    /// ends 0 and 1, times in seconds of bus time.
     #[arg(long, value_name = "SPEC")]
     inject: Vec<Injection>,
     /// How to wait for setpoints: sleep on the setpoint event (`event`), or
@@ -63,21 +65,11 @@ fn main() -> ExitCode {
         cycle: args.cycle_us,
         ..DriverOptions::default()
     };
-    eprintln!(
-        "armhw: instance `{}`, simulated bus, cycle {} us, a fault after {} lost frames in a row, {} injected fault(s), arm `{}`, world `{}`",
-        args.instance,
-        options.cycle.micros(),
-        FRAME_LOSS_LIMIT,
-        args.inject.len(),
-        arm.name,
-        world.name,
-    );
-    let config = SimConfig {
+    let config = RunConfig {
         instance: args.instance,
         arm,
         world,
         wait: args.wait,
-        backend: BackendKind::Kinematic,
     };
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
@@ -85,8 +77,20 @@ fn main() -> ExitCode {
         eprintln!("armhw: cannot install the SIGINT/SIGTERM handler: {e}");
         return ExitCode::FAILURE;
     }
-    let backend = HwBackend::with_options(options, args.inject);
-    match run_backend(config, backend, &shutdown) {
+    eprintln!(
+        "armhw: instance `{}`, simulated bus, cycle {} us, frame-loss limit {} in a row, {} injected fault(s), arm `{}`, world `{}`",
+        config.instance,
+        options.cycle.micros(),
+        FRAME_LOSS_LIMIT,
+        args.inject.len(),
+        config.arm.name,
+        config.world.name,
+    );
+    match run(
+        config,
+        HwBackend::with_options(options, args.inject),
+        &shutdown,
+    ) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {
             eprintln!("armhw: {e}");

@@ -24,8 +24,8 @@ use crate::magnet_controller::{CoilModel, MagnetController};
 use crate::object_dictionary::{DriveSetup, ERROR_INJECTED, MODE_CYCLIC_SYNCHRONOUS_POSITION};
 use crate::process_image::{ProcessImage, ENDS};
 use crate::servo_drive::{DriveModel, ServoDrive};
+use inchworm_backend::InitialState;
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World, JOINTS};
-use inchworm_sim::InitialState;
 use std::time::Duration;
 
 /// Devices on the bus: seven drives and two magnet controllers.

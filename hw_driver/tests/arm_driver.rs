@@ -2,6 +2,7 @@
 //! state, quantised positions, following error to fault and reset, frame
 //! loss tolerated and counted under the limit and a fault over it, enable
 //! timeouts naming the drive, the latch sensor as the only latch evidence.
+use inchworm_backend::BackendSetup;
 use inchworm_hw::cia402_state::ALL_POWER_STATES;
 use inchworm_hw::encoder::EncoderScale;
 use inchworm_hw::object_dictionary::{ERROR_FOLLOWING, ERROR_INJECTED};
@@ -11,7 +12,6 @@ use inchworm_hw::{
     SimulatedBus, FRAME_LOSS_LIMIT,
 };
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World, JOINTS};
-use inchworm_sim::BackendSetup;
 use std::time::Duration;
 
 const MS: u64 = 1_000_000;
