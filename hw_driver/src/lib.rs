@@ -32,6 +32,7 @@ pub mod latched_poses;
 pub mod magnet_controller;
 pub mod object_dictionary;
 pub mod process_image;
+pub mod registry;
 pub mod servo_drive;
 pub mod simulated_bus;
 
@@ -43,5 +44,6 @@ pub use fault_injection::Injection;
 pub use fieldbus::{Fieldbus, WorkingCounter};
 pub use frame_loss::{FrameLossMonitor, FRAME_LOSS_LIMIT};
 pub use hw_backend::{HwBackend, HW_STUB_NAME};
+pub use registry::HW_BACKENDS;
 
 pub use simulated_bus::SimulatedBus;
