@@ -36,6 +36,8 @@ pub fn to_json(s: &Status) -> Value {
         },
         "tick": s.tick,
         "missed_deadlines": s.missed_deadlines,
+        "records_unwritten": s.records_unwritten,
+        "output_fault": (!s.output_fault.is_empty()).then(|| s.output_fault.as_str()),
     })
 }
 
@@ -81,5 +83,11 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         s.tick,
         s.missed_deadlines
     );
+    if !s.output_fault.is_empty() {
+        out += &format!(
+            "\n  records: {} not written ({})",
+            s.records_unwritten, s.output_fault
+        );
+    }
     out
 }

@@ -7,7 +7,7 @@ use crate::step_machine::GoalEnd;
 use crate::step_plan::Planner;
 use inchworm_protocol::{
     Command, CommandKind, CommandResponse, DaemonEvent, EventNotifier, Name, Node, OutcomeCode,
-    Reason, Status, TopicPublisher, PROTOCOL_VERSION,
+    PhaseCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -28,6 +28,8 @@ pub fn run(config: &DaemonConfig, handoff: &Handoff, shutdown: &AtomicBool) -> R
         next_goal_id: 1,
         last_end: None,
         shutdown,
+        output_fault_reported: false,
+        rate_warned: false,
     };
     let mut last_status = Instant::now() - STATUS_PERIOD;
     while !handoff.loop_finished.load(Ordering::Acquire) {
@@ -36,6 +38,10 @@ pub fn run(config: &DaemonConfig, handoff: &Handoff, shutdown: &AtomicBool) -> R
         let _ = server.serve_pending(|cmd| service.handle(cmd));
         for event in service.drain_events() {
             let _ = notifier.notify(event);
+        }
+        service.warn_of_missed_rate();
+        if service.output_fault_is_new() {
+            let _ = notifier.notify(DaemonEvent::Fault);
         }
         if last_status.elapsed() >= STATUS_PERIOD {
             if let Some(status) = service.status() {
@@ -65,12 +71,47 @@ struct CommandService<'a> {
     next_goal_id: u64,
     last_end: Option<GoalEnd>,
     shutdown: &'a AtomicBool,
+    output_fault_reported: bool,
+    rate_warned: bool,
 }
 
 impl CommandService<'_> {
     fn refresh(&mut self) {
         if let Some(s) = self.handoff.latest_snapshot() {
             self.latest = Some(s);
+        }
+    }
+
+    /// True once, when the telemetry writer has first failed; logs it.
+    fn output_fault_is_new(&mut self) -> bool {
+        let Some(reason) = self.handoff.output.first_error() else {
+            return false;
+        };
+        if self.output_fault_reported {
+            return false;
+        }
+        self.output_fault_reported = true;
+        if self.config.log_events {
+            eprintln!(
+                "armd: fault: {reason}; the loop goes on, records that cannot be written are counted"
+            );
+        }
+        true
+    }
+
+    /// After the first second of ticks, warns once if the machine misses the rate.
+    fn warn_of_missed_rate(&mut self) {
+        let Some(s) = self.latest else { return };
+        if self.rate_warned || (s.tick as f64) < self.config.rate_hz {
+            return;
+        }
+        self.rate_warned = true;
+        if let Some(warning) =
+            crate::rate_bound::missed_rate_warning(self.config.rate_hz, s.tick, s.missed_deadlines)
+        {
+            if self.config.log_events {
+                eprintln!("armd: {warning}");
+            }
         }
     }
 
@@ -125,7 +166,9 @@ impl CommandService<'_> {
         }
         self.refresh();
         let Some(snapshot) = self.latest else {
-            return CommandResponse::rejected("the control loop has not started yet");
+            return CommandResponse::rejected(
+                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle",
+            );
         };
         if snapshot.goal_id.is_some() {
             return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
@@ -219,7 +262,17 @@ impl CommandService<'_> {
     }
 
     fn status(&self) -> Option<Status> {
-        let s = self.latest?;
+        let output = &self.handoff.output;
+        let output_fault = output.first_error().map_or(Reason::empty(), Reason::new);
+        let Some(s) = self.latest else {
+            // The loop has not started: it waits for the backend's first feedback.
+            return Some(Status {
+                phase: PhaseCode::WaitingForBackend as u8,
+                records_unwritten: output.unwritten(),
+                output_fault,
+                ..Status::empty()
+            });
+        };
         let latched_base = s.latched_base;
         let target = s
             .target_base
@@ -253,6 +306,8 @@ impl CommandService<'_> {
                     .map_or(Name::empty(), |base| Name::new(&base.name))
             }),
             last_reason,
+            records_unwritten: output.unwritten(),
+            output_fault,
         })
     }
 }

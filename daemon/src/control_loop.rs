@@ -33,8 +33,8 @@ pub enum LoopError {
         latched: [bool; 2],
         bases: [i32; 2],
     },
-    #[error("rate must be positive and at most 100 kHz, got {rate_hz}")]
-    Rate { rate_hz: f64 },
+    #[error(transparent)]
+    Rate(#[from] crate::rate_bound::RateOutOfBounds),
 }
 
 /// Ticks before the steady state begins (ports warmed, first samples exchanged).
@@ -83,11 +83,7 @@ pub fn run(
     telemetry: TelemetrySender,
     shutdown: &AtomicBool,
 ) -> Result<LoopReport, LoopError> {
-    if !(config.rate_hz > 0.0 && config.rate_hz <= 100_000.0) {
-        return Err(LoopError::Rate {
-            rate_hz: config.rate_hz,
-        });
-    }
+    crate::rate_bound::check_rate("rate", config.rate_hz)?;
     let ports_err = |reason: String| LoopError::Ports {
         instance: config.instance.clone(),
         reason,

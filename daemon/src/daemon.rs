@@ -6,7 +6,7 @@ use crate::handoff::Handoff;
 use crate::histogram_files;
 use crate::latency::{Figure, Summary};
 use crate::rt_settings::RtRequest;
-use crate::telemetry;
+use crate::telemetry::{self, TelemetryBound};
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, World};
 use serde::Serialize;
@@ -15,6 +15,9 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 use thiserror::Error;
+
+/// Telemetry kept on disk per run unless told otherwise (256 MiB).
+pub const DEFAULT_TELEMETRY_CAP_BYTES: u64 = 256 << 20;
 
 #[derive(Debug, Clone)]
 pub struct DaemonConfig {
@@ -26,6 +29,8 @@ pub struct DaemonConfig {
     pub rt: RtRequest,
     /// Where telemetry and histograms go.
     pub out_dir: PathBuf,
+    /// How much telemetry is kept (`None`: no bound).
+    pub telemetry_bound: Option<TelemetryBound>,
     pub startup_timeout: Duration,
     /// Feedback older than this during a goal stops the arm (s).
     pub feedback_timeout_s: f64,
@@ -43,6 +48,7 @@ impl DaemonConfig {
             rate_hz: 1000.0,
             rt: RtRequest::default(),
             out_dir: PathBuf::from("out").join(instance),
+            telemetry_bound: TelemetryBound::from_cap(Some(DEFAULT_TELEMETRY_CAP_BYTES)),
             startup_timeout: Duration::from_secs(10),
             feedback_timeout_s: 0.5,
             log_events: true,
@@ -58,6 +64,8 @@ pub enum DaemonError {
     Commands { reason: String },
     #[error("cannot write to {path}: {reason}")]
     Output { path: PathBuf, reason: String },
+    #[error("{records} telemetry records not written: {reason}")]
+    Unwritten { records: u64, reason: String },
     #[error("a daemon thread panicked: {which}")]
     Panicked { which: &'static str },
 }
@@ -71,6 +79,10 @@ pub struct DaemonSummary {
     #[serde(flatten)]
     pub counters: LoopCounters,
     pub telemetry_rows: u64,
+    /// Records the disk refused (see `output_fault`).
+    pub telemetry_unwritten: u64,
+    /// The first write failure, if any.
+    pub output_fault: Option<String>,
     pub events_dropped: u64,
     pub latency_us: Vec<(String, Summary)>,
     pub realtime: String,
@@ -82,6 +94,9 @@ pub struct DaemonReport {
     pub loop_report: LoopReport,
     pub summary: DaemonSummary,
     pub out_dir: PathBuf,
+    /// Records that could not be written (telemetry, histograms, summary): the
+    /// run itself went on; the caller reports these after the figures.
+    pub output_faults: Vec<DaemonError>,
 }
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
@@ -93,9 +108,11 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let telemetry_path = config.out_dir.join("telemetry.csv");
     let writer = {
         let path = telemetry_path.clone();
+        let handoff = handoff.clone();
+        let bound = config.telemetry_bound;
         std::thread::Builder::new()
             .name("armd-telemetry".into())
-            .spawn(move || telemetry::write_csv(&path, telemetry_rx))
+            .spawn(move || telemetry::write_csv(&path, telemetry_rx, bound, &handoff.output))
             .expect("spawn telemetry writer")
     };
 
@@ -134,24 +151,29 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let service_result = service.join().map_err(|_| DaemonError::Panicked {
         which: "command thread",
     })?;
-    let telemetry_rows = writer
-        .join()
-        .map_err(|_| DaemonError::Panicked {
-            which: "telemetry writer",
-        })?
-        .map_err(|e| output_error(&telemetry_path, e))?;
+    let telemetry_rows = writer.join().map_err(|_| DaemonError::Panicked {
+        which: "telemetry writer",
+    })?;
     let loop_report = loop_result?;
     service_result.map_err(|reason| DaemonError::Commands { reason })?;
 
     let duration = started.elapsed();
+    let mut output_faults = Vec::new();
+    if let Some(reason) = handoff.output.first_error() {
+        output_faults.push(DaemonError::Unwritten {
+            records: handoff.output.unwritten(),
+            reason: reason.to_string(),
+        });
+    }
     for figure in Figure::ALL {
-        histogram_files::write_histogram(
+        if let Err(e) = histogram_files::write_histogram(
             &config.out_dir,
             figure.name(),
             loop_report.histograms.get(figure),
             duration,
-        )
-        .map_err(|e| output_error(&config.out_dir, e))?;
+        ) {
+            output_faults.push(output_error(&config.out_dir.join(figure.name()), e));
+        }
     }
     let summary = DaemonSummary {
         instance: config.instance.clone(),
@@ -159,6 +181,8 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         duration_s: duration.as_secs_f64(),
         counters: loop_report.counters,
         telemetry_rows,
+        telemetry_unwritten: handoff.output.unwritten(),
+        output_fault: handoff.output.first_error().map(str::to_string),
         events_dropped: handoff.events_dropped.load(Ordering::Relaxed),
         latency_us: Figure::ALL
             .iter()
@@ -169,11 +193,14 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     };
     let summary_path = config.out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    std::fs::write(&summary_path, json).map_err(|e| output_error(&summary_path, e))?;
+    if let Err(e) = std::fs::write(&summary_path, json) {
+        output_faults.push(output_error(&summary_path, e));
+    }
     Ok(DaemonReport {
         loop_report,
         summary,
         out_dir: config.out_dir,
+        output_faults,
     })
 }
 

@@ -4,6 +4,7 @@
 use crate::stance::Stance;
 use crate::step_machine::GoalEnd;
 use crate::step_plan::WalkPlan;
+use crate::telemetry::OutputHealth;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_protocol::{PhaseCode, Reason};
@@ -55,6 +56,8 @@ pub struct Handoff {
     pub events_dropped: AtomicU64,
     /// Set by the loop once it has left.
     pub loop_finished: AtomicBool,
+    /// The telemetry writer's health (the loop never touches it).
+    pub output: OutputHealth,
 }
 
 impl Default for Handoff {
@@ -67,6 +70,7 @@ impl Default for Handoff {
             stop_requested: AtomicBool::new(false),
             events_dropped: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
+            output: OutputHealth::default(),
         }
     }
 }

@@ -1,12 +1,16 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
-use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::rate_bound;
+use inchworm_daemon::rt_settings::{self, RtRequest};
+use inchworm_daemon::run_folder;
+use inchworm_daemon::telemetry::TelemetryBound;
 use inchworm_daemon::{run, DaemonConfig};
+use inchworm_kinematics::bounds::check_home;
 use inchworm_kinematics::{ArmModel, World};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+use std::time::{Duration, SystemTime};
 
 /// Keeps the control loop off the system allocator (see `rt_allocator`).
 #[global_allocator]
@@ -18,7 +22,8 @@ static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
 ///
 /// Start armsim with the same --instance, --arm and --world, then send goals
 /// with armctl. SIGINT or SIGTERM decelerates to a hold, writes telemetry and
-/// histograms into --out, and exits 0.
+/// histograms into this run's folder under --out, and exits 0 (1 if some
+/// records could not be written; the latency figures are printed either way).
 #[derive(Debug, Parser)]
 #[command(name = "armd", version)]
 struct Args {
@@ -31,29 +36,51 @@ struct Args {
     /// World of bases: a preset (default) or a TOML file.
     #[arg(long, default_value = "default")]
     world: String,
-    /// Control rate in Hz.
+    /// Control rate in Hz, 40 to 20000; a rate the machine cannot hold (over 1 %
+    /// of the deadlines missed) is warned about with the measured share.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
-    /// Folder for telemetry.csv, histograms (*.hlog, *.hgrm) and summary.json [default: out/<instance>].
+    /// Parent of the run folders [default: out/<instance>]. Each run writes
+    /// telemetry.csv, histograms (*.hlog, *.hgrm) and summary.json into a new
+    /// folder <out>/<start time, UTC>/ (never an earlier run's) and points
+    /// <out>/latest at it.
     #[arg(long)]
     out: Option<PathBuf>,
+    /// Telemetry kept per run, in MiB; 0 keeps everything (no bound). It is
+    /// written as telemetry.csv and up to 3 older files of a quarter of the cap
+    /// each: when telemetry.csv is full it becomes telemetry.1.csv (older ones
+    /// move up) and the oldest is deleted, so the newest records are kept. A row
+    /// is about 450 bytes: at 1 kHz, 256 MiB holds about 10 minutes.
+    #[arg(long, default_value_t = 256)]
+    telemetry_cap_mb: u64,
     /// SCHED_FIFO priority for the loop thread (1-99); 0 keeps the default scheduler.
     #[arg(long, default_value_t = 80)]
     rt_priority: i32,
-    /// Pin the loop thread to this CPU.
+    /// Pin the loop thread to this CPU (one this process may run on).
     #[arg(long)]
     cpu: Option<usize>,
     /// Do not lock memory (mlockall).
     #[arg(long)]
     no_mlock: bool,
-    /// Seconds to wait for the backend's first feedback.
+    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
+    #[arg(long)]
+    verbose: bool,
+    /// Seconds to wait for the backend's first feedback (at most 3600); armd
+    /// answers `armctl status` (phase waiting-for-backend) meanwhile.
     #[arg(long, default_value_t = 10.0)]
     wait_backend: f64,
 }
 
+/// Longest `--wait-backend`: an hour.
+const WAIT_BACKEND_MAX_S: f64 = 3600.0;
+
 fn main() {
     let args = Args::parse();
-    inchworm_protocol::set_log_level_quiet();
+    if args.verbose {
+        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
+    } else {
+        inchworm_protocol::set_log_level_quiet();
+    }
     let code = match start(args) {
         Ok(()) => 0,
         Err(message) => {
@@ -67,17 +94,16 @@ fn main() {
 fn start(args: Args) -> Result<(), String> {
     let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
     let world = World::load(&args.world).map_err(|e| e.to_string())?;
-    if !(args.rate > 0.0 && args.rate <= 100_000.0) {
+    check_home(&world, &model).map_err(|e| e.to_string())?;
+    rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
+    if !(args.wait_backend > 0.0 && args.wait_backend <= WAIT_BACKEND_MAX_S) {
         return Err(format!(
-            "--rate must be in (0, 100000] Hz, got {}",
-            args.rate
-        ));
-    }
-    if !(args.wait_backend.is_finite() && args.wait_backend > 0.0) {
-        return Err(format!(
-            "--wait-backend must be a positive number of seconds, got {}",
+            "--wait-backend {} s is outside (0, {WAIT_BACKEND_MAX_S}] s",
             args.wait_backend
         ));
+    }
+    if let Some(cpu) = args.cpu {
+        rt_settings::check_cpu(cpu).map_err(|e| e.to_string())?;
     }
     if !(0..=99).contains(&args.rt_priority) {
         return Err(format!(
@@ -87,9 +113,11 @@ fn start(args: Args) -> Result<(), String> {
     }
     let mut config = DaemonConfig::new(&args.instance, model, world);
     config.rate_hz = args.rate;
-    config.out_dir = args
+    let parent = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
+    config.out_dir = run_folder::create(&parent, SystemTime::now()).map_err(|e| e.to_string())?;
+    config.telemetry_bound = TelemetryBound::from_cap(telemetry_cap_bytes(args.telemetry_cap_mb)?);
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {
         fifo_priority: (args.rt_priority > 0).then_some(args.rt_priority),
@@ -114,11 +142,12 @@ fn start(args: Args) -> Result<(), String> {
     );
     let report = run(config, shutdown).map_err(|e| e.to_string())?;
     eprintln!(
-        "armd: {} ticks, {} missed deadlines, {} telemetry rows ({} dropped); output in {}",
+        "armd: {} ticks, {} missed deadlines, {} telemetry rows ({} dropped, {} unwritten); output in {}",
         report.summary.counters.ticks,
         report.summary.counters.missed_deadlines,
         report.summary.telemetry_rows,
         report.summary.counters.telemetry_dropped,
+        report.summary.telemetry_unwritten,
         report.out_dir.display()
     );
     if let Some(a) = report.summary.steady_state_allocations {
@@ -127,11 +156,35 @@ fn start(args: Args) -> Result<(), String> {
             a.ticks, a.counts.system_allocs, a.counts.system_frees, a.counts.pool_allocs
         );
     }
+    if let Some(warning) = rate_bound::missed_rate_warning(
+        report.summary.rate_hz,
+        report.summary.counters.ticks,
+        report.summary.counters.missed_deadlines,
+    ) {
+        eprintln!("armd: {warning}");
+    }
     for (name, s) in &report.summary.latency_us {
         eprintln!(
             "armd: {name:<17} p50 {:>9.1} us  p99 {:>9.1} us  max {:>9.1} us  (n = {})",
             s.p50_us, s.p99_us, s.max_us, s.count
         );
     }
-    Ok(())
+    if report.output_faults.is_empty() {
+        return Ok(());
+    }
+    let faults: Vec<String> = report.output_faults.iter().map(|e| e.to_string()).collect();
+    Err(format!(
+        "the run went on, but some records were not written:\n  {}",
+        faults.join("\n  ")
+    ))
+}
+
+/// `--telemetry-cap-mb` in bytes; 0 means no bound.
+fn telemetry_cap_bytes(mib: u64) -> Result<Option<u64>, String> {
+    if mib == 0 {
+        return Ok(None);
+    }
+    mib.checked_mul(1 << 20)
+        .map(Some)
+        .ok_or_else(|| format!("--telemetry-cap-mb {mib} is beyond {} MiB", u64::MAX >> 20))
 }

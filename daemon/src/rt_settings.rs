@@ -92,6 +92,38 @@ impl RtReport {
 }
 
 /// Applies `request` to the calling thread.
+/// A CPU the loop cannot be pinned to.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--cpu {cpu} is not a CPU this process may run on: allowed {allowed:?}")]
+pub struct CpuNotAllowed {
+    pub cpu: usize,
+    pub allowed: Vec<usize>,
+}
+
+/// The CPUs this process may run on (its affinity mask).
+pub fn allowed_cpus() -> Vec<usize> {
+    // SAFETY: the cpu_set_t is ours and zeroed; CPU_ISSET stays below CPU_SETSIZE.
+    unsafe {
+        let mut set: libc::cpu_set_t = core::mem::zeroed();
+        if libc::sched_getaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &mut set) != 0 {
+            return Vec::new();
+        }
+        (0..libc::CPU_SETSIZE as usize)
+            .filter(|&c| libc::CPU_ISSET(c, &set))
+            .collect()
+    }
+}
+
+/// Checks `--cpu` where it enters: the CPU must be in this process's affinity mask.
+pub fn check_cpu(cpu: usize) -> Result<(), CpuNotAllowed> {
+    let allowed = allowed_cpus();
+    if allowed.contains(&cpu) {
+        Ok(())
+    } else {
+        Err(CpuNotAllowed { cpu, allowed })
+    }
+}
+
 pub fn apply(request: &RtRequest) -> RtReport {
     let memory_locked = if request.lock_memory {
         // SAFETY: plain syscall with constant flags.
@@ -101,8 +133,11 @@ pub fn apply(request: &RtRequest) -> RtReport {
     };
     let stack_prefaulted_bytes = prefault_stack(request.prefault_stack_bytes);
     let affinity = match request.cpu {
+        Some(cpu) if cpu >= libc::CPU_SETSIZE as usize => RtOutcome::Refused {
+            reason: format!("CPU {cpu} is beyond the CPU set size {}", libc::CPU_SETSIZE),
+        },
         Some(cpu) => {
-            // SAFETY: the cpu_set_t is ours and zeroed before use.
+            // SAFETY: the cpu_set_t is ours and zeroed before use; cpu < CPU_SETSIZE.
             unsafe {
                 let mut set: libc::cpu_set_t = core::mem::zeroed();
                 libc::CPU_SET(cpu, &mut set);
@@ -178,5 +213,23 @@ mod tests {
             prefault_stack_bytes: 0,
         });
         assert!(matches!(r.affinity, RtOutcome::Refused { .. }), "{r:?}");
+    }
+
+    #[test]
+    fn a_cpu_beyond_the_cpu_set_is_refused_not_a_panic() {
+        let r = apply(&RtRequest {
+            fifo_priority: None,
+            lock_memory: false,
+            cpu: Some(1 << 20),
+            prefault_stack_bytes: 0,
+        });
+        assert!(matches!(r.affinity, RtOutcome::Refused { .. }), "{r:?}");
+        let e = check_cpu(1 << 20).unwrap_err();
+        assert!(!e.allowed.is_empty());
+        assert!(
+            e.to_string().starts_with("--cpu 1048576 is not a CPU"),
+            "{e}"
+        );
+        check_cpu(e.allowed[0]).unwrap();
     }
 }

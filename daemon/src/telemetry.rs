@@ -3,10 +3,10 @@
 //! milliseconds into CSV. The loop never wakes the writer (no futex, no lock);
 //! a full queue drops the record and counts it; the count is reported.
 use crossbeam::queue::ArrayQueue;
-use std::io::{BufWriter, Write};
-use std::path::Path;
+use std::io::Write;
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
-use std::sync::Arc;
+use std::sync::{Arc, OnceLock};
 use std::time::Duration;
 
 /// One tick as the loop saw it. End positions and axes are in the world frame;
@@ -84,24 +84,163 @@ pub fn channel(capacity: usize) -> (TelemetrySender, TelemetryReceiver) {
     )
 }
 
-/// Writes every record until the sender is gone and the queue empty; returns the count written.
-pub fn write_csv(path: &Path, rx: TelemetryReceiver) -> std::io::Result<u64> {
-    let mut out = BufWriter::new(std::fs::File::create(path)?);
-    writeln!(out, "{CSV_HEADER}")?;
-    let mut written = 0;
+/// How much telemetry a run keeps on disk: `files` files of at most
+/// `file_bytes` each. `telemetry.csv` is the newest; when it is full it becomes
+/// `telemetry.1.csv` (the older ones move up by one) and the oldest beyond
+/// `files` is deleted, so the newest records are kept and the total stays
+/// under `files * file_bytes`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TelemetryBound {
+    pub file_bytes: u64,
+    pub files: u32,
+}
+
+impl TelemetryBound {
+    /// Files the cap is split into.
+    pub const FILES: u32 = 4;
+
+    /// A total cap of `cap_bytes` in [`Self::FILES`] files; `None`: no bound.
+    pub fn from_cap(cap_bytes: Option<u64>) -> Option<TelemetryBound> {
+        cap_bytes.map(|cap| TelemetryBound {
+            file_bytes: (cap / u64::from(Self::FILES)).max(1),
+            files: Self::FILES,
+        })
+    }
+}
+
+/// The writer's health, read by the command thread (never by the loop).
+#[derive(Debug, Default)]
+pub struct OutputHealth {
+    unwritten: AtomicU64,
+    written: AtomicU64,
+    first_error: OnceLock<String>,
+}
+
+impl OutputHealth {
+    /// Records that could not be written (the disk refused them).
+    pub fn unwritten(&self) -> u64 {
+        self.unwritten.load(Ordering::Relaxed)
+    }
+    /// Records written so far.
+    pub fn written(&self) -> u64 {
+        self.written.load(Ordering::Relaxed)
+    }
+    /// The first write failure, for a person: the file and the system's reason.
+    pub fn first_error(&self) -> Option<&str> {
+        self.first_error.get().map(String::as_str)
+    }
+    fn fail(&self, path: &Path, e: &std::io::Error, rows: u64) {
+        let _ = self
+            .first_error
+            .set(format!("cannot write {}: {e}", path.display()));
+        self.unwritten.fetch_add(rows, Ordering::Relaxed);
+    }
+}
+
+/// Writes every record until the sender is gone and the queue empty. A write
+/// failure (a full disk) is recorded in `health` at once; from then on the
+/// writer keeps draining the queue and counts each record as unwritten, so the
+/// loop is never held up. Returns the count written.
+pub fn write_csv(
+    path: &Path,
+    rx: TelemetryReceiver,
+    bound: Option<TelemetryBound>,
+    health: &OutputHealth,
+) -> u64 {
+    let mut file = RotatingCsv::open(path, bound).map_err(|e| health.fail(path, &e, 0));
+    let mut batch = Vec::with_capacity(64 * 1024);
     loop {
         let closed = rx.closed.load(Ordering::Acquire);
+        batch.clear();
+        let mut rows = 0u64;
         while let Some(r) = rx.queue.pop() {
-            write_row(&mut out, &r)?;
-            written += 1;
+            write_row(&mut batch, &r).expect("writing to memory");
+            rows += 1;
+        }
+        if rows > 0 {
+            match &mut file {
+                Ok(f) => match f.append(&batch) {
+                    Ok(()) => {
+                        health.written.fetch_add(rows, Ordering::Relaxed);
+                    }
+                    Err(e) => {
+                        health.fail(&f.current, &e, rows);
+                        // A failed write may have left half a row: nothing more goes into this file.
+                        file = Err(());
+                    }
+                },
+                Err(()) => {
+                    health.unwritten.fetch_add(rows, Ordering::Relaxed);
+                }
+            }
         }
         if closed {
             break;
         }
         std::thread::sleep(Duration::from_millis(5));
     }
-    out.flush()?;
-    Ok(written)
+    health.written()
+}
+
+/// `telemetry.csv` and its rotated predecessors.
+struct RotatingCsv {
+    current: PathBuf,
+    file: std::fs::File,
+    bytes: u64,
+    bound: Option<TelemetryBound>,
+}
+
+impl RotatingCsv {
+    fn open(path: &Path, bound: Option<TelemetryBound>) -> std::io::Result<RotatingCsv> {
+        let mut file = std::fs::File::create(path)?;
+        let header = format!("{CSV_HEADER}\n");
+        file.write_all(header.as_bytes())?;
+        Ok(RotatingCsv {
+            current: path.to_path_buf(),
+            file,
+            bytes: header.len() as u64,
+            bound,
+        })
+    }
+
+    fn append(&mut self, rows: &[u8]) -> std::io::Result<()> {
+        if let Some(bound) = self.bound {
+            if self.bytes + rows.len() as u64 > bound.file_bytes
+                && self.bytes > CSV_HEADER.len() as u64 + 1
+            {
+                self.rotate(bound)?;
+            }
+        }
+        self.file.write_all(rows)?;
+        self.bytes += rows.len() as u64;
+        Ok(())
+    }
+
+    fn rotate(&mut self, bound: TelemetryBound) -> std::io::Result<()> {
+        let oldest = rotated_path(&self.current, bound.files - 1);
+        match std::fs::remove_file(&oldest) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+        for n in (1..bound.files - 1).rev() {
+            let from = rotated_path(&self.current, n);
+            if from.exists() {
+                std::fs::rename(&from, rotated_path(&self.current, n + 1))?;
+            }
+        }
+        std::fs::rename(&self.current, rotated_path(&self.current, 1))?;
+        *self = RotatingCsv::open(&self.current, self.bound)?;
+        Ok(())
+    }
+}
+
+/// `telemetry.csv` -> `telemetry.N.csv`.
+pub fn rotated_path(path: &Path, n: u32) -> PathBuf {
+    let stem = path
+        .file_stem()
+        .and_then(|s| s.to_str())
+        .unwrap_or("telemetry");
+    path.with_file_name(format!("{stem}.{n}.csv"))
 }
 
 fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
@@ -137,13 +276,9 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn every_row_has_one_value_per_header_column_and_nothing_is_lost() {
-        let dir = tempfile::tempdir().unwrap();
-        let path = dir.path().join("t.csv");
-        let (tx, rx) = channel(4);
-        let record = TelemetryRecord {
-            tick: 1,
+    fn record(tick: u64) -> TelemetryRecord {
+        TelemetryRecord {
+            tick,
             wall_ns: 2,
             t_s: 0.001,
             phase: 3,
@@ -156,24 +291,115 @@ mod tests {
             magnet_on: [true, false],
             latched: [true, false],
             wake_latency_ns: 5,
-        };
-        let writer = std::thread::spawn(move || write_csv(&path, rx).map(|n| (n, path)));
-        for _ in 0..6 {
-            tx.send(record);
+        }
+    }
+
+    /// Sends `n` records through a queue of `capacity` into `path`; returns (written, dropped).
+    fn send_through(
+        path: &Path,
+        n: u64,
+        capacity: usize,
+        bound: Option<TelemetryBound>,
+        health: Arc<OutputHealth>,
+    ) -> (u64, u64) {
+        let (tx, rx) = channel(capacity);
+        let path = path.to_path_buf();
+        let writer = std::thread::spawn(move || write_csv(&path, rx, bound, &health));
+        for tick in 0..n {
+            tx.send(record(tick));
+            if tick % 16 == 15 {
+                std::thread::sleep(Duration::from_millis(6));
+            }
         }
         let dropped = tx.dropped();
         drop(tx);
-        let (written, path) = writer.join().unwrap().unwrap();
+        (writer.join().unwrap(), dropped)
+    }
+
+    #[test]
+    fn every_row_has_one_value_per_header_column_and_nothing_is_lost() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("t.csv");
+        let health = Arc::new(OutputHealth::default());
+        let (written, dropped) = send_through(&path, 6, 4, None, health.clone());
         assert_eq!(
             written + dropped,
             6,
             "every record is written or counted as dropped"
         );
+        assert_eq!(health.unwritten(), 0);
+        assert_eq!(health.first_error(), None);
         let text = std::fs::read_to_string(path).unwrap();
         let mut lines = text.lines();
         let columns = lines.next().unwrap().split(',').count();
         for line in lines {
             assert_eq!(line.split(',').count(), columns, "{line}");
         }
+    }
+
+    #[test]
+    fn rotation_keeps_the_newest_records_within_the_bound() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("telemetry.csv");
+        let bound = TelemetryBound {
+            file_bytes: 20_000,
+            files: 3,
+        };
+        let health = Arc::new(OutputHealth::default());
+        let (written, dropped) = send_through(&path, 2_000, 4096, Some(bound), health.clone());
+        assert_eq!((written, dropped, health.unwritten()), (2_000, 0, 0));
+        let mut files: Vec<_> = std::fs::read_dir(dir.path())
+            .unwrap()
+            .map(|e| e.unwrap().path())
+            .collect();
+        files.sort();
+        assert_eq!(
+            files,
+            vec![rotated_path(&path, 1), rotated_path(&path, 2), path.clone()],
+            "the current file and files - 1 rotated ones"
+        );
+        let total: u64 = files.iter().map(|f| f.metadata().unwrap().len()).sum();
+        assert!(
+            total <= bound.file_bytes * u64::from(bound.files),
+            "{total}"
+        );
+        // The newest record is in telemetry.csv, the oldest were dropped.
+        let newest = std::fs::read_to_string(&path).unwrap();
+        assert!(newest.lines().last().unwrap().starts_with("1999,"));
+        let oldest = std::fs::read_to_string(rotated_path(&path, 2)).unwrap();
+        let first_kept: u64 = oldest
+            .lines()
+            .nth(1)
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert!(first_kept > 0, "the oldest records were dropped");
+        for f in &files {
+            let text = std::fs::read_to_string(f).unwrap();
+            assert!(
+                text.starts_with(CSV_HEADER),
+                "{} has the header",
+                f.display()
+            );
+        }
+    }
+
+    #[test]
+    fn a_full_device_is_reported_and_every_record_counted_as_unwritten() {
+        let full = Path::new("/dev/full");
+        if !full.exists() {
+            eprintln!("skipped: /dev/full does not exist on this machine");
+            return;
+        }
+        let health = Arc::new(OutputHealth::default());
+        let (written, dropped) = send_through(full, 100, 4096, None, health.clone());
+        assert_eq!(written, 0);
+        assert_eq!(health.unwritten() + dropped, 100);
+        let error = health.first_error().expect("the failure is recorded");
+        assert!(error.contains("/dev/full"), "{error}");
+        assert!(error.contains("No space left on device"), "{error}");
     }
 }

@@ -241,6 +241,21 @@ pub enum CommandKind {
     Stop = 3,
 }
 
+/// A goal request that cannot be put on the wire as given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GoalRequestError {
+    #[error(
+        "base name `{name}` is {len} bytes, longer than the {limit}-byte limit of a base name"
+    )]
+    NameTooLong {
+        name: String,
+        len: usize,
+        limit: usize,
+    },
+    #[error("a goal takes 1 to {max} bases, got {count}")]
+    BaseCount { count: usize, max: usize },
+}
+
 /// Client to daemon (request-response request).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Command")]
@@ -267,23 +282,31 @@ impl Command {
     pub fn stop() -> Command {
         Command::empty(CommandKind::Stop)
     }
-    pub fn step(base: &str) -> Command {
-        let mut c = Command::empty(CommandKind::Step);
-        c.bases[0] = Name::new(base);
-        c.base_count = 1;
-        c
+    /// A step onto `base`; a name longer than [`NAME_BYTES`] is refused, never cut.
+    pub fn step(base: &str) -> Result<Command, GoalRequestError> {
+        Command::goal(CommandKind::Step, &[base])
     }
-    /// At most [`MAX_WALK_BASES`] bases; more is an error for the caller to report.
-    pub fn walk(bases: &[&str]) -> Option<Command> {
+    /// A walk over 1 to [`MAX_WALK_BASES`] bases, each name whole.
+    pub fn walk(bases: &[&str]) -> Result<Command, GoalRequestError> {
+        Command::goal(CommandKind::Walk, bases)
+    }
+    fn goal(kind: CommandKind, bases: &[&str]) -> Result<Command, GoalRequestError> {
         if bases.is_empty() || bases.len() > MAX_WALK_BASES {
-            return None;
+            return Err(GoalRequestError::BaseCount {
+                count: bases.len(),
+                max: MAX_WALK_BASES,
+            });
         }
-        let mut c = Command::empty(CommandKind::Walk);
+        let mut c = Command::empty(kind);
         for (slot, b) in c.bases.iter_mut().zip(bases) {
-            *slot = Name::new(b);
+            *slot = Name::checked(b).map_err(|e| GoalRequestError::NameTooLong {
+                name: b.to_string(),
+                len: e.len,
+                limit: e.limit,
+            })?;
         }
         c.base_count = bases.len() as u8;
-        Some(c)
+        Ok(c)
     }
     pub fn kind(&self) -> Option<CommandKind> {
         match self.kind {
@@ -350,6 +373,8 @@ pub enum PhaseCode {
     DoubleSupport = 7,
     SupportSwap = 8,
     Stopping = 9,
+    /// The daemon runs but its backend has not answered yet.
+    WaitingForBackend = 10,
 }
 
 impl PhaseCode {
@@ -364,6 +389,7 @@ impl PhaseCode {
             7 => PhaseCode::DoubleSupport,
             8 => PhaseCode::SupportSwap,
             9 => PhaseCode::Stopping,
+            10 => PhaseCode::WaitingForBackend,
             _ => PhaseCode::Idle,
         }
     }
@@ -379,6 +405,7 @@ impl PhaseCode {
             PhaseCode::DoubleSupport => "double-support",
             PhaseCode::SupportSwap => "support-swap",
             PhaseCode::Stopping => "stopping",
+            PhaseCode::WaitingForBackend => "waiting-for-backend",
         }
     }
 }
@@ -445,9 +472,39 @@ pub struct Status {
     /// Name of the base each end is latched on (empty when free).
     pub latched_base_names: [Name; 2],
     pub last_reason: Reason,
+    /// Records the daemon could not write (a full disk); 0 when all is well.
+    pub records_unwritten: u64,
+    /// The daemon's first failure to write its records (empty when none).
+    pub output_fault: Reason,
 }
 
 impl Status {
+    /// A status of this version with every other field zero and both ends free:
+    /// the start for a daemon or a test to fill in.
+    pub fn empty() -> Status {
+        Status {
+            version: PROTOCOL_VERSION,
+            phase: PhaseCode::Idle as u8,
+            support_end: 0,
+            latched: [0; 2],
+            latched_base: [-1; 2],
+            last_outcome: OutcomeCode::None as u8,
+            goal_active: 0,
+            steps_done: 0,
+            steps_total: 0,
+            step_progress: 0.0,
+            tick: 0,
+            missed_deadlines: 0,
+            active_goal_id: 0,
+            last_goal_id: 0,
+            q: [0.0; JOINTS],
+            target_base: Name::empty(),
+            latched_base_names: [Name::empty(); 2],
+            last_reason: Reason::empty(),
+            records_unwritten: 0,
+            output_fault: Reason::empty(),
+        }
+    }
     pub fn phase(&self) -> PhaseCode {
         PhaseCode::from_u8(self.phase)
     }

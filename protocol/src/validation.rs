@@ -360,10 +360,10 @@ mod tests {
     #[test]
     fn a_step_without_a_base_name_is_malformed() {
         assert_eq!(
-            Command::step("").validate(),
+            Command::step("").unwrap().validate(),
             Err(CommandError::EmptyBaseName { index: 0 })
         );
-        assert_eq!(Command::step("base_2").validate(), Ok(()));
+        assert_eq!(Command::step("base_2").unwrap().validate(), Ok(()));
     }
 
     #[test]
@@ -387,6 +387,8 @@ mod tests {
             target_base: crate::Name::empty(),
             latched_base_names: [crate::Name::empty(); 2],
             last_reason: crate::Reason::empty(),
+            records_unwritten: 0,
+            output_fault: crate::Reason::empty(),
         };
         assert_eq!(
             status.validate(),

@@ -155,7 +155,9 @@ fn a_command_round_trips_to_the_server_and_back() {
     ready_rx.recv_timeout(PATIENCE).unwrap();
     let node = Node::open(&name).unwrap();
     let client = CommandClient::open(&node).unwrap();
-    let answer = client.call(&Command::step("base_2"), PATIENCE).unwrap();
+    let answer = client
+        .call(&Command::step("base_2").unwrap(), PATIENCE)
+        .unwrap();
     assert!(answer.is_accepted());
     assert_eq!(answer.goal_id, 7);
 
@@ -374,5 +376,7 @@ fn status() -> Status {
         target_base: Default::default(),
         latched_base_names: Default::default(),
         last_reason: Default::default(),
+        records_unwritten: 0,
+        output_fault: Default::default(),
     }
 }

@@ -289,6 +289,11 @@ impl Station {
     }
 }
 
+/// The newest run folder armd made under its `--out` folder (`<out>/latest`).
+pub fn latest_run(out: &Path) -> PathBuf {
+    out.join("latest")
+}
+
 /// The latency figures armd records, by file name.
 pub const FIGURES: [&str; 5] = [
     "wake_latency",

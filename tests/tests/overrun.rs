@@ -1,7 +1,7 @@
 //! A stalled loop: the overrun is counted, the missed deadlines are skipped
 //! (not replayed in a burst), and no setpoint steps beyond a velocity limit.
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_tests::{text, Station, Telemetry};
+use inchworm_tests::{latest_run, text, Station, Telemetry};
 use std::time::Duration;
 
 #[test]
@@ -27,8 +27,10 @@ fn a_stall_is_counted_skipped_and_never_makes_a_setpoint_jump() {
 
     let (status, stderr) = station.terminate_daemon();
     assert!(status.success(), "armd exit {status:?}: {stderr}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(latest_run(&out).join("summary.json")).unwrap(),
+    )
+    .unwrap();
     let missed = summary["missed_deadlines"].as_u64().unwrap();
     assert!(
         missed >= 150,
@@ -36,7 +38,7 @@ fn a_stall_is_counted_skipped_and_never_makes_a_setpoint_jump() {
     );
     assert!(summary["late_wakes"].as_u64().unwrap() >= 1);
 
-    let t = Telemetry::read(&out.join("telemetry.csv"));
+    let t = Telemetry::read(&latest_run(&out).join("telemetry.csv"));
     let period_ns = 1e6;
     let stall_row = (1..t.len())
         .max_by_key(|&i| (t.get(i, "wall_ns") - t.get(i - 1, "wall_ns")) as u64)

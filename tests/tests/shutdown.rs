@@ -1,6 +1,6 @@
 //! SIGTERM during a step: decelerate to a hold, write histograms and telemetry, exit 0.
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_tests::{assert_histogram_files, text, Station, Telemetry};
+use inchworm_tests::{assert_histogram_files, latest_run, text, Station, Telemetry};
 use std::time::Duration;
 
 #[test]
@@ -27,14 +27,16 @@ fn sigterm_during_a_step_holds_writes_the_records_and_exits_zero() {
     std::thread::sleep(Duration::from_millis(300));
     let (status, stderr) = station.terminate_daemon();
     assert!(status.success(), "armd exit {status:?}: {stderr}");
-    assert_histogram_files(&out);
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    assert_histogram_files(&latest_run(&out));
+    let summary: serde_json::Value = serde_json::from_str(
+        &std::fs::read_to_string(latest_run(&out).join("summary.json")).unwrap(),
+    )
+    .unwrap();
     assert!(summary["ticks"].as_u64().unwrap() > 0);
 
     // The arm came to rest without a velocity jump: the last rows hold still,
     // and no tick stepped a joint beyond its velocity limit.
-    let t = Telemetry::read(&out.join("telemetry.csv"));
+    let t = Telemetry::read(&latest_run(&out).join("telemetry.csv"));
     assert!(t.len() > 10);
     let last = t.len() - 1;
     let dt = 1e-3;

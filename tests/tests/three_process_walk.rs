@@ -1,6 +1,6 @@
 //! The walk as three processes over iceoryx2: armsim, armd, armctl.
 use inchworm_kinematics::World;
-use inchworm_tests::{text, Station};
+use inchworm_tests::{latest_run, text, Station};
 use std::time::Duration;
 
 #[test]
@@ -32,6 +32,6 @@ fn three_processes_walk_two_steps_and_the_daemon_exits_cleanly() {
 
     let (status, stderr) = station.terminate_daemon();
     assert!(status.success(), "armd exit {status:?}: {stderr}");
-    assert!(out.path().join("telemetry.csv").exists());
-    assert!(out.path().join("summary.json").exists());
+    assert!(latest_run(out.path()).join("telemetry.csv").exists());
+    assert!(latest_run(out.path()).join("summary.json").exists());
 }
