@@ -17,6 +17,8 @@ pub enum LinkError {
     Call { instance: String, reason: String },
     #[error("the daemon on instance `{instance}` stopped publishing status ({silent_s:.0} s of silence) before the goal ended")]
     DaemonGone { instance: String, silent_s: f64 },
+    #[error(transparent)]
+    Request(#[from] inchworm_protocol::GoalRequestError),
     #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
     NoStatus { instance: String, timeout_s: f64 },
 }

@@ -15,9 +15,9 @@ use std::time::{Duration, Instant};
 
 #[derive(Debug, Args)]
 pub struct DemoArgs {
-    /// Instance name [default: demo-<process id>, so a demo never meets a running daemon].
-    #[arg(long)]
-    instance: Option<String>,
+    /// The global --instance [default: demo-<process id>, so a demo never meets a running daemon].
+    #[arg(skip)]
+    pub instance: Option<String>,
     /// Arm model: a preset (default, seed) or a TOML file.
     #[arg(long, default_value = "default")]
     arm: String,
@@ -46,6 +46,8 @@ struct StepRecord {
 pub fn run(args: &DemoArgs) -> Result<i32, String> {
     let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
     let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    inchworm_kinematics::bounds::check_home(&world, &model).map_err(|e| e.to_string())?;
+    inchworm_daemon::rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
     if world.bases.len() < 3 {
         return Err(format!(
             "the demo walks over three bases; world `{}` has {}",
@@ -111,7 +113,10 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
             base.axis.z
         ));
         let response = link
-            .call(&Command::step(&base.name), Duration::from_secs(5))
+            .call(
+                &Command::step(&base.name).map_err(|e| e.to_string())?,
+                Duration::from_secs(5),
+            )
             .map_err(|e| e.to_string())?;
         let axis = [base.axis.x, base.axis.y, base.axis.z];
         if !response.is_accepted() {

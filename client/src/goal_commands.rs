@@ -2,14 +2,14 @@
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
-use inchworm_protocol::{Command, OutcomeCode, MAX_WALK_BASES};
+use inchworm_protocol::{Command, OutcomeCode};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
 #[derive(Debug, Args)]
 pub struct Connection {
-    /// Instance name of the daemon (the prefix of its services).
-    #[arg(long, default_value = inchworm_protocol::DEFAULT_INSTANCE)]
+    /// The global --instance (set by `main`).
+    #[arg(skip)]
     pub instance: String,
     /// Print JSON instead of text.
     #[arg(long)]
@@ -23,9 +23,25 @@ pub struct GoalArgs {
     /// Return as soon as the daemon accepts or rejects the goal.
     #[arg(long)]
     pub no_wait: bool,
-    /// Give up waiting for the outcome after this many seconds.
-    #[arg(long, default_value_t = 300.0)]
+    /// Give up waiting for the outcome after this many seconds (more than 0, at
+    /// most 86400); the goal goes on in the daemon either way.
+    #[arg(long, default_value_t = 300.0, value_parser = timeout_seconds, allow_hyphen_values = true)]
     pub timeout: f64,
+}
+
+/// Longest `--timeout`: a day.
+const TIMEOUT_MAX_S: f64 = 86_400.0;
+
+fn timeout_seconds(text: &str) -> Result<f64, String> {
+    let s: f64 = text
+        .parse()
+        .map_err(|e| format!("`{text}` is not a number of seconds: {e}"))?;
+    if !(s > 0.0 && s <= TIMEOUT_MAX_S) {
+        return Err(format!(
+            "{text} s is outside (0, {TIMEOUT_MAX_S}] s: the wait for a goal's outcome must be positive"
+        ));
+    }
+    Ok(s)
 }
 
 const CALL_TIMEOUT: Duration = Duration::from_secs(5);
@@ -63,18 +79,12 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
 }
 
 pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {
-    run_goal(args, &Command::step(base), &format!("step to {base}"))
+    run_goal(args, &Command::step(base)?, &format!("step to {base}"))
 }
 
 pub fn walk(args: &GoalArgs, bases: &[String]) -> Result<i32, LinkError> {
     let names: Vec<&str> = bases.iter().map(String::as_str).collect();
-    let Some(cmd) = Command::walk(&names) else {
-        eprintln!(
-            "armctl: a walk takes 1 to {MAX_WALK_BASES} bases, got {}",
-            bases.len()
-        );
-        return Ok(2);
-    };
+    let cmd = Command::walk(&names)?;
     run_goal(args, &cmd, &format!("walk {}", names.join(" ")))
 }
 

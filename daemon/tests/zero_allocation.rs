@@ -79,7 +79,7 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
     }
     for base in &world.bases[1..3] {
         let r = client
-            .call(&Command::step(&base.name), Duration::from_secs(60))
+            .call(&Command::step(&base.name).unwrap(), Duration::from_secs(60))
             .unwrap();
         assert!(r.is_accepted(), "{}", r.reason);
         assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Succeeded);

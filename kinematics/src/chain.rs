@@ -91,6 +91,18 @@ pub(crate) fn dh_constant(row: &crate::model::DhRow) -> Pose {
 }
 
 impl Chain {
+    /// An upper bound on the distance between the two end frames' origins
+    /// (m): the sum of the constant offsets between successive joint frames.
+    /// A target further than this is out of reach whatever the joints do.
+    pub fn reach_bound(&self) -> f64 {
+        self.head.translation.vector.norm()
+            + self
+                .tails
+                .iter()
+                .map(|t| t.translation.vector.norm())
+                .sum::<f64>()
+    }
+
     /// Chain rooted at `base`. For `End0` this is the model's DH chain
     /// (fk = T_0^7); for `End1` it is the reversed chain (fk = (T_0^7)^-1).
     pub fn new(model: &ArmModel, base: ArmEnd) -> Chain {

@@ -14,6 +14,11 @@ pub enum ModelError {
         value: String,
         reason: String,
     },
+    #[error("{source_name}: {bound}")]
+    OutOfBounds {
+        source_name: String,
+        bound: crate::bounds::OutOfBounds,
+    },
     #[error("unknown arm `{name}`: not a preset (default, seed) and not a readable file")]
     UnknownArm { name: String },
 }
@@ -31,6 +36,11 @@ pub enum WorldError {
         value: String,
         reason: String,
     },
+    #[error("{source_name}: {bound}")]
+    OutOfBounds {
+        source_name: String,
+        bound: crate::bounds::OutOfBounds,
+    },
     #[error("unknown world `{name}`: not a preset (default) and not a readable file")]
     UnknownWorld { name: String },
 }
@@ -43,6 +53,8 @@ pub enum IkError {
         min_reach: f64,
         max_reach: f64,
     },
+    #[error("target out of reach: the far end would be {d} m from the base end, the arm reaches at most {reach:.4} m (its links end to end)", d = crate::bounds::number(*.distance))]
+    BeyondReach { distance: f64, reach: f64 },
     #[error("target is singular: {kind}")]
     Singular { kind: &'static str },
     #[error("every branch is outside the joint limits (first: joint {joint} = {value:.4} rad, limits {min:.4}..{max:.4})")]

@@ -133,6 +133,13 @@ fn candidates(
     if !is_finite_pose(target) || !lock.value().is_finite() {
         return Err(IkError::NotFinite);
     }
+    let reach = chain.reach_bound();
+    let t = &target.translation.vector;
+    if t.norm_squared() > reach * reach {
+        // hypot: no overflow for a target of 1e300 m.
+        let distance = t.x.hypot(t.y).hypot(t.z);
+        return Err(IkError::BeyondReach { distance, reach });
+    }
     let tip = matches!(lock, LockedJoint::Tip(_));
     let Some(reduced) = chain.reduced[usize::from(tip)] else {
         return Err(IkError::UnsupportedModel {

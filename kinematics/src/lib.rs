@@ -7,6 +7,7 @@
 //! end 0), index 6 is joint 7 (next to end 1). A [`Chain`] knows which end is
 //! its base and maps internally.
 
+pub mod bounds;
 pub mod cartesian;
 pub mod chain;
 pub mod error;

@@ -14,6 +14,7 @@
 //! max_velocity = 1.0        # rad/s
 //! max_acceleration = 2.0    # rad/s^2
 //! ```
+use crate::bounds;
 use crate::{error::ModelError, JOINTS};
 use serde::{Deserialize, Serialize};
 
@@ -153,6 +154,10 @@ impl ArmModel {
                 }
             }
         }
+        check_model_bounds(&file).map_err(|bound| ModelError::OutOfBounds {
+            source_name: source_name.to_string(),
+            bound,
+        })?;
         let name = file.name.unwrap_or_else(|| {
             std::path::Path::new(source_name)
                 .file_stem()
@@ -205,4 +210,18 @@ impl ArmModel {
     pub fn span(&self) -> f64 {
         crate::span::span(self)
     }
+}
+
+/// The physical bounds of `bounds.rs`, row by row.
+fn check_model_bounds(file: &ArmFile) -> Result<(), bounds::OutOfBounds> {
+    for (i, j) in file.joint.iter().enumerate() {
+        let field = |name: &str| format!("joint[{}].{name}", i + 1);
+        bounds::check_link_length(field("a"), j.a)?;
+        bounds::check_link_length(field("d"), j.d)?;
+        bounds::check_joint_range(field("min"), j.min)?;
+        bounds::check_joint_range(field("max"), j.max)?;
+        bounds::check_joint_velocity(field("max_velocity"), j.max_velocity)?;
+        bounds::check_joint_acceleration(field("max_acceleration"), j.max_acceleration)?;
+    }
+    Ok(())
 }

@@ -14,6 +14,7 @@
 //! position = [0.0, 0.0, 0.0]       # m
 //! axis = [0.0, 0.0, 1.0]           # outward normal, normalised on load
 //! ```
+use crate::bounds;
 use crate::{error::WorldError, Pose};
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
@@ -189,6 +190,10 @@ impl World {
                 axis: Unit::new_normalize(axis),
             });
         }
+        check_world_bounds(&file).map_err(|bound| WorldError::OutOfBounds {
+            source_name: source_name.to_string(),
+            bound,
+        })?;
         let name = file.name.unwrap_or_else(|| {
             std::path::Path::new(source_name)
                 .file_stem()
@@ -225,4 +230,24 @@ impl World {
     pub fn base_index(&self, name: &str) -> Option<usize> {
         self.bases.iter().position(|b| b.name == name)
     }
+}
+
+/// The physical bounds of `bounds.rs`: names, envelope, positions, separations.
+fn check_world_bounds(file: &WorldFile) -> Result<(), bounds::OutOfBounds> {
+    let capture = file.envelope.position_tolerance;
+    bounds::check_capture_position("envelope.position_tolerance".into(), capture)?;
+    bounds::check_capture_angle(
+        "envelope.angle_tolerance".into(),
+        file.envelope.angle_tolerance,
+    )?;
+    for (i, b) in file.base.iter().enumerate() {
+        let field = |name: &str| format!("base[{}].{name}", i + 1);
+        bounds::check_base_name(field("name"), &b.name)?;
+        bounds::check_base_position(field("position"), b.position)?;
+        for other in &file.base[..i] {
+            let distance = (Vector3::from(b.position) - Vector3::from(other.position)).norm();
+            bounds::check_base_separation(field("position"), &other.name, distance, capture)?;
+        }
+    }
+    Ok(())
 }

@@ -120,7 +120,7 @@ fn a_target_far_beyond_the_span_is_out_of_reach() {
     let target = Pose::translation(2.0, 0.0, 0.0);
     let err =
         solve_closed_form(&chain, &model.limits, &target, LockedJoint::Base(0.0)).unwrap_err();
-    assert!(matches!(err, IkError::OutOfReach { .. }), "{err}");
+    assert!(matches!(err, IkError::BeyondReach { .. }), "{err}");
 }
 
 #[test]

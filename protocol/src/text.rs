@@ -1,6 +1,14 @@
 //! A fixed-capacity UTF-8 text field for payloads (names, reasons).
 use iceoryx2::prelude::*;
 
+/// Text longer than a fixed field holds.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
+#[error("{len} bytes, longer than the {limit}-byte limit")]
+pub struct TextTooLong {
+    pub len: usize,
+    pub limit: usize,
+}
+
 /// Up to `N` bytes of UTF-8, zero padded. Longer input is cut at a char boundary.
 #[derive(Clone, Copy, PartialEq, Eq, ZeroCopySend)]
 #[repr(C)]
@@ -18,7 +26,20 @@ impl<const N: usize> FixedText<N> {
         }
     }
 
+    /// Copies `text` whole, or refuses it when it is longer than `N` bytes: for
+    /// text that identifies something (a name), which must never be cut.
+    pub fn checked(text: &str) -> Result<Self, TextTooLong> {
+        if text.len() > N {
+            return Err(TextTooLong {
+                len: text.len(),
+                limit: N,
+            });
+        }
+        Ok(Self::new(text))
+    }
+
     /// Copies `text`, cutting at the last char boundary that fits. No allocation.
+    /// Only for text a person reads (reasons); names go through [`Self::checked`].
     pub fn new(text: &str) -> Self {
         let mut end = text.len().min(N);
         while !text.is_char_boundary(end) {
@@ -69,6 +90,20 @@ mod tests {
     #[test]
     fn text_round_trips_when_it_fits() {
         assert_eq!(FixedText::<8>::new("base_2").as_str(), "base_2");
+    }
+
+    #[test]
+    fn a_checked_text_is_whole_or_refused_never_cut() {
+        assert_eq!(FixedText::<4>::checked("abcd").unwrap().as_str(), "abcd");
+        assert_eq!(
+            FixedText::<4>::checked("abcde"),
+            Err(TextTooLong { len: 5, limit: 4 })
+        );
+        // A multi-byte character counts in bytes.
+        assert_eq!(
+            FixedText::<4>::checked("abé!"),
+            Err(TextTooLong { len: 5, limit: 4 })
+        );
     }
 
     #[test]

@@ -40,10 +40,35 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
     let unreachable = station.armctl(&["step", "far_away"], Duration::from_secs(60));
     assert!(!unreachable.status.success());
     assert!(
-        text(&unreachable.stderr).contains("out of reach"),
+        text(&unreachable.stderr)
+            .contains("out of reach from base `floor`: 5.000 m away, the arm reaches 0.79"),
         "{}",
         text(&unreachable.stderr)
     );
+
+    // A name longer than the wire holds is refused at the client, never cut.
+    let long = format!("{}_TYPO_not_a_base", "b".repeat(32));
+    let too_long = station.armctl(&["step", &long], Duration::from_secs(30));
+    assert_eq!(too_long.status.code(), Some(1));
+    assert!(
+        text(&too_long.stderr)
+            .contains("is 48 bytes, longer than the 32-byte limit of a base name"),
+        "{}",
+        text(&too_long.stderr)
+    );
+    // A wait of 0 or less is refused before anything is sent.
+    for bad in ["0", "-1"] {
+        let out = station.armctl(
+            &["step", &world.bases[1].name, "--timeout", bad],
+            Duration::from_secs(30),
+        );
+        assert_eq!(out.status.code(), Some(2), "{}", text(&out.stderr));
+        assert!(
+            text(&out.stderr).contains("the wait for a goal's outcome must be positive"),
+            "{}",
+            text(&out.stderr)
+        );
+    }
 
     let occupied = station.armctl(&["step", &world.bases[0].name], Duration::from_secs(30));
     assert!(!occupied.status.success());
@@ -65,7 +90,7 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
         "{:?}",
         r.reason
     );
-    let mut no_base = Command::step(&world.bases[1].name);
+    let mut no_base = Command::step(&world.bases[1].name).unwrap();
     no_base.base_count = 0;
     let r = client.call(&no_base, Duration::from_secs(5)).unwrap();
     assert!(
@@ -73,7 +98,7 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
         "{:?}",
         r.reason
     );
-    let mut old = Command::step(&world.bases[1].name);
+    let mut old = Command::step(&world.bases[1].name).unwrap();
     old.version = PROTOCOL_VERSION + 1;
     let r = client.call(&old, Duration::from_secs(5)).unwrap();
     assert!(

@@ -69,9 +69,9 @@ pub struct BenchArgs {
     /// Folder for the histograms, the plot and the daemon runs' telemetry.
     #[arg(long, default_value = "out/bench", value_name = "DIR")]
     out: PathBuf,
-    /// Instance prefix of every service [default: bench-<process id>].
-    #[arg(long)]
-    instance: Option<String>,
+    /// The global --instance: prefix of every service [default: bench-<process id>].
+    #[arg(skip)]
+    pub instance: Option<String>,
     /// Arm model: a preset (default, seed) or a TOML file.
     #[arg(long, default_value = "default")]
     arm: String,
@@ -88,18 +88,16 @@ pub struct BenchArgs {
 
 impl BenchArgs {
     fn validate(&self) -> Result<(), String> {
-        let rate_ok = |r: f64| r.is_finite() && r > 0.0 && r <= 100_000.0;
         if !(self.duration.is_finite() && self.duration > 0.0) {
             return Err(format!(
                 "--duration must be a positive number of seconds, not {}",
                 self.duration
             ));
         }
-        if let Some(bad) = std::iter::once(self.rate)
-            .chain(self.rates.iter().copied())
-            .find(|r| !rate_ok(*r))
-        {
-            return Err(format!("rates must be in (0, 100000] Hz, not {bad}"));
+        use inchworm_daemon::rate_bound::check_rate;
+        check_rate("--rate", self.rate).map_err(|e| e.to_string())?;
+        for r in &self.rates {
+            check_rate("--rates", *r).map_err(|e| e.to_string())?;
         }
         if self.rates.is_empty() {
             return Err("--rates needs at least one rate".to_string());

@@ -220,7 +220,10 @@ fn drive_one_step(
         return Ok(StepOutcome::TimeUp);
     }
     let response = link
-        .call(&Command::step(base), Duration::from_secs(5))
+        .call(
+            &Command::step(base).map_err(|e| e.to_string())?,
+            Duration::from_secs(5),
+        )
         .map_err(|e| e.to_string())?;
     if !response.is_accepted() {
         return Ok(StepOutcome::Refused {
