@@ -22,6 +22,13 @@ mod status_view;
 struct Cli {
     #[command(subcommand)]
     command: Command,
+    /// Instance name: the prefix of the daemon's services [default: inchworm;
+    /// demo-<pid> for demo, bench-<pid> for bench]. Before or after the subcommand.
+    #[arg(long, global = true, value_name = "NAME")]
+    instance: Option<String>,
+    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
+    #[arg(long, global = true)]
+    verbose: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -53,15 +60,43 @@ enum Command {
 
 fn main() {
     let cli = Cli::parse();
-    inchworm_protocol::set_log_level_quiet();
+    if cli.verbose {
+        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
+    } else {
+        inchworm_protocol::set_log_level_quiet();
+    }
+    let instance = cli.instance;
+    let daemon = || {
+        instance
+            .clone()
+            .unwrap_or_else(|| inchworm_protocol::DEFAULT_INSTANCE.to_string())
+    };
     let code = match cli.command {
         Command::Offline(cmd) => offline::run(cmd),
-        Command::Status(c) => report(goal_commands::status(&c)),
-        Command::Step { base, goal } => report(goal_commands::step(&goal, &base)),
-        Command::Walk { bases, goal } => report(goal_commands::walk(&goal, &bases)),
-        Command::Stop(c) => report(goal_commands::stop(&c)),
-        Command::Demo(args) => report(demo::run(&args)),
-        Command::Bench(args) => report(bench::run(&args)),
+        Command::Status(mut c) => {
+            c.instance = daemon();
+            report(goal_commands::status(&c))
+        }
+        Command::Step { base, mut goal } => {
+            goal.connection.instance = daemon();
+            report(goal_commands::step(&goal, &base))
+        }
+        Command::Walk { bases, mut goal } => {
+            goal.connection.instance = daemon();
+            report(goal_commands::walk(&goal, &bases))
+        }
+        Command::Stop(mut c) => {
+            c.instance = daemon();
+            report(goal_commands::stop(&c))
+        }
+        Command::Demo(mut args) => {
+            args.instance = instance;
+            report(demo::run(&args))
+        }
+        Command::Bench(mut args) => {
+            args.instance = instance;
+            report(bench::run(&args))
+        }
     };
     std::process::exit(code);
 }

@@ -139,8 +139,18 @@ fn matrix_rows(pose: &Pose) -> [[f64; 4]; 4] {
 }
 
 fn fk(arm: &ArmArgs, q: &[String]) -> Result<i32, BadInput> {
-    let (_, chain) = load_arm(arm)?;
+    let (model, chain) = load_arm(arm)?;
     let q = JointVector::from_column_slice(&parse_numbers(q, JOINTS, "Q1..Q7, rad")?);
+    for (i, (v, l)) in q.iter().zip(model.limits.iter()).enumerate() {
+        if !(l.min..=l.max).contains(v) {
+            eprintln!(
+                "armctl: warning: joint {} = {v} rad is outside its limits {}..{} rad; the arm cannot take this pose",
+                i + 1,
+                l.min,
+                l.max
+            );
+        }
+    }
     let pose = chain.fk(&q);
     let p = pose.translation.vector;
     let rows = matrix_rows(&pose);

@@ -68,6 +68,13 @@ pub enum PlanError {
     OccupiedBySupport { base: String },
     #[error("the swing end is already latched on base `{base}`")]
     AlreadyThere { base: String },
+    #[error("base `{base}` is out of reach from base `{from}`: {distance:.3} m away, the arm reaches {reach:.3} m (its span)")]
+    BeyondSpan {
+        base: String,
+        from: String,
+        distance: f64,
+        reach: f64,
+    },
     #[error("base `{base}` is out of reach from base `{from}`: {reason}")]
     OutOfReach {
         base: String,
@@ -220,6 +227,17 @@ impl Planner<'_> {
             }
         }
         if candidates.is_empty() {
+            let from = &self.world.bases[stance.support_base];
+            let distance = (base.position - from.position).norm();
+            let reach = self.model.span();
+            if distance > reach {
+                return Err(PlanError::BeyondSpan {
+                    base: base.name.clone(),
+                    from: from.name.clone(),
+                    distance,
+                    reach,
+                });
+            }
             return Err(PlanError::OutOfReach {
                 base: base.name.clone(),
                 from: self.base_name(stance.support_base),

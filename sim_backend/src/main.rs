@@ -28,6 +28,9 @@ struct Args {
     /// Which simulated backend answers the setpoints.
     #[arg(long, value_enum, default_value_t = BackendKind::Kinematic)]
     backend: BackendKind,
+    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
+    #[arg(long)]
+    verbose: bool,
     /// How to wait for setpoints: sleep on the setpoint event (`event`), or
     /// busy-poll (`poll`, lowest latency, keeps one core at 100%).
     #[arg(long, value_enum, default_value_t = WaitMode::Event)]
@@ -36,6 +39,11 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if args.verbose {
+        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
+    } else {
+        inchworm_protocol::set_log_level_quiet();
+    }
     let arm = match ArmModel::load(&args.arm) {
         Ok(arm) => arm,
         Err(e) => {
@@ -50,6 +58,13 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Err(e) = inchworm_kinematics::bounds::check_home(&world, &arm) {
+        eprintln!(
+            "armsim: --world {} with --arm {}: {e}",
+            args.world, args.arm
+        );
+        return ExitCode::from(2);
+    }
     let config = SimConfig {
         instance: args.instance,
         arm,
