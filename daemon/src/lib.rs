@@ -28,3 +28,7 @@ pub mod telemetry;
 pub mod tuning;
 
 pub use daemon::{run, DaemonConfig, DaemonError, DaemonReport, DaemonSummary};
+
+// A base name that loads from a world file fits the wire whole (names are never cut).
+const _: () =
+    assert!(inchworm_kinematics::bounds::BASE_NAME_BYTES == inchworm_protocol::NAME_BYTES);

@@ -71,6 +71,8 @@ pub enum SetpointVerdict {
     RejectedNotFinite = 1,
     RejectedOutsideLimits = 2,
     RejectedVersion = 3,
+    /// A field holds a value the wire does not allow (a magnet command other than 0 or 1).
+    RejectedMalformed = 4,
 }
 
 /// A wire byte that is not a known code of the enum `what`.
@@ -91,6 +93,7 @@ impl TryFrom<u8> for SetpointVerdict {
             1 => Ok(SetpointVerdict::RejectedNotFinite),
             2 => Ok(SetpointVerdict::RejectedOutsideLimits),
             3 => Ok(SetpointVerdict::RejectedVersion),
+            4 => Ok(SetpointVerdict::RejectedMalformed),
             value => Err(UnknownCode {
                 what: "setpoint verdict",
                 value,

@@ -1,28 +1,22 @@
 //! The checks every backend applies to a setpoint before acting on it.
 use inchworm_kinematics::JointLimits;
-use inchworm_protocol::{Setpoint, SetpointVerdict, JOINTS, PROTOCOL_VERSION};
+use inchworm_protocol::{Setpoint, SetpointError, SetpointVerdict, JOINTS};
 
 /// Slack on the position limits (radians), so that a setpoint computed to
 /// sit exactly on a limit is not refused for a rounding error.
 pub const LIMIT_SLACK_RAD: f64 = 1e-9;
 
 /// The verdict a backend gives `setpoint` before applying it, in this order:
-/// wrong protocol version; any non-finite position, velocity or
-/// acceleration; any position outside its joint limits (with
+/// the protocol's own check ([`Setpoint::validate`]: version, finite values,
+/// magnet commands 0 or 1); any position outside its joint limits (with
 /// [`LIMIT_SLACK_RAD`]). Velocity limits are not a reason to refuse: a
 /// backend enforces them by limiting the motion it makes.
 pub fn validate_setpoint(setpoint: &Setpoint, limits: &[JointLimits; JOINTS]) -> SetpointVerdict {
-    if setpoint.version != PROTOCOL_VERSION {
-        return SetpointVerdict::RejectedVersion;
-    }
-    let all_finite = setpoint
-        .q
-        .iter()
-        .chain(setpoint.qd.iter())
-        .chain(setpoint.qdd.iter())
-        .all(|v| v.is_finite());
-    if !all_finite {
-        return SetpointVerdict::RejectedNotFinite;
+    match setpoint.validate() {
+        Ok(()) => {}
+        Err(SetpointError::Version { .. }) => return SetpointVerdict::RejectedVersion,
+        Err(SetpointError::NotFinite { .. }) => return SetpointVerdict::RejectedNotFinite,
+        Err(SetpointError::MagnetFlag { .. }) => return SetpointVerdict::RejectedMalformed,
     }
     let inside = setpoint
         .q
@@ -38,6 +32,24 @@ pub fn validate_setpoint(setpoint: &Setpoint, limits: &[JointLimits; JOINTS]) ->
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_magnet_command_other_than_zero_or_one_is_refused_as_malformed() {
+        // Found by the setpoint fuzz target: 154 was applied as "on".
+        let mut sp = Setpoint::new(
+            1,
+            0,
+            [0.0; JOINTS],
+            [0.0; JOINTS],
+            [0.0; JOINTS],
+            [false; 2],
+        );
+        sp.magnet_on[0] = 154;
+        assert_eq!(
+            validate_setpoint(&sp, &limits()),
+            SetpointVerdict::RejectedMalformed
+        );
+    }
 
     fn limits() -> [JointLimits; JOINTS] {
         [JointLimits {
@@ -101,7 +113,7 @@ mod tests {
     #[test]
     fn a_wrong_version_is_refused_before_anything_else() {
         let mut s = setpoint([f64::NAN; JOINTS]);
-        s.version = PROTOCOL_VERSION + 1;
+        s.version = inchworm_protocol::PROTOCOL_VERSION + 1;
         assert_eq!(
             validate_setpoint(&s, &limits()),
             SetpointVerdict::RejectedVersion
