@@ -36,6 +36,16 @@ struct Run {
 
 /// Runs a walk to `targets` with the backend seeing `sim_world`; stops at `stop_at` if given.
 fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
+    run_walk_stopping(targets, sim_world, stop_at, None)
+}
+
+/// As [`run_walk`], also stopping at the first tick in `stop_in` if given.
+fn run_walk_stopping(
+    targets: &[usize],
+    sim_world: &World,
+    stop_at: Option<u64>,
+    mut stop_in: Option<PhaseCode>,
+) -> Run {
     let model = ArmModel::preset("default").unwrap();
     let world = World::preset("default").unwrap();
     let tuning = StepTuning::default();
@@ -68,7 +78,7 @@ fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
     let mut tick = 0u64;
     while tick < 200_000 {
         tick += 1;
-        if Some(tick) == stop_at {
+        if Some(tick) == stop_at || stop_in.take_if(|p| *p == machine.phase_code()).is_some() {
             machine.request_stop();
         }
         let out = machine.tick(&view(&measured));
@@ -163,4 +173,29 @@ proptest! {
         prop_assert_eq!(run.final_latched, [true, false]);
         prop_assert_eq!(run.final_stance.support_base, 0);
     }
+}
+
+/// A stop in double support: both ends are latched, the step is made. On the
+/// last step the support swaps and the goal succeeds; before it, the goal ends
+/// aborted after the step (the README says the same).
+#[test]
+fn a_stop_in_double_support_completes_that_step() {
+    let world = World::preset("default").unwrap();
+    let last = run_walk_stopping(&[1], &world, None, Some(PhaseCode::DoubleSupport));
+    assert_eq!(last.ends.len(), 1);
+    assert_eq!(
+        last.ends[0].outcome,
+        OutcomeCode::Succeeded,
+        "{:?}",
+        last.ends[0].reason
+    );
+    assert_eq!(last.final_latched, [true, true]);
+
+    let first_of_two = run_walk_stopping(&[1, 2], &world, None, Some(PhaseCode::DoubleSupport));
+    assert_eq!(first_of_two.ends.len(), 1);
+    assert_eq!(first_of_two.ends[0].outcome, OutcomeCode::Aborted);
+    assert_eq!(
+        first_of_two.ends[0].reason.as_str(),
+        "stopped by request after step 1 of 2"
+    );
 }
