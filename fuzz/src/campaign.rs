@@ -42,7 +42,7 @@ pub fn run_target(
         executions: 0,
         findings: Vec::new(),
     };
-    let empty = vec![Vec::new()];
+    let empty = [Vec::new()];
     let corpus = if corpus.is_empty() {
         &empty[..]
     } else {
