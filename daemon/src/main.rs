@@ -99,7 +99,7 @@ fn start(args: Args) -> Result<(), String> {
     if !(args.wait_backend > 0.0 && args.wait_backend <= WAIT_BACKEND_MAX_S) {
         return Err(format!(
             "--wait-backend {} s is outside (0, {WAIT_BACKEND_MAX_S}] s",
-            args.wait_backend
+            inchworm_kinematics::bounds::number(args.wait_backend)
         ));
     }
     if let Some(cpu) = args.cpu {
