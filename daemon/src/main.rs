@@ -116,8 +116,9 @@ fn start(args: Args) -> Result<(), String> {
     let parent = args
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
-    config.out_dir = run_folder::create(&parent, SystemTime::now()).map_err(|e| e.to_string())?;
     config.telemetry_bound = TelemetryBound::from_cap(telemetry_cap_bytes(args.telemetry_cap_mb)?);
+    // Last, once every flag is known good: no empty run folder for a refused start.
+    config.out_dir = run_folder::create(&parent, SystemTime::now()).map_err(|e| e.to_string())?;
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {
         fifo_priority: (args.rt_priority > 0).then_some(args.rt_priority),
