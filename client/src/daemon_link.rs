@@ -24,6 +24,8 @@ pub enum LinkError {
     },
     #[error("daemon restarted on instance `{instance}`; goal {goal_id} lost")]
     DaemonRestarted { instance: String, goal_id: u64 },
+    #[error(transparent)]
+    Request(#[from] inchworm_protocol::GoalRequestError),
     #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
     NoStatus { instance: String, timeout_s: f64 },
 }

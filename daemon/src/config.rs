@@ -1,10 +1,14 @@
 //! What every armd thread is configured with.
 use crate::rt_settings::RtRequest;
 use crate::supervision::SetupFingerprints;
+use crate::telemetry::TelemetryBound;
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, World};
 use std::path::PathBuf;
 use std::time::Duration;
+
+/// Telemetry kept on disk per run unless told otherwise (256 MiB).
+pub const DEFAULT_TELEMETRY_CAP_BYTES: u64 = 256 << 20;
 
 #[derive(Debug, Clone)]
 pub struct DaemonConfig {
@@ -16,6 +20,8 @@ pub struct DaemonConfig {
     pub rt: RtRequest,
     /// Where telemetry and histograms go.
     pub out_dir: PathBuf,
+    /// How much telemetry is kept (`None`: no bound).
+    pub telemetry_bound: Option<TelemetryBound>,
     pub startup_timeout: Duration,
     /// Feedback older than this means the backend is lost: a goal stops, goals are refused (s).
     pub feedback_timeout_s: f64,
@@ -36,6 +42,7 @@ impl DaemonConfig {
             rate_hz: 1000.0,
             rt: RtRequest::default(),
             out_dir: PathBuf::from("out").join(instance),
+            telemetry_bound: TelemetryBound::from_cap(Some(DEFAULT_TELEMETRY_CAP_BYTES)),
             startup_timeout: Duration::from_secs(10),
             feedback_timeout_s: 0.5,
             log_events: true,

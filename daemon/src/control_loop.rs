@@ -48,8 +48,8 @@ pub enum LoopError {
         instance: String,
         differs: SetupMismatch,
     },
-    #[error("rate must be positive and at most 100 kHz, got {rate_hz}")]
-    Rate { rate_hz: f64 },
+    #[error(transparent)]
+    Rate(#[from] crate::rate_bound::RateOutOfBounds),
 }
 
 /// How often the loop looks for the feedback of the setpoint it just sent (ns).
@@ -101,11 +101,7 @@ pub fn run(
     telemetry: TelemetrySender,
     shutdown: &AtomicBool,
 ) -> Result<LoopReport, LoopError> {
-    if !(config.rate_hz > 0.0 && config.rate_hz <= 100_000.0) {
-        return Err(LoopError::Rate {
-            rate_hz: config.rate_hz,
-        });
-    }
+    crate::rate_bound::check_rate("rate", config.rate_hz)?;
     let ports_err = |source: OpenError| LoopError::Ports {
         instance: config.instance.clone(),
         source,

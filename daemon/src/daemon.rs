@@ -30,6 +30,8 @@ pub enum DaemonError {
         #[source]
         source: std::io::Error,
     },
+    #[error("{records} telemetry records not written: {reason}")]
+    Unwritten { records: u64, reason: String },
     #[error("a daemon thread panicked: {which}")]
     Panicked { which: &'static str },
 }
@@ -43,6 +45,10 @@ pub struct DaemonSummary {
     #[serde(flatten)]
     pub counters: LoopCounters,
     pub telemetry_rows: u64,
+    /// Records the disk refused (see `output_fault`).
+    pub telemetry_unwritten: u64,
+    /// The first write failure, if any.
+    pub output_fault: Option<String>,
     pub events_dropped: u64,
     pub latency_us: Vec<(String, Summary)>,
     pub realtime: String,
@@ -56,6 +62,9 @@ pub struct DaemonReport {
     pub out_dir: PathBuf,
     /// `walk.html` (and what it warns about), written from the files above after the loop ended.
     pub page: Result<(PathBuf, Vec<String>), inchworm_walk_page::PageError>,
+    /// Records that could not be written (telemetry, histograms, summary): the
+    /// run itself went on; the caller reports these after the figures.
+    pub output_faults: Vec<DaemonError>,
 }
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
@@ -72,9 +81,11 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let telemetry_path = config.out_dir.join("telemetry.csv");
     let writer = {
         let path = telemetry_path.clone();
+        let handoff = handoff.clone();
+        let bound = config.telemetry_bound;
         std::thread::Builder::new()
             .name("armd-telemetry".into())
-            .spawn(move || telemetry::write_csv(&path, telemetry_rx))
+            .spawn(move || telemetry::write_csv(&path, telemetry_rx, bound, &handoff.output))
             .expect("spawn telemetry writer")
     };
 
@@ -113,24 +124,29 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let service_result = service.join().map_err(|_| DaemonError::Panicked {
         which: "command thread",
     })?;
-    let telemetry_rows = writer
-        .join()
-        .map_err(|_| DaemonError::Panicked {
-            which: "telemetry writer",
-        })?
-        .map_err(|e| output_error(&telemetry_path, e))?;
+    let telemetry_rows = writer.join().map_err(|_| DaemonError::Panicked {
+        which: "telemetry writer",
+    })?;
     let loop_report = loop_result?;
     service_result?;
 
     let duration = started.elapsed();
+    let mut output_faults = Vec::new();
+    if let Some(reason) = handoff.output.first_error() {
+        output_faults.push(DaemonError::Unwritten {
+            records: handoff.output.unwritten(),
+            reason: reason.to_string(),
+        });
+    }
     for figure in Figure::ALL {
-        histogram_files::write_histogram(
+        if let Err(e) = histogram_files::write_histogram(
             &config.out_dir,
             figure.name(),
             loop_report.histograms.get(figure),
             duration,
-        )
-        .map_err(|e| output_error(&config.out_dir, e))?;
+        ) {
+            output_faults.push(output_error(&config.out_dir.join(figure.name()), e));
+        }
     }
     let summary = DaemonSummary {
         instance: config.instance.clone(),
@@ -138,6 +154,8 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         duration_s: duration.as_secs_f64(),
         counters: loop_report.counters,
         telemetry_rows,
+        telemetry_unwritten: handoff.output.unwritten(),
+        output_fault: handoff.output.first_error().map(str::to_string),
         events_dropped: handoff.events_dropped.load(Ordering::Relaxed),
         latency_us: Figure::ALL
             .iter()
@@ -148,13 +166,16 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     };
     let summary_path = config.out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    std::fs::write(&summary_path, json).map_err(|e| output_error(&summary_path, e))?;
+    if let Err(e) = std::fs::write(&summary_path, json) {
+        output_faults.push(output_error(&summary_path, e));
+    }
     let page = inchworm_walk_page::write_replay_page(&config.out_dir, &config.model, &config.world);
     Ok(DaemonReport {
         loop_report,
         summary,
         out_dir: config.out_dir,
         page,
+        output_faults,
     })
 }
 

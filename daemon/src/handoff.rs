@@ -5,6 +5,7 @@ use crate::stance::Stance;
 use crate::step_machine::GoalEnd;
 use crate::step_plan::WalkPlan;
 use crate::supervision::ActiveFault;
+use crate::telemetry::OutputHealth;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_protocol::{PhaseCode, Reason};
@@ -75,6 +76,8 @@ pub struct Handoff {
     pub events_dropped: AtomicU64,
     /// Set by the loop once it has left.
     pub loop_finished: AtomicBool,
+    /// The telemetry writer's health (the loop never touches it).
+    pub output: OutputHealth,
 }
 
 impl Default for Handoff {
@@ -88,6 +91,7 @@ impl Default for Handoff {
             reset_requested: AtomicBool::new(false),
             events_dropped: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
+            output: OutputHealth::default(),
         }
     }
 }

@@ -18,9 +18,11 @@ pub mod deadline_clock;
 pub mod handoff;
 pub mod histogram_files;
 pub mod latency;
+pub mod rate_bound;
 pub mod reason;
 pub mod rt_allocator;
 pub mod rt_settings;
+pub mod run_folder;
 pub mod stance;
 pub mod step_machine;
 pub mod step_plan;
@@ -30,3 +32,7 @@ pub mod tuning;
 
 pub use config::DaemonConfig;
 pub use daemon::{run, DaemonError, DaemonReport, DaemonSummary};
+
+// A base name that loads from a world file fits the wire whole (names are never cut).
+const _: () =
+    assert!(inchworm_kinematics::bounds::BASE_NAME_BYTES == inchworm_protocol::NAME_BYTES);

@@ -77,7 +77,7 @@ pub enum SetpointVerdict {
     RejectedNotFinite = 1,
     RejectedOutsideLimits = 2,
     RejectedVersion = 3,
-    /// A flag byte that is neither 0 nor 1 (a magnet command of 7 is not "on").
+    /// A field holds a value the wire does not allow (a magnet command other than 0 or 1).
     RejectedMalformed = 4,
 }
 
@@ -306,6 +306,21 @@ pub enum CommandKind {
     Reset = 4,
 }
 
+/// A goal request that cannot be put on the wire as given.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum GoalRequestError {
+    #[error(
+        "base name `{name}` is {len} bytes, longer than the {limit}-byte limit of a base name"
+    )]
+    NameTooLong {
+        name: String,
+        len: usize,
+        limit: usize,
+    },
+    #[error("a goal takes 1 to {max} bases, got {count}")]
+    BaseCount { count: usize, max: usize },
+}
+
 /// Client to daemon (request-response request).
 #[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Command")]
@@ -335,23 +350,31 @@ impl Command {
     pub fn reset() -> Command {
         Command::empty(CommandKind::Reset)
     }
-    pub fn step(base: &str) -> Command {
-        let mut c = Command::empty(CommandKind::Step);
-        c.bases[0] = Name::new(base);
-        c.base_count = 1;
-        c
+    /// A step onto `base`; a name longer than [`NAME_BYTES`] is refused, never cut.
+    pub fn step(base: &str) -> Result<Command, GoalRequestError> {
+        Command::goal(CommandKind::Step, &[base])
     }
-    /// At most [`MAX_WALK_BASES`] bases; more is an error for the caller to report.
-    pub fn walk(bases: &[&str]) -> Option<Command> {
+    /// A walk over 1 to [`MAX_WALK_BASES`] bases, each name whole.
+    pub fn walk(bases: &[&str]) -> Result<Command, GoalRequestError> {
+        Command::goal(CommandKind::Walk, bases)
+    }
+    fn goal(kind: CommandKind, bases: &[&str]) -> Result<Command, GoalRequestError> {
         if bases.is_empty() || bases.len() > MAX_WALK_BASES {
-            return None;
+            return Err(GoalRequestError::BaseCount {
+                count: bases.len(),
+                max: MAX_WALK_BASES,
+            });
         }
-        let mut c = Command::empty(CommandKind::Walk);
+        let mut c = Command::empty(kind);
         for (slot, b) in c.bases.iter_mut().zip(bases) {
-            *slot = Name::new(b);
+            *slot = Name::checked(b).map_err(|e| GoalRequestError::NameTooLong {
+                name: b.to_string(),
+                len: e.len,
+                limit: e.limit,
+            })?;
         }
         c.base_count = bases.len() as u8;
-        Some(c)
+        Ok(c)
     }
     pub fn kind(&self) -> Option<CommandKind> {
         match self.kind {
@@ -419,6 +442,8 @@ pub enum PhaseCode {
     DoubleSupport = 7,
     SupportSwap = 8,
     Stopping = 9,
+    /// The daemon runs but its backend has not answered yet.
+    WaitingForBackend = 10,
 }
 
 impl PhaseCode {
@@ -433,6 +458,7 @@ impl PhaseCode {
             7 => PhaseCode::DoubleSupport,
             8 => PhaseCode::SupportSwap,
             9 => PhaseCode::Stopping,
+            10 => PhaseCode::WaitingForBackend,
             _ => PhaseCode::Idle,
         }
     }
@@ -448,6 +474,7 @@ impl PhaseCode {
             PhaseCode::DoubleSupport => "double-support",
             PhaseCode::SupportSwap => "support-swap",
             PhaseCode::Stopping => "stopping",
+            PhaseCode::WaitingForBackend => "waiting-for-backend",
         }
     }
 }
@@ -534,6 +561,10 @@ pub struct Status {
     pub _pad_fault: [u8; 2],
     /// What the active fault is, for a person (empty when none).
     pub fault_detail: Reason,
+    /// Records the daemon could not write (a full disk); 0 when all is well.
+    pub records_unwritten: u64,
+    /// The daemon's first failure to write its records (empty when none).
+    pub output_fault: Reason,
 }
 
 impl Status {
@@ -568,6 +599,8 @@ impl Status {
             fault_code: DaemonFault::None as u8,
             _pad_fault: [0; 2],
             fault_detail: Reason::empty(),
+            records_unwritten: 0,
+            output_fault: Reason::empty(),
         }
     }
     /// The active fault; an unknown byte is an error.

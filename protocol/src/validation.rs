@@ -362,10 +362,10 @@ mod tests {
     #[test]
     fn a_step_without_a_base_name_is_malformed() {
         assert_eq!(
-            Command::step("").validate(),
+            Command::step("").unwrap().validate(),
             Err(CommandError::EmptyBaseName { index: 0 })
         );
-        assert_eq!(Command::step("base_2").validate(), Ok(()));
+        assert_eq!(Command::step("base_2").unwrap().validate(), Ok(()));
     }
 
     #[test]

@@ -35,6 +35,9 @@ struct Args {
     /// Print the simulators and what each models, then exit.
     #[arg(long)]
     list_backends: bool,
+    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
+    #[arg(long)]
+    verbose: bool,
     /// How to wait for setpoints: sleep on the setpoint event (`event`), or
     /// busy-poll (`poll`, lowest latency, keeps one core at 100%).
     #[arg(long, value_enum, default_value_t = WaitMode::Event)]
@@ -43,6 +46,11 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    if args.verbose {
+        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
+    } else {
+        inchworm_protocol::set_log_level_quiet();
+    }
     if args.list_backends {
         for entry in SIMULATORS.entries() {
             println!("{:<10} {}", entry.name, entry.summary);
@@ -63,6 +71,13 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
+    if let Err(e) = inchworm_kinematics::bounds::check_home(&world, &arm) {
+        eprintln!(
+            "armsim: --world {} with --arm {}: {e}",
+            args.world, args.arm
+        );
+        return ExitCode::from(2);
+    }
     let backend = match SIMULATORS.make(&args.backend) {
         Ok(backend) => backend,
         Err(e) => {

@@ -14,9 +14,9 @@ use std::net::{IpAddr, Ipv4Addr};
 
 #[derive(Debug, Args)]
 pub struct ViewArgs {
-    /// Instance name of the daemon (the prefix of its services).
-    #[arg(long, default_value = inchworm_protocol::DEFAULT_INSTANCE)]
-    instance: String,
+    /// The global --instance (set by `main`).
+    #[arg(skip)]
+    pub instance: String,
     /// TCP port to serve on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8740)]
     port: u16,

@@ -108,7 +108,7 @@ fn command(mut request: Request, path: &str, feed: &Feed) {
     let cmd = match (path, read) {
         (_, Err(e)) => Err(format!("cannot read the request: {e}")),
         ("/stop", Ok(_)) => Ok(Command::stop()),
-        (_, Ok(_)) => step_base(&body).map(|b| Command::step(&b)),
+        (_, Ok(_)) => step_base(&body).and_then(|b| Command::step(&b).map_err(|e| e.to_string())),
     };
     let answer = cmd.and_then(|c| feed.call(c));
     let (code, body) = match answer {
