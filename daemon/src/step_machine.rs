@@ -7,8 +7,7 @@ use crate::stance::Stance;
 use crate::step_plan::{StepPlan, WalkPlan};
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{
-    ArmEnd, ArmModel, CartesianQuintic, Chain, JointLimits, JointQuintic, JointState, JointVector,
-    World, JOINTS,
+    ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
 use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
 
@@ -164,7 +163,7 @@ impl StepMachine {
         let Some(step) = self.current_step() else {
             return 0.0;
         };
-        let retreat = step.retreat.map_or(0.0, |r| r.segment.duration());
+        let retreat = step.retreat.map_or(0.0, |r| r.duration());
         let total = step.motion_duration().max(1e-9);
         let done = match self.phase {
             Phase::Idle | Phase::Release { .. } => 0.0,
@@ -401,11 +400,7 @@ impl StepMachine {
         let attempts_allowed = self.tuning.latch_attempts;
         let goal = self.goal.as_mut().expect("latch belongs to a goal");
         goal.attempts += 1;
-        let a = step.approach.segment;
-        let back = CartesianTrack::new(
-            CartesianQuintic::new(a.end, a.start, a.duration()),
-            step.approach.lock,
-        );
+        let back = step.approach.reversed();
         if goal.attempts >= attempts_allowed {
             let attempts = goal.attempts;
             goal.ending = Some((

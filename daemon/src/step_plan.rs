@@ -1,15 +1,20 @@
 //! Planning a step before any motion: every phase of the step is solved and
 //! rehearsed tick by tick, so a goal that cannot be met is rejected up front.
-use crate::cartesian_track::{CartesianTrack, RehearsalFailure};
+use crate::cartesian_track::{CartesianTrack, PathLimits, TrackError};
 use crate::stance::{joint_next_to, Stance};
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{
-    solve_closed_form, ArmEnd, ArmModel, CartesianQuintic, Chain, IkError, JointQuintic,
+    solve_closed_form, ArmEnd, ArmModel, CartesianLine, Chain, IkError, JointLimits, JointQuintic,
     JointState, JointVector, LockedJoint, Pose, World,
 };
 use inchworm_protocol::MAX_WALK_BASES;
-use nalgebra::{Isometry3, Translation3, Vector3};
-use std::f64::consts::TAU;
+use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
+use std::f64::consts::{FRAC_PI_4, TAU};
+
+/// Rolls about the base axis the released end may turn by while it backs away.
+const RETREAT_ROLLS: [f64; 3] = [0.0, FRAC_PI_4, -FRAC_PI_4];
+/// Cheapest latch candidates whose approach is tried before the step is refused.
+const APPROACH_CANDIDATES: usize = 24;
 use thiserror::Error;
 
 /// Everything the loop needs to run one step, in the support chain's frame.
@@ -32,9 +37,9 @@ pub struct StepPlan {
 impl StepPlan {
     /// Nominal duration of the motion phases (s).
     pub fn motion_duration(&self) -> f64 {
-        self.retreat.map_or(0.0, |r| r.segment.duration())
+        self.retreat.map_or(0.0, |r| r.duration())
             + self.transfer.duration
-            + self.approach.segment.duration()
+            + self.approach.duration()
     }
 }
 
@@ -74,17 +79,17 @@ pub enum PlanError {
         from: String,
         reason: IkError,
     },
-    #[error("cannot back away from base `{base}`: at t = {t:.3} s: {reason}")]
+    #[error("cannot back away from base `{base}` ({tried} ways tried: joint 1 or joint 7 locked, turning 0 or ±45° about the base axis): {reason}")]
     RetreatBlocked {
         base: String,
-        t: f64,
-        reason: IkError,
+        tried: usize,
+        reason: TrackError,
     },
-    #[error("no approach to base `{base}` can be followed: at t = {t:.3} s: {reason}")]
+    #[error("no approach to base `{base}` can be followed ({tried} latch poses tried over rolls, locked-joint values and IK branches): {reason}")]
     ApproachBlocked {
         base: String,
-        t: f64,
-        reason: IkError,
+        tried: usize,
+        reason: TrackError,
     },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
@@ -172,23 +177,8 @@ impl Planner<'_> {
         let lock_index = joint_next_to(stance.support);
         let t = self.tuning;
 
-        // Release and retreat along the axis of the base the swing end leaves.
-        let (retreat, transfer_start) = match stance.swing_base {
-            Some(from) => {
-                let axis = root_inv.rotation * self.world.bases[from].axis.into_inner();
-                let start = chain.fk(&q);
-                let end = translated(&start, axis * t.retreat_distance);
-                let segment = self.cartesian(start, end);
-                let track = CartesianTrack::new(segment, LockedJoint::Base(q[lock_index]));
-                let q_after = track.rehearse(&chain, limits, &q, self.dt).map_err(
-                    |RehearsalFailure { t, error }| PlanError::RetreatBlocked {
-                        base: self.base_name(from),
-                        t,
-                        reason: error,
-                    },
-                )?;
-                (Some(track), q_after)
-            }
+        let (retreat, transfer_start) = match self.plan_retreat(stance, &q)? {
+            Some((track, q_after)) => (Some(track), q_after),
             None => (None, q),
         };
 
@@ -196,26 +186,37 @@ impl Planner<'_> {
         let base = &self.world.bases[target];
         let axis = root_inv.rotation * base.axis.into_inner();
         let swing = stance.swing();
-        let mut candidates: Vec<(f64, f64, JointVector)> = Vec::new();
-        let mut last_error = IkError::OutOfReach {
-            distance: f64::NAN,
-            min_reach: 0.0,
-            max_reach: 0.0,
-        };
+        // Either end joint may be the locked one; (joint index, lock constructor).
+        let lock_kinds: [(usize, LockAt); 2] = [
+            (lock_index, LockedJoint::Base),
+            (joint_next_to(swing), LockedJoint::Tip),
+        ];
+        let mut candidates: Vec<Candidate> = Vec::new();
+        let mut first_error = None;
         for r in 0..t.roll_candidates.max(1) {
             let roll = TAU * r as f64 / t.roll_candidates.max(1) as f64;
             let latch = latch_pose(&root_inv, self.world, target, roll, swing);
             let pre = translated(&latch, axis * t.approach_distance);
-            for k in 0..t.lock_candidates.max(1) {
-                let lock =
-                    transfer_start[lock_index] + TAU * k as f64 / t.lock_candidates.max(1) as f64;
-                match solve_closed_form(&chain, limits, &pre, LockedJoint::Base(lock)) {
-                    Ok(solutions) => {
-                        for s in solutions.as_slice() {
-                            candidates.push((self.transfer_cost(&transfer_start, s), roll, *s));
+            for (joint, lock_at) in lock_kinds {
+                for k in 0..t.lock_candidates.max(1) {
+                    let turn = TAU * k as f64 / t.lock_candidates.max(1) as f64;
+                    let Some(value) = turned_within(transfer_start[joint], turn, &limits[joint])
+                    else {
+                        continue;
+                    };
+                    match solve_closed_form(&chain, limits, &pre, lock_at(value)) {
+                        Ok(solutions) => {
+                            for q in solutions.as_slice() {
+                                candidates.push(Candidate {
+                                    cost: self.transfer_cost(&transfer_start, q),
+                                    roll,
+                                    pre_q: *q,
+                                    lock: lock_at(q[joint]),
+                                });
+                            }
                         }
+                        Err(e) => first_error = first_error.or(Some(e)),
                     }
-                    Err(e) => last_error = e,
                 }
             }
         }
@@ -223,22 +224,21 @@ impl Planner<'_> {
             return Err(PlanError::OutOfReach {
                 base: base.name.clone(),
                 from: self.base_name(stance.support_base),
-                reason: last_error,
+                reason: first_error.unwrap_or(IkError::NotFinite),
             });
         }
-        candidates.sort_by(|a, b| a.0.total_cmp(&b.0));
+        candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
 
         // The cheapest candidate whose approach can be followed tick by tick.
         let mut blocked = None;
-        for (_, roll, pre_q) in candidates.iter().take(24) {
+        let mut tried = 0;
+        for c in candidates.iter().take(APPROACH_CANDIDATES) {
+            tried += 1;
+            let (roll, pre_q) = (&c.roll, &c.pre_q);
             let latch = latch_pose(&root_inv, self.world, target, *roll, swing);
-            let pre = chain.fk(pre_q);
-            let track = CartesianTrack::new(
-                self.cartesian(pre, latch),
-                LockedJoint::Base(pre_q[lock_index]),
-            );
-            match track.rehearse(&chain, limits, pre_q, self.dt) {
-                Ok(latch_q) => {
+            let line = CartesianLine::new(chain.fk(pre_q), latch);
+            match self.track(line, c.lock, &chain, pre_q) {
+                Ok((approach, latch_q)) => {
                     let transfer = JointQuintic::shortest(
                         &JointState::at_rest(transfer_start),
                         &JointState::at_rest(*pre_q),
@@ -258,7 +258,7 @@ impl Planner<'_> {
                         start_q: q,
                         retreat,
                         transfer,
-                        approach: track,
+                        approach,
                         latch_q,
                         pre_approach_q: *pre_q,
                     });
@@ -266,24 +266,102 @@ impl Planner<'_> {
                 Err(f) => blocked = blocked.or(Some(f)),
             }
         }
-        let f = blocked.expect("at least one candidate was tried");
         Err(PlanError::ApproachBlocked {
             base: base.name.clone(),
-            t: f.t,
-            reason: f.error,
+            tried,
+            reason: blocked.expect("at least one candidate was tried"),
         })
     }
 
-    fn cartesian(&self, start: Pose, end: Pose) -> CartesianQuintic {
-        let t = self.tuning;
-        CartesianQuintic::shortest(
-            start,
-            end,
-            t.cartesian_speed,
-            t.cartesian_acceleration,
-            t.angular_speed,
-            t.angular_acceleration,
+    /// Release and retreat along the axis of the base the swing end leaves:
+    /// the track and the joints at its end, `None` when the swing end is free.
+    /// A stance from which this fails strands the arm.
+    pub fn plan_retreat(
+        &self,
+        stance: Stance,
+        q: &JointVector,
+    ) -> Result<Option<(CartesianTrack, JointVector)>, PlanError> {
+        let Some(from) = stance.swing_base else {
+            return Ok(None);
+        };
+        let chain = Chain::new(self.model, stance.support);
+        let root_inv = stance.root_in_world(self.world).inverse();
+        let axis = root_inv.rotation * self.world.bases[from].axis.into_inner();
+        self.retreat(&chain, q, axis, stance)
+            .map(Some)
+            .map_err(|(tried, reason)| PlanError::RetreatBlocked {
+                base: self.base_name(from),
+                tried,
+                reason,
+            })
+    }
+
+    /// Backs the swing end away from its base along `axis` (support frame),
+    /// trying each locked end joint and each turn about the axis in order;
+    /// the first that can be followed wins. On failure: how many were tried
+    /// and the first one's reason.
+    fn retreat(
+        &self,
+        chain: &Chain,
+        q: &JointVector,
+        axis: Vector3<f64>,
+        stance: Stance,
+    ) -> Result<(CartesianTrack, JointVector), (usize, TrackError)> {
+        let start = chain.fk(q);
+        let locks = [
+            LockedJoint::Base(q[joint_next_to(stance.support)]),
+            LockedJoint::Tip(q[joint_next_to(stance.swing())]),
+        ];
+        let unit = Unit::new_normalize(axis);
+        let mut first_failure = None;
+        let mut tried = 0;
+        for roll in RETREAT_ROLLS {
+            let turn = UnitQuaternion::from_axis_angle(&unit, roll);
+            let mut end = translated(&start, axis * self.tuning.retreat_distance);
+            end.rotation = turn * end.rotation;
+            for lock in locks {
+                tried += 1;
+                match self.track(CartesianLine::new(start, end), lock, chain, q) {
+                    Ok(found) => return Ok(found),
+                    Err(e) => first_failure = first_failure.or(Some(e)),
+                }
+            }
+        }
+        Err((
+            tried,
+            first_failure.expect("at least one retreat was tried"),
+        ))
+    }
+
+    /// A timed, rehearsed Cartesian move from `q` along `line`.
+    fn track(
+        &self,
+        line: CartesianLine,
+        lock: LockedJoint,
+        chain: &Chain,
+        q: &JointVector,
+    ) -> Result<(CartesianTrack, JointVector), TrackError> {
+        CartesianTrack::plan(
+            line,
+            lock,
+            chain,
+            &self.model.limits,
+            q,
+            &self.path_limits(),
+            self.dt,
         )
+    }
+
+    fn path_limits(&self) -> PathLimits {
+        let t = self.tuning;
+        PathLimits {
+            speed: t.cartesian_speed,
+            acceleration: t.cartesian_acceleration,
+            angular_speed: t.angular_speed,
+            angular_acceleration: t.angular_acceleration,
+            joint_fraction: t.joint_limit_fraction,
+            max_duration: t.max_cartesian_duration_s,
+        }
     }
 
     /// Slowest joint's travel time at full speed: a proxy for the transfer's duration.
@@ -294,9 +372,32 @@ impl Planner<'_> {
     }
 }
 
+/// Makes the lock of one end joint at a value.
+type LockAt = fn(f64) -> LockedJoint;
+
+/// A pre-approach pose solved in closed form, with what produced it.
+struct Candidate {
+    /// Slowest joint's travel from the transfer start (s at full speed).
+    cost: f64,
+    /// Roll of the latch about the target axis (rad).
+    roll: f64,
+    pre_q: JointVector,
+    /// The end joint held during the approach, at its value in `pre_q`.
+    lock: LockedJoint,
+}
+
 /// Pose of the swing end's frame, latched on `target` with `roll`, in the support chain's frame.
 fn latch_pose(root_inv: &Pose, world: &World, target: usize, roll: f64, swing: ArmEnd) -> Pose {
     root_inv * world.bases[target].frame(roll) * swing.latch_offset()
+}
+
+/// `value` turned by `turn` (rad), shifted by a whole turn if that brings it
+/// inside the joint's limits; `None` when neither fits.
+fn turned_within(value: f64, turn: f64, limits: &JointLimits) -> Option<f64> {
+    let turned = value + (turn + std::f64::consts::PI).rem_euclid(TAU) - std::f64::consts::PI;
+    [turned, turned - TAU, turned + TAU]
+        .into_iter()
+        .find(|v| (limits.min..=limits.max).contains(v))
 }
 
 fn translated(pose: &Pose, by: Vector3<f64>) -> Pose {

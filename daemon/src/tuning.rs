@@ -13,7 +13,10 @@ pub struct StepTuning {
     /// Peak angular speed and acceleration of retreat and approach (rad/s, rad/s²).
     pub angular_speed: f64,
     pub angular_acceleration: f64,
-    /// Fraction of the joint velocity and acceleration limits a transfer may use.
+    /// Longest retreat or approach accepted (s); a longer one is crawling past a singularity.
+    pub max_cartesian_duration_s: f64,
+    /// Fraction of the joint velocity and acceleration limits a transfer, a retreat
+    /// or an approach may be planned with.
     pub joint_limit_fraction: f64,
     /// Longest wait for an unlatch confirmation (s).
     pub release_timeout_s: f64,
@@ -40,6 +43,7 @@ impl Default for StepTuning {
             cartesian_acceleration: 0.3,
             angular_speed: 0.5,
             angular_acceleration: 1.0,
+            max_cartesian_duration_s: 20.0,
             joint_limit_fraction: 0.8,
             release_timeout_s: 1.0,
             latch_timeout_s: 0.5,

@@ -14,6 +14,7 @@ pub mod ik_closed_form;
 pub mod ik_numeric;
 mod ik_reduced;
 pub mod model;
+pub mod path_timing;
 pub mod quintic;
 
 pub mod span;
@@ -22,12 +23,13 @@ mod trig;
 pub mod urdf;
 pub mod world;
 
-pub use cartesian::CartesianQuintic;
+pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
 pub use error::{IkError, ModelError, WorldError};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
 pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};
 pub use model::{ArmModel, DhRow, JointLimits};
+pub use path_timing::{PathTiming, TimingError, TIMING_INTERVALS, TIMING_KNOTS};
 pub use quintic::{JointQuintic, JointState, ScalarQuintic};
 pub use world::{Base, CaptureEnvelope, World};
 
