@@ -8,6 +8,7 @@ use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, IkError, JointVector, World};
 use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::{Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState};
+use proptest::prelude::*;
 
 const DT: f64 = 1e-3;
 
@@ -37,6 +38,8 @@ struct Walker {
     tick: u64,
     /// The setpoints of the last two ticks, for the acceleration check.
     history: [JointVector; 2],
+    /// Tick at which the running goal is asked to stop.
+    stop_at: Option<u64>,
 }
 
 impl Walker {
@@ -63,6 +66,7 @@ impl Walker {
             measured,
             tick: 0,
             history: [q0, q0],
+            stop_at: None,
         }
     }
 
@@ -83,6 +87,9 @@ impl Walker {
         let deadline = self.tick + 300_000;
         while self.tick < deadline {
             self.tick += 1;
+            if Some(self.tick) == self.stop_at {
+                self.machine.request_stop();
+            }
             let out = self.machine.tick(&view(&self.measured));
             assert!(!out.guard_tripped, "tick {}: last hold released", self.tick);
             self.check_setpoint();
@@ -199,4 +206,85 @@ fn the_seed_arm_steps_and_is_refused_only_what_it_cannot_reach() {
         ),
         other => panic!("the ceiling is closer to the wall than the seed arm folds: {other:?}"),
     }
+}
+
+/// One command of a random sequence: a walk to these bases (by index), stopped
+/// after this many ticks if given.
+#[derive(Debug, Clone)]
+struct Command {
+    targets: Vec<usize>,
+    stop_after: Option<u64>,
+}
+
+fn command() -> impl Strategy<Value = Command> {
+    (
+        prop::collection::vec(0usize..3, 1..=2),
+        prop::option::weighted(0.3, 1u64..6000),
+    )
+        .prop_map(|(targets, stop_after)| Command {
+            targets,
+            stop_after,
+        })
+}
+
+impl Walker {
+    /// Runs `command`; returns the goal's end, or the planner's refusal.
+    fn run(&mut self, command: &Command) -> Result<GoalEnd, PlanError> {
+        self.stop_at = command.stop_after.map(|n| self.tick + n);
+        let end = self.walk(&command.targets);
+        self.stop_at = None;
+        end
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+
+    /// Random walks on the default station, some stopped part way, some to
+    /// bases the arm already holds: every refusal names its reason, every
+    /// accepted goal ends once with the per-tick limits kept (checked in
+    /// `walk`), and after every goal that succeeded the next legal step is
+    /// accepted and the end that swings next can back away from its base.
+    #[test]
+    fn no_accepted_step_strands_the_arm(commands in prop::collection::vec(command(), 3..6)) {
+        let mut w = Walker::new("default", "default");
+        let mut last_succeeded = true;
+        for command in &commands {
+            let stance = w.machine.stance();
+            let legal = legal_walk(&command.targets, stance.support_base, stance.swing_base);
+            match w.run(command) {
+                Ok(end) => {
+                    prop_assert!(legal, "an illegal walk was accepted: {:?}", command);
+                    last_succeeded = end.outcome == OutcomeCode::Succeeded;
+                    if last_succeeded {
+                        prop_assert!(w.can_back_away(), "stranded after {:?}", command);
+                    } else {
+                        prop_assert!(
+                            command.stop_after.is_some() && end.reason.as_str().contains("stopped"),
+                            "{:?} ended {:?}", command, end
+                        );
+                    }
+                }
+                Err(refusal) => {
+                    prop_assert!(!refusal.to_string().is_empty());
+                    prop_assert!(
+                        !(legal && last_succeeded),
+                        "a legal walk from a planned stance was refused: {:?}: {}", command, refusal
+                    );
+                }
+            }
+        }
+    }
+}
+
+/// Whether every step of `targets` goes to a base neither end holds at that
+/// point of the walk.
+fn legal_walk(targets: &[usize], mut support: usize, mut swing: Option<usize>) -> bool {
+    for &t in targets {
+        if t == support || swing == Some(t) {
+            return false;
+        }
+        (support, swing) = (t, Some(support));
+    }
+    true
 }
