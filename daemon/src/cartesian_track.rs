@@ -149,6 +149,28 @@ impl CartesianTrack {
         Err(failure.expect("at least one timing was rehearsed"))
     }
 
+    /// The joints on every tick of the track from `start`, as the loop will
+    /// command them (planning side: allocates). Stops at the first tick IK
+    /// refuses, which a rehearsed track has none of.
+    pub fn joint_path(
+        &self,
+        chain: &Chain,
+        limits: &[JointLimits; JOINTS],
+        start: &JointVector,
+        dt: f64,
+    ) -> Vec<JointVector> {
+        let mut track = *self;
+        track.t = 0.0;
+        let mut path = vec![*start];
+        while !track.finished() {
+            match track.advance(chain, limits, path.last().expect("never empty"), dt, dt) {
+                Ok(q) => path.push(q),
+                Err(_) => break,
+            }
+        }
+        path
+    }
+
     /// Runs the whole track at one tick per `dt` from `start`, checking every
     /// joint's velocity (in `advance`) and its acceleration by the same finite
     /// differences the step machine commands; returns the final joints.

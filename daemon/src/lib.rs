@@ -23,6 +23,7 @@ pub mod stance;
 pub mod step_machine;
 pub mod step_plan;
 pub mod telemetry;
+pub mod transfer_path;
 pub mod tuning;
 
 pub use daemon::{run, DaemonConfig, DaemonError, DaemonReport, DaemonSummary};

@@ -83,7 +83,22 @@ pub struct StepMachine {
     goal: Option<ActiveGoal>,
     time_scale: f64,
     stop_requested: bool,
+    /// How long a stop takes to bring the trajectory clock to zero (s).
+    stop_ramp_s: f64,
     base_names: Vec<Name>,
+}
+
+/// The time over which a stop slows the trajectory clock from full speed to
+/// zero: at least `tuning.stop_time_s`, and long enough that the slowing
+/// (joint speed over ramp time, at most the planned fraction of the velocity
+/// limit) fits in the acceleration the plan leaves unused. Plans use at most
+/// `joint_limit_fraction` of each limit, so the sum stays within the limit.
+fn stop_ramp(limits: &[JointLimits; JOINTS], tuning: &StepTuning) -> f64 {
+    let f = tuning.joint_limit_fraction.clamp(0.0, 0.95);
+    limits
+        .iter()
+        .map(|l| f * l.max_velocity / ((1.0 - f) * l.max_acceleration))
+        .fold(tuning.stop_time_s, f64::max)
 }
 
 impl StepMachine {
@@ -112,6 +127,7 @@ impl StepMachine {
             goal: None,
             time_scale: 1.0,
             stop_requested: false,
+            stop_ramp_s: stop_ramp(&model.limits, &tuning),
             base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
         }
     }
@@ -169,7 +185,7 @@ impl StepMachine {
             Phase::Idle | Phase::Release { .. } => 0.0,
             Phase::Retreat(track) => track.t,
             Phase::Transfer { t } => retreat + t,
-            Phase::Approach(track) => retreat + step.transfer.duration + track.t,
+            Phase::Approach(track) => retreat + step.transfer.duration() + track.t,
             Phase::BackOff(track) => total - track.t,
             _ => total,
         };
@@ -224,7 +240,7 @@ impl StepMachine {
         let mut out = TickOutput::default();
         let dt = self.dt;
         if self.stop_requested && self.is_moving() {
-            self.time_scale = (self.time_scale - dt / self.tuning.stop_time_s.max(dt)).max(0.0);
+            self.time_scale = (self.time_scale - dt / self.stop_ramp_s.max(dt)).max(0.0);
         }
         let dt_traj = dt * self.time_scale;
         let swing = self.stance.swing();
@@ -294,7 +310,7 @@ impl StepMachine {
             }
             Phase::Transfer { t } => {
                 let step = *self.current_step().expect("transfer belongs to a step");
-                let t = (t + dt_traj).min(step.transfer.duration);
+                let t = (t + dt_traj).min(step.transfer.duration());
                 let s = step.transfer.eval(t);
                 let k = self.time_scale;
                 self.setpoint = JointState {
@@ -303,7 +319,7 @@ impl StepMachine {
                     qdd: s.qdd * k * k,
                 };
                 self.phase = Phase::Transfer { t };
-                if t >= step.transfer.duration {
+                if t >= step.transfer.duration() {
                     self.setpoint = JointState::at_rest(s.q);
                     self.next_phase_or_stop(Some(Phase::Approach(step.approach)));
                 } else if self.time_scale <= 0.0 {

@@ -2,10 +2,11 @@
 //! rehearsed tick by tick, so a goal that cannot be met is rejected up front.
 use crate::cartesian_track::{CartesianTrack, PathLimits, TrackError};
 use crate::stance::{joint_next_to, Stance};
+use crate::transfer_path::TransferPath;
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{
-    solve_closed_form, ArmEnd, ArmModel, CartesianLine, Chain, IkError, JointLimits, JointQuintic,
-    JointState, JointVector, LockedJoint, Pose, World,
+    solve_closed_form, ArmEnd, ArmModel, CartesianLine, Chain, Clearance, CollisionModel, IkError,
+    JointLimits, JointVector, LockedJoint, Obstacle, Pose, World, JOINTS,
 };
 use inchworm_protocol::MAX_WALK_BASES;
 use nalgebra::{Isometry3, Translation3, Unit, UnitQuaternion, Vector3};
@@ -26,7 +27,7 @@ pub struct StepPlan {
     pub start_q: JointVector,
     /// Present when the swing end starts latched: release, then back away.
     pub retreat: Option<CartesianTrack>,
-    pub transfer: JointQuintic,
+    pub transfer: TransferPath,
     pub approach: CartesianTrack,
     /// Joints at the latch pose (the end of the approach).
     pub latch_q: JointVector,
@@ -38,7 +39,7 @@ impl StepPlan {
     /// Nominal duration of the motion phases (s).
     pub fn motion_duration(&self) -> f64 {
         self.retreat.map_or(0.0, |r| r.duration())
-            + self.transfer.duration
+            + self.transfer.duration()
             + self.approach.duration()
     }
 }
@@ -65,6 +66,28 @@ impl WalkPlan {
     }
 }
 
+/// Why one Cartesian move or transfer of a step cannot be made.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum MoveError {
+    #[error(transparent)]
+    Track(#[from] TrackError),
+    #[error("link {link} comes within {distance:.3} m of {obstacle} (margin {margin:.3} m)")]
+    TooClose {
+        link: usize,
+        obstacle: String,
+        distance: f64,
+        margin: f64,
+    },
+    #[error("the transfer, direct and through {waypoints} raised postures, brings link {link} within {distance:.3} m of {obstacle} (margin {margin:.3} m)")]
+    TransferTooClose {
+        waypoints: usize,
+        link: usize,
+        obstacle: String,
+        distance: f64,
+        margin: f64,
+    },
+}
+
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum PlanError {
     #[error("unknown base `{name}` (bases: {known})")]
@@ -83,13 +106,13 @@ pub enum PlanError {
     RetreatBlocked {
         base: String,
         tried: usize,
-        reason: TrackError,
+        reason: MoveError,
     },
     #[error("no approach to base `{base}` can be followed ({tried} latch poses tried over rolls, locked-joint values and IK branches): {reason}")]
     ApproachBlocked {
         base: String,
         tried: usize,
-        reason: TrackError,
+        reason: MoveError,
     },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
@@ -177,6 +200,7 @@ impl Planner<'_> {
         let lock_index = joint_next_to(stance.support);
         let t = self.tuning;
 
+        let clearance = self.collision_model();
         let (retreat, transfer_start) = match self.plan_retreat(stance, &q)? {
             Some((track, q_after)) => (Some(track), q_after),
             None => (None, q),
@@ -237,14 +261,22 @@ impl Planner<'_> {
             let (roll, pre_q) = (&c.roll, &c.pre_q);
             let latch = latch_pose(&root_inv, self.world, target, *roll, swing);
             let line = CartesianLine::new(chain.fk(pre_q), latch);
-            match self.track(line, c.lock, &chain, pre_q) {
-                Ok((approach, latch_q)) => {
-                    let transfer = JointQuintic::shortest(
-                        &JointState::at_rest(transfer_start),
-                        &JointState::at_rest(*pre_q),
-                        limits,
-                        t.joint_limit_fraction,
-                    );
+            let found = self
+                .track(line, c.lock, &chain, pre_q)
+                .map_err(MoveError::from)
+                .and_then(|(approach, latch_q)| {
+                    self.clear(
+                        &clearance,
+                        &chain,
+                        &root,
+                        approach.joint_path(&chain, limits, pre_q, self.dt),
+                    )?;
+                    let transfer =
+                        self.transfer(&clearance, &chain, &root, &transfer_start, pre_q)?;
+                    Ok((approach, latch_q, transfer))
+                });
+            match found {
+                Ok((approach, latch_q, transfer)) => {
                     let after = Stance {
                         support: swing,
                         support_base: target,
@@ -285,9 +317,9 @@ impl Planner<'_> {
             return Ok(None);
         };
         let chain = Chain::new(self.model, stance.support);
-        let root_inv = stance.root_in_world(self.world).inverse();
-        let axis = root_inv.rotation * self.world.bases[from].axis.into_inner();
-        self.retreat(&chain, q, axis, stance)
+        let root = stance.root_in_world(self.world);
+        let axis = root.inverse().rotation * self.world.bases[from].axis.into_inner();
+        self.retreat(&chain, &root, q, axis, stance)
             .map(Some)
             .map_err(|(tried, reason)| PlanError::RetreatBlocked {
                 base: self.base_name(from),
@@ -303,10 +335,12 @@ impl Planner<'_> {
     fn retreat(
         &self,
         chain: &Chain,
+        root: &Pose,
         q: &JointVector,
         axis: Vector3<f64>,
         stance: Stance,
-    ) -> Result<(CartesianTrack, JointVector), (usize, TrackError)> {
+    ) -> Result<(CartesianTrack, JointVector), (usize, MoveError)> {
+        let clearance = self.collision_model();
         let start = chain.fk(q);
         let locks = [
             LockedJoint::Base(q[joint_next_to(stance.support)]),
@@ -321,7 +355,15 @@ impl Planner<'_> {
             end.rotation = turn * end.rotation;
             for lock in locks {
                 tried += 1;
-                match self.track(CartesianLine::new(start, end), lock, chain, q) {
+                let found = self
+                    .track(CartesianLine::new(start, end), lock, chain, q)
+                    .map_err(MoveError::from)
+                    .and_then(|(track, end_q)| {
+                        let path = track.joint_path(chain, &self.model.limits, q, self.dt);
+                        self.clear(&clearance, chain, root, path)?;
+                        Ok((track, end_q))
+                    });
+                match found {
                     Ok(found) => return Ok(found),
                     Err(e) => first_failure = first_failure.or(Some(e)),
                 }
@@ -352,6 +394,81 @@ impl Planner<'_> {
         )
     }
 
+    fn collision_model(&self) -> CollisionModel {
+        CollisionModel::new(self.model, self.world, self.tuning.face_standoff)
+    }
+
+    fn obstacle_name(&self, obstacle: Obstacle) -> String {
+        match obstacle {
+            Obstacle::Solid(i) => format!("solid `{}`", self.world.solids[i].name),
+            Obstacle::Link(l) => format!("link {l}"),
+        }
+    }
+
+    /// Checks a joint path densely against the solids and the arm itself.
+    fn sweep(
+        &self,
+        model: &CollisionModel,
+        chain: &Chain,
+        root: &Pose,
+        path: impl IntoIterator<Item = JointVector>,
+    ) -> Result<Clearance, Clearance> {
+        let margin = self.tuning.clearance_margin;
+        model.sweep(chain, root, path, margin, 0.5 * margin)
+    }
+
+    fn clear(
+        &self,
+        model: &CollisionModel,
+        chain: &Chain,
+        root: &Pose,
+        path: impl IntoIterator<Item = JointVector>,
+    ) -> Result<Clearance, MoveError> {
+        self.sweep(model, chain, root, path)
+            .map_err(|c| MoveError::TooClose {
+                link: c.link,
+                obstacle: self.obstacle_name(c.obstacle),
+                distance: c.distance,
+                margin: self.tuning.clearance_margin,
+            })
+    }
+
+    /// The direct quintic from `from` to `to` if it keeps clear, else the
+    /// first clear path through raised postures (`raised_postures`).
+    fn transfer(
+        &self,
+        model: &CollisionModel,
+        chain: &Chain,
+        root: &Pose,
+        from: &JointVector,
+        to: &JointVector,
+    ) -> Result<TransferPath, MoveError> {
+        let fraction = self.tuning.joint_limit_fraction;
+        let limits = &self.model.limits;
+        let direct = TransferPath::through(&[*from, *to], limits, fraction);
+        let first = match self.sweep(model, chain, root, direct.samples(self.dt)) {
+            Ok(_) => return Ok(direct),
+            Err(c) => c,
+        };
+        let options = raised_postures(from, to, limits);
+        for points in &options {
+            let path = TransferPath::through(points.as_slice(), limits, fraction);
+            if self
+                .sweep(model, chain, root, path.samples(self.dt))
+                .is_ok()
+            {
+                return Ok(path);
+            }
+        }
+        Err(MoveError::TransferTooClose {
+            waypoints: options.len(),
+            link: first.link,
+            obstacle: self.obstacle_name(first.obstacle),
+            distance: first.distance,
+            margin: self.tuning.clearance_margin,
+        })
+    }
+
     fn path_limits(&self) -> PathLimits {
         let t = self.tuning;
         PathLimits {
@@ -370,6 +487,32 @@ impl Planner<'_> {
             .map(|i| (to[i] - from[i]).abs() / self.model.limits[i].max_velocity)
             .fold(0.0, f64::max)
     }
+}
+
+/// Waypoint sets for a transfer the direct quintic cannot make: the inner
+/// joints (2 to 6) pulled toward the straight posture (all zero, the arm
+/// standing out of its support base) by half and in full, first as one
+/// waypoint between the ends, then as a lift at the start and a lowering at
+/// the goal. The end joints keep their values.
+fn raised_postures(
+    from: &JointVector,
+    to: &JointVector,
+    limits: &[JointLimits; JOINTS],
+) -> Vec<Vec<JointVector>> {
+    let raise = |q: &JointVector, by: f64| {
+        let mut r = *q;
+        for j in 1..JOINTS - 1 {
+            r[j] = (q[j] * (1.0 - by)).clamp(limits[j].min, limits[j].max);
+        }
+        r
+    };
+    let mid = (from + to) * 0.5;
+    let mut options = Vec::new();
+    for by in [0.5, 1.0] {
+        options.push(vec![*from, raise(&mid, by), *to]);
+        options.push(vec![*from, raise(from, by), raise(to, by), *to]);
+    }
+    options
 }
 
 /// Makes the lock of one end joint at a value.

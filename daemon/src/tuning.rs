@@ -13,6 +13,11 @@ pub struct StepTuning {
     /// Peak angular speed and acceleration of retreat and approach (rad/s, rad/s²).
     pub angular_speed: f64,
     pub angular_acceleration: f64,
+    /// Least distance a link keeps from every solid and every non-neighbouring link (m).
+    pub clearance_margin: f64,
+    /// Length of each end link next to its magnet face left out of the
+    /// clearance check beyond the link's radius, so the face may touch its plate (m).
+    pub face_standoff: f64,
     /// Longest retreat or approach accepted (s); a longer one is crawling past a singularity.
     pub max_cartesian_duration_s: f64,
     /// Fraction of the joint velocity and acceleration limits a transfer, a retreat
@@ -43,6 +48,8 @@ impl Default for StepTuning {
             cartesian_acceleration: 0.3,
             angular_speed: 0.5,
             angular_acceleration: 1.0,
+            clearance_margin: 0.01,
+            face_standoff: 0.02,
             max_cartesian_duration_s: 20.0,
             joint_limit_fraction: 0.8,
             release_timeout_s: 1.0,

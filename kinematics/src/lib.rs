@@ -9,6 +9,7 @@
 
 pub mod cartesian;
 pub mod chain;
+pub mod collision;
 pub mod error;
 pub mod ik_closed_form;
 pub mod ik_numeric;
@@ -17,6 +18,7 @@ pub mod model;
 pub mod path_timing;
 pub mod quintic;
 
+pub mod solids;
 pub mod span;
 mod transform;
 mod trig;
@@ -25,12 +27,14 @@ pub mod world;
 
 pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
+pub use collision::{Clearance, CollisionModel, Obstacle};
 pub use error::{IkError, ModelError, WorldError};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
 pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};
 pub use model::{ArmModel, DhRow, JointLimits};
 pub use path_timing::{PathTiming, TimingError, TIMING_INTERVALS, TIMING_KNOTS};
 pub use quintic::{JointQuintic, JointState, ScalarQuintic};
+pub use solids::Solid;
 pub use world::{Base, CaptureEnvelope, World};
 
 /// Number of joints of the arm.

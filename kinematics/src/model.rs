@@ -13,6 +13,7 @@
 //! max = 4.71                # rad
 //! max_velocity = 1.0        # rad/s
 //! max_acceleration = 2.0    # rad/s^2
+//! radius = 0.02             # m, optional: the link after this joint is a capsule this thick
 //! ```
 use crate::{error::ModelError, JOINTS};
 use serde::{Deserialize, Serialize};
@@ -48,7 +49,12 @@ pub struct ArmModel {
     pub name: String,
     pub rows: [DhRow; JOINTS],
     pub limits: [JointLimits; JOINTS],
+    /// Capsule radius of the link each joint turns (m), for the clearance checks.
+    pub link_radii: [f64; JOINTS],
 }
+
+/// Capsule radius of a link whose `[[joint]]` gives none (m).
+pub const DEFAULT_LINK_RADIUS: f64 = 0.02;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -69,6 +75,7 @@ struct JointEntry {
     max: f64,
     max_velocity: f64,
     max_acceleration: f64,
+    radius: Option<f64>,
 }
 
 impl ArmModel {
@@ -153,6 +160,7 @@ impl ArmModel {
                 }
             }
         }
+        let link_radii = link_radii(&file.joint, source_name)?;
         let name = file.name.unwrap_or_else(|| {
             std::path::Path::new(source_name)
                 .file_stem()
@@ -171,6 +179,7 @@ impl ArmModel {
                     sign: j.sign,
                 }
             }),
+            link_radii,
             limits: std::array::from_fn(|i| {
                 let j = &file.joint[i];
                 JointLimits {
@@ -205,4 +214,23 @@ impl ArmModel {
     pub fn span(&self) -> f64 {
         crate::span::span(self)
     }
+}
+
+/// The optional `radius` of every `[[joint]]`: positive and finite, or the default.
+fn link_radii(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS], ModelError> {
+    let mut radii = [DEFAULT_LINK_RADIUS; JOINTS];
+    for (i, (j, r)) in joints.iter().zip(radii.iter_mut()).enumerate() {
+        if let Some(radius) = j.radius {
+            if !(radius.is_finite() && radius > 0.0) {
+                return Err(ModelError::InvalidField {
+                    source_name: source_name.to_string(),
+                    field: format!("joint[{}].radius", i + 1),
+                    value: radius.to_string(),
+                    reason: "must be a positive number".to_string(),
+                });
+            }
+            *r = radius;
+        }
+    }
+    Ok(radii)
 }

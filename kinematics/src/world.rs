@@ -14,7 +14,11 @@
 //! position = [0.0, 0.0, 0.0]       # m
 //! axis = [0.0, 0.0, 1.0]           # outward normal, normalised on load
 //! ```
-use crate::{error::WorldError, Pose};
+use crate::{
+    error::WorldError,
+    solids::{solids_of, Solid, SolidEntry},
+    Pose,
+};
 use nalgebra::{
     Isometry3, Matrix3, Point3, Rotation3, Translation3, Unit, UnitQuaternion, Vector3,
 };
@@ -73,6 +77,8 @@ pub struct World {
     pub home: [f64; 7],
     /// Roll of end 0 about the first base's axis at start.
     pub start_roll: f64,
+    /// The plate under every base (in base order), then the declared solids.
+    pub solids: Vec<Solid>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -83,6 +89,8 @@ struct WorldFile {
     home: Vec<f64>,
     envelope: EnvelopeEntry,
     base: Vec<BaseEntry>,
+    #[serde(default)]
+    solid: Vec<SolidEntry>,
 }
 
 #[derive(Debug, Deserialize)]
@@ -195,8 +203,10 @@ impl World {
                 .map(|s| s.to_string_lossy().into_owned())
                 .unwrap_or_else(|| source_name.to_string())
         });
+        let solids = solids_of(&bases, &file.solid, source_name)?;
         Ok(World {
             name,
+            solids,
             bases,
             envelope: CaptureEnvelope {
                 position_tolerance: file.envelope.position_tolerance,
