@@ -71,14 +71,14 @@ impl WalkPlan {
 pub enum MoveError {
     #[error(transparent)]
     Track(#[from] TrackError),
-    #[error("link {link} comes within {distance:.3} m of {obstacle} (margin {margin:.3} m)")]
+    #[error("link {link} comes within {distance:.4} m of {obstacle} (margin {margin:.4} m)")]
     TooClose {
         link: usize,
         obstacle: String,
         distance: f64,
         margin: f64,
     },
-    #[error("the transfer, direct and through {waypoints} raised postures, brings link {link} within {distance:.3} m of {obstacle} (margin {margin:.3} m)")]
+    #[error("the transfer, direct and through {waypoints} raised postures, brings link {link} within {distance:.4} m of {obstacle} (margin {margin:.4} m)")]
     TransferTooClose {
         waypoints: usize,
         link: usize,

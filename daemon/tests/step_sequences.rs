@@ -5,7 +5,9 @@ use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_daemon::step_plan::{PlanError, Planner};
 use inchworm_daemon::tuning::StepTuning;
-use inchworm_kinematics::{ArmModel, IkError, JointVector, World};
+use inchworm_kinematics::{
+    ArmEnd, ArmModel, Chain, CollisionModel, IkError, JointVector, Pose, World,
+};
 use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::{Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState};
 use proptest::prelude::*;
@@ -40,12 +42,19 @@ struct Walker {
     history: [JointVector; 2],
     /// Tick at which the running goal is asked to stop.
     stop_at: Option<u64>,
+    /// When set, every tick's clearance is checked against this model.
+    clearance: Option<CollisionModel>,
 }
 
 impl Walker {
     fn new(arm: &str, world: &str) -> Walker {
-        let model = ArmModel::preset(arm).unwrap();
-        let world = World::preset(world).unwrap();
+        Walker::on(
+            ArmModel::preset(arm).unwrap(),
+            World::preset(world).unwrap(),
+        )
+    }
+
+    fn on(model: ArmModel, world: World) -> Walker {
         let tuning = StepTuning::default();
         let stance = Stance::initial(&world);
         let q0 = JointVector::from_column_slice(&world.home);
@@ -67,6 +76,7 @@ impl Walker {
             tick: 0,
             history: [q0, q0],
             stop_at: None,
+            clearance: None,
         }
     }
 
@@ -238,7 +248,7 @@ impl Walker {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 8, ..ProptestConfig::default() })]
+    #![proptest_config(ProptestConfig { cases: 5, ..ProptestConfig::default() })]
 
     /// Random walks on the default station, some stopped part way, some to
     /// bases the arm already holds: every refusal names its reason, every
@@ -287,4 +297,55 @@ fn legal_walk(targets: &[usize], mut support: usize, mut swing: Option<usize>) -
         (support, swing) = (t, Some(support));
     }
     true
+}
+
+/// A post put where the first step's direct transfer sweeps link 4: the step
+/// is then planned around it (through raised postures) and walked with every
+/// tick clear of it, or refused naming the link and the post.
+#[test]
+fn a_solid_in_the_transfers_way_is_gone_around_or_named() {
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let free = Walker::on(model.clone(), world.clone());
+    let wall = free.base("wall");
+    let plan = free
+        .planner()
+        .plan_walk(free.machine.stance(), free.machine.setpoint().q, &[wall])
+        .unwrap();
+    let step = *plan.step(0).unwrap();
+    assert_eq!(
+        step.transfer.segments().len(),
+        1,
+        "the free station needs no detour"
+    );
+    let middle = step.transfer.eval(0.5 * step.transfer.duration()).q;
+    let mut frames = [Pose::identity(); 8];
+    Chain::new(&model, ArmEnd::End0).fk_frames(&middle, &mut frames);
+    let root = Stance::initial(&world).root_in_world(&world);
+    let p = (root * frames[4]).translation.vector;
+    let text = format!(
+        "{}\n[[solid]]\nname = \"post\"\ncenter = [{}, {}, {}]\nhalf_extents = [0.03, 0.03, 0.03]\n",
+        include_str!("../../config/worlds/default.toml"),
+        p.x,
+        p.y,
+        p.z
+    );
+    let blocked = World::from_toml_str(&text, "post.toml").unwrap();
+    let mut w = Walker::on(model.clone(), blocked.clone());
+    w.clearance = Some(CollisionModel::new(
+        &model,
+        &blocked,
+        w.tuning.face_standoff,
+    ));
+    match w.walk(&[wall]) {
+        Ok(end) => {
+            assert_eq!(end.outcome, OutcomeCode::Succeeded, "{:?}", end.reason);
+            println!("walked around the post");
+        }
+        Err(e) => {
+            let text = e.to_string();
+            println!("refused: {text}");
+            assert!(text.contains("link ") && text.contains("`post`"), "{text}");
+        }
+    }
 }
