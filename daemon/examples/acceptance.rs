@@ -6,7 +6,7 @@
 //! of the steps tried, how many stations were walked all 6 steps, and the
 //! plan time per step (p50, p99) of this build.
 //!
-//! `cargo run -p inchworm-daemon --example acceptance -- [STATIONS] [SEED]`
+//! `cargo run -p inchworm-daemon --example acceptance -- [STATIONS] [SEED] [--reasons]`
 use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_plan::Planner;
 use inchworm_daemon::tuning::StepTuning;
@@ -68,6 +68,7 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let stations: usize = args.next().map_or(40, |a| a.parse().expect("STATIONS"));
     let seed: u64 = args.next().map_or(11, |a| a.parse().expect("SEED"));
+    let verbose = args.next().is_some_and(|a| a == "--reasons");
     let model = ArmModel::preset("default").unwrap();
     let tuning = StepTuning::default();
     let mut rng = Rng(seed);
@@ -103,7 +104,12 @@ fn main() {
                     stance = step.after;
                     q = step.latch_q;
                 }
-                Err(_) => break,
+                Err(e) => {
+                    if verbose {
+                        println!("refused: {e}");
+                    }
+                    break;
+                }
             }
         }
         if steps == 6 {
