@@ -28,6 +28,7 @@ pub mod step_machine;
 pub mod step_plan;
 pub mod supervision;
 pub mod telemetry;
+pub mod transfer_path;
 pub mod tuning;
 
 pub use config::DaemonConfig;

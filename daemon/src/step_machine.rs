@@ -7,8 +7,7 @@ use crate::stance::Stance;
 use crate::step_plan::{StepPlan, WalkPlan};
 use crate::tuning::StepTuning;
 use inchworm_kinematics::{
-    ArmEnd, ArmModel, CartesianQuintic, Chain, JointLimits, JointQuintic, JointState, JointVector,
-    World, JOINTS,
+    ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
 use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
 
@@ -84,7 +83,22 @@ pub struct StepMachine {
     goal: Option<ActiveGoal>,
     time_scale: f64,
     stop_requested: bool,
+    /// How long a stop takes to bring the trajectory clock to zero (s).
+    stop_ramp_s: f64,
     base_names: Vec<Name>,
+}
+
+/// The time over which a stop slows the trajectory clock from full speed to
+/// zero: at least `tuning.stop_time_s`, and long enough that the slowing
+/// (joint speed over ramp time, at most the planned fraction of the velocity
+/// limit) fits in the acceleration the plan leaves unused. Plans use at most
+/// `joint_limit_fraction` of each limit, so the sum stays within the limit.
+fn stop_ramp(limits: &[JointLimits; JOINTS], tuning: &StepTuning) -> f64 {
+    let f = tuning.joint_limit_fraction.clamp(0.0, 0.95);
+    limits
+        .iter()
+        .map(|l| f * l.max_velocity / ((1.0 - f) * l.max_acceleration))
+        .fold(tuning.stop_time_s, f64::max)
 }
 
 impl StepMachine {
@@ -113,6 +127,7 @@ impl StepMachine {
             goal: None,
             time_scale: 1.0,
             stop_requested: false,
+            stop_ramp_s: stop_ramp(&model.limits, &tuning),
             base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
         }
     }
@@ -164,13 +179,13 @@ impl StepMachine {
         let Some(step) = self.current_step() else {
             return 0.0;
         };
-        let retreat = step.retreat.map_or(0.0, |r| r.segment.duration());
+        let retreat = step.retreat.map_or(0.0, |r| r.duration());
         let total = step.motion_duration().max(1e-9);
         let done = match self.phase {
             Phase::Idle | Phase::Release { .. } => 0.0,
             Phase::Retreat(track) => track.t,
             Phase::Transfer { t } => retreat + t,
-            Phase::Approach(track) => retreat + step.transfer.duration + track.t,
+            Phase::Approach(track) => retreat + step.transfer.duration() + track.t,
             Phase::BackOff(track) => total - track.t,
             _ => total,
         };
@@ -245,7 +260,7 @@ impl StepMachine {
         let mut out = TickOutput::default();
         let dt = self.dt;
         if self.stop_requested && self.is_moving() {
-            self.time_scale = (self.time_scale - dt / self.tuning.stop_time_s.max(dt)).max(0.0);
+            self.time_scale = (self.time_scale - dt / self.stop_ramp_s.max(dt)).max(0.0);
         }
         let dt_traj = dt * self.time_scale;
         let swing = self.stance.swing();
@@ -315,7 +330,7 @@ impl StepMachine {
             }
             Phase::Transfer { t } => {
                 let step = *self.current_step().expect("transfer belongs to a step");
-                let t = (t + dt_traj).min(step.transfer.duration);
+                let t = (t + dt_traj).min(step.transfer.duration());
                 let s = step.transfer.eval(t);
                 let k = self.time_scale;
                 self.setpoint = JointState {
@@ -324,7 +339,7 @@ impl StepMachine {
                     qdd: s.qdd * k * k,
                 };
                 self.phase = Phase::Transfer { t };
-                if t >= step.transfer.duration {
+                if t >= step.transfer.duration() {
                     self.setpoint = JointState::at_rest(s.q);
                     self.next_phase_or_stop(Some(Phase::Approach(step.approach)));
                 } else if self.time_scale <= 0.0 {
@@ -421,11 +436,7 @@ impl StepMachine {
         let attempts_allowed = self.tuning.latch_attempts;
         let goal = self.goal.as_mut().expect("latch belongs to a goal");
         goal.attempts += 1;
-        let a = step.approach.segment;
-        let back = CartesianTrack::new(
-            CartesianQuintic::new(a.end, a.start, a.duration()),
-            step.approach.lock,
-        );
+        let back = step.approach.reversed();
         if goal.attempts >= attempts_allowed {
             let attempts = goal.attempts;
             goal.ending = Some((

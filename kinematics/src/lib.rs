@@ -10,28 +10,34 @@
 pub mod bounds;
 pub mod cartesian;
 pub mod chain;
+pub mod collision;
 pub mod error;
 pub mod fingerprint;
 pub mod ik_closed_form;
 pub mod ik_numeric;
 mod ik_reduced;
 pub mod model;
+pub mod path_timing;
 pub mod quintic;
 
+pub mod solids;
 pub mod span;
 mod transform;
 mod trig;
 pub mod urdf;
 pub mod world;
 
-pub use cartesian::CartesianQuintic;
+pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
+pub use collision::{Clearance, CollisionModel, Obstacle};
 pub use error::{IkError, ModelError, WorldError};
 pub use fingerprint::{arm_fingerprint, setup_fingerprint, world_fingerprint};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
 pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};
 pub use model::{ArmModel, DhRow, JointLimits};
+pub use path_timing::{PathTiming, TimingError, TIMING_INTERVALS, TIMING_KNOTS};
 pub use quintic::{JointQuintic, JointState, ScalarQuintic};
+pub use solids::Solid;
 pub use world::{Base, CaptureEnvelope, World};
 
 /// Number of joints of the arm.
