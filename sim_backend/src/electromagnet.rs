@@ -176,6 +176,26 @@ impl Electromagnet {
         }
     }
 
+    /// The hold was torn off by a load beyond the holding force: the base is
+    /// let go at once; an energised magnet seeks again from `now_ns`, one
+    /// being released is off. Returns the base it held, if any.
+    pub fn tear_off(&mut self, now_ns: u64) -> Option<usize> {
+        match self.phase {
+            MagnetPhase::Latched { base } => {
+                self.phase = MagnetPhase::Seeking {
+                    candidate: None,
+                    since_ns: now_ns,
+                };
+                Some(base)
+            }
+            MagnetPhase::Releasing { base, .. } => {
+                self.phase = MagnetPhase::Off;
+                Some(base)
+            }
+            _ => None,
+        }
+    }
+
     fn settle(&mut self, now_ns: u64) -> Option<LatchChange> {
         let MagnetPhase::Seeking {
             candidate,
@@ -322,6 +342,28 @@ mod tests {
         let mut magnet = Electromagnet::latched(timing(), 1);
         assert_eq!(magnet.update(100 * MS, true, None), None);
         assert_eq!(magnet.latched_base(), Some(1));
+    }
+
+    #[test]
+    fn a_torn_off_latch_lets_go_at_once_and_an_energised_magnet_seeks_again() {
+        let mut magnet = Electromagnet::latched(timing(), 2);
+        assert_eq!(magnet.tear_off(5 * MS), Some(2));
+        assert_eq!(magnet.latched_base(), None);
+        assert!(magnet.is_on(), "still energised");
+        assert_eq!(
+            magnet.update(20 * MS, true, Some(2)),
+            None,
+            "settling again"
+        );
+        assert_eq!(
+            magnet.update(50 * MS, true, Some(2)),
+            Some(LatchChange::Latched { base: 2 })
+        );
+        let mut releasing = Electromagnet::latched(timing(), 1);
+        releasing.update(0, false, None);
+        assert_eq!(releasing.tear_off(MS), Some(1));
+        assert!(!releasing.is_on());
+        assert_eq!(releasing.tear_off(2 * MS), None, "nothing left to tear");
     }
 
     #[test]

@@ -4,11 +4,14 @@
 //!
 //! - [`KinematicBackend`]: ideal joints, forward kinematics from the latched
 //!   end, one [`Electromagnet`] per end with a capture envelope.
+//! - [`PhysicsBackend`]: a rigid-body arm (rapier3d-f64) with force-based
+//!   joint motors and magnets that hold up to a force and a torque.
 //! - [`SIMULATORS`]: the simulators by name (`armsim --backend NAME`).
 
 pub mod capture;
 pub mod electromagnet;
 pub mod kinematic;
+pub mod physics;
 pub mod registry;
 
 pub use capture::{capture_offset, capturing_base, CaptureOffset};
@@ -17,4 +20,5 @@ pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 /// callers that pick it beside a simulator).
 pub use inchworm_backend::WaitMode;
 pub use kinematic::{KinematicBackend, KinematicOptions};
+pub use physics::{PhysicsBackend, PhysicsOptions};
 pub use registry::SIMULATORS;

@@ -1,16 +1,27 @@
 //! The simulators armsim can run, by name: one row per backend. The first
 //! is the default.
 use crate::kinematic::KinematicBackend;
+use crate::physics::PhysicsBackend;
 use inchworm_backend::{Backend, BackendEntry, Registry};
 
 fn kinematic() -> Box<dyn Backend> {
     Box::new(KinematicBackend::new())
 }
 
+fn physics() -> Box<dyn Backend> {
+    Box::new(PhysicsBackend::new())
+}
+
 /// Every simulator, the default first.
-pub const SIMULATORS: Registry = Registry::new(&[BackendEntry {
-    name: "kinematic",
-    summary:
-        "ideal joints at their velocity limits, forward kinematics, magnets with a capture envelope",
-    make: kinematic,
-}]);
+pub const SIMULATORS: Registry = Registry::new(&[
+    BackendEntry {
+        name: "kinematic",
+        summary: "ideal joints at their velocity limits, forward kinematics, magnets with a capture envelope",
+        make: kinematic,
+    },
+    BackendEntry {
+        name: "physics",
+        summary: "rigid-body links (rapier3d), force-based joint motors, magnets that hold up to a force",
+        make: physics,
+    },
+]);

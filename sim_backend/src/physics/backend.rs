@@ -1,0 +1,356 @@
+//! The physics backend (`--backend physics`): the rigid-body arm of
+//! [`super::model`], driven by the motors of [`super::motors`], held by the
+//! latches of [`super::latch`], stepped at a fixed step of at most 1 ms.
+use super::latch;
+use super::model::RapierArm;
+use super::motors;
+use super::options::PhysicsOptions;
+use crate::capture::capturing_base;
+use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
+use inchworm_backend::{
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
+    SimulatorQueries,
+};
+use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
+use inchworm_protocol::FaultCode;
+use nalgebra::Vector3;
+use rapier3d_f64::prelude::ImpulseJointHandle;
+
+const ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
+
+struct PhysicsSimulation {
+    arm: ArmModel,
+    world: World,
+    rapier: RapierArm,
+    magnets: [Electromagnet; 2],
+    magnet_commands: [bool; 2],
+    welds: [Option<ImpulseJointHandle>; 2],
+    q_ref: JointVector,
+    qd_ref: JointVector,
+    now_ns: Option<u64>,
+    fault: Option<BackendFault>,
+    /// The end whose latch dropped, while that fault stands.
+    dropped: Option<ArmEnd>,
+}
+
+/// The physics backend.
+pub struct PhysicsBackend {
+    options: PhysicsOptions,
+    timing: MagnetTiming,
+    simulation: Option<PhysicsSimulation>,
+}
+
+impl Default for PhysicsBackend {
+    fn default() -> PhysicsBackend {
+        PhysicsBackend::new()
+    }
+}
+
+impl PhysicsBackend {
+    /// An unconfigured backend with [`PhysicsOptions::default`].
+    pub fn new() -> PhysicsBackend {
+        PhysicsBackend::with_options(PhysicsOptions::default())
+    }
+
+    /// An unconfigured backend with `options`.
+    pub fn with_options(options: PhysicsOptions) -> PhysicsBackend {
+        PhysicsBackend {
+            options,
+            timing: MagnetTiming::default(),
+            simulation: None,
+        }
+    }
+
+    /// The options it runs with.
+    pub fn options(&self) -> &PhysicsOptions {
+        &self.options
+    }
+
+    fn sim(&self) -> &PhysicsSimulation {
+        self.simulation
+            .as_ref()
+            .expect("the Driver calls a backend only once configured")
+    }
+
+    fn sim_mut(&mut self) -> &mut PhysicsSimulation {
+        self.simulation
+            .as_mut()
+            .expect("the Driver calls a backend only once configured")
+    }
+
+    /// Push on an end with a constant external force (N, world frame) from
+    /// now on (zero removes it): a test's hand pulling on the arm.
+    pub fn set_external_force(&mut self, end: ArmEnd, force: Vector3<f64>) {
+        let sim = self.sim_mut();
+        let handle = sim.rapier.end_body(end);
+        let body = &mut sim.rapier.bodies[handle];
+        body.reset_forces(true);
+        body.add_force(super::convert::vector_to_rapier(&force), true);
+    }
+
+    /// Total linear momentum (kg m/s) and angular momentum about the world
+    /// origin (kg m^2/s) of the arm's links.
+    pub fn momentum(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let rapier = &self.sim().rapier;
+        let mut linear = Vector3::zeros();
+        let mut angular = Vector3::zeros();
+        for handle in rapier.links {
+            let body = &rapier.bodies[handle];
+            let m = body.mass();
+            let v = super::convert::vector_from_rapier(body.linvel());
+            let com = super::convert::vector_from_rapier(body.center_of_mass());
+            let w = body.angvel();
+            let spin = super::convert::vector_from_rapier(
+                body.mass_properties()
+                    .effective_world_inv_inertia
+                    .inverse_unchecked()
+                    * w,
+            );
+            linear += v * m;
+            angular += com.cross(&(v * m)) + spin;
+        }
+        (linear, angular)
+    }
+
+    /// Kinetic energy of the links (J).
+    pub fn kinetic_energy(&self) -> f64 {
+        let rapier = &self.sim().rapier;
+        rapier
+            .links
+            .iter()
+            .map(|h| {
+                let body = &rapier.bodies[*h];
+                let (l, a) = (body.linvel(), body.angvel());
+                let spin = body
+                    .mass_properties()
+                    .effective_world_inv_inertia
+                    .inverse_unchecked()
+                    * a;
+                0.5 * body.mass() * l.dot(l) + 0.5 * a.dot(spin)
+            })
+            .sum()
+    }
+
+    /// Switch every motor off (zero stiffness, damping and torque), for the
+    /// free-floating truth checks.
+    pub fn motors_off(&mut self) {
+        self.options.stiffness = [0.0; JOINTS];
+        self.options.damping = [0.0; JOINTS];
+        self.options.torque_limit = [0.0; JOINTS];
+        let options = self.options;
+        let sim = self.sim_mut();
+        let (q, qd) = (sim.q_ref, sim.qd_ref);
+        motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
+    }
+
+    /// Give every link a velocity (m/s, rad/s in the world frame), for the
+    /// free-floating truth checks.
+    pub fn push_links(&mut self, linear: Vector3<f64>, angular: Vector3<f64>) {
+        let sim = self.sim_mut();
+        for (k, handle) in sim.rapier.links.into_iter().enumerate() {
+            let body = &mut sim.rapier.bodies[handle];
+            let spin = angular * (1.0 + k as f64 * 0.1);
+            body.set_linvel(super::convert::vector_to_rapier(&linear), true);
+            body.set_angvel(super::convert::vector_to_rapier(&spin), true);
+        }
+    }
+}
+
+impl Backend for PhysicsBackend {
+    fn name(&self) -> &'static str {
+        "physics"
+    }
+
+    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
+        let BackendSetup {
+            arm,
+            world,
+            initial,
+        } = setup;
+        let support_pose = setup.support_pose();
+        let end0_pose = match initial.support {
+            ArmEnd::End0 => support_pose,
+            ArmEnd::End1 => support_pose * Chain::new(arm, ArmEnd::End0).fk(&initial.q).inverse(),
+        };
+        let mut rapier = RapierArm::new(arm, &initial.q, &end0_pose, &self.options);
+        let mut welds = [None; 2];
+        welds[initial.support.index()] = Some(latch::weld(&mut rapier, initial.support));
+        let mut magnets = [Electromagnet::off(self.timing); 2];
+        magnets[initial.support.index()] =
+            Electromagnet::latched(self.timing, initial.support_base);
+        let mut magnet_commands = [false; 2];
+        magnet_commands[initial.support.index()] = true;
+        self.simulation = Some(PhysicsSimulation {
+            arm: arm.clone(),
+            world: world.clone(),
+            rapier,
+            magnets,
+            magnet_commands,
+            welds,
+            q_ref: initial.q,
+            qd_ref: JointVector::zeros(),
+            now_ns: None,
+            fault: None,
+            dropped: None,
+        });
+        Ok(())
+    }
+
+    fn advance_to(&mut self, now_ns: u64) {
+        let options = self.options;
+        let sim = self.sim_mut();
+        let Some(mut t) = sim.now_ns else {
+            sim.now_ns = Some(now_ns);
+            sim.update_magnets(now_ns);
+            return;
+        };
+        while t + options.step_ns <= now_ns {
+            sim.rapier.step();
+            t += options.step_ns;
+            sim.check_welds(t, &options);
+            sim.update_magnets(t);
+        }
+        sim.now_ns = Some(t);
+        sim.check_tracking(&options);
+    }
+
+    fn read(&self) -> MeasuredState {
+        let sim = self.sim();
+        let (q, qd, effort) = motors::measure(
+            &sim.rapier,
+            &sim.arm,
+            &sim.q_ref,
+            &sim.qd_ref,
+            &self.options,
+        );
+        let end_state = |end: ArmEnd| {
+            let magnet = &sim.magnets[end.index()];
+            EndState {
+                magnet_on: magnet.is_on(),
+                latched_base: magnet.latched_base(),
+                latch_failed: magnet.latch_failed(),
+            }
+        };
+        MeasuredState {
+            time_ns: sim.now_ns.unwrap_or(0),
+            q,
+            qd,
+            effort,
+            ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
+            fault: sim.fault,
+        }
+    }
+
+    fn write(&mut self, command: &BackendCommand) {
+        let options = self.options;
+        let sim = self.sim_mut();
+        sim.q_ref = command.joints.q;
+        sim.qd_ref = command.joints.qd;
+        motors::set_reference(&mut sim.rapier, &sim.arm, &sim.q_ref, &sim.qd_ref, &options);
+        sim.magnet_commands = command.magnets.on;
+        if let Some(end) = sim.dropped {
+            if !command.magnets.is_on(end) {
+                // The daemon has switched the dropped end's magnet off: acknowledged.
+                sim.dropped = None;
+                sim.fault = None;
+            }
+        }
+        if let Some(now) = sim.now_ns {
+            sim.update_magnets(now);
+        }
+    }
+
+    fn hold(&mut self) {
+        let options = self.options;
+        let sim = self.sim_mut();
+        let (q, _, _) = motors::measure(&sim.rapier, &sim.arm, &sim.q_ref, &sim.qd_ref, &options);
+        sim.q_ref = q;
+        sim.qd_ref = JointVector::zeros();
+        motors::set_reference(&mut sim.rapier, &sim.arm, &sim.q_ref, &sim.qd_ref, &options);
+    }
+}
+
+impl SimulatorQueries for PhysicsBackend {
+    fn end_pose_in_world(&self, end: ArmEnd) -> Pose {
+        self.sim().rapier.end_pose(end)
+    }
+
+    fn free_floating(&self) -> bool {
+        self.sim().welds.iter().all(Option::is_none)
+    }
+}
+
+impl PhysicsSimulation {
+    /// Feed both magnets the time, their commands and the capturing bases;
+    /// weld on a latch, unweld on a release.
+    fn update_magnets(&mut self, now_ns: u64) {
+        for end in ENDS {
+            let occupied = self.magnets[end.other().index()].latched_base();
+            let pose = self.rapier.end_pose(end);
+            let capturing = capturing_base(&self.world, end, &pose, occupied);
+            let on = self.magnet_commands[end.index()];
+            match self.magnets[end.index()].update(now_ns, on, capturing) {
+                Some(LatchChange::Latched { .. }) => {
+                    self.welds[end.index()] = Some(latch::weld(&mut self.rapier, end));
+                }
+                Some(LatchChange::Released { .. }) => {
+                    if let Some(handle) = self.welds[end.index()].take() {
+                        latch::release(&mut self.rapier, handle);
+                    }
+                }
+                None => {}
+            }
+        }
+    }
+
+    /// Break a weld whose load exceeds the holding limits, and report it.
+    fn check_welds(&mut self, now_ns: u64, options: &PhysicsOptions) {
+        for end in ENDS {
+            let Some(handle) = self.welds[end.index()] else {
+                continue;
+            };
+            let (force, torque) = latch::load(&self.rapier, handle);
+            if force <= options.holding_force_n && torque <= options.holding_torque_nm {
+                continue;
+            }
+            latch::release(&mut self.rapier, handle);
+            self.welds[end.index()] = None;
+            let base = self.magnets[end.index()].tear_off(now_ns);
+            self.dropped = Some(end);
+            self.fault = Some(BackendFault::formatted(
+                FaultCode::LatchDropped,
+                format_args!(
+                    "end {} tore off base {}: {force:.0} N, {torque:.1} N m beyond the holding {:.0} N, {:.0} N m",
+                    end.index(),
+                    base.map_or(-1, |b| b as i64),
+                    options.holding_force_n,
+                    options.holding_torque_nm
+                ),
+            ));
+        }
+    }
+
+    /// A joint far from its reference is a tracking fault while it lasts
+    /// (a dropped latch outranks it).
+    fn check_tracking(&mut self, options: &PhysicsOptions) {
+        if self.dropped.is_some() {
+            return;
+        }
+        let (q, _, _) =
+            motors::measure(&self.rapier, &self.arm, &self.q_ref, &self.qd_ref, options);
+        let worst = (0..JOINTS)
+            .map(|j| (j, (q[j] - self.q_ref[j]).abs()))
+            .max_by(|a, b| a.1.total_cmp(&b.1));
+        self.fault = match worst {
+            Some((j, error)) if error > options.tracking_fault_rad => Some(BackendFault::formatted(
+                FaultCode::TrackingError,
+                format_args!(
+                    "joint {} is {error:.3} rad from its reference, beyond {:.3} rad: the motors cannot move this load",
+                    j + 1,
+                    options.tracking_fault_rad
+                ),
+            )),
+            _ => None,
+        };
+    }
+}

@@ -1,0 +1,18 @@
+//! The physics backend: a rigid-body arm (rapier3d-f64) with force-based
+//! joint motors and electromagnets that hold by force.
+//!
+//! - [`options`]: masses, motor gains, holding limits, gravity, the step.
+//! - [`model`]: bodies and joints from the arm model (and why impulse joints).
+//! - [`motors`]: motors re-framed at the reference; what the encoders read.
+//! - [`latch`]: welds that hold up to a force and a torque.
+//! - [`backend`]: the `Backend` itself.
+
+pub mod backend;
+mod convert;
+pub mod latch;
+pub mod model;
+pub mod motors;
+pub mod options;
+
+pub use backend::PhysicsBackend;
+pub use options::{link_masses, PhysicsOptions};

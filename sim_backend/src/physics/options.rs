@@ -1,0 +1,91 @@
+//! What the physics model is made of, with defaults and where they come from.
+use inchworm_kinematics::{ArmModel, JOINTS};
+
+/// Mass of one joint actuator with its housing (kg): a compact harmonic-drive
+/// joint of a lab 7-joint arm of this size (the Kinova Gen3 lite, 0.76 m
+/// reach, weighs 5.4 kg over 6 joints: 0.4 kg a joint plus its tubes).
+pub const ACTUATOR_MASS_KG: f64 = 0.4;
+/// Mass per metre of link tube (kg/m): a 40 mm carbon tube with its cabling.
+pub const TUBE_MASS_KG_PER_M: f64 = 1.5;
+/// Radius of a link, for its inertia (m).
+pub const LINK_RADIUS_M: f64 = 0.03;
+
+/// Tuning and physical constants of [`crate::PhysicsBackend`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhysicsOptions {
+    /// Gravity in the world frame (m/s^2); zero in orbit, the default.
+    pub gravity: [f64; 3],
+    /// Fixed internal step (ns); at most 1 ms.
+    pub step_ns: u64,
+    /// Motor stiffness per joint (N m/rad).
+    pub stiffness: [f64; JOINTS],
+    /// Motor damping per joint (N m s/rad).
+    pub damping: [f64; JOINTS],
+    /// Motor torque limit per joint (N m).
+    pub torque_limit: [f64; JOINTS],
+    /// Largest force a latched magnet holds before it lets go (N).
+    pub holding_force_n: f64,
+    /// Largest torque a latched magnet holds before it lets go (N m).
+    pub holding_torque_nm: f64,
+    /// Point mass carried at end 1 (kg).
+    pub payload_kg: f64,
+    /// A joint further than this from its reference is a tracking fault (rad).
+    pub tracking_fault_rad: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+}
+
+impl PhysicsOptions {
+    /// Default stiffness: 2000 N m/rad, so that the 1.3 N m the whole arm
+    /// needs at 2 rad/s^2 about joint 1 (about 0.65 kg m^2) costs under 1 mrad.
+    pub const DEFAULT_STIFFNESS: f64 = 2000.0;
+    /// Default damping: 100 N m s/rad (zeta about 1.4 about joint 1).
+    pub const DEFAULT_DAMPING: f64 = 100.0;
+    /// Default torque limit: 30 N m, the peak of a compact harmonic-drive joint.
+    pub const DEFAULT_TORQUE_LIMIT: f64 = 30.0;
+    /// Default holding force: 300 N, an electromagnet holding about 30 kg-force
+    /// (a 40 mm holding magnet's rating), far above what 30 N m motors can
+    /// pull on a 0.3 m lever (100 N), so motion never breaks a latch.
+    pub const DEFAULT_HOLDING_FORCE: f64 = 300.0;
+    /// Default holding torque: 60 N m, twice a motor's torque limit, so
+    /// that the joint next to a latch cannot twist it off.
+    pub const DEFAULT_HOLDING_TORQUE: f64 = 60.0;
+    /// Default tracking fault bound: 0.2 rad.
+    pub const DEFAULT_TRACKING_FAULT: f64 = 0.2;
+}
+
+impl Default for PhysicsOptions {
+    fn default() -> PhysicsOptions {
+        PhysicsOptions {
+            gravity: [0.0; 3],
+            step_ns: 1_000_000,
+            stiffness: [Self::DEFAULT_STIFFNESS; JOINTS],
+            damping: [Self::DEFAULT_DAMPING; JOINTS],
+            torque_limit: [Self::DEFAULT_TORQUE_LIMIT; JOINTS],
+            holding_force_n: Self::DEFAULT_HOLDING_FORCE,
+            holding_torque_nm: Self::DEFAULT_HOLDING_TORQUE,
+            payload_kg: 0.0,
+            tracking_fault_rad: Self::DEFAULT_TRACKING_FAULT,
+            // Seven joints in a chain, maximal coordinates: 8 iterations leave
+            // a slow joint-1/joint-3 oscillation; 32 settle it within 0.5 s.
+            solver_iterations: 32,
+        }
+    }
+}
+
+/// The mass of each of the 8 bodies (kg): body 0 is end 0's housing (before
+/// joint 1), body k the link joint k turns. Each is an actuator plus its tube
+/// ([`ACTUATOR_MASS_KG`], [`TUBE_MASS_KG_PER_M`]); body 0 mirrors body 7.
+pub fn link_masses(arm: &ArmModel) -> [f64; JOINTS + 1] {
+    let link = |k: usize| {
+        let row = arm.rows[k];
+        ACTUATOR_MASS_KG + TUBE_MASS_KG_PER_M * (row.a.hypot(row.d))
+    };
+    std::array::from_fn(|body| {
+        if body == 0 {
+            link(JOINTS - 1)
+        } else {
+            link(body - 1)
+        }
+    })
+}
