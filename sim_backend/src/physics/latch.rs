@@ -23,12 +23,14 @@ pub fn release(rapier: &mut RapierArm, handle: ImpulseJointHandle) {
     rapier.joints.remove(handle, true);
 }
 
-/// The force (N) and torque (N m) a weld applied over the last step.
+/// The force (N) and torque (N m) a weld applied in the last step. Rapier
+/// splits a step into `num_solver_iterations` substeps and keeps the
+/// impulses of the last one, so they are divided by the substep's length.
 pub fn load(rapier: &RapierArm, handle: ImpulseJointHandle) -> (f64, f64) {
     let Some(joint) = rapier.joints.get(handle) else {
         return (0.0, 0.0);
     };
-    let dt = rapier.parameters.dt;
+    let dt = rapier.parameters.dt / rapier.parameters.num_solver_iterations.max(1) as f64;
     let i = joint.impulses;
     let force = (i[0] * i[0] + i[1] * i[1] + i[2] * i[2]).sqrt() / dt;
     let torque = (i[3] * i[3] + i[4] * i[4] + i[5] * i[5]).sqrt() / dt;

@@ -47,9 +47,11 @@ impl PhysicsOptions {
     /// (a 40 mm holding magnet's rating), far above what 30 N m motors can
     /// pull on a 0.3 m lever (100 N), so motion never breaks a latch.
     pub const DEFAULT_HOLDING_FORCE: f64 = 300.0;
-    /// Default holding torque: 60 N m, twice a motor's torque limit, so
-    /// that the joint next to a latch cannot twist it off.
-    pub const DEFAULT_HOLDING_TORQUE: f64 = 60.0;
+    /// Default holding torque: 120 N m, four motors' torque limit: saturated
+    /// joints load the latch with the sum of their torques (two saturated
+    /// joints were measured at 60 N m), so motion alone never twists a latch
+    /// off; a load from outside can.
+    pub const DEFAULT_HOLDING_TORQUE: f64 = 120.0;
     /// Default tracking fault bound: 0.2 rad.
     pub const DEFAULT_TRACKING_FAULT: f64 = 0.2;
 }
