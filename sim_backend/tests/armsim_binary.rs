@@ -19,6 +19,7 @@ fn help_lists_every_option() {
         "--backend",
         "--wait",
         "kinematic",
+        "physics",
         "event",
         "poll",
     ] {
@@ -37,6 +38,30 @@ fn an_unknown_world_is_a_clear_error_and_a_non_zero_exit() {
     assert!(
         text.contains("no-such-world"),
         "the error names the world: {text}"
+    );
+}
+
+#[test]
+fn list_backends_names_every_simulator_and_an_unknown_one_is_refused() {
+    let out = Command::new(ARMSIM)
+        .arg("--list-backends")
+        .output()
+        .expect("armsim runs");
+    assert!(out.status.success());
+    let text = String::from_utf8_lossy(&out.stdout);
+    assert!(
+        text.contains("kinematic") && text.contains("physics"),
+        "{text}"
+    );
+    let out = Command::new(ARMSIM)
+        .args(["--backend", "hydraulic"])
+        .output()
+        .expect("armsim runs");
+    assert!(!out.status.success());
+    let text = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        text.contains("hydraulic") && text.contains("physics"),
+        "the refusal names the value and the choices: {text}"
     );
 }
 
