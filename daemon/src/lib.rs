@@ -8,6 +8,7 @@
 //! - `handoff`: the lock-free queues between them; `telemetry`, `latency`,
 //!   `histogram_files`: what the loop measures and where it goes.
 
+pub mod block_pool;
 pub mod cartesian_track;
 pub mod command_service;
 pub mod control_loop;
