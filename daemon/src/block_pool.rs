@@ -45,7 +45,7 @@ pub mod sync {
 use sync::{AtomicPtr, AtomicU64, AtomicUsize, LinkCell, Ordering};
 
 /// Size and alignment of one pool block.
-pub const BLOCK_BYTES: usize = 256;
+pub const BLOCK_BYTES: usize = 4096;
 /// Alignment of every block (and the largest alignment a block can serve).
 pub const BLOCK_ALIGN: usize = 64;
 /// Most pools a [`PoolRegistry`] holds (and so most threads served from a pool at once).

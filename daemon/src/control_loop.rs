@@ -92,6 +92,9 @@ pub fn run(
         instance: config.instance.clone(),
         reason,
     };
+    // The pool first, so that what iceoryx2 keeps per connection comes from it and a
+    // connection dropped later (a lost backend) is not freed to the system allocator.
+    let pool = rt_allocator::serve_this_thread_from_pool(POOL_BLOCKS);
     let node = Node::open_named(&config.instance, "armd").map_err(|e| ports_err(e.to_string()))?;
     let setpoints =
         TopicPublisher::<Setpoint>::open(&node).map_err(|e| ports_err(e.to_string()))?;
@@ -115,7 +118,6 @@ pub fn run(
     if config.log_events {
         eprintln!("armd: {}", rt.line());
     }
-    let pool = rt_allocator::serve_this_thread_from_pool(POOL_BLOCKS);
     let mut counts_at_warmup = None;
     let period_ns = (1e9 / config.rate_hz).round() as u64;
     let mut clock = DeadlineClock::new(period_ns, monotonic_ns());

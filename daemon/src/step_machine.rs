@@ -503,18 +503,28 @@ impl StepMachine {
         })
     }
 
-    /// Never release the last hold: a magnet may be off on a latched end only
-    /// while the other end is confirmed latched.
+    /// Never release the last hold (see [`guard_last_hold`]).
     fn guard_last_hold(&mut self, fb: &FeedbackView) -> bool {
-        let mut tripped = false;
-        for end in [ArmEnd::End0, ArmEnd::End1] {
-            let e = end.index();
-            let o = end.other().index();
-            if fb.latched[e] && !self.magnet_on[e] && !fb.latched[o] {
-                self.magnet_on[e] = true;
-                tripped = true;
-            }
-        }
+        let (magnets, tripped) = guard_last_hold(fb.latched, self.magnet_on);
+        self.magnet_on = magnets;
         tripped
     }
+}
+
+/// The release guard: a magnet may be off on a latched end only while the
+/// other end is confirmed latched. Returns the magnets to command and whether
+/// the guard overrode any. The machine applies it on every tick; the model in
+/// `verification/` applies this very function.
+pub fn guard_last_hold(latched: [bool; 2], magnet_on: [bool; 2]) -> ([bool; 2], bool) {
+    let mut magnets = magnet_on;
+    let mut tripped = false;
+    for end in [ArmEnd::End0, ArmEnd::End1] {
+        let e = end.index();
+        let o = end.other().index();
+        if latched[e] && !magnets[e] && !latched[o] {
+            magnets[e] = true;
+            tripped = true;
+        }
+    }
+    (magnets, tripped)
 }

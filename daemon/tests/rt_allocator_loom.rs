@@ -40,10 +40,21 @@ fn drain(pool: &BlockPool, seen: &mut BTreeSet<Addr>) {
     }
 }
 
+/// Checks `f` under every interleaving loom explores (at most 3 preemptions
+/// per execution) and prints how many executions that was.
 fn model(f: impl Fn() + Sync + Send + 'static) {
+    let executions = std::sync::Arc::new(std::sync::atomic::AtomicUsize::new(0));
+    let counter = executions.clone();
     let mut builder = loom::model::Builder::new();
     builder.preemption_bound = Some(3);
-    builder.check(f);
+    builder.check(move || {
+        counter.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        f()
+    });
+    eprintln!(
+        "loom: {} executions",
+        executions.load(std::sync::atomic::Ordering::Relaxed)
+    );
 }
 
 #[test]

@@ -1,60 +1,72 @@
-//! The control loop allocates nothing in steady state: a counting, pooling
-//! global allocator watches the loop thread through a whole two-step walk
-//! (Cartesian phases with IK on every tick, joint-space transfers, latching,
-//! publish and receive over iceoryx2) and sees no call to the system
-//! allocator after warm-up.
+//! The control loop allocates nothing after warm-up, on every path: a
+//! counting, pooling global allocator watches the loop thread and sees no call
+//! to the system allocator through
+//! - a whole two-step walk (Cartesian phases with IK on every tick,
+//!   joint-space transfers, latching, publish and receive over iceoryx2);
+//! - a stop in the middle of a step;
+//! - the backend lost in the middle of a step (its ports gone, no feedback);
+//! - a backend that refuses setpoints, then reports a fault in
+//!   `Feedback.fault_code`.
+//!
+//! Each case runs its own daemon, so its counts are its own.
 use inchworm_daemon::latency::Figure;
 use inchworm_daemon::rt_allocator::PoolingAllocator;
 use inchworm_daemon::rt_settings::RtRequest;
-use inchworm_daemon::DaemonConfig;
+use inchworm_daemon::{DaemonConfig, DaemonError, DaemonReport};
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_protocol::{Command, CommandClient, Node, OutcomeCode, Status, TopicSubscriber};
+use inchworm_protocol::{
+    Command, CommandClient, FaultCode, Feedback, Node, OutcomeCode, Reason, Setpoint,
+    SetpointVerdict, Status, TopicPublisher, TopicSubscriber,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 #[global_allocator]
 static ALLOCATOR: PoolingAllocator = PoolingAllocator;
 
-fn wait_for_outcome(status: &TopicSubscriber<Status>, goal_id: u64) -> OutcomeCode {
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(180) {
-        if let Ok(Some(s)) = status.latest() {
-            if s.last_goal_id == goal_id
-                && s.goal_active == 0
-                && s.last_outcome() != OutcomeCode::None
-            {
-                return s.last_outcome();
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    panic!("goal {goal_id} did not end");
+type Stop = Arc<AtomicBool>;
+
+fn presets() -> (ArmModel, World) {
+    (
+        ArmModel::preset("default").unwrap(),
+        World::preset("default").unwrap(),
+    )
 }
 
-#[test]
-fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
-    inchworm_protocol::set_log_level_quiet();
-    let instance = format!("t{}-zero-alloc", std::process::id());
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
-    let out = tempfile::tempdir().unwrap();
-
-    let sim_stop = Arc::new(AtomicBool::new(false));
-    let sim = {
-        let cfg = inchworm_sim::SimConfig {
-            instance: instance.clone(),
-            arm: model.clone(),
-            world: world.clone(),
-            wait: inchworm_sim::WaitMode::Event,
-            backend: inchworm_sim::BackendKind::Kinematic,
-        };
-        let stop = sim_stop.clone();
-        std::thread::spawn(move || inchworm_sim::run(cfg, &stop))
+fn start_sim(instance: &str) -> (JoinHandle<()>, Stop) {
+    let (model, world) = presets();
+    let cfg = inchworm_sim::SimConfig {
+        instance: instance.to_string(),
+        arm: model,
+        world,
+        wait: inchworm_sim::WaitMode::Event,
+        backend: inchworm_sim::BackendKind::Kinematic,
     };
-    let daemon_stop = Arc::new(AtomicBool::new(false));
-    let daemon = {
-        let mut cfg = DaemonConfig::new(&instance, model, world.clone());
+    let stop = Stop::default();
+    let flag = stop.clone();
+    let sim = std::thread::spawn(move || {
+        inchworm_sim::run(cfg, &flag).expect("simulator ran");
+    });
+    (sim, stop)
+}
+
+/// A daemon on its own thread, and a client of it.
+struct Daemon {
+    handle: JoinHandle<Result<DaemonReport, DaemonError>>,
+    stop: Stop,
+    client: CommandClient,
+    status: TopicSubscriber<Status>,
+    _out: tempfile::TempDir,
+    _node: Node,
+}
+
+impl Daemon {
+    fn start(instance: &str) -> Daemon {
+        let (model, world) = presets();
+        let out = tempfile::tempdir().unwrap();
+        let mut cfg = DaemonConfig::new(instance, model, world);
         cfg.out_dir = out.path().to_path_buf();
         cfg.log_events = false;
         cfg.rt = RtRequest {
@@ -62,53 +74,204 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
             lock_memory: false,
             ..RtRequest::default()
         };
-        let stop = daemon_stop.clone();
-        std::thread::spawn(move || inchworm_daemon::run(cfg, stop))
-    };
-
-    let node = Node::open(&instance).unwrap();
-    let client = CommandClient::open(&node).unwrap();
-    let status = TopicSubscriber::<Status>::open(&node).unwrap();
-    let start = Instant::now();
-    while !client.daemon_present() || status.latest().ok().flatten().is_none() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "daemon did not start"
-        );
-        std::thread::sleep(Duration::from_millis(20));
+        let stop = Stop::default();
+        let flag = stop.clone();
+        let handle = std::thread::spawn(move || inchworm_daemon::run(cfg, flag));
+        let node = Node::open(instance).unwrap();
+        let client = CommandClient::open(&node).unwrap();
+        let status = TopicSubscriber::<Status>::open(&node).unwrap();
+        let start = Instant::now();
+        while !client.daemon_present() || status.latest().ok().flatten().is_none() {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "daemon did not start"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Daemon {
+            handle,
+            stop,
+            client,
+            status,
+            _out: out,
+            _node: node,
+        }
     }
-    for base in &world.bases[1..3] {
-        let r = client
-            .call(&Command::step(&base.name), Duration::from_secs(60))
+
+    fn step(&self, base: &str) -> u64 {
+        let r = self
+            .client
+            .call(&Command::step(base), Duration::from_secs(60))
             .unwrap();
         assert!(r.is_accepted(), "{}", r.reason);
-        assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Succeeded);
+        r.goal_id
     }
 
-    daemon_stop.store(true, Ordering::SeqCst);
-    let report = daemon.join().unwrap().expect("daemon ran");
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap().expect("simulator ran");
+    fn outcome(&self, goal_id: u64) -> OutcomeCode {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(180) {
+            if let Ok(Some(s)) = self.status.latest() {
+                if s.last_goal_id == goal_id
+                    && s.goal_active == 0
+                    && s.last_outcome() != OutcomeCode::None
+                {
+                    return s.last_outcome();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!("goal {goal_id} did not end");
+    }
 
+    fn finish(self) -> DaemonReport {
+        self.stop.store(true, Ordering::SeqCst);
+        self.handle.join().unwrap().expect("daemon ran")
+    }
+}
+
+/// The loop thread's steady-state counts: no system allocation, no system free.
+fn assert_no_system_allocation(case: &str, report: &DaemonReport, min_ticks: u64) {
     let a = report
         .loop_report
         .steady_state_allocations
         .expect("the pooling allocator is installed");
-    let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
-    eprintln!(
-        "steady state: {} ticks, {} IK calls, {:?}",
-        a.ticks, ik_calls, a.counts
-    );
-    assert!(a.ticks >= 10_000, "only {} steady-state ticks", a.ticks);
-    assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
-    assert_eq!(
-        a.counts.system_allocs, 0,
-        "the loop thread called the system allocator"
+    eprintln!("{case}: {} steady-state ticks, {:?}", a.ticks, a.counts);
+    assert!(
+        a.ticks >= min_ticks,
+        "{case}: only {} steady-state ticks",
+        a.ticks
     );
     assert_eq!(
-        a.counts.system_frees, 0,
-        "the loop thread freed system memory"
+        (a.counts.system_allocs, a.counts.system_frees),
+        (0, 0),
+        "{case}: the loop thread called the system allocator"
     );
     // What the pool served is iceoryx2's per-sample state: at most one block per setpoint sent.
-    assert!(a.counts.pool_allocs <= a.ticks + 1, "{:?}", a.counts);
+    assert!(
+        a.counts.pool_allocs <= a.ticks + 1,
+        "{case}: {:?}",
+        a.counts
+    );
+}
+
+#[test]
+fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-walk", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    for base in ["wall", "ceiling"] {
+        let goal = daemon.step(base);
+        assert_eq!(daemon.outcome(goal), OutcomeCode::Succeeded);
+    }
+    let report = daemon.finish();
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+
+    let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
+    assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
+    assert_no_system_allocation("walk", &report, 10_000);
+}
+
+#[test]
+fn a_stop_in_the_middle_of_a_step_allocates_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-stop", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    std::thread::sleep(Duration::from_millis(600)); // past the warm-up
+    let goal = daemon.step("wall");
+    std::thread::sleep(Duration::from_millis(800));
+    let r = daemon
+        .client
+        .call(&Command::stop(), Duration::from_secs(10))
+        .unwrap();
+    assert!(r.is_accepted(), "{}", r.reason);
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
+    let report = daemon.finish();
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_no_system_allocation("stop", &report, 1_000);
+}
+
+#[test]
+fn losing_the_backend_in_the_middle_of_a_step_allocates_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-loss", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    std::thread::sleep(Duration::from_millis(600)); // past the warm-up
+    let goal = daemon.step("wall");
+    std::thread::sleep(Duration::from_millis(800));
+    // The backend goes: its loop ends and its ports close.
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
+    std::thread::sleep(Duration::from_millis(1_000)); // the loop runs on without feedback
+    let report = daemon.finish();
+    // Without a backend the loop runs slow today (issue 8, section 1), hence the low bound.
+    assert_no_system_allocation("backend loss", &report, 200);
+}
+
+/// What the scripted backend answers, by time since the first setpoint.
+fn scripted_reply(elapsed: Duration, sp: &Setpoint, home: &[f64]) -> Feedback {
+    let mut fb = Feedback::empty();
+    fb.latched = [1, 0];
+    fb.magnet_on = [1, 0];
+    fb.latched_base = [0, -1];
+    fb.q.copy_from_slice(home);
+    fb.seq = sp.seq;
+    fb.setpoint_sent_ns = sp.sent_ns;
+    fb.backend_incarnation = 7;
+    let ms = elapsed.as_millis();
+    if (700..1_200).contains(&ms) {
+        fb.verdict = SetpointVerdict::RejectedOutsideLimits as u8;
+    } else if (1_200..1_700).contains(&ms) {
+        fb.fault_code = FaultCode::DriveFault as u8;
+        fb.fault_detail = Reason::new("joint 3 drive reports an overcurrent");
+    }
+    fb
+}
+
+#[test]
+fn refused_setpoints_and_a_backend_fault_allocate_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-fault", std::process::id());
+    let stop = Stop::default();
+    let backend = {
+        let (instance, stop) = (instance.clone(), stop.clone());
+        let home = presets().1.home;
+        std::thread::spawn(move || {
+            let node = Node::open_named(&instance, "scripted-backend").unwrap();
+            let setpoints = TopicSubscriber::<Setpoint>::open(&node).unwrap();
+            let feedback = TopicPublisher::<Feedback>::open(&node).unwrap();
+            let mut first: Option<Instant> = None;
+            let idle = Setpoint::new(0, 0, [0.0; 7], [0.0; 7], [0.0; 7], [true, false]);
+            while !stop.load(Ordering::SeqCst) {
+                // Answer every setpoint; announce itself every 10 ms until one arrives.
+                match setpoints.wait(Duration::from_millis(10)).unwrap() {
+                    Some(sp) => {
+                        let since = first.get_or_insert_with(Instant::now).elapsed();
+                        feedback
+                            .send_and_notify(&scripted_reply(since, &sp, &home))
+                            .unwrap()
+                    }
+                    None => feedback
+                        .send_and_notify(&scripted_reply(Duration::ZERO, &idle, &home))
+                        .unwrap(),
+                }
+            }
+        })
+    };
+    let daemon = Daemon::start(&instance);
+    std::thread::sleep(Duration::from_millis(2_200)); // through both fault windows
+    let report = daemon.finish();
+    stop.store(true, Ordering::SeqCst);
+    backend.join().unwrap();
+    assert!(
+        report.loop_report.counters.setpoints_refused_by_backend > 100,
+        "{:?}",
+        report.loop_report.counters
+    );
+    assert_no_system_allocation("refused setpoints and a backend fault", &report, 1_000);
 }

@@ -337,7 +337,7 @@ impl CommandResponse {
 }
 
 /// Phase of the step state machine, on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum PhaseCode {
     Idle = 0,
@@ -384,7 +384,7 @@ impl PhaseCode {
 }
 
 /// How a goal ended, on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 #[repr(u8)]
 pub enum OutcomeCode {
     None = 0,

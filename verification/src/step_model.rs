@@ -1,0 +1,621 @@
+//! A model of the step machine, the two magnets and the faults, for an
+//! exhaustive check with stateright.
+//!
+//! What is modelled: one daemon (its phase, support end, magnet commands,
+//! goal, stop flag, latch attempts, the backend incarnation it has seen), one
+//! backend (up or not, its incarnation, the magnets it applies), the physical
+//! latches, and up to [`GOALS`] goal requests. A daemon tick reads the
+//! feedback, advances the phase, applies the release guard and publishes.
+//! Faults, at most [`FAULTS`] per run: latch failure (the target cannot be
+//! captured), magnet drop (a latched end lets go while the other holds),
+//! backend loss, backend restart (a new incarnation, its latches either the
+//! real ones or the world's start), daemon restart (it adopts the backend's
+//! latches), stop, shutdown.
+//!
+//! How it is tied to the code: phases are the wire's [`PhaseCode`]; every
+//! phase change is drawn from [`crate::phase_table`], the table the soak holds
+//! the real `StepMachine` to on every tick; the magnets pass through the real
+//! guard, [`inchworm_daemon::step_machine::guard_last_hold`]; the attempt limit
+//! is the real [`StepTuning`] default.
+//!
+//! The supervision rules are modelled as the design wants them (issue 8,
+//! sections 2 and 3): no goal is accepted without live feedback; a tick
+//! without live feedback ends the goal (`aborted: backend lost`) and holds; a
+//! new incarnation is held on until the daemon's belief matches its latches.
+//! Feedback loss is seen at the next tick here; the real loop needs its
+//! feedback timeout (0.5 s) to notice, and commands the old trajectory until then.
+use crate::phase_table::successors;
+use inchworm_daemon::step_machine::guard_last_hold;
+use inchworm_daemon::tuning::StepTuning;
+use inchworm_protocol::PhaseCode;
+use stateright::{Model, Property};
+
+/// Goal requests per run.
+pub const GOALS: usize = 2;
+/// Faults per run (each of latch failure, magnet drop, backend loss, backend
+/// restart, daemon restart counts one).
+pub const FAULTS: u8 = 2;
+
+/// How an accepted goal ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Outcome {
+    Succeeded,
+    Rejected,
+    AbortedStopped,
+    AbortedShutdown,
+    AbortedBackendLost,
+    AbortedLatch,
+    AbortedRelease,
+    AbortedIk,
+    /// The daemon restarted: the client is told the goal is lost.
+    LostWithDaemon,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub struct Goal {
+    pub id: u8,
+    pub steps_left: u8,
+    /// Set once the goal's fate is known; reported when the phase is idle.
+    pub ending: Option<Outcome>,
+}
+
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+pub struct ArmState {
+    // The daemon.
+    pub daemon_up: bool,
+    pub shutting_down: bool,
+    pub phase: PhaseCode,
+    pub support: usize,
+    pub magnet_on: [bool; 2],
+    pub believed_latched: [bool; 2],
+    pub seen_incarnation: u8,
+    /// After a new incarnation: goals refused until belief and latches agree.
+    pub resyncing: bool,
+    pub goal: Option<Goal>,
+    pub stop_requested: bool,
+    pub attempts: u32,
+    /// The last tick commanded motion.
+    pub moving: bool,
+    /// The last tick commanded motion without live feedback (must never be set).
+    pub moved_blind: bool,
+    // The backend and the arm.
+    pub backend_up: bool,
+    pub incarnation: u8,
+    pub applied_magnets: [bool; 2],
+    pub latched: [bool; 2],
+    /// The swing end is inside a base's capture envelope.
+    pub swing_at_base: bool,
+    /// The target cannot be captured (a latch failure fault).
+    pub target_uncapturable: bool,
+    // Bookkeeping.
+    pub requested: u8,
+    pub accepted: [bool; GOALS],
+    pub outcomes: [u8; GOALS],
+    pub last_outcome: [Option<Outcome>; GOALS],
+    pub faults: u8,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Action {
+    /// A client sends a goal of 1 or 2 steps.
+    Request {
+        steps: u8,
+    },
+    Stop,
+    Shutdown,
+    /// One daemon tick that ends in `next` (one of the phase table's successors, or the same phase).
+    Tick {
+        next: PhaseCode,
+    },
+    /// A magnet settles: latches when on and at a base, releases when off.
+    Settle {
+        end: usize,
+    },
+    LatchFailure,
+    MagnetDrop {
+        end: usize,
+    },
+    BackendLoss,
+    /// A new incarnation answers; `at_world_start`: it reports end 0 latched only.
+    BackendRestart {
+        at_world_start: bool,
+    },
+    DaemonRestart,
+}
+
+/// The model: the step machine's attempt limit from the real tuning, and the
+/// feedback rule, which can be switched off to show what its absence breaks.
+#[derive(Debug, Clone)]
+pub struct StepModel {
+    pub latch_attempts: u32,
+    /// A tick without live feedback ends the goal and holds (the design); when
+    /// off, the machine runs on with its last feedback, as armd's loop does
+    /// today until its feedback timeout.
+    pub hold_without_feedback: bool,
+}
+
+impl Default for StepModel {
+    fn default() -> Self {
+        StepModel {
+            latch_attempts: StepTuning::default().latch_attempts,
+            hold_without_feedback: true,
+        }
+    }
+}
+
+impl ArmState {
+    /// The world's start: end 0 latched on the first base, end 1 free, idle.
+    pub fn start() -> ArmState {
+        ArmState {
+            daemon_up: true,
+            shutting_down: false,
+            phase: PhaseCode::Idle,
+            support: 0,
+            magnet_on: [true, false],
+            believed_latched: [true, false],
+            seen_incarnation: 1,
+            resyncing: false,
+            goal: None,
+            stop_requested: false,
+            attempts: 0,
+            moving: false,
+            moved_blind: false,
+            backend_up: true,
+            incarnation: 1,
+            applied_magnets: [true, false],
+            latched: [true, false],
+            swing_at_base: false,
+            target_uncapturable: false,
+            requested: 0,
+            accepted: [false; GOALS],
+            outcomes: [0; GOALS],
+            last_outcome: [None; GOALS],
+            faults: 0,
+        }
+    }
+
+    fn swing(&self) -> usize {
+        1 - self.support
+    }
+
+    /// The daemon has feedback from the backend incarnation it believes in.
+    pub fn feedback_live(&self) -> bool {
+        self.backend_up && self.seen_incarnation == self.incarnation
+    }
+
+    fn record(&mut self, id: u8, outcome: Outcome) {
+        let i = id as usize;
+        self.outcomes[i] = self.outcomes[i].saturating_add(1);
+        self.last_outcome[i] = Some(outcome);
+    }
+
+    fn end_goal(&mut self, outcome: Outcome) {
+        if let Some(g) = self.goal.as_mut() {
+            g.ending.get_or_insert(outcome);
+        }
+    }
+
+    /// The goal's outcome is reported once the phase is idle.
+    fn report_if_idle(&mut self) {
+        if self.phase != PhaseCode::Idle {
+            return;
+        }
+        if let Some(g) = self.goal.take() {
+            // A goal left idle without an outcome is a defect the properties catch.
+            if let Some(outcome) = g.ending {
+                self.record(g.id, outcome);
+            }
+            self.stop_requested = false;
+        }
+    }
+
+    fn is_motion(phase: PhaseCode) -> bool {
+        matches!(
+            phase,
+            PhaseCode::Retreat
+                | PhaseCode::Transfer
+                | PhaseCode::Approach
+                | PhaseCode::BackOff
+                | PhaseCode::Stopping
+        )
+    }
+
+    /// Whether the support end is physically held and the swing end's state is known.
+    fn belief_matches(&self) -> bool {
+        self.believed_latched[self.support]
+            && self.believed_latched == self.latched
+            && self.magnet_on == self.latched
+    }
+}
+
+impl StepModel {
+    /// The successor phases a tick may reach from `s`, and the effects on the state.
+    fn tick(&self, s: &ArmState, next: PhaseCode) -> Option<ArmState> {
+        let mut n = s.clone();
+        n.moving = false;
+        n.moved_blind = false;
+        let (support, swing) = (s.support, s.swing());
+
+        // Read the feedback.
+        if !s.backend_up && self.hold_without_feedback {
+            // No feedback: end the goal with that cause, hold, command nothing new.
+            if next != s.phase && next != PhaseCode::Idle {
+                return None;
+            }
+            if s.goal.is_some() {
+                n.end_goal(Outcome::AbortedBackendLost);
+                n.phase = PhaseCode::Idle;
+            }
+            n.report_if_idle();
+            return (next == n.phase).then_some(n);
+        }
+        if s.backend_up {
+            n.believed_latched = s.latched;
+        }
+        if s.backend_up && s.seen_incarnation != s.incarnation {
+            // A new incarnation: hold where it is, adopt nothing blindly, end the goal.
+            n.seen_incarnation = s.incarnation;
+            n.resyncing = true;
+            if s.goal.is_some() {
+                n.end_goal(Outcome::AbortedBackendLost);
+            }
+            n.phase = PhaseCode::Idle;
+            n.report_if_idle();
+        }
+        if n.resyncing {
+            // Hold; re-assert the magnets of the latched ends; take the stance the backend reports.
+            if next != PhaseCode::Idle {
+                return None;
+            }
+            n.magnet_on = n.believed_latched;
+            if !n.believed_latched[support] && n.believed_latched[swing] {
+                n.support = swing;
+            }
+            n.swing_at_base = n.believed_latched[n.swing()];
+            n.resyncing = !n.belief_matches();
+            return Some(self.publish(n));
+        }
+
+        // Advance the phase: `next` must be the phase itself or one of the table's successors.
+        if next != s.phase && !successors(s.phase).any(|p| p == next) {
+            return None;
+        }
+        let stop = s.stop_requested;
+        let ending = s.goal.and_then(|g| g.ending).is_some();
+        match (s.phase, next) {
+            (PhaseCode::Idle, PhaseCode::Idle) => {}
+            (PhaseCode::Idle, _) => return None, // goals start in `Request`
+            (PhaseCode::Release, p) => {
+                n.magnet_on[swing] = false;
+                if !n.believed_latched[support] {
+                    // Release refused: the support end is not confirmed latched.
+                    if p != PhaseCode::Idle {
+                        return None;
+                    }
+                    n.magnet_on[swing] = true;
+                    n.end_goal(Outcome::AbortedRelease);
+                } else if !n.believed_latched[swing] {
+                    match p {
+                        PhaseCode::Retreat if !stop => n.swing_at_base = false,
+                        PhaseCode::Idle if stop => n.end_goal(Outcome::AbortedStopped),
+                        _ => return None,
+                    }
+                } else if p == PhaseCode::Idle {
+                    // Unlatch not confirmed in time.
+                    n.magnet_on[swing] = true;
+                    n.end_goal(Outcome::AbortedRelease);
+                } else if p != PhaseCode::Release {
+                    return None;
+                }
+            }
+            (from, p) if ArmState::is_motion(from) => {
+                n.moving = true;
+                n.swing_at_base = false;
+                match p {
+                    PhaseCode::Stopping => {
+                        if !stop {
+                            n.end_goal(Outcome::AbortedIk);
+                        }
+                    }
+                    PhaseCode::Idle => {
+                        if from == PhaseCode::BackOff && ending {
+                        } else if from == PhaseCode::Stopping {
+                            n.end_goal(if stop {
+                                Outcome::AbortedStopped
+                            } else {
+                                Outcome::AbortedIk
+                            });
+                        } else if stop {
+                            n.end_goal(Outcome::AbortedStopped);
+                        } else {
+                            return None;
+                        }
+                    }
+                    PhaseCode::Latch => {
+                        n.moving = false;
+                        n.swing_at_base = true;
+                        n.magnet_on[swing] = true;
+                    }
+                    PhaseCode::Approach if from == PhaseCode::BackOff && (ending || stop) => {
+                        return None
+                    }
+                    _ if stop && p != from => return None,
+                    _ => {}
+                }
+            }
+            (PhaseCode::Latch, p) => {
+                n.magnet_on[swing] = true;
+                match p {
+                    PhaseCode::DoubleSupport if n.believed_latched[swing] => {}
+                    PhaseCode::BackOff if !n.believed_latched[swing] => {
+                        n.magnet_on[swing] = false;
+                        n.attempts += 1;
+                        if n.attempts >= self.latch_attempts {
+                            n.end_goal(Outcome::AbortedLatch);
+                        }
+                    }
+                    PhaseCode::Latch if !n.believed_latched[swing] => {}
+                    _ => return None,
+                }
+            }
+            (PhaseCode::DoubleSupport, PhaseCode::DoubleSupport | PhaseCode::SupportSwap) => {}
+            (PhaseCode::SupportSwap, p) => {
+                if p == PhaseCode::SupportSwap {
+                    return None;
+                }
+                n.support = swing;
+                n.attempts = 0;
+                n.swing_at_base = true;
+                let g = n.goal.as_mut()?;
+                g.steps_left -= 1;
+                let last = g.steps_left == 0;
+                match p {
+                    PhaseCode::Idle if last => n.end_goal(Outcome::Succeeded),
+                    PhaseCode::Idle if stop => n.end_goal(Outcome::AbortedStopped),
+                    // The next step: the new swing end is latched, so it starts with a release.
+                    PhaseCode::Release if !last && !stop => {}
+                    _ => return None,
+                }
+            }
+            _ => return None,
+        }
+        n.phase = next;
+        n.report_if_idle();
+        Some(self.publish(n))
+    }
+
+    /// The guard, then the setpoint reaches the backend.
+    fn publish(&self, mut n: ArmState) -> ArmState {
+        let (magnets, _) = guard_last_hold(n.believed_latched, n.magnet_on);
+        n.magnet_on = magnets;
+        n.moved_blind = n.moving && !n.feedback_live();
+        if n.backend_up {
+            n.applied_magnets = n.magnet_on;
+        }
+        n
+    }
+}
+
+impl Model for StepModel {
+    type State = ArmState;
+    type Action = Action;
+
+    fn init_states(&self) -> Vec<ArmState> {
+        vec![ArmState::start()]
+    }
+
+    fn actions(&self, s: &ArmState, actions: &mut Vec<Action>) {
+        if s.daemon_up {
+            if (s.requested as usize) < GOALS && !s.shutting_down {
+                actions.push(Action::Request { steps: 1 });
+                actions.push(Action::Request { steps: 2 });
+            }
+            if s.goal.is_some() && !s.stop_requested {
+                actions.push(Action::Stop);
+            }
+            if !s.shutting_down {
+                actions.push(Action::Shutdown);
+            }
+            actions.push(Action::Tick { next: s.phase });
+            for next in successors(s.phase) {
+                actions.push(Action::Tick { next });
+            }
+        }
+        if s.backend_up {
+            for end in 0..2 {
+                if s.applied_magnets[end] != s.latched[end] {
+                    actions.push(Action::Settle { end });
+                }
+            }
+        }
+        if s.faults < FAULTS {
+            if !s.target_uncapturable {
+                actions.push(Action::LatchFailure);
+            }
+            // A drop while the other end is latched and commanded on. (A drop while the
+            // other end is being released is a double fault no daemon can prevent: it
+            // would take a release interlock in the backend.)
+            for end in 0..2 {
+                let other = 1 - end;
+                if s.latched[end] && s.latched[other] && s.applied_magnets[other] {
+                    actions.push(Action::MagnetDrop { end });
+                }
+            }
+            if s.backend_up {
+                actions.push(Action::BackendLoss);
+            }
+            actions.push(Action::BackendRestart {
+                at_world_start: false,
+            });
+            actions.push(Action::BackendRestart {
+                at_world_start: true,
+            });
+            // A daemon starts only once a backend answers (armd waits for the first feedback).
+            if s.daemon_up && !s.shutting_down && s.backend_up {
+                actions.push(Action::DaemonRestart);
+            }
+        }
+    }
+
+    fn next_state(&self, s: &ArmState, action: Action) -> Option<ArmState> {
+        let mut n = s.clone();
+        match action {
+            Action::Request { steps } => {
+                let id = n.requested;
+                n.requested += 1;
+                let ready = n.feedback_live()
+                    && !n.resyncing
+                    && n.goal.is_none()
+                    && n.phase == PhaseCode::Idle
+                    && n.believed_latched[n.support];
+                if !ready {
+                    n.record(id, Outcome::Rejected);
+                    return Some(n);
+                }
+                n.accepted[id as usize] = true;
+                n.goal = Some(Goal {
+                    id,
+                    steps_left: steps,
+                    ending: None,
+                });
+                n.stop_requested = false;
+                n.attempts = 0;
+                n.phase = if n.believed_latched[n.swing()] {
+                    PhaseCode::Release
+                } else {
+                    PhaseCode::Transfer
+                };
+            }
+            Action::Stop => n.stop_requested = true,
+            Action::Shutdown => {
+                n.shutting_down = true;
+                if n.goal.is_some() {
+                    n.stop_requested = true;
+                    n.end_goal(Outcome::AbortedShutdown);
+                }
+            }
+            Action::Tick { next } => {
+                if s.shutting_down && s.goal.is_none() && s.phase == PhaseCode::Idle {
+                    // The daemon leaves; the backend keeps the magnets as last applied.
+                    n.daemon_up = false;
+                    n.moving = false;
+                    n.moved_blind = false;
+                    return Some(n);
+                }
+                n = self.tick(s, next)?;
+            }
+            Action::Settle { end } => {
+                let capturable = end == n.support || (n.swing_at_base && !n.target_uncapturable);
+                if n.applied_magnets[end] && !n.latched[end] && capturable {
+                    n.latched[end] = true;
+                } else if !n.applied_magnets[end] && n.latched[end] {
+                    n.latched[end] = false;
+                } else {
+                    return None;
+                }
+            }
+            Action::LatchFailure => {
+                n.faults += 1;
+                n.target_uncapturable = true;
+            }
+            Action::MagnetDrop { end } => {
+                n.faults += 1;
+                n.latched[end] = false;
+                n.applied_magnets[end] = false;
+            }
+            Action::BackendLoss => {
+                n.faults += 1;
+                n.backend_up = false;
+            }
+            Action::BackendRestart { at_world_start } => {
+                n.faults += 1;
+                n.backend_up = true;
+                n.incarnation += 1;
+                if at_world_start {
+                    // A simulator starts over: it reports end 0 latched, end 1 free.
+                    n.latched = [true, false];
+                }
+                // A starting backend energises the magnets of the ends it reports latched.
+                n.applied_magnets = n.latched;
+            }
+            Action::DaemonRestart => {
+                n.faults += 1;
+                // The old daemon's goal is lost; its client learns so.
+                if let Some(g) = n.goal.take() {
+                    n.record(g.id, g.ending.unwrap_or(Outcome::LostWithDaemon));
+                }
+                // The new daemon starts from the backend's first feedback: it adopts the
+                // latches it reports (support: a latched end) and commands those magnets on.
+                n.phase = PhaseCode::Idle;
+                n.stop_requested = false;
+                n.attempts = 0;
+                n.moving = false;
+                n.moved_blind = false;
+                n.seen_incarnation = n.incarnation;
+                n.resyncing = false;
+                n.believed_latched = n.latched;
+                n.magnet_on = n.latched;
+                if !n.latched[n.support] {
+                    n.support = 1 - n.support;
+                }
+                n.swing_at_base = n.latched[1 - n.support];
+                n = self.publish(n);
+            }
+        }
+        Some(n)
+    }
+
+    fn properties(&self) -> Vec<Property<Self>> {
+        vec![
+            Property::always("the arm never has both ends free", |_, s: &ArmState| {
+                s.latched[0] || s.latched[1]
+            }),
+            Property::always("a goal has at most one outcome", |_, s: &ArmState| {
+                s.outcomes.iter().all(|&n| n <= 1)
+            }),
+            Property::always(
+                "at rest, every accepted goal has exactly one outcome",
+                |_, s: &ArmState| {
+                    s.goal.is_some() || (0..GOALS).all(|i| !s.accepted[i] || s.outcomes[i] == 1)
+                },
+            ),
+            Property::always(
+                "no motion is commanded without live feedback",
+                |_, s: &ArmState| !s.moved_blind,
+            ),
+            Property::always(
+                "a latched end is released only while the other is latched",
+                |_, s: &ArmState| {
+                    (0..2).all(|e| {
+                        !(s.believed_latched[e] && !s.magnet_on[e] && !s.believed_latched[1 - e])
+                    })
+                },
+            ),
+            Property::eventually(
+                "every accepted goal ends with an outcome",
+                |_, s: &ArmState| (0..GOALS).all(|i| !s.accepted[i] || s.outcomes[i] == 1),
+            ),
+            Property::sometimes("a two-step walk succeeds", |_, s: &ArmState| {
+                s.support == 0
+                    && s.last_outcome.contains(&Some(Outcome::Succeeded))
+                    && s.latched == [true, true]
+            }),
+            Property::sometimes("a goal is aborted for a lost backend", |_, s: &ArmState| {
+                s.last_outcome.contains(&Some(Outcome::AbortedBackendLost))
+            }),
+            Property::sometimes("a goal is lost with its daemon", |_, s: &ArmState| {
+                s.last_outcome.contains(&Some(Outcome::LostWithDaemon))
+            }),
+            Property::sometimes(
+                "a goal aborts after its latch attempts",
+                |_, s: &ArmState| s.last_outcome.contains(&Some(Outcome::AbortedLatch)),
+            ),
+            Property::sometimes("a stop aborts a goal", |_, s: &ArmState| {
+                s.last_outcome.contains(&Some(Outcome::AbortedStopped))
+            }),
+            Property::sometimes("a shutdown aborts a goal", |_, s: &ArmState| {
+                s.last_outcome.contains(&Some(Outcome::AbortedShutdown))
+            }),
+        ]
+    }
+}
