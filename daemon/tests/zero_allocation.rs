@@ -275,3 +275,61 @@ fn refused_setpoints_and_a_backend_fault_allocate_nothing() {
     );
     assert_no_system_allocation("refused setpoints and a backend fault", &report, 1_000);
 }
+
+fn wait_for_status(status: &TopicSubscriber<Status>, what: &str, done: impl Fn(&Status) -> bool) {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(60) {
+        if let Ok(Some(s)) = status.latest() {
+            if done(&s) {
+                return;
+            }
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    panic!("status never showed {what}");
+}
+
+/// The backend lost mid-step (the goal aborts), then restarted at the world's
+/// start (hold at the measured joints, latch mismatch raised), then `reset`:
+/// the reconnection included.
+#[test]
+fn backend_loss_restart_and_reset_allocate_nothing() {
+    use inchworm_protocol::DaemonFault;
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-restart", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    let goal = daemon.step("wall");
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Succeeded);
+
+    // Lost mid-step.
+    let goal = daemon.step("ceiling");
+    wait_for_status(&daemon.status, "the step moving", |s| {
+        s.step_progress > 0.05
+    });
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
+    wait_for_status(&daemon.status, "backend lost", |s| {
+        s.fault() == Ok(DaemonFault::BackendLost)
+    });
+
+    // Restarted at the world's start: the daemon held end 1 on the wall as well.
+    let (sim, sim_stop) = start_sim(&instance);
+    wait_for_status(&daemon.status, "latch mismatch", |s| {
+        s.fault() == Ok(DaemonFault::LatchMismatch)
+    });
+    assert!(daemon
+        .client
+        .call(&Command::reset(), Duration::from_secs(60))
+        .unwrap()
+        .is_accepted());
+    wait_for_status(&daemon.status, "no fault", |s| {
+        s.fault() == Ok(DaemonFault::None)
+    });
+
+    let report = daemon.finish();
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_no_system_allocation("backend loss, restart and reset", &report, 1_000);
+}

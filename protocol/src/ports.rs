@@ -19,13 +19,17 @@
 mod command_port;
 mod event_port;
 mod event_service;
+mod instance_owner;
 mod node;
 mod protocol_attribute;
 mod topic;
+mod wait_timeout;
 
 pub use command_port::{CommandClient, CommandServer};
 pub use event_port::{EventListener, EventNotifier};
 pub use event_service::EVENT_ID_MAX;
+pub use instance_owner::{InstanceOwner, OwnerError, Role};
 pub use node::Node;
 pub use protocol_attribute::PROTOCOL_VERSION_ATTRIBUTE;
 pub use topic::{Topic, TopicPublisher, TopicSpec, TopicSubscriber};
+pub use wait_timeout::listener_timeout;

@@ -17,6 +17,7 @@ pub const TRANSITIONS: &[(PhaseCode, PhaseCode)] = &[
     (Approach, Latch),
     (Latch, DoubleSupport),
     (Latch, BackOff), // latch failed or timed out
+    (Latch, Idle),    // ... while stopping: aborted at rest, no back-off
     (BackOff, Approach),
     (BackOff, Idle), // the last attempt failed: aborted at the pre-approach pose
     (DoubleSupport, SupportSwap),

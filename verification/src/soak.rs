@@ -5,18 +5,21 @@
 //! random commands (a step to a random base, a walk, a stop at a random tick,
 //! a goal sent while one runs) with random faults injected on the way (latch
 //! failure, backend silence, a magnet drop reported by the backend, refused
-//! setpoints, feedback from a new backend incarnation). The loop's own rule on
-//! silence (see [`LoopRules`]) is applied as `control_loop.rs` applies it.
-//! The invariants are checked on every tick; a breach is counted, never panics.
+//! setpoints, feedback from a new backend incarnation). Every feedback and
+//! every tick go through the daemon's real [`Supervisor`], and its decisions
+//! are carried out on the machine as `control_loop.rs` does (abort, or hold at
+//! the measured joints). The invariants are checked on every tick; a breach is
+//! counted, never panics.
 use crate::phase_table::transition_allowed;
 use inchworm_daemon::stance::Stance;
-use inchworm_daemon::step_machine::{FeedbackView, StepMachine};
+use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_daemon::step_plan::{Planner, WalkPlan};
+use inchworm_daemon::supervision::{Action, Supervisor};
 use inchworm_daemon::tuning::StepTuning;
 use inchworm_daemon::DaemonConfig;
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
-use inchworm_protocol::{OutcomeCode, Setpoint};
-use inchworm_sim::{Backend, BackendSetup, KinematicBackend, KinematicOptions, MeasuredState};
+use inchworm_protocol::{Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
+use inchworm_sim::{feedback_from, Backend, BackendSetup, KinematicBackend, KinematicOptions};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use std::collections::{BTreeMap, HashMap};
@@ -58,6 +61,10 @@ pub enum Violation {
     NonFiniteSetpoint,
     /// A phase change the model in `step_model.rs` does not have.
     TransitionOutsideModel,
+    /// A motion phase entered (or a goal started) without live feedback.
+    MotionStartedWithoutFeedback,
+    /// The setpoint still moving long after the backend was declared lost.
+    MotionWithoutFeedback,
 }
 
 /// Figures of a soak run.
@@ -78,6 +85,10 @@ pub struct SoakFigures {
     /// The first few violations, with seed and tick, to replay them.
     pub first_violations: Vec<String>,
     pub guard_trips: u64,
+    /// Ticks on which supervision held the arm at its measured joints (a resync).
+    pub resync_holds: u64,
+    /// Ticks the setpoint moved (decelerating) after the backend was declared lost.
+    pub ticks_moving_without_feedback: u64,
     /// Largest measured-versus-commanded joint gap seen (rad).
     pub max_tracking_gap: f64,
     /// Distinct phase changes seen, `from -> to`.
@@ -111,6 +122,8 @@ impl SoakFigures {
             }
         }
         self.guard_trips += other.guard_trips;
+        self.resync_holds += other.resync_holds;
+        self.ticks_moving_without_feedback += other.ticks_moving_without_feedback;
         self.max_tracking_gap = self.max_tracking_gap.max(other.max_tracking_gap);
         for (k, v) in other.transitions {
             *self.transitions.entry(k).or_default() += v;
@@ -118,20 +131,9 @@ impl SoakFigures {
     }
 }
 
-/// The loop's reaction to feedback age, as `control_loop.rs` applies it
-/// (`watch_feedback_age`): past the timeout a running goal is stopped, once per loss.
-#[derive(Debug, Clone, Copy)]
-pub struct LoopRules {
-    pub feedback_timeout_ticks: u64,
-}
-
-impl LoopRules {
-    pub fn of(config: &DaemonConfig) -> LoopRules {
-        LoopRules {
-            feedback_timeout_ticks: (config.feedback_timeout_s / DT).ceil() as u64,
-        }
-    }
-}
+/// How long after the backend is declared lost the setpoint may still move: the
+/// longest deceleration (a stop, or the joint-space stop after an IK failure).
+const BLIND_DECELERATION_TICKS: u64 = 1_300;
 
 /// A fault scheduled on the ticks of one command.
 #[derive(Debug, Clone, Copy)]
@@ -147,7 +149,7 @@ pub struct Soak {
     model: ArmModel,
     world: World,
     tuning: StepTuning,
-    rules: LoopRules,
+    config: DaemonConfig,
     /// Plans keyed by (stance, joints, targets): the soak revisits a few states often.
     plans: HashMap<Vec<u64>, Option<WalkPlan>>,
 }
@@ -164,12 +166,38 @@ fn plan_key(stance: &Stance, q: &JointVector, targets: &[usize]) -> Vec<u64> {
     key
 }
 
-fn view_of(m: &MeasuredState) -> FeedbackView {
+/// The machine's view of a feedback, as the loop makes it.
+fn view_of(fb: &Feedback) -> FeedbackView {
     FeedbackView {
-        latched: [m.ends[0].is_latched(), m.ends[1].is_latched()],
-        latch_failed: [m.ends[0].latch_failed, m.ends[1].latch_failed],
-        q: m.q,
+        latched: [fb.is_latched(0), fb.is_latched(1)],
+        latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
+        q: JointVector::from_column_slice(&fb.q),
     }
+}
+
+/// Carries out a supervision decision on the machine, as the loop's `act` does.
+/// Returns the goal end a hold produced, and whether the arm was held at its measured joints.
+fn act(action: Action, machine: &mut StepMachine) -> (Option<GoalEnd>, bool) {
+    match action {
+        Action::Nothing => (None, false),
+        Action::Abort(reason) => {
+            machine.abort(reason);
+            (None, false)
+        }
+        Action::HoldAt { stance, q, reason } => (machine.hold_at(stance, q, reason), true),
+    }
+}
+
+fn starts_motion(from: PhaseCode, to: PhaseCode) -> bool {
+    from != to
+        && matches!(
+            to,
+            PhaseCode::Release
+                | PhaseCode::Retreat
+                | PhaseCode::Transfer
+                | PhaseCode::Approach
+                | PhaseCode::BackOff
+        )
 }
 
 /// The outcome's label: kind, and the reason's leading words (numbers cut).
@@ -190,8 +218,8 @@ impl Soak {
     pub fn new(model: ArmModel, world: World) -> Soak {
         let config = DaemonConfig::new("soak", model.clone(), world.clone());
         Soak {
-            rules: LoopRules::of(&config),
             tuning: config.tuning,
+            config,
             model,
             world,
             plans: HashMap::new(),
@@ -262,15 +290,38 @@ impl Soak {
         let mut machine = StepMachine::new(&self.model, &self.world, self.tuning, DT, stance, q0);
         let mut now_ns = 0u64;
         let mut backend = self.backend(&sim_world, now_ns);
+        let mut incarnation = 1u64;
+        let fingerprints = self.config.fingerprints();
+        // The backend's answer to the last setpoint, as armsim sends it.
+        let answer = |m: &inchworm_sim::MeasuredState,
+                      seq: u64,
+                      verdict: SetpointVerdict,
+                      incarnation: u64,
+                      now: u64| {
+            let mut fb = feedback_from(m, seq, now, now, verdict);
+            fb.backend_incarnation = incarnation;
+            fb.setup_fingerprint = fingerprints.setup;
+            fb.arm_fingerprint = fingerprints.arm;
+            fb.world_fingerprint = fingerprints.world;
+            fb
+        };
         let mut measured = backend.read(now_ns).expect("read");
-        let mut view = view_of(&measured);
+        let mut feedback = answer(&measured, 0, SetpointVerdict::Applied, incarnation, now_ns);
+        let mut view = view_of(&feedback);
+        let mut supervisor = Supervisor::new(
+            &self.model,
+            &self.world,
+            self.config.feedback_timeout_s,
+            fingerprints,
+            &feedback,
+            now_ns,
+        );
+        let mut lost_since: Option<u64> = None;
         let mut tick = 0u64;
         let mut previous_q = machine.setpoint().q;
         let mut previous_phase = machine.phase_code();
         let mut outcomes_of: HashMap<u64, u32> = HashMap::new();
         let mut next_goal_id = 1u64;
-        let mut silent_ticks = 0u64;
-        let mut loss_reported = false;
 
         let commands = rng.random_range(1..=4);
         for _ in 0..commands {
@@ -287,10 +338,15 @@ impl Soak {
             };
             let goal_id = next_goal_id;
             next_goal_id += 1;
-            if machine.start(goal_id, plan).is_err() {
+            if supervisor.refusal().is_some() || machine.start(goal_id, plan).is_err() {
                 f.refused_at_start += 1;
                 continue;
             }
+            let phase = machine.phase_code();
+            *f.transitions
+                .entry((previous_phase as u8, phase as u8))
+                .or_default() += 1;
+            previous_phase = phase;
             f.goals_accepted += 1;
             outcomes_of.insert(goal_id, 0);
 
@@ -329,7 +385,8 @@ impl Soak {
                 if Some(t) == second_goal_at {
                     // A goal while one runs: the machine must refuse it (no outcome from it).
                     if let Some(p) = self.plan(machine.stance(), machine.setpoint().q, &targets) {
-                        if machine.start(next_goal_id, p).is_err() {
+                        if supervisor.refusal().is_some() || machine.start(next_goal_id, p).is_err()
+                        {
                             f.refused_at_start += 1;
                         } else {
                             f.goals_accepted += 1;
@@ -347,22 +404,40 @@ impl Soak {
                 }
                 let silent = active.is_some_and(|x| x.kind == FaultKind::BackendSilence);
 
-                // The loop's view: the newest feedback, or the last one while silent.
-                if silent {
-                    silent_ticks += 1;
-                } else {
-                    silent_ticks = 0;
-                    loss_reported = false;
-                    view = view_of(&measured);
+                // The loop: the newest feedback through supervision (none while silent),
+                // then supervision's tick, then the machine's.
+                let mut ends: [Option<GoalEnd>; 2] = [None, None];
+                let mut held = false;
+                if !silent {
                     if let Some(x) = active.filter(|x| x.kind == FaultKind::MagnetDrop) {
-                        view.latched[x.end] = false;
+                        feedback.latched[x.end] = 0;
+                        feedback.latched_base[x.end] = -1;
                     }
+                    view = view_of(&feedback);
+                    let action = supervisor.on_feedback(
+                        &feedback,
+                        now_ns,
+                        machine.stance(),
+                        &machine.setpoint().q,
+                        machine.is_busy(),
+                    );
+                    let (end, h) = act(action, &mut machine);
+                    ends[0] = end;
+                    held |= h;
                 }
-                if silent_ticks > self.rules.feedback_timeout_ticks && !loss_reported {
-                    loss_reported = true;
-                    if machine.is_busy() {
-                        machine.request_stop();
-                    }
+                let (end, h) = act(supervisor.on_tick(now_ns), &mut machine);
+                ends[1] = end;
+                held |= h;
+                if held {
+                    f.resync_holds += 1;
+                    previous_q = machine.setpoint().q;
+                    previous_phase = machine.phase_code();
+                }
+                let alive = supervisor.alive();
+                if alive {
+                    lost_since = None;
+                } else if lost_since.is_none() {
+                    lost_since = Some(tick);
                 }
 
                 let out = machine.tick(&view);
@@ -371,13 +446,14 @@ impl Soak {
                 let magnets = machine.magnet_on();
 
                 // Invariants on the daemon's commands.
-                let breach = |v: Violation, f: &mut SoakFigures| {
+                let breach_with = |v: Violation, f: &mut SoakFigures, detail: &str| {
                     *f.violations.entry(v).or_default() += 1;
                     if f.first_violations.len() < 10 {
                         f.first_violations
-                            .push(format!("seed {seed} tick {tick}: {v:?}"));
+                            .push(format!("seed {seed} tick {tick}: {v:?} {detail}"));
                     }
                 };
+                let breach = |v: Violation, f: &mut SoakFigures| breach_with(v, f, "");
                 for end in 0..2 {
                     if view.latched[end] && !magnets[end] && !view.latched[1 - end] {
                         breach(Violation::UnlatchWithoutOtherLatched, &mut f);
@@ -391,18 +467,29 @@ impl Soak {
                         breach(Violation::SetpointJump, &mut f);
                     }
                 }
+                let moved = (s.q - previous_q).amax() > 0.0;
+                if let Some(since) = lost_since.filter(|_| moved) {
+                    f.ticks_moving_without_feedback += 1;
+                    if tick - since > BLIND_DECELERATION_TICKS {
+                        breach(Violation::MotionWithoutFeedback, &mut f);
+                    }
+                }
                 previous_q = s.q;
                 let phase = machine.phase_code();
+                let change = format!("{:?} -> {:?}", previous_phase, phase);
+                if !alive && starts_motion(previous_phase, phase) {
+                    breach_with(Violation::MotionStartedWithoutFeedback, &mut f, &change);
+                }
                 if phase != previous_phase {
                     *f.transitions
                         .entry((previous_phase as u8, phase as u8))
                         .or_default() += 1;
                     if !transition_allowed(previous_phase, phase) {
-                        breach(Violation::TransitionOutsideModel, &mut f);
+                        breach_with(Violation::TransitionOutsideModel, &mut f, &change);
                     }
                     previous_phase = phase;
                 }
-                if let Some(end) = out.finished {
+                for end in ends.into_iter().chain([out.finished]).flatten() {
                     let n = outcomes_of.entry(end.goal_id).or_default();
                     *n += 1;
                     if *n > 1 {
@@ -418,6 +505,7 @@ impl Soak {
                 now_ns += (DT * 1e9) as u64;
                 if active.is_some_and(|x| x.kind == FaultKind::NewIncarnation && t == x.at) {
                     backend = self.backend(&sim_world, now_ns);
+                    incarnation += 1;
                 }
                 if !silent {
                     let mut sp =
@@ -425,10 +513,11 @@ impl Soak {
                     if active.is_some_and(|x| x.kind == FaultKind::RefusedSetpoints) {
                         sp.version = sp.version.wrapping_add(1);
                     }
-                    backend
+                    let verdict = backend
                         .write(&sp, now_ns)
                         .expect("the backend takes a write");
                     measured = backend.read(now_ns).expect("the backend reads");
+                    feedback = answer(&measured, tick, verdict, incarnation, now_ns);
                 } else {
                     // A silent backend is a hung one: it neither moves nor answers.
                 }

@@ -19,11 +19,14 @@
 //! is the real [`StepTuning`] default.
 //!
 //! The supervision rules are modelled as the design wants them (issue 8,
-//! sections 2 and 3): no goal is accepted without live feedback; a tick
-//! without live feedback ends the goal (`aborted: backend lost`) and holds; a
-//! new incarnation is held on until the daemon's belief matches its latches.
-//! Feedback loss is seen at the next tick here; the real loop needs its
-//! feedback timeout (0.5 s) to notice, and commands the old trajectory until then.
+//! sections 2 and 3, as `daemon/src/supervision.rs` implements them): no goal
+//! is accepted without live feedback; a tick without live feedback ends the
+//! goal (`aborted: backend lost`) and decelerates to a hold (a stop is the only
+//! motion commanded blind); a new incarnation is held on until the daemon's
+//! belief matches its latches. Feedback loss is seen at the next tick here; the
+//! real loop needs its feedback timeout (0.5 s) to notice, and follows the old
+//! trajectory until then. The read and the publish of one tick are one step:
+//! a backend restart between them is not modelled.
 use crate::phase_table::successors;
 use inchworm_daemon::step_machine::guard_last_hold;
 use inchworm_daemon::tuning::StepTuning;
@@ -76,7 +79,7 @@ pub struct ArmState {
     pub attempts: u32,
     /// The last tick commanded motion.
     pub moving: bool,
-    /// The last tick commanded motion without live feedback (must never be set).
+    /// The last tick commanded motion other than a stop without live feedback (never set).
     pub moved_blind: bool,
     // The backend and the arm.
     pub backend_up: bool,
@@ -238,16 +241,24 @@ impl StepModel {
 
         // Read the feedback.
         if !s.backend_up && self.hold_without_feedback {
-            // No feedback: end the goal with that cause, hold, command nothing new.
-            if next != s.phase && next != PhaseCode::Idle {
-                return None;
-            }
+            // No feedback: the goal ends with that cause; motion decelerates to a hold
+            // (`Stopping`), anything else holds at once. Nothing reaches a backend that is gone.
             if s.goal.is_some() {
                 n.end_goal(Outcome::AbortedBackendLost);
-                n.phase = PhaseCode::Idle;
+                n.stop_requested = true;
             }
+            let allowed: &[PhaseCode] = match s.phase {
+                PhaseCode::Stopping => &[PhaseCode::Stopping, PhaseCode::Idle],
+                p if ArmState::is_motion(p) => &[PhaseCode::Stopping],
+                _ => &[PhaseCode::Idle],
+            };
+            if !allowed.contains(&next) {
+                return None;
+            }
+            n.phase = next;
+            n.moving = next == PhaseCode::Stopping;
             n.report_if_idle();
-            return (next == n.phase).then_some(n);
+            return Some(n);
         }
         if s.backend_up {
             n.believed_latched = s.latched;
@@ -347,7 +358,11 @@ impl StepModel {
                 n.magnet_on[swing] = true;
                 match p {
                     PhaseCode::DoubleSupport if n.believed_latched[swing] => {}
-                    PhaseCode::BackOff if !n.believed_latched[swing] => {
+                    PhaseCode::Idle if !n.believed_latched[swing] && stop => {
+                        n.magnet_on[swing] = false;
+                        n.end_goal(Outcome::AbortedStopped);
+                    }
+                    PhaseCode::BackOff if !n.believed_latched[swing] && !stop => {
                         n.magnet_on[swing] = false;
                         n.attempts += 1;
                         if n.attempts >= self.latch_attempts {
@@ -388,7 +403,7 @@ impl StepModel {
     fn publish(&self, mut n: ArmState) -> ArmState {
         let (magnets, _) = guard_last_hold(n.believed_latched, n.magnet_on);
         n.magnet_on = magnets;
-        n.moved_blind = n.moving && !n.feedback_live();
+        n.moved_blind = n.moving && n.phase != PhaseCode::Stopping && !n.feedback_live();
         if n.backend_up {
             n.applied_magnets = n.magnet_on;
         }
@@ -580,7 +595,7 @@ impl Model for StepModel {
                 },
             ),
             Property::always(
-                "no motion is commanded without live feedback",
+                "no motion but a stop is commanded without live feedback",
                 |_, s: &ArmState| !s.moved_blind,
             ),
             Property::always(

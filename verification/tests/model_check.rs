@@ -57,5 +57,5 @@ fn running_on_stale_feedback_commands_motion_blind() {
         ..StepModel::default()
     };
     let checker = model.checker().spawn_bfs().join();
-    checker.assert_any_discovery("no motion is commanded without live feedback");
+    checker.assert_any_discovery("no motion but a stop is commanded without live feedback");
 }
