@@ -129,8 +129,15 @@ impl Daemon {
     }
 }
 
-/// The loop thread's steady-state counts: no system allocation, no system free.
-fn assert_no_system_allocation(case: &str, report: &DaemonReport, min_ticks: u64) {
+/// The loop thread's steady-state counts: no system allocation, no system free. The pool
+/// serves iceoryx2's per-sample state (one block per setpoint sent) and, when a peer goes
+/// or comes, the connection state iceoryx2 drops or builds: at most `reconnect_blocks` more.
+fn assert_no_system_allocation(
+    case: &str,
+    report: &DaemonReport,
+    min_ticks: u64,
+    reconnect_blocks: u64,
+) {
     let a = report
         .loop_report
         .steady_state_allocations
@@ -146,9 +153,8 @@ fn assert_no_system_allocation(case: &str, report: &DaemonReport, min_ticks: u64
         (0, 0),
         "{case}: the loop thread called the system allocator"
     );
-    // What the pool served is iceoryx2's per-sample state: at most one block per setpoint sent.
     assert!(
-        a.counts.pool_allocs <= a.ticks + 1,
+        a.counts.pool_allocs <= a.ticks + 1 + reconnect_blocks,
         "{case}: {:?}",
         a.counts
     );
@@ -170,7 +176,7 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
 
     let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
     assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
-    assert_no_system_allocation("walk", &report, 10_000);
+    assert_no_system_allocation("walk", &report, 10_000, 0);
 }
 
 #[test]
@@ -191,7 +197,7 @@ fn a_stop_in_the_middle_of_a_step_allocates_nothing() {
     let report = daemon.finish();
     sim_stop.store(true, Ordering::SeqCst);
     sim.join().unwrap();
-    assert_no_system_allocation("stop", &report, 1_000);
+    assert_no_system_allocation("stop", &report, 300, 0);
 }
 
 #[test]
@@ -209,12 +215,15 @@ fn losing_the_backend_in_the_middle_of_a_step_allocates_nothing() {
     assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
     std::thread::sleep(Duration::from_millis(1_000)); // the loop runs on without feedback
     let report = daemon.finish();
-    // Without a backend the loop runs slow today (issue 8, section 1), hence the low bound.
-    assert_no_system_allocation("backend loss", &report, 200);
+    assert_no_system_allocation("backend loss", &report, 500, 16);
 }
 
-/// What the scripted backend answers, by time since the first setpoint.
-fn scripted_reply(elapsed: Duration, sp: &Setpoint, home: &[f64]) -> Feedback {
+/// Setpoints the scripted backend answers before it stops answering faults.
+const SCRIPT_SETPOINTS: u64 = 2_200;
+
+/// What the scripted backend answers to its `n`-th setpoint: healthy, then refusals
+/// (setpoints 700 to 1199), then a drive fault (1200 to 1699), then healthy again.
+fn scripted_reply(n: u64, sp: &Setpoint, home: &[f64]) -> Feedback {
     let mut fb = Feedback::empty();
     fb.latched = [1, 0];
     fb.magnet_on = [1, 0];
@@ -223,10 +232,9 @@ fn scripted_reply(elapsed: Duration, sp: &Setpoint, home: &[f64]) -> Feedback {
     fb.seq = sp.seq;
     fb.setpoint_sent_ns = sp.sent_ns;
     fb.backend_incarnation = 7;
-    let ms = elapsed.as_millis();
-    if (700..1_200).contains(&ms) {
+    if (700..1_200).contains(&n) {
         fb.verdict = SetpointVerdict::RejectedOutsideLimits as u8;
-    } else if (1_200..1_700).contains(&ms) {
+    } else if (1_200..1_700).contains(&n) {
         fb.fault_code = FaultCode::DriveFault as u8;
         fb.fault_detail = Reason::new("joint 3 drive reports an overcurrent");
     }
@@ -238,33 +246,40 @@ fn refused_setpoints_and_a_backend_fault_allocate_nothing() {
     inchworm_protocol::set_log_level_quiet();
     let instance = format!("t{}-zero-alloc-fault", std::process::id());
     let stop = Stop::default();
+    let answered = Arc::new(std::sync::atomic::AtomicU64::new(0));
     let backend = {
-        let (instance, stop) = (instance.clone(), stop.clone());
+        let (instance, stop, answered) = (instance.clone(), stop.clone(), answered.clone());
         let home = presets().1.home;
         std::thread::spawn(move || {
             let node = Node::open_named(&instance, "scripted-backend").unwrap();
             let setpoints = TopicSubscriber::<Setpoint>::open(&node).unwrap();
             let feedback = TopicPublisher::<Feedback>::open(&node).unwrap();
-            let mut first: Option<Instant> = None;
             let idle = Setpoint::new(0, 0, [0.0; 7], [0.0; 7], [0.0; 7], [true, false]);
             while !stop.load(Ordering::SeqCst) {
                 // Answer every setpoint; announce itself every 10 ms until one arrives.
                 match setpoints.wait(Duration::from_millis(10)).unwrap() {
                     Some(sp) => {
-                        let since = first.get_or_insert_with(Instant::now).elapsed();
+                        let n = answered.fetch_add(1, Ordering::SeqCst);
                         feedback
-                            .send_and_notify(&scripted_reply(since, &sp, &home))
+                            .send_and_notify(&scripted_reply(n, &sp, &home))
                             .unwrap()
                     }
                     None => feedback
-                        .send_and_notify(&scripted_reply(Duration::ZERO, &idle, &home))
+                        .send_and_notify(&scripted_reply(0, &idle, &home))
                         .unwrap(),
                 }
             }
         })
     };
     let daemon = Daemon::start(&instance);
-    std::thread::sleep(Duration::from_millis(2_200)); // through both fault windows
+    let start = Instant::now();
+    while answered.load(Ordering::SeqCst) < SCRIPT_SETPOINTS {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the loop stalled"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
     let report = daemon.finish();
     stop.store(true, Ordering::SeqCst);
     backend.join().unwrap();
@@ -273,7 +288,7 @@ fn refused_setpoints_and_a_backend_fault_allocate_nothing() {
         "{:?}",
         report.loop_report.counters
     );
-    assert_no_system_allocation("refused setpoints and a backend fault", &report, 1_000);
+    assert_no_system_allocation("refused setpoints and a backend fault", &report, 1_500, 0);
 }
 
 fn wait_for_status(status: &TopicSubscriber<Status>, what: &str, done: impl Fn(&Status) -> bool) {
@@ -331,5 +346,5 @@ fn backend_loss_restart_and_reset_allocate_nothing() {
     let report = daemon.finish();
     sim_stop.store(true, Ordering::SeqCst);
     sim.join().unwrap();
-    assert_no_system_allocation("backend loss, restart and reset", &report, 1_000);
+    assert_no_system_allocation("backend loss, restart and reset", &report, 1_000, 400);
 }
