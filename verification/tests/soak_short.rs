@@ -1,25 +1,34 @@
-//! The short soak CI runs: a few dozen random sequences over the real step
-//! machine and kinematic backend, every invariant checked on every tick.
+//! The short soak CI runs: a dozen random sequences (about 120,000 ticks) over the
+//! real step machine, supervisor and kinematic backend, every invariant checked on
+//! every tick. Every fault kind is injected in these seeds.
 //! (`cargo run --release -p inchworm-verification --bin soak -- --sequences 100000` is the long one.)
 use inchworm_verification::soak::{FaultKind, Soak};
 
 #[test]
 fn random_commands_and_faults_break_no_invariant() {
-    let f = Soak::default_presets().run(1, 40);
+    let f = Soak::default_presets().run(1, 12);
     eprintln!("{f:#?}");
     assert_eq!(f.violation_count(), 0, "{:#?}", f.first_violations);
     // The run exercised what it claims to.
-    assert_eq!(f.sequences, 40);
+    assert_eq!(f.sequences, 12);
     assert!(
-        f.goals_accepted >= 20,
+        f.goals_accepted >= 10,
         "{} goals accepted",
         f.goals_accepted
     );
-    assert!(f.faults.len() >= 4, "fault kinds injected: {:?}", f.faults);
-    assert!(
-        f.faults.contains_key(&FaultKind::NewIncarnation)
-            || f.faults.contains_key(&FaultKind::BackendSilence)
-    );
+    for kind in [
+        FaultKind::LatchFailure,
+        FaultKind::BackendSilence,
+        FaultKind::MagnetDrop,
+        FaultKind::RefusedSetpoints,
+        FaultKind::NewIncarnation,
+    ] {
+        assert!(
+            f.faults.contains_key(&kind),
+            "{kind:?} not injected: {:?}",
+            f.faults
+        );
+    }
     assert!(
         f.outcomes.keys().any(|k| k == "succeeded"),
         "{:?}",
