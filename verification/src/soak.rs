@@ -454,8 +454,8 @@ impl Soak {
                     }
                 };
                 let breach = |v: Violation, f: &mut SoakFigures| breach_with(v, f, "");
-                for end in 0..2 {
-                    if view.latched[end] && !magnets[end] && !view.latched[1 - end] {
+                for (end, &on) in magnets.iter().enumerate() {
+                    if view.latched[end] && !on && !view.latched[1 - end] {
                         breach(Violation::UnlatchWithoutOtherLatched, &mut f);
                     }
                 }

@@ -323,11 +323,9 @@ impl StepModel {
                 n.moving = true;
                 n.swing_at_base = false;
                 match p {
-                    PhaseCode::Stopping => {
-                        if !stop {
-                            n.end_goal(Outcome::AbortedIk);
-                        }
-                    }
+                    // A stop nobody asked for is an IK failure decelerating.
+                    PhaseCode::Stopping if !stop => n.end_goal(Outcome::AbortedIk),
+                    PhaseCode::Stopping => {}
                     PhaseCode::Idle => {
                         if from == PhaseCode::BackOff && ending {
                         } else if from == PhaseCode::Stopping {
