@@ -1,60 +1,72 @@
-//! The control loop allocates nothing in steady state: a counting, pooling
-//! global allocator watches the loop thread through a whole two-step walk
-//! (Cartesian phases with IK on every tick, joint-space transfers, latching,
-//! publish and receive over iceoryx2) and sees no call to the system
-//! allocator after warm-up.
+//! The control loop allocates nothing after warm-up, on every path: a
+//! counting, pooling global allocator watches the loop thread and sees no call
+//! to the system allocator through
+//! - a whole two-step walk (Cartesian phases with IK on every tick,
+//!   joint-space transfers, latching, publish and receive over iceoryx2);
+//! - a stop in the middle of a step;
+//! - the backend lost in the middle of a step (its ports gone, no feedback);
+//! - a backend that refuses setpoints, then reports a fault in
+//!   `Feedback.fault_code`.
+//!
+//! Each case runs its own daemon, so its counts are its own.
 use inchworm_daemon::latency::Figure;
 use inchworm_daemon::rt_allocator::PoolingAllocator;
 use inchworm_daemon::rt_settings::RtRequest;
-use inchworm_daemon::DaemonConfig;
+use inchworm_daemon::{DaemonConfig, DaemonError, DaemonReport};
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_protocol::{Command, CommandClient, Node, OutcomeCode, Status, TopicSubscriber};
+use inchworm_protocol::{
+    Command, CommandClient, FaultCode, Feedback, Node, OutcomeCode, Reason, Setpoint,
+    SetpointVerdict, Status, TopicPublisher, TopicSubscriber,
+};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 #[global_allocator]
 static ALLOCATOR: PoolingAllocator = PoolingAllocator;
 
-fn wait_for_outcome(status: &TopicSubscriber<Status>, goal_id: u64) -> OutcomeCode {
-    let start = Instant::now();
-    while start.elapsed() < Duration::from_secs(180) {
-        if let Ok(Some(s)) = status.latest() {
-            if s.last_goal_id == goal_id
-                && s.goal_active == 0
-                && s.last_outcome() != OutcomeCode::None
-            {
-                return s.last_outcome();
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    panic!("goal {goal_id} did not end");
+type Stop = Arc<AtomicBool>;
+
+fn presets() -> (ArmModel, World) {
+    (
+        ArmModel::preset("default").unwrap(),
+        World::preset("default").unwrap(),
+    )
 }
 
-#[test]
-fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
-    inchworm_protocol::set_log_level_quiet();
-    let instance = format!("t{}-zero-alloc", std::process::id());
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
-    let out = tempfile::tempdir().unwrap();
-
-    let sim_stop = Arc::new(AtomicBool::new(false));
-    let sim = {
-        let cfg = inchworm_backend::RunConfig {
-            instance: instance.clone(),
-            arm: model.clone(),
-            world: world.clone(),
-            wait: inchworm_backend::WaitMode::Event,
-        };
-        let stop = sim_stop.clone();
-        let backend = inchworm_sim::KinematicBackend::new();
-        std::thread::spawn(move || inchworm_backend::run(cfg, backend, &stop))
+fn start_sim(instance: &str) -> (JoinHandle<()>, Stop) {
+    let (model, world) = presets();
+    let cfg = inchworm_backend::RunConfig {
+        instance: instance.to_string(),
+        arm: model,
+        world,
+        wait: inchworm_backend::WaitMode::Event,
     };
-    let daemon_stop = Arc::new(AtomicBool::new(false));
-    let daemon = {
-        let mut cfg = DaemonConfig::new(&instance, model, world.clone());
+    let stop = Stop::default();
+    let flag = stop.clone();
+    let sim = std::thread::spawn(move || {
+        inchworm_backend::run(cfg, inchworm_sim::KinematicBackend::new(), &flag)
+            .expect("simulator ran");
+    });
+    (sim, stop)
+}
+
+/// A daemon on its own thread, and a client of it.
+struct Daemon {
+    handle: JoinHandle<Result<DaemonReport, DaemonError>>,
+    stop: Stop,
+    client: CommandClient,
+    status: TopicSubscriber<Status>,
+    _out: tempfile::TempDir,
+    _node: Node,
+}
+
+impl Daemon {
+    fn start(instance: &str) -> Daemon {
+        let (model, world) = presets();
+        let out = tempfile::tempdir().unwrap();
+        let mut cfg = DaemonConfig::new(instance, model, world);
         cfg.out_dir = out.path().to_path_buf();
         cfg.log_events = false;
         cfg.rt = RtRequest {
@@ -62,78 +74,221 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
             lock_memory: false,
             ..RtRequest::default()
         };
-        let stop = daemon_stop.clone();
-        std::thread::spawn(move || inchworm_daemon::run(cfg, stop))
-    };
-
-    let node = Node::open(&instance).unwrap();
-    let client = CommandClient::open(&node).unwrap();
-    let status = TopicSubscriber::<Status>::open(&node).unwrap();
-    let start = Instant::now();
-    while !client.daemon_present() || status.latest().ok().flatten().is_none() {
-        assert!(
-            start.elapsed() < Duration::from_secs(60),
-            "daemon did not start"
-        );
-        std::thread::sleep(Duration::from_millis(20));
+        let stop = Stop::default();
+        let flag = stop.clone();
+        let handle = std::thread::spawn(move || inchworm_daemon::run(cfg, flag));
+        let node = Node::open(instance).unwrap();
+        let client = CommandClient::open(&node).unwrap();
+        let status = TopicSubscriber::<Status>::open(&node).unwrap();
+        let start = Instant::now();
+        while !client.daemon_present() || status.latest().ok().flatten().is_none() {
+            assert!(
+                start.elapsed() < Duration::from_secs(60),
+                "daemon did not start"
+            );
+            std::thread::sleep(Duration::from_millis(20));
+        }
+        Daemon {
+            handle,
+            stop,
+            client,
+            status,
+            _out: out,
+            _node: node,
+        }
     }
-    for base in &world.bases[1..3] {
-        let r = client
-            .call(&Command::step(&base.name).unwrap(), Duration::from_secs(60))
+
+    fn step(&self, base: &str) -> u64 {
+        let r = self
+            .client
+            .call(&Command::step(base).unwrap(), Duration::from_secs(60))
             .unwrap();
         assert!(r.is_accepted(), "{}", r.reason);
-        assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Succeeded);
+        r.goal_id
     }
 
-    daemon_stop.store(true, Ordering::SeqCst);
-    let report = daemon.join().unwrap().expect("daemon ran");
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap().expect("simulator ran");
+    fn outcome(&self, goal_id: u64) -> OutcomeCode {
+        let start = Instant::now();
+        while start.elapsed() < Duration::from_secs(180) {
+            if let Ok(Some(s)) = self.status.latest() {
+                if s.last_goal_id == goal_id
+                    && s.goal_active == 0
+                    && s.last_outcome() != OutcomeCode::None
+                {
+                    return s.last_outcome();
+                }
+            }
+            std::thread::sleep(Duration::from_millis(5));
+        }
+        panic!("goal {goal_id} did not end");
+    }
 
+    fn finish(self) -> DaemonReport {
+        self.stop.store(true, Ordering::SeqCst);
+        self.handle.join().unwrap().expect("daemon ran")
+    }
+}
+
+/// The loop thread's steady-state counts: no system allocation, no system free. The pool
+/// serves iceoryx2's per-sample state (one block per setpoint sent) and, when a peer goes
+/// or comes, the connection state iceoryx2 drops or builds: at most `reconnect_blocks` more.
+fn assert_no_system_allocation(
+    case: &str,
+    report: &DaemonReport,
+    min_ticks: u64,
+    reconnect_blocks: u64,
+) {
     let a = report
         .loop_report
         .steady_state_allocations
         .expect("the pooling allocator is installed");
-    let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
-    eprintln!(
-        "steady state: {} ticks, {} IK calls, {:?}",
-        a.ticks, ik_calls, a.counts
-    );
-    assert!(a.ticks >= 10_000, "only {} steady-state ticks", a.ticks);
-    assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
-    assert_eq!(
-        a.counts.system_allocs, 0,
-        "the loop thread called the system allocator"
+    eprintln!("{case}: {} steady-state ticks, {:?}", a.ticks, a.counts);
+    assert!(
+        a.ticks >= min_ticks,
+        "{case}: only {} steady-state ticks",
+        a.ticks
     );
     assert_eq!(
-        a.counts.system_frees, 0,
-        "the loop thread freed system memory"
+        (a.counts.system_allocs, a.counts.system_frees),
+        (0, 0),
+        "{case}: the loop thread called the system allocator"
     );
-    // What the pool served is iceoryx2's per-sample state: at most one block per setpoint sent.
-    assert!(a.counts.pool_allocs <= a.ticks + 1, "{:?}", a.counts);
+    assert!(
+        a.counts.pool_allocs <= a.ticks + 1 + reconnect_blocks,
+        "{case}: {:?}",
+        a.counts
+    );
 }
 
-fn start_sim(
-    instance: &str,
-    model: &ArmModel,
-    world: &World,
-) -> (
-    Arc<AtomicBool>,
-    std::thread::JoinHandle<Result<inchworm_backend::RunReport, inchworm_backend::RunError>>,
-) {
-    let cfg = inchworm_backend::RunConfig {
-        instance: instance.to_string(),
-        arm: model.clone(),
-        world: world.clone(),
-        wait: inchworm_backend::WaitMode::Event,
+#[test]
+fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-walk", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    for base in ["wall", "ceiling"] {
+        let goal = daemon.step(base);
+        assert_eq!(daemon.outcome(goal), OutcomeCode::Succeeded);
+    }
+    let report = daemon.finish();
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+
+    let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
+    assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
+    assert_no_system_allocation("walk", &report, 10_000, 0);
+}
+
+#[test]
+fn a_stop_in_the_middle_of_a_step_allocates_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-stop", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    std::thread::sleep(Duration::from_millis(600)); // past the warm-up
+    let goal = daemon.step("wall");
+    std::thread::sleep(Duration::from_millis(800));
+    let r = daemon
+        .client
+        .call(&Command::stop(), Duration::from_secs(10))
+        .unwrap();
+    assert!(r.is_accepted(), "{}", r.reason);
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
+    let report = daemon.finish();
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_no_system_allocation("stop", &report, 300, 0);
+}
+
+#[test]
+fn losing_the_backend_in_the_middle_of_a_step_allocates_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-loss", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    std::thread::sleep(Duration::from_millis(600)); // past the warm-up
+    let goal = daemon.step("wall");
+    std::thread::sleep(Duration::from_millis(800));
+    // The backend goes: its loop ends and its ports close.
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
+    std::thread::sleep(Duration::from_millis(1_000)); // the loop runs on without feedback
+    let report = daemon.finish();
+    assert_no_system_allocation("backend loss", &report, 500, 16);
+}
+
+/// Setpoints the scripted backend answers before it stops answering faults.
+const SCRIPT_SETPOINTS: u64 = 2_200;
+
+/// What the scripted backend answers to its `n`-th setpoint: healthy, then refusals
+/// (setpoints 700 to 1199), then a drive fault (1200 to 1699), then healthy again.
+fn scripted_reply(n: u64, sp: &Setpoint, home: &[f64]) -> Feedback {
+    let mut fb = Feedback::empty();
+    fb.latched = [1, 0];
+    fb.magnet_on = [1, 0];
+    fb.latched_base = [0, -1];
+    fb.q.copy_from_slice(home);
+    fb.seq = sp.seq;
+    fb.setpoint_sent_ns = sp.sent_ns;
+    fb.backend_incarnation = 7;
+    if (700..1_200).contains(&n) {
+        fb.verdict = SetpointVerdict::RejectedOutsideLimits as u8;
+    } else if (1_200..1_700).contains(&n) {
+        fb.fault_code = FaultCode::DriveFault as u8;
+        fb.fault_detail = Reason::new("joint 3 drive reports an overcurrent");
+    }
+    fb
+}
+
+#[test]
+fn refused_setpoints_and_a_backend_fault_allocate_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-fault", std::process::id());
+    let stop = Stop::default();
+    let answered = Arc::new(std::sync::atomic::AtomicU64::new(0));
+    let backend = {
+        let (instance, stop, answered) = (instance.clone(), stop.clone(), answered.clone());
+        let home = presets().1.home;
+        std::thread::spawn(move || {
+            let node = Node::open_named(&instance, "scripted-backend").unwrap();
+            let setpoints = TopicSubscriber::<Setpoint>::open(&node).unwrap();
+            let feedback = TopicPublisher::<Feedback>::open(&node).unwrap();
+            let idle = Setpoint::new(0, 0, [0.0; 7], [0.0; 7], [0.0; 7], [true, false]);
+            while !stop.load(Ordering::SeqCst) {
+                // Answer every setpoint; announce itself every 10 ms until one arrives.
+                match setpoints.wait(Duration::from_millis(10)).unwrap() {
+                    Some(sp) => {
+                        let n = answered.fetch_add(1, Ordering::SeqCst);
+                        feedback
+                            .send_and_notify(&scripted_reply(n, &sp, &home))
+                            .unwrap()
+                    }
+                    None => feedback
+                        .send_and_notify(&scripted_reply(0, &idle, &home))
+                        .unwrap(),
+                }
+            }
+        })
     };
-    let stop = Arc::new(AtomicBool::new(false));
-    let flag = stop.clone();
-    let backend = inchworm_sim::KinematicBackend::new();
-    (
-        stop,
-        std::thread::spawn(move || inchworm_backend::run(cfg, backend, &flag)),
-    )
+    let daemon = Daemon::start(&instance);
+    let start = Instant::now();
+    while answered.load(Ordering::SeqCst) < SCRIPT_SETPOINTS {
+        assert!(
+            start.elapsed() < Duration::from_secs(60),
+            "the loop stalled"
+        );
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let report = daemon.finish();
+    stop.store(true, Ordering::SeqCst);
+    backend.join().unwrap();
+    assert!(
+        report.loop_report.counters.setpoints_refused_by_backend > 100,
+        "{:?}",
+        report.loop_report.counters
+    );
+    assert_no_system_allocation("refused setpoints and a backend fault", &report, 1_500, 0);
 }
 
 fn wait_for_status(status: &TopicSubscriber<Status>, what: &str, done: impl Fn(&Status) -> bool) {
@@ -149,79 +304,47 @@ fn wait_for_status(status: &TopicSubscriber<Status>, what: &str, done: impl Fn(&
     panic!("status never showed {what}");
 }
 
-/// The fault paths: the backend lost mid-step (the goal aborts), then restarted at the
-/// world's start (hold at the measured joints, latch mismatch adopted), then `reset`.
+/// The backend lost mid-step (the goal aborts), then restarted at the world's
+/// start (hold at the measured joints, latch mismatch raised), then `reset`:
+/// the reconnection included.
 #[test]
-fn the_loop_thread_makes_no_system_allocation_through_backend_loss_and_restart() {
+fn backend_loss_restart_and_reset_allocate_nothing() {
     use inchworm_protocol::DaemonFault;
     inchworm_protocol::set_log_level_quiet();
-    let instance = format!("t{}-zero-alloc-faults", std::process::id());
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
-    let out = tempfile::tempdir().unwrap();
-    let (sim_stop, sim) = start_sim(&instance, &model, &world);
-    let daemon_stop = Arc::new(AtomicBool::new(false));
-    let daemon = {
-        let mut cfg = DaemonConfig::new(&instance, model.clone(), world.clone());
-        cfg.out_dir = out.path().to_path_buf();
-        cfg.log_events = false;
-        cfg.rt = RtRequest {
-            fifo_priority: None,
-            lock_memory: false,
-            ..RtRequest::default()
-        };
-        let stop = daemon_stop.clone();
-        std::thread::spawn(move || inchworm_daemon::run(cfg, stop))
-    };
-    let node = Node::open(&instance).unwrap();
-    let client = CommandClient::open(&node).unwrap();
-    let status = TopicSubscriber::<Status>::open(&node).unwrap();
-    wait_for_status(&status, "a running daemon", |_| client.daemon_present());
-    let r = client
-        .call(
-            &Command::step(&world.bases[1].name).unwrap(),
-            Duration::from_secs(60),
-        )
-        .unwrap();
-    assert!(r.is_accepted(), "{}", r.reason);
-    assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Succeeded);
+    let instance = format!("t{}-zero-alloc-restart", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    let goal = daemon.step("wall");
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Succeeded);
 
     // Lost mid-step.
-    let r = client
-        .call(
-            &Command::step(&world.bases[2].name).unwrap(),
-            Duration::from_secs(60),
-        )
-        .unwrap();
-    assert!(r.is_accepted(), "{}", r.reason);
-    wait_for_status(&status, "the step moving", |s| s.step_progress > 0.05);
+    let goal = daemon.step("ceiling");
+    wait_for_status(&daemon.status, "the step moving", |s| {
+        s.step_progress > 0.05
+    });
     sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap().expect("simulator ran");
-    assert_eq!(wait_for_outcome(&status, r.goal_id), OutcomeCode::Aborted);
-    wait_for_status(&status, "backend lost", |s| {
+    sim.join().unwrap();
+    assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
+    wait_for_status(&daemon.status, "backend lost", |s| {
         s.fault() == Ok(DaemonFault::BackendLost)
     });
 
     // Restarted at the world's start: the daemon held end 1 on the wall as well.
-    let (sim_stop, sim) = start_sim(&instance, &model, &world);
-    wait_for_status(&status, "latch mismatch", |s| {
+    let (sim, sim_stop) = start_sim(&instance);
+    wait_for_status(&daemon.status, "latch mismatch", |s| {
         s.fault() == Ok(DaemonFault::LatchMismatch)
     });
-    assert!(client
+    assert!(daemon
+        .client
         .call(&Command::reset(), Duration::from_secs(60))
         .unwrap()
         .is_accepted());
-    wait_for_status(&status, "no fault", |s| s.fault() == Ok(DaemonFault::None));
+    wait_for_status(&daemon.status, "no fault", |s| {
+        s.fault() == Ok(DaemonFault::None)
+    });
 
-    daemon_stop.store(true, Ordering::SeqCst);
-    let report = daemon.join().unwrap().expect("daemon ran");
+    let report = daemon.finish();
     sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap().expect("simulator ran");
-    let a = report
-        .loop_report
-        .steady_state_allocations
-        .expect("the pooling allocator is installed");
-    eprintln!("fault paths: {} ticks, {:?}", a.ticks, a.counts);
-    assert_eq!(a.counts.system_allocs, 0, "{:?}", a.counts);
-    assert_eq!(a.counts.system_frees, 0, "{:?}", a.counts);
+    sim.join().unwrap();
+    assert_no_system_allocation("backend loss, restart and reset", &report, 1_000, 400);
 }
