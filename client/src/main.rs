@@ -43,7 +43,7 @@ enum Command {
         #[command(flatten)]
         goal: goal_commands::GoalArgs,
     },
-    /// Decelerate to a hold and end the running goal (aborted: stopped).
+    /// Decelerate to a hold and end the running goal (aborted: stopped by request).
     Stop(goal_commands::Connection),
     /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked;
     /// refused while the fault's cause is still there.

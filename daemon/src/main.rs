@@ -16,9 +16,11 @@ static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
 /// The Inchworm control daemon: a fixed-rate loop that plans and runs steps of
 /// the walking arm, publishing setpoints to a backend (armsim) over iceoryx2.
 ///
-/// Start armsim with the same --instance, --arm and --world, then send goals
-/// with armctl. SIGINT or SIGTERM decelerates to a hold, writes telemetry and
-/// histograms into --out, and exits 0.
+/// Start armsim with the same --instance, --arm and --world (armd refuses a backend that runs
+/// another arm or world, and a second armd on the instance), then send goals with armctl.
+/// armd takes the arm's state (latches, bases, joints) from the backend, so it can be
+/// restarted with the arm anywhere. SIGINT or SIGTERM decelerates to a hold, writes
+/// telemetry and histograms into --out, and exits 0.
 #[derive(Debug, Parser)]
 #[command(name = "armd", version)]
 struct Args {
