@@ -32,7 +32,7 @@ impl TrackingBound {
     ) -> Option<(usize, f64)> {
         (0..JOINTS)
             .map(|j| (j, (measured[j] - commanded[j]).abs()))
-            .find(|&(j, gap)| !(gap <= self.per_joint[j]))
+            .find(|&(j, gap)| gap.is_nan() || gap > self.per_joint[j])
     }
 }
 
