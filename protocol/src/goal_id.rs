@@ -24,7 +24,7 @@ mod tests {
 
     #[test]
     fn goal_ids_of_two_incarnations_differ_and_say_who_issued_them() {
-        let (a, b) = (0x1234_5678_9abc_def0, 0x0fed_cba9_8765_4321);
+        let (a, b) = (0x1234_5678_9abc_def0, 0x1111_2222_3333_4444);
         assert_ne!(goal_id(a, 1), goal_id(b, 1));
         assert!(issued_by(goal_id(a, 1), a));
         assert!(!issued_by(goal_id(a, 1), b));
