@@ -1,7 +1,8 @@
 //! A backend the test plays itself, in-process over real iceoryx2: it follows every
 //! setpoint exactly, starts as the world does (end 0 latched on the first base, home
-//! pose), and lets the test script faults: a fault code in the feedback, or joints that
-//! stop following.
+//! pose), never latches a free end (a magnet on there reports `latch_failed`, as outside
+//! a capture envelope), and lets the test script faults: a fault code in the feedback, or
+//! joints that stop following.
 use inchworm_kinematics::World;
 use inchworm_protocol::{
     monotonic_ns, FaultCode, Feedback, Node, Reason, Setpoint, TopicPublisher, TopicSubscriber,
@@ -81,6 +82,10 @@ fn run(instance: &str, home: [f64; 7], script: &Script) {
                     fb.q = sp.q;
                 }
                 fb.magnet_on = sp.magnet_on;
+                // It never latches a free end: a magnet on there fails, as outside an envelope.
+                for end in 0..2 {
+                    fb.latch_failed[end] = (sp.magnet_on[end] != 0 && fb.latched[end] == 0) as u8;
+                }
                 fb.seq = sp.seq;
                 fb.setpoint_sent_ns = sp.sent_ns;
                 fb.received_ns = now;

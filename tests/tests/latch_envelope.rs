@@ -1,30 +1,20 @@
-//! A base just outside the capture envelope: the latch is retried, then the
-//! goal is aborted with a reason, and the support end still holds.
+//! A latch that is never confirmed (the base outside the capture envelope): the latch is
+//! retried, then the goal is aborted with a reason, and the support end still holds.
+//!
+//! armd refuses a backend whose world differs from its own (`setup_mismatch.rs`), so the
+//! misplaced base is played by a backend that fails every latch (`scripted_backend`).
 use inchworm_kinematics::World;
-use inchworm_tests::{text, world_toml, Station};
+use inchworm_tests::scripted_backend::ScriptedBackend;
+use inchworm_tests::{text, wait_for_daemon, Station};
 use std::time::Duration;
 
 #[test]
 fn a_base_just_outside_the_envelope_aborts_after_retries_and_the_support_holds() {
     let dir = tempfile::tempdir().unwrap();
     let world = World::preset("default").unwrap();
-    // The simulator's second base sits 1.5 tolerances away from where the daemon believes it is.
-    let mut shifted = world.clone();
-    let tol = world.envelope.position_tolerance;
-    let b = &mut shifted.bases[1];
-    let sideways = b
-        .axis
-        .cross(&nalgebra::Vector3::new(0.3, 0.5, 0.8))
-        .normalize();
-    b.position += sideways * (1.5 * tol);
-    let sim_world = dir.path().join("sim_world.toml");
-    std::fs::write(&sim_world, world_toml(&shifted)).unwrap();
-    let station = Station::start(
-        "envelope",
-        sim_world.to_str().unwrap(),
-        "default",
-        &dir.path().join("out"),
-    );
+    let station = Station::daemon_only("envelope", &dir.path().join("out"));
+    let _backend = ScriptedBackend::start(&station.instance, &world);
+    wait_for_daemon(&station.instance, Duration::from_secs(60));
 
     let step = station.armctl(
         &["step", &world.bases[1].name, "--json"],
