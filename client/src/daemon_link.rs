@@ -134,9 +134,10 @@ impl DaemonLink {
                         goal_id,
                     });
                 }
+                // Any status is news that the daemon lives (its loop may be stalled).
+                last_news = Instant::now();
                 if last_tick != Some(s.tick) {
                     last_tick = Some(s.tick);
-                    last_news = Instant::now();
                     on_status(&s);
                 }
                 if s.last_goal_id == goal_id
@@ -171,4 +172,4 @@ impl DaemonLink {
 }
 
 /// The daemon publishes status every 10 ms; this much silence means it is gone.
-const STATUS_SILENCE: Duration = Duration::from_millis(1500);
+const STATUS_SILENCE: Duration = Duration::from_secs(2);
