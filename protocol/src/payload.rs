@@ -77,6 +77,8 @@ pub enum SetpointVerdict {
     RejectedNotFinite = 1,
     RejectedOutsideLimits = 2,
     RejectedVersion = 3,
+    /// A flag byte that is neither 0 nor 1 (a magnet command of 7 is not "on").
+    RejectedMalformed = 4,
 }
 
 /// A wire byte that is not a known code of the enum `what`.
@@ -97,6 +99,7 @@ impl TryFrom<u8> for SetpointVerdict {
             1 => Ok(SetpointVerdict::RejectedNotFinite),
             2 => Ok(SetpointVerdict::RejectedOutsideLimits),
             3 => Ok(SetpointVerdict::RejectedVersion),
+            4 => Ok(SetpointVerdict::RejectedMalformed),
             value => Err(UnknownCode {
                 what: "setpoint verdict",
                 value,
@@ -503,6 +506,9 @@ pub struct Status {
     pub step_progress: f32,
     pub tick: u64,
     pub missed_deadlines: u64,
+    /// Roll of the support end about its base's axis (rad): with `support_end`
+    /// and `latched_base` it places the arm in the station.
+    pub support_roll: f64,
     pub active_goal_id: u64,
     pub last_goal_id: u64,
     /// The commanded joints (the setpoint the daemon sends).
@@ -547,6 +553,7 @@ impl Status {
             step_progress: 0.0,
             tick: 0,
             missed_deadlines: 0,
+            support_roll: 0.0,
             active_goal_id: 0,
             last_goal_id: 0,
             q: [0.0; JOINTS],

@@ -1,6 +1,7 @@
 //! Shared pieces of the end-to-end tests: locating (building) the real
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
+pub mod chromium;
 pub mod scripted_backend;
 
 use std::collections::HashMap;
@@ -37,6 +38,12 @@ pub fn armd() -> &'static Path {
 pub fn armsim() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
     P.get_or_init(|| build("inchworm-sim", "armsim"))
+}
+
+/// Path of `armhw` (the hardware-driver stub), built on first use.
+pub fn armhw() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| build("inchworm-hw", "armhw"))
 }
 
 /// Path of `armctl`, built on first use.

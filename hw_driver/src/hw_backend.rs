@@ -1,0 +1,142 @@
+//! The hardware-driver stub behind the backend boundary: [`HwBackend`] is an
+//! [`ArmDriver`] over a [`Fieldbus`] (the [`SimulatedBus`] by default)
+//! implementing [`inchworm_backend::Backend`].
+//!
+//! - `configure`: the driver opens its bus for the setup, writes each
+//!   drive's setup, reads and calibrates the encoders;
+//! - `activate`: the enable sequence; a drive that does not follow is an
+//!   error naming it;
+//! - `advance_to`: the bus cycles up to that time;
+//! - `write`: joint radians become target counts, the magnet commands the
+//!   coil outputs (the [`inchworm_backend::Driver`] in front has decoded and
+//!   checked them, and runs the command watchdog);
+//! - `read`: measured joints, coil currents and sensor-confirmed latches,
+//!   and the driver's fault, if any, on the non-fatal fault path;
+//! - `hold`, `deactivate`: targets := actual; disable operation.
+use crate::arm_driver::{ArmDriver, BusOpener, DriverFault, DriverOptions};
+use crate::fault_injection::Injection;
+use crate::fieldbus::Fieldbus;
+use crate::simulated_bus::SimulatedBus;
+use inchworm_backend::{
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
+};
+use inchworm_kinematics::JointVector;
+use std::sync::Arc;
+
+/// The backend's name on the command line and in messages.
+pub const HW_STUB_NAME: &str = "hw-stub";
+
+/// The stub as a backend.
+pub struct HwBackend<B: Fieldbus = SimulatedBus> {
+    driver: ArmDriver<B>,
+}
+
+impl HwBackend<SimulatedBus> {
+    /// The stub on the simulated bus with `injections`, default options.
+    pub fn simulated(injections: Vec<Injection>) -> HwBackend<SimulatedBus> {
+        HwBackend::with_options(DriverOptions::default(), injections)
+    }
+
+    /// The stub on the simulated bus with `options` and `injections`.
+    pub fn with_options(
+        options: DriverOptions,
+        injections: Vec<Injection>,
+    ) -> HwBackend<SimulatedBus> {
+        HwBackend::over(options, SimulatedBus::opener(injections))
+    }
+}
+
+impl Default for HwBackend<SimulatedBus> {
+    fn default() -> HwBackend<SimulatedBus> {
+        HwBackend::simulated(Vec::new())
+    }
+}
+
+impl<B: Fieldbus> HwBackend<B> {
+    /// The stub over any bus. The watchdog is the boundary's, so the
+    /// driver's own is off.
+    pub fn over(options: DriverOptions, open_bus: BusOpener<B>) -> HwBackend<B> {
+        let options = DriverOptions {
+            hold_timeout: None,
+            ..options
+        };
+        HwBackend {
+            driver: ArmDriver::new(options, open_bus),
+        }
+    }
+
+    /// The driver, for status and in-process fault injection.
+    pub fn driver(&self) -> &ArmDriver<B> {
+        &self.driver
+    }
+
+    /// The driver, mutable.
+    pub fn driver_mut(&mut self) -> &mut ArmDriver<B> {
+        &mut self.driver
+    }
+}
+
+fn model_error(source: crate::error::DriverError) -> BackendError {
+    BackendError::Model {
+        backend: HW_STUB_NAME,
+        source: Arc::new(source),
+    }
+}
+
+/// The wire form of a driver fault (formatted without allocating).
+pub fn backend_fault(fault: &DriverFault) -> BackendFault {
+    BackendFault::formatted(fault.code(), format_args!("{fault}"))
+}
+
+impl<B: Fieldbus + Send> Backend for HwBackend<B> {
+    fn name(&self) -> &'static str {
+        HW_STUB_NAME
+    }
+
+    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
+        self.driver.configure(setup).map_err(model_error)
+    }
+
+    fn activate(&mut self, now_ns: u64) -> Result<(), BackendError> {
+        self.driver.activate(now_ns).map_err(model_error)
+    }
+
+    fn advance_to(&mut self, now_ns: u64) {
+        // The boundary's driver never hands in an earlier time.
+        let _ = self.driver.advance(now_ns);
+    }
+
+    fn read(&self) -> MeasuredState {
+        let reading = self
+            .driver
+            .reading()
+            .expect("read is called only once configured");
+        let end = |e: usize| EndState {
+            magnet_on: reading.ends[e].magnet_on,
+            latched_base: reading.ends[e].latched_base,
+            latch_failed: reading.ends[e].latch_failed,
+        };
+        MeasuredState {
+            time_ns: self.driver.now_ns().unwrap_or(0),
+            q: reading.q,
+            qd: reading.qd,
+            effort: JointVector::zeros(),
+            ends: [end(0), end(1)],
+            fault: reading.fault.as_ref().map(backend_fault),
+        }
+    }
+
+    fn write(&mut self, command: &BackendCommand) {
+        let now_ns = self.driver.now_ns().unwrap_or(0);
+        self.driver
+            .apply(&command.joints.q, command.magnets.on, now_ns);
+    }
+
+    fn hold(&mut self) {
+        self.driver.hold();
+    }
+
+    fn deactivate(&mut self) {
+        self.driver.deactivate();
+    }
+}
