@@ -80,8 +80,12 @@ impl Daemon {
         let node = Node::open(instance).unwrap();
         let client = CommandClient::open(&node).unwrap();
         let status = TopicSubscriber::<Status>::open(&node).unwrap();
+        // armd answers while it waits for its backend: ready once its loop runs.
         let start = Instant::now();
-        while !client.daemon_present() || status.latest().ok().flatten().is_none() {
+        let running = |s: &Status| s.phase() != inchworm_protocol::PhaseCode::WaitingForBackend;
+        while !client.daemon_present()
+            || !status.latest().ok().flatten().is_some_and(|s| running(&s))
+        {
             assert!(
                 start.elapsed() < Duration::from_secs(60),
                 "daemon did not start"

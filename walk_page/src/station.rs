@@ -8,7 +8,7 @@ use serde::Serialize;
 pub struct StationView {
     pub name: String,
     pub bases: Vec<BaseView>,
-    /// Obstacles to draw; empty until the world format carries any.
+    /// The world's solids: the plate under every base, then the declared ones.
     pub solids: Vec<SolidView>,
 }
 
@@ -33,6 +33,8 @@ pub struct SolidView {
     pub size: [f64; 3],
     /// Cylinder axis (unit); ignored by the other shapes.
     pub axis: [f64; 3],
+    /// Box orientation as a quaternion `[x, y, z, w]` (world from box).
+    pub rotation: [f64; 4],
 }
 
 pub fn station_view(world: &World) -> StationView {
@@ -52,7 +54,22 @@ pub fn station_view(world: &World) -> StationView {
                 }
             })
             .collect(),
-        solids: Vec::new(),
+        solids: world
+            .solids
+            .iter()
+            .map(|solid| {
+                let t = solid.pose.translation.vector;
+                let r = solid.pose.rotation;
+                SolidView {
+                    name: solid.name.clone(),
+                    shape: "box".to_string(),
+                    center: [t.x, t.y, t.z],
+                    size: array(solid.half_extents * 2.0),
+                    axis: [0.0, 0.0, 1.0],
+                    rotation: [r.i, r.j, r.k, r.w],
+                }
+            })
+            .collect(),
     }
 }
 

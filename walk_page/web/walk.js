@@ -92,6 +92,7 @@ function buildScene(THREE) {
     const mesh = new THREE.Mesh(geometry, material);
     mesh.position.copy(v3(s.center));
     if (s.shape === "cylinder") mesh.quaternion.setFromUnitVectors(yUp, v3(s.axis).normalize());
+    else if (s.rotation) mesh.quaternion.set(s.rotation[0], s.rotation[1], s.rotation[2], s.rotation[3]);
     scene.add(mesh);
   }
   if (DATA.station.bases.length) centre.multiplyScalar(1 / DATA.station.bases.length);
