@@ -52,8 +52,13 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
+/// One headless Chromium at a time: two at once on a 2-core machine starve
+/// each other's virtual-time runs past their limit.
+static ONE_BROWSER: std::sync::Mutex<()> = std::sync::Mutex::new(());
+
 #[test]
 fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
+    let _browser = ONE_BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let out_dir = tempfile::tempdir().unwrap();
     let instance = unique_instance("replay-page");
     let out = run(
@@ -228,6 +233,7 @@ fn read_events(port: u16, n: usize) -> (Vec<serde_json::Value>, Duration) {
 
 #[test]
 fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
+    let _browser = ONE_BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let out_dir = tempfile::tempdir().unwrap();
     let mut station = Station::start("live-view", "default", "default", out_dir.path());
     let mut view = Running::spawn(
