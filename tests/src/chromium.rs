@@ -92,6 +92,18 @@ fn run(url: &str, virtual_ms: u64, window: (u32, u32), action: &[String]) -> Pag
     let mut child = cmd
         .spawn()
         .unwrap_or_else(|e| panic!("starting {}: {e}", chromium().display()));
+    // Drain both pipes while waiting: a dumped DOM is megabytes (the page
+    // embeds its run), far beyond a pipe's buffer, and a browser blocked on
+    // a full pipe never exits.
+    let drain = |mut pipe: Box<dyn std::io::Read + Send>| {
+        std::thread::spawn(move || {
+            let mut bytes = Vec::new();
+            let _ = pipe.read_to_end(&mut bytes);
+            bytes
+        })
+    };
+    let stdout = drain(Box::new(child.stdout.take().expect("piped stdout")));
+    let stderr = drain(Box::new(child.stderr.take().expect("piped stderr")));
     let start = Instant::now();
     let limit = Duration::from_secs(120);
     while child.try_wait().expect("try_wait").is_none() {
@@ -101,10 +113,11 @@ fn run(url: &str, virtual_ms: u64, window: (u32, u32), action: &[String]) -> Pag
         }
         std::thread::sleep(Duration::from_millis(50));
     }
-    let out = child.wait_with_output().expect("chromium output");
-    let stderr = String::from_utf8_lossy(&out.stderr);
+    let dom = stdout.join().expect("stdout reader");
+    let stderr = stderr.join().expect("stderr reader");
+    let stderr = String::from_utf8_lossy(&stderr);
     PageRun {
-        dom: String::from_utf8_lossy(&out.stdout).into_owned(),
+        dom: String::from_utf8_lossy(&dom).into_owned(),
         console: stderr
             .lines()
             .filter(|l| l.contains(":CONSOLE"))

@@ -4,7 +4,7 @@
 //! the pose of the run: the replay page the recorded joints at the time it was
 //! opened at, the live view the joints the daemon published.
 use inchworm_tests::chromium::{dump_dom, is_link_orange, probe, screenshot, Picture};
-use inchworm_tests::{armctl, run, text, unique_instance, Running, Station, Telemetry};
+use inchworm_tests::{armctl, latest_run, run, text, unique_instance, Running, Station, Telemetry};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
@@ -339,7 +339,7 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     view.signal(libc::SIGTERM);
 
     // The joints the page drew are the daemon's setpoint at the tick it drew.
-    let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
+    let t = Telemetry::read(&latest_run(out_dir.path()).join("telemetry.csv"));
     let tick = p["tick"].as_f64().unwrap();
     let row = (0..t.len())
         .find(|&i| t.get(i, "tick") == tick)
