@@ -191,6 +191,15 @@ fn act(action: Action, machine: &mut StepMachine) -> (Option<GoalEnd>, bool) {
     }
 }
 
+/// A goal's start moves the machine out of the loop's tick (Idle -> the step's
+/// first phase): count it and make it the phase the next tick is judged from.
+fn record_start(f: &mut SoakFigures, previous: PhaseCode, now: PhaseCode) -> PhaseCode {
+    *f.transitions
+        .entry((previous as u8, now as u8))
+        .or_default() += 1;
+    now
+}
+
 fn starts_motion(from: PhaseCode, to: PhaseCode) -> bool {
     from != to
         && matches!(
@@ -344,11 +353,7 @@ impl Soak {
                 f.refused_at_start += 1;
                 continue;
             }
-            let phase = machine.phase_code();
-            *f.transitions
-                .entry((previous_phase as u8, phase as u8))
-                .or_default() += 1;
-            previous_phase = phase;
+            previous_phase = record_start(&mut f, previous_phase, machine.phase_code());
             f.goals_accepted += 1;
             outcomes_of.insert(goal_id, 0);
 
@@ -391,6 +396,9 @@ impl Soak {
                         {
                             f.refused_at_start += 1;
                         } else {
+                            // Accepted because the first goal had already ended.
+                            previous_phase =
+                                record_start(&mut f, previous_phase, machine.phase_code());
                             f.goals_accepted += 1;
                             outcomes_of.insert(next_goal_id, 0);
                         }

@@ -286,7 +286,8 @@ function latencyPlot(curves) {
     scales: { x: { time: false, distr: 3 }, y: { distr: 3 } },
     series: [{ label: "1/(1-p)", value: (u, v) => (v === null ? "-" : `p${fmt(100 * (1 - 1 / v), 3)}`) },
       ...curves.series.map((s, i) => ({ label: `${s.name} (n=${s.count})`, stroke: colours[i % colours.length], width: 1.5 }))],
-    axes: [{ values: (u, vals) => vals.map((v) => (v >= 1000 ? `${v / 1000}k` : `${v}`)) }, { size: 70 }],
+    // Label the decades only (p0, p90, p99, ...); uPlot hands minor ticks as numbers and skipped ones as null.
+    axes: [{ values: (u, vals) => vals.map((v) => (v == null || Math.abs(Math.log10(v) - Math.round(Math.log10(v))) > 1e-9 ? "" : v >= 1000 ? `${v / 1000}k` : `${v}`)) }, { size: 70 }],
   };
   return new uPlot(opts, data, box);
 }
@@ -465,6 +466,8 @@ function startLive(view) {
   const controls = document.getElementById("controls");
   const stop = el("button", {}, "stop");
   controls.append(stop);
+  // The live page has no recorded run to lay out on a timeline.
+  document.getElementById("timeline").hidden = true;
   const below = document.getElementById("below");
   const outcome = el("div", { class: "box", id: "outcome" }, "click a base to step onto it");
   const joints = el("div", { class: "box", id: "joints" });
