@@ -4,7 +4,7 @@
 use crate::daemon_link::DaemonLink;
 use inchworm_backend::{RunConfig, RunError, RunReport, WaitMode};
 use inchworm_daemon::rt_settings::RtRequest;
-use inchworm_daemon::{DaemonConfig, DaemonReport};
+use inchworm_daemon::{DaemonConfig, DaemonReport, OutDir};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_sim::SIMULATORS;
 use std::path::PathBuf;
@@ -59,7 +59,7 @@ impl HostedStation {
         let daemon_stop = Arc::new(AtomicBool::new(false));
         let mut cfg = DaemonConfig::new(&instance, spec.model.clone(), spec.world.clone());
         cfg.rate_hz = spec.rate_hz;
-        cfg.out_dir = spec.out_dir;
+        cfg.out_dir = OutDir::Exactly(spec.out_dir);
         cfg.log_events = false;
         cfg.rt = spec.rt;
         let stop = daemon_stop.clone();

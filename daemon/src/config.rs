@@ -10,6 +10,36 @@ use std::time::Duration;
 /// Telemetry kept on disk per run unless told otherwise (256 MiB).
 pub const DEFAULT_TELEMETRY_CAP_BYTES: u64 = 256 << 20;
 
+/// Where a run's records go.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum OutDir {
+    /// This folder, as it is (a hosted demo or bench names its own).
+    Exactly(PathBuf),
+    /// A new run folder under this one (`run_folder::create`), made only once the
+    /// daemon owns its instance: a refused daemon writes nothing.
+    NewRunUnder(PathBuf),
+}
+
+impl OutDir {
+    /// Makes the folder (a new run folder, or the given one) and returns its path.
+    pub fn create(
+        &self,
+        start: std::time::SystemTime,
+    ) -> Result<PathBuf, crate::run_folder::RunFolderError> {
+        match self {
+            OutDir::Exactly(dir) => {
+                std::fs::create_dir_all(dir)
+                    .map(|()| dir.clone())
+                    .map_err(|source| crate::run_folder::RunFolderError::Create {
+                        path: dir.clone(),
+                        source,
+                    })
+            }
+            OutDir::NewRunUnder(parent) => crate::run_folder::create(parent, start),
+        }
+    }
+}
+
 #[derive(Debug, Clone)]
 pub struct DaemonConfig {
     pub instance: String,
@@ -19,7 +49,7 @@ pub struct DaemonConfig {
     pub rate_hz: f64,
     pub rt: RtRequest,
     /// Where telemetry and histograms go.
-    pub out_dir: PathBuf,
+    pub out_dir: OutDir,
     /// How much telemetry is kept (`None`: no bound).
     pub telemetry_bound: Option<TelemetryBound>,
     pub startup_timeout: Duration,
@@ -41,7 +71,7 @@ impl DaemonConfig {
             tuning: StepTuning::default(),
             rate_hz: 1000.0,
             rt: RtRequest::default(),
-            out_dir: PathBuf::from("out").join(instance),
+            out_dir: OutDir::NewRunUnder(PathBuf::from("out").join(instance)),
             telemetry_bound: TelemetryBound::from_cap(Some(DEFAULT_TELEMETRY_CAP_BYTES)),
             startup_timeout: Duration::from_secs(10),
             feedback_timeout_s: 0.5,

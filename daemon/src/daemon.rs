@@ -24,6 +24,8 @@ pub enum DaemonError {
     Loop(#[from] LoopError),
     #[error("command thread: {0}")]
     Commands(#[from] CommandError),
+    #[error(transparent)]
+    RunFolder(#[from] crate::run_folder::RunFolderError),
     #[error("cannot write to {path}: {source}")]
     Output {
         path: PathBuf,
@@ -68,17 +70,17 @@ pub struct DaemonReport {
 }
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
-/// writes telemetry and histograms into `config.out_dir`, then the replay
+/// writes telemetry and histograms into `out_dir`, then the replay
 /// page `walk.html` from them, and returns.
 ///
 /// First of all it claims the daemon role of the instance: a second daemon is refused here,
 /// before it opens a port or a file.
 pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonReport, DaemonError> {
     let _owner = InstanceOwner::claim(&config.instance, Role::Daemon)?;
-    std::fs::create_dir_all(&config.out_dir).map_err(|e| output_error(&config.out_dir, e))?;
+    let out_dir = config.out_dir.create(std::time::SystemTime::now())?;
     let handoff = Arc::new(Handoff::default());
     let (telemetry_tx, telemetry_rx) = telemetry::channel(1 << 16);
-    let telemetry_path = config.out_dir.join("telemetry.csv");
+    let telemetry_path = out_dir.join("telemetry.csv");
     let writer = {
         let path = telemetry_path.clone();
         let handoff = handoff.clone();
@@ -140,12 +142,12 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     }
     for figure in Figure::ALL {
         if let Err(e) = histogram_files::write_histogram(
-            &config.out_dir,
+            &out_dir,
             figure.name(),
             loop_report.histograms.get(figure),
             duration,
         ) {
-            output_faults.push(output_error(&config.out_dir.join(figure.name()), e));
+            output_faults.push(output_error(&out_dir.join(figure.name()), e));
         }
     }
     let summary = DaemonSummary {
@@ -164,16 +166,16 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         realtime: loop_report.rt.line(),
         steady_state_allocations: loop_report.steady_state_allocations,
     };
-    let summary_path = config.out_dir.join("summary.json");
+    let summary_path = out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
     if let Err(e) = std::fs::write(&summary_path, json) {
         output_faults.push(output_error(&summary_path, e));
     }
-    let page = inchworm_walk_page::write_replay_page(&config.out_dir, &config.model, &config.world);
+    let page = inchworm_walk_page::write_replay_page(&out_dir, &config.model, &config.world);
     Ok(DaemonReport {
         loop_report,
         summary,
-        out_dir: config.out_dir,
+        out_dir,
         page,
         output_faults,
     })

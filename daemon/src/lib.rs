@@ -32,7 +32,7 @@ pub mod telemetry;
 pub mod transfer_path;
 pub mod tuning;
 
-pub use config::DaemonConfig;
+pub use config::{DaemonConfig, OutDir};
 pub use daemon::{run, DaemonError, DaemonReport, DaemonSummary};
 
 // A base name that loads from a world file fits the wire whole (names are never cut).

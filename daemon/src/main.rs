@@ -2,15 +2,14 @@
 use clap::Parser;
 use inchworm_daemon::rate_bound;
 use inchworm_daemon::rt_settings::{self, RtRequest};
-use inchworm_daemon::run_folder;
 use inchworm_daemon::telemetry::TelemetryBound;
-use inchworm_daemon::{run, DaemonConfig};
+use inchworm_daemon::{run, DaemonConfig, OutDir};
 use inchworm_kinematics::bounds::check_home;
 use inchworm_kinematics::{ArmModel, World};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::{Duration, SystemTime};
+use std::time::Duration;
 
 /// Keeps the control loop off the system allocator (see `rt_allocator`).
 #[global_allocator]
@@ -119,8 +118,9 @@ fn start(args: Args) -> Result<(), String> {
         .out
         .unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
     config.telemetry_bound = TelemetryBound::from_cap(telemetry_cap_bytes(args.telemetry_cap_mb)?);
-    // Last, once every flag is known good: no empty run folder for a refused start.
-    config.out_dir = run_folder::create(&parent, SystemTime::now()).map_err(|e| e.to_string())?;
+    // The run folder is made by `daemon::run` once it owns the instance: a refused
+    // start (a bad flag, a busy instance) leaves no empty folder.
+    config.out_dir = OutDir::NewRunUnder(parent);
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {
         fifo_priority: (args.rt_priority > 0).then_some(args.rt_priority),

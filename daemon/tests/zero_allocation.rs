@@ -12,7 +12,7 @@
 use inchworm_daemon::latency::Figure;
 use inchworm_daemon::rt_allocator::PoolingAllocator;
 use inchworm_daemon::rt_settings::RtRequest;
-use inchworm_daemon::{DaemonConfig, DaemonError, DaemonReport};
+use inchworm_daemon::{DaemonConfig, DaemonError, DaemonReport, OutDir};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
     Command, CommandClient, FaultCode, Feedback, Node, OutcomeCode, Reason, Setpoint,
@@ -67,7 +67,7 @@ impl Daemon {
         let (model, world) = presets();
         let out = tempfile::tempdir().unwrap();
         let mut cfg = DaemonConfig::new(instance, model, world);
-        cfg.out_dir = out.path().to_path_buf();
+        cfg.out_dir = OutDir::Exactly(out.path().to_path_buf());
         cfg.log_events = false;
         cfg.rt = RtRequest {
             fifo_priority: None,
