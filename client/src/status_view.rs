@@ -20,6 +20,7 @@ pub fn to_json(s: &Status) -> Value {
         "support_base": base_or_none(s, s.support_end as usize),
         "latched": [s.latched[0] != 0, s.latched[1] != 0],
         "latched_base": [base_or_none(s, 0), base_or_none(s, 1)],
+        "magnet_on": [s.magnet_on[0] != 0, s.magnet_on[1] != 0],
         "q_commanded": s.q,
         "q_measured": s.q_measured,
         "backend": {
@@ -65,7 +66,11 @@ fn joints(q: &[f64]) -> String {
 }
 
 pub fn to_text(instance: &str, s: &Status) -> String {
-    let end = |e: usize| base_or_none(s, e).unwrap_or_else(|| "free".to_string());
+    let end = |e: usize| {
+        let magnet = if s.magnet_on[e] != 0 { "on" } else { "off" };
+        let at = base_or_none(s, e).unwrap_or_else(|| "free".to_string());
+        format!("{at}, magnet {magnet}")
+    };
     let mut out = format!(
         "instance {instance}: phase {}, support end {} ({})\n  end 0: {}\n  end 1: {}\n",
         s.phase().name(),

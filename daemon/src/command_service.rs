@@ -383,7 +383,7 @@ impl CommandService<'_> {
             feedback_age_ms: u32::try_from(s.feedback_age_ns / 1_000_000).unwrap_or(u32::MAX),
             backend_alive: s.backend_alive as u8,
             fault_code: fault_code as u8,
-            _pad_fault: [0; 2],
+            magnet_on: s.magnet_on.map(u8::from),
             fault_detail,
             records_unwritten: output.unwritten(),
             output_fault,

@@ -528,6 +528,7 @@ impl LoopState {
             stance: machine.stance(),
             latched: self.view.latched,
             latched_base: self.last_feedback.latched_base,
+            magnet_on: machine.magnet_on(),
             q: machine.setpoint().q,
             goal_id: machine.goal_id(),
             steps_done: done as u8,

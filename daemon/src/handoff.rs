@@ -27,6 +27,8 @@ pub struct LoopSnapshot {
     /// Latch state as the backend reports it.
     pub latched: [bool; 2],
     pub latched_base: [i32; 2],
+    /// The magnets the daemon commands on, per end.
+    pub magnet_on: [bool; 2],
     pub q: JointVector,
     pub goal_id: Option<u64>,
     pub steps_done: u8,

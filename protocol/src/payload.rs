@@ -558,7 +558,9 @@ pub struct Status {
     /// The active fault, a [`DaemonFault`] as u8 (0: none). While one is active the arm
     /// holds and goals are rejected.
     pub fault_code: u8,
-    pub _pad_fault: [u8; 2],
+    /// 1 = the daemon commands the end's magnet on, per end (with `latched`, the
+    /// magnet's state: off, on, latched).
+    pub magnet_on: [u8; 2],
     /// What the active fault is, for a person (empty when none).
     pub fault_detail: Reason,
     /// Records the daemon could not write (a full disk); 0 when all is well.
@@ -597,7 +599,7 @@ impl Status {
             feedback_age_ms: 0,
             backend_alive: 0,
             fault_code: DaemonFault::None as u8,
-            _pad_fault: [0; 2],
+            magnet_on: [0; 2],
             fault_detail: Reason::empty(),
             records_unwritten: 0,
             output_fault: Reason::empty(),

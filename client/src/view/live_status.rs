@@ -1,16 +1,9 @@
 //! The daemon's `Status` as the live page reads it: the drawn pose (from the
 //! support end's base and roll, through the kinematics crate) and the goal.
 use inchworm_kinematics::{ArmEnd, ArmModel, World};
-use inchworm_protocol::{PhaseCode, Status};
+use inchworm_protocol::Status;
 use inchworm_walk_page::{magnet_state, root_from_support, skeleton};
 use serde_json::{json, Value};
-
-/// Status has no magnet field: an end's magnet is on while it is latched (the
-/// daemon keeps a latched end's magnet on unless it releases it) and while
-/// the swing end latches.
-fn magnet_on(s: &Status, end: usize) -> bool {
-    s.latched[end] != 0 || (s.phase() == PhaseCode::Latch && end != s.support_end as usize)
-}
 
 /// One message for the page; `t_s` is the time since `armctl view` started.
 pub fn message(s: &Status, model: &ArmModel, world: &World, t_s: f64) -> Option<Value> {
@@ -21,7 +14,7 @@ pub fn message(s: &Status, model: &ArmModel, world: &World, t_s: f64) -> Option<
     };
     let base = usize::try_from(s.latched_base[support.index()]).ok()?;
     let root = root_from_support(model, world, support, base, s.support_roll, &s.q)?;
-    let magnets = [0, 1].map(|e| magnet_state(magnet_on(s, e), s.latched[e] != 0) as u8);
+    let magnets = [0, 1].map(|e| magnet_state(s.magnet_on[e] != 0, s.latched[e] != 0) as u8);
     Some(json!({
         "t": t_s,
         "tick": s.tick,
