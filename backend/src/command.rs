@@ -74,6 +74,15 @@ pub enum SetpointRefusal {
         /// Upper limit.
         max: f64,
     },
+    /// Meant for another incarnation of this backend: the daemon planned it for the arm
+    /// as an earlier backend reported it and has not yet resynchronised to this one.
+    #[error("setpoint meant for backend incarnation {aimed_at:016x}; this one is {ours:016x}")]
+    Stale {
+        /// The incarnation the setpoint names.
+        aimed_at: u64,
+        /// This backend's incarnation.
+        ours: u64,
+    },
 }
 
 impl SetpointRefusal {
@@ -90,6 +99,7 @@ impl SetpointRefusal {
                 SetpointVerdict::RejectedMalformed
             }
             SetpointRefusal::OutsideLimits { .. } => SetpointVerdict::RejectedOutsideLimits,
+            SetpointRefusal::Stale { .. } => SetpointVerdict::RejectedStale,
         }
     }
 }
@@ -97,12 +107,22 @@ impl SetpointRefusal {
 /// The one decoding of a wire setpoint: [`Setpoint::validate`] (version,
 /// finite numbers, magnet flags of 0 or 1), then every position inside its
 /// limits (with [`LIMIT_SLACK_RAD`]). Velocity limits are not a reason to
-/// refuse: a backend enforces them by the motion it makes. Real-time safe.
+/// refuse: a backend enforces them by the motion it makes. A setpoint that names
+/// another backend incarnation than `incarnation` is refused as stale (either
+/// side 0: not stated, not checked). Real-time safe.
 pub fn decode_setpoint(
     setpoint: &Setpoint,
     limits: &[JointLimits; JOINTS],
+    incarnation: u64,
 ) -> Result<BackendCommand, SetpointRefusal> {
     setpoint.validate()?;
+    let aimed_at = setpoint.backend_incarnation;
+    if aimed_at != 0 && incarnation != 0 && aimed_at != incarnation {
+        return Err(SetpointRefusal::Stale {
+            aimed_at,
+            ours: incarnation,
+        });
+    }
     for (joint, (value, l)) in setpoint.q.iter().zip(limits.iter()).enumerate() {
         if *value < l.min - LIMIT_SLACK_RAD || *value > l.max + LIMIT_SLACK_RAD {
             return Err(SetpointRefusal::OutsideLimits {
@@ -144,7 +164,7 @@ mod tests {
     }
 
     fn verdict(s: &Setpoint) -> SetpointVerdict {
-        match decode_setpoint(s, &limits()) {
+        match decode_setpoint(s, &limits(), 0) {
             Ok(_) => SetpointVerdict::Applied,
             Err(refusal) => refusal.verdict(),
         }
@@ -152,7 +172,7 @@ mod tests {
 
     #[test]
     fn a_setpoint_inside_limits_decodes_to_the_same_numbers_and_magnets() {
-        let command = decode_setpoint(&setpoint([0.5; JOINTS]), &limits()).expect("valid");
+        let command = decode_setpoint(&setpoint([0.5; JOINTS]), &limits(), 0).expect("valid");
         assert_eq!(command.joints.q, JointVector::repeat(0.5));
         assert_eq!(command.joints.qd, JointVector::repeat(0.1));
         assert_eq!(command.joints.qdd, JointVector::repeat(0.2));
@@ -169,7 +189,7 @@ mod tests {
         let mut q = [0.0; JOINTS];
         q[2] = -1.01;
         assert_eq!(
-            decode_setpoint(&setpoint(q), &limits()),
+            decode_setpoint(&setpoint(q), &limits(), 0),
             Err(SetpointRefusal::OutsideLimits {
                 joint: 2,
                 value: -1.01,
@@ -181,6 +201,32 @@ mod tests {
             verdict(&setpoint(q)),
             SetpointVerdict::RejectedOutsideLimits
         );
+    }
+
+    #[test]
+    fn a_setpoint_for_another_backend_incarnation_is_stale() {
+        let mut s = setpoint([0.5; JOINTS]);
+        s.backend_incarnation = 7;
+        assert_eq!(
+            decode_setpoint(&s, &limits(), 9),
+            Err(SetpointRefusal::Stale {
+                aimed_at: 7,
+                ours: 9
+            })
+        );
+        assert_eq!(
+            SetpointRefusal::Stale {
+                aimed_at: 7,
+                ours: 9
+            }
+            .verdict(),
+            SetpointVerdict::RejectedStale
+        );
+        // Named right, or not stated on either side: decoded.
+        assert!(decode_setpoint(&s, &limits(), 7).is_ok());
+        assert!(decode_setpoint(&s, &limits(), 0).is_ok());
+        s.backend_incarnation = 0;
+        assert!(decode_setpoint(&s, &limits(), 9).is_ok());
     }
 
     #[test]

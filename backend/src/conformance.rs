@@ -176,8 +176,12 @@ fn base_at(end: ArmEnd, end_pose: &Pose, name: &str, shift: f64, tilt: f64) -> B
     }
 }
 
+/// The incarnation the suite's backends run as.
+const INCARNATION: u64 = 0x1c0f_fee0;
+
 fn configured<B: Backend>(make: &impl Fn() -> B, arm: ArmModel, world: World) -> Driver<B> {
     let mut driver = Driver::new(make());
+    driver.set_incarnation(INCARNATION);
     driver
         .configure(BackendSetup::at_world_start(arm, world))
         .expect("configure with a valid setup succeeds");
@@ -720,6 +724,15 @@ pub fn rejects_bad_setpoints_and_holds<B: Backend>(make: &impl Fn() -> B, tolera
         "a magnet byte of 7",
         magnet_seven,
         SetpointVerdict::RejectedMalformed,
+    ));
+    // What a daemon still sends right after this backend replaced another: planned for
+    // the arm the earlier backend reported, moving towards the far limits.
+    let mut stale = still(2, &moving_target, [false, false]);
+    stale.backend_incarnation = INCARNATION + 1;
+    cases.push((
+        "a setpoint meant for another backend incarnation",
+        stale,
+        SetpointVerdict::RejectedStale,
     ));
 
     let reference = SmoothReference::new(&arm, start, moving_target);

@@ -24,6 +24,8 @@ pub struct Driver<B> {
     now_ns: Option<u64>,
     /// When the watchdog makes the arm hold, while a setpoint is followed.
     hold_deadline_ns: Option<u64>,
+    /// This backend's incarnation, which setpoints must name (0: not checked).
+    incarnation: u64,
 }
 
 impl<B: Backend> Driver<B> {
@@ -42,7 +44,14 @@ impl<B: Backend> Driver<B> {
             active: false,
             now_ns: None,
             hold_deadline_ns: None,
+            incarnation: 0,
         }
+    }
+
+    /// The incarnation this backend runs as: setpoints naming another are refused
+    /// as stale (see [`decode_setpoint`]).
+    pub fn set_incarnation(&mut self, incarnation: u64) {
+        self.incarnation = incarnation;
     }
 
     /// The backend's name.
@@ -146,7 +155,7 @@ impl<B: Backend> Driver<B> {
             return Err(BackendError::NotActive { operation: "write" });
         }
         self.advance_to(now_ns)?;
-        match decode_setpoint(setpoint, &limits) {
+        match decode_setpoint(setpoint, &limits, self.incarnation) {
             Ok(command) => {
                 self.backend.write(&command);
                 self.hold_deadline_ns = Some(now_ns.saturating_add(self.hold_timeout_ns));

@@ -148,6 +148,7 @@ pub fn run<B: Backend>(
         world_fingerprint: world_fingerprint(&world),
     };
     let mut driver = Driver::new(backend);
+    driver.set_incarnation(identity.incarnation);
     let name = driver.name();
     let backend_error = |source| RunError::Backend {
         backend: name,

@@ -3,6 +3,7 @@
 //! allocate and block; the loop never waits for it.
 use crate::config::DaemonConfig;
 use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
+use crate::stance_record::{self, StanceRecord};
 use crate::step_machine::GoalEnd;
 use crate::step_plan::Planner;
 use inchworm_protocol::{
@@ -50,6 +51,8 @@ pub fn run(
         shutdown,
         output_fault_reported: false,
         rate_warned: false,
+        recorded: None,
+        record_failed: false,
     };
     let mut last_status = Instant::now() - STATUS_PERIOD;
     while !handoff.loop_finished.load(Ordering::Acquire) {
@@ -94,12 +97,46 @@ struct CommandService<'a> {
     shutdown: &'a AtomicBool,
     output_fault_reported: bool,
     rate_warned: bool,
+    /// The stance record last written (`stance_record`).
+    recorded: Option<StanceRecord>,
+    record_failed: bool,
 }
 
 impl CommandService<'_> {
     fn refresh(&mut self) {
         if let Some(s) = self.handoff.latest_snapshot() {
             self.latest = Some(s);
+            self.record_stance(&s);
+        }
+    }
+
+    /// Writes the stance record when the stance (or the backend) changed.
+    fn record_stance(&mut self, s: &LoopSnapshot) {
+        if !self.config.record_stance || s.backend_incarnation == 0 {
+            return;
+        }
+        // The machine keeps a step's starting stance until the step ends; what stands is
+        // what the backend reports latched.
+        let mut stance = s.stance;
+        if !s.latched[stance.swing().index()] {
+            stance.swing_base = None;
+        }
+        let record = StanceRecord::of(stance, s.backend_incarnation, &self.config.fingerprints());
+        if self.recorded == Some(record) {
+            return;
+        }
+        match stance_record::write(&self.config.instance, &record) {
+            Ok(()) => self.recorded = Some(record),
+            Err(e) if !self.record_failed => {
+                self.record_failed = true;
+                if self.config.log_events {
+                    eprintln!(
+                        "armd: cannot write the stance record {}: {e}; a daemon that replaces this one may not take back an arm standing on one end",
+                        stance_record::path(&self.config.instance).display()
+                    );
+                }
+            }
+            Err(_) => {}
         }
     }
 

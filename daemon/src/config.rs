@@ -1,5 +1,6 @@
 //! What every armd thread is configured with.
 use crate::rt_settings::RtRequest;
+use crate::stance_record::StanceRecord;
 use crate::supervision::SetupFingerprints;
 use crate::telemetry::TelemetryBound;
 use crate::tuning::StepTuning;
@@ -57,6 +58,11 @@ pub struct DaemonConfig {
     pub feedback_timeout_s: f64,
     /// Print goal, latch and fault events (and the real-time line) to stderr.
     pub log_events: bool,
+    /// The stance an earlier daemon of this instance recorded (`stance_record`), read
+    /// before the loop starts; used only if the backend is the one it was recorded with.
+    pub remembered_stance: Option<StanceRecord>,
+    /// Keep `stance_record` up to date for a daemon that replaces this one.
+    pub record_stance: bool,
     /// This daemon's incarnation id (random per start, never 0): in every setpoint and
     /// status, and the top half of every goal id.
     pub incarnation: u64,
@@ -77,6 +83,8 @@ impl DaemonConfig {
             feedback_timeout_s: 0.5,
             log_events: true,
             incarnation: inchworm_protocol::new_incarnation_id(),
+            remembered_stance: None,
+            record_stance: false,
         }
     }
 

@@ -124,7 +124,11 @@ pub fn run(
         });
     }
     let q0 = JointVector::from_column_slice(&first.q);
-    // The arm is where the backend says: a restarted daemon takes it from there.
+    // The arm is where the backend says: a restarted daemon takes it from there (with
+    // the roll an earlier daemon recorded while this backend ran).
+    let remembered = config
+        .remembered_stance
+        .and_then(|r| r.valid_for(first.backend_incarnation, &config.fingerprints()));
     let stance = latched_bases_of(&config.world, first.latched_base)
         .and_then(|latched| {
             Stance::from_backend(
@@ -132,6 +136,7 @@ pub fn run(
                 &Chain::new(&config.model, ArmEnd::End0),
                 latched,
                 &q0,
+                remembered,
             )
         })
         .map_err(|source| LoopError::Adopt {
@@ -428,11 +433,15 @@ impl LoopState {
                     .record(Figure::RoundTrip, now.saturating_sub(sent_ns));
             }
         }
+        // A stale refusal is the new backend's answer to setpoints sent before this loop
+        // saw it (resync holds at once): counted, not a fault.
         if fb.seq != 0 && fb.verdict() != Ok(SetpointVerdict::Applied) {
             self.refused += 1;
-            handoff.push_event(LoopEvent::Fault {
-                reason: reason!("backend refused setpoint {}: {:?}", fb.seq, fb.verdict()),
-            });
+            if fb.verdict() != Ok(SetpointVerdict::RejectedStale) {
+                handoff.push_event(LoopEvent::Fault {
+                    reason: reason!("backend refused setpoint {}: {:?}", fb.seq, fb.verdict()),
+                });
+            }
         }
         for end in 0..2 {
             let was = self.last_feedback.is_latched(end);
@@ -464,6 +473,7 @@ impl LoopState {
             machine.magnet_on(),
         );
         sp.daemon_incarnation = self.incarnation;
+        sp.backend_incarnation = self.supervisor.incarnation();
         sp.setup_fingerprint = self.fingerprints.setup;
         sp.arm_fingerprint = self.fingerprints.arm;
         sp.world_fingerprint = self.fingerprints.world;

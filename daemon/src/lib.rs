@@ -25,6 +25,7 @@ pub mod rt_allocator;
 pub mod rt_settings;
 pub mod run_folder;
 pub mod stance;
+pub mod stance_record;
 pub mod step_machine;
 pub mod step_plan;
 pub mod supervision;

@@ -2,6 +2,7 @@
 use clap::Parser;
 use inchworm_daemon::rate_bound;
 use inchworm_daemon::rt_settings::{self, RtRequest};
+use inchworm_daemon::stance_record;
 use inchworm_daemon::telemetry::TelemetryBound;
 use inchworm_daemon::{run, DaemonConfig, OutDir};
 use inchworm_kinematics::bounds::check_home;
@@ -22,7 +23,10 @@ static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
 /// Start armsim with the same --instance, --arm and --world (armd refuses a backend that runs
 /// another arm or world, and a second armd on the instance), then send goals with armctl.
 /// armd takes the arm's state (latches, bases, joints) from the backend, so it can be
-/// restarted with the arm anywhere. SIGINT or SIGTERM decelerates to a hold, writes
+/// restarted with the arm anywhere: the one thing the backend cannot tell, the roll of an
+/// end latched alone about its base axis, comes from the stance record the previous armd of
+/// the instance kept in <temp dir>/inchworm/<instance>.stance.json (used only while the
+/// backend it was made with still runs). SIGINT or SIGTERM decelerates to a hold, writes
 /// telemetry and histograms into this run's folder under --out, and exits 0 (1 if some
 /// records could not be written; the latency figures are printed either way).
 #[derive(Debug, Parser)]
@@ -121,6 +125,8 @@ fn start(args: Args) -> Result<(), String> {
     // The run folder is made by `daemon::run` once it owns the instance: a refused
     // start (a bad flag, a busy instance) leaves no empty folder.
     config.out_dir = OutDir::NewRunUnder(parent);
+    config.remembered_stance = stance_record::read(&args.instance);
+    config.record_stance = true;
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {
         fifo_priority: (args.rt_priority > 0).then_some(args.rt_priority),

@@ -57,7 +57,7 @@ pub enum AdoptError {
     NoEndLatched,
     #[error("the backend reports end {end} latched on base index {base}, but the world has {count} bases")]
     UnknownBase { end: usize, base: i32, count: usize },
-    #[error("only end {end} is latched (on base #{base}) and that is not the world's start: the roll about the base axis cannot be told from the joints")]
+    #[error("only end {end} is latched (on base #{base}) and that is not the world's start: the roll about the base axis cannot be told from the joints, and no daemon left a stance record for this backend (see `armd --help`)")]
     RollUnknown { end: usize, base: usize },
     #[error("end 1 is reported latched on base #{base}, but the joints put it {distance_m:.3} m from it")]
     Inconsistent { base: usize, distance_m: f64 },
@@ -95,14 +95,22 @@ impl Stance {
     /// The stance the backend's state implies: which end is latched to which base, with the
     /// roll of the support end solved from the joints. With both ends latched end 0 is the
     /// support and the roll is the one that puts end 1 on its base; with only end 0 latched
-    /// on the world's first base it is the world's start roll. Anything else is refused:
-    /// one latched end's roll about its base axis cannot be told from the joints.
+    /// on the world's first base it is the world's start roll. One end latched anywhere
+    /// else takes its roll from `remembered` (the stance an earlier daemon recorded with
+    /// this very backend) when that names the same end on the same base; otherwise it is
+    /// refused: one latched end's roll about its base axis cannot be told from the joints.
     pub fn from_backend(
         world: &World,
         end0_chain: &Chain,
         latched: [Option<usize>; 2],
         q: &JointVector,
+        remembered: Option<Stance>,
     ) -> Result<Stance, AdoptError> {
+        if let Some(r) = remembered.filter(|r| r.swing_base.is_none()) {
+            if r.latched_bases() == latched {
+                return Ok(r);
+            }
+        }
         match latched {
             [None, None] => Err(AdoptError::NoEndLatched),
             [Some(0), None] => Ok(Stance::initial(world)),

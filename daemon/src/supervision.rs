@@ -309,7 +309,7 @@ impl Supervisor {
             };
         }
         let adopted = reported.and_then(|latched| {
-            Stance::from_backend(&self.world, &self.end0_chain, latched, &measured)
+            Stance::from_backend(&self.world, &self.end0_chain, latched, &measured, None)
         });
         let detail = reason!(
             "{}: the daemon held end 0 {}, end 1 {}; the backend reports end 0 {}, end 1 {}{}",

@@ -157,7 +157,7 @@ pub fn setpoint(data: &[u8]) {
     let sp: Setpoint = from_bytes(data);
     let checked = sp.validate();
     let model = ArmModel::preset("default").expect("preset");
-    let verdict = match inchworm_backend::decode_setpoint(&sp, &model.limits) {
+    let verdict = match inchworm_backend::decode_setpoint(&sp, &model.limits, 0) {
         Ok(_) => SetpointVerdict::Applied,
         Err(refusal) => refusal.verdict(),
     };

@@ -29,6 +29,10 @@ pub struct Setpoint {
     pub sent_ns: u64,
     /// The sending daemon's incarnation id (random per process start, never 0).
     pub daemon_incarnation: u64,
+    /// The backend incarnation this setpoint is meant for: the newest one the daemon has
+    /// seen and resynchronised to (0: not stated). Another incarnation refuses it, so a
+    /// restarted backend never chases a setpoint planned for the arm it replaced.
+    pub backend_incarnation: u64,
     /// Fingerprint of the arm model and world the daemon runs (0: not stated).
     pub setup_fingerprint: u64,
     /// The arm's and the world's fingerprints apart, so that a mismatch can say which
@@ -56,6 +60,7 @@ impl Setpoint {
             seq,
             sent_ns,
             daemon_incarnation: 0,
+            backend_incarnation: 0,
             setup_fingerprint: 0,
             arm_fingerprint: 0,
             world_fingerprint: 0,
@@ -79,6 +84,8 @@ pub enum SetpointVerdict {
     RejectedVersion = 3,
     /// A field holds a value the wire does not allow (a magnet command other than 0 or 1).
     RejectedMalformed = 4,
+    /// Meant for another incarnation of the backend (the daemon has not yet seen this one).
+    RejectedStale = 5,
 }
 
 /// A wire byte that is not a known code of the enum `what`.
@@ -100,6 +107,7 @@ impl TryFrom<u8> for SetpointVerdict {
             2 => Ok(SetpointVerdict::RejectedOutsideLimits),
             3 => Ok(SetpointVerdict::RejectedVersion),
             4 => Ok(SetpointVerdict::RejectedMalformed),
+            5 => Ok(SetpointVerdict::RejectedStale),
             value => Err(UnknownCode {
                 what: "setpoint verdict",
                 value,

@@ -83,3 +83,57 @@ fn a_restarted_daemon_adopts_the_arm_from_the_backend() {
     // And it walks on from there.
     step(&station, "ceiling");
 }
+
+/// Stopped mid-step, the arm stands on one end away from the world's start: the roll of
+/// that end about its base axis is not in the joints, and the restarted daemon takes it
+/// from the stance record its predecessor kept with this backend. Without the record it
+/// refuses to start, saying so.
+#[test]
+fn a_restarted_daemon_takes_back_an_arm_standing_on_one_end() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut station = Station::start("one_end", "default", "default", &dir.path().join("out"));
+    step(&station, "wall");
+    // Towards the ceiling, stopped while it swings on end 1 alone.
+    let goal = inchworm_tests::Running::spawn(
+        "armctl step",
+        inchworm_tests::armctl(),
+        &["step", "ceiling", "--instance", &station.instance],
+    );
+    station.wait_status(Duration::from_secs(60), |s| s["phase"] == "transfer");
+    let stop = station.armctl(&["stop"], Duration::from_secs(20));
+    assert!(stop.status.success(), "{}", text(&stop.stderr));
+    let _ = goal.wait_with_output(Duration::from_secs(60));
+    let before = station.wait_status(Duration::from_secs(30), |s| {
+        s["goal"]["active"] == false && s["phase"] == "idle"
+    });
+    assert_eq!(
+        before["latched_base"],
+        serde_json::json!([null, "wall"]),
+        "{before}"
+    );
+
+    // Without the record: refused, naming what is missing.
+    let record = std::env::temp_dir()
+        .join("inchworm")
+        .join(format!("{}.stance.json", station.instance));
+    let kept = std::fs::read(&record).expect("the daemon keeps a stance record");
+    drop(station.armd.take()); // SIGKILL
+    std::fs::remove_file(&record).unwrap();
+    let refused = station.spawn_armd(&dir.path().join("out2"));
+    let (code, _out, err) = refused.wait_with_output(Duration::from_secs(60));
+    assert!(!code.success());
+    assert!(
+        err.contains("only end 1 is latched") && err.contains("stance record"),
+        "{err}"
+    );
+
+    // With it: adopted where it stands, no motion, and it walks on.
+    std::fs::write(&record, kept).unwrap();
+    station.armd = Some(station.spawn_armd(&dir.path().join("out3")));
+    wait_for_daemon(&station.instance, Duration::from_secs(60));
+    let adopted = station.status();
+    assert_eq!(adopted["latched_base"], before["latched_base"], "{adopted}");
+    assert!(adopted["fault"].is_null(), "{adopted}");
+    assert!(tracking_gap(&adopted) < 1e-9, "{adopted}");
+    step(&station, "ceiling");
+}
