@@ -527,6 +527,7 @@ impl LoopState {
             magnet_on: machine.magnet_on(),
             latched: self.view.latched,
             wake_latency_ns: wake.latency_ns(),
+            fault: self.supervisor.fault().map_or(0, |f| f.kind as u8),
         });
     }
 

@@ -29,6 +29,8 @@ pub struct TelemetryRecord {
     pub magnet_on: [bool; 2],
     pub latched: [bool; 2],
     pub wake_latency_ns: u64,
+    /// The active fault, a `DaemonFault` as u8 (0: none).
+    pub fault: u8,
 }
 
 pub const CSV_HEADER: &str = "tick,wall_ns,t_s,phase,support_end,\
@@ -36,7 +38,7 @@ q_set_1,q_set_2,q_set_3,q_set_4,q_set_5,q_set_6,q_set_7,\
 q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,q_meas_6,q_meas_7,\
 end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,end0_qw,end0_qx,end0_qy,end0_qz,\
 end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,end1_qw,end1_qx,end1_qy,end1_qz,\
-magnet0,magnet1,latched0,latched1,wake_latency_ns";
+magnet0,magnet1,latched0,latched1,wake_latency_ns,fault";
 
 /// The loop's end of the queue. Dropping it tells the writer to finish.
 pub struct TelemetrySender {
@@ -263,12 +265,13 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
     }
     writeln!(
         out,
-        ",{},{},{},{},{}",
+        ",{},{},{},{},{},{}",
         r.magnet_on[0] as u8,
         r.magnet_on[1] as u8,
         r.latched[0] as u8,
         r.latched[1] as u8,
-        r.wake_latency_ns
+        r.wake_latency_ns,
+        r.fault
     )
 }
 
@@ -291,7 +294,42 @@ mod tests {
             magnet_on: [true, false],
             latched: [true, false],
             wake_latency_ns: 5,
+            fault: 0,
         }
+    }
+
+    /// The file this writer makes is the file the replay page reads: the columns are
+    /// named in both, and this round trip is what keeps them one format.
+    #[test]
+    fn the_replay_page_reads_back_every_value_the_writer_wrote() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("telemetry.csv");
+        let mut r = record(7);
+        r.t_s = 0.25;
+        r.phase = 4;
+        r.support_end = 1;
+        r.q_set = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
+        r.q_measured = [-0.1, -0.2, -0.3, -0.4, -0.5, -0.6, -0.7];
+        r.end_position = [[1.5, -2.0, 0.25], [0.125, 0.5, -0.75]];
+        r.end_orientation = [[0.5, 0.5, -0.5, 0.5], [1.0, 0.0, 0.0, 0.0]];
+        r.magnet_on = [false, true];
+        r.latched = [true, false];
+        r.fault = 3;
+        let mut out = format!("{CSV_HEADER}\n").into_bytes();
+        write_row(&mut out, &r).unwrap();
+        std::fs::write(&path, out).unwrap();
+        let ticks = inchworm_walk_page::telemetry_file::read_ticks(&path).unwrap();
+        assert_eq!(ticks.len(), 1);
+        let t = ticks[0];
+        assert_eq!((t.tick, t.t_s, t.phase, t.support_end), (7, 0.25, 4, 1));
+        assert_eq!(t.q_set, r.q_set);
+        assert_eq!(t.q_measured, r.q_measured);
+        assert_eq!(t.end_position, r.end_position);
+        assert_eq!(t.end0_orientation, r.end_orientation[0]);
+        assert_eq!(
+            (t.magnet_on, t.latched, t.fault),
+            (r.magnet_on, r.latched, 3)
+        );
     }
 
     /// Sends `n` records through a queue of `capacity` into `path`; returns (written, dropped).

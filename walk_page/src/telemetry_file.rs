@@ -19,6 +19,9 @@ pub struct Tick {
     pub end0_orientation: [f64; 4],
     pub magnet_on: [bool; 2],
     pub latched: [bool; 2],
+    /// The daemon's active fault (a `DaemonFault` code, 0: none; runs recorded before
+    /// the column existed read 0).
+    pub fault: u8,
 }
 
 /// Every tick of the file, in order.
@@ -54,6 +57,7 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
     let orientation = cols(&["end0_qw", "end0_qx", "end0_qy", "end0_qz"].map(String::from))?;
     let magnet = cols(&["magnet0", "magnet1"].map(String::from))?;
     let latched = cols(&["latched0", "latched1"].map(String::from))?;
+    let fault = col("fault").ok();
 
     let mut ticks = Vec::new();
     for (n, line) in lines.enumerate() {
@@ -96,6 +100,10 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
             ],
             magnet_on: [number(magnet[0])? > 0.5, number(magnet[1])? > 0.5],
             latched: [number(latched[0])? > 0.5, number(latched[1])? > 0.5],
+            fault: match fault {
+                Some(i) => number(i)? as u8,
+                None => 0,
+            },
         });
     }
     if ticks.is_empty() {

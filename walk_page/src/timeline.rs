@@ -1,9 +1,10 @@
 //! The timeline under the 3D view, derived from the ticks of a run: phase
 //! segments, support-end segments, goals (runs of non-idle phases) and events
-//! (magnet switched, latched, unlatched, latch retried, stopping).
+//! (magnet switched, latched, unlatched, latch retried, stopping, a fault raised
+//! or cleared).
 use crate::telemetry_file::Tick;
 use inchworm_kinematics::World;
-use inchworm_protocol::PhaseCode;
+use inchworm_protocol::{DaemonFault, PhaseCode};
 use serde::Serialize;
 
 /// An end counts as at a base within this distance of it (m).
@@ -89,6 +90,14 @@ pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
                 events.push(Event { t: b.t_s, label });
             }
         }
+        if a.fault != b.fault {
+            let label = match DaemonFault::try_from(b.fault) {
+                Ok(DaemonFault::None) => "fault cleared".to_string(),
+                Ok(kind) => format!("fault: {}", kind.name()),
+                Err(unknown) => format!("fault: {unknown}"),
+            };
+            events.push(Event { t: b.t_s, label });
+        }
         let (pa, pb) = (PhaseCode::from_u8(a.phase), PhaseCode::from_u8(b.phase));
         if pa != pb && matches!(pb, PhaseCode::BackOff | PhaseCode::Stopping) {
             events.push(Event {
@@ -139,7 +148,22 @@ mod tests {
             end0_orientation: [1.0, 0.0, 0.0, 0.0],
             magnet_on: [true, latched1],
             latched: [true, latched1],
+            fault: 0,
         }
+    }
+
+    #[test]
+    fn a_fault_raised_and_cleared_gives_two_events() {
+        let world = World::preset("default").unwrap();
+        let mut ticks = [0.0, 1.0, 2.0].map(|t| tick(t, PhaseCode::Idle, false, [0.1, 0.1, 0.5]));
+        ticks[1].fault = DaemonFault::BackendLost as u8;
+        let t = timeline(&ticks, &world);
+        let labels: Vec<(f64, &str)> = t.events.iter().map(|e| (e.t, e.label.as_str())).collect();
+        assert_eq!(
+            labels,
+            [(1.0, "fault: backend lost"), (2.0, "fault cleared")],
+            "{labels:?}"
+        );
     }
 
     #[test]
