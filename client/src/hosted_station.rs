@@ -84,16 +84,8 @@ impl HostedStation {
         };
         // armd answers while it waits for its backend: ready once its loop runs.
         let link = DaemonLink::open(&station.instance).and_then(|mut link| {
-            let start = std::time::Instant::now();
-            loop {
-                let status = link.status(Duration::from_secs(15))?;
-                if status.phase() != inchworm_protocol::PhaseCode::WaitingForBackend
-                    || start.elapsed() >= Duration::from_secs(15)
-                {
-                    return Ok(link);
-                }
-                std::thread::sleep(Duration::from_millis(10));
-            }
+            link.wait_until_running(Duration::from_secs(15))?;
+            Ok(link)
         });
         match link {
             Ok(link) => station.link = Some(link),

@@ -82,9 +82,12 @@ impl Daemon {
         let status = TopicSubscriber::<Status>::open(&node).unwrap();
         // armd answers while it waits for its backend: ready once its loop runs.
         let start = Instant::now();
-        let running = |s: &Status| s.phase() != inchworm_protocol::PhaseCode::WaitingForBackend;
         while !client.daemon_present()
-            || !status.latest().ok().flatten().is_some_and(|s| running(&s))
+            || !status
+                .latest()
+                .ok()
+                .flatten()
+                .is_some_and(|s| s.loop_running())
         {
             assert!(
                 start.elapsed() < Duration::from_secs(60),

@@ -620,6 +620,11 @@ impl Status {
     pub fn phase(&self) -> PhaseCode {
         PhaseCode::from_u8(self.phase)
     }
+    /// The daemon's control loop runs (it answers, and publishes status, already while
+    /// it waits for its backend; goals are taken only once this holds).
+    pub fn loop_running(&self) -> bool {
+        self.phase() != PhaseCode::WaitingForBackend
+    }
     pub fn last_outcome(&self) -> OutcomeCode {
         OutcomeCode::from_u8(self.last_outcome)
     }
