@@ -44,6 +44,32 @@ fn canvas_rect(p: &serde_json::Value) -> [u32; 4] {
     [r[0], r[1], r[2], r[3]]
 }
 
+/// A screenshot with no console error whose 3D view (`rect`) shows the arm: link-coloured
+/// pixels there, fewer of them anywhere above it (so the count is about the arm).
+fn assert_shows_the_arm(which: &str, console: &[String], png: &Path, rect: [u32; 4]) {
+    assert!(
+        console_errors(console).is_empty(),
+        "{which} console errors: {console:?}"
+    );
+    let picture = Picture::read(png);
+    let orange = picture.count(rect, is_link_orange);
+    let outside = picture.count([0, 0, picture.width, rect[1]], is_link_orange);
+    println!(
+        "{which} screenshot {} ({}x{}): {orange} link-coloured pixels in the 3D view {rect:?}",
+        png.display(),
+        picture.width,
+        picture.height
+    );
+    assert!(
+        orange >= MIN_ARM_PIXELS,
+        "the {which} 3D view shows no arm ({orange} pixels)"
+    );
+    assert!(
+        outside < orange,
+        "link colour outside the {which} 3D view ({outside}): the check is not about the arm"
+    );
+}
+
 fn floats(v: &serde_json::Value) -> Vec<f64> {
     v.as_array()
         .unwrap_or_else(|| panic!("not an array: {v}"))
@@ -149,29 +175,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
 
     let png = shots_dir().join("walk_replay.png");
     let shot = screenshot(&url, 5000, WINDOW, &png);
-    assert!(
-        console_errors(&shot.console).is_empty(),
-        "console errors: {:?}",
-        shot.console
-    );
-    let picture = Picture::read(&png);
-    let rect = canvas_rect(&p);
-    let orange = picture.count(rect, is_link_orange);
-    let outside = picture.count([0, 0, picture.width, rect[1]], is_link_orange);
-    println!(
-        "replay screenshot {} ({}x{}): {orange} link-coloured pixels in the 3D view {rect:?}",
-        png.display(),
-        picture.width,
-        picture.height
-    );
-    assert!(
-        orange >= MIN_ARM_PIXELS,
-        "the 3D view shows no arm ({orange} pixels)"
-    );
-    assert!(
-        outside < orange,
-        "link colour outside the 3D view ({outside}): the check is not about the arm"
-    );
+    assert_shows_the_arm("replay", &shot.console, &png, canvas_rect(&p));
 
     // `armctl replay` rewrites the page from the same folder.
     std::fs::remove_file(&page).unwrap();
@@ -313,11 +317,6 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     );
     let png = shots_dir().join("walk_live.png");
     let shot = screenshot(&page_url, 3000, WINDOW, &png);
-    assert!(
-        console_errors(&shot.console).is_empty(),
-        "console errors: {:?}",
-        shot.console
-    );
 
     // The goal ends; stop is accepted through the same path.
     let status = loop {
@@ -368,17 +367,5 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     );
     assert!(gap < 5e-3, "the drawn end 1 is {gap} m from the daemon's");
 
-    let picture = Picture::read(&png);
-    let rect = canvas_rect(&p);
-    let orange = picture.count(rect, is_link_orange);
-    println!(
-        "live screenshot {} ({}x{}): {orange} link-coloured pixels in the 3D view {rect:?}",
-        png.display(),
-        picture.width,
-        picture.height
-    );
-    assert!(
-        orange >= MIN_ARM_PIXELS,
-        "the 3D view shows no arm ({orange} pixels)"
-    );
+    assert_shows_the_arm("live", &shot.console, &png, canvas_rect(&p));
 }
