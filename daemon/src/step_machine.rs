@@ -19,21 +19,70 @@ pub struct FeedbackView {
     pub q: JointVector,
 }
 
-// Decelerate carries a whole joint quintic; phases live inline in the machine
-// (no heap on the loop), so the size difference is the price of no boxing.
+// Each phase of a step carries the step it belongs to (a copy of its plan, a
+// few KiB) and its own progress, so nothing on the loop looks a step up and
+// `expect`s it; phases live inline in the machine (no heap on the loop), so
+// the size difference between variants is the price of no boxing.
 #[allow(clippy::large_enum_variant)]
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Phase {
     Idle,
-    Release { waited: f64 },
-    Retreat(CartesianTrack),
-    Transfer { t: f64 },
-    Approach(CartesianTrack),
-    Latch { waited: f64 },
-    BackOff(CartesianTrack),
-    DoubleSupport { waited: f64 },
-    SupportSwap,
-    Decelerate { segment: JointQuintic, t: f64 },
+    Release {
+        step: StepPlan,
+        waited: f64,
+    },
+    Retreat {
+        step: StepPlan,
+        track: CartesianTrack,
+    },
+    Transfer {
+        step: StepPlan,
+        t: f64,
+    },
+    /// `attempts`: latch attempts of this step that failed so far.
+    Approach {
+        step: StepPlan,
+        track: CartesianTrack,
+        attempts: u32,
+    },
+    Latch {
+        step: StepPlan,
+        waited: f64,
+        attempts: u32,
+    },
+    BackOff {
+        step: StepPlan,
+        track: CartesianTrack,
+        attempts: u32,
+    },
+    DoubleSupport {
+        step: StepPlan,
+        waited: f64,
+    },
+    SupportSwap {
+        step: StepPlan,
+    },
+    Decelerate {
+        segment: JointQuintic,
+        t: f64,
+    },
+}
+
+impl Phase {
+    /// The step this phase belongs to (none when idle or decelerating).
+    fn step(&self) -> Option<&StepPlan> {
+        match self {
+            Phase::Release { step, .. }
+            | Phase::Retreat { step, .. }
+            | Phase::Transfer { step, .. }
+            | Phase::Approach { step, .. }
+            | Phase::Latch { step, .. }
+            | Phase::BackOff { step, .. }
+            | Phase::DoubleSupport { step, .. }
+            | Phase::SupportSwap { step } => Some(step),
+            Phase::Idle | Phase::Decelerate { .. } => None,
+        }
+    }
 }
 
 /// How a goal ended.
@@ -59,7 +108,6 @@ struct ActiveGoal {
     id: u64,
     plan: WalkPlan,
     step: usize,
-    attempts: u32,
     /// Set once the goal's fate is known while the arm still has to come to rest.
     ending: Option<(OutcomeCode, Reason)>,
 }
@@ -153,7 +201,7 @@ impl StepMachine {
     }
     /// Base the active step heads to.
     pub fn target_base(&self) -> Option<usize> {
-        self.current_step().map(|s| s.target_base)
+        self.phase.step().map(|s| s.target_base)
     }
 
     pub fn phase_code(&self) -> PhaseCode {
@@ -163,37 +211,33 @@ impl StepMachine {
         match self.phase {
             Phase::Idle => PhaseCode::Idle,
             Phase::Release { .. } => PhaseCode::Release,
-            Phase::Retreat(_) => PhaseCode::Retreat,
+            Phase::Retreat { .. } => PhaseCode::Retreat,
             Phase::Transfer { .. } => PhaseCode::Transfer,
-            Phase::Approach(_) => PhaseCode::Approach,
+            Phase::Approach { .. } => PhaseCode::Approach,
             Phase::Latch { .. } => PhaseCode::Latch,
-            Phase::BackOff(_) => PhaseCode::BackOff,
+            Phase::BackOff { .. } => PhaseCode::BackOff,
             Phase::DoubleSupport { .. } => PhaseCode::DoubleSupport,
-            Phase::SupportSwap => PhaseCode::SupportSwap,
+            Phase::SupportSwap { .. } => PhaseCode::SupportSwap,
             Phase::Decelerate { .. } => PhaseCode::Stopping,
         }
     }
 
     /// Progress of the active step's motion in [0, 1].
     pub fn step_progress(&self) -> f32 {
-        let Some(step) = self.current_step() else {
+        let Some(step) = self.phase.step() else {
             return 0.0;
         };
         let retreat = step.retreat.map_or(0.0, |r| r.duration());
         let total = step.motion_duration().max(1e-9);
-        let done = match self.phase {
+        let done = match &self.phase {
             Phase::Idle | Phase::Release { .. } => 0.0,
-            Phase::Retreat(track) => track.t,
-            Phase::Transfer { t } => retreat + t,
-            Phase::Approach(track) => retreat + step.transfer.duration() + track.t,
-            Phase::BackOff(track) => total - track.t,
+            Phase::Retreat { track, .. } => track.t,
+            Phase::Transfer { t, .. } => retreat + t,
+            Phase::Approach { track, .. } => retreat + step.transfer.duration() + track.t,
+            Phase::BackOff { track, .. } => total - track.t,
             _ => total,
         };
         (done / total).clamp(0.0, 1.0) as f32
-    }
-
-    fn current_step(&self) -> Option<&StepPlan> {
-        self.goal.as_ref().and_then(|g| g.plan.step(g.step))
     }
 
     /// Starts a planned goal. Refused when one runs or the arm is not where the plan starts.
@@ -206,16 +250,16 @@ impl StepMachine {
         if first.before != self.stance || drift > 1e-9 {
             return Err(StartRefusal::StanceChanged);
         }
+        let first = *first;
         self.goal = Some(ActiveGoal {
             id: goal_id,
             plan,
             step: 0,
-            attempts: 0,
             ending: None,
         });
         self.time_scale = 1.0;
         self.stop_requested = false;
-        self.begin_step();
+        self.begin_step(first);
         Ok(())
     }
 
@@ -246,12 +290,11 @@ impl StepMachine {
         self.take_finished()
     }
 
-    fn begin_step(&mut self) {
-        let step = *self.current_step().expect("a step to begin");
+    fn begin_step(&mut self, step: StepPlan) {
         self.phase = if step.retreat.is_some() {
-            Phase::Release { waited: 0.0 }
+            Phase::Release { step, waited: 0.0 }
         } else {
-            Phase::Transfer { t: 0.0 }
+            Phase::Transfer { step, t: 0.0 }
         };
     }
 
@@ -268,7 +311,7 @@ impl StepMachine {
 
         match self.phase {
             Phase::Idle => self.hold(),
-            Phase::Release { waited } => {
+            Phase::Release { step, waited } => {
                 if !fb.latched[support.index()] {
                     self.magnet_on[swing.index()] = true;
                     self.abort_at_rest(reason!(
@@ -278,9 +321,7 @@ impl StepMachine {
                 } else if !fb.latched[swing.index()] {
                     self.hold();
                     self.next_phase_or_stop(
-                        self.current_step()
-                            .and_then(|s| s.retreat)
-                            .map(Phase::Retreat),
+                        step.retreat.map(|track| Phase::Retreat { step, track }),
                     );
                 } else if waited > self.tuning.release_timeout_s {
                     self.magnet_on[swing.index()] = true;
@@ -293,11 +334,14 @@ impl StepMachine {
                     self.magnet_on[swing.index()] = false;
                     self.hold();
                     self.phase = Phase::Release {
+                        step,
                         waited: waited + dt,
                     };
                 }
             }
-            Phase::Retreat(mut track) | Phase::Approach(mut track) | Phase::BackOff(mut track) => {
+            Phase::Retreat { mut track, .. }
+            | Phase::Approach { mut track, .. }
+            | Phase::BackOff { mut track, .. } => {
                 let chain = self.chains[support.index()];
                 let start = crate::deadline_clock::monotonic_ns();
                 let solved = track.advance(&chain, &self.limits, &self.setpoint.q, dt_traj, dt);
@@ -307,14 +351,14 @@ impl StepMachine {
                 match solved {
                     Ok(q) => {
                         self.follow(q);
-                        let was = self.phase;
-                        self.phase = match was {
-                            Phase::Retreat(_) => Phase::Retreat(track),
-                            Phase::Approach(_) => Phase::Approach(track),
-                            _ => Phase::BackOff(track),
-                        };
+                        match &mut self.phase {
+                            Phase::Retreat { track: t, .. }
+                            | Phase::Approach { track: t, .. }
+                            | Phase::BackOff { track: t, .. } => *t = track,
+                            _ => {}
+                        }
                         if track.finished() {
-                            self.segment_finished(was);
+                            self.segment_finished();
                         } else if self.time_scale <= 0.0 {
                             self.stopped();
                         }
@@ -328,8 +372,7 @@ impl StepMachine {
                     }
                 }
             }
-            Phase::Transfer { t } => {
-                let step = *self.current_step().expect("transfer belongs to a step");
+            Phase::Transfer { step, t } => {
                 let t = (t + dt_traj).min(step.transfer.duration());
                 let s = step.transfer.eval(t);
                 let k = self.time_scale;
@@ -338,47 +381,58 @@ impl StepMachine {
                     qd: s.qd * k,
                     qdd: s.qdd * k * k,
                 };
-                self.phase = Phase::Transfer { t };
+                self.phase = Phase::Transfer { step, t };
                 if t >= step.transfer.duration() {
                     self.setpoint = JointState::at_rest(s.q);
-                    self.next_phase_or_stop(Some(Phase::Approach(step.approach)));
+                    self.next_phase_or_stop(Some(Phase::Approach {
+                        step,
+                        track: step.approach,
+                        attempts: 0,
+                    }));
                 } else if self.time_scale <= 0.0 {
                     self.stopped();
                 }
             }
-            Phase::Latch { waited } => {
+            Phase::Latch {
+                step,
+                waited,
+                attempts,
+            } => {
                 self.magnet_on[swing.index()] = true;
                 self.hold();
                 let failed = fb.latch_failed[swing.index()] && waited > 0.05;
                 if fb.latched[swing.index()] {
-                    self.phase = Phase::DoubleSupport { waited: 0.0 };
+                    self.phase = Phase::DoubleSupport { step, waited: 0.0 };
                 } else if failed || waited > self.tuning.latch_timeout_s {
                     self.magnet_on[swing.index()] = false;
                     if self.stop_requested {
                         // A stop (or a lost backend) ends here, at rest: no back-off motion.
                         self.stopped();
                     } else {
-                        self.latch_attempt_failed();
+                        self.latch_attempt_failed(step, attempts + 1);
                     }
                 } else {
                     self.phase = Phase::Latch {
+                        step,
                         waited: waited + dt,
+                        attempts,
                     };
                 }
             }
-            Phase::DoubleSupport { waited } => {
+            Phase::DoubleSupport { step, waited } => {
                 self.hold();
                 if waited >= self.tuning.double_support_dwell_s {
-                    self.phase = Phase::SupportSwap;
+                    self.phase = Phase::SupportSwap { step };
                 } else {
                     self.phase = Phase::DoubleSupport {
+                        step,
                         waited: waited + dt,
                     };
                 }
             }
-            Phase::SupportSwap => {
+            Phase::SupportSwap { step } => {
                 self.hold();
-                self.swap_support();
+                self.swap_support(step);
             }
             Phase::Decelerate { segment, t } => {
                 let t = (t + dt).min(segment.duration);
@@ -399,7 +453,10 @@ impl StepMachine {
     fn is_moving(&self) -> bool {
         matches!(
             self.phase,
-            Phase::Retreat(_) | Phase::Transfer { .. } | Phase::Approach(_) | Phase::BackOff(_)
+            Phase::Retreat { .. }
+                | Phase::Transfer { .. }
+                | Phase::Approach { .. }
+                | Phase::BackOff { .. }
         )
     }
 
@@ -414,55 +471,68 @@ impl StepMachine {
         self.setpoint = JointState { q, qd, qdd };
     }
 
-    fn segment_finished(&mut self, was: Phase) {
-        let step = *self.current_step().expect("segment belongs to a step");
-        match was {
-            Phase::Retreat(_) => self.next_phase_or_stop(Some(Phase::Transfer { t: 0.0 })),
-            Phase::Approach(_) => {
-                self.hold();
-                self.phase = Phase::Latch { waited: 0.0 };
+    /// The Cartesian segment of the present phase reached its end.
+    fn segment_finished(&mut self) {
+        match self.phase {
+            Phase::Retreat { step, .. } => {
+                self.next_phase_or_stop(Some(Phase::Transfer { step, t: 0.0 }))
             }
-            _ => {
+            Phase::Approach { step, attempts, .. } => {
+                self.hold();
+                self.phase = Phase::Latch {
+                    step,
+                    waited: 0.0,
+                    attempts,
+                };
+            }
+            Phase::BackOff { step, attempts, .. } => {
                 // Backed off to the pre-approach pose.
                 self.hold();
                 let ending = self.goal.and_then(|g| g.ending).is_some();
                 if ending {
                     self.phase = Phase::Idle;
                 } else {
-                    self.next_phase_or_stop(Some(Phase::Approach(step.approach)));
+                    self.next_phase_or_stop(Some(Phase::Approach {
+                        step,
+                        track: step.approach,
+                        attempts,
+                    }));
                 }
             }
+            _ => {}
         }
     }
 
-    fn latch_attempt_failed(&mut self) {
-        let step = *self.current_step().expect("latch belongs to a step");
-        let name = self.base_names[step.target_base];
-        let attempts_allowed = self.tuning.latch_attempts;
-        let goal = self.goal.as_mut().expect("latch belongs to a goal");
-        goal.attempts += 1;
-        let back = step.approach.reversed();
-        if goal.attempts >= attempts_allowed {
-            let attempts = goal.attempts;
-            goal.ending = Some((
+    /// Latch attempt `attempts` of `step` failed: back off (to try again, or to end).
+    fn latch_attempt_failed(&mut self, step: StepPlan, attempts: u32) {
+        if attempts >= self.tuning.latch_attempts {
+            let name = self.base_names[step.target_base];
+            self.end_goal(
                 OutcomeCode::Aborted,
                 reason!(
                     "latch not confirmed on base {} after {} attempts",
                     name,
                     attempts
                 ),
-            ));
+            );
         }
-        self.phase = Phase::BackOff(back);
+        self.phase = Phase::BackOff {
+            step,
+            track: step.approach.reversed(),
+            attempts,
+        };
     }
 
-    fn swap_support(&mut self) {
-        let step = *self.current_step().expect("swap belongs to a step");
+    fn swap_support(&mut self, step: StepPlan) {
         self.stance = step.after;
-        let goal = self.goal.as_mut().expect("swap belongs to a goal");
+        let Some(goal) = self.goal.as_mut() else {
+            // A step's phases exist only under a goal; without one there is nothing to go on with.
+            self.phase = Phase::Idle;
+            return;
+        };
         goal.step += 1;
-        goal.attempts = 0;
         let (done, total) = (goal.step, goal.plan.len());
+        let next = goal.plan.step(done).copied();
         if done >= total {
             self.phase = Phase::Idle;
             self.end_goal(OutcomeCode::Succeeded, Reason::empty());
@@ -472,8 +542,14 @@ impl StepMachine {
                 OutcomeCode::Aborted,
                 reason!("stopped by request after step {} of {}", done, total),
             );
+        } else if let Some(next) = next {
+            self.begin_step(next);
         } else {
-            self.begin_step();
+            self.phase = Phase::Idle;
+            self.end_goal(
+                OutcomeCode::Aborted,
+                reason!("step {} of {} has no plan", done + 1, total),
+            );
         }
     }
 
