@@ -29,7 +29,9 @@ enum Phase {
     Retreat(CartesianTrack),
     Transfer { t: f64 },
     Approach(CartesianTrack),
-    Latch { waited: f64 },
+    /// At the base: first the swing end settles (magnet off), then the
+    /// magnet is on and the latch awaited; `waited` counts each part.
+    Latch { waited: f64, energised: bool },
     BackOff(CartesianTrack),
     DoubleSupport { waited: f64 },
     SupportSwap,
@@ -346,7 +348,26 @@ impl StepMachine {
                     self.stopped();
                 }
             }
-            Phase::Latch { waited } => {
+            Phase::Latch {
+                waited,
+                energised: false,
+            } => {
+                self.hold();
+                let gap = (fb.q - self.setpoint.q).amax();
+                let settled = gap <= self.tuning.latch_settle_rad
+                    || waited >= self.tuning.latch_settle_timeout_s;
+                self.phase = Phase::Latch {
+                    waited: if settled { 0.0 } else { waited + dt },
+                    energised: settled,
+                };
+                if self.stop_requested {
+                    self.stopped();
+                }
+            }
+            Phase::Latch {
+                waited,
+                energised: true,
+            } => {
                 self.magnet_on[swing.index()] = true;
                 self.hold();
                 let failed = fb.latch_failed[swing.index()] && waited > 0.05;
@@ -363,6 +384,7 @@ impl StepMachine {
                 } else {
                     self.phase = Phase::Latch {
                         waited: waited + dt,
+                        energised: true,
                     };
                 }
             }
@@ -420,7 +442,10 @@ impl StepMachine {
             Phase::Retreat(_) => self.next_phase_or_stop(Some(Phase::Transfer { t: 0.0 })),
             Phase::Approach(_) => {
                 self.hold();
-                self.phase = Phase::Latch { waited: 0.0 };
+                self.phase = Phase::Latch {
+                    waited: 0.0,
+                    energised: false,
+                };
             }
             _ => {
                 // Backed off to the pre-approach pose.

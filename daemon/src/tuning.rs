@@ -27,6 +27,13 @@ pub struct StepTuning {
     pub release_timeout_s: f64,
     /// Longest wait for a latch confirmation per attempt (s).
     pub latch_timeout_s: f64,
+    /// The swing end has settled for latching when every measured joint is
+    /// this close to its setpoint at rest (rad): a tracking backend lags at
+    /// the end of the approach, and a latch welds the end where it is.
+    pub latch_settle_rad: f64,
+    /// Longest wait for that settling before the magnet is energised anyway
+    /// (s); the capture envelope then decides.
+    pub latch_settle_timeout_s: f64,
     /// Latch attempts before the goal is aborted.
     pub latch_attempts: u32,
     /// Time spent in double support before the support swap (s).
@@ -54,6 +61,8 @@ impl Default for StepTuning {
             joint_limit_fraction: 0.8,
             release_timeout_s: 1.0,
             latch_timeout_s: 0.5,
+            latch_settle_rad: 1e-3,
+            latch_settle_timeout_s: 1.0,
             latch_attempts: 3,
             double_support_dwell_s: 0.1,
             stop_time_s: 0.3,

@@ -3,6 +3,7 @@
 //! reading telemetry.
 pub mod chromium;
 pub mod scripted_backend;
+pub mod walk_invariants;
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};

@@ -1,6 +1,7 @@
 //! The one-command demo walks two steps, and its telemetry shows that the
 //! safety invariants held on every tick.
 use inchworm_kinematics::{ArmModel, World};
+use inchworm_tests::walk_invariants::assert_walk_invariants;
 use inchworm_tests::{
     armctl, assert_histogram_files, run, text, unique_instance, Telemetry, FIGURES,
 };
@@ -60,64 +61,8 @@ fn the_demo_walks_two_steps_and_every_tick_keeps_the_invariants() {
     let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
     assert!(t.len() > 1000, "only {} telemetry rows", t.len());
     assert_eq!(report["telemetry_dropped"], 0);
-    let dt = 1.0 / 1000.0;
-    let mut latches = 0;
-    let mut unlatches = 0;
-    for i in 0..t.len() {
-        let latched = [t.get(i, "latched0") > 0.5, t.get(i, "latched1") > 0.5];
-        assert!(latched[0] || latched[1], "row {i}: both ends unlatched");
-        if i == 0 {
-            continue;
-        }
-        assert_eq!(
-            t.get(i, "tick"),
-            t.get(i - 1, "tick") + 1.0,
-            "row {i}: ticks are consecutive"
-        );
-        for j in 0..7 {
-            let col = format!("q_set_{}", j + 1);
-            let step = (t.get(i, &col) - t.get(i - 1, &col)).abs();
-            let limit = model.limits[j].max_velocity * dt;
-            assert!(
-                step <= limit * (1.0 + 1e-6) + 1e-12,
-                "row {i}: joint {} stepped {step} rad > {limit}",
-                j + 1
-            );
-        }
-        for e in 0..2 {
-            let o = 1 - e;
-            let was = t.get(i - 1, &format!("latched{e}")) > 0.5;
-            if was && !latched[e] {
-                unlatches += 1;
-                assert!(
-                    latched[o] && t.get(i - 1, &format!("latched{o}")) > 0.5,
-                    "row {i}: end {e} unlatched while end {o} was not latched"
-                );
-            }
-            if !was && latched[e] {
-                latches += 1;
-                let p = nalgebra::Point3::new(
-                    t.get(i, &format!("end{e}_x")),
-                    t.get(i, &format!("end{e}_y")),
-                    t.get(i, &format!("end{e}_z")),
-                );
-                let a = nalgebra::Vector3::new(
-                    t.get(i, &format!("end{e}_ax")),
-                    t.get(i, &format!("end{e}_ay")),
-                    t.get(i, &format!("end{e}_az")),
-                );
-                let inside = world.bases.iter().any(|b| {
-                    (b.position - p).norm() <= world.envelope.position_tolerance
-                        && a.normalize().dot(&b.axis).clamp(-1.0, 1.0).acos()
-                            <= world.envelope.angle_tolerance
-                });
-                assert!(
-                    inside,
-                    "row {i}: end {e} latched at {p:?} axis {a:?}, outside every capture envelope"
-                );
-            }
-        }
-    }
+    let counts = assert_walk_invariants(&t, &model, &world, 1000.0);
+    let (latches, unlatches) = (counts.latches, counts.unlatches);
     assert_eq!(latches, 2, "two steps latch twice");
     assert_eq!(unlatches, 1, "the second step releases end 0 once");
 }

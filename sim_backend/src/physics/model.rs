@@ -106,6 +106,8 @@ impl RapierArm {
         let parameters = IntegrationParameters {
             dt: options.step_ns as f64 * 1e-9,
             num_solver_iterations: options.solver_iterations,
+            num_internal_pgs_iterations: options.pgs_iterations,
+            warmstart_joints: options.warmstart_joints,
             ..IntegrationParameters::default()
         };
         RapierArm {

@@ -31,8 +31,12 @@ pub struct PhysicsOptions {
     pub payload_kg: f64,
     /// A joint further than this from its reference is a tracking fault (rad).
     pub tracking_fault_rad: f64,
-    /// Solver iterations per step.
+    /// Solver iterations per step (rapier's substeps).
     pub solver_iterations: usize,
+    /// Projected Gauss-Seidel iterations inside each substep.
+    pub pgs_iterations: usize,
+    /// Start each step's joint solve from the last step's impulses.
+    pub warmstart_joints: bool,
 }
 
 impl PhysicsOptions {
@@ -68,9 +72,15 @@ impl Default for PhysicsOptions {
             holding_torque_nm: Self::DEFAULT_HOLDING_TORQUE,
             payload_kg: 0.0,
             tracking_fault_rad: Self::DEFAULT_TRACKING_FAULT,
-            // Seven joints in a chain, maximal coordinates: 8 iterations leave
-            // a slow joint-1/joint-3 oscillation; 32 settle it within 0.5 s.
-            solver_iterations: 32,
+            // Seven joints in a chain, maximal coordinates. Measured on a
+            // 3.6 s quintic over every joint (README, "The physics backend"):
+            // 32 substeps of one iteration track within 3.2 mrad at 197 us a
+            // step; 4 substeps of 16 iterations, warm-started, within 2.8 mrad
+            // at 94 us (4 x 8: 5.4 mrad at 60 us, but a held arm still creeps
+            // 3 mrad/s; 4 x 1 cold: 32 mrad).
+            solver_iterations: 4,
+            pgs_iterations: 16,
+            warmstart_joints: true,
         }
     }
 }

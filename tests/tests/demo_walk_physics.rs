@@ -1,0 +1,72 @@
+//! The demo on the physics backend: the same two steps as on the kinematic
+//! one, with inertia, force-based motors and welded latches, and the same
+//! invariants on every telemetry row.
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_tests::walk_invariants::assert_walk_invariants;
+use inchworm_tests::{armctl, run, text, unique_instance, Telemetry};
+use std::time::Duration;
+
+#[test]
+fn the_demo_walks_on_the_physics_backend_and_every_tick_keeps_the_invariants() {
+    let out_dir = tempfile::tempdir().unwrap();
+    let out_path = out_dir.path().to_str().unwrap();
+    let instance = unique_instance("demo-physics");
+    let out = run(
+        armctl(),
+        &[
+            "demo",
+            "--json",
+            "--backend",
+            "physics",
+            "--instance",
+            &instance,
+            "--out",
+            out_path,
+        ],
+        Duration::from_secs(240),
+    );
+    assert!(
+        out.status.success(),
+        "demo failed\nstdout:\n{}\nstderr:\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    let world = World::preset("default").expect("default world");
+    let model = ArmModel::preset("default").expect("default arm");
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let steps = report["steps"].as_array().expect("steps");
+    assert_eq!(steps.len(), 2);
+    for (step, base) in steps.iter().zip(&world.bases[1..3]) {
+        assert_eq!(step["base"], base.name.as_str());
+        assert_eq!(step["outcome"], "succeeded", "{step}");
+    }
+    assert_eq!(report["final"]["latched"], serde_json::json!([true, true]));
+    assert_eq!(
+        report["final"]["latched_base"][0],
+        world.bases[2].name.as_str()
+    );
+    assert_eq!(
+        report["final"]["latched_base"][1],
+        world.bases[1].name.as_str()
+    );
+
+    let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
+    assert!(t.len() > 1000, "only {} telemetry rows", t.len());
+    let counts = assert_walk_invariants(&t, &model, &world, 1000.0);
+    assert_eq!(counts.latches, 2, "two steps latch twice");
+    assert_eq!(counts.unlatches, 1, "the second step releases end 0 once");
+
+    // A tracking backend lags: the measured joints are not the setpoints.
+    let worst_gap = (0..t.len())
+        .flat_map(|i| {
+            let t = &t;
+            (1..=7).map(move |j| {
+                (t.get(i, &format!("q_meas_{j}")) - t.get(i, &format!("q_set_{j}"))).abs()
+            })
+        })
+        .fold(0.0, f64::max);
+    assert!(
+        worst_gap > 1e-6,
+        "the physics backend tracks with some error, got {worst_gap}"
+    );
+}
