@@ -421,6 +421,10 @@ impl LoopState {
                 Figure::SetpointOneWay,
                 fb.received_ns.saturating_sub(fb.setpoint_sent_ns),
             );
+            if fb.received_ns != 0 && fb.sent_ns >= fb.received_ns {
+                self.histograms
+                    .record(Figure::BackendTick, fb.sent_ns - fb.received_ns);
+            }
         }
         if let Some((seq, sent_ns)) = awaited {
             if fb.seq == seq {

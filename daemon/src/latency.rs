@@ -14,15 +14,19 @@ pub enum Figure {
     SetpointOneWay,
     /// Setpoint sent to its feedback seen by the daemon.
     RoundTrip,
+    /// The backend's own tick, as its feedback stamps it: setpoint taken to
+    /// feedback published (the model advanced, the state read).
+    BackendTick,
 }
 
 impl Figure {
-    pub const ALL: [Figure; 5] = [
+    pub const ALL: [Figure; 6] = [
         Figure::WakeLatency,
         Figure::TickCompute,
         Figure::Ik,
         Figure::SetpointOneWay,
         Figure::RoundTrip,
+        Figure::BackendTick,
     ];
 
     pub fn name(self) -> &'static str {
@@ -32,6 +36,7 @@ impl Figure {
             Figure::Ik => "ik",
             Figure::SetpointOneWay => "setpoint_one_way",
             Figure::RoundTrip => "round_trip",
+            Figure::BackendTick => "backend_tick",
         }
     }
 
@@ -51,7 +56,7 @@ pub fn latency_histogram() -> Histogram<u64> {
 /// One histogram per [`Figure`], 3 significant digits, 1 ns .. 60 s.
 #[derive(Debug, Clone)]
 pub struct LatencyHistograms {
-    histograms: [Histogram<u64>; 5],
+    histograms: [Histogram<u64>; 6],
 }
 
 impl Default for LatencyHistograms {
@@ -64,7 +69,7 @@ impl LatencyHistograms {
     pub fn new() -> LatencyHistograms {
         let make = latency_histogram;
         LatencyHistograms {
-            histograms: [make(), make(), make(), make(), make()],
+            histograms: [make(), make(), make(), make(), make(), make()],
         }
     }
 

@@ -305,12 +305,13 @@ pub fn latest_run(out: &Path) -> PathBuf {
 }
 
 /// The latency figures armd records, by file name.
-pub const FIGURES: [&str; 5] = [
+pub const FIGURES: [&str; 6] = [
     "wake_latency",
     "tick_compute",
     "ik",
     "setpoint_one_way",
     "round_trip",
+    "backend_tick",
 ];
 
 /// Asserts that `dir` holds `<figure>.hlog` and `<figure>.hgrm` for every figure.

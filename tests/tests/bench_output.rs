@@ -72,6 +72,7 @@ fn a_short_bench_reports_every_figure_with_finite_ratios_and_writes_its_files() 
         "setpoint_one_way_poll",
         "bare_round_trip_poll",
         "round_trip_poll",
+        "backend_tick",
     ] {
         assert!(
             names.contains(&name),

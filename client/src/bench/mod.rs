@@ -35,7 +35,7 @@ use workload::{WorkloadRun, WorkloadSpec};
 const TOP_RATE_HZ: f64 = 10_000.0;
 
 /// Runs, one after another in this process: (1) a bare absolute-deadline sleep loop at
-/// --rate (the baseline wake latency and missed deadlines); (2) armd and the kinematic armsim
+/// --rate (the baseline wake latency and missed deadlines); (2) armd and armsim (--backend)
 /// hosted here, walking base to base (wake latency, tick compute, IK, missed deadlines);
 /// (3) bare iceoryx2 ping-pong with a setpoint-sized payload beside the daemon's setpoint
 /// one-way latency and round trip, with the backend blocking on an event and busy polling
@@ -78,6 +78,11 @@ pub struct BenchArgs {
     /// World of bases: a preset (default) or a TOML file; the walk uses its first three bases.
     #[arg(long, default_value = "default")]
     world: String,
+    /// The simulator the daemon drives in every phase; the table's `backend_tick` row is its
+    /// own time per setpoint (taken to feedback published) against the control period.
+    #[arg(long, value_name = "NAME", default_value = inchworm_sim::SIMULATORS.default_name(),
+          value_parser = clap::builder::PossibleValuesParser::new(inchworm_sim::SIMULATORS.names()))]
+    backend: String,
     /// SCHED_FIFO priority of the loop threads (daemon loop, bare loop, bare pinger); 0: none.
     #[arg(long, default_value_t = 80, value_name = "N")]
     rt_priority: i32,
@@ -145,6 +150,7 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         instance: &instance,
         model: &model,
         world: &world,
+        backend: &args.backend,
         rate_hz,
         wait,
         duration: secs(seconds),
@@ -248,6 +254,12 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         event.histograms.get(Figure::Ik),
         Against::Period { period_us },
     );
+    figures.measured(
+        "backend_tick",
+        "backend: setpoint taken to feedback published",
+        event.histograms.get(Figure::BackendTick),
+        Against::Period { period_us },
+    );
     for (mode, bare_run, daemon) in [("event", &bare_event, event), ("poll", &bare_poll, poll)] {
         let bare_one_way = format!("bare_one_way_{mode}");
         let bare_round_trip = format!("bare_round_trip_{mode}");
@@ -287,6 +299,7 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
     };
     let report = BenchReport {
         instance,
+        backend: args.backend.clone(),
         rate_hz: args.rate,
         duration_s: d,
         realtime: format!(

@@ -17,6 +17,8 @@ pub struct WorkloadInfo {
 
 pub struct BenchReport {
     pub instance: String,
+    /// The simulator every phase drove.
+    pub backend: String,
     pub rate_hz: f64,
     pub duration_s: f64,
     pub realtime: String,

@@ -76,6 +76,7 @@ pub fn render(report: &BenchReport) -> Value {
         .collect();
     json!({
         "instance": report.instance,
+        "backend": report.backend,
         "rate_hz": report.rate_hz,
         "duration_s": report.duration_s,
         "realtime": report.realtime,

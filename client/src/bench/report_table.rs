@@ -14,8 +14,8 @@ pub fn render(report: &BenchReport) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "armctl bench: {} Hz, {:.1} s per phase, instance {}",
-        report.rate_hz, report.duration_s, report.instance
+        "armctl bench: {} Hz, {:.1} s per phase, backend {}, instance {}",
+        report.rate_hz, report.duration_s, report.backend, report.instance
     );
     let _ = writeln!(out, "{}", report.realtime);
     for w in &report.workloads {

@@ -1,4 +1,4 @@
-//! Phases 2 and 3 (and the sweep): the daemon and the kinematic simulator
+//! Phases 2 and 3 (and the sweep): the daemon and the simulator (`--backend`)
 //! hosted in this process, talking over iceoryx2, walking base to base for the
 //! whole run. With the default world's bases A, B, C (start: support on A),
 //! the free end steps to B, C, A, B, ... If a step is rejected (for example
@@ -43,6 +43,8 @@ pub struct WorkloadSpec<'a> {
     pub instance: &'a str,
     pub model: &'a ArmModel,
     pub world: &'a World,
+    /// The simulator's name in `inchworm_sim::SIMULATORS`.
+    pub backend: &'a str,
     pub rate_hz: f64,
     pub wait: WaitMode,
     pub duration: Duration,
@@ -136,7 +138,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
             instance,
             model: spec.model,
             world: spec.world,
-            backend: "kinematic",
+            backend: spec.backend,
             rate_hz: spec.rate_hz,
             wait: spec.wait,
             rt: spec.rt,
