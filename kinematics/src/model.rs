@@ -14,8 +14,10 @@
 //! max_velocity = 1.0        # rad/s
 //! max_acceleration = 2.0    # rad/s^2
 //! radius = 0.02             # m, optional: the link after this joint is a capsule this thick
+//! mass = 0.49               # kg, optional (see `link_mass.rs`, with `inertia` and `payload_kg`)
 //! ```
 use crate::bounds;
+use crate::link_mass::{self, LinkMass, MassEntry};
 use crate::{error::ModelError, JOINTS};
 use serde::{Deserialize, Serialize};
 
@@ -52,6 +54,10 @@ pub struct ArmModel {
     pub limits: [JointLimits; JOINTS],
     /// Capsule radius of the link each joint turns (m), for the clearance checks.
     pub link_radii: [f64; JOINTS],
+    /// Mass and inertia of the link each joint turns (`link_mass.rs`).
+    pub link_masses: [LinkMass; JOINTS],
+    /// A point mass carried at end 1 (kg).
+    pub payload_kg: f64,
 }
 
 /// Capsule radius of a link whose `[[joint]]` gives none (m).
@@ -61,6 +67,7 @@ pub const DEFAULT_LINK_RADIUS: f64 = 0.02;
 #[serde(deny_unknown_fields)]
 struct ArmFile {
     name: Option<String>,
+    payload_kg: Option<f64>,
     joint: Vec<JointEntry>,
 }
 
@@ -77,6 +84,8 @@ struct JointEntry {
     max_velocity: f64,
     max_acceleration: f64,
     radius: Option<f64>,
+    mass: Option<f64>,
+    inertia: Option<[f64; 3]>,
 }
 
 impl ArmModel {
@@ -166,6 +175,22 @@ impl ArmModel {
             bound,
         })?;
         let link_radii = link_radii(&file.joint, source_name)?;
+        let rows: [DhRow; JOINTS] = std::array::from_fn(|i| {
+            let j = &file.joint[i];
+            DhRow {
+                a: j.a,
+                alpha: j.alpha,
+                d: j.d,
+                offset: j.offset,
+                sign: j.sign,
+            }
+        });
+        let mass_entries: [MassEntry; JOINTS] = std::array::from_fn(|i| MassEntry {
+            mass: file.joint[i].mass,
+            inertia: file.joint[i].inertia,
+        });
+        let link_masses = link_mass::link_masses(&mass_entries, &rows, source_name)?;
+        let payload_kg = link_mass::payload(file.payload_kg, source_name)?;
         let name = file.name.unwrap_or_else(|| {
             std::path::Path::new(source_name)
                 .file_stem()
@@ -174,17 +199,10 @@ impl ArmModel {
         });
         Ok(ArmModel {
             name,
-            rows: std::array::from_fn(|i| {
-                let j = &file.joint[i];
-                DhRow {
-                    a: j.a,
-                    alpha: j.alpha,
-                    d: j.d,
-                    offset: j.offset,
-                    sign: j.sign,
-                }
-            }),
+            rows,
             link_radii,
+            link_masses,
+            payload_kg,
             limits: std::array::from_fn(|i| {
                 let j = &file.joint[i];
                 JointLimits {

@@ -271,11 +271,13 @@ fn pulling_beyond_the_holding_force_breaks_the_latch_and_reports_it() {
 #[test]
 fn a_payload_too_heavy_for_the_motors_is_a_tracking_fault_with_its_reason() {
     let world = World::preset("default").expect("default world");
-    let options = PhysicsOptions {
-        payload_kg: 100.0,
-        ..PhysicsOptions::default()
-    };
-    let mut driver = driver(options, world.clone());
+    let mut heavy = arm();
+    heavy.payload_kg = 100.0;
+    let mut driver = Driver::new(PhysicsBackend::new());
+    driver
+        .configure(BackendSetup::at_world_start(heavy, world.clone()))
+        .expect("configure");
+    driver.activate(T0).expect("activate");
     let start = home(&world);
     let mut target = start;
     target[0] += 1.0;

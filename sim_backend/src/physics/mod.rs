@@ -1,7 +1,7 @@
 //! The physics backend: a rigid-body arm (rapier3d-f64) with force-based
 //! joint motors and electromagnets that hold by force.
 //!
-//! - [`options`]: masses, motor gains, holding limits, gravity, the step.
+//! - [`options`]: motor gains, holding limits, gravity, the solver, the step.
 //! - [`model`]: bodies and joints from the arm model (and why impulse joints).
 //! - [`motors`]: motors re-framed at the reference; what the encoders read.
 //! - [`latch`]: welds that hold up to a force and a torque.
@@ -15,4 +15,4 @@ pub mod motors;
 pub mod options;
 
 pub use backend::PhysicsBackend;
-pub use options::{link_masses, PhysicsOptions};
+pub use options::{body_masses, PhysicsOptions};

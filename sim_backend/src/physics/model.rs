@@ -1,6 +1,6 @@
 //! Building the rigid-body arm: eight bodies (end 0's housing, then the link
 //! each joint turns) placed by forward kinematics, with mass and inertia
-//! from [`super::options::link_masses`], joined by seven revolute impulse
+//! from the arm model ([`super::options::body_masses`]), joined by seven revolute impulse
 //! joints, in a rapier world with no colliders (no contact model).
 //!
 //! Double support is a closed loop, which a rapier multibody cannot hold. So
@@ -10,7 +10,8 @@
 //! two or no latch joints; a support swap only removes a constraint, so
 //! nothing is re-rooted and no pose or velocity can jump.
 use super::convert::{to_rapier, vector_to_rapier};
-use super::options::{link_masses, PhysicsOptions, LINK_RADIUS_M};
+use super::options::{body_masses, PhysicsOptions};
+use inchworm_kinematics::link_mass::BOOM_RADIUS_M;
 use inchworm_kinematics::{ArmEnd, ArmModel, DhRow, JointVector, Pose, JOINTS};
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rapier3d_f64::prelude::*;
@@ -64,7 +65,7 @@ impl RapierArm {
         let mut bodies = RigidBodySet::new();
         let joints = ImpulseJointSet::new();
         let ground = bodies.insert(RigidBodyBuilder::fixed());
-        let masses = link_masses(arm);
+        let masses = body_masses(arm);
         let mut frames = [Pose::identity(); JOINTS + 1];
         for k in 0..JOINTS {
             frames[k + 1] = frames[k] * dh_transform(&arm.rows[k], q[k]);
@@ -76,19 +77,18 @@ impl RapierArm {
             } else {
                 (frames[k].inverse() * frames[k - 1]).translation.vector
             };
-            let length = previous_origin.norm();
+            let [ix, iy, iz] = masses[k].inertia_kg_m2;
             let mut mass = MassProperties::new(
                 vector_to_rapier(&(previous_origin / 2.0)),
-                masses[k],
-                Vector::splat(
-                    masses[k] * (length * length / 12.0 + LINK_RADIUS_M * LINK_RADIUS_M / 2.0),
-                ),
+                masses[k].mass_kg,
+                Vector::new(ix, iy, iz),
             );
-            if k == JOINTS && options.payload_kg > 0.0 {
+            if k == JOINTS && arm.payload_kg > 0.0 {
+                // A solid ball of the boom's radius at end 1's frame.
                 mass += MassProperties::new(
                     Vector::ZERO,
-                    options.payload_kg,
-                    Vector::splat(options.payload_kg * LINK_RADIUS_M * LINK_RADIUS_M * 0.4),
+                    arm.payload_kg,
+                    Vector::splat(arm.payload_kg * BOOM_RADIUS_M * BOOM_RADIUS_M * 0.4),
                 );
             }
             bodies.insert(

@@ -1,14 +1,6 @@
-//! What the physics model is made of, with defaults and where they come from.
-use inchworm_kinematics::{ArmModel, JOINTS};
-
-/// Mass of one joint actuator with its housing (kg): a compact harmonic-drive
-/// joint of a lab 7-joint arm of this size (the Kinova Gen3 lite, 0.76 m
-/// reach, weighs 5.4 kg over 6 joints: 0.4 kg a joint plus its tubes).
-pub const ACTUATOR_MASS_KG: f64 = 0.4;
-/// Mass per metre of link tube (kg/m): a 40 mm carbon tube with its cabling.
-pub const TUBE_MASS_KG_PER_M: f64 = 1.5;
-/// Radius of a link, for its inertia (m).
-pub const LINK_RADIUS_M: f64 = 0.03;
+//! How the physics model is tuned, with defaults and where they come from;
+//! the masses are the arm model's (`inchworm_kinematics::link_mass`).
+use inchworm_kinematics::{ArmModel, LinkMass, JOINTS};
 
 /// Tuning and physical constants of [`crate::PhysicsBackend`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,8 +19,6 @@ pub struct PhysicsOptions {
     pub holding_force_n: f64,
     /// Largest torque a latched magnet holds before it lets go (N m).
     pub holding_torque_nm: f64,
-    /// Point mass carried at end 1 (kg).
-    pub payload_kg: f64,
     /// A joint further than this from its reference is a tracking fault (rad).
     pub tracking_fault_rad: f64,
     /// Solver iterations per step (rapier's substeps).
@@ -70,7 +60,6 @@ impl Default for PhysicsOptions {
             torque_limit: [Self::DEFAULT_TORQUE_LIMIT; JOINTS],
             holding_force_n: Self::DEFAULT_HOLDING_FORCE,
             holding_torque_nm: Self::DEFAULT_HOLDING_TORQUE,
-            payload_kg: 0.0,
             tracking_fault_rad: Self::DEFAULT_TRACKING_FAULT,
             // Seven joints in a chain, maximal coordinates. Measured on a
             // 3.6 s quintic over every joint (README, "The physics backend"):
@@ -85,19 +74,15 @@ impl Default for PhysicsOptions {
     }
 }
 
-/// The mass of each of the 8 bodies (kg): body 0 is end 0's housing (before
-/// joint 1), body k the link joint k turns. Each is an actuator plus its tube
-/// ([`ACTUATOR_MASS_KG`], [`TUBE_MASS_KG_PER_M`]); body 0 mirrors body 7.
-pub fn link_masses(arm: &ArmModel) -> [f64; JOINTS + 1] {
-    let link = |k: usize| {
-        let row = arm.rows[k];
-        ACTUATOR_MASS_KG + TUBE_MASS_KG_PER_M * (row.a.hypot(row.d))
-    };
+/// Mass and inertia of each of the 8 bodies: body 0 is end 0's housing
+/// (before joint 1), body k the link joint k turns, from the arm model
+/// (`ArmModel::link_masses`); body 0 mirrors body 7, the arm being symmetric.
+pub fn body_masses(arm: &ArmModel) -> [LinkMass; JOINTS + 1] {
     std::array::from_fn(|body| {
         if body == 0 {
-            link(JOINTS - 1)
+            arm.link_masses[JOINTS - 1]
         } else {
-            link(body - 1)
+            arm.link_masses[body - 1]
         }
     })
 }
