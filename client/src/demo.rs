@@ -1,8 +1,10 @@
 //! `armctl demo`: armd and a simulator (`--backend`, kinematic by default)
 //! hosted in this process (still talking over iceoryx2), walking from the
-//! first base to the second, then to the third.
+//! first base to the second, then to the third; the summary ends with the
+//! tracking error read back from the telemetry (`tracking_report.rs`).
 use crate::daemon_link::DaemonLink;
 use crate::hosted_station::{HostedConfig, HostedStation};
+use crate::tracking_report::{self, TrackingReport};
 use clap::Args;
 use inchworm_daemon::rt_settings::RtRequest;
 use inchworm_daemon::DaemonSummary;
@@ -93,12 +95,21 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
 
     let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
     let page = crate::replay::page_line(&report.page);
+    let tracking = tracking_report::read(&args.out.join("telemetry.csv"), &world);
     if args.json {
         let mut json = summary_json(&steps, &final_status, &report.summary, &args.out, ok);
         json["walk_html"] = page.path.map_or(serde_json::Value::Null, |p| p.into());
+        json["tracking"] = match &tracking {
+            Ok(t) => serde_json::to_value(t).map_err(|e| e.to_string())?,
+            Err(e) => json!({ "error": e.to_string() }),
+        };
         println!("{json}");
     } else {
         print_summary(&steps, &final_status, &report.summary, &args.out, ok);
+        match &tracking {
+            Ok(t) => print_tracking(t),
+            Err(e) => println!("  tracking error not measured: {e}"),
+        }
         println!("{}", page.line);
     }
     Ok(if ok && page.written { 0 } else { 1 })
@@ -272,5 +283,35 @@ fn print_summary(
         summary.telemetry_rows,
         summary.counters.telemetry_dropped,
         out.display()
+    );
+}
+
+fn print_tracking(t: &TrackingReport) {
+    println!("  tracking error           p50        p90        p99        max");
+    for (j, p) in t.joint_rad.iter().enumerate() {
+        println!(
+            "  joint {} (mrad)   {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+            j + 1,
+            p.p50 * 1e3,
+            p.p90 * 1e3,
+            p.p99 * 1e3,
+            p.max * 1e3
+        );
+    }
+    let (pos, ang) = (&t.capture_position_m, &t.capture_angle_rad);
+    println!(
+        "  capture (mm)      {:>10.3} {:>10.3} {:>10.3} {:>10.3}   over {} captures",
+        pos.p50 * 1e3,
+        pos.p90 * 1e3,
+        pos.p99 * 1e3,
+        pos.max * 1e3,
+        pos.count
+    );
+    println!(
+        "  capture (mrad)    {:>10.3} {:>10.3} {:>10.3} {:>10.3}",
+        ang.p50 * 1e3,
+        ang.p90 * 1e3,
+        ang.p99 * 1e3,
+        ang.max * 1e3
     );
 }

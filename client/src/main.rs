@@ -14,6 +14,7 @@ mod hosted_station;
 mod offline;
 mod replay;
 mod status_view;
+mod tracking_report;
 mod view;
 
 /// Command line for the Inchworm walking arm: offline kinematics (fk, ik,

@@ -18,6 +18,7 @@ pub mod daemon;
 pub mod deadline_clock;
 pub mod handoff;
 pub mod histogram_files;
+pub mod latch_drop;
 pub mod latency;
 pub mod rate_bound;
 pub mod reason;

@@ -29,8 +29,6 @@ enum Phase {
     Retreat(CartesianTrack),
     Transfer { t: f64 },
     Approach(CartesianTrack),
-    /// At the base: first the swing end settles (magnet off), then the
-    /// magnet is on and the latch awaited; `waited` counts each part.
     Latch { waited: f64, energised: bool },
     BackOff(CartesianTrack),
     DoubleSupport { waited: f64 },

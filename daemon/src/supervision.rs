@@ -121,6 +121,8 @@ pub struct Supervisor {
     timeout_ns: u64,
     world: World,
     end0_chain: Chain,
+    /// Chains rooted at end 0 and end 1, for the stance after a dropped latch.
+    chains: [Chain; 2],
     fingerprints: SetupFingerprints,
     last_feedback_ns: u64,
     incarnation: u64,
@@ -143,6 +145,10 @@ impl Supervisor {
             timeout_ns: (feedback_timeout_s * 1e9) as u64,
             world: world.clone(),
             end0_chain: Chain::new(model, inchworm_kinematics::ArmEnd::End0),
+            chains: [
+                Chain::new(model, inchworm_kinematics::ArmEnd::End0),
+                Chain::new(model, inchworm_kinematics::ArmEnd::End1),
+            ],
             fingerprints,
             last_feedback_ns: now_ns,
             incarnation: first.backend_incarnation,
@@ -248,6 +254,12 @@ impl Supervisor {
         }
         match fb.fault() {
             Ok(FaultCode::None) => self.clear(DaemonFault::BackendFault),
+            Ok(FaultCode::LatchDropped) => {
+                let detail = reason!("{}: {}", FaultCode::LatchDropped.name(), fb.fault_detail);
+                if self.raise(DaemonFault::BackendFault, detail) {
+                    return self.latch_dropped(fb, belief, measured, detail);
+                }
+            }
             Ok(code) => {
                 let detail = reason!("{}: {}", code.name(), fb.fault_detail);
                 if self.raise(DaemonFault::BackendFault, detail) {
@@ -329,6 +341,41 @@ impl Supervisor {
             stance: adopted.unwrap_or(belief),
             q: measured,
             reason: reason!("latch mismatch: {}", detail),
+        }
+    }
+
+    /// A latch torn off: hold, in place, on the end still latched (its magnet stays on,
+    /// the dropped end's goes off, which the backend takes as the acknowledgement); any
+    /// goal ends with the backend's reason.
+    fn latch_dropped(
+        &mut self,
+        fb: &Feedback,
+        belief: Stance,
+        measured: JointVector,
+        detail: Reason,
+    ) -> Action {
+        let reported = latched_bases_of(&self.world, fb.latched_base).unwrap_or([None, None]);
+        match crate::latch_drop::stance_after_drop(
+            &self.world,
+            &self.chains,
+            belief,
+            reported,
+            &measured,
+        ) {
+            Some(stance) => Action::HoldAt {
+                stance,
+                q: measured,
+                reason: reason!(
+                    "latch dropped, holding on end {}: {}",
+                    stance.support.index(),
+                    detail
+                ),
+            },
+            None => Action::HoldAt {
+                stance: belief,
+                q: measured,
+                reason: reason!("latch dropped and no end holds: {}", detail),
+            },
         }
     }
 
@@ -452,6 +499,42 @@ mod tests {
         assert_eq!(s.on_feedback(&faulty, 2, stance, &q, true), Action::Nothing);
         assert!(!s.accepts_goals());
         assert_eq!(s.on_feedback(&first, 3, stance, &q, false), Action::Nothing);
+        assert!(s.accepts_goals());
+    }
+
+    #[test]
+    fn a_dropped_swing_latch_holds_on_the_support_and_says_why() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        // Double support on the wall; the wall's latch tears off.
+        let belief = Stance {
+            swing_base: Some(1),
+            ..stance
+        };
+        let mut torn = first;
+        torn.fault_code = FaultCode::LatchDropped as u8;
+        torn.fault_detail = Reason::new("end 1 tore off base 1");
+        let action = s.on_feedback(&torn, 1, belief, &q, true);
+        let Action::HoldAt {
+            stance: held,
+            reason,
+            ..
+        } = action
+        else {
+            panic!("{action:?}")
+        };
+        assert_eq!(held, stance, "held on end 0 alone");
+        assert!(
+            reason
+                .as_str()
+                .starts_with("latch dropped, holding on end 0: latch dropped: end 1 tore off"),
+            "{reason}"
+        );
+        assert!(!s.accepts_goals(), "the fault stands");
+        // Said once; acknowledged and cleared by the backend, the fault goes.
+        assert_eq!(s.on_feedback(&torn, 2, held, &q, false), Action::Nothing);
+        assert_eq!(s.on_feedback(&first, 3, held, &q, false), Action::Nothing);
         assert!(s.accepts_goals());
     }
 

@@ -46,8 +46,7 @@ impl LinkMass {
     pub fn default_for(row: &DhRow) -> LinkMass {
         let length = row.a.hypot(row.d);
         let mass_kg = ACTUATOR_MASS_KG + BOOM_MASS_KG_PER_M * length;
-        let moment =
-            mass_kg * (length * length / 12.0 + BOOM_RADIUS_M * BOOM_RADIUS_M / 2.0);
+        let moment = mass_kg * (length * length / 12.0 + BOOM_RADIUS_M * BOOM_RADIUS_M / 2.0);
         LinkMass {
             mass_kg,
             inertia_kg_m2: [moment; 3],
@@ -163,7 +162,10 @@ mod tests {
         // Joint 3 turns the 0.3 m upper boom (a = 0.3, d = 0.06).
         let expected = ACTUATOR_MASS_KG + BOOM_MASS_KG_PER_M * 0.3f64.hypot(0.06);
         assert!((masses[2].mass_kg - expected).abs() < 1e-12);
-        assert!(masses[2].mass_kg > masses[0].mass_kg, "a boom link is heavier");
+        assert!(
+            masses[2].mass_kg > masses[0].mass_kg,
+            "a boom link is heavier"
+        );
     }
 
     #[test]
@@ -183,11 +185,18 @@ mod tests {
         let rows = rows();
         let mut entries = [MassEntry::default(); JOINTS];
         entries[4].mass = Some(-1.0);
-        let err = link_masses(&entries, &rows, "arm.toml").unwrap_err().to_string();
-        assert!(err.contains("arm.toml") && err.contains("joint[5].mass"), "{err}");
+        let err = link_masses(&entries, &rows, "arm.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            err.contains("arm.toml") && err.contains("joint[5].mass"),
+            "{err}"
+        );
         let mut entries = [MassEntry::default(); JOINTS];
         entries[6].inertia = Some([0.01, 0.01, 0.05]);
-        let err = link_masses(&entries, &rows, "arm.toml").unwrap_err().to_string();
+        let err = link_masses(&entries, &rows, "arm.toml")
+            .unwrap_err()
+            .to_string();
         assert!(err.contains("joint[7].inertia"), "{err}");
         assert!(payload(Some(f64::NAN), "arm.toml").is_err());
         assert_eq!(payload(None, "arm.toml"), Ok(0.0));
@@ -201,7 +210,11 @@ mod file_tests {
     #[test]
     fn the_arm_file_s_fields_reach_the_model() {
         let text = include_str!("../../config/arms/default.toml")
-            .replacen("name = \"default\"", "name = \"loaded\"\npayload_kg = 2.5", 1)
+            .replacen(
+                "name = \"default\"",
+                "name = \"loaded\"\npayload_kg = 2.5",
+                1,
+            )
             .replacen("radius = 0.02", "radius = 0.02\nmass = 1.25", 1);
         let arm = ArmModel::from_toml_str(&text, "loaded.toml").expect("valid arm");
         assert_eq!(arm.payload_kg, 2.5);

@@ -303,3 +303,51 @@ fn a_payload_too_heavy_for_the_motors_is_a_tracking_fault_with_its_reason() {
         fault.detail
     );
 }
+
+#[test]
+fn in_double_support_a_torn_latch_leaves_the_other_end_holding() {
+    let world = world_with_base_under_end1();
+    let new_base = world.bases.len() - 1;
+    let options = PhysicsOptions::default();
+    let q = home(&world);
+    let mut driver = driver(options, world.clone());
+    let both = hold(&mut driver, &q, [true, true], T0, T0 + 200 * MS);
+    assert_eq!(both.end(ArmEnd::End1).latched_base, Some(new_base));
+    // Pull end 1 off its base along the base's axis, a little beyond the
+    // holding force, until it lets go (a hand that stops pulling then).
+    let axis = world.bases[new_base].axis.into_inner();
+    driver
+        .backend_mut()
+        .set_external_force(ArmEnd::End1, axis * options.holding_force_n * 1.2);
+    let mut t = T0 + 200 * MS;
+    let mut torn = both;
+    while torn.end(ArmEnd::End1).is_latched() && t < T0 + 300 * MS {
+        torn = hold(&mut driver, &q, [true, true], t, t + MS);
+        t += MS;
+    }
+    driver
+        .backend_mut()
+        .set_external_force(ArmEnd::End1, Vector3::zeros());
+    assert_eq!(torn.end(ArmEnd::End1).latched_base, None, "end 1 let go");
+    assert_eq!(
+        torn.end(ArmEnd::End0).latched_base,
+        Some(0),
+        "end 0 still holds"
+    );
+    let fault = torn.fault.expect("the drop is reported");
+    assert_eq!(fault.code, FaultCode::LatchDropped);
+    assert!(
+        fault.detail.as_str().starts_with("end 1 tore off"),
+        "{}",
+        fault.detail
+    );
+    assert!(!driver.backend().free_floating());
+    // The daemon's reaction (holding on end 0, end 1's magnet off) acknowledges it.
+    let after = hold(&mut driver, &q, [true, false], t, t + 10 * MS);
+    assert_ne!(
+        after.fault.map(|f| f.code),
+        Some(FaultCode::LatchDropped),
+        "acknowledged by switching end 1's magnet off"
+    );
+    assert_eq!(after.end(ArmEnd::End0).latched_base, Some(0));
+}

@@ -69,4 +69,34 @@ fn the_demo_walks_on_the_physics_backend_and_every_tick_keeps_the_invariants() {
         worst_gap > 1e-6,
         "the physics backend tracks with some error, got {worst_gap}"
     );
+
+    // The report's tracking error is that of the telemetry.
+    let joints = report["tracking"]["joint_rad"]
+        .as_array()
+        .expect("tracking per joint");
+    assert_eq!(joints.len(), 7);
+    let reported_max = joints
+        .iter()
+        .map(|j| j["max"].as_f64().unwrap())
+        .fold(0.0, f64::max);
+    assert!(
+        (reported_max - worst_gap).abs() < 1e-9,
+        "reported {reported_max}, telemetry {worst_gap}"
+    );
+    for j in joints {
+        assert!(j["p50"].as_f64().unwrap() <= j["p99"].as_f64().unwrap());
+        assert!(j["p99"].as_f64().unwrap() <= j["max"].as_f64().unwrap());
+    }
+    let capture = &report["tracking"]["capture_position_m"];
+    assert_eq!(capture["count"], 2, "two captures: {capture}");
+    assert!(
+        capture["max"].as_f64().unwrap() <= world.envelope.position_tolerance,
+        "{capture}"
+    );
+    assert!(
+        report["tracking"]["capture_angle_rad"]["max"]
+            .as_f64()
+            .unwrap()
+            <= world.envelope.angle_tolerance
+    );
 }

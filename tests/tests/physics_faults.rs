@@ -1,0 +1,58 @@
+//! On the physics backend, a payload the motors cannot move (1000 kg at end 1:
+//! 100 kg still walks the first step, slowly tracked) ends the walk's
+//! goal `aborted` with the reason, never in a silent stall.
+use inchworm_tests::{armctl, run, text, unique_instance};
+use std::time::Duration;
+
+#[test]
+fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = dir.path().join("heavy.toml");
+    let text_of_default = include_str!("../../config/arms/default.toml");
+    let heavy = text_of_default.replacen(
+        "name = \"default\"",
+        "name = \"heavy\"\npayload_kg = 1000.0",
+        1,
+    );
+    assert_ne!(
+        heavy, text_of_default,
+        "precondition: the payload line went in"
+    );
+    std::fs::write(&arm, heavy).unwrap();
+    let out_dir = dir.path().join("out");
+    let instance = unique_instance("heavy-payload");
+    let out = run(
+        armctl(),
+        &[
+            "demo",
+            "--json",
+            "--backend",
+            "physics",
+            "--arm",
+            arm.to_str().unwrap(),
+            "--instance",
+            &instance,
+            "--out",
+            out_dir.to_str().unwrap(),
+        ],
+        Duration::from_secs(240),
+    );
+    assert_eq!(
+        out.status.code(),
+        Some(1),
+        "the walk fails\nstdout:\n{}\nstderr:\n{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let steps = report["steps"].as_array().expect("steps");
+    assert_eq!(steps.len(), 1, "the walk stops at the first step: {report}");
+    assert_eq!(steps[0]["outcome"], "aborted", "{report}");
+    let reason = steps[0]["reason"].as_str().unwrap();
+    assert!(
+        reason.contains("tracking error"),
+        "the reason says why: {reason}"
+    );
+    // The arm still holds on the base it started on.
+    assert_eq!(report["final"]["latched"][0], true, "{report}");
+}
