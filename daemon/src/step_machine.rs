@@ -45,10 +45,12 @@ enum Phase {
         track: CartesianTrack,
         attempts: u32,
     },
+    /// `energised`: the magnet is on (first the swing end settles, magnet off).
     Latch {
         step: StepPlan,
         waited: f64,
         attempts: u32,
+        energised: bool,
     },
     BackOff {
         step: StepPlan,
@@ -397,6 +399,27 @@ impl StepMachine {
                 step,
                 waited,
                 attempts,
+                energised: false,
+            } => {
+                self.hold();
+                let gap = (fb.q - self.setpoint.q).amax();
+                let settled = gap <= self.tuning.latch_settle_rad
+                    || waited >= self.tuning.latch_settle_timeout_s;
+                self.phase = Phase::Latch {
+                    step,
+                    waited: if settled { 0.0 } else { waited + dt },
+                    attempts,
+                    energised: settled,
+                };
+                if self.stop_requested {
+                    self.stopped();
+                }
+            }
+            Phase::Latch {
+                step,
+                waited,
+                attempts,
+                energised: true,
             } => {
                 self.magnet_on[swing.index()] = true;
                 self.hold();
@@ -416,6 +439,7 @@ impl StepMachine {
                         step,
                         waited: waited + dt,
                         attempts,
+                        energised: true,
                     };
                 }
             }
@@ -483,6 +507,7 @@ impl StepMachine {
                     step,
                     waited: 0.0,
                     attempts,
+                    energised: false,
                 };
             }
             Phase::BackOff { step, attempts, .. } => {
