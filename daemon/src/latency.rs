@@ -29,15 +29,9 @@ impl Figure {
         Figure::BackendTick,
     ];
 
+    /// The figure's file name (`inchworm_protocol::LATENCY_FIGURES`, in this order).
     pub fn name(self) -> &'static str {
-        match self {
-            Figure::WakeLatency => "wake_latency",
-            Figure::TickCompute => "tick_compute",
-            Figure::Ik => "ik",
-            Figure::SetpointOneWay => "setpoint_one_way",
-            Figure::RoundTrip => "round_trip",
-            Figure::BackendTick => "backend_tick",
-        }
+        inchworm_protocol::LATENCY_FIGURES[self.index()]
     }
 
     fn index(self) -> usize {
@@ -146,5 +140,13 @@ mod tests {
         let mut h = LatencyHistograms::new();
         h.record(Figure::WakeLatency, u64::MAX);
         assert_eq!(h.summary(Figure::WakeLatency).count, 1);
+    }
+
+    #[test]
+    fn each_figure_has_its_own_file_name_in_the_shown_order() {
+        let names: Vec<&str> = Figure::ALL.iter().map(|f| f.name()).collect();
+        assert_eq!(names, inchworm_protocol::LATENCY_FIGURES);
+        assert_eq!(Figure::Ik.name(), "ik");
+        assert_eq!(Figure::BackendTick.name(), "backend_tick");
     }
 }

@@ -304,14 +304,7 @@ pub fn latest_run(out: &Path) -> PathBuf {
 }
 
 /// The latency figures armd records, by file name.
-pub const FIGURES: [&str; 6] = [
-    "wake_latency",
-    "tick_compute",
-    "ik",
-    "setpoint_one_way",
-    "round_trip",
-    "backend_tick",
-];
+pub use inchworm_protocol::LATENCY_FIGURES as FIGURES;
 
 /// Asserts that `dir` holds `<figure>.hlog` and `<figure>.hgrm` for every figure.
 pub fn assert_histogram_files(dir: &Path) {

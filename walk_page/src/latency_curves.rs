@@ -6,13 +6,7 @@ use serde::Serialize;
 use std::path::Path;
 
 /// The figures armd records, in the order the page lists them.
-pub const FIGURES: [&str; 5] = [
-    "wake_latency",
-    "tick_compute",
-    "ik",
-    "setpoint_one_way",
-    "round_trip",
-];
+pub use inchworm_protocol::LATENCY_FIGURES as FIGURES;
 
 /// Points of x = 1/(1-p) per decade on the shared axis.
 const POINTS_PER_DECADE: u32 = 10;
