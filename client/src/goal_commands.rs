@@ -45,6 +45,17 @@ fn timeout_seconds(text: &str) -> Result<f64, String> {
 }
 
 const CALL_TIMEOUT: Duration = Duration::from_secs(5);
+/// What a goal's answer may take beyond [`CALL_TIMEOUT`] per base: armd plans
+/// every step of a goal before it answers (a debug build takes up to a few
+/// seconds a step).
+const PLAN_ALLOWANCE_PER_STEP: Duration = Duration::from_secs(5);
+
+/// How long to wait for the answer to a goal of `steps` steps, of which
+/// armctl itself planned the same steps in `planned_s` (0 when it did not).
+pub fn goal_call_timeout(steps: usize, planned_s: f64) -> Duration {
+    let allowance = PLAN_ALLOWANCE_PER_STEP * steps as u32;
+    CALL_TIMEOUT + allowance.max(Duration::from_secs_f64(3.0 * planned_s))
+}
 
 pub fn status(c: &Connection) -> Result<i32, LinkError> {
     let mut link = DaemonLink::open(&c.instance)?;
@@ -95,19 +106,36 @@ pub fn reset(c: &Connection) -> Result<i32, LinkError> {
 }
 
 pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {
-    run_goal(args, &Command::step(base)?, &format!("step to {base}"))
+    run_goal(
+        args,
+        &Command::step(base)?,
+        &format!("step to {base}"),
+        goal_call_timeout(1, 0.0),
+    )
 }
 
-pub fn walk(args: &GoalArgs, bases: &[String]) -> Result<i32, LinkError> {
+/// A walk over `bases`; `planned_s` is how long armctl took to plan the
+/// same steps itself (0 when it did not), for the wait on the daemon's answer.
+pub fn walk(args: &GoalArgs, bases: &[String], planned_s: f64) -> Result<i32, LinkError> {
     let names: Vec<&str> = bases.iter().map(String::as_str).collect();
     let cmd = Command::walk(&names)?;
-    run_goal(args, &cmd, &format!("walk {}", names.join(" ")))
+    run_goal(
+        args,
+        &cmd,
+        &format!("walk {}", names.join(" ")),
+        goal_call_timeout(names.len(), planned_s),
+    )
 }
 
-fn run_goal(args: &GoalArgs, cmd: &Command, what: &str) -> Result<i32, LinkError> {
+fn run_goal(
+    args: &GoalArgs,
+    cmd: &Command,
+    what: &str,
+    call_timeout: Duration,
+) -> Result<i32, LinkError> {
     let c = &args.connection;
     let mut link = DaemonLink::open(&c.instance)?;
-    let response = link.call(cmd, CALL_TIMEOUT)?;
+    let response = link.call(cmd, call_timeout)?;
     if !response.is_accepted() {
         if c.json {
             println!(

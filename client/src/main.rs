@@ -12,6 +12,7 @@ mod demo;
 mod goal_commands;
 mod hosted_station;
 mod offline;
+mod plan_commands;
 mod replay;
 mod status_view;
 mod view;
@@ -45,12 +46,40 @@ enum Command {
         #[command(flatten)]
         goal: goal_commands::GoalArgs,
     },
-    /// Step onto each BASE in turn; waits for the outcome unless --no-wait.
+    /// Step onto each BASE in turn, or with --to along the route to BASE
+    /// (the fewest steps, as `armctl route` finds it; refused before any
+    /// motion when there is none); waits for the outcome unless --no-wait.
     Walk {
-        #[arg(required = true)]
+        #[arg(required_unless_present = "to", conflicts_with = "to")]
         bases: Vec<String>,
+        /// Walk the route to this base instead of a list of bases (give
+        /// --arm and --world as armd was started with).
+        #[arg(long, value_name = "BASE")]
+        to: Option<String>,
+        #[command(flatten)]
+        setup: plan_commands::Setup,
         #[command(flatten)]
         goal: goal_commands::GoalArgs,
+    },
+    /// Dry-run one step onto BASE from where the arm stands, with the daemon's
+    /// own planner: its phases, their durations and the nearest obstacle of
+    /// each, or why it cannot be done (exit 1). Nothing moves. Give --arm and
+    /// --world as armd was started with: a daemon that plans with another arm
+    /// or world is refused (its status carries their fingerprints).
+    Plan {
+        base: String,
+        #[command(flatten)]
+        args: plan_commands::SetupArgs,
+    },
+    /// The shortest route from where the arm stands to BASE: the fewest steps
+    /// (not the least time), found by a breadth-first search over the bases,
+    /// each step planned by the daemon's own planner from where the step before
+    /// ends. Ties go to the bases in world order. Prints each step, or why there
+    /// is no route (exit 1). Nothing moves; `armctl walk --to BASE` walks it.
+    Route {
+        base: String,
+        #[command(flatten)]
+        args: plan_commands::SetupArgs,
     },
     /// Decelerate to a hold and end the running goal (aborted: stopped by request).
     Stop(goal_commands::Connection),
@@ -90,9 +119,25 @@ fn main() {
             goal.connection.instance = daemon();
             report(goal_commands::step(&goal, &base))
         }
-        Command::Walk { bases, mut goal } => {
+        Command::Walk {
+            bases,
+            to,
+            setup,
+            mut goal,
+        } => {
             goal.connection.instance = daemon();
-            report(goal_commands::walk(&goal, &bases))
+            match to {
+                Some(base) => report(plan_commands::walk_to(&goal, &setup, &base)),
+                None => report(goal_commands::walk(&goal, &bases, 0.0)),
+            }
+        }
+        Command::Plan { base, mut args } => {
+            args.instance = daemon();
+            report(plan_commands::plan(&args, &base))
+        }
+        Command::Route { base, mut args } => {
+            args.instance = daemon();
+            report(plan_commands::route(&args, &base))
         }
         Command::Stop(mut c) => {
             c.instance = daemon();

@@ -330,12 +330,16 @@ impl CommandService<'_> {
     fn status(&self) -> Option<Status> {
         let output = &self.handoff.output;
         let output_fault = output.first_error().map_or(Reason::empty(), Reason::new);
+        let fingerprints = self.config.fingerprints();
         let Some(s) = self.latest else {
             // The loop has not started: it waits for the backend's first feedback.
             return Some(Status {
                 phase: PhaseCode::WaitingForBackend as u8,
                 records_unwritten: output.unwritten(),
                 output_fault,
+                arm_fingerprint: fingerprints.arm,
+                world_fingerprint: fingerprints.world,
+                rate_hz: self.config.rate_hz,
                 ..Status::empty()
             });
         };
@@ -387,6 +391,9 @@ impl CommandService<'_> {
             fault_detail,
             records_unwritten: output.unwritten(),
             output_fault,
+            arm_fingerprint: fingerprints.arm,
+            world_fingerprint: fingerprints.world,
+            rate_hz: self.config.rate_hz,
         })
     }
 }

@@ -21,6 +21,7 @@ pub mod histogram_files;
 pub mod latency;
 pub mod rate_bound;
 pub mod reason;
+pub mod route;
 pub mod rt_allocator;
 pub mod rt_settings;
 pub mod run_folder;

@@ -33,6 +33,29 @@ pub struct StepPlan {
     pub latch_q: JointVector,
     /// Joints at the pre-approach pose (the end of the transfer).
     pub pre_approach_q: JointVector,
+    /// The least clearance each motion phase was checked with.
+    pub clearance: PhaseClearance,
+}
+
+/// The least clearance found along each motion phase of a step (at the
+/// samples the dense check looked at).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PhaseClearance {
+    /// `None` when the swing end starts free (no retreat).
+    pub retreat: Option<Clearance>,
+    pub transfer: Clearance,
+    pub approach: Clearance,
+}
+
+impl PhaseClearance {
+    /// The least of the phases.
+    pub fn least(&self) -> Clearance {
+        [self.retreat, Some(self.transfer), Some(self.approach)]
+            .into_iter()
+            .flatten()
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+            .expect("transfer and approach are always there")
+    }
 }
 
 impl StepPlan {
@@ -121,6 +144,13 @@ pub enum PlanError {
         tried: usize,
         reason: MoveError,
     },
+    #[error("stepping onto base `{base}` would strand the arm: from there the end on base `{from}` cannot back away ({tried} latch poses tried): {reason}")]
+    WouldStrand {
+        base: String,
+        from: String,
+        tried: usize,
+        reason: Box<PlanError>,
+    },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
 }
@@ -200,6 +230,7 @@ impl Planner<'_> {
                 base: self.base_name(target),
             });
         }
+        self.within_span(stance.support_base, target)?;
         let chain = Chain::new(self.model, stance.support);
         let limits = &self.model.limits;
         let root = stance.root_in_world(self.world);
@@ -208,9 +239,9 @@ impl Planner<'_> {
         let t = self.tuning;
 
         let clearance = self.collision_model();
-        let (retreat, transfer_start) = match self.plan_retreat(stance, &q)? {
-            Some((track, q_after)) => (Some(track), q_after),
-            None => (None, q),
+        let (retreat, retreat_clearance, transfer_start) = match self.plan_retreat(stance, &q)? {
+            Some((track, q_after, c)) => (Some(track), Some(c), q_after),
+            None => (None, None, q),
         };
 
         // Candidate latch poses: rolls about the target axis, and values of the locked joint.
@@ -252,17 +283,6 @@ impl Planner<'_> {
             }
         }
         if candidates.is_empty() {
-            let from = &self.world.bases[stance.support_base];
-            let distance = (base.position - from.position).norm();
-            let reach = self.model.span();
-            if distance > reach {
-                return Err(PlanError::BeyondSpan {
-                    base: base.name.clone(),
-                    from: from.name.clone(),
-                    distance,
-                    reach,
-                });
-            }
             return Err(PlanError::OutOfReach {
                 base: base.name.clone(),
                 from: self.base_name(stance.support_base),
@@ -271,8 +291,10 @@ impl Planner<'_> {
         }
         candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
 
-        // The cheapest candidate whose approach can be followed tick by tick.
+        // The cheapest candidate whose approach can be followed tick by tick
+        // and from whose end the other end can back away again.
         let mut blocked = None;
+        let mut stranded: Option<(String, PlanError)> = None;
         let mut tried = 0;
         for c in candidates.iter().take(APPROACH_CANDIDATES) {
             tried += 1;
@@ -283,24 +305,34 @@ impl Planner<'_> {
                 .track(line, c.lock, &chain, pre_q)
                 .map_err(MoveError::from)
                 .and_then(|(approach, latch_q)| {
-                    self.clear(
+                    let approach_clearance = self.clear(
                         &clearance,
                         &chain,
                         &root,
                         approach.joint_path(&chain, limits, pre_q, self.dt),
                     )?;
-                    let transfer =
+                    let (transfer, transfer_clearance) =
                         self.transfer(&clearance, &chain, &root, &transfer_start, pre_q)?;
-                    Ok((approach, latch_q, transfer))
+                    Ok((
+                        approach,
+                        latch_q,
+                        transfer,
+                        approach_clearance,
+                        transfer_clearance,
+                    ))
                 });
             match found {
-                Ok((approach, latch_q, transfer)) => {
+                Ok((approach, latch_q, transfer, approach_clearance, transfer_clearance)) => {
                     let after = Stance {
                         support: swing,
                         support_base: target,
                         support_roll: *roll,
                         swing_base: Some(stance.support_base),
                     };
+                    if let Err(e) = self.plan_retreat(after, &latch_q) {
+                        stranded = stranded.or(Some((self.base_name(stance.support_base), e)));
+                        continue;
+                    }
                     return Ok(StepPlan {
                         target_base: target,
                         before: stance,
@@ -311,10 +343,23 @@ impl Planner<'_> {
                         approach,
                         latch_q,
                         pre_approach_q: *pre_q,
+                        clearance: PhaseClearance {
+                            retreat: retreat_clearance,
+                            transfer: transfer_clearance,
+                            approach: approach_clearance,
+                        },
                     });
                 }
                 Err(f) => blocked = blocked.or(Some(f)),
             }
+        }
+        if let Some((from, reason)) = stranded {
+            return Err(PlanError::WouldStrand {
+                base: base.name.clone(),
+                from,
+                tried,
+                reason: Box::new(reason),
+            });
         }
         Err(PlanError::ApproachBlocked {
             base: base.name.clone(),
@@ -323,14 +368,31 @@ impl Planner<'_> {
         })
     }
 
+    /// Refuses a target farther from the support base than the arm's span:
+    /// no latch pose there can be solved.
+    pub fn within_span(&self, from: usize, target: usize) -> Result<(), PlanError> {
+        let (a, b) = (&self.world.bases[from], &self.world.bases[target]);
+        let distance = (b.position - a.position).norm();
+        let reach = self.model.span();
+        if distance > reach {
+            return Err(PlanError::BeyondSpan {
+                base: b.name.clone(),
+                from: a.name.clone(),
+                distance,
+                reach,
+            });
+        }
+        Ok(())
+    }
+
     /// Release and retreat along the axis of the base the swing end leaves:
-    /// the track and the joints at its end, `None` when the swing end is free.
-    /// A stance from which this fails strands the arm.
+    /// the track, the joints at its end and its least clearance, `None` when
+    /// the swing end is free. A stance from which this fails strands the arm.
     pub fn plan_retreat(
         &self,
         stance: Stance,
         q: &JointVector,
-    ) -> Result<Option<(CartesianTrack, JointVector)>, PlanError> {
+    ) -> Result<Option<(CartesianTrack, JointVector, Clearance)>, PlanError> {
         let Some(from) = stance.swing_base else {
             return Ok(None);
         };
@@ -357,7 +419,7 @@ impl Planner<'_> {
         q: &JointVector,
         axis: Vector3<f64>,
         stance: Stance,
-    ) -> Result<(CartesianTrack, JointVector), (usize, MoveError)> {
+    ) -> Result<(CartesianTrack, JointVector, Clearance), (usize, MoveError)> {
         let clearance = self.collision_model();
         let start = chain.fk(q);
         let locks = [
@@ -378,8 +440,8 @@ impl Planner<'_> {
                     .map_err(MoveError::from)
                     .and_then(|(track, end_q)| {
                         let path = track.joint_path(chain, &self.model.limits, q, self.dt);
-                        self.clear(&clearance, chain, root, path)?;
-                        Ok((track, end_q))
+                        let least = self.clear(&clearance, chain, root, path)?;
+                        Ok((track, end_q, least))
                     });
                 match found {
                     Ok(found) => return Ok(found),
@@ -416,7 +478,8 @@ impl Planner<'_> {
         CollisionModel::new(self.model, self.world, self.tuning.face_standoff)
     }
 
-    fn obstacle_name(&self, obstacle: Obstacle) -> String {
+    /// The obstacle a clearance was measured to, for a person: a solid by name or a link.
+    pub fn obstacle_name(&self, obstacle: Obstacle) -> String {
         match obstacle {
             Obstacle::Solid(i) => format!("solid `{}`", self.world.solids[i].name),
             Obstacle::Link(l) => format!("link {l}"),
@@ -460,22 +523,19 @@ impl Planner<'_> {
         root: &Pose,
         from: &JointVector,
         to: &JointVector,
-    ) -> Result<TransferPath, MoveError> {
+    ) -> Result<(TransferPath, Clearance), MoveError> {
         let fraction = self.tuning.joint_limit_fraction;
         let limits = &self.model.limits;
         let direct = TransferPath::through(&[*from, *to], limits, fraction);
         let first = match self.sweep(model, chain, root, direct.samples(self.dt)) {
-            Ok(_) => return Ok(direct),
+            Ok(c) => return Ok((direct, c)),
             Err(c) => c,
         };
         let options = raised_postures(from, to, limits);
         for points in &options {
             let path = TransferPath::through(points.as_slice(), limits, fraction);
-            if self
-                .sweep(model, chain, root, path.samples(self.dt))
-                .is_ok()
-            {
-                return Ok(path);
+            if let Ok(c) = self.sweep(model, chain, root, path.samples(self.dt)) {
+                return Ok((path, c));
             }
         }
         Err(MoveError::TransferTooClose {

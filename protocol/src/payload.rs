@@ -565,6 +565,12 @@ pub struct Status {
     pub records_unwritten: u64,
     /// The daemon's first failure to write its records (empty when none).
     pub output_fault: Reason,
+    /// Fingerprints of the arm and world the daemon plans with (0: not stated), so that
+    /// a client planning for it (`armctl plan`, `route`) can refuse another setup.
+    pub arm_fingerprint: u64,
+    pub world_fingerprint: u64,
+    /// The daemon's loop rate (Hz): its plans are rehearsed at one tick per 1/rate.
+    pub rate_hz: f64,
 }
 
 impl Status {
@@ -601,6 +607,9 @@ impl Status {
             fault_detail: Reason::empty(),
             records_unwritten: 0,
             output_fault: Reason::empty(),
+            arm_fingerprint: 0,
+            world_fingerprint: 0,
+            rate_hz: 0.0,
         }
     }
     /// The active fault; an unknown byte is an error.

@@ -1,0 +1,194 @@
+//! Routes: the fewest steps from where the arm stands to a base, found by a
+//! breadth-first search over stances, every step planned by the same
+//! [`Planner::plan_step`] the daemon runs for a goal, from the stance and the
+//! joints the step before ends in.
+use crate::stance::Stance;
+use crate::step_plan::{PlanError, Planner, StepPlan};
+use inchworm_kinematics::JointVector;
+use inchworm_protocol::MAX_WALK_BASES;
+use std::collections::{HashMap, VecDeque};
+use std::time::Instant;
+use thiserror::Error;
+
+/// A route found: its steps in order (empty when an end already holds the base).
+#[derive(Debug, Clone)]
+pub struct Route {
+    pub steps: Vec<StepPlan>,
+    /// Steps planned during the search, accepted or not.
+    pub plans_tried: usize,
+    /// Wall-clock time of the whole search (s).
+    pub search_s: f64,
+    /// Wall-clock time of planning the route's own steps (s): about what
+    /// the daemon takes to plan them again as a walk.
+    pub steps_plan_s: f64,
+}
+
+impl Route {
+    /// The bases stepped onto, in order.
+    pub fn bases(&self) -> Vec<usize> {
+        self.steps.iter().map(|s| s.target_base).collect()
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum RouteError {
+    #[error(transparent)]
+    Plan(#[from] PlanError),
+    #[error("no route to base `{base}` ({plans} steps planned): it is reached from no base the arm can get to; the nearest of those, `{nearest}` ({distance:.3} m away), is left for it with: {reason}")]
+    Unreachable {
+        base: String,
+        plans: usize,
+        /// The reachable base nearest to `base`.
+        nearest: String,
+        distance: f64,
+        /// Why the step from `nearest` onto `base` was refused.
+        reason: PlanError,
+    },
+    #[error("no route to base `{base}` within {max} steps ({plans} steps planned)")]
+    TooLong {
+        base: String,
+        max: usize,
+        plans: usize,
+    },
+    #[error("no route to base `{base}`: the arm can take no step from where it stands ({plans} tried); the first refusal: {reason}")]
+    Stuck {
+        base: String,
+        plans: usize,
+        reason: PlanError,
+    },
+}
+
+/// What identifies a node of the search: which end holds which base, and
+/// the base the other end holds. The first joints and roll that reach a node
+/// stand for it (a later path to the same latches is not searched again).
+type Node = (usize, usize, Option<usize>);
+
+fn node(s: &Stance) -> Node {
+    (s.support.index(), s.support_base, s.swing_base)
+}
+
+/// One node reached: the stance, the joints, and the step that reached it.
+struct Reached {
+    stance: Stance,
+    q: JointVector,
+    depth: usize,
+    /// Index of the node this was reached from and the step taken.
+    via: Option<(usize, StepPlan, f64)>,
+}
+
+impl Planner<'_> {
+    /// The fewest steps (at most [`MAX_WALK_BASES`], a walk goal's length)
+    /// from `stance` with joints `q` to a stance with an end on `target`.
+    /// Ties go to the bases in world order.
+    pub fn route(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        target: usize,
+    ) -> Result<Route, RouteError> {
+        let start = Instant::now();
+        let done = |steps: Vec<StepPlan>, plans: usize, steps_plan_s: f64| Route {
+            steps,
+            plans_tried: plans,
+            search_s: start.elapsed().as_secs_f64(),
+            steps_plan_s,
+        };
+        if stance.support_base == target || stance.swing_base == Some(target) {
+            return Ok(done(Vec::new(), 0, 0.0));
+        }
+        let mut reached = vec![Reached {
+            stance,
+            q,
+            depth: 0,
+            via: None,
+        }];
+        let mut index: HashMap<Node, usize> = HashMap::from([(node(&stance), 0)]);
+        let mut queue = VecDeque::from([0usize]);
+        let mut plans = 0;
+        let mut first_refusal = None;
+        // Per reached base: the refusal of the step from it onto `target`.
+        let mut refused_onto_target: Vec<(usize, PlanError)> = Vec::new();
+        let mut too_long = false;
+        while let Some(at) = queue.pop_front() {
+            let (from, q, depth) = (reached[at].stance, reached[at].q, reached[at].depth);
+            if depth == MAX_WALK_BASES {
+                too_long = true;
+                continue;
+            }
+            // The target first: a step onto it ends the search.
+            let order = std::iter::once(target)
+                .chain((0..self.world.bases.len()).filter(|&b| b != target))
+                .filter(|&b| b != from.support_base && Some(b) != from.swing_base);
+            for b in order {
+                plans += 1;
+                let t0 = Instant::now();
+                let plan = self.plan_step(from, q, b);
+                let took = t0.elapsed().as_secs_f64();
+                match plan {
+                    Ok(step) if b == target => {
+                        let mut steps = vec![step];
+                        let mut plan_s = took;
+                        let mut k = at;
+                        while let Some((prev, step, s)) = &reached[k].via {
+                            steps.push(*step);
+                            plan_s += s;
+                            k = *prev;
+                        }
+                        steps.reverse();
+                        return Ok(done(steps, plans, plan_s));
+                    }
+                    Ok(step) => {
+                        let key = node(&step.after);
+                        if index.contains_key(&key) {
+                            continue;
+                        }
+                        index.insert(key, reached.len());
+                        queue.push_back(reached.len());
+                        reached.push(Reached {
+                            stance: step.after,
+                            q: step.latch_q,
+                            depth: depth + 1,
+                            via: Some((at, step, took)),
+                        });
+                    }
+                    Err(e) => {
+                        if b == target {
+                            refused_onto_target.push((from.support_base, e.clone()));
+                        }
+                        first_refusal = first_refusal.or(Some(e));
+                    }
+                }
+            }
+        }
+        let base = self.world.bases[target].name.clone();
+        if too_long {
+            return Err(RouteError::TooLong {
+                base,
+                max: MAX_WALK_BASES,
+                plans,
+            });
+        }
+        if reached.len() == 1 {
+            return Err(RouteError::Stuck {
+                base,
+                plans,
+                reason: first_refusal.expect("a start with no step taken had its steps refused"),
+            });
+        }
+        let goal = self.world.bases[target].position;
+        let (from, reason) = refused_onto_target
+            .into_iter()
+            .min_by(|a, b| {
+                let d = |i: usize| (self.world.bases[i].position - goal).norm();
+                d(a.0).total_cmp(&d(b.0))
+            })
+            .expect("every reached support base was asked for a step onto the target");
+        Err(RouteError::Unreachable {
+            base,
+            plans,
+            nearest: self.world.bases[from].name.clone(),
+            distance: (self.world.bases[from].position - goal).norm(),
+            reason,
+        })
+    }
+}
