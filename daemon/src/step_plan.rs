@@ -373,6 +373,16 @@ impl Planner<'_> {
     pub fn within_span(&self, from: usize, target: usize) -> Result<(), PlanError> {
         let (a, b) = (&self.world.bases[from], &self.world.bases[target]);
         let distance = (b.position - a.position).norm();
+        // The ends' distance with every joint at zero is within the span:
+        // closer than that needs no search for the span itself.
+        let straight = Chain::new(self.model, ArmEnd::End0)
+            .fk(&JointVector::zeros())
+            .translation
+            .vector
+            .norm();
+        if distance <= straight {
+            return Ok(());
+        }
         let reach = self.model.span();
         if distance > reach {
             return Err(PlanError::BeyondSpan {

@@ -6,12 +6,16 @@
 //! plate it latches on.
 use crate::{chain::ArmEnd, Chain, JointVector, Pose, World, JOINTS};
 use nalgebra::Vector3;
+use parry3d_f64::bounding_volume::Aabb;
 use parry3d_f64::math::{Pose as ParryPose, Vector as ParryVector};
 use parry3d_f64::query;
 use parry3d_f64::shape::{Capsule, Cuboid};
 
 /// Two segments per link.
 const SEGMENTS: usize = 2 * JOINTS;
+/// Clearances beyond this are not measured exactly (m): a link's bounding
+/// box that far from an obstacle's is reported at this distance.
+const FAR: f64 = 1.0;
 
 /// What a link came closest to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -38,10 +42,13 @@ pub struct CollisionModel {
     radii: [f64; JOINTS],
     /// Per end (by index): how much of the end link next to the face is left out (m).
     standoff: [f64; 2],
-    boxes: Vec<(ParryPose, Cuboid)>,
-    /// An upper bound on any point's distance from any joint axis (m): a
-    /// joint turned by `dq` moves no point of the arm by more than `reach * dq`.
-    reach: f64,
+    boxes: Vec<(ParryPose, Cuboid, Aabb)>,
+    /// Per chain base end (by index), per joint j and link k (model
+    /// numbering, from 0): an upper bound on the distance of any point of
+    /// link k from joint j's axis when joint j moves link k relative to
+    /// that end, else 0. Link k turns with joint k's frame: from end 0 the
+    /// joints 1..=k move it, from end 1 the joints k+1..=7.
+    link_reach: [[[f64; JOINTS]; JOINTS]; 2],
 }
 
 fn vector(v: &Vector3<f64>) -> ParryVector {
@@ -56,29 +63,48 @@ impl CollisionModel {
             .solids
             .iter()
             .map(|s| {
-                (
-                    ParryPose::new(
-                        vector(&s.pose.translation.vector),
-                        vector(&s.pose.rotation.scaled_axis()),
-                    ),
-                    Cuboid::new(vector(&s.half_extents)),
-                )
+                let pose = ParryPose::new(
+                    vector(&s.pose.translation.vector),
+                    vector(&s.pose.rotation.scaled_axis()),
+                );
+                let cuboid = Cuboid::new(vector(&s.half_extents));
+                let aabb = cuboid.aabb(&pose);
+                (pose, cuboid, aabb)
             })
             .collect();
         let radii = arm.link_radii;
-        let reach = arm.rows.iter().map(|r| r.a.abs() + r.d.abs()).sum::<f64>()
-            + radii.iter().copied().fold(0.0, f64::max);
+        let length: [f64; JOINTS] =
+            std::array::from_fn(|i| arm.rows[i].a.abs() + arm.rows[i].d.abs());
+        let mut link_reach = [[[0.0; JOINTS]; JOINTS]; 2];
+        for j in 0..JOINTS {
+            for k in 0..JOINTS {
+                // Joint j's axis passes through the start of link j; link k's
+                // points are within the chain's length between them.
+                if j <= k {
+                    link_reach[0][j][k] = length[j..=k].iter().sum::<f64>() + radii[k];
+                } else {
+                    link_reach[1][j][k] = length[k..j].iter().sum::<f64>() + radii[k];
+                }
+            }
+        }
         CollisionModel {
             radii,
             standoff: [radii[0] + face_standoff, radii[JOINTS - 1] + face_standoff],
             boxes,
-            reach,
+            link_reach,
         }
     }
 
-    /// Upper bound on how far any point of the arm moves between `a` and `b` (m).
-    pub fn displacement_bound(&self, a: &JointVector, b: &JointVector) -> f64 {
-        self.reach * (a - b).abs().sum()
+    /// Per link (index 0 = link 1): an upper bound on how far any of its
+    /// points moves between `a` and `b` with the chain rooted at `base` (m).
+    pub fn link_displacement_bounds(
+        &self,
+        base: ArmEnd,
+        a: &JointVector,
+        b: &JointVector,
+    ) -> [f64; JOINTS] {
+        let reach = &self.link_reach[base.index()];
+        std::array::from_fn(|k| (0..JOINTS).map(|j| reach[j][k] * (a[j] - b[j]).abs()).sum())
     }
 
     /// The link capsules at `q` for `chain` rooted at `root` (world pose of
@@ -135,37 +161,67 @@ impl CollisionModel {
     /// The smallest clearance at `q` over every link against every solid and
     /// every non-neighbouring link.
     pub fn clearance(&self, chain: &Chain, root: &Pose, q: &JointVector) -> Clearance {
+        least(&self.link_clearances(chain, root, q))
+    }
+
+    /// Per link (index 0 = link 1): its smallest clearance at `q` from every
+    /// solid and every non-neighbouring link, and what it is from. A link
+    /// farther than [`FAR`] from everything (by bounding boxes) reports
+    /// [`FAR`]. Pairs whose bounding boxes are already farther apart than
+    /// both links' best so far are not measured exactly.
+    pub fn link_clearances(
+        &self,
+        chain: &Chain,
+        root: &Pose,
+        q: &JointVector,
+    ) -> [Clearance; JOINTS] {
         let capsules = self.capsules(chain, root, q);
-        let mut best = Clearance {
-            distance: f64::INFINITY,
-            link: 1,
-            obstacle: Obstacle::Solid(0),
-        };
         let identity = ParryPose::IDENTITY;
-        for (link, capsule) in &capsules {
-            for (i, (pose, cuboid)) in self.boxes.iter().enumerate() {
+        let bounds: [Aabb; SEGMENTS] = std::array::from_fn(|i| capsules[i].1.aabb(&identity));
+        let mut best: [Clearance; JOINTS] = std::array::from_fn(|k| Clearance {
+            distance: FAR,
+            link: k + 1,
+            obstacle: Obstacle::Solid(0),
+        });
+        for (i, (link, capsule)) in capsules.iter().enumerate() {
+            for (s, (pose, cuboid, aabb)) in self.boxes.iter().enumerate() {
+                let slot = &mut best[link - 1];
+                if gap(&bounds[i], aabb) >= slot.distance {
+                    continue;
+                }
                 let d =
                     query::distance(&identity, capsule, pose, cuboid).map_or(0.0, |d| d.distance);
-                if d < best.distance {
-                    best = Clearance {
+                if d < slot.distance {
+                    *slot = Clearance {
                         distance: d,
                         link: *link,
-                        obstacle: Obstacle::Solid(i),
+                        obstacle: Obstacle::Solid(s),
                     };
                 }
             }
         }
         for (i, (link_a, a)) in capsules.iter().enumerate() {
-            for (link_b, b) in &capsules[i + 1..] {
+            for (k, (link_b, b)) in capsules.iter().enumerate().skip(i + 1) {
                 if link_b - link_a < 2 {
                     continue;
                 }
+                let bar = best[link_a - 1].distance.max(best[link_b - 1].distance);
+                if gap(&bounds[i], &bounds[k]) >= bar {
+                    continue;
+                }
                 let d = query::distance(&identity, a, &identity, b).map_or(0.0, |d| d.distance);
-                if d < best.distance {
-                    best = Clearance {
+                if d < best[link_a - 1].distance {
+                    best[link_a - 1] = Clearance {
                         distance: d,
                         link: *link_a,
                         obstacle: Obstacle::Link(*link_b),
+                    };
+                }
+                if d < best[link_b - 1].distance {
+                    best[link_b - 1] = Clearance {
+                        distance: d,
+                        link: *link_b,
+                        obstacle: Obstacle::Link(*link_a),
                     };
                 }
             }
@@ -174,10 +230,11 @@ impl CollisionModel {
     }
 
     /// Checks the joint path `path` (consecutive joint vectors) densely, by
-    /// conservative advancement: after a check that found clearance `c`, no
-    /// point of the arm can come closer than `c - 2 d` while it moves at most
-    /// `d` (two links may close in on each other), so the next check is due
-    /// once the arm may have moved `max((c - margin) / 2, spacing / 2)`.
+    /// conservative advancement per link: after a check that found link k at
+    /// clearance `c_k`, no obstacle of link k can come closer than
+    /// `c_k - d_k - d_other` while link k moves at most `d_k` (bounded by
+    /// [`Self::link_displacement_bounds`]), so the next check is due once
+    /// some link may have moved `max((c_k - margin) / 2, spacing / 2)`.
     /// Every check must find at least `margin`; in between, the clearance is
     /// then at least `margin - spacing`. The first and last samples are always
     /// checked. Returns the smallest clearance seen, or the first one under
@@ -190,17 +247,24 @@ impl CollisionModel {
         margin: f64,
         spacing: f64,
     ) -> Result<Clearance, Clearance> {
-        let mut least: Option<Clearance> = None;
-        // Checks `q`; on success returns how far the arm may move before the next check.
-        let mut check = |q: &JointVector| -> Result<f64, Clearance> {
-            let c = self.clearance(chain, root, q);
+        let mut seen: Option<Clearance> = None;
+        // Checks `q`; on success returns how far each link may move before the next check.
+        let mut check = |q: &JointVector| -> Result<[f64; JOINTS], Clearance> {
+            let links = self.link_clearances(chain, root, q);
+            let c = least(&links);
             if c.distance < margin {
                 return Err(c);
             }
-            if least.is_none_or(|l| c.distance < l.distance) {
-                least = Some(c);
+            if seen.is_none_or(|l| c.distance < l.distance) {
+                seen = Some(c);
             }
-            Ok((0.5 * (c.distance - margin)).max(0.5 * spacing))
+            Ok(links.map(|l| (0.5 * (l.distance - margin)).max(0.5 * spacing)))
+        };
+        let moved_past = |q: &JointVector, anchor: &JointVector, allowance: &[f64; JOINTS]| {
+            self.link_displacement_bounds(chain.base, q, anchor)
+                .iter()
+                .zip(allowance)
+                .any(|(d, a)| d > a)
         };
         let mut path = path.into_iter();
         let Some(first) = path.next() else {
@@ -213,12 +277,12 @@ impl CollisionModel {
         let mut allowance = check(&first)?;
         let (mut anchor, mut previous) = (first, first);
         for q in path {
-            if self.displacement_bound(&q, &anchor) > allowance {
+            if moved_past(&q, &anchor, &allowance) {
                 if previous != anchor {
                     allowance = check(&previous)?;
                     anchor = previous;
                 }
-                if self.displacement_bound(&q, &anchor) > allowance {
+                if moved_past(&q, &anchor, &allowance) {
                     allowance = check(&q)?;
                     anchor = q;
                 }
@@ -228,8 +292,25 @@ impl CollisionModel {
         if previous != anchor {
             check(&previous)?;
         }
-        Ok(least.expect("the first sample was checked"))
+        Ok(seen.expect("the first sample was checked"))
     }
+}
+
+/// The smallest of per-link clearances.
+fn least(links: &[Clearance; JOINTS]) -> Clearance {
+    *links
+        .iter()
+        .min_by(|a, b| a.distance.total_cmp(&b.distance))
+        .expect("seven links")
+}
+
+/// The distance between two axis-aligned boxes (0 when they overlap): a
+/// lower bound on the distance between what they hold.
+fn gap(a: &Aabb, b: &Aabb) -> f64 {
+    (a.mins - b.maxs)
+        .max(b.mins - a.maxs)
+        .max(ParryVector::ZERO)
+        .length()
 }
 
 /// `from` moved toward `to` by `by`, never past `to`.

@@ -41,7 +41,7 @@ pub enum WorldError {
         source_name: String,
         bound: crate::bounds::OutOfBounds,
     },
-    #[error("unknown world `{name}`: not a preset (default) and not a readable file")]
+    #[error("unknown world `{name}`: not a preset (default, module) and not a readable file")]
     UnknownWorld { name: String },
 }
 

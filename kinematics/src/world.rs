@@ -25,7 +25,10 @@ use nalgebra::{
 };
 use serde::Deserialize;
 
-const PRESETS: [(&str, &str); 1] = [("default", include_str!("../../config/worlds/default.toml"))];
+const PRESETS: [(&str, &str); 2] = [
+    ("default", include_str!("../../config/worlds/default.toml")),
+    ("module", include_str!("../../config/worlds/module.toml")),
+];
 
 /// Capture envelope of a base's electromagnet.
 #[derive(Debug, Clone, Copy, PartialEq)]
