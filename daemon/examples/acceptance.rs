@@ -1,17 +1,25 @@
-//! Acceptance benchmark: seeded random stations (the default station's three
-//! bases moved by up to 6 cm and tilted by up to 20°, plus a fourth base at a
-//! random place and axis, reachable or not), walked by planning only: from the
-//! start, each step goes to a base neither end holds (the next in order),
-//! up to 6 steps, until the planner refuses one. Prints the acceptance rate
-//! of the steps tried, how many stations were walked all 6 steps, and the
-//! plan time per step (p50, p99) of this build.
+//! Acceptance benchmark over two sets of seeded stations, walked by planning
+//! only: from the start, each step goes to a base neither end holds (the next
+//! in order), up to 6 steps, until the planner refuses one. Prints, per set,
+//! the acceptance rate of the steps tried, how many stations were walked all
+//! 6 steps, and the plan time per step (p50, p99) of this build.
 //!
-//! `cargo run -p inchworm-daemon --example acceptance -- [STATIONS] [SEED] [--reasons]`
+//! - `perturbed`: the default station's three bases moved by up to 6 cm and
+//!   tilted by up to 20°, plus a fourth base at a random place and axis,
+//!   reachable or not; no solids but the plates, so this set also runs on
+//!   builds from before the world had solids (to compare with them).
+//! - `rooms`: the property test's random stations (`tests/common/random_station.rs`:
+//!   a room's slabs as solids, 4 to 7 tilted bases on its surfaces).
+//!
+//! `cargo run --release -p inchworm-daemon --example acceptance -- [STATIONS] [SEED] [--reasons]`
 use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_plan::Planner;
 use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use std::time::Instant;
+
+#[path = "../tests/common/random_station.rs"]
+mod random_station;
 
 /// splitmix64: a small seeded generator, so every run sees the same stations.
 struct Rng(u64);
@@ -70,19 +78,43 @@ fn main() {
     let seed: u64 = args.next().map_or(11, |a| a.parse().expect("SEED"));
     let verbose = args.next().is_some_and(|a| a == "--reasons");
     let model = ArmModel::preset("default").unwrap();
-    let tuning = StepTuning::default();
     let mut rng = Rng(seed);
-    let (mut tried, mut accepted, mut walked_through) = (0usize, 0usize, 0usize);
-    let mut times = Vec::new();
-    for _ in 0..stations {
-        let world = World::from_toml_str(&station(&mut rng), "random.toml").unwrap();
+    let perturbed: Vec<World> = (0..stations)
+        .map(|_| World::from_toml_str(&station(&mut rng), "random.toml").unwrap())
+        .collect();
+    report("perturbed", seed, &walk_all(&model, &perturbed, verbose));
+    let rooms: Vec<World> = (0..stations as u64)
+        .map(|k| random_station::random_station(seed.wrapping_add(k), &model).1)
+        .collect();
+    report("rooms", seed, &walk_all(&model, &rooms, verbose));
+}
+
+/// Steps tried, accepted, stations walked all 6 steps, plan times (ms).
+struct Tally {
+    stations: usize,
+    tried: usize,
+    accepted: usize,
+    walked_through: usize,
+    times: Vec<f64>,
+}
+
+fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool) -> Tally {
+    let tuning = StepTuning::default();
+    let mut tally = Tally {
+        stations: worlds.len(),
+        tried: 0,
+        accepted: 0,
+        walked_through: 0,
+        times: Vec::new(),
+    };
+    for world in worlds {
         let planner = Planner {
-            model: &model,
-            world: &world,
+            model,
+            world,
             tuning: &tuning,
             dt: 1e-3,
         };
-        let mut stance = Stance::initial(&world);
+        let mut stance = Stance::initial(world);
         let mut q = JointVector::from_column_slice(&world.home);
         let mut steps = 0;
         for _ in 0..6 {
@@ -93,13 +125,13 @@ fn main() {
             else {
                 break;
             };
-            tried += 1;
+            tally.tried += 1;
             let start = Instant::now();
             let plan = planner.plan_step(stance, q, target);
-            times.push(start.elapsed().as_secs_f64() * 1e3);
+            tally.times.push(start.elapsed().as_secs_f64() * 1e3);
             match plan {
                 Ok(step) => {
-                    accepted += 1;
+                    tally.accepted += 1;
                     steps += 1;
                     stance = step.after;
                     q = step.latch_q;
@@ -113,15 +145,24 @@ fn main() {
             }
         }
         if steps == 6 {
-            walked_through += 1;
+            tally.walked_through += 1;
         }
     }
+    tally
+}
+
+fn report(set: &str, seed: u64, t: &Tally) {
+    let mut times = t.times.clone();
     times.sort_by(f64::total_cmp);
     let pct = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
     println!(
-        "{stations} stations (seed {seed}): {accepted}/{tried} steps accepted ({:.1} %), \
-         {walked_through} stations walked 6 steps; plan time per step p50 {:.1} ms, p99 {:.1} ms",
-        100.0 * accepted as f64 / tried.max(1) as f64,
+        "{set}: {} stations (seed {seed}): {}/{} steps accepted ({:.1} %), \
+         {} stations walked 6 steps; plan time per step p50 {:.1} ms, p99 {:.1} ms",
+        t.stations,
+        t.accepted,
+        t.tried,
+        100.0 * t.accepted as f64 / t.tried.max(1) as f64,
+        t.walked_through,
         pct(0.5),
         pct(0.99)
     );
