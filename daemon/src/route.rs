@@ -32,8 +32,6 @@ impl Route {
 
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum RouteError {
-    #[error(transparent)]
-    Plan(#[from] PlanError),
     #[error("no route to base `{base}` ({plans} steps planned): it is reached from no base the arm can get to; the nearest of those, `{nearest}` ({distance:.3} m away), is left for it with: {reason}")]
     Unreachable {
         base: String,
@@ -42,7 +40,7 @@ pub enum RouteError {
         nearest: String,
         distance: f64,
         /// Why the step from `nearest` onto `base` was refused.
-        reason: PlanError,
+        reason: Box<PlanError>,
     },
     #[error("no route to base `{base}` within {max} steps ({plans} steps planned)")]
     TooLong {
@@ -54,7 +52,7 @@ pub enum RouteError {
     Stuck {
         base: String,
         plans: usize,
-        reason: PlanError,
+        reason: Box<PlanError>,
     },
 }
 
@@ -172,7 +170,9 @@ impl Planner<'_> {
             return Err(RouteError::Stuck {
                 base,
                 plans,
-                reason: first_refusal.expect("a start with no step taken had its steps refused"),
+                reason: Box::new(
+                    first_refusal.expect("a start with no step taken had its steps refused"),
+                ),
             });
         }
         let goal = self.world.bases[target].position;
@@ -188,7 +188,7 @@ impl Planner<'_> {
             plans,
             nearest: self.world.bases[from].name.clone(),
             distance: (self.world.bases[from].position - goal).norm(),
-            reason,
+            reason: Box::new(reason),
         })
     }
 }
