@@ -117,3 +117,44 @@ fn a_sweep_through_a_box_is_caught_between_checks_far_apart() {
     assert_eq!(err.obstacle, Obstacle::Solid(world.solids.len() - 1));
     assert!(err.distance < 0.01);
 }
+
+/// The per-link motion bound the sweep advances by holds: between two joint
+/// vectors, no DH frame origin on a link (its far end, and the start of the
+/// next) moves farther than that link's bound, from either end as root.
+#[test]
+fn a_links_motion_never_exceeds_its_bound() {
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let collision = CollisionModel::new(&model, &world, 0.02);
+    let mut seed = 7u64;
+    let mut next = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+    };
+    for base in [ArmEnd::End0, ArmEnd::End1] {
+        let chain = Chain::new(&model, base);
+        for _ in 0..500 {
+            let a = JointVector::from_fn(|_, _| 3.0 * next());
+            let b = a + JointVector::from_fn(|_, _| 0.2 * next());
+            let bounds = collision.link_displacement_bounds(base, &a, &b);
+            let (mut fa, mut fb) = (
+                [inchworm_kinematics::Pose::identity(); 8],
+                [inchworm_kinematics::Pose::identity(); 8],
+            );
+            chain.fk_frames(&a, &mut fa);
+            chain.fk_frames(&b, &mut fb);
+            for k in 1..=7 {
+                // Model frame k closes link k; chains from end 1 list frames from the far end.
+                let i = if base == ArmEnd::End0 { k } else { 7 - k };
+                let moved = (fa[i].translation.vector - fb[i].translation.vector).norm();
+                assert!(
+                    moved <= bounds[k - 1] + 1e-12,
+                    "{base:?}: frame {k} moved {moved}, link {k}'s bound {}",
+                    bounds[k - 1]
+                );
+            }
+        }
+    }
+}
