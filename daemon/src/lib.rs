@@ -22,6 +22,7 @@ pub mod latch_drop;
 pub mod latency;
 pub mod rate_bound;
 pub mod reason;
+pub mod route;
 pub mod rt_allocator;
 pub mod rt_settings;
 pub mod run_folder;
