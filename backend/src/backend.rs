@@ -16,8 +16,8 @@
 use crate::command::BackendCommand;
 use crate::error::BackendError;
 use crate::setup::BackendSetup;
-use crate::state::MeasuredState;
-use inchworm_kinematics::{ArmEnd, Pose};
+use crate::state::{DriveReading, MeasuredState};
+use inchworm_kinematics::{ArmEnd, Pose, JOINTS};
 
 /// A simulated or real arm behind the daemon's setpoints.
 ///
@@ -72,6 +72,19 @@ pub trait Backend: Send {
     fn deactivate(&mut self) {
         self.hold();
     }
+
+    /// The user's `reset` (through the daemon) at the time last advanced to:
+    /// clear a standing fault where the arm is (a driver runs its drives'
+    /// fault-reset and enable sequence) and hold there. Called only on a
+    /// request, never by itself. By default nothing: a simulator's faults
+    /// clear by themselves or stand.
+    fn reset_faults(&mut self) {}
+
+    /// Each joint drive as last seen, for a backend that has drives; `None`
+    /// (the default) for one that has none.
+    fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        None
+    }
 }
 
 /// Queries only a simulator can answer: ground truth that a real arm does
@@ -110,5 +123,11 @@ impl<B: Backend + ?Sized> Backend for Box<B> {
     }
     fn deactivate(&mut self) {
         (**self).deactivate()
+    }
+    fn reset_faults(&mut self) {
+        (**self).reset_faults()
+    }
+    fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        (**self).drives()
     }
 }

@@ -4,8 +4,9 @@
 use crate::backend::{Backend, SimulatorQueries};
 use crate::command::decode_setpoint;
 use crate::error::BackendError;
+use crate::fault_reset::ResetRequests;
 use crate::setup::BackendSetup;
-use crate::state::MeasuredState;
+use crate::state::{DriveReading, MeasuredState};
 use inchworm_kinematics::{JointLimits, JOINTS};
 use inchworm_protocol::{Setpoint, SetpointVerdict};
 
@@ -24,6 +25,8 @@ pub struct Driver<B> {
     now_ns: Option<u64>,
     /// When the watchdog makes the arm hold, while a setpoint is followed.
     hold_deadline_ns: Option<u64>,
+    /// The user's reset requests, told from the setpoints.
+    resets: ResetRequests,
 }
 
 impl<B: Backend> Driver<B> {
@@ -42,6 +45,7 @@ impl<B: Backend> Driver<B> {
             active: false,
             now_ns: None,
             hold_deadline_ns: None,
+            resets: ResetRequests::default(),
         }
     }
 
@@ -76,6 +80,7 @@ impl<B: Backend> Driver<B> {
         self.limits = Some(setup.arm.limits);
         self.now_ns = None;
         self.hold_deadline_ns = None;
+        self.resets = ResetRequests::default();
         Ok(())
     }
 
@@ -133,7 +138,9 @@ impl<B: Backend> Driver<B> {
     /// Advance to `now_ns` and apply one wire setpoint: decoded and checked
     /// by [`decode_setpoint`], it becomes the backend's command; refused, the
     /// arm holds (and the refused setpoint's magnet commands are ignored).
-    /// `Err` is lifecycle misuse only.
+    /// A valid setpoint that carries a new reset request
+    /// ([`ResetRequests`]) first has the backend clear its fault
+    /// ([`Backend::reset_faults`]). `Err` is lifecycle misuse only.
     pub fn apply(
         &mut self,
         setpoint: &Setpoint,
@@ -148,6 +155,9 @@ impl<B: Backend> Driver<B> {
         self.advance_to(now_ns)?;
         match decode_setpoint(setpoint, &limits) {
             Ok(command) => {
+                if self.resets.requested(setpoint) {
+                    self.backend.reset_faults();
+                }
                 self.backend.write(&command);
                 self.hold_deadline_ns = Some(now_ns.saturating_add(self.hold_timeout_ns));
                 Ok(SetpointVerdict::Applied)
@@ -158,6 +168,11 @@ impl<B: Backend> Driver<B> {
                 Ok(refusal.verdict())
             }
         }
+    }
+
+    /// Each joint drive as last seen (`None`: the backend has no drives).
+    pub fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        self.limits.and(self.backend.drives())
     }
 
     /// Stop following setpoints; the arm holds.

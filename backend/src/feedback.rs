@@ -1,7 +1,8 @@
 //! The wire form of a measured state: the one conversion from
 //! [`MeasuredState`] to [`Feedback`].
-use crate::state::MeasuredState;
-use inchworm_protocol::{FaultCode, Feedback, Reason, SetpointVerdict};
+use crate::state::{DriveReading, MeasuredState};
+use inchworm_kinematics::JOINTS;
+use inchworm_protocol::{DriveReport, DriveReports, FaultCode, Feedback, Reason, SetpointVerdict};
 
 /// Who is answering: stamped into every feedback.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
@@ -50,4 +51,14 @@ pub fn feedback_from(
     fb.qd = state.qd.into();
     fb.effort = state.effort.into();
     fb
+}
+
+/// The wire form of a backend's drives: none, or one report per joint.
+pub fn drive_reports(drives: Option<[DriveReading; JOINTS]>) -> DriveReports {
+    match drives {
+        None => DriveReports::none(),
+        Some(d) => DriveReports::of(
+            d.map(|r| DriveReport::new(r.state, r.error_code, r.following_error_rad)),
+        ),
+    }
 }

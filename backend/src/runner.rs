@@ -12,7 +12,8 @@
 //!   read, and publish a [`Feedback`] that echoes the setpoint's `seq` and
 //!   `sent_ns` (as `setpoint_sent_ns`), carries the verdict, the measured
 //!   joints, efforts, magnets, latches, latch-failed flags and any standing
-//!   fault, the runner's incarnation and setup fingerprint, and `sent_ns`
+//!   fault, the backend's drives (none for a simulator), the runner's
+//!   incarnation and setup fingerprint, and `sent_ns`
 //!   stamped just before sending; then notify the feedback event.
 //! - When no setpoint has arrived for [`IDLE_FEEDBACK_PERIOD`] (and once right
 //!   after start), an *idle* feedback is published: `seq` 0 and
@@ -29,7 +30,7 @@
 use crate::backend::Backend;
 use crate::driver::Driver;
 use crate::error::RunError;
-use crate::feedback::{feedback_from, BackendIdentity};
+use crate::feedback::{drive_reports, feedback_from, BackendIdentity};
 use crate::setup::BackendSetup;
 use inchworm_kinematics::{arm_fingerprint, setup_fingerprint, world_fingerprint, ArmModel, World};
 use inchworm_protocol::{
@@ -179,6 +180,7 @@ pub fn run<B: Backend>(
             driver.advance_to(now).map_err(backend_error)?;
             let state = driver.read().map_err(backend_error)?;
             let mut fb = feedback_from(&state, identity, 0, 0, now, SetpointVerdict::Applied);
+            fb.drives = drive_reports(driver.drives());
             if publish(&mut fb, &mut report) {
                 report.idle_feedback_published += 1;
             }
@@ -227,6 +229,7 @@ pub fn run<B: Backend>(
             received_ns,
             verdict,
         );
+        fb.drives = drive_reports(driver.drives());
         if publish(&mut fb, &mut report) {
             report.feedback_published += 1;
         }

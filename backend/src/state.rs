@@ -2,6 +2,18 @@
 //! oracle (world poses, free floating: see [`crate::SimulatorQueries`]).
 use crate::fault::BackendFault;
 use inchworm_kinematics::{ArmEnd, JointVector};
+use inchworm_protocol::DriveState;
+
+/// One joint drive of a backend that has drives (a CiA 402 servo drive).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DriveReading {
+    /// Its power state.
+    pub state: DriveState,
+    /// Its error code (0x603F); 0 when none.
+    pub error_code: u16,
+    /// Target minus actual position (rad of joint motion).
+    pub following_error_rad: f64,
+}
 
 /// The measured state of one arm end.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]

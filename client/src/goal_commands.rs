@@ -2,7 +2,7 @@
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
-use inchworm_protocol::{Command, OutcomeCode};
+use inchworm_protocol::{Command, DaemonFault, OutcomeCode};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
@@ -79,19 +79,61 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
 }
 
 pub fn reset(c: &Connection) -> Result<i32, LinkError> {
-    let link = DaemonLink::open(&c.instance)?;
+    let mut link = DaemonLink::open(&c.instance)?;
     let r = link.call(&Command::reset(), CALL_TIMEOUT)?;
+    // A backend's own fault went to the backend: see whether it cleared.
+    let to_backend = r.is_accepted() && !r.reason.is_empty();
+    let standing = if to_backend {
+        fault_after_reset(&mut link)?
+    } else {
+        None
+    };
+    let cleared = r.is_accepted() && standing.is_none();
     if c.json {
         println!(
             "{}",
-            serde_json::json!({"accepted": r.is_accepted(), "reason": r.reason.as_str()})
+            serde_json::json!({
+                "accepted": r.is_accepted(),
+                "reason": r.reason.as_str(),
+                "fault_standing": standing,
+            })
         );
-    } else if r.is_accepted() {
-        println!("reset sent: a latched fault whose cause is gone is cleared");
-    } else {
+    } else if !r.is_accepted() {
         println!("reset refused: {}", r.reason);
+    } else if !to_backend {
+        println!("reset sent: a latched fault whose cause is gone is cleared");
+    } else if let Some(fault) = &standing {
+        println!(
+            "reset {}, but the fault stands after {:.0} s: {fault}",
+            r.reason,
+            RESET_WAIT.as_secs_f64()
+        );
+    } else {
+        println!(
+            "reset {}: the fault is cleared; the arm holds where it is",
+            r.reason
+        );
     }
-    Ok(if r.is_accepted() { 0 } else { 1 })
+    Ok(if cleared { 0 } else { 1 })
+}
+
+/// How long `reset` watches the status for a backend's fault to clear.
+const RESET_WAIT: Duration = Duration::from_secs(2);
+
+/// The fault still standing `RESET_WAIT` after a reset went to the backend, if any.
+fn fault_after_reset(link: &mut DaemonLink) -> Result<Option<String>, LinkError> {
+    let start = std::time::Instant::now();
+    loop {
+        let s = link.status(Duration::from_secs(2))?;
+        match s.fault() {
+            Ok(DaemonFault::None) => return Ok(None),
+            fault if start.elapsed() >= RESET_WAIT => {
+                let kind = fault.map_or_else(|e| e.to_string(), |k| k.name().to_string());
+                return Ok(Some(format!("{kind}: {}", s.fault_detail)));
+            }
+            _ => std::thread::sleep(Duration::from_millis(20)),
+        }
+    }
 }
 
 pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {

@@ -54,8 +54,10 @@ enum Command {
     },
     /// Decelerate to a hold and end the running goal (aborted: stopped by request).
     Stop(goal_commands::Connection),
-    /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked;
-    /// refused while the fault's cause is still there.
+    /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked
+    /// (refused while the fault's cause is still there), or ask the backend to clear its
+    /// own fault (a driver's drive fault: fault reset and enable where the arm is).
+    /// Exits 1 unless the fault is cleared.
     Reset(goal_commands::Connection),
     /// Walk two steps (first base to second to third) with armd and armsim in this process.
     Demo(demo::DemoArgs),

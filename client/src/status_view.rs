@@ -1,5 +1,5 @@
 //! Status for people and for scripts.
-use inchworm_protocol::{DaemonFault, OutcomeCode, Status};
+use inchworm_protocol::{DaemonFault, DriveReport, DriveReportError, OutcomeCode, Status};
 use serde_json::{json, Value};
 
 fn base_or_none(s: &Status, end: usize) -> Option<String> {
@@ -28,6 +28,7 @@ pub fn to_json(s: &Status) -> Value {
             "incarnation": format!("{:016x}", s.backend_incarnation),
         },
         "fault": fault_json(s),
+        "drives": drives_json(s),
         "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
             "active": s.goal_active != 0,
@@ -55,6 +56,71 @@ fn fault_json(s: &Status) -> Value {
         Ok(kind) => json!({"kind": kind.name(), "detail": s.fault_detail.as_str()}),
         Err(unknown) => json!({"kind": unknown.to_string(), "detail": s.fault_detail.as_str()}),
     }
+}
+
+/// `null` when the backend has no drives (a simulator); else one object per joint.
+fn drives_json(s: &Status) -> Value {
+    match s.drives.reports() {
+        Ok(None) => Value::Null,
+        Ok(Some(drives)) => drives
+            .iter()
+            .enumerate()
+            .map(|(j, d)| {
+                json!({
+                    "joint": j + 1,
+                    "state": state_name(d),
+                    "error_code": format!("0x{:04X}", d.error_code),
+                    "following_error_rad": d.following_error_rad,
+                })
+            })
+            .collect(),
+        Err(e) => json!({"error": e.to_string()}),
+    }
+}
+
+fn state_name(d: &DriveReport) -> &'static str {
+    d.state().map_or("unknown", |state| state.name())
+}
+
+/// One line: the state most drives are in, every other drive by joint, error codes
+/// that are set, and the largest following error.
+fn drives_text(drives: Result<Option<&[DriveReport; 7]>, DriveReportError>) -> String {
+    let drives = match drives {
+        Ok(None) => return "drives: none reported (this backend has no drives)".to_string(),
+        Ok(Some(d)) => d,
+        Err(e) => return format!("drives: unreadable ({e})"),
+    };
+    let most = drives
+        .iter()
+        .map(state_name)
+        .max_by_key(|name| drives.iter().filter(|d| state_name(d) == *name).count())
+        .unwrap_or("unknown");
+    let mut parts = vec![];
+    for (j, d) in drives.iter().enumerate() {
+        let name = state_name(d);
+        match (name == most, d.error_code) {
+            (true, 0) => {}
+            (true, code) => parts.push(format!("joint {} error 0x{code:04X}", j + 1)),
+            (false, 0) => parts.push(format!("joint {} {name}", j + 1)),
+            (false, code) => parts.push(format!("joint {} {name} (error 0x{code:04X})", j + 1)),
+        }
+    }
+    let same = drives.iter().filter(|d| state_name(d) == most).count();
+    let (worst, lag) = drives
+        .iter()
+        .enumerate()
+        .map(|(j, d)| (j, d.following_error_rad.abs()))
+        .max_by(|a, b| a.1.total_cmp(&b.1))
+        .unwrap_or((0, 0.0));
+    let mut line = format!("drives: {same} {most}");
+    for p in parts {
+        line += ", ";
+        line += &p;
+    }
+    line + &format!(
+        "; largest following error {lag:.6} rad (joint {})",
+        worst + 1
+    )
 }
 
 fn joints(q: &[f64]) -> String {
@@ -112,6 +178,7 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         s.feedback_age_ms,
         s.backend_incarnation
     );
+    out += &format!("  {}\n", drives_text(s.drives.reports()));
     out += &format!(
         "  q commanded [rad]: {}\n  q measured  [rad]: {}\n  ticks {}, missed deadlines {}",
         joints(&s.q),
@@ -126,4 +193,56 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         );
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inchworm_protocol::{DriveReports, DriveState};
+
+    fn with_drives(drives: DriveReports) -> Status {
+        Status {
+            drives,
+            ..Status::empty()
+        }
+    }
+
+    #[test]
+    fn a_backend_without_drives_says_so_in_text_and_json() {
+        let s = with_drives(DriveReports::none());
+        assert!(to_text("x", &s).contains("drives: none reported (this backend has no drives)"));
+        assert_eq!(to_json(&s)["drives"], Value::Null);
+    }
+
+    #[test]
+    fn a_faulted_drive_is_named_with_its_code_and_the_others_summed_up() {
+        let mut d = [DriveReport::new(DriveState::QuickStopActive, 0, 1e-6); 7];
+        d[2] = DriveReport::new(DriveState::Fault, 0xFF01, -0.002);
+        let s = with_drives(DriveReports::of(d));
+        let text = to_text("x", &s);
+        assert!(
+            text.contains(
+                "drives: 6 quick stop active, joint 3 fault (error 0xFF01); largest following error 0.002000 rad (joint 3)"
+            ),
+            "{text}"
+        );
+        let json = to_json(&s);
+        assert_eq!(json["drives"][2]["state"], "fault");
+        assert_eq!(json["drives"][2]["error_code"], "0xFF01");
+        assert_eq!(json["drives"][2]["joint"], 3);
+        assert_eq!(json["drives"][0]["state"], "quick stop active");
+    }
+
+    #[test]
+    fn unreadable_drive_reports_are_said_to_be_unreadable() {
+        let mut r = DriveReports::of([DriveReport::new(DriveState::OperationEnabled, 0, 0.0); 7]);
+        r.drives[1].state = 42;
+        let s = with_drives(r);
+        assert!(to_text("x", &s)
+            .contains("drives: unreadable (drive of joint 2: drive state code 42 is unknown)"));
+        assert!(to_json(&s)["drives"]["error"]
+            .as_str()
+            .unwrap()
+            .contains("42"));
+    }
 }

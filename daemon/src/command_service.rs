@@ -247,10 +247,19 @@ impl CommandService<'_> {
     }
 
     /// `reset`: acknowledges a latched fault; refused while its cause is still there.
+    /// A backend's own fault (a drive fault) goes to the backend, which clears it if it
+    /// can (a driver's fault-reset sequence; a simulator ignores it).
     fn reset(&mut self) -> CommandResponse {
         self.refresh();
         match self.latest.and_then(|s| s.fault) {
             None => CommandResponse::accepted(0),
+            Some(f) if f.kind == DaemonFault::BackendFault => {
+                self.handoff.reset_requested.store(true, Ordering::Release);
+                CommandResponse {
+                    reason: Reason::new("sent to the backend"),
+                    ..CommandResponse::accepted(0)
+                }
+            }
             Some(f)
                 if matches!(
                     f.kind,
@@ -387,6 +396,7 @@ impl CommandService<'_> {
             fault_detail,
             records_unwritten: output.unwritten(),
             output_fault,
+            drives: s.drives,
         })
     }
 }
@@ -396,7 +406,9 @@ fn remedy(kind: DaemonFault) -> &'static str {
     match kind {
         DaemonFault::None => "none",
         DaemonFault::BackendLost => "it clears when the backend answers again",
-        DaemonFault::BackendFault => "it clears when the backend stops reporting it",
+        DaemonFault::BackendFault => {
+            "it clears when the backend stops reporting it; `armctl reset` asks a driver to clear it"
+        }
         DaemonFault::LatchMismatch | DaemonFault::TrackingError => {
             "check the arm, then `armctl reset`"
         }

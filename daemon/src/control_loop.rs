@@ -173,7 +173,10 @@ pub fn run(
         state.act(action, &mut machine, handoff);
         if handoff.reset_requested.swap(false, Ordering::AcqRel) {
             let measured = state.view.q;
-            if state.supervisor.reset(&machine.setpoint().q, &measured) {
+            if state.supervisor.reset_goes_to_backend() {
+                // The backend clears its own fault (its setpoints carry the request).
+                state.reset_seq = state.reset_seq.wrapping_add(1);
+            } else if state.supervisor.reset(&machine.setpoint().q, &measured) {
                 handoff.push_event(LoopEvent::FaultCleared);
             }
         }
@@ -288,6 +291,8 @@ struct LoopState {
     chains: [Chain; 2],
     world: World,
     seq: u64,
+    /// The user's resets sent to the backend (in every setpoint, wrapping).
+    reset_seq: u16,
     ticks: u64,
     refused: u64,
     feedback_received: u64,
@@ -318,6 +323,7 @@ impl LoopState {
             ],
             world: config.world.clone(),
             seq: 0,
+            reset_seq: 0,
             ticks: 0,
             refused: 0,
             feedback_received: 0,
@@ -464,6 +470,7 @@ impl LoopState {
             machine.magnet_on(),
         );
         sp.daemon_incarnation = self.incarnation;
+        sp.reset_seq = self.reset_seq;
         sp.setup_fingerprint = self.fingerprints.setup;
         sp.arm_fingerprint = self.fingerprints.arm;
         sp.world_fingerprint = self.fingerprints.world;
@@ -540,6 +547,7 @@ impl LoopState {
             feedback_age_ns: self.supervisor.feedback_age_ns(monotonic_ns()),
             backend_incarnation: self.supervisor.incarnation(),
             fault: self.supervisor.fault(),
+            drives: self.last_feedback.drives,
         }
     }
 }

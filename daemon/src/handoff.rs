@@ -8,7 +8,7 @@ use crate::supervision::ActiveFault;
 use crate::telemetry::OutputHealth;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
-use inchworm_protocol::{PhaseCode, Reason};
+use inchworm_protocol::{DriveReports, PhaseCode, Reason};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// A planned goal on its way to the loop.
@@ -40,6 +40,8 @@ pub struct LoopSnapshot {
     pub feedback_age_ns: u64,
     pub backend_incarnation: u64,
     pub fault: Option<ActiveFault>,
+    /// The backend's drives from its newest feedback (none for a simulator).
+    pub drives: DriveReports,
 }
 
 /// Things that happened on the loop, in order.

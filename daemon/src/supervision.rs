@@ -201,6 +201,12 @@ impl Supervisor {
         Action::Nothing
     }
 
+    /// Whether the user's `reset` goes to the backend: it reports a fault of its own
+    /// (a driver clears it with its fault-reset sequence) and answers.
+    pub fn reset_goes_to_backend(&self) -> bool {
+        self.alive && self.fault.map(|f| f.kind) == Some(DaemonFault::BackendFault)
+    }
+
     /// `reset`: clears a latched fault whose cause is gone. `true` when one was cleared.
     pub fn reset(&mut self, commanded: &JointVector, measured: &JointVector) -> bool {
         let clearable = match self.fault.map(|f| f.kind) {
@@ -234,7 +240,12 @@ impl Supervisor {
 
         if was_lost || restarted {
             self.clear(DaemonFault::BackendLost);
-            return self.resync(fb, belief, measured, restarted, silent_ms);
+            let why = if restarted {
+                reason!("backend restarted")
+            } else {
+                reason!("backend silent for {} ms", silent_ms)
+            };
+            return self.resync(fb, belief, measured, why);
         }
         if let Some(m) = self
             .fingerprints
@@ -246,19 +257,34 @@ impl Supervisor {
             }
             return Action::Nothing;
         }
-        match fb.fault() {
-            Ok(FaultCode::None) => self.clear(DaemonFault::BackendFault),
-            Ok(code) => {
-                let detail = reason!("{}: {}", code.name(), fb.fault_detail);
-                if self.raise(DaemonFault::BackendFault, detail) {
-                    return Action::Abort(reason!("backend fault: {}", detail));
-                }
+        let backend_fault = match fb.fault() {
+            Ok(FaultCode::None) => None,
+            Ok(code) => Some(reason!("{}: {}", code.name(), fb.fault_detail)),
+            Err(unknown) => Some(reason!("{}", unknown)),
+        };
+        match backend_fault {
+            None if self.fault.map(|f| f.kind) == Some(DaemonFault::BackendFault) => {
+                // Cleared (a driver's fault reset): hold where the arm is, latches compared.
+                self.fault = None;
+                return self.resync(fb, belief, measured, reason!("backend fault cleared"));
             }
-            Err(unknown) => {
-                let detail = reason!("{}", unknown);
-                if self.raise(DaemonFault::BackendFault, detail) {
+            None => {}
+            Some(detail) => {
+                if self.raise(DaemonFault::BackendFault, detail) && busy {
                     return Action::Abort(reason!("backend fault: {}", detail));
                 }
+                // The backend does not follow while it reports a fault (a driver
+                // quick-stops): once the goal is over, the setpoint is where the arm
+                // is, so that a reset enables the drives without a jump or a chase.
+                // No tracking check: the backend's fault is the one that counts.
+                if busy {
+                    return Action::Nothing;
+                }
+                return Action::HoldAt {
+                    stance: belief,
+                    q: measured,
+                    reason: reason!("backend fault: {}", detail),
+                };
             }
         }
         if let Some((joint, gap)) = self.bound.exceeded(commanded, &measured) {
@@ -291,14 +317,8 @@ impl Supervisor {
         fb: &Feedback,
         belief: Stance,
         measured: JointVector,
-        restarted: bool,
-        silent_ms: u64,
+        why: Reason,
     ) -> Action {
-        let why = if restarted {
-            reason!("backend restarted")
-        } else {
-            reason!("backend silent for {} ms", silent_ms)
-        };
         let believed = belief.latched_bases();
         let reported = latched_bases_of(&self.world, fb.latched_base);
         if reported == Ok(believed) {
@@ -451,8 +471,60 @@ mod tests {
         );
         assert_eq!(s.on_feedback(&faulty, 2, stance, &q, true), Action::Nothing);
         assert!(!s.accepts_goals());
-        assert_eq!(s.on_feedback(&first, 3, stance, &q, false), Action::Nothing);
+        assert!(s.reset_goes_to_backend());
+        // Cleared: hold where the arm is (same latches, so no new fault).
+        let action = s.on_feedback(&first, 3, stance, &q, false);
+        assert!(
+            matches!(action, Action::HoldAt { reason, .. } if reason.as_str() == "backend fault cleared"),
+            "{action:?}"
+        );
         assert!(s.accepts_goals());
+        assert!(!s.reset_goes_to_backend());
+        assert_eq!(s.on_feedback(&first, 4, stance, &q, false), Action::Nothing);
+    }
+
+    #[test]
+    fn idle_under_a_backend_fault_the_setpoint_is_where_the_arm_stopped() {
+        let (model, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut stopped = first;
+        stopped.fault_code = FaultCode::DriveFault as u8;
+        // Quick-stopped far from the daemon's setpoint: no tracking error on top.
+        stopped.q[2] += 3.0 * TrackingBound::from_model(&model).per_joint[2];
+        assert!(matches!(
+            s.on_feedback(&stopped, 1, stance, &q, true),
+            Action::Abort(_)
+        ));
+        assert_eq!(
+            s.on_feedback(&stopped, 2, stance, &q, true),
+            Action::Nothing
+        );
+        let action = s.on_feedback(&stopped, 3, stance, &q, false);
+        let Action::HoldAt { q: held, .. } = action else {
+            panic!("{action:?}")
+        };
+        assert_eq!(held[2], stopped.q[2]);
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendFault);
+    }
+
+    #[test]
+    fn a_backend_fault_cleared_with_other_latches_is_a_latch_mismatch() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut faulty = first;
+        faulty.fault_code = FaultCode::LatchDropped as u8;
+        s.on_feedback(&faulty, 1, stance, &q, false);
+        // The support end's sensor no longer confirms the latch after the reset.
+        let mut cleared = first;
+        cleared.latched = [0, 0];
+        cleared.latched_base = [-1, -1];
+        assert!(matches!(
+            s.on_feedback(&cleared, 2, stance, &q, false),
+            Action::HoldAt { .. }
+        ));
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::LatchMismatch);
     }
 
     #[test]

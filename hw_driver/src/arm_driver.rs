@@ -47,7 +47,7 @@ use crate::latch_debounce::Debounced;
 use crate::latched_poses::LatchedPoses;
 use crate::object_dictionary::{DriveSetup, MODE_CYCLIC_SYNCHRONOUS_POSITION};
 use crate::process_image::{ProcessImage, ENDS};
-use inchworm_backend::BackendSetup;
+use inchworm_backend::{BackendSetup, DriveReading};
 use inchworm_kinematics::{ArmEnd, JointLimits, JointVector, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
 use inchworm_sim::{capture_offset, capturing_base};
@@ -339,6 +339,24 @@ impl<B: Fieldbus> ArmDriver<B> {
         })
     }
 
+    /// Each drive for the boundary, once configured: state, error code and
+    /// following error (the target last sent minus the actual position, in
+    /// radians).
+    pub fn drive_readings(&self) -> Option<[DriveReading; JOINTS]> {
+        let arm = self.arm.as_ref()?;
+        Some(std::array::from_fn(|joint| {
+            let inputs = &self.image.drive_inputs[joint];
+            let encoder = &arm.encoders[joint];
+            let target = self.image.drive_outputs[joint].target_position;
+            DriveReading {
+                state: PowerState::from_statusword(inputs.statusword).into(),
+                error_code: inputs.error_code,
+                following_error_rad: encoder.to_rad(target)
+                    - encoder.to_rad(inputs.position_actual),
+            }
+        }))
+    }
+
     /// Each magnet controller as last seen.
     pub fn magnet_status(&self) -> [MagnetStatus; ENDS] {
         std::array::from_fn(|end| MagnetStatus {
@@ -445,13 +463,35 @@ impl<B: Fieldbus> ArmDriver<B> {
         Ok(())
     }
 
-    /// Clear a fault: the enable sequence again, where the arm is. The arm
-    /// holds until a new setpoint arrives.
+    /// Clear a fault: the enable sequence again (fault reset on the rising
+    /// edge of controlword bit 7, shutdown, switch on, enable operation),
+    /// where the arm is. The arm holds until a new setpoint arrives. A drive
+    /// that does not follow is an error, and the driver stays faulted (quick
+    /// stop) with that drive as its fault.
     pub fn reset(&mut self, now_ns: u64) -> Result<(), DriverError> {
         self.advance(now_ns).ok();
         self.fault = None;
         self.frame_loss.clear_run();
-        self.enable_sequence()
+        let result = self.enable_sequence();
+        if let Err(e) = &result {
+            let fault = match *e {
+                DriverError::EnableTimeout {
+                    joint,
+                    state,
+                    error_code,
+                    ..
+                } => DriverFault::Drive {
+                    joint,
+                    state,
+                    error_code,
+                },
+                _ => DriverFault::BusLost {
+                    consecutive: self.frame_loss.consecutive(),
+                },
+            };
+            self.declare(fault);
+        }
+        result
     }
 
     /// Disable operation; targets held.

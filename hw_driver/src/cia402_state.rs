@@ -29,6 +29,8 @@
 //! Transitions 0, 1 (power on, self-test done), 13 (a fault occurs) and 14
 //! (fault reaction done) are not commanded; the drive model makes them.
 
+use inchworm_protocol::DriveState;
+
 /// The eight states of the CiA 402 power state machine.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
 pub enum PowerState {
@@ -193,23 +195,29 @@ impl PowerState {
         }
     }
 
-    /// The profile's name for the state, for people.
+    /// The profile's name for the state, for people (the wire's names).
     pub fn name(self) -> &'static str {
-        match self {
-            PowerState::NotReadyToSwitchOn => "not ready to switch on",
-            PowerState::SwitchOnDisabled => "switch on disabled",
-            PowerState::ReadyToSwitchOn => "ready to switch on",
-            PowerState::SwitchedOn => "switched on",
-            PowerState::OperationEnabled => "operation enabled",
-            PowerState::QuickStopActive => "quick stop active",
-            PowerState::FaultReactionActive => "fault reaction active",
-            PowerState::Fault => "fault",
-        }
+        DriveState::from(self).name()
     }
 
     /// The drive is in the fault branch (reaction running or stopped).
     pub fn is_fault(self) -> bool {
         matches!(self, PowerState::FaultReactionActive | PowerState::Fault)
+    }
+}
+
+impl From<PowerState> for DriveState {
+    fn from(state: PowerState) -> DriveState {
+        match state {
+            PowerState::NotReadyToSwitchOn => DriveState::NotReadyToSwitchOn,
+            PowerState::SwitchOnDisabled => DriveState::SwitchOnDisabled,
+            PowerState::ReadyToSwitchOn => DriveState::ReadyToSwitchOn,
+            PowerState::SwitchedOn => DriveState::SwitchedOn,
+            PowerState::OperationEnabled => DriveState::OperationEnabled,
+            PowerState::QuickStopActive => DriveState::QuickStopActive,
+            PowerState::FaultReactionActive => DriveState::FaultReactionActive,
+            PowerState::Fault => DriveState::Fault,
+        }
     }
 }
 

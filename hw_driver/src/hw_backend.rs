@@ -12,15 +12,19 @@
 //!   checked them, and runs the command watchdog);
 //! - `read`: measured joints, coil currents and sensor-confirmed latches,
 //!   and the driver's fault, if any, on the non-fatal fault path;
-//! - `hold`, `deactivate`: targets := actual; disable operation.
+//! - `hold`, `deactivate`: targets := actual; disable operation;
+//! - `reset_faults` (the user's `armctl reset`, through armd's setpoints):
+//!   a faulted driver's fault reset and enable sequence where the arm is;
+//! - `drives`: each drive's CiA 402 state, error code and following error.
 use crate::arm_driver::{ArmDriver, BusOpener, DriverFault, DriverOptions};
 use crate::fault_injection::Injection;
 use crate::fieldbus::Fieldbus;
 use crate::simulated_bus::SimulatedBus;
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, DriveReading, EndState,
+    MeasuredState,
 };
-use inchworm_kinematics::JointVector;
+use inchworm_kinematics::{JointVector, JOINTS};
 use std::sync::Arc;
 
 /// The backend's name on the command line and in messages.
@@ -138,5 +142,19 @@ impl<B: Fieldbus + Send> Backend for HwBackend<B> {
 
     fn deactivate(&mut self) {
         self.driver.deactivate();
+    }
+
+    /// The user's reset: only a faulted driver runs the fault-reset and
+    /// enable sequence (a healthy one is left alone: a reset never stops a
+    /// motion). A drive that does not enable stays the standing fault.
+    fn reset_faults(&mut self) {
+        if self.driver.fault().is_some() {
+            let now_ns = self.driver.now_ns().unwrap_or(0);
+            let _ = self.driver.reset(now_ns);
+        }
+    }
+
+    fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        self.driver.drive_readings()
     }
 }

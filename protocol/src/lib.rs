@@ -9,6 +9,7 @@
 //! are real-time safe.
 
 pub mod clock;
+pub mod drives;
 pub mod error;
 pub mod events;
 pub mod goal_id;
@@ -21,6 +22,7 @@ pub mod text;
 pub mod validation;
 
 pub use clock::monotonic_ns;
+pub use drives::{DriveReport, DriveReportError, DriveReports, DriveState};
 pub use error::*;
 pub use events::DaemonEvent;
 pub use iceoryx2::prelude::LogLevel;
@@ -33,7 +35,7 @@ pub use text::FixedText;
 pub use validation::*;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
-pub const PROTOCOL_VERSION: u32 = 2;
+pub const PROTOCOL_VERSION: u32 = 3;
 
 /// Default instance name (service prefix).
 pub const DEFAULT_INSTANCE: &str = "inchworm";

@@ -1,5 +1,6 @@
 //! Zero-copy payloads. `#[repr(C)]`, fixed size, `Copy`, explicit type names.
 //! Booleans travel as `u8` (0 or 1) so that every bit pattern is valid.
+use crate::drives::DriveReports;
 use crate::text::FixedText;
 use crate::PROTOCOL_VERSION;
 use iceoryx2::prelude::*;
@@ -23,7 +24,10 @@ pub struct Setpoint {
     pub version: u32,
     /// 1 = magnet on, per end (index 0 = end 0).
     pub magnet_on: [u8; 2],
-    pub _pad: [u8; 2],
+    /// How many times the user's `reset` asked this daemon's backend to clear its fault
+    /// (wrapping). A change from the previous setpoint of the same daemon incarnation is
+    /// one request: a driver runs its fault-reset sequence; a simulator may ignore it.
+    pub reset_seq: u16,
     pub seq: u64,
     /// CLOCK_MONOTONIC ns when the daemon sent it.
     pub sent_ns: u64,
@@ -52,7 +56,7 @@ impl Setpoint {
         Setpoint {
             version: PROTOCOL_VERSION,
             magnet_on: [magnet_on[0] as u8, magnet_on[1] as u8],
-            _pad: [0; 2],
+            reset_seq: 0,
             seq,
             sent_ns,
             daemon_incarnation: 0,
@@ -254,6 +258,8 @@ pub struct Feedback {
     pub effort: [f64; JOINTS],
     /// What the fault is, for a person (empty when healthy).
     pub fault_detail: Reason,
+    /// The joint drives, when the backend has them (`count` 0 when not).
+    pub drives: DriveReports,
 }
 
 impl Feedback {
@@ -281,6 +287,7 @@ impl Feedback {
             qd: [0.0; JOINTS],
             effort: [0.0; JOINTS],
             fault_detail: Reason::empty(),
+            drives: DriveReports::none(),
         }
     }
     pub fn is_latched(&self, end: usize) -> bool {
@@ -565,6 +572,8 @@ pub struct Status {
     pub records_unwritten: u64,
     /// The daemon's first failure to write its records (empty when none).
     pub output_fault: Reason,
+    /// The backend's joint drives from its newest feedback (`count` 0: it has none).
+    pub drives: DriveReports,
 }
 
 impl Status {
@@ -601,6 +610,7 @@ impl Status {
             fault_detail: Reason::empty(),
             records_unwritten: 0,
             output_fault: Reason::empty(),
+            drives: DriveReports::none(),
         }
     }
     /// The active fault; an unknown byte is an error.

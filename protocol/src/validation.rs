@@ -79,6 +79,9 @@ pub enum FeedbackError {
         /// The offending byte.
         value: u8,
     },
+    /// The drive reports cannot be read.
+    #[error("feedback {0}")]
+    Drives(#[from] crate::drives::DriveReportError),
 }
 
 /// Why a [`Command`] is malformed.
@@ -223,6 +226,7 @@ impl Feedback {
                 value,
             });
         }
+        self.drives.reports()?;
         Ok(())
     }
 }

@@ -1,0 +1,210 @@
+//! Joint drives on the wire: what a backend with CiA 402 drives reports of
+//! each (its power state, error code 0x603F, following error), carried in
+//! [`crate::Feedback`] and passed on in [`crate::Status`]. A backend without
+//! drives (a simulator) reports none: `count` 0.
+use crate::payload::{UnknownCode, JOINTS};
+use iceoryx2::prelude::*;
+
+/// The eight states of the CiA 402 power state machine, as wire codes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[repr(u8)]
+pub enum DriveState {
+    NotReadyToSwitchOn = 1,
+    SwitchOnDisabled = 2,
+    ReadyToSwitchOn = 3,
+    SwitchedOn = 4,
+    OperationEnabled = 5,
+    QuickStopActive = 6,
+    FaultReactionActive = 7,
+    Fault = 8,
+}
+
+impl TryFrom<u8> for DriveState {
+    type Error = UnknownCode;
+    fn try_from(v: u8) -> Result<DriveState, UnknownCode> {
+        match v {
+            1 => Ok(DriveState::NotReadyToSwitchOn),
+            2 => Ok(DriveState::SwitchOnDisabled),
+            3 => Ok(DriveState::ReadyToSwitchOn),
+            4 => Ok(DriveState::SwitchedOn),
+            5 => Ok(DriveState::OperationEnabled),
+            6 => Ok(DriveState::QuickStopActive),
+            7 => Ok(DriveState::FaultReactionActive),
+            8 => Ok(DriveState::Fault),
+            value => Err(UnknownCode {
+                what: "drive state",
+                value,
+            }),
+        }
+    }
+}
+
+impl DriveState {
+    /// The profile's name for the state, for people.
+    pub fn name(self) -> &'static str {
+        match self {
+            DriveState::NotReadyToSwitchOn => "not ready to switch on",
+            DriveState::SwitchOnDisabled => "switch on disabled",
+            DriveState::ReadyToSwitchOn => "ready to switch on",
+            DriveState::SwitchedOn => "switched on",
+            DriveState::OperationEnabled => "operation enabled",
+            DriveState::QuickStopActive => "quick stop active",
+            DriveState::FaultReactionActive => "fault reaction active",
+            DriveState::Fault => "fault",
+        }
+    }
+}
+
+/// One drive as its backend last saw it.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct DriveReport {
+    /// Target minus actual position (rad of joint motion).
+    pub following_error_rad: f64,
+    /// The drive's error code (0x603F); 0 when none.
+    pub error_code: u16,
+    /// A [`DriveState`] as u8.
+    pub state: u8,
+    pub _pad: [u8; 5],
+}
+
+impl DriveReport {
+    pub fn new(state: DriveState, error_code: u16, following_error_rad: f64) -> DriveReport {
+        DriveReport {
+            following_error_rad,
+            error_code,
+            state: state as u8,
+            _pad: [0; 5],
+        }
+    }
+    /// The state; an unknown byte is an error.
+    pub fn state(&self) -> Result<DriveState, UnknownCode> {
+        DriveState::try_from(self.state)
+    }
+}
+
+/// The drives a backend reports: none (`count` 0) or one per joint
+/// (`count` [`JOINTS`], model numbering).
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[repr(C)]
+pub struct DriveReports {
+    /// 0 (the backend has no drives) or [`JOINTS`].
+    pub count: u8,
+    pub _pad: [u8; 7],
+    pub drives: [DriveReport; JOINTS],
+}
+
+/// Drive reports that cannot be read.
+#[derive(Debug, Clone, Copy, PartialEq, thiserror::Error)]
+pub enum DriveReportError {
+    #[error("drive count {count} is neither 0 nor {JOINTS}")]
+    Count { count: u8 },
+    #[error("drive of joint {joint}: {source}")]
+    State {
+        /// 1-based joint.
+        joint: usize,
+        source: UnknownCode,
+    },
+    #[error("drive of joint {joint}: following error {value} is not finite")]
+    NotFinite {
+        /// 1-based joint.
+        joint: usize,
+        value: f64,
+    },
+}
+
+impl DriveReports {
+    /// No drives: what a backend without them sends.
+    pub const fn none() -> DriveReports {
+        DriveReports {
+            count: 0,
+            _pad: [0; 7],
+            drives: [DriveReport {
+                following_error_rad: 0.0,
+                error_code: 0,
+                state: 0,
+                _pad: [0; 5],
+            }; JOINTS],
+        }
+    }
+
+    /// One report per joint.
+    pub fn of(drives: [DriveReport; JOINTS]) -> DriveReports {
+        DriveReports {
+            count: JOINTS as u8,
+            _pad: [0; 7],
+            drives,
+        }
+    }
+
+    /// The reports, `None` when the backend has no drives; a count other than 0 or
+    /// [`JOINTS`], an unknown state or a non-finite following error is an error.
+    pub fn reports(&self) -> Result<Option<&[DriveReport; JOINTS]>, DriveReportError> {
+        match self.count {
+            0 => Ok(None),
+            c if c as usize == JOINTS => {
+                for (j, d) in self.drives.iter().enumerate() {
+                    d.state().map_err(|source| DriveReportError::State {
+                        joint: j + 1,
+                        source,
+                    })?;
+                    if !d.following_error_rad.is_finite() {
+                        return Err(DriveReportError::NotFinite {
+                            joint: j + 1,
+                            value: d.following_error_rad,
+                        });
+                    }
+                }
+                Ok(Some(&self.drives))
+            }
+            count => Err(DriveReportError::Count { count }),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_state_code_decodes_to_itself_and_others_are_refused() {
+        for v in 0..=u8::MAX {
+            match DriveState::try_from(v) {
+                Ok(state) => assert_eq!(state as u8, v),
+                Err(e) => {
+                    assert!(v == 0 || v > 8, "code {v} refused");
+                    assert_eq!(e.to_string(), format!("drive state code {v} is unknown"));
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn no_drives_reads_as_none_and_seven_as_seven() {
+        assert_eq!(DriveReports::none().reports(), Ok(None));
+        let one = DriveReport::new(DriveState::Fault, 0xFF01, 0.25);
+        let all = DriveReports::of([one; JOINTS]);
+        let got = all.reports().unwrap().unwrap();
+        assert_eq!(got[6].state(), Ok(DriveState::Fault));
+        assert_eq!(got[6].error_code, 0xFF01);
+    }
+
+    #[test]
+    fn a_wrong_count_an_unknown_state_or_a_nan_is_refused_naming_the_joint() {
+        let mut r = DriveReports::of([DriveReport::new(DriveState::SwitchedOn, 0, 0.0); JOINTS]);
+        r.count = 3;
+        assert_eq!(r.reports(), Err(DriveReportError::Count { count: 3 }));
+        r.count = JOINTS as u8;
+        r.drives[2].state = 9;
+        assert_eq!(
+            r.reports().unwrap_err().to_string(),
+            "drive of joint 3: drive state code 9 is unknown"
+        );
+        r.drives[2].state = 5;
+        r.drives[4].following_error_rad = f64::NAN;
+        assert!(matches!(
+            r.reports(),
+            Err(DriveReportError::NotFinite { joint: 5, .. })
+        ));
+    }
+}
