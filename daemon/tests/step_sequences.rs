@@ -215,7 +215,7 @@ fn the_seed_arm_steps_and_is_refused_only_what_it_cannot_reach() {
     assert!(w.can_back_away(), "the seed arm is stranded on the wall");
     match w.walk(&[ceiling]) {
         Err(PlanError::OutOfReach { reason, .. }) => assert!(
-            matches!(reason, IkError::OutOfReach { distance, min_reach, .. } if distance < min_reach),
+            matches!(reason, IkError::WristNearAxis { distance, min_distance } if distance < min_distance),
             "{reason}"
         ),
         other => panic!("the ceiling is closer to the wall than the seed arm folds: {other:?}"),

@@ -47,12 +47,18 @@ pub enum WorldError {
 
 #[derive(Debug, Error, Clone, Copy, PartialEq)]
 pub enum IkError {
-    #[error("target out of reach: wrist point at {distance:.4} m, reachable {min_reach:.4}..{max_reach:.4} m")]
+    /// The planar part: the wrist point, seen in the plane of the parallel joints, is
+    /// not at a distance from the first of them that the two links between can span.
+    #[error("target out of reach: in the plane of the parallel joints the wrist point is {distance:.6} m from the first of them; the two links between span {min_reach:.6} to {max_reach:.6} m")]
     OutOfReach {
         distance: f64,
         min_reach: f64,
         max_reach: f64,
     },
+    /// The wrist point is nearer the axis of the first free joint than the arm's
+    /// offsets along the parallel axes let it come.
+    #[error("target out of reach: the wrist point is {distance:.4} m from the axis of the first free joint; this arm cannot bring it nearer than {min_distance:.4} m")]
+    WristNearAxis { distance: f64, min_distance: f64 },
     #[error("target out of reach: the far end would be {d} m from the base end, the arm reaches at most {reach:.4} m (its links end to end)", d = crate::bounds::number(*.distance))]
     BeyondReach { distance: f64, reach: f64 },
     #[error("target is singular: {kind}")]

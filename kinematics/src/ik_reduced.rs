@@ -20,6 +20,13 @@ use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 /// axes, the pose is reported singular.
 const WRIST_SINGULARITY: f64 = 1e-7;
 
+/// The planar part's two links stretched out (or folded) beyond their span
+/// by at most this much of the law of cosines (|cos elbow| - 1): the target
+/// sits on the elbow singularity within the precision of its numbers (a pose
+/// copied from `armctl fk`'s six decimals at the straight arm lands here),
+/// and it is told as singular, not as out of reach.
+const NEAR_STRETCHED: f64 = 1e-5;
+
 /// Constants of the reduced 6R problem for one lock choice, precomputed
 /// in the form `canonical_branches` uses them (matrices, and the sines and
 /// cosines of the constant angles).
@@ -206,10 +213,9 @@ pub(crate) fn canonical_branches(
     }
     let c1 = rhs / radius;
     if c1.abs() > 1.0 + 1e-12 {
-        failure.reach = Some(IkError::OutOfReach {
+        failure.reach = Some(IkError::WristNearAxis {
             distance: radius,
-            min_reach: rhs.abs(),
-            max_reach: f64::INFINITY,
+            min_distance: rhs.abs(),
         });
         return 0;
     }
@@ -266,11 +272,17 @@ pub(crate) fn canonical_branches(
             let dy = wrist_local.y - (ss * o.x + cs * o.y);
             let distance = dx.hypot(dy);
             let cos_elbow = (distance * distance - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
-            if cos_elbow.abs() > 1.0 + 1e-9 {
+            if cos_elbow.abs() > 1.0 + NEAR_STRETCHED {
                 failure.reach = Some(IkError::OutOfReach {
                     distance,
                     min_reach: (l1 - l2).abs(),
                     max_reach: l1 + l2,
+                });
+                continue;
+            }
+            if cos_elbow.abs() > 1.0 + 1e-9 {
+                failure.singular = Some(IkError::Singular {
+                    kind: "the two links between the parallel joints are stretched out (or folded) to within 1e-5 of their span: the elbow singularity",
                 });
                 continue;
             }

@@ -298,3 +298,61 @@ proptest! {
         }
     }
 }
+
+fn rounded_to_six_decimals(pose: &Pose) -> Pose {
+    let round = |v: f64| (v * 1e6).round() / 1e6;
+    let t = pose.translation.vector;
+    let (rx, ry, rz) = pose.rotation.euler_angles();
+    Pose::from_parts(
+        nalgebra::Translation3::new(round(t.x), round(t.y), round(t.z)),
+        nalgebra::UnitQuaternion::from_euler_angles(round(rx), round(ry), round(rz)),
+    )
+}
+
+/// `armctl fk 0 0 0 0 0 0 0` prints the straight arm's pose with six
+/// decimals; `armctl ik --lock 7=0` of that text is at the singularity
+/// (the wrist point on the first free joint's axis), never out of reach.
+#[test]
+fn the_straight_arms_pose_as_fk_prints_it_is_singular_never_out_of_reach() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    let exact = chain.fk(&JointVector::zeros());
+    let printed = rounded_to_six_decimals(&exact);
+    for lock in [LockedJoint::Tip(0.0), LockedJoint::Base(0.0)] {
+        let found = solve_closed_form(&chain, &model.limits, &exact, lock).expect("FK's own pose");
+        assert!(found.len > 0);
+        match solve_closed_form(&chain, &model.limits, &printed, lock) {
+            Ok(found) => assert!(found.len > 0),
+            Err(e @ IkError::Singular { .. }) => {
+                assert!(e.to_string().contains("elbow singularity"), "{e}")
+            }
+            Err(e) => panic!("{lock:?}: the printed FK pose is refused as {e}"),
+        }
+    }
+}
+
+/// A wrist point nearer the first free joint's axis than the arm's offsets
+/// allow says both distances, and no `inf`.
+#[test]
+fn a_wrist_point_too_near_the_axis_says_how_near_it_may_come() {
+    let model = ArmModel::preset("default").unwrap();
+    let chain = Chain::new(&model, ArmEnd::End0);
+    let at_origin = Pose::identity();
+    let e =
+        solve_closed_form(&chain, &model.limits, &at_origin, LockedJoint::Tip(0.0)).unwrap_err();
+    let IkError::WristNearAxis {
+        distance,
+        min_distance,
+    } = e
+    else {
+        panic!("{e}")
+    };
+    assert!(distance < min_distance, "{e}");
+    let text = e.to_string();
+    assert!(
+        text.contains(&format!("{distance:.4} m from the axis"))
+            && text.contains(&format!("nearer than {min_distance:.4} m"))
+            && !text.contains("inf"),
+        "{text}"
+    );
+}
