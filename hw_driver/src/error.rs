@@ -59,6 +59,23 @@ pub enum BusError {
         /// What the device said.
         reason: &'static str,
     },
+    /// The EtherCAT master failed at a step of bringing the network up or of a
+    /// mailbox transfer (feature `ethercrab`).
+    #[error("EtherCAT master: {step}: {reason}")]
+    Master {
+        /// What it was doing.
+        step: &'static str,
+        /// The master's error, as it says it.
+        reason: String,
+    },
+    /// The network holds other devices than the arm's (feature `ethercrab`).
+    #[error("EtherCAT network has {found} devices, expected {expected} (7 drives, then 2 magnet IO modules)")]
+    Devices {
+        /// Devices found.
+        found: usize,
+        /// Devices the arm has.
+        expected: usize,
+    },
 }
 
 /// Why the driver could not do what it was asked.

@@ -23,6 +23,8 @@ pub mod cia402_state;
 pub mod cycle_time;
 pub mod encoder;
 pub mod error;
+#[cfg(feature = "ethercrab")]
+pub mod ethercrab_bus;
 pub mod fault_injection;
 pub mod fieldbus;
 pub mod frame_loss;
@@ -46,4 +48,6 @@ pub use frame_loss::{FrameLossMonitor, FRAME_LOSS_LIMIT};
 pub use hw_backend::{HwBackend, HW_STUB_NAME};
 pub use registry::HW_BACKENDS;
 
+#[cfg(feature = "ethercrab")]
+pub use ethercrab_bus::EthercrabBus;
 pub use simulated_bus::SimulatedBus;
