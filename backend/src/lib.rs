@@ -12,6 +12,8 @@
 //! - [`conformance`]: the suite every backend passes, instantiated per
 //!   backend with [`conformance_suite!`] and its [`conformance::Tolerances`].
 //! - [`Registry`]: backends chosen by name.
+//! - [`SetupArgs`], [`InstanceArgs`]: the `--arm`, `--world` and `--instance`
+//!   flags every process of an arm shares, and the loading they name.
 
 pub mod backend;
 pub mod command;
@@ -24,6 +26,7 @@ pub mod feedback;
 pub mod registry;
 pub mod runner;
 pub mod setup;
+pub mod setup_args;
 pub mod state;
 
 pub use backend::{Backend, SimulatorQueries};
@@ -38,4 +41,5 @@ pub use feedback::{drive_reports, feedback_from, BackendIdentity};
 pub use registry::{BackendEntry, Registry, UnknownBackend};
 pub use runner::{run, RunConfig, RunReport, WaitMode, IDLE_FEEDBACK_PERIOD, SHUTDOWN_POLL_PERIOD};
 pub use setup::{BackendSetup, InitialState};
+pub use setup_args::{InstanceArgs, SetupArgs, SetupLoadError};
 pub use state::{DriveReading, EndState, MeasuredState};

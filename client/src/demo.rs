@@ -6,7 +6,7 @@ use crate::hosted_station::{HostedConfig, HostedStation};
 use clap::Args;
 use inchworm_daemon::rt_settings::RtRequest;
 use inchworm_daemon::DaemonSummary;
-use inchworm_kinematics::{ArmModel, World};
+use inchworm_kinematics::World;
 use inchworm_protocol::{Command, OutcomeCode, PhaseCode, Status};
 use inchworm_sim::WaitMode;
 use serde_json::json;
@@ -18,12 +18,9 @@ pub struct DemoArgs {
     /// The global --instance [default: demo-<process id>, so a demo never meets a running daemon].
     #[arg(skip)]
     pub instance: Option<String>,
-    /// Arm model: a preset (default, seed) or a TOML file.
-    #[arg(long, default_value = "default")]
-    arm: String,
-    /// World of bases: a preset (default) or a TOML file; the walk visits its first three bases.
-    #[arg(long, default_value = "default")]
-    world: String,
+    /// `--arm` and `--world`; the walk visits the world's first three bases.
+    #[command(flatten)]
+    setup: inchworm_backend::SetupArgs,
     /// The simulator the daemon drives (`armsim --list-backends` says what each models).
     #[arg(long, value_name = "NAME", default_value = inchworm_sim::SIMULATORS.default_name(),
           value_parser = clap::builder::PossibleValuesParser::new(inchworm_sim::SIMULATORS.names()))]
@@ -48,8 +45,7 @@ struct StepRecord {
 }
 
 pub fn run(args: &DemoArgs) -> Result<i32, String> {
-    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
-    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     inchworm_kinematics::bounds::check_home(&world, &model).map_err(|e| e.to_string())?;
     inchworm_daemon::rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
     if world.bases.len() < 3 {

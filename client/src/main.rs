@@ -63,9 +63,11 @@ enum Command {
     Demo(demo::DemoArgs),
     /// Latency benchmarks beside baselines measured in the same run.
     Bench(bench::BenchArgs),
-    /// Write (or rewrite) walk.html, the replay page, in a run's folder.
+    /// Write (or rewrite) walk.html, the replay page, in a run's folder; give --arm and --world
+    /// the ones the run used.
     Replay(replay::ReplayArgs),
-    /// Serve the live 3D view of a running daemon in the browser.
+    /// Serve the live 3D view of a running daemon in the browser; give --arm and --world the
+    /// daemon's.
     View(view::ViewArgs),
 }
 

@@ -1,7 +1,6 @@
 //! `armctl replay DIR`: (re)writes `walk.html` in a run's folder from the
 //! files the run left there, so that old runs get a page too.
 use clap::Args;
-use inchworm_kinematics::{ArmModel, World};
 use inchworm_walk_page::{write_replay_page, PageError};
 use std::path::{Path, PathBuf};
 
@@ -9,17 +8,13 @@ use std::path::{Path, PathBuf};
 pub struct ReplayArgs {
     /// A run's folder: telemetry.csv, *.hgrm and summary.json (out/demo, out/<instance>, ...).
     dir: PathBuf,
-    /// The arm model the run used: a preset (default, seed) or a TOML file.
-    #[arg(long, default_value = "default")]
-    arm: String,
-    /// The world the run used: a preset (default) or a TOML file.
-    #[arg(long, default_value = "default")]
-    world: String,
+    /// `--arm` and `--world`: the ones the run used.
+    #[command(flatten)]
+    setup: inchworm_backend::SetupArgs,
 }
 
 pub fn run(args: &ReplayArgs) -> Result<i32, String> {
-    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
-    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     let result = write_replay_page(&args.dir, &model, &world);
     let page = page_line(&result);
     if let Ok((_, warnings)) = &result {

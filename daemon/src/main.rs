@@ -1,12 +1,11 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
+use inchworm_backend::{InstanceArgs, SetupArgs};
 use inchworm_daemon::rate_bound;
 use inchworm_daemon::rt_settings::{self, RtRequest};
 use inchworm_daemon::run_folder;
 use inchworm_daemon::telemetry::TelemetryBound;
 use inchworm_daemon::{run, DaemonConfig};
-use inchworm_kinematics::bounds::check_home;
-use inchworm_kinematics::{ArmModel, World};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -29,15 +28,10 @@ static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
 #[derive(Debug, Parser)]
 #[command(name = "armd", version)]
 struct Args {
-    /// Instance name: the prefix of every service, so instances never collide.
-    #[arg(long, default_value = inchworm_protocol::DEFAULT_INSTANCE)]
-    instance: String,
-    /// Arm model: a preset (default, seed) or a TOML file.
-    #[arg(long, default_value = "default")]
-    arm: String,
-    /// World of bases: a preset (default) or a TOML file.
-    #[arg(long, default_value = "default")]
-    world: String,
+    #[command(flatten)]
+    instance: InstanceArgs,
+    #[command(flatten)]
+    setup: SetupArgs,
     /// Control rate in Hz, 40 to 20000; a rate the machine cannot hold (over 1 %
     /// of the deadlines missed) is warned about with the measured share.
     #[arg(long, default_value_t = 1000.0)]
@@ -94,9 +88,7 @@ fn main() {
 }
 
 fn start(args: Args) -> Result<(), String> {
-    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
-    let world = World::load(&args.world).map_err(|e| e.to_string())?;
-    check_home(&world, &model).map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
     if !(args.wait_backend > 0.0 && args.wait_backend <= WAIT_BACKEND_MAX_S) {
         return Err(format!(
@@ -113,11 +105,11 @@ fn start(args: Args) -> Result<(), String> {
             args.rt_priority
         ));
     }
-    let mut config = DaemonConfig::new(&args.instance, model, world);
+    let mut config = DaemonConfig::new(&args.instance.instance, model, world);
     config.rate_hz = args.rate;
     let parent = args
         .out
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.instance.instance));
     config.telemetry_bound = TelemetryBound::from_cap(telemetry_cap_bytes(args.telemetry_cap_mb)?);
     // Last, once every flag is known good: no empty run folder for a refused start.
     config.out_dir = run_folder::create(&parent, SystemTime::now()).map_err(|e| e.to_string())?;

@@ -3,10 +3,8 @@
 //! boundary's runner ([`inchworm_backend::run`]); this file only reads the
 //! command line and handles signals.
 use clap::Parser;
-use inchworm_backend::{run, RunConfig, WaitMode};
+use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, WaitMode};
 use inchworm_hw::{CycleTime, DriverOptions, HwBackend, Injection, FRAME_LOSS_LIMIT};
-use inchworm_kinematics::{ArmModel, World};
-use inchworm_protocol::DEFAULT_INSTANCE;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -20,16 +18,10 @@ use std::sync::Arc;
 #[derive(Debug, Parser)]
 #[command(name = "armhw", version)]
 struct Args {
-    /// Instance name: the prefix of every service; must match armd's `--instance`.
-    #[arg(long, value_name = "NAME", default_value = DEFAULT_INSTANCE)]
-    instance: String,
-    /// Arm model: a preset name (`default`, `seed`) or a path to a TOML file.
-    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
-    arm: String,
-    /// World of docking bases: a preset name (`default`) or a path to a TOML file.
-    /// The arm starts latched by end 0 on the world's first base.
-    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
-    world: String,
+    #[command(flatten)]
+    instance: InstanceArgs,
+    #[command(flatten)]
+    setup: SetupArgs,
     /// Bus cycle in microseconds: 125 times a power of two, up to 8000.
     #[arg(long, value_name = "US", default_value = "1000")]
     cycle_us: CycleTime,
@@ -47,17 +39,10 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    let arm = match ArmModel::load(&args.arm) {
-        Ok(arm) => arm,
+    let (arm, world) = match args.setup.load() {
+        Ok(loaded) => loaded,
         Err(e) => {
-            eprintln!("armhw: --arm {}: {e}", args.arm);
-            return ExitCode::from(2);
-        }
-    };
-    let world = match World::load(&args.world) {
-        Ok(world) => world,
-        Err(e) => {
-            eprintln!("armhw: --world {}: {e}", args.world);
+            eprintln!("armhw: {e}");
             return ExitCode::from(2);
         }
     };
@@ -66,7 +51,7 @@ fn main() -> ExitCode {
         ..DriverOptions::default()
     };
     let config = RunConfig {
-        instance: args.instance,
+        instance: args.instance.instance,
         arm,
         world,
         wait: args.wait,

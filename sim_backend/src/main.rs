@@ -4,9 +4,7 @@
 //! handles signals.
 use clap::builder::PossibleValuesParser;
 use clap::Parser;
-use inchworm_backend::{run, RunConfig, WaitMode};
-use inchworm_kinematics::{ArmModel, World};
-use inchworm_protocol::DEFAULT_INSTANCE;
+use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, WaitMode};
 use inchworm_sim::SIMULATORS;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -18,16 +16,10 @@ use std::sync::Arc;
 #[derive(Debug, Parser)]
 #[command(name = "armsim", version)]
 struct Args {
-    /// Instance name: the prefix of every service; must match armd's `--instance`.
-    #[arg(long, value_name = "NAME", default_value = DEFAULT_INSTANCE)]
-    instance: String,
-    /// Arm model: a preset name (`default`, `seed`) or a path to a TOML file.
-    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
-    arm: String,
-    /// World of docking bases: a preset name (`default`) or a path to a TOML file.
-    /// The arm starts latched by end 0 on the world's first base.
-    #[arg(long, value_name = "NAME|FILE", default_value = "default")]
-    world: String,
+    #[command(flatten)]
+    instance: InstanceArgs,
+    #[command(flatten)]
+    setup: SetupArgs,
     /// Which simulator answers the setpoints (see `--list-backends`).
     #[arg(long, value_name = "NAME", default_value = SIMULATORS.default_name(),
           value_parser = PossibleValuesParser::new(SIMULATORS.names()))]
@@ -57,27 +49,13 @@ fn main() -> ExitCode {
         }
         return ExitCode::SUCCESS;
     }
-    let arm = match ArmModel::load(&args.arm) {
-        Ok(arm) => arm,
+    let (arm, world) = match args.setup.load() {
+        Ok(loaded) => loaded,
         Err(e) => {
-            eprintln!("armsim: --arm {}: {e}", args.arm);
+            eprintln!("armsim: {e}");
             return ExitCode::from(2);
         }
     };
-    let world = match World::load(&args.world) {
-        Ok(world) => world,
-        Err(e) => {
-            eprintln!("armsim: --world {}: {e}", args.world);
-            return ExitCode::from(2);
-        }
-    };
-    if let Err(e) = inchworm_kinematics::bounds::check_home(&world, &arm) {
-        eprintln!(
-            "armsim: --world {} with --arm {}: {e}",
-            args.world, args.arm
-        );
-        return ExitCode::from(2);
-    }
     let backend = match SIMULATORS.make(&args.backend) {
         Ok(backend) => backend,
         Err(e) => {
@@ -86,7 +64,7 @@ fn main() -> ExitCode {
         }
     };
     let config = RunConfig {
-        instance: args.instance,
+        instance: args.instance.instance,
         arm,
         world,
         wait: args.wait,

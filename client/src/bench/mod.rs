@@ -24,7 +24,6 @@ use figures::{Against, FigureSet};
 use inchworm_daemon::histogram_files::write_histogram;
 use inchworm_daemon::latency::Figure;
 use inchworm_daemon::rt_settings::RtRequest;
-use inchworm_kinematics::{ArmModel, World};
 use inchworm_sim::WaitMode;
 use report::{BenchReport, WorkloadInfo};
 use std::path::{Path, PathBuf};
@@ -72,12 +71,9 @@ pub struct BenchArgs {
     /// The global --instance: prefix of every service [default: bench-<process id>].
     #[arg(skip)]
     pub instance: Option<String>,
-    /// Arm model: a preset (default, seed) or a TOML file.
-    #[arg(long, default_value = "default")]
-    arm: String,
-    /// World of bases: a preset (default) or a TOML file; the walk uses its first three bases.
-    #[arg(long, default_value = "default")]
-    world: String,
+    /// `--arm` and `--world`; the walk uses the world's first three bases.
+    #[command(flatten)]
+    setup: inchworm_backend::SetupArgs,
     /// SCHED_FIFO priority of the loop threads (daemon loop, bare loop, bare pinger); 0: none.
     #[arg(long, default_value_t = 80, value_name = "N")]
     rt_priority: i32,
@@ -131,8 +127,7 @@ fn progress(line: &str) {
 /// Runs the benchmark; returns the process exit code.
 pub fn run(args: &BenchArgs) -> Result<i32, String> {
     args.validate()?;
-    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
-    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     let instance = args
         .instance
         .clone()

@@ -9,7 +9,6 @@ mod routes;
 mod status_feed;
 
 use clap::Args;
-use inchworm_kinematics::{ArmModel, World};
 use std::net::{IpAddr, Ipv4Addr};
 
 #[derive(Debug, Args)]
@@ -25,17 +24,13 @@ pub struct ViewArgs {
     /// arm, to every host that can reach this one, with no authentication.
     #[arg(long, default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
     bind: IpAddr,
-    /// The arm model the daemon runs: a preset (default, seed) or a TOML file.
-    #[arg(long, default_value = "default")]
-    arm: String,
-    /// The world the daemon runs: a preset (default) or a TOML file.
-    #[arg(long, default_value = "default")]
-    world: String,
+    /// `--arm` and `--world`: the ones the daemon runs.
+    #[command(flatten)]
+    setup: inchworm_backend::SetupArgs,
 }
 
 pub fn run(args: &ViewArgs) -> Result<i32, String> {
-    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
-    let world = World::load(&args.world).map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     let server = tiny_http::Server::http((args.bind, args.port))
