@@ -41,5 +41,5 @@ pub use feedback::{drive_reports, feedback_from, BackendIdentity};
 pub use registry::{BackendEntry, Registry, UnknownBackend};
 pub use runner::{run, RunConfig, RunReport, WaitMode, IDLE_FEEDBACK_PERIOD, SHUTDOWN_POLL_PERIOD};
 pub use setup::{BackendSetup, InitialState};
-pub use setup_args::{InstanceArgs, SetupArgs, SetupLoadError};
+pub use setup_args::{InstanceArgs, SetupArgs, SetupLoadError, VerboseArgs};
 pub use state::{DriveReading, EndState, MeasuredState};

@@ -1,5 +1,6 @@
 //! The flags every process of an arm takes alike, defined once: `--instance`
-//! ([`InstanceArgs`]) and `--arm` / `--world` ([`SetupArgs`]), flattened into
+//! ([`InstanceArgs`]), `--verbose` ([`VerboseArgs`]) and `--arm` / `--world`
+//! ([`SetupArgs`]), flattened into
 //! each binary's command line with `#[command(flatten)]`, and the one loading
 //! of the arm and world they name ([`SetupArgs::load`]), with its messages.
 //! armd, armsim and armhw take both; armctl takes `--arm` / `--world` where a
@@ -16,6 +17,25 @@ pub struct InstanceArgs {
     /// (armsim or armhw) and armctl must be given the same one.
     #[arg(long, value_name = "NAME", default_value = DEFAULT_INSTANCE)]
     pub instance: String,
+}
+
+/// `--verbose`: iceoryx2's own log lines.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::Args)]
+pub struct VerboseArgs {
+    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
+    #[arg(long)]
+    pub verbose: bool,
+}
+
+impl VerboseArgs {
+    /// Set iceoryx2's log level: infos with `--verbose`, else only what the user sets.
+    pub fn apply(&self) {
+        if self.verbose {
+            inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
+        } else {
+            inchworm_protocol::set_log_level_quiet();
+        }
+    }
 }
 
 /// `--arm` and `--world`.

@@ -1,6 +1,6 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
-use inchworm_backend::{InstanceArgs, SetupArgs};
+use inchworm_backend::{InstanceArgs, SetupArgs, VerboseArgs};
 use inchworm_daemon::rate_bound;
 use inchworm_daemon::rt_settings::{self, RtRequest};
 use inchworm_daemon::run_folder;
@@ -58,9 +58,8 @@ struct Args {
     /// Do not lock memory (mlockall).
     #[arg(long)]
     no_mlock: bool,
-    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
-    #[arg(long)]
-    verbose: bool,
+    #[command(flatten)]
+    verbose: VerboseArgs,
     /// Seconds to wait for the backend's first feedback (at most 3600); armd
     /// answers `armctl status` (phase waiting-for-backend) meanwhile.
     #[arg(long, default_value_t = 10.0)]
@@ -72,11 +71,7 @@ const WAIT_BACKEND_MAX_S: f64 = 3600.0;
 
 fn main() {
     let args = Args::parse();
-    if args.verbose {
-        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
-    } else {
-        inchworm_protocol::set_log_level_quiet();
-    }
+    args.verbose.apply();
     let code = match start(args) {
         Ok(()) => 0,
         Err(message) => {

@@ -266,7 +266,8 @@ impl Supervisor {
             None if self.fault.map(|f| f.kind) == Some(DaemonFault::BackendFault) => {
                 // Cleared (a driver's fault reset): hold where the arm is, latches compared.
                 self.fault = None;
-                return self.resync(fb, belief, measured, reason!("backend fault cleared"));
+                let stance = self.with_reported_swing(belief, fb);
+                return self.resync(fb, stance, measured, reason!("backend fault cleared"));
             }
             None => {}
             Some(detail) => {
@@ -281,7 +282,7 @@ impl Supervisor {
                     return Action::Nothing;
                 }
                 return Action::HoldAt {
-                    stance: belief,
+                    stance: self.with_reported_swing(belief, fb),
                     q: measured,
                     reason: reason!("backend fault: {}", detail),
                 };
@@ -349,6 +350,20 @@ impl Supervisor {
             stance: adopted.unwrap_or(belief),
             q: measured,
             reason: reason!("latch mismatch: {}", detail),
+        }
+    }
+
+    /// `belief` with the swing end as the backend reports it. A fault can stop a step
+    /// between the swing end's release and its latch, where the step machine's stance
+    /// still names the base the swing end left; the support end stays the daemon's (a
+    /// difference there is a latch mismatch for `resync` to find).
+    fn with_reported_swing(&self, belief: Stance, fb: &Feedback) -> Stance {
+        match latched_bases_of(&self.world, fb.latched_base) {
+            Ok(reported) => Stance {
+                swing_base: reported[belief.swing().index()],
+                ..belief
+            },
+            Err(_) => belief,
         }
     }
 
@@ -506,6 +521,33 @@ mod tests {
         };
         assert_eq!(held[2], stopped.q[2]);
         assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendFault);
+    }
+
+    #[test]
+    fn a_fault_between_release_and_latch_takes_the_swing_end_as_the_backend_reports_it() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, _, q) = supervisor(&first);
+        // The machine's stance still names the wall the swing end left; it is free.
+        let belief = Stance {
+            swing_base: Some(1),
+            ..Stance::initial(&world)
+        };
+        let mut faulty = first;
+        faulty.fault_code = FaultCode::DriveFault as u8;
+        s.on_feedback(&faulty, 1, belief, &q, true);
+        let Action::HoldAt { stance, .. } = s.on_feedback(&faulty, 2, belief, &q, false) else {
+            panic!("no hold")
+        };
+        assert_eq!(
+            stance.swing_base, None,
+            "no magnet on for an end in the air"
+        );
+        let Action::HoldAt { stance, .. } = s.on_feedback(&first, 3, belief, &q, false) else {
+            panic!("no hold")
+        };
+        assert_eq!(stance, Stance::initial(&world));
+        assert!(s.accepts_goals(), "{:?}", s.fault());
     }
 
     #[test]

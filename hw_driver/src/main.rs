@@ -3,7 +3,7 @@
 //! boundary's runner ([`inchworm_backend::run`]); this file only reads the
 //! command line and handles signals.
 use clap::Parser;
-use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, WaitMode};
+use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, VerboseArgs, WaitMode};
 use inchworm_hw::{CycleTime, DriverOptions, HwBackend, Injection, FRAME_LOSS_LIMIT};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -22,6 +22,8 @@ struct Args {
     instance: InstanceArgs,
     #[command(flatten)]
     setup: SetupArgs,
+    #[command(flatten)]
+    verbose: VerboseArgs,
     /// Bus cycle in microseconds: 125 times a power of two, up to 8000.
     #[arg(long, value_name = "US", default_value = "1000")]
     cycle_us: CycleTime,
@@ -39,6 +41,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
+    args.verbose.apply();
     let (arm, world) = match args.setup.load() {
         Ok(loaded) => loaded,
         Err(e) => {

@@ -4,7 +4,7 @@
 //! handles signals.
 use clap::builder::PossibleValuesParser;
 use clap::Parser;
-use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, WaitMode};
+use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, VerboseArgs, WaitMode};
 use inchworm_sim::SIMULATORS;
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,9 +27,8 @@ struct Args {
     /// Print the simulators and what each models, then exit.
     #[arg(long)]
     list_backends: bool,
-    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
-    #[arg(long)]
-    verbose: bool,
+    #[command(flatten)]
+    verbose: VerboseArgs,
     /// How to wait for setpoints: sleep on the setpoint event (`event`), or
     /// busy-poll (`poll`, lowest latency, keeps one core at 100%).
     #[arg(long, value_enum, default_value_t = WaitMode::Event)]
@@ -38,11 +37,7 @@ struct Args {
 
 fn main() -> ExitCode {
     let args = Args::parse();
-    if args.verbose {
-        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
-    } else {
-        inchworm_protocol::set_log_level_quiet();
-    }
+    args.verbose.apply();
     if args.list_backends {
         for entry in SIMULATORS.entries() {
             println!("{:<10} {}", entry.name, entry.summary);
