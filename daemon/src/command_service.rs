@@ -406,9 +406,7 @@ fn remedy(kind: DaemonFault) -> &'static str {
     match kind {
         DaemonFault::None => "none",
         DaemonFault::BackendLost => "it clears when the backend answers again",
-        DaemonFault::BackendFault => {
-            "it clears when the backend stops reporting it; `armctl reset` asks a driver to clear it"
-        }
+        DaemonFault::BackendFault => "try `armctl reset`",
         DaemonFault::LatchMismatch | DaemonFault::TrackingError => {
             "check the arm, then `armctl reset`"
         }
