@@ -4,8 +4,9 @@
 use crate::backend::{Backend, SimulatorQueries};
 use crate::command::decode_setpoint;
 use crate::error::BackendError;
+use crate::fault_reset::ResetRequests;
 use crate::setup::BackendSetup;
-use crate::state::MeasuredState;
+use crate::state::{DriveReading, MeasuredState};
 use inchworm_kinematics::{JointLimits, JOINTS};
 use inchworm_protocol::{Setpoint, SetpointVerdict};
 
@@ -26,6 +27,8 @@ pub struct Driver<B> {
     hold_deadline_ns: Option<u64>,
     /// This backend's incarnation, which setpoints must name (0: not checked).
     incarnation: u64,
+    /// The user's reset requests, told from the setpoints.
+    resets: ResetRequests,
 }
 
 impl<B: Backend> Driver<B> {
@@ -45,6 +48,7 @@ impl<B: Backend> Driver<B> {
             now_ns: None,
             hold_deadline_ns: None,
             incarnation: 0,
+            resets: ResetRequests::default(),
         }
     }
 
@@ -85,6 +89,7 @@ impl<B: Backend> Driver<B> {
         self.limits = Some(setup.arm.limits);
         self.now_ns = None;
         self.hold_deadline_ns = None;
+        self.resets = ResetRequests::default();
         Ok(())
     }
 
@@ -142,7 +147,9 @@ impl<B: Backend> Driver<B> {
     /// Advance to `now_ns` and apply one wire setpoint: decoded and checked
     /// by [`decode_setpoint`], it becomes the backend's command; refused, the
     /// arm holds (and the refused setpoint's magnet commands are ignored).
-    /// `Err` is lifecycle misuse only.
+    /// A valid setpoint that carries a new reset request
+    /// ([`ResetRequests`]) first has the backend clear its fault
+    /// ([`Backend::reset_faults`]). `Err` is lifecycle misuse only.
     pub fn apply(
         &mut self,
         setpoint: &Setpoint,
@@ -157,6 +164,9 @@ impl<B: Backend> Driver<B> {
         self.advance_to(now_ns)?;
         match decode_setpoint(setpoint, &limits, self.incarnation) {
             Ok(command) => {
+                if self.resets.requested(setpoint) {
+                    self.backend.reset_faults();
+                }
                 self.backend.write(&command);
                 self.hold_deadline_ns = Some(now_ns.saturating_add(self.hold_timeout_ns));
                 Ok(SetpointVerdict::Applied)
@@ -167,6 +177,11 @@ impl<B: Backend> Driver<B> {
                 Ok(refusal.verdict())
             }
         }
+    }
+
+    /// Each joint drive as last seen (`None`: the backend has no drives).
+    pub fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        self.limits.and(self.backend.drives())
     }
 
     /// Stop following setpoints; the arm holds.

@@ -12,6 +12,8 @@
 //! - [`conformance`]: the suite every backend passes, instantiated per
 //!   backend with [`conformance_suite!`] and its [`conformance::Tolerances`].
 //! - [`Registry`]: backends chosen by name.
+//! - [`SetupArgs`], [`InstanceArgs`]: the `--arm`, `--world` and `--instance`
+//!   flags every process of an arm shares, and the loading they name.
 
 pub mod backend;
 pub mod command;
@@ -19,10 +21,12 @@ pub mod conformance;
 pub mod driver;
 pub mod error;
 pub mod fault;
+pub mod fault_reset;
 pub mod feedback;
 pub mod registry;
 pub mod runner;
 pub mod setup;
+pub mod setup_args;
 pub mod state;
 
 pub use backend::{Backend, SimulatorQueries};
@@ -32,8 +36,10 @@ pub use command::{
 pub use driver::{Driver, DEFAULT_HOLD_TIMEOUT_NS};
 pub use error::{BackendError, RunError};
 pub use fault::BackendFault;
-pub use feedback::{feedback_from, BackendIdentity};
+pub use fault_reset::ResetRequests;
+pub use feedback::{drive_reports, feedback_from, BackendIdentity};
 pub use registry::{BackendEntry, Registry, UnknownBackend};
 pub use runner::{run, RunConfig, RunReport, WaitMode, IDLE_FEEDBACK_PERIOD, SHUTDOWN_POLL_PERIOD};
 pub use setup::{BackendSetup, InitialState};
-pub use state::{EndState, MeasuredState};
+pub use setup_args::{InstanceArgs, SetupArgs, SetupLoadError, VerboseArgs};
+pub use state::{DriveReading, EndState, MeasuredState};

@@ -84,16 +84,20 @@ enum Command {
     },
     /// Decelerate to a hold and end the running goal (aborted: stopped by request).
     Stop(goal_commands::Connection),
-    /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked;
-    /// refused while the fault's cause is still there.
+    /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked
+    /// (refused while the fault's cause is still there), or ask the backend to clear its
+    /// own fault (a driver's drive fault: fault reset and enable where the arm is).
+    /// Exits 1 unless the fault is cleared.
     Reset(goal_commands::Connection),
     /// Walk two steps (first base to second to third) with armd and armsim in this process.
     Demo(demo::DemoArgs),
     /// Latency benchmarks beside baselines measured in the same run.
     Bench(bench::BenchArgs),
-    /// Write (or rewrite) walk.html, the replay page, in a run's folder.
+    /// Write (or rewrite) walk.html, the replay page, in a run's folder; give --arm and --world
+    /// the ones the run used.
     Replay(replay::ReplayArgs),
-    /// Serve the live 3D view of a running daemon in the browser.
+    /// Serve the live 3D view of a running daemon in the browser; give --arm and --world the
+    /// daemon's.
     View(view::ViewArgs),
 }
 

@@ -284,10 +284,19 @@ impl CommandService<'_> {
     }
 
     /// `reset`: acknowledges a latched fault; refused while its cause is still there.
+    /// A backend's own fault (a drive fault) goes to the backend, which clears it if it
+    /// can (a driver's fault-reset sequence; a simulator ignores it).
     fn reset(&mut self) -> CommandResponse {
         self.refresh();
         match self.latest.and_then(|s| s.fault) {
             None => CommandResponse::accepted(0),
+            Some(f) if f.kind == DaemonFault::BackendFault => {
+                self.handoff.reset_requested.store(true, Ordering::Release);
+                CommandResponse {
+                    reason: Reason::new("sent to the backend"),
+                    ..CommandResponse::accepted(0)
+                }
+            }
             Some(f)
                 if matches!(
                     f.kind,
@@ -431,6 +440,7 @@ impl CommandService<'_> {
             arm_fingerprint: fingerprints.arm,
             world_fingerprint: fingerprints.world,
             rate_hz: self.config.rate_hz,
+            drives: s.drives,
         })
     }
 }
@@ -440,7 +450,7 @@ fn remedy(kind: DaemonFault) -> &'static str {
     match kind {
         DaemonFault::None => "none",
         DaemonFault::BackendLost => "it clears when the backend answers again",
-        DaemonFault::BackendFault => "it clears when the backend stops reporting it",
+        DaemonFault::BackendFault => "try `armctl reset`",
         DaemonFault::LatchMismatch | DaemonFault::TrackingError => {
             "check the arm, then `armctl reset`"
         }

@@ -1,12 +1,11 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
+use inchworm_backend::{InstanceArgs, SetupArgs, VerboseArgs};
 use inchworm_daemon::rate_bound;
 use inchworm_daemon::rt_settings::{self, RtRequest};
 use inchworm_daemon::stance_record;
 use inchworm_daemon::telemetry::TelemetryBound;
 use inchworm_daemon::{run, DaemonConfig, OutDir};
-use inchworm_kinematics::bounds::check_home;
-use inchworm_kinematics::{ArmModel, World};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -32,15 +31,10 @@ static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
 #[derive(Debug, Parser)]
 #[command(name = "armd", version)]
 struct Args {
-    /// Instance name: the prefix of every service, so instances never collide.
-    #[arg(long, default_value = inchworm_protocol::DEFAULT_INSTANCE)]
-    instance: String,
-    /// Arm model: a preset (default, seed) or a TOML file.
-    #[arg(long, default_value = "default")]
-    arm: String,
-    /// World of bases: a preset (default) or a TOML file.
-    #[arg(long, default_value = "default")]
-    world: String,
+    #[command(flatten)]
+    instance: InstanceArgs,
+    #[command(flatten)]
+    setup: SetupArgs,
     /// Control rate in Hz, 40 to 20000; a rate the machine cannot hold (over 1 %
     /// of the deadlines missed) is warned about with the measured share.
     #[arg(long, default_value_t = 1000.0)]
@@ -67,9 +61,8 @@ struct Args {
     /// Do not lock memory (mlockall).
     #[arg(long)]
     no_mlock: bool,
-    /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
-    #[arg(long)]
-    verbose: bool,
+    #[command(flatten)]
+    verbose: VerboseArgs,
     /// Seconds to wait for the backend's first feedback (at most 3600); armd
     /// answers `armctl status` (phase waiting-for-backend) meanwhile.
     #[arg(long, default_value_t = 10.0)]
@@ -81,11 +74,7 @@ const WAIT_BACKEND_MAX_S: f64 = 3600.0;
 
 fn main() {
     let args = Args::parse();
-    if args.verbose {
-        inchworm_protocol::set_log_level_exactly(inchworm_protocol::LogLevel::Info);
-    } else {
-        inchworm_protocol::set_log_level_quiet();
-    }
+    args.verbose.apply();
     let code = match start(args) {
         Ok(()) => 0,
         Err(message) => {
@@ -97,9 +86,7 @@ fn main() {
 }
 
 fn start(args: Args) -> Result<(), String> {
-    let model = ArmModel::load(&args.arm).map_err(|e| e.to_string())?;
-    let world = World::load(&args.world).map_err(|e| e.to_string())?;
-    check_home(&world, &model).map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
     if !(args.wait_backend > 0.0 && args.wait_backend <= WAIT_BACKEND_MAX_S) {
         return Err(format!(
@@ -116,16 +103,16 @@ fn start(args: Args) -> Result<(), String> {
             args.rt_priority
         ));
     }
-    let mut config = DaemonConfig::new(&args.instance, model, world);
+    let mut config = DaemonConfig::new(&args.instance.instance, model, world);
     config.rate_hz = args.rate;
     let parent = args
         .out
-        .unwrap_or_else(|| PathBuf::from("out").join(&args.instance));
+        .unwrap_or_else(|| PathBuf::from("out").join(&args.instance.instance));
     config.telemetry_bound = TelemetryBound::from_cap(telemetry_cap_bytes(args.telemetry_cap_mb)?);
     // The run folder is made by `daemon::run` once it owns the instance: a refused
     // start (a bad flag, a busy instance) leaves no empty folder.
     config.out_dir = OutDir::NewRunUnder(parent);
-    config.remembered_stance = stance_record::read(&args.instance);
+    config.remembered_stance = stance_record::read(&args.instance.instance);
     config.record_stance = true;
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {

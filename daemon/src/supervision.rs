@@ -207,6 +207,12 @@ impl Supervisor {
         Action::Nothing
     }
 
+    /// Whether the user's `reset` goes to the backend: it reports a fault of its own
+    /// (a driver clears it with its fault-reset sequence) and answers.
+    pub fn reset_goes_to_backend(&self) -> bool {
+        self.alive && self.fault.map(|f| f.kind) == Some(DaemonFault::BackendFault)
+    }
+
     /// `reset`: clears a latched fault whose cause is gone. `true` when one was cleared.
     pub fn reset(&mut self, commanded: &JointVector, measured: &JointVector) -> bool {
         let clearable = match self.fault.map(|f| f.kind) {
@@ -240,7 +246,12 @@ impl Supervisor {
 
         if was_lost || restarted {
             self.clear(DaemonFault::BackendLost);
-            return self.resync(fb, belief, measured, restarted, silent_ms);
+            let why = if restarted {
+                reason!("backend restarted")
+            } else {
+                reason!("backend silent for {} ms", silent_ms)
+            };
+            return self.resync(fb, belief, measured, why);
         }
         if let Some(m) = self
             .fingerprints
@@ -252,25 +263,41 @@ impl Supervisor {
             }
             return Action::Nothing;
         }
-        match fb.fault() {
-            Ok(FaultCode::None) => self.clear(DaemonFault::BackendFault),
-            Ok(FaultCode::LatchDropped) => {
-                let detail = reason!("{}: {}", FaultCode::LatchDropped.name(), fb.fault_detail);
-                if self.raise(DaemonFault::BackendFault, detail) {
-                    return self.latch_dropped(fb, belief, measured, detail);
-                }
+        let backend_fault = match fb.fault() {
+            Ok(FaultCode::None) => None,
+            Ok(code) => Some(reason!("{}: {}", code.name(), fb.fault_detail)),
+            Err(unknown) => Some(reason!("{}", unknown)),
+        };
+        // A torn-off latch: hold on the end still latched (once, when it is raised).
+        if let (Ok(FaultCode::LatchDropped), Some(detail)) = (fb.fault(), backend_fault) {
+            if self.raise(DaemonFault::BackendFault, detail) {
+                return self.latch_dropped(fb, belief, measured, detail);
             }
-            Ok(code) => {
-                let detail = reason!("{}: {}", code.name(), fb.fault_detail);
-                if self.raise(DaemonFault::BackendFault, detail) {
+        }
+        match backend_fault {
+            None if self.fault.map(|f| f.kind) == Some(DaemonFault::BackendFault) => {
+                // Cleared (a driver's fault reset): hold where the arm is, latches compared.
+                self.fault = None;
+                let stance = self.with_reported_swing(belief, fb);
+                return self.resync(fb, stance, measured, reason!("backend fault cleared"));
+            }
+            None => {}
+            Some(detail) => {
+                if self.raise(DaemonFault::BackendFault, detail) && busy {
                     return Action::Abort(reason!("backend fault: {}", detail));
                 }
-            }
-            Err(unknown) => {
-                let detail = reason!("{}", unknown);
-                if self.raise(DaemonFault::BackendFault, detail) {
-                    return Action::Abort(reason!("backend fault: {}", detail));
+                // The backend does not follow while it reports a fault (a driver
+                // quick-stops): once the goal is over, the setpoint is where the arm
+                // is, so that a reset enables the drives without a jump or a chase.
+                // No tracking check: the backend's fault is the one that counts.
+                if busy {
+                    return Action::Nothing;
                 }
+                return Action::HoldAt {
+                    stance: self.with_reported_swing(belief, fb),
+                    q: measured,
+                    reason: reason!("backend fault: {}", detail),
+                };
             }
         }
         if let Some((joint, gap)) = self.bound.exceeded(commanded, &measured) {
@@ -303,14 +330,8 @@ impl Supervisor {
         fb: &Feedback,
         belief: Stance,
         measured: JointVector,
-        restarted: bool,
-        silent_ms: u64,
+        why: Reason,
     ) -> Action {
-        let why = if restarted {
-            reason!("backend restarted")
-        } else {
-            reason!("backend silent for {} ms", silent_ms)
-        };
         let believed = belief.latched_bases();
         let reported = latched_bases_of(&self.world, fb.latched_base);
         if reported == Ok(believed) {
@@ -376,6 +397,20 @@ impl Supervisor {
                 q: measured,
                 reason: reason!("latch dropped and no end holds: {}", detail),
             },
+        }
+    }
+
+    /// `belief` with the swing end as the backend reports it. A fault can stop a step
+    /// between the swing end's release and its latch, where the step machine's stance
+    /// still names the base the swing end left; the support end stays the daemon's (a
+    /// difference there is a latch mismatch for `resync` to find).
+    fn with_reported_swing(&self, belief: Stance, fb: &Feedback) -> Stance {
+        match latched_bases_of(&self.world, fb.latched_base) {
+            Ok(reported) => Stance {
+                swing_base: reported[belief.swing().index()],
+                ..belief
+            },
+            Err(_) => belief,
         }
     }
 
@@ -498,8 +533,87 @@ mod tests {
         );
         assert_eq!(s.on_feedback(&faulty, 2, stance, &q, true), Action::Nothing);
         assert!(!s.accepts_goals());
-        assert_eq!(s.on_feedback(&first, 3, stance, &q, false), Action::Nothing);
+        assert!(s.reset_goes_to_backend());
+        // Cleared: hold where the arm is (same latches, so no new fault).
+        let action = s.on_feedback(&first, 3, stance, &q, false);
+        assert!(
+            matches!(action, Action::HoldAt { reason, .. } if reason.as_str() == "backend fault cleared"),
+            "{action:?}"
+        );
         assert!(s.accepts_goals());
+        assert!(!s.reset_goes_to_backend());
+        assert_eq!(s.on_feedback(&first, 4, stance, &q, false), Action::Nothing);
+    }
+
+    #[test]
+    fn idle_under_a_backend_fault_the_setpoint_is_where_the_arm_stopped() {
+        let (model, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut stopped = first;
+        stopped.fault_code = FaultCode::DriveFault as u8;
+        // Quick-stopped far from the daemon's setpoint: no tracking error on top.
+        stopped.q[2] += 3.0 * TrackingBound::from_model(&model).per_joint[2];
+        assert!(matches!(
+            s.on_feedback(&stopped, 1, stance, &q, true),
+            Action::Abort(_)
+        ));
+        assert_eq!(
+            s.on_feedback(&stopped, 2, stance, &q, true),
+            Action::Nothing
+        );
+        let action = s.on_feedback(&stopped, 3, stance, &q, false);
+        let Action::HoldAt { q: held, .. } = action else {
+            panic!("{action:?}")
+        };
+        assert_eq!(held[2], stopped.q[2]);
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendFault);
+    }
+
+    #[test]
+    fn a_fault_between_release_and_latch_takes_the_swing_end_as_the_backend_reports_it() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, _, q) = supervisor(&first);
+        // The machine's stance still names the wall the swing end left; it is free.
+        let belief = Stance {
+            swing_base: Some(1),
+            ..Stance::initial(&world)
+        };
+        let mut faulty = first;
+        faulty.fault_code = FaultCode::DriveFault as u8;
+        s.on_feedback(&faulty, 1, belief, &q, true);
+        let Action::HoldAt { stance, .. } = s.on_feedback(&faulty, 2, belief, &q, false) else {
+            panic!("no hold")
+        };
+        assert_eq!(
+            stance.swing_base, None,
+            "no magnet on for an end in the air"
+        );
+        let Action::HoldAt { stance, .. } = s.on_feedback(&first, 3, belief, &q, false) else {
+            panic!("no hold")
+        };
+        assert_eq!(stance, Stance::initial(&world));
+        assert!(s.accepts_goals(), "{:?}", s.fault());
+    }
+
+    #[test]
+    fn a_backend_fault_cleared_with_other_latches_is_a_latch_mismatch() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut faulty = first;
+        faulty.fault_code = FaultCode::LatchDropped as u8;
+        s.on_feedback(&faulty, 1, stance, &q, false);
+        // The support end's sensor no longer confirms the latch after the reset.
+        let mut cleared = first;
+        cleared.latched = [0, 0];
+        cleared.latched_base = [-1, -1];
+        assert!(matches!(
+            s.on_feedback(&cleared, 2, stance, &q, false),
+            Action::HoldAt { .. }
+        ));
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::LatchMismatch);
     }
 
     #[test]
