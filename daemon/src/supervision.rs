@@ -646,9 +646,23 @@ mod tests {
             "{reason}"
         );
         assert!(!s.accepts_goals(), "the fault stands");
-        // Said once; acknowledged and cleared by the backend, the fault goes.
-        assert_eq!(s.on_feedback(&torn, 2, held, &q, false), Action::Nothing);
-        assert_eq!(s.on_feedback(&first, 3, held, &q, false), Action::Nothing);
+        // Said once; while it stands the arm holds where it is, on end 0.
+        match s.on_feedback(&torn, 2, held, &q, false) {
+            Action::HoldAt { stance, reason, .. } => {
+                assert_eq!(stance, held);
+                assert!(
+                    reason.as_str().starts_with("backend fault: latch dropped"),
+                    "{reason}"
+                );
+            }
+            other => panic!("{other:?}"),
+        }
+        assert!(!s.accepts_goals(), "the fault stands");
+        // Acknowledged and cleared by the backend: held in place, latches agree, it goes.
+        match s.on_feedback(&first, 3, held, &q, false) {
+            Action::HoldAt { stance, .. } => assert_eq!(stance, held),
+            other => panic!("{other:?}"),
+        }
         assert!(s.accepts_goals());
     }
 
