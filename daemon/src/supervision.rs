@@ -286,18 +286,20 @@ impl Supervisor {
                 if self.raise(DaemonFault::BackendFault, detail) && busy {
                     return Action::Abort(reason!("backend fault: {}", detail));
                 }
-                // The backend does not follow while it reports a fault (a driver
-                // quick-stops): once the goal is over, the setpoint is where the arm
-                // is, so that a reset enables the drives without a jump or a chase.
-                // No tracking check: the backend's fault is the one that counts.
-                if busy {
-                    return Action::Nothing;
+                // A faulted drive or a lost bus does not follow (a driver quick-stops):
+                // once the goal is over, the setpoint is where the arm is, so that a
+                // reset enables the drives without a jump or a chase. No tracking check:
+                // the backend's fault is the one that counts. Any other fault (a
+                // simulator's tracking error, say) leaves a backend that still follows:
+                // the arm is brought to rest by the setpoint, as after a stop.
+                if not_following(fb) && !busy {
+                    return Action::HoldAt {
+                        stance: self.with_reported_swing(belief, fb),
+                        q: measured,
+                        reason: reason!("backend fault: {}", detail),
+                    };
                 }
-                return Action::HoldAt {
-                    stance: self.with_reported_swing(belief, fb),
-                    q: measured,
-                    reason: reason!("backend fault: {}", detail),
-                };
+                return Action::Nothing;
             }
         }
         if let Some((joint, gap)) = self.bound.exceeded(commanded, &measured) {
@@ -424,6 +426,15 @@ impl Supervisor {
             None => "free",
         }
     }
+}
+
+/// The backend's fault means its joints do not follow setpoints (a faulted drive, a
+/// lost fieldbus: the drives quick-stop).
+fn not_following(fb: &Feedback) -> bool {
+    matches!(
+        fb.fault(),
+        Ok(FaultCode::DriveFault) | Ok(FaultCode::BusLost)
+    )
 }
 
 #[cfg(test)]
@@ -646,17 +657,8 @@ mod tests {
             "{reason}"
         );
         assert!(!s.accepts_goals(), "the fault stands");
-        // Said once; while it stands the arm holds where it is, on end 0.
-        match s.on_feedback(&torn, 2, held, &q, false) {
-            Action::HoldAt { stance, reason, .. } => {
-                assert_eq!(stance, held);
-                assert!(
-                    reason.as_str().starts_with("backend fault: latch dropped"),
-                    "{reason}"
-                );
-            }
-            other => panic!("{other:?}"),
-        }
+        // Said once; while it stands nothing more is done (the arm holds on end 0).
+        assert_eq!(s.on_feedback(&torn, 2, held, &q, false), Action::Nothing);
         assert!(!s.accepts_goals(), "the fault stands");
         // Acknowledged and cleared by the backend: held in place, latches agree, it goes.
         match s.on_feedback(&first, 3, held, &q, false) {

@@ -149,13 +149,20 @@ pub fn wait_for_daemon(instance: &str, limit: Duration) -> serde_json::Value {
             &["status", "--json", "--instance", instance],
             Duration::from_secs(20),
         );
-        if out.status.success() {
-            return serde_json::from_slice(&out.stdout).expect("status JSON");
+        // armd answers while it waits for its backend; it is up once its loop runs.
+        let status: Option<serde_json::Value> = out
+            .status
+            .success()
+            .then(|| serde_json::from_slice(&out.stdout).expect("status JSON"));
+        match &status {
+            Some(s) if s["phase"] != "waiting-for-backend" => return s.clone(),
+            _ => {}
         }
         if start.elapsed() > limit {
             panic!(
-                "daemon on {instance} did not come up: {}",
-                text(&out.stderr)
+                "daemon on {instance} did not come up (its loop running): {}{}",
+                text(&out.stderr),
+                status.map_or(String::new(), |s| s.to_string())
             );
         }
         std::thread::sleep(Duration::from_millis(100));

@@ -1,6 +1,8 @@
-//! On the physics backend, a payload the motors cannot move (1000 kg at end 1:
+//! On the physics backend, a payload the motors cannot move (300 kg at end 1:
 //! 100 kg still walks the first step, slowly tracked) ends the walk's
-//! goal `aborted` with the reason, never in a silent stall.
+//! goal `aborted` with the reason, never in a silent stall, and the arm still
+//! holds on its base. (At 1000 kg the stop itself pulls the support end off its
+//! base: a known limit in the README.)
 use inchworm_tests::{armctl, run, text, unique_instance};
 use std::time::Duration;
 
@@ -11,7 +13,7 @@ fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
     let text_of_default = include_str!("../../config/arms/default.toml");
     let heavy = text_of_default.replacen(
         "name = \"default\"",
-        "name = \"heavy\"\npayload_kg = 1000.0",
+        "name = \"heavy\"\npayload_kg = 300.0",
         1,
     );
     assert_ne!(
