@@ -169,6 +169,64 @@ pub fn wait_for_daemon(instance: &str, limit: Duration) -> serde_json::Value {
     }
 }
 
+/// One `armctl demo --json` run into a fresh folder: its exit, its report and its folder.
+pub struct DemoRun {
+    pub out: Output,
+    pub report: serde_json::Value,
+    pub dir: tempfile::TempDir,
+}
+
+/// Runs `armctl demo --json --instance <unique> --out <fresh folder> EXTRA...`.
+pub fn run_demo(test: &str, extra: &[&str]) -> DemoRun {
+    let dir = tempfile::tempdir().expect("a folder for the demo");
+    let instance = unique_instance(test);
+    let mut args = vec![
+        "demo",
+        "--json",
+        "--instance",
+        &instance,
+        "--out",
+        dir.path().to_str().expect("utf-8 path"),
+    ];
+    args.extend_from_slice(extra);
+    let out = run(armctl(), &args, Duration::from_secs(240));
+    let report = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "demo printed no JSON object ({e})\nstdout:\n{}\nstderr:\n{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        )
+    });
+    DemoRun { out, report, dir }
+}
+
+/// The default walk (floor, then wall, then ceiling) succeeded step by step and ended
+/// with end 0 on the ceiling and end 1 on the wall.
+pub fn assert_default_walk_succeeded(demo: &DemoRun, world: &inchworm_kinematics::World) {
+    assert!(
+        demo.out.status.success(),
+        "demo failed\nstdout:\n{}\nstderr:\n{}",
+        text(&demo.out.stdout),
+        text(&demo.out.stderr)
+    );
+    let report = &demo.report;
+    let steps = report["steps"].as_array().expect("steps");
+    assert_eq!(steps.len(), 2);
+    for (step, base) in steps.iter().zip(&world.bases[1..3]) {
+        assert_eq!(step["base"], base.name.as_str());
+        assert_eq!(step["outcome"], "succeeded", "{step}");
+    }
+    assert_eq!(report["final"]["latched"], serde_json::json!([true, true]));
+    assert_eq!(
+        report["final"]["latched_base"][0],
+        world.bases[2].name.as_str()
+    );
+    assert_eq!(
+        report["final"]["latched_base"][1],
+        world.bases[1].name.as_str()
+    );
+}
+
 /// Telemetry as columns of numbers by header name.
 pub struct Telemetry {
     pub columns: HashMap<String, usize>,

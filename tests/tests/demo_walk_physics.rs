@@ -3,52 +3,16 @@
 //! invariants on every telemetry row.
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{armctl, run, text, unique_instance, Telemetry};
-use std::time::Duration;
+use inchworm_tests::{assert_default_walk_succeeded, run_demo, Telemetry};
 
 #[test]
 fn the_demo_walks_on_the_physics_backend_and_every_tick_keeps_the_invariants() {
-    let out_dir = tempfile::tempdir().unwrap();
-    let out_path = out_dir.path().to_str().unwrap();
-    let instance = unique_instance("demo-physics");
-    let out = run(
-        armctl(),
-        &[
-            "demo",
-            "--json",
-            "--backend",
-            "physics",
-            "--instance",
-            &instance,
-            "--out",
-            out_path,
-        ],
-        Duration::from_secs(240),
-    );
-    assert!(
-        out.status.success(),
-        "demo failed\nstdout:\n{}\nstderr:\n{}",
-        text(&out.stdout),
-        text(&out.stderr)
-    );
     let world = World::preset("default").expect("default world");
     let model = ArmModel::preset("default").expect("default arm");
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
-    let steps = report["steps"].as_array().expect("steps");
-    assert_eq!(steps.len(), 2);
-    for (step, base) in steps.iter().zip(&world.bases[1..3]) {
-        assert_eq!(step["base"], base.name.as_str());
-        assert_eq!(step["outcome"], "succeeded", "{step}");
-    }
-    assert_eq!(report["final"]["latched"], serde_json::json!([true, true]));
-    assert_eq!(
-        report["final"]["latched_base"][0],
-        world.bases[2].name.as_str()
-    );
-    assert_eq!(
-        report["final"]["latched_base"][1],
-        world.bases[1].name.as_str()
-    );
+    let demo = run_demo("demo-physics", &["--backend", "physics"]);
+    assert_default_walk_succeeded(&demo, &world);
+    let report = &demo.report;
+    let out_dir = &demo.dir;
 
     let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
     assert!(t.len() > 1000, "only {} telemetry rows", t.len());

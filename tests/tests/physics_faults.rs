@@ -3,8 +3,7 @@
 //! goal `aborted` with the reason, never in a silent stall, and the arm still
 //! holds on its base. (At 1000 kg the stop itself pulls the support end off its
 //! base: a known limit in the README.)
-use inchworm_tests::{armctl, run, text, unique_instance};
-use std::time::Duration;
+use inchworm_tests::{run_demo, text};
 
 #[test]
 fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
@@ -21,32 +20,18 @@ fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
         "precondition: the payload line went in"
     );
     std::fs::write(&arm, heavy).unwrap();
-    let out_dir = dir.path().join("out");
-    let instance = unique_instance("heavy-payload");
-    let out = run(
-        armctl(),
-        &[
-            "demo",
-            "--json",
-            "--backend",
-            "physics",
-            "--arm",
-            arm.to_str().unwrap(),
-            "--instance",
-            &instance,
-            "--out",
-            out_dir.to_str().unwrap(),
-        ],
-        Duration::from_secs(240),
+    let demo = run_demo(
+        "heavy-payload",
+        &["--backend", "physics", "--arm", arm.to_str().unwrap()],
     );
     assert_eq!(
-        out.status.code(),
+        demo.out.status.code(),
         Some(1),
         "the walk fails\nstdout:\n{}\nstderr:\n{}",
-        text(&out.stdout),
-        text(&out.stderr)
+        text(&demo.out.stdout),
+        text(&demo.out.stderr)
     );
-    let report: serde_json::Value = serde_json::from_slice(&out.stdout).expect("one JSON object");
+    let report = &demo.report;
     let steps = report["steps"].as_array().expect("steps");
     assert_eq!(steps.len(), 1, "the walk stops at the first step: {report}");
     assert_eq!(steps[0]["outcome"], "aborted", "{report}");
