@@ -23,10 +23,9 @@ pub struct DemoArgs {
     /// `--arm` and `--world`; the walk visits the world's first three bases.
     #[command(flatten)]
     setup: inchworm_backend::SetupArgs,
-    /// The simulator the daemon drives (`armsim --list-backends` says what each models).
-    #[arg(long, value_name = "NAME", default_value = inchworm_sim::SIMULATORS.default_name(),
-          value_parser = clap::builder::PossibleValuesParser::new(inchworm_sim::SIMULATORS.names()))]
-    backend: String,
+    /// The simulator the daemon drives.
+    #[command(flatten)]
+    backend: inchworm_sim::SimulatorArg,
     /// Control rate in Hz.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
@@ -71,7 +70,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         model.name,
         model.span(),
         world.name,
-        args.backend,
+        args.backend.name,
         args.rate
     ));
 
@@ -79,7 +78,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         instance: instance.clone(),
         model: &model,
         world: &world,
-        backend: &args.backend,
+        backend: &args.backend.name,
         rate_hz: args.rate,
         wait: WaitMode::Event,
         rt: RtRequest::default(),

@@ -21,4 +21,4 @@ pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 pub use inchworm_backend::WaitMode;
 pub use kinematic::{KinematicBackend, KinematicOptions};
 pub use physics::{PhysicsBackend, PhysicsOptions};
-pub use registry::SIMULATORS;
+pub use registry::{SimulatorArg, SIMULATORS};

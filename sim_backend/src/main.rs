@@ -2,10 +2,9 @@
 //! ([`inchworm_backend::run`]) serving a simulator chosen by name from
 //! [`inchworm_sim::SIMULATORS`]. This file only reads the command line and
 //! handles signals.
-use clap::builder::PossibleValuesParser;
 use clap::Parser;
 use inchworm_backend::{run, InstanceArgs, RunConfig, SetupArgs, VerboseArgs, WaitMode};
-use inchworm_sim::SIMULATORS;
+use inchworm_sim::{SimulatorArg, SIMULATORS};
 use std::process::ExitCode;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
@@ -20,10 +19,9 @@ struct Args {
     instance: InstanceArgs,
     #[command(flatten)]
     setup: SetupArgs,
-    /// Which simulator answers the setpoints (see `--list-backends`).
-    #[arg(long, value_name = "NAME", default_value = SIMULATORS.default_name(),
-          value_parser = PossibleValuesParser::new(SIMULATORS.names()))]
-    backend: String,
+    /// Which simulator answers the setpoints.
+    #[command(flatten)]
+    backend: SimulatorArg,
     /// Print the simulators and what each models, then exit.
     #[arg(long)]
     list_backends: bool,
@@ -51,7 +49,7 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let backend = match SIMULATORS.make(&args.backend) {
+    let backend = match SIMULATORS.make(&args.backend.name) {
         Ok(backend) => backend,
         Err(e) => {
             eprintln!("armsim: --backend: {e}");
@@ -71,7 +69,7 @@ fn main() -> ExitCode {
         eprintln!("armsim: cannot install the SIGINT/SIGTERM handler: {e}");
         return ExitCode::FAILURE;
     }
-    eprintln!("{}", config.describe(&args.backend));
+    eprintln!("{}", config.describe(&args.backend.name));
     match run(config, backend, &shutdown) {
         Ok(_) => ExitCode::SUCCESS,
         Err(e) => {

@@ -25,3 +25,13 @@ pub const SIMULATORS: Registry = Registry::new(&[
         make: physics,
     },
 ]);
+
+/// `--backend NAME`: a simulator from [`SIMULATORS`], by name. The one definition of the
+/// flag that armsim, `armctl demo` and `armctl bench` flatten in.
+#[derive(Debug, Clone, PartialEq, Eq, clap::Args)]
+pub struct SimulatorArg {
+    /// The simulator (`armsim --list-backends` says what each models).
+    #[arg(long = "backend", value_name = "NAME", default_value = SIMULATORS.default_name(),
+          value_parser = clap::builder::PossibleValuesParser::new(SIMULATORS.names()))]
+    pub name: String,
+}

@@ -76,9 +76,8 @@ pub struct BenchArgs {
     setup: inchworm_backend::SetupArgs,
     /// The simulator the daemon drives in every phase; the table's `backend_tick` row is its
     /// own time per setpoint (taken to feedback published) against the control period.
-    #[arg(long, value_name = "NAME", default_value = inchworm_sim::SIMULATORS.default_name(),
-          value_parser = clap::builder::PossibleValuesParser::new(inchworm_sim::SIMULATORS.names()))]
-    backend: String,
+    #[command(flatten)]
+    backend: inchworm_sim::SimulatorArg,
     /// SCHED_FIFO priority of the loop threads (daemon loop, bare loop, bare pinger); 0: none.
     #[arg(long, default_value_t = 80, value_name = "N")]
     rt_priority: i32,
@@ -145,7 +144,7 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         instance: &instance,
         model: &model,
         world: &world,
-        backend: &args.backend,
+        backend: &args.backend.name,
         rate_hz,
         wait,
         duration: secs(seconds),
@@ -294,7 +293,7 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
     };
     let report = BenchReport {
         instance,
-        backend: args.backend.clone(),
+        backend: args.backend.name.clone(),
         rate_hz: args.rate,
         duration_s: d,
         realtime: format!(
