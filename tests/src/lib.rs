@@ -17,7 +17,58 @@ fn workspace_manifest() -> PathBuf {
         .join("Cargo.toml")
 }
 
+/// The folder `cargo test` put this test's binaries in (`target/debug`).
+fn profile_dir() -> Option<PathBuf> {
+    let exe = std::env::current_exe().ok()?;
+    Some(exe.parent()?.parent()?.to_path_buf())
+}
+
+/// Newest modification time of the sources a binary can be built from: every
+/// `.rs`, `.toml`, `.lock`, `.html`, `.js` and `.css` file of the workspace
+/// outside `target`, dot folders and the test, bench and example folders.
+fn newest_source(dir: &Path) -> std::time::SystemTime {
+    let mut newest = std::time::SystemTime::UNIX_EPOCH;
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return newest;
+    };
+    for entry in entries.flatten() {
+        let path = entry.path();
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let Ok(meta) = entry.metadata() else { continue };
+        if meta.is_dir() {
+            let skipped = ["target", "tests", "benches", "examples"];
+            if !skipped.contains(&name.as_ref()) && !name.starts_with('.') {
+                newest = newest.max(newest_source(&path));
+            }
+        } else if matches!(
+            path.extension().and_then(|e| e.to_str()),
+            Some("rs" | "toml" | "lock" | "html" | "js" | "css")
+        ) {
+            newest = newest.max(meta.modified().unwrap_or(newest));
+        }
+    }
+    newest
+}
+
+/// The binary `cargo test --workspace` built beside this test, if it is newer
+/// than every source. Using it (rather than building again) matters: a
+/// `cargo build -p` resolves features per package, so it would compile a
+/// second and third copy of the dependency tree, gigabytes on a small CI disk.
+fn prebuilt(bin: &str) -> Option<PathBuf> {
+    let path = profile_dir()?.join(bin);
+    let built = std::fs::metadata(&path).ok()?.modified().ok()?;
+    let workspace = workspace_manifest().parent()?.to_path_buf();
+    (built >= newest_source(&workspace)).then_some(path)
+}
+
+/// The binary `bin` of `package`: the one `cargo test --workspace` built if it
+/// is current, else built now (as when only this package's tests are run).
 fn build(package: &str, bin: &str) -> PathBuf {
+    if let Some(path) = prebuilt(bin) {
+        return path;
+    }
+    eprintln!("{bin}: no current build beside the tests, building it");
     let run = escargot::CargoBuild::new()
         .manifest_path(workspace_manifest())
         .package(package)

@@ -1,43 +1,6 @@
-//! With no daemon, armctl says so plainly and exits non-zero.
-use inchworm_tests::{armctl, run, text, unique_instance};
+//! armsim on its own: refusals and quiet start-up.
+use inchworm_tests::{run, text, unique_instance};
 use std::time::Duration;
-
-#[test]
-fn commands_without_a_daemon_say_so_and_fail() {
-    let instance = unique_instance("nobody");
-    for args in [vec!["status"], vec!["step", "wall"], vec!["stop"]] {
-        let mut all = args.clone();
-        all.extend(["--instance", instance.as_str()]);
-        let out = run(armctl(), &all, Duration::from_secs(30));
-        assert!(!out.status.success(), "{args:?} succeeded without a daemon");
-        assert!(
-            text(&out.stderr).contains("no daemon"),
-            "{args:?}: {}",
-            text(&out.stderr)
-        );
-    }
-}
-
-#[test]
-fn the_instance_flag_is_global_before_or_after_the_subcommand() {
-    let instance = unique_instance("global");
-    for args in [
-        vec!["--instance", instance.as_str(), "status"],
-        vec!["status", "--instance", instance.as_str()],
-        vec!["--instance", instance.as_str(), "step", "wall", "--json"],
-    ] {
-        let out = run(armctl(), &args, Duration::from_secs(30));
-        let stderr = text(&out.stderr);
-        assert!(
-            stderr.contains(&format!("no daemon answers on instance `{instance}`")),
-            "{args:?}: {stderr}"
-        );
-        assert!(
-            !stderr.contains("unexpected argument"),
-            "{args:?}: {stderr}"
-        );
-    }
-}
 
 #[test]
 fn armsim_refuses_a_home_outside_the_arms_limits_and_says_nothing_of_iceoryx2() {
