@@ -28,6 +28,13 @@ pub enum LinkError {
     Request(#[from] inchworm_protocol::GoalRequestError),
     #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
     NoStatus { instance: String, timeout_s: f64 },
+    #[error(
+        "the daemon on instance `{instance}` published a status this armctl cannot read: {source}"
+    )]
+    BadStatus {
+        instance: String,
+        source: inchworm_protocol::ReportError,
+    },
 }
 
 /// How a goal ended, as the client saw it.
@@ -92,13 +99,25 @@ impl DaemonLink {
         })
     }
 
+    /// The newest status received since the last call, checked
+    /// ([`Status::validate`]) before anything reads it.
+    fn receive(&mut self) -> Result<Option<Status>, LinkError> {
+        let Ok(Some(s)) = self.status.latest() else {
+            return Ok(None);
+        };
+        s.validate().map_err(|source| LinkError::BadStatus {
+            instance: self.instance.clone(),
+            source,
+        })?;
+        self.newest = Some(s);
+        Ok(Some(s))
+    }
+
     /// Newest status, waiting up to `timeout` for the first one.
     pub fn status(&mut self, timeout: Duration) -> Result<Status, LinkError> {
         let start = Instant::now();
         loop {
-            if let Ok(Some(s)) = self.status.latest() {
-                self.newest = Some(s);
-            }
+            self.receive()?;
             if let Some(s) = self.newest {
                 if start.elapsed() >= Duration::from_millis(1) || timeout.is_zero() {
                     return Ok(s);
@@ -141,8 +160,7 @@ impl DaemonLink {
         let mut last_tick = None;
         let mut last_news = Instant::now();
         loop {
-            if let Ok(Some(s)) = self.status.latest() {
-                self.newest = Some(s);
+            if let Some(s) = self.receive()? {
                 if !goal_id::issued_by(goal_id, s.daemon_incarnation) {
                     return Err(LinkError::DaemonRestarted {
                         instance: self.instance.clone(),
@@ -155,13 +173,12 @@ impl DaemonLink {
                     last_tick = Some(s.tick);
                     on_status(&s);
                 }
-                if s.last_goal_id == goal_id
-                    && s.last_outcome() != OutcomeCode::None
-                    && s.goal_active == 0
-                {
+                // A received status passed validate: its outcome byte is a known code.
+                let outcome = s.last_outcome().unwrap_or(OutcomeCode::None);
+                if s.last_goal_id == goal_id && outcome != OutcomeCode::None && s.goal_active == 0 {
                     return Ok(GoalResult {
                         goal_id,
-                        outcome: s.last_outcome(),
+                        outcome,
                         reason: s.last_reason.as_str().to_string(),
                         duration_s: start.elapsed().as_secs_f64(),
                         final_status: s,

@@ -147,7 +147,7 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
         let mut phase = None;
         let result = link
             .wait_for_goal(response.goal_id, Duration::from_secs(120), |s| {
-                let p = s.phase();
+                let Ok(p) = s.phase() else { return };
                 if s.goal_active != 0 && phase != Some(p) && p != PhaseCode::Idle {
                     phase = Some(p);
                     say(format!(

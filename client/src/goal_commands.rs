@@ -2,7 +2,7 @@
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
-use inchworm_protocol::{Command, DaemonFault, OutcomeCode};
+use inchworm_protocol::{Command, DaemonFault, OutcomeCode, PhaseCode};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
@@ -225,7 +225,7 @@ fn run_goal(
                         s.steps_done as u32 + 1,
                         s.steps_total,
                         s.target_base,
-                        s.phase().name()
+                        PhaseCode::describe(s.phase)
                     ));
                 }
             }

@@ -60,7 +60,7 @@ pub enum PlanCommandError {
     #[error("the daemon on instance `{instance}` is {phase}: a plan starts from an arm at rest; wait until `armctl status` shows idle")]
     NotAtRest {
         instance: String,
-        phase: &'static str,
+        phase: std::borrow::Cow<'static, str>,
     },
     #[error("the daemon's status on instance `{instance}` names no support base (end {end} on base index {base})")]
     NoStance {
@@ -121,10 +121,10 @@ pub fn standing(instance: &str, args: &Setup) -> Result<Standing, PlanCommandErr
             value: args.world.clone(),
         });
     }
-    if status.goal_active != 0 || status.phase() != PhaseCode::Idle {
+    if status.goal_active != 0 || status.phase() != Ok(PhaseCode::Idle) {
         return Err(PlanCommandError::NotAtRest {
             instance,
-            phase: status.phase().name(),
+            phase: PhaseCode::describe(status.phase),
         });
     }
     let stance = stance_of(&status, &world).map_err(|(end, base)| PlanCommandError::NoStance {

@@ -1,5 +1,7 @@
 //! Status for people and for scripts.
-use inchworm_protocol::{DaemonFault, DriveReport, DriveReportError, OutcomeCode, Status};
+use inchworm_protocol::{
+    DaemonFault, DriveReport, DriveReportError, OutcomeCode, PhaseCode, Status,
+};
 use serde_json::{json, Value};
 
 fn base_or_none(s: &Status, end: usize) -> Option<String> {
@@ -15,7 +17,7 @@ fn base_or_none(s: &Status, end: usize) -> Option<String> {
 
 pub fn to_json(s: &Status) -> Value {
     json!({
-        "phase": s.phase().name(),
+        "phase": PhaseCode::describe(s.phase),
         "support_end": s.support_end,
         "support_base": base_or_none(s, s.support_end as usize),
         "latched": [s.latched[0] != 0, s.latched[1] != 0],
@@ -41,7 +43,7 @@ pub fn to_json(s: &Status) -> Value {
         },
         "last_goal": {
             "id": s.last_goal_id,
-            "outcome": s.last_outcome().name(),
+            "outcome": OutcomeCode::describe(s.last_outcome),
             "reason": s.last_reason.as_str(),
         },
         "tick": s.tick,
@@ -139,7 +141,7 @@ pub fn to_text(instance: &str, s: &Status) -> String {
     };
     let mut out = format!(
         "instance {instance}: phase {}, support end {} ({})\n  end 0: {}\n  end 1: {}\n",
-        s.phase().name(),
+        PhaseCode::describe(s.phase),
         s.support_end,
         end(s.support_end as usize),
         end(0),
@@ -157,11 +159,11 @@ pub fn to_text(instance: &str, s: &Status) -> String {
     } else {
         out += "  goal: none\n";
     }
-    if s.last_outcome() != OutcomeCode::None {
+    if s.last_outcome() != Ok(OutcomeCode::None) {
         out += &format!(
             "  last goal {}: {}",
             s.last_goal_id,
-            s.last_outcome().name()
+            OutcomeCode::describe(s.last_outcome)
         );
         if !s.last_reason.is_empty() {
             out += &format!(" ({})", s.last_reason);

@@ -321,15 +321,52 @@ mod tests {
         let ticks = inchworm_walk_page::telemetry_file::read_ticks(&path).unwrap();
         assert_eq!(ticks.len(), 1);
         let t = ticks[0];
-        assert_eq!((t.tick, t.t_s, t.phase, t.support_end), (7, 0.25, 4, 1));
+        assert_eq!(
+            (t.tick, t.t_s, t.phase, t.support_end),
+            (7, 0.25, inchworm_protocol::PhaseCode::Approach, 1)
+        );
         assert_eq!(t.q_set, r.q_set);
         assert_eq!(t.q_measured, r.q_measured);
         assert_eq!(t.end_position, r.end_position);
         assert_eq!(t.end0_orientation, r.end_orientation[0]);
         assert_eq!(
             (t.magnet_on, t.latched, t.fault),
-            (r.magnet_on, r.latched, 3)
+            (
+                r.magnet_on,
+                r.latched,
+                inchworm_protocol::DaemonFault::TrackingError
+            )
         );
+    }
+
+    #[test]
+    fn the_replay_page_refuses_a_phase_or_fault_that_is_no_known_code() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("telemetry.csv");
+        for (phase, fault, message) in [
+            (
+                42,
+                0,
+                "`42` in column `phase` is not a known code (phase code 42 is unknown)",
+            ),
+            (
+                0,
+                9,
+                "`9` in column `fault` is not a known code (daemon fault code 9 is unknown)",
+            ),
+        ] {
+            let mut r = record(1);
+            r.phase = phase;
+            r.fault = fault;
+            let mut out = format!("{CSV_HEADER}\n").into_bytes();
+            write_row(&mut out, &r).unwrap();
+            std::fs::write(&path, out).unwrap();
+            let refused = inchworm_walk_page::telemetry_file::read_ticks(&path).unwrap_err();
+            assert!(
+                refused.to_string().ends_with(&format!("line 2: {message}")),
+                "{refused}"
+            );
+        }
     }
 
     /// Sends `n` records through a queue of `capacity` into `path`; returns (written, dropped).

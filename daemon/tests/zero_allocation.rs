@@ -120,9 +120,9 @@ impl Daemon {
             if let Ok(Some(s)) = self.status.latest() {
                 if s.last_goal_id == goal_id
                     && s.goal_active == 0
-                    && s.last_outcome() != OutcomeCode::None
+                    && s.last_outcome() != Ok(OutcomeCode::None)
                 {
-                    return s.last_outcome();
+                    return s.last_outcome().expect("a known outcome code");
                 }
             }
             std::thread::sleep(Duration::from_millis(5));

@@ -2,56 +2,22 @@
 //! each (its power state, error code 0x603F, following error), carried in
 //! [`crate::Feedback`] and passed on in [`crate::Status`]. A backend without
 //! drives (a simulator) reports none: `count` 0.
-use crate::payload::{UnknownCode, JOINTS};
+use crate::payload::JOINTS;
+use crate::wire_enum::UnknownCode;
 use iceoryx2::prelude::*;
 
-/// The eight states of the CiA 402 power state machine, as wire codes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum DriveState {
-    NotReadyToSwitchOn = 1,
-    SwitchOnDisabled = 2,
-    ReadyToSwitchOn = 3,
-    SwitchedOn = 4,
-    OperationEnabled = 5,
-    QuickStopActive = 6,
-    FaultReactionActive = 7,
-    Fault = 8,
-}
-
-impl TryFrom<u8> for DriveState {
-    type Error = UnknownCode;
-    fn try_from(v: u8) -> Result<DriveState, UnknownCode> {
-        match v {
-            1 => Ok(DriveState::NotReadyToSwitchOn),
-            2 => Ok(DriveState::SwitchOnDisabled),
-            3 => Ok(DriveState::ReadyToSwitchOn),
-            4 => Ok(DriveState::SwitchedOn),
-            5 => Ok(DriveState::OperationEnabled),
-            6 => Ok(DriveState::QuickStopActive),
-            7 => Ok(DriveState::FaultReactionActive),
-            8 => Ok(DriveState::Fault),
-            value => Err(UnknownCode {
-                what: "drive state",
-                value,
-            }),
-        }
-    }
-}
-
-impl DriveState {
-    /// The profile's name for the state, for people.
-    pub fn name(self) -> &'static str {
-        match self {
-            DriveState::NotReadyToSwitchOn => "not ready to switch on",
-            DriveState::SwitchOnDisabled => "switch on disabled",
-            DriveState::ReadyToSwitchOn => "ready to switch on",
-            DriveState::SwitchedOn => "switched on",
-            DriveState::OperationEnabled => "operation enabled",
-            DriveState::QuickStopActive => "quick stop active",
-            DriveState::FaultReactionActive => "fault reaction active",
-            DriveState::Fault => "fault",
-        }
+crate::wire_enum! {
+    /// The eight states of the CiA 402 power state machine, as wire codes, with the
+    /// profile's name of each.
+    pub enum DriveState ("drive state") {
+        NotReadyToSwitchOn = 1 => "not ready to switch on",
+        SwitchOnDisabled = 2 => "switch on disabled",
+        ReadyToSwitchOn = 3 => "ready to switch on",
+        SwitchedOn = 4 => "switched on",
+        OperationEnabled = 5 => "operation enabled",
+        QuickStopActive = 6 => "quick stop active",
+        FaultReactionActive = 7 => "fault reaction active",
+        Fault = 8 => "fault",
     }
 }
 

@@ -21,6 +21,7 @@ pub mod run_files;
 pub mod services;
 pub mod text;
 pub mod validation;
+pub mod wire_enum;
 
 pub use clock::monotonic_ns;
 pub use drives::{DriveReport, DriveReportError, DriveReports, DriveState};
@@ -35,6 +36,7 @@ pub use run_files::LATENCY_FIGURES;
 pub use services::ServiceNames;
 pub use text::FixedText;
 pub use validation::*;
+pub use wire_enum::UnknownCode;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
 pub const PROTOCOL_VERSION: u32 = 3;

@@ -2,6 +2,7 @@
 //! Booleans travel as `u8` (0 or 1) so that every bit pattern is valid.
 use crate::drives::DriveReports;
 use crate::text::FixedText;
+use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
 use iceoryx2::prelude::*;
 
@@ -78,151 +79,57 @@ impl Setpoint {
     }
 }
 
-/// Why a backend refused a setpoint (it then holds).
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum SetpointVerdict {
-    Applied = 0,
-    RejectedNotFinite = 1,
-    RejectedOutsideLimits = 2,
-    RejectedVersion = 3,
-    /// A field holds a value the wire does not allow (a magnet command other than 0 or 1).
-    RejectedMalformed = 4,
-    /// Meant for another incarnation of the backend (the daemon has not yet seen this one).
-    RejectedStale = 5,
-}
-
-/// A wire byte that is not a known code of the enum `what`.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, thiserror::Error)]
-#[error("{what} code {value} is unknown")]
-pub struct UnknownCode {
-    /// The enum the byte was decoded as.
-    pub what: &'static str,
-    /// The offending byte.
-    pub value: u8,
-}
-
-impl TryFrom<u8> for SetpointVerdict {
-    type Error = UnknownCode;
-    fn try_from(v: u8) -> Result<SetpointVerdict, UnknownCode> {
-        match v {
-            0 => Ok(SetpointVerdict::Applied),
-            1 => Ok(SetpointVerdict::RejectedNotFinite),
-            2 => Ok(SetpointVerdict::RejectedOutsideLimits),
-            3 => Ok(SetpointVerdict::RejectedVersion),
-            4 => Ok(SetpointVerdict::RejectedMalformed),
-            5 => Ok(SetpointVerdict::RejectedStale),
-            value => Err(UnknownCode {
-                what: "setpoint verdict",
-                value,
-            }),
-        }
+crate::wire_enum! {
+    /// Why a backend refused a setpoint (it then holds).
+    pub enum SetpointVerdict ("setpoint verdict") {
+        Applied = 0 => "applied",
+        RejectedNotFinite = 1 => "rejected: not finite",
+        RejectedOutsideLimits = 2 => "rejected: outside the joint limits",
+        RejectedVersion = 3 => "rejected: another protocol version",
+        /// A field holds a value the wire does not allow (a magnet command other than 0 or 1).
+        RejectedMalformed = 4 => "rejected: malformed",
+        /// Meant for another incarnation of the backend (the daemon has not yet seen this one).
+        RejectedStale = 5 => "rejected: stale",
     }
 }
 
-/// A fault a backend reports in its feedback and keeps running (non-fatal).
-/// `None` means healthy. The detail text travels beside it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum FaultCode {
-    None = 0,
-    /// A latched end let go without being told to (holding force exceeded, sensor lost).
-    LatchDropped = 1,
-    /// A joint drive faulted (following error, drive error code).
-    DriveFault = 2,
-    /// Too many fieldbus frames lost in a row.
-    BusLost = 3,
-    /// The measured joints strayed from the setpoint beyond the backend's bound.
-    TrackingError = 4,
-    /// Setpoints from more than one daemon incarnation arrived.
-    ConflictingDaemons = 5,
-    /// The daemon's arm or world fingerprint differs from the backend's.
-    SetupMismatch = 6,
-    /// Any other backend fault; the detail says what.
-    Other = 255,
-}
-
-impl TryFrom<u8> for FaultCode {
-    type Error = UnknownCode;
-    fn try_from(v: u8) -> Result<FaultCode, UnknownCode> {
-        match v {
-            0 => Ok(FaultCode::None),
-            1 => Ok(FaultCode::LatchDropped),
-            2 => Ok(FaultCode::DriveFault),
-            3 => Ok(FaultCode::BusLost),
-            4 => Ok(FaultCode::TrackingError),
-            5 => Ok(FaultCode::ConflictingDaemons),
-            6 => Ok(FaultCode::SetupMismatch),
-            255 => Ok(FaultCode::Other),
-            value => Err(UnknownCode {
-                what: "fault",
-                value,
-            }),
-        }
+crate::wire_enum! {
+    /// A fault a backend reports in its feedback and keeps running (non-fatal).
+    /// `None` means healthy. The detail text travels beside it.
+    pub enum FaultCode ("fault") {
+        None = 0 => "none",
+        /// A latched end let go without being told to (holding force exceeded, sensor lost).
+        LatchDropped = 1 => "latch dropped",
+        /// A joint drive faulted (following error, drive error code).
+        DriveFault = 2 => "drive fault",
+        /// Too many fieldbus frames lost in a row.
+        BusLost = 3 => "bus lost",
+        /// The measured joints strayed from the setpoint beyond the backend's bound.
+        TrackingError = 4 => "tracking error",
+        /// Setpoints from more than one daemon incarnation arrived.
+        ConflictingDaemons = 5 => "conflicting daemons",
+        /// The daemon's arm or world fingerprint differs from the backend's.
+        SetupMismatch = 6 => "setup mismatch",
+        /// Any other backend fault; the detail says what.
+        Other = 255 => "backend fault",
     }
 }
 
-impl FaultCode {
-    pub fn name(self) -> &'static str {
-        match self {
-            FaultCode::None => "none",
-            FaultCode::LatchDropped => "latch dropped",
-            FaultCode::DriveFault => "drive fault",
-            FaultCode::BusLost => "bus lost",
-            FaultCode::TrackingError => "tracking error",
-            FaultCode::ConflictingDaemons => "conflicting daemons",
-            FaultCode::SetupMismatch => "setup mismatch",
-            FaultCode::Other => "backend fault",
-        }
-    }
-}
-
-/// Why the daemon holds the arm and refuses goals, in its [`Status`]. `None`: no fault.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-#[repr(u8)]
-pub enum DaemonFault {
-    None = 0,
-    /// No feedback from the backend within the daemon's feedback timeout.
-    BackendLost = 1,
-    /// The backend reports a fault in its feedback (`Feedback::fault_code`).
-    BackendFault = 2,
-    /// The measured joints strayed from the commanded ones beyond the model's bound.
-    TrackingError = 3,
-    /// After a backend restart (or silence) its latches differ from what the daemon held;
-    /// the daemon adopted the backend's state and waits for `reset`.
-    LatchMismatch = 4,
-    /// The backend runs another arm or world.
-    SetupMismatch = 5,
-}
-
-impl TryFrom<u8> for DaemonFault {
-    type Error = UnknownCode;
-    fn try_from(v: u8) -> Result<DaemonFault, UnknownCode> {
-        match v {
-            0 => Ok(DaemonFault::None),
-            1 => Ok(DaemonFault::BackendLost),
-            2 => Ok(DaemonFault::BackendFault),
-            3 => Ok(DaemonFault::TrackingError),
-            4 => Ok(DaemonFault::LatchMismatch),
-            5 => Ok(DaemonFault::SetupMismatch),
-            value => Err(UnknownCode {
-                what: "daemon fault",
-                value,
-            }),
-        }
-    }
-}
-
-impl DaemonFault {
-    pub fn name(self) -> &'static str {
-        match self {
-            DaemonFault::None => "none",
-            DaemonFault::BackendLost => "backend lost",
-            DaemonFault::BackendFault => "backend fault",
-            DaemonFault::TrackingError => "tracking error",
-            DaemonFault::LatchMismatch => "latch mismatch",
-            DaemonFault::SetupMismatch => "setup mismatch",
-        }
+crate::wire_enum! {
+    /// Why the daemon holds the arm and refuses goals, in its [`Status`]. `None`: no fault.
+    pub enum DaemonFault ("daemon fault") {
+        None = 0 => "none",
+        /// No feedback from the backend within the daemon's feedback timeout.
+        BackendLost = 1 => "backend lost",
+        /// The backend reports a fault in its feedback (`Feedback::fault_code`).
+        BackendFault = 2 => "backend fault",
+        /// The measured joints strayed from the commanded ones beyond the model's bound.
+        TrackingError = 3 => "tracking error",
+        /// After a backend restart (or silence) its latches differ from what the daemon held;
+        /// the daemon adopted the backend's state and waits for `reset`.
+        LatchMismatch = 4 => "latch mismatch",
+        /// The backend runs another arm or world.
+        SetupMismatch = 5 => "setup mismatch",
     }
 }
 
@@ -443,83 +350,31 @@ impl CommandResponse {
     }
 }
 
-/// Phase of the step state machine, on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum PhaseCode {
-    Idle = 0,
-    Release = 1,
-    Retreat = 2,
-    Transfer = 3,
-    Approach = 4,
-    Latch = 5,
-    BackOff = 6,
-    DoubleSupport = 7,
-    SupportSwap = 8,
-    Stopping = 9,
-    /// The daemon runs but its backend has not answered yet.
-    WaitingForBackend = 10,
-}
-
-impl PhaseCode {
-    pub fn from_u8(v: u8) -> PhaseCode {
-        match v {
-            1 => PhaseCode::Release,
-            2 => PhaseCode::Retreat,
-            3 => PhaseCode::Transfer,
-            4 => PhaseCode::Approach,
-            5 => PhaseCode::Latch,
-            6 => PhaseCode::BackOff,
-            7 => PhaseCode::DoubleSupport,
-            8 => PhaseCode::SupportSwap,
-            9 => PhaseCode::Stopping,
-            10 => PhaseCode::WaitingForBackend,
-            _ => PhaseCode::Idle,
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            PhaseCode::Idle => "idle",
-            PhaseCode::Release => "release",
-            PhaseCode::Retreat => "retreat",
-            PhaseCode::Transfer => "transfer",
-            PhaseCode::Approach => "approach",
-            PhaseCode::Latch => "latch",
-            PhaseCode::BackOff => "back-off",
-            PhaseCode::DoubleSupport => "double-support",
-            PhaseCode::SupportSwap => "support-swap",
-            PhaseCode::Stopping => "stopping",
-            PhaseCode::WaitingForBackend => "waiting-for-backend",
-        }
+crate::wire_enum! {
+    /// Phase of the step state machine, on the wire.
+    pub enum PhaseCode ("phase") {
+        Idle = 0 => "idle",
+        Release = 1 => "release",
+        Retreat = 2 => "retreat",
+        Transfer = 3 => "transfer",
+        Approach = 4 => "approach",
+        Latch = 5 => "latch",
+        BackOff = 6 => "back-off",
+        DoubleSupport = 7 => "double-support",
+        SupportSwap = 8 => "support-swap",
+        Stopping = 9 => "stopping",
+        /// The daemon runs but its backend has not answered yet.
+        WaitingForBackend = 10 => "waiting-for-backend",
     }
 }
 
-/// How a goal ended, on the wire.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
-#[repr(u8)]
-pub enum OutcomeCode {
-    None = 0,
-    Succeeded = 1,
-    Rejected = 2,
-    Aborted = 3,
-}
-
-impl OutcomeCode {
-    pub fn from_u8(v: u8) -> OutcomeCode {
-        match v {
-            1 => OutcomeCode::Succeeded,
-            2 => OutcomeCode::Rejected,
-            3 => OutcomeCode::Aborted,
-            _ => OutcomeCode::None,
-        }
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            OutcomeCode::None => "none",
-            OutcomeCode::Succeeded => "succeeded",
-            OutcomeCode::Rejected => "rejected",
-            OutcomeCode::Aborted => "aborted",
-        }
+crate::wire_enum! {
+    /// How a goal ended, on the wire.
+    pub enum OutcomeCode ("outcome") {
+        None = 0 => "none",
+        Succeeded = 1 => "succeeded",
+        Rejected = 2 => "rejected",
+        Aborted = 3 => "aborted",
     }
 }
 
@@ -636,15 +491,17 @@ impl Status {
     pub fn fault(&self) -> Result<DaemonFault, UnknownCode> {
         DaemonFault::try_from(self.fault_code)
     }
-    pub fn phase(&self) -> PhaseCode {
-        PhaseCode::from_u8(self.phase)
+    /// The step machine's phase; an unknown byte is an error.
+    pub fn phase(&self) -> Result<PhaseCode, UnknownCode> {
+        PhaseCode::try_from(self.phase)
     }
     /// The daemon's control loop runs (it answers, and publishes status, already while
     /// it waits for its backend; goals are taken only once this holds).
     pub fn loop_running(&self) -> bool {
-        self.phase() != PhaseCode::WaitingForBackend
+        matches!(self.phase(), Ok(p) if p != PhaseCode::WaitingForBackend)
     }
-    pub fn last_outcome(&self) -> OutcomeCode {
-        OutcomeCode::from_u8(self.last_outcome)
+    /// How the last goal ended; an unknown byte is an error.
+    pub fn last_outcome(&self) -> Result<OutcomeCode, UnknownCode> {
+        OutcomeCode::try_from(self.last_outcome)
     }
 }

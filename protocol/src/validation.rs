@@ -130,6 +130,12 @@ pub enum ReportError {
         /// Our version.
         expected: u32,
     },
+    /// A phase, outcome or fault byte that is no known code.
+    #[error("status: {source}")]
+    Code {
+        /// Which enum, and the byte.
+        source: crate::UnknownCode,
+    },
     /// A joint position is NaN or infinite.
     #[error("status position of joint {joint} is not finite: {value}")]
     NotFinite {
@@ -278,7 +284,8 @@ impl CommandResponse {
 }
 
 impl Status {
-    /// Checks the version and that the commanded and measured joints are finite.
+    /// Checks the version, that the phase, outcome and fault bytes are known codes, and
+    /// that the commanded and measured joints are finite.
     pub fn validate(&self) -> Result<(), ReportError> {
         if self.version != PROTOCOL_VERSION {
             return Err(ReportError::Version {
@@ -287,6 +294,12 @@ impl Status {
                 expected: PROTOCOL_VERSION,
             });
         }
+        self.phase()
+            .map_err(|source| ReportError::Code { source })?;
+        self.last_outcome()
+            .map_err(|source| ReportError::Code { source })?;
+        self.fault()
+            .map_err(|source| ReportError::Code { source })?;
         for q in [&self.q, &self.q_measured] {
             if let Some((joint, value)) = first_non_finite(q) {
                 return Err(ReportError::NotFinite { joint, value });
@@ -385,5 +398,25 @@ mod tests {
                 value: f64::INFINITY
             })
         );
+    }
+
+    #[test]
+    fn a_status_with_an_unknown_phase_outcome_or_fault_byte_is_refused() {
+        for (field, message) in [
+            (0, "status: phase code 11 is unknown"),
+            (1, "status: outcome code 4 is unknown"),
+            (2, "status: daemon fault code 6 is unknown"),
+        ] {
+            let mut status = Status::empty();
+            assert_eq!(status.validate(), Ok(()));
+            match field {
+                0 => status.phase = 11,
+                1 => status.last_outcome = 4,
+                _ => status.fault_code = 6,
+            }
+            let refused = status.validate().unwrap_err();
+            assert!(matches!(refused, ReportError::Code { .. }), "{refused:?}");
+            assert_eq!(refused.to_string(), message);
+        }
     }
 }

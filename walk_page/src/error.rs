@@ -15,6 +15,14 @@ pub enum PageError {
         column: String,
         value: String,
     },
+    #[error("{path} line {line}: `{value}` in column `{column}` is not a known code ({reason})")]
+    BadCode {
+        path: PathBuf,
+        line: usize,
+        column: String,
+        value: String,
+        reason: String,
+    },
     #[error("{path}: no telemetry rows (the run recorded no tick)")]
     Empty { path: PathBuf },
     #[error("cannot write {path}: {reason}")]

@@ -1,6 +1,7 @@
 //! A run's `telemetry.csv` (written by armd's `telemetry` module), read by
 //! column name from the file's own header so that added columns do no harm.
 use crate::PageError;
+use inchworm_protocol::{DaemonFault, PhaseCode, UnknownCode};
 use std::path::Path;
 
 /// The columns the page uses, one per tick.
@@ -9,7 +10,7 @@ pub struct Tick {
     pub tick: u64,
     /// Trajectory clock (s).
     pub t_s: f64,
-    pub phase: u8,
+    pub phase: PhaseCode,
     pub support_end: u8,
     pub q_set: [f64; 7],
     pub q_measured: [f64; 7],
@@ -19,9 +20,8 @@ pub struct Tick {
     pub end0_orientation: [f64; 4],
     pub magnet_on: [bool; 2],
     pub latched: [bool; 2],
-    /// The daemon's active fault (a `DaemonFault` code, 0: none; runs recorded before
-    /// the column existed read 0).
-    pub fault: u8,
+    /// The daemon's active fault (runs recorded before the column existed read none).
+    pub fault: DaemonFault,
 }
 
 /// Every tick of the file, in order.
@@ -74,6 +74,20 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
                 value: raw.to_string(),
             })
         };
+        // A wire code: a whole number that decodes as one of `T`'s codes.
+        fn code<T: TryFrom<u8, Error = UnknownCode>>(value: f64) -> Result<T, String> {
+            if value.fract() != 0.0 || !(0.0..=255.0).contains(&value) {
+                return Err("not a byte".to_string());
+            }
+            T::try_from(value as u8).map_err(|e| e.to_string())
+        }
+        let bad_code = |i: usize, reason: String| PageError::BadCode {
+            path: path.to_path_buf(),
+            line: n + 2,
+            column: header[i].to_string(),
+            value: fields.get(i).copied().unwrap_or("").to_string(),
+            reason,
+        };
         let array7 = |c: &[usize]| -> Result<[f64; 7], PageError> {
             let mut out = [0.0; 7];
             for (o, &i) in out.iter_mut().zip(c) {
@@ -87,7 +101,7 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
         ticks.push(Tick {
             tick: number(tick)? as u64,
             t_s: number(t_s)?,
-            phase: number(phase)? as u8,
+            phase: code(number(phase)?).map_err(|r| bad_code(phase, r))?,
             support_end: number(support)? as u8,
             q_set: array7(&q_set)?,
             q_measured: array7(&q_meas)?,
@@ -101,8 +115,8 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
             magnet_on: [number(magnet[0])? > 0.5, number(magnet[1])? > 0.5],
             latched: [number(latched[0])? > 0.5, number(latched[1])? > 0.5],
             fault: match fault {
-                Some(i) => number(i)? as u8,
-                None => 0,
+                Some(i) => code(number(i)?).map_err(|r| bad_code(i, r))?,
+                None => DaemonFault::None,
             },
         });
     }

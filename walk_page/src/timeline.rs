@@ -63,7 +63,7 @@ fn segments(ticks: &[Tick], key: impl Fn(&Tick) -> String) -> Vec<Segment> {
 }
 
 pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
-    let phase_name = |t: &Tick| PhaseCode::from_u8(t.phase).name().to_string();
+    let phase_name = |t: &Tick| t.phase.name().to_string();
     let phases = segments(ticks, phase_name);
     let support = segments(ticks, |t| format!("end {}", t.support_end));
     let mut events = Vec::new();
@@ -91,14 +91,13 @@ pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
             }
         }
         if a.fault != b.fault {
-            let label = match DaemonFault::try_from(b.fault) {
-                Ok(DaemonFault::None) => "fault cleared".to_string(),
-                Ok(kind) => format!("fault: {}", kind.name()),
-                Err(unknown) => format!("fault: {unknown}"),
+            let label = match b.fault {
+                DaemonFault::None => "fault cleared".to_string(),
+                kind => format!("fault: {}", kind.name()),
             };
             events.push(Event { t: b.t_s, label });
         }
-        let (pa, pb) = (PhaseCode::from_u8(a.phase), PhaseCode::from_u8(b.phase));
+        let (pa, pb) = (a.phase, b.phase);
         if pa != pb && matches!(pb, PhaseCode::BackOff | PhaseCode::Stopping) {
             events.push(Event {
                 t: b.t_s,
@@ -140,7 +139,7 @@ mod tests {
         Tick {
             tick: (t_s * 1000.0) as u64,
             t_s,
-            phase: phase as u8,
+            phase,
             support_end: 0,
             q_set: [0.0; 7],
             q_measured: [0.0; 7],
@@ -148,7 +147,7 @@ mod tests {
             end0_orientation: [1.0, 0.0, 0.0, 0.0],
             magnet_on: [true, latched1],
             latched: [true, latched1],
-            fault: 0,
+            fault: DaemonFault::None,
         }
     }
 
@@ -156,7 +155,7 @@ mod tests {
     fn a_fault_raised_and_cleared_gives_two_events() {
         let world = World::preset("default").unwrap();
         let mut ticks = [0.0, 1.0, 2.0].map(|t| tick(t, PhaseCode::Idle, false, [0.1, 0.1, 0.5]));
-        ticks[1].fault = DaemonFault::BackendLost as u8;
+        ticks[1].fault = DaemonFault::BackendLost;
         let t = timeline(&ticks, &world);
         let labels: Vec<(f64, &str)> = t.events.iter().map(|e| (e.t, e.label.as_str())).collect();
         assert_eq!(

@@ -1,7 +1,7 @@
 //! The daemon's `Status` as the live page reads it: the drawn pose (from the
 //! support end's base and roll, through the kinematics crate) and the goal.
 use inchworm_kinematics::{ArmEnd, ArmModel, World};
-use inchworm_protocol::Status;
+use inchworm_protocol::{OutcomeCode, PhaseCode, Status};
 use inchworm_walk_page::{magnet_state, root_from_support, skeleton};
 use serde_json::{json, Value};
 
@@ -18,7 +18,7 @@ pub fn message(s: &Status, model: &ArmModel, world: &World, t_s: f64) -> Option<
     Some(json!({
         "t": t_s,
         "tick": s.tick,
-        "phase": s.phase().name(),
+        "phase": PhaseCode::describe(s.phase),
         "support_end": s.support_end,
         "latched": [s.latched[0] != 0, s.latched[1] != 0],
         "latched_base": [s.latched_base_names[0].as_str(), s.latched_base_names[1].as_str()],
@@ -32,7 +32,7 @@ pub fn message(s: &Status, model: &ArmModel, world: &World, t_s: f64) -> Option<
         "step_progress": s.step_progress,
         "target_base": s.target_base.as_str(),
         "last_goal_id": s.last_goal_id,
-        "last_outcome": s.last_outcome().name(),
+        "last_outcome": OutcomeCode::describe(s.last_outcome),
         "last_reason": s.last_reason.as_str(),
         "missed_deadlines": s.missed_deadlines,
     }))
