@@ -4,7 +4,9 @@
 //! iterations) and the former one (32 substeps x 1, cold) as the baseline
 //! measured in the same run. After the criterion groups a summary prints the
 //! tick's percentiles against the 1 ms control period, and the worst
-//! tracking error, for each solver.
+//! tracking error, for each solver; then one step back to back against one
+//! step after a sleep of most of a period, as a backend waiting by event
+//! runs it (on a virtual machine a core that slept is cold).
 use criterion::{criterion_group, Criterion};
 use inchworm_backend::{BackendSetup, Driver};
 use inchworm_kinematics::{ArmModel, JointQuintic, JointState, JointVector, World, JOINTS};
@@ -12,7 +14,7 @@ use inchworm_protocol::Setpoint;
 use inchworm_sim::physics::model::RapierArm;
 use inchworm_sim::{PhysicsBackend, PhysicsOptions};
 use std::hint::black_box;
-use std::time::Instant;
+use std::time::{Duration, Instant};
 
 const MS: u64 = 1_000_000;
 const T0: u64 = 1_000 * MS;
@@ -159,10 +161,59 @@ fn summary() {
     );
 }
 
+/// One step of the default arm, `STEPS` times, sleeping `pause` before each:
+/// the step's p50, p90 and p99 (us).
+fn step_after(pause: Duration) -> [f64; 3] {
+    const STEPS: usize = 2_000;
+    let arm = ArmModel::preset("default").expect("default arm");
+    let world = World::preset("default").expect("default world");
+    let mut rapier = RapierArm::new(
+        &arm,
+        &JointVector::from(world.home),
+        &inchworm_kinematics::Pose::identity(),
+        &PhysicsOptions::default(),
+    );
+    let mut times = Vec::with_capacity(STEPS);
+    for _ in 0..STEPS {
+        if !pause.is_zero() {
+            std::thread::sleep(pause);
+        }
+        let start = Instant::now();
+        black_box(&mut rapier).step();
+        times.push(start.elapsed().as_secs_f64() * 1e6);
+    }
+    times.sort_by(f64::total_cmp);
+    [0.5, 0.9, 0.99].map(|p| percentile(&times, p))
+}
+
+fn cold_core_summary() {
+    let pause = Duration::from_micros(900);
+    let hot = step_after(Duration::ZERO);
+    let cold = step_after(pause);
+    println!("\none physics step (us): back to back [baseline] and after a {pause:?} sleep");
+    println!("  {:<26} {:>7} {:>7} {:>7}", "", "p50", "p90", "p99");
+    println!(
+        "  {:<26} {:>7.1} {:>7.1} {:>7.1}",
+        "back to back [B]", hot[0], hot[1], hot[2]
+    );
+    println!(
+        "  {:<26} {:>7.1} {:>7.1} {:>7.1}",
+        "after a sleep", cold[0], cold[1], cold[2]
+    );
+    println!(
+        "  {:<26} {:>7.2} {:>7.2} {:>7.2}",
+        "x baseline",
+        cold[0] / hot[0],
+        cold[1] / hot[1],
+        cold[2] / hot[2]
+    );
+}
+
 criterion_group!(benches, step, tick);
 
 fn main() {
     benches();
     Criterion::default().configure_from_args().final_summary();
     summary();
+    cold_core_summary();
 }

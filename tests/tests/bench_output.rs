@@ -72,7 +72,8 @@ fn a_short_bench_reports_every_figure_with_finite_ratios_and_writes_its_files() 
         "setpoint_one_way_poll",
         "bare_round_trip_poll",
         "round_trip_poll",
-        "backend_tick",
+        "backend_tick_event",
+        "backend_tick_poll",
     ] {
         assert!(
             names.contains(&name),
@@ -132,7 +133,7 @@ fn a_short_bench_reports_every_figure_with_finite_ratios_and_writes_its_files() 
     );
 
     let aims = report["aims"].as_array().expect("aims");
-    assert_eq!(aims.len(), 5, "{aims:?}");
+    assert_eq!(aims.len(), 7, "{aims:?}");
     for a in aims {
         number_or_null(&a["measured"], "aim measured");
         assert!(

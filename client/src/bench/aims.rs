@@ -1,4 +1,4 @@
-//! The aims of issue 4, judged from the figures of this run (never assumed).
+//! The aims of issues 4 and 7, judged from the figures of this run (never assumed).
 use super::figures::FigureSet;
 use super::sweep::{SweepPoint, WITHIN_FACTOR};
 use serde::Serialize;
@@ -54,6 +54,20 @@ pub fn judge(figures: &FigureSet, sweep: &[SweepPoint], top_rate_hz: f64) -> Vec
             format!("setpoint one-way p50 at most 2 x bare iceoryx2 one-way p50 (backend waits by {mode})"),
             ratio(&format!("setpoint_one_way_{mode}"), P50),
             2.0,
+        ));
+    }
+    for mode in ["event", "poll"] {
+        aims.push(at_most(
+            if mode == "event" {
+                "backend_tick_p99_under_quarter_period_event"
+            } else {
+                "backend_tick_p99_under_quarter_period_poll"
+            },
+            format!(
+                "backend tick p99 under a quarter of the period (backend waits by {mode}; issue 7)"
+            ),
+            ratio(&format!("backend_tick_{mode}"), P99),
+            0.25,
         ));
     }
     let top = sweep.iter().find(|p| p.rate_hz == top_rate_hz);

@@ -41,7 +41,12 @@ const TOP_RATE_HZ: f64 = 10_000.0;
 /// (these runs take SECS/2 each); (4) a rate sweep over --rates (SECS/4 per side and rate).
 /// Every run of the daemon lasts at least until its first step has succeeded (about 6 s
 /// with the default arm and world), so that each has a Cartesian phase with IK per tick.
-/// Prints one table with ratios to the baselines, the sweep and the aims of issue 4, and writes
+/// The backend's own time per setpoint (setpoint taken to feedback published) is reported
+/// against the period for both runs (`backend_tick_event`, `backend_tick_poll`): with
+/// `--backend physics` that is a rigid-body step, which costs several times more on a core
+/// that slept since the last one.
+/// Prints one table with ratios to the baselines, the sweep and the aims of issues 4 and 7,
+/// and writes
 /// each histogram as .hlog (HdrHistogram log) and .hgrm (percentile distribution) plus
 /// latency.svg into --out. The daemon runs' own telemetry goes to --out/runs/.
 #[derive(Debug, Args)]
@@ -74,8 +79,7 @@ pub struct BenchArgs {
     /// `--arm` and `--world`; the walk uses the world's first three bases.
     #[command(flatten)]
     setup: inchworm_backend::SetupArgs,
-    /// The simulator the daemon drives in every phase; the table's `backend_tick` row is its
-    /// own time per setpoint (taken to feedback published) against the control period.
+    /// The simulator the daemon drives in every phase.
     #[command(flatten)]
     backend: inchworm_sim::SimulatorArg,
     /// SCHED_FIFO priority of the loop threads (daemon loop, bare loop, bare pinger); 0: none.
@@ -248,12 +252,14 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         event.histograms.get(Figure::Ik),
         Against::Period { period_us },
     );
-    figures.measured(
-        "backend_tick",
-        "backend: setpoint taken to feedback published",
-        event.histograms.get(Figure::BackendTick),
-        Against::Period { period_us },
-    );
+    for (name, daemon) in [("backend_tick_event", event), ("backend_tick_poll", poll)] {
+        figures.measured(
+            name,
+            "backend: setpoint taken to feedback published",
+            daemon.histograms.get(Figure::BackendTick),
+            Against::Period { period_us },
+        );
+    }
     for (mode, bare_run, daemon) in [("event", &bare_event, event), ("poll", &bare_poll, poll)] {
         let bare_one_way = format!("bare_one_way_{mode}");
         let bare_round_trip = format!("bare_round_trip_{mode}");

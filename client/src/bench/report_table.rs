@@ -119,7 +119,7 @@ pub fn render(report: &BenchReport) -> String {
     );
     let _ = writeln!(out, "  {SWEEP_SMOOTHING}.");
 
-    let _ = writeln!(out, "\naims (issue 4):");
+    let _ = writeln!(out, "\naims (issues 4 and 7):");
     for aim in &report.aims {
         let verdict = match aim.met {
             Some(true) => "met",
