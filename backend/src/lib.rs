@@ -14,6 +14,8 @@
 //! - [`Registry`]: backends chosen by name.
 //! - [`SetupArgs`], [`InstanceArgs`]: the `--arm`, `--world` and `--instance`
 //!   flags every process of an arm shares, and the loading they name.
+//! - [`BackendProcessArgs`], [`run_until_signal`]: a backend as a process of
+//!   its own (armsim, armhw), run until SIGINT or SIGTERM.
 
 pub mod backend;
 pub mod command;
@@ -23,6 +25,7 @@ pub mod error;
 pub mod fault;
 pub mod fault_reset;
 pub mod feedback;
+pub mod process;
 pub mod registry;
 pub mod runner;
 pub mod setup;
@@ -38,6 +41,7 @@ pub use error::{BackendError, RunError};
 pub use fault::BackendFault;
 pub use fault_reset::ResetRequests;
 pub use feedback::{drive_reports, feedback_from, BackendIdentity};
+pub use process::{run_until_signal, BackendProcessArgs};
 pub use registry::{BackendEntry, Registry, UnknownBackend};
 pub use runner::{run, RunConfig, RunReport, WaitMode, IDLE_FEEDBACK_PERIOD, SHUTDOWN_POLL_PERIOD};
 pub use setup::{BackendSetup, InitialState};

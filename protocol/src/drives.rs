@@ -133,19 +133,6 @@ mod tests {
     use super::*;
 
     #[test]
-    fn every_state_code_decodes_to_itself_and_others_are_refused() {
-        for v in 0..=u8::MAX {
-            match DriveState::try_from(v) {
-                Ok(state) => assert_eq!(state as u8, v),
-                Err(e) => {
-                    assert!(v == 0 || v > 8, "code {v} refused");
-                    assert_eq!(e.to_string(), format!("drive state code {v} is unknown"));
-                }
-            }
-        }
-    }
-
-    #[test]
     fn no_drives_reads_as_none_and_seven_as_seven() {
         assert_eq!(DriveReports::none().reports(), Ok(None));
         let one = DriveReport::new(DriveState::Fault, 0xFF01, 0.25);

@@ -348,9 +348,11 @@ pub fn world_toml(world: &inchworm_kinematics::World) -> String {
     s
 }
 
-/// armsim and armd running for one instance; both are killed when dropped.
+/// A backend (armsim, or armhw) and armd running for one instance; both are killed when
+/// dropped.
 pub struct Station {
     pub instance: String,
+    /// The backend process (armsim unless started [`Station::with_backend`]).
     pub armsim: Option<Running>,
     pub armd: Option<Running>,
     pub out_dir: PathBuf,
@@ -360,31 +362,35 @@ impl Station {
     /// Starts armsim with `sim_world` and armd with `daemon_world` (file paths or preset names),
     /// and waits until the daemon answers.
     pub fn start(test: &str, sim_world: &str, daemon_world: &str, out_dir: &Path) -> Station {
-        let instance = unique_instance(test);
-        let armsim = Running::spawn(
-            "armsim",
+        Station::with_backend(
+            test,
             armsim(),
-            &["--instance", &instance, "--world", sim_world],
-        );
-        let out = out_dir.to_str().expect("utf-8 path");
-        let armd = Running::spawn(
-            "armd",
-            armd(),
-            &[
-                "--instance",
-                &instance,
-                "--world",
-                daemon_world,
-                "--out",
-                out,
-                "--rt-priority",
-                "0",
-                "--no-mlock",
-            ],
-        );
+            &["--world", sim_world],
+            daemon_world,
+            out_dir,
+        )
+    }
+
+    /// Starts `backend` (armsim or armhw) with `backend_args`, and armd with `daemon_world`,
+    /// on a fresh instance, and waits until the daemon's loop runs.
+    pub fn with_backend(
+        test: &str,
+        backend: &Path,
+        backend_args: &[&str],
+        daemon_world: &str,
+        out_dir: &Path,
+    ) -> Station {
+        let instance = unique_instance(test);
+        let mut args = vec!["--instance", instance.as_str()];
+        args.extend_from_slice(backend_args);
+        let name = backend
+            .file_name()
+            .map_or("backend".into(), |n| n.to_string_lossy());
+        let backend = Running::spawn(&name, backend, &args);
+        let armd = spawn_armd(&instance, daemon_world, out_dir);
         let station = Station {
             instance,
-            armsim: Some(armsim),
+            armsim: Some(backend),
             armd: Some(armd),
             out_dir: out_dir.to_path_buf(),
         };
@@ -481,7 +487,9 @@ impl Station {
     }
 }
 
-fn spawn_armd(instance: &str, world: &str, out_dir: &Path) -> Running {
+/// armd on `instance` with `world`, writing into `out_dir`, without real-time settings
+/// (tests run unprivileged and side by side), not waited for.
+pub fn spawn_armd(instance: &str, world: &str, out_dir: &Path) -> Running {
     let out = out_dir.to_str().expect("utf-8 path");
     Running::spawn(
         "armd",

@@ -2,42 +2,19 @@
 //! two magnet controllers on the simulated bus) in place of armsim, armd,
 //! armctl, as three processes over iceoryx2.
 use inchworm_kinematics::World;
-use inchworm_tests::{armctl, armd, armhw, run, text, unique_instance, wait_for_daemon, Running};
+use inchworm_tests::{armhw, run, text, Station};
 use std::time::Duration;
 
 #[test]
 fn the_stub_walks_two_steps_under_armd() {
     let out = tempfile::tempdir().unwrap();
     let world = World::preset("default").unwrap();
-    let instance = unique_instance("hwwalk");
-    let _armhw = Running::spawn("armhw", armhw(), &["--instance", &instance]);
-    let out_dir = out.path().to_str().expect("utf-8 path");
-    let daemon = Running::spawn(
-        "armd",
-        armd(),
-        &[
-            "--instance",
-            &instance,
-            "--out",
-            out_dir,
-            "--rt-priority",
-            "0",
-            "--no-mlock",
-        ],
-    );
-    let before = wait_for_daemon(&instance, Duration::from_secs(60));
+    let mut station = Station::with_backend("hwwalk", armhw(), &[], "default", out.path());
+    let before = station.status();
     assert_eq!(before["latched"], serde_json::json!([true, false]));
 
-    let walk = run(
-        armctl(),
-        &[
-            "walk",
-            &world.bases[1].name,
-            &world.bases[2].name,
-            "--json",
-            "--instance",
-            &instance,
-        ],
+    let walk = station.armctl(
+        &["walk", &world.bases[1].name, &world.bases[2].name, "--json"],
         Duration::from_secs(180),
     );
     assert!(
@@ -49,17 +26,11 @@ fn the_stub_walks_two_steps_under_armd() {
     let result: serde_json::Value = serde_json::from_slice(&walk.stdout).unwrap();
     assert_eq!(result["outcome"], "succeeded");
 
-    let status = run(
-        armctl(),
-        &["status", "--json", "--instance", &instance],
-        Duration::from_secs(20),
-    );
-    let after: serde_json::Value = serde_json::from_slice(&status.stdout).expect("status JSON");
+    let after = station.status();
     assert_eq!(after["support_base"], world.bases[2].name.as_str());
     assert_eq!(after["latched_base"][1], world.bases[1].name.as_str());
 
-    daemon.signal(libc::SIGTERM);
-    let (exit, _, stderr) = daemon.wait_with_output(Duration::from_secs(30));
+    let (exit, stderr) = station.terminate_daemon();
     assert!(exit.success(), "armd exit {exit:?}: {stderr}");
 }
 

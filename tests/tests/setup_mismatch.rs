@@ -1,7 +1,7 @@
 //! Issue 8, part 6: a daemon and a backend with different arms or worlds refuse to run at
 //! connect, saying which part differs.
 use inchworm_kinematics::World;
-use inchworm_tests::{armd, armsim, world_toml, Running};
+use inchworm_tests::{armsim, spawn_armd, world_toml, Running};
 use std::time::Duration;
 
 fn daemon_refuses(test: &str, sim_args: &[&str], expected: &str) {
@@ -10,20 +10,7 @@ fn daemon_refuses(test: &str, sim_args: &[&str], expected: &str) {
     let mut args = vec!["--instance", instance.as_str()];
     args.extend(sim_args);
     let _sim = Running::spawn("armsim", armsim(), &args);
-    let out = dir.path().join("out");
-    let daemon = Running::spawn(
-        "armd",
-        armd(),
-        &[
-            "--instance",
-            &instance,
-            "--out",
-            out.to_str().unwrap(),
-            "--rt-priority",
-            "0",
-            "--no-mlock",
-        ],
-    );
+    let daemon = spawn_armd(&instance, "default", &dir.path().join("out"));
     let (code, _out, err) = daemon.wait_with_output(Duration::from_secs(60));
     assert!(!code.success());
     assert!(err.contains(expected), "{err}");
