@@ -1,9 +1,9 @@
 //! The step state machine driven tick by tick against the kinematic backend
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
-use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
+use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
 use inchworm_daemon::stance::Stance;
-use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
+use inchworm_daemon::step_machine::{GoalEnd, StepMachine};
 use inchworm_daemon::step_plan::Planner;
 use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
@@ -11,22 +11,8 @@ use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
-const DT: f64 = 1e-3;
-
-fn view(m: &MeasuredState) -> FeedbackView {
-    FeedbackView {
-        latched: [
-            m.ends[0].latched_base.is_some(),
-            m.ends[1].latched_base.is_some(),
-        ],
-        latch_failed: [m.ends[0].latch_failed, m.ends[1].latch_failed],
-        q: m.q,
-    }
-}
-
-fn array(v: &JointVector) -> [f64; 7] {
-    [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
-}
+mod common;
+use common::walker::{array, view, DT};
 
 struct Run {
     ends: Vec<GoalEnd>,

@@ -13,7 +13,8 @@ use inchworm_sim::KinematicBackend;
 
 pub const DT: f64 = 1e-3;
 
-fn view(m: &MeasuredState) -> FeedbackView {
+/// What the step machine reads of a backend's measured state.
+pub fn view(m: &MeasuredState) -> FeedbackView {
     FeedbackView {
         latched: [
             m.ends[0].latched_base.is_some(),
@@ -24,7 +25,8 @@ fn view(m: &MeasuredState) -> FeedbackView {
     }
 }
 
-fn array(v: &JointVector) -> [f64; 7] {
+/// A joint vector as the wire's array.
+pub fn array(v: &JointVector) -> [f64; 7] {
     [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
 }
 
