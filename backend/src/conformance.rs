@@ -223,7 +223,21 @@ fn send_repeatedly<B: Backend>(
     read_at(driver, to_ns)
 }
 
-fn read_at<B: Backend>(driver: &mut Driver<B>, t: u64) -> MeasuredState {
+/// Sends the still setpoint `q` with `magnets` every millisecond over
+/// `[from_ns, to_ns)`, each one applied; the state at `to_ns`. For a
+/// backend's own tests beyond the suite.
+pub fn hold_still<B: Backend>(
+    driver: &mut Driver<B>,
+    q: &JointVector,
+    magnets: [bool; 2],
+    from_ns: u64,
+    to_ns: u64,
+) -> MeasuredState {
+    send_repeatedly(driver, &still(from_ns / PERIOD, q, magnets), from_ns, to_ns)
+}
+
+/// Advances to `t` and reads the measured state.
+pub fn read_at<B: Backend>(driver: &mut Driver<B>, t: u64) -> MeasuredState {
     driver.advance_to(t).expect("advance succeeds");
     driver.read().expect("read succeeds")
 }

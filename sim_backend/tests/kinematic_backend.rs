@@ -1,13 +1,12 @@
 //! Behaviour of the kinematic backend beyond the conformance suite: exact
 //! velocity clamping and watchdog timing, latching on a base reached by closed-form
 //! inverse kinematics, the support swap, floating.
-use inchworm_backend::{
-    BackendSetup, Driver, MeasuredState, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS,
-};
+use inchworm_backend::conformance::{hold_still, read_at};
+use inchworm_backend::{BackendSetup, Driver, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS};
 use inchworm_kinematics::{
     solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
 };
-use inchworm_protocol::{Setpoint, SetpointVerdict};
+use inchworm_protocol::Setpoint;
 use inchworm_sim::{capturing_base, KinematicBackend};
 use nalgebra::{Unit, Vector3};
 
@@ -31,34 +30,10 @@ fn active_backend(world: World) -> Driver<KinematicBackend> {
     backend
 }
 
-fn read_at(backend: &mut Driver<KinematicBackend>, t: u64) -> MeasuredState {
-    backend.advance_to(t).expect("advance succeeds");
-    backend.read().expect("read succeeds")
-}
-
 fn setpoint(seq: u64, q: &JointVector, magnets: [bool; 2]) -> Setpoint {
     let mut array = [0.0; JOINTS];
     array.copy_from_slice(q.as_slice());
     Setpoint::new(seq, 0, array, [0.0; JOINTS], [0.0; JOINTS], magnets)
-}
-
-/// Send `q` every millisecond over `[from, to)`; return the state at `to`.
-fn hold_setpoint(
-    backend: &mut Driver<KinematicBackend>,
-    q: &JointVector,
-    magnets: [bool; 2],
-    from: u64,
-    to: u64,
-) -> MeasuredState {
-    let mut t = from;
-    while t < to {
-        assert_eq!(
-            backend.apply(&setpoint(t, q, magnets), t).ok(),
-            Some(SetpointVerdict::Applied)
-        );
-        t += MS;
-    }
-    read_at(backend, to)
 }
 
 fn distance(a: &Pose, b: &Pose) -> f64 {
@@ -112,7 +87,7 @@ fn a_jump_in_the_setpoint_is_followed_exactly_at_the_velocity_limit() {
     let mut target = home;
     let room_up = arm.limits[0].max - home[0];
     target[0] += if room_up > 0.5 { 0.5 } else { -0.5 };
-    let state = hold_setpoint(&mut backend, &target, [true, false], T0, T0 + 100 * MS);
+    let state = hold_still(&mut backend, &target, [true, false], T0, T0 + 100 * MS);
     let expected = (arm.limits[0].max_velocity * 0.1).min(0.5);
     assert!(
         ((state.q[0] - home[0]).abs() - expected).abs() < 1e-9,
@@ -154,7 +129,7 @@ fn end_one_latches_on_a_base_it_is_driven_to_by_closed_form_ik() {
     let (world, q, target) = world_with_base_reached_by_ik();
     let new_base = world.bases.len() - 1;
     let mut backend = active_backend(world);
-    let arrived = hold_setpoint(&mut backend, &q, [true, false], T0, T0 + 20_000 * MS);
+    let arrived = hold_still(&mut backend, &q, [true, false], T0, T0 + 20_000 * MS);
     assert!(
         (arrived.q - q).amax() < 1e-9,
         "the arm reaches the IK solution"
@@ -165,7 +140,7 @@ fn end_one_latches_on_a_base_it_is_driven_to_by_closed_form_ik() {
         "end 1 is on the base: off by {} m",
         distance(&pose, &target)
     );
-    let latched = hold_setpoint(
+    let latched = hold_still(
         &mut backend,
         &q,
         [true, true],
@@ -180,8 +155,8 @@ fn end_one_latches_on_a_base_it_is_driven_to_by_closed_form_ik() {
 fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support() {
     let (world, q, _) = world_with_base_reached_by_ik();
     let mut backend = active_backend(world);
-    hold_setpoint(&mut backend, &q, [true, false], T0, T0 + 20_000 * MS);
-    hold_setpoint(
+    hold_still(&mut backend, &q, [true, false], T0, T0 + 20_000 * MS);
+    hold_still(
         &mut backend,
         &q,
         [true, true],
@@ -191,7 +166,7 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
     let end0_before = backend.backend().end_pose_in_world(ArmEnd::End0);
     let end1_before = backend.backend().end_pose_in_world(ArmEnd::End1);
 
-    let released = hold_setpoint(
+    let released = hold_still(
         &mut backend,
         &q,
         [false, true],
@@ -217,7 +192,7 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
 
     let mut moved = q;
     moved[3] += 0.05;
-    hold_setpoint(
+    hold_still(
         &mut backend,
         &moved,
         [false, true],
@@ -242,7 +217,7 @@ fn releasing_the_only_latched_end_leaves_the_arm_floating_where_it_was() {
     let mut backend = active_backend(world.clone());
     let home = JointVector::from(world.home);
     let end1_before = backend.backend().end_pose_in_world(ArmEnd::End1);
-    let state = hold_setpoint(&mut backend, &home, [false, false], T0, T0 + 100 * MS);
+    let state = hold_still(&mut backend, &home, [false, false], T0, T0 + 100 * MS);
     assert!(
         backend.backend().free_floating(),
         "neither end is latched: reported floating"

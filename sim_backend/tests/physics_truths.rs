@@ -1,8 +1,9 @@
 //! Truth checks of the physics model: what rigid bodies and a welded latch
 //! must do whatever the controller does.
-use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
+use inchworm_backend::conformance::hold_still;
+use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
 use inchworm_kinematics::{ArmEnd, ArmModel, Base, Chain, JointVector, Pose, World, JOINTS};
-use inchworm_protocol::{FaultCode, Setpoint, SetpointVerdict};
+use inchworm_protocol::{FaultCode, Setpoint};
 use inchworm_sim::{PhysicsBackend, PhysicsOptions};
 use nalgebra::{Unit, Vector3};
 
@@ -40,31 +41,6 @@ fn driver(options: PhysicsOptions, world: World) -> Driver<PhysicsBackend> {
     driver
 }
 
-/// Send `q` with `magnets` every millisecond over `[from, to)`; the state at `to`.
-fn hold(
-    driver: &mut Driver<PhysicsBackend>,
-    q: &JointVector,
-    magnets: [bool; 2],
-    from: u64,
-    to: u64,
-) -> MeasuredState {
-    let mut t = from;
-    while t < to {
-        let sp = Setpoint::new(
-            t / MS,
-            t,
-            (*q).into(),
-            [0.0; JOINTS],
-            [0.0; JOINTS],
-            magnets,
-        );
-        assert_eq!(driver.apply(&sp, t).ok(), Some(SetpointVerdict::Applied));
-        t += MS;
-    }
-    driver.advance_to(to).expect("advance");
-    driver.read().expect("read")
-}
-
 fn distance(a: &Pose, b: &Pose) -> f64 {
     (a.translation.vector - b.translation.vector).norm() + a.rotation.angle_to(&b.rotation)
 }
@@ -73,7 +49,7 @@ fn distance(a: &Pose, b: &Pose) -> f64 {
 fn a_free_floating_arm_with_motors_off_conserves_momentum() {
     let world = World::preset("default").expect("default world");
     let mut driver = driver(PhysicsOptions::default(), world.clone());
-    let state = hold(
+    let state = hold_still(
         &mut driver,
         &home(&world),
         [false, false],
@@ -114,13 +90,13 @@ fn a_still_arm_stays_still_and_a_latched_end_does_not_creep() {
     let world = World::preset("default").expect("default world");
     let mut driver = driver(PhysicsOptions::default(), world.clone());
     let q = home(&world);
-    let settled = hold(&mut driver, &q, [true, false], T0, T0 + 500 * MS);
+    let settled = hold_still(&mut driver, &q, [true, false], T0, T0 + 500 * MS);
     let sim = driver.backend();
     let (end0, end1) = (
         sim.end_pose_in_world(ArmEnd::End0),
         sim.end_pose_in_world(ArmEnd::End1),
     );
-    let later = hold(
+    let later = hold_still(
         &mut driver,
         &q,
         [true, false],
@@ -158,7 +134,7 @@ fn double_support_stays_still_through_the_dwell_and_the_swap_makes_no_jump() {
     let new_base = world.bases.len() - 1;
     let mut driver = driver(PhysicsOptions::default(), world.clone());
     let q = home(&world);
-    let latched = hold(&mut driver, &q, [true, true], T0, T0 + 200 * MS);
+    let latched = hold_still(&mut driver, &q, [true, true], T0, T0 + 200 * MS);
     assert_eq!(
         latched.end(ArmEnd::End1).latched_base,
         Some(new_base),
@@ -176,7 +152,7 @@ fn double_support_stays_still_through_the_dwell_and_the_swap_makes_no_jump() {
     let mut worst_energy: f64 = 0.0;
     let mut t = T0 + 200 * MS;
     while t < T0 + 2_200 * MS {
-        hold(&mut driver, &q, [true, true], t, t + 100 * MS);
+        hold_still(&mut driver, &q, [true, true], t, t + 100 * MS);
         worst_energy = worst_energy.max(driver.backend().kinetic_energy());
         t += 100 * MS;
     }
@@ -197,7 +173,7 @@ fn double_support_stays_still_through_the_dwell_and_the_swap_makes_no_jump() {
     let mut worst_speed: f64 = 0.0;
     for k in 0..200u64 {
         let now = t + k * MS;
-        let state = hold(&mut driver, &q, [false, true], now, now + MS);
+        let state = hold_still(&mut driver, &q, [false, true], now, now + MS);
         worst_step = worst_step.max((state.q - before.q).amax());
         worst_speed = worst_speed.max(state.qd.amax());
         before = state;
@@ -233,7 +209,7 @@ fn pulling_beyond_the_holding_force_breaks_the_latch_and_reports_it() {
     gentle
         .backend_mut()
         .set_external_force(ArmEnd::End0, direction * options.holding_force_n * 0.5);
-    let held = hold(&mut gentle, &q, [true, false], T0, T0 + 500 * MS);
+    let held = hold_still(&mut gentle, &q, [true, false], T0, T0 + 500 * MS);
     assert_eq!(
         held.end(ArmEnd::End0).latched_base,
         Some(0),
@@ -245,7 +221,7 @@ fn pulling_beyond_the_holding_force_breaks_the_latch_and_reports_it() {
     let mut hard = driver(options, world.clone());
     hard.backend_mut()
         .set_external_force(ArmEnd::End0, direction * options.holding_force_n * 2.0);
-    let torn = hold(&mut hard, &q, [true, false], T0, T0 + 100 * MS);
+    let torn = hold_still(&mut hard, &q, [true, false], T0, T0 + 100 * MS);
     assert_eq!(torn.end(ArmEnd::End0).latched_base, None, "the latch broke");
     let fault = torn.fault.expect("the drop is reported");
     assert_eq!(fault.code, FaultCode::LatchDropped);
@@ -258,7 +234,7 @@ fn pulling_beyond_the_holding_force_breaks_the_latch_and_reports_it() {
     // The fault stands until the daemon switches that magnet off.
     hard.backend_mut()
         .set_external_force(ArmEnd::End0, Vector3::zeros());
-    let acknowledged = hold(&mut hard, &q, [false, false], T0 + 100 * MS, T0 + 110 * MS);
+    let acknowledged = hold_still(&mut hard, &q, [false, false], T0 + 100 * MS, T0 + 110 * MS);
     // (The arm it tore loose flails, so the joints may well be off their
     // reference: a tracking fault may stand, the drop no longer does.)
     assert_ne!(
@@ -311,7 +287,7 @@ fn in_double_support_a_torn_latch_leaves_the_other_end_holding() {
     let options = PhysicsOptions::default();
     let q = home(&world);
     let mut driver = driver(options, world.clone());
-    let both = hold(&mut driver, &q, [true, true], T0, T0 + 200 * MS);
+    let both = hold_still(&mut driver, &q, [true, true], T0, T0 + 200 * MS);
     assert_eq!(both.end(ArmEnd::End1).latched_base, Some(new_base));
     // Pull end 1 off its base along the base's axis, a little beyond the
     // holding force, until it lets go (a hand that stops pulling then).
@@ -322,7 +298,7 @@ fn in_double_support_a_torn_latch_leaves_the_other_end_holding() {
     let mut t = T0 + 200 * MS;
     let mut torn = both;
     while torn.end(ArmEnd::End1).is_latched() && t < T0 + 300 * MS {
-        torn = hold(&mut driver, &q, [true, true], t, t + MS);
+        torn = hold_still(&mut driver, &q, [true, true], t, t + MS);
         t += MS;
     }
     driver
@@ -343,7 +319,7 @@ fn in_double_support_a_torn_latch_leaves_the_other_end_holding() {
     );
     assert!(!driver.backend().free_floating());
     // The daemon's reaction (holding on end 0, end 1's magnet off) acknowledges it.
-    let after = hold(&mut driver, &q, [true, false], t, t + 10 * MS);
+    let after = hold_still(&mut driver, &q, [true, false], t, t + 10 * MS);
     assert_ne!(
         after.fault.map(|f| f.code),
         Some(FaultCode::LatchDropped),
