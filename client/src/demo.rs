@@ -29,7 +29,9 @@ pub struct DemoArgs {
     /// Control rate in Hz.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
-    /// Folder for telemetry.csv, histograms and summary.json.
+    /// Folder under which each demo writes a run folder of its own (named by its start time,
+    /// `latest` links the newest) with telemetry.csv, the histograms, summary.json and
+    /// walk.html; an earlier run's files are never written over.
     #[arg(long, default_value = "out/demo")]
     out: PathBuf,
     /// Print one JSON object at the end instead of text.
@@ -82,7 +84,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         rate_hz: args.rate,
         wait: WaitMode::Event,
         rt: RtRequest::default(),
-        out_dir: args.out.clone(),
+        out_dir: inchworm_daemon::OutDir::NewRunUnder(args.out.clone()),
     })?;
     let walk = walk_two_steps(station.link(), &world, &say);
     let report = station.stop()?;
@@ -90,9 +92,10 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
 
     let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
     let page = crate::replay::page_line(&report.page);
-    let tracking = tracking_report::read(&args.out.join("telemetry.csv"), &world);
+    let run_dir = &report.out_dir;
+    let tracking = tracking_report::read(&run_dir.join("telemetry.csv"), &world);
     if args.json {
-        let mut json = summary_json(&steps, &final_status, &report.summary, &args.out, ok);
+        let mut json = summary_json(&steps, &final_status, &report.summary, run_dir, ok);
         json["walk_html"] = page.path.map_or(serde_json::Value::Null, |p| p.into());
         json["tracking"] = match &tracking {
             Ok(t) => serde_json::to_value(t).map_err(|e| e.to_string())?,
@@ -100,7 +103,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         };
         println!("{json}");
     } else {
-        print_summary(&steps, &final_status, &report.summary, &args.out, ok);
+        print_summary(&steps, &final_status, &report.summary, run_dir, ok);
         match &tracking {
             Ok(t) => print_tracking(t),
             Err(e) => println!("  tracking error not measured: {e}"),

@@ -7,7 +7,6 @@ use inchworm_daemon::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonReport, OutDir};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_sim::SIMULATORS;
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -23,8 +22,9 @@ pub struct HostedConfig<'a> {
     pub rate_hz: f64,
     pub wait: WaitMode,
     pub rt: RtRequest,
-    /// Where the daemon writes its telemetry and histograms.
-    pub out_dir: PathBuf,
+    /// Where the daemon writes its telemetry and histograms: this folder, or a new run
+    /// folder under it.
+    pub out_dir: OutDir,
 }
 
 /// The simulator and the daemon, each on its own thread, and a link to the daemon.
@@ -59,7 +59,7 @@ impl HostedStation {
         let daemon_stop = Arc::new(AtomicBool::new(false));
         let mut cfg = DaemonConfig::new(&instance, spec.model.clone(), spec.world.clone());
         cfg.rate_hz = spec.rate_hz;
-        cfg.out_dir = OutDir::Exactly(spec.out_dir);
+        cfg.out_dir = spec.out_dir;
         cfg.log_events = false;
         cfg.rt = spec.rt;
         let stop = daemon_stop.clone();

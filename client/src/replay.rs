@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 
 #[derive(Debug, Args)]
 pub struct ReplayArgs {
-    /// A run's folder: telemetry.csv, *.hgrm and summary.json (out/demo, out/<instance>, ...).
+    /// A run's folder: telemetry.csv, *.hgrm and summary.json (out/demo/latest, out/latest, ...).
     dir: PathBuf,
     /// `--arm` and `--world`: the ones the run used.
     #[command(flatten)]

@@ -220,16 +220,34 @@ pub fn wait_for_daemon(instance: &str, limit: Duration) -> serde_json::Value {
     }
 }
 
-/// One `armctl demo --json` run into a fresh folder: its exit, its report and its folder.
+/// One `armctl demo --json` run into a fresh folder: its exit, its report, the folder given
+/// as `--out`, and the run folder the demo made under it (the report's `out_dir`).
 pub struct DemoRun {
     pub out: Output,
     pub report: serde_json::Value,
     pub dir: tempfile::TempDir,
+    pub run_dir: PathBuf,
 }
 
 /// Runs `armctl demo --json --instance <unique> --out <fresh folder> EXTRA...`.
 pub fn run_demo(test: &str, extra: &[&str]) -> DemoRun {
     let dir = tempfile::tempdir().expect("a folder for the demo");
+    let (out, report, run_dir) = run_demo_into(test, dir.path(), extra);
+    DemoRun {
+        out,
+        report,
+        dir,
+        run_dir,
+    }
+}
+
+/// Runs `armctl demo --json --instance <unique> --out DIR EXTRA...`: its exit, its report
+/// and the run folder it made under `dir`.
+pub fn run_demo_into(
+    test: &str,
+    dir: &Path,
+    extra: &[&str],
+) -> (Output, serde_json::Value, PathBuf) {
     let instance = unique_instance(test);
     let mut args = vec![
         "demo",
@@ -237,18 +255,25 @@ pub fn run_demo(test: &str, extra: &[&str]) -> DemoRun {
         "--instance",
         &instance,
         "--out",
-        dir.path().to_str().expect("utf-8 path"),
+        dir.to_str().expect("utf-8 path"),
     ];
     args.extend_from_slice(extra);
     let out = run(armctl(), &args, Duration::from_secs(240));
-    let report = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+    let report: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
         panic!(
             "demo printed no JSON object ({e})\nstdout:\n{}\nstderr:\n{}",
             text(&out.stdout),
             text(&out.stderr)
         )
     });
-    DemoRun { out, report, dir }
+    let run_dir = PathBuf::from(report["out_dir"].as_str().expect("the report's out_dir"));
+    assert!(
+        run_dir.parent() == Some(dir),
+        "the demo's run folder {} is not a folder of its own under {}",
+        run_dir.display(),
+        dir.display()
+    );
+    (out, report, run_dir)
 }
 
 /// The default walk (floor, then wall, then ceiling) succeeded step by step and ended

@@ -133,7 +133,8 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
     assert!(p["drawn_frames"].as_u64().unwrap() >= 1);
 
     // The drawn joints are the recorded (measured) joints at the frame's time.
-    let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
+    let run_dir = page.parent().expect("the page's folder");
+    let t = Telemetry::read(&run_dir.join("telemetry.csv"));
     let frame_t = p["t"].as_f64().unwrap();
     assert!(
         (frame_t - at_s).abs() < 0.05,
@@ -181,7 +182,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
     std::fs::remove_file(&page).unwrap();
     let again = run(
         armctl(),
-        &["replay", out_dir.path().to_str().unwrap()],
+        &["replay", run_dir.to_str().unwrap()],
         Duration::from_secs(60),
     );
     assert!(

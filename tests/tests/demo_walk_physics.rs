@@ -12,9 +12,9 @@ fn the_demo_walks_on_the_physics_backend_and_every_tick_keeps_the_invariants() {
     let demo = run_demo("demo-physics", &["--backend", "physics"]);
     assert_default_walk_succeeded(&demo, &world);
     let report = &demo.report;
-    let out_dir = &demo.dir;
+    let run_dir = &demo.run_dir;
 
-    let t = Telemetry::read(&out_dir.path().join("telemetry.csv"));
+    let t = Telemetry::read(&run_dir.join("telemetry.csv"));
     assert!(t.len() > 1000, "only {} telemetry rows", t.len());
     let counts = assert_walk_invariants(&t, &model, &world, 1000.0);
     assert_eq!(counts.latches, 2, "two steps latch twice");

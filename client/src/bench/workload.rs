@@ -142,7 +142,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
             rate_hz: spec.rate_hz,
             wait: spec.wait,
             rt: spec.rt,
-            out_dir,
+            out_dir: inchworm_daemon::OutDir::Exactly(out_dir),
         })
     };
     let mut station = open_station(station_no)?;
