@@ -25,7 +25,7 @@ fn profile_dir() -> Option<PathBuf> {
 
 /// Newest modification time of the sources a binary can be built from: every
 /// `.rs`, `.toml`, `.lock`, `.html`, `.js` and `.css` file of the workspace
-/// outside `target`, dot folders and the test, bench and example folders.
+/// outside `target`, `out`, dot folders and the test, bench and example folders.
 fn newest_source(dir: &Path) -> std::time::SystemTime {
     let mut newest = std::time::SystemTime::UNIX_EPOCH;
     let Ok(entries) = std::fs::read_dir(dir) else {
@@ -37,7 +37,8 @@ fn newest_source(dir: &Path) -> std::time::SystemTime {
         let name = name.to_string_lossy();
         let Ok(meta) = entry.metadata() else { continue };
         if meta.is_dir() {
-            let skipped = ["target", "tests", "benches", "examples"];
+            // Run records (`out/`, walk.html among them) are written while tests run.
+            let skipped = ["target", "tests", "benches", "examples", "out"];
             if !skipped.contains(&name.as_ref()) && !name.starts_with('.') {
                 newest = newest.max(newest_source(&path));
             }
