@@ -74,15 +74,80 @@ struct Reached {
     via: Option<(usize, StepPlan, f64)>,
 }
 
+/// A planned (or refused) step and the seconds its planning took.
+type Timed = (Result<StepPlan, PlanError>, f64);
+
 impl Planner<'_> {
+    /// Plans the steps from `from` onto each of `bases`, in their order. A
+    /// step onto `target` (first in `bases` when asked for) is planned alone,
+    /// and when it succeeds nothing else is; the others are planned on every
+    /// `threads` threads (each plan is independent, and the results come back
+    /// in `bases`' order, so the search is the same as one by one).
+    fn plan_steps(
+        &self,
+        from: Stance,
+        q: JointVector,
+        bases: &[usize],
+        target: usize,
+        threads: usize,
+    ) -> Vec<Timed> {
+        let timed = |b: usize| -> Timed {
+            let t0 = Instant::now();
+            let plan = self.plan_step(from, q, b);
+            (plan, t0.elapsed().as_secs_f64())
+        };
+        let (mut out, rest) = match bases.split_first() {
+            Some((&first, rest)) if first == target => {
+                let onto_target = timed(first);
+                if onto_target.0.is_ok() {
+                    return vec![onto_target];
+                }
+                (vec![onto_target], rest)
+            }
+            _ => (Vec::new(), bases),
+        };
+        let chunk = rest.len().div_ceil(threads.max(1)).max(1);
+        std::thread::scope(|scope| {
+            let workers: Vec<_> = rest
+                .chunks(chunk)
+                .map(|bases| {
+                    scope.spawn(move || bases.iter().map(|&b| timed(b)).collect::<Vec<_>>())
+                })
+                .collect();
+            for worker in workers {
+                out.extend(
+                    worker
+                        .join()
+                        .unwrap_or_else(|e| std::panic::resume_unwind(e)),
+                );
+            }
+        });
+        out
+    }
+
     /// The fewest steps (at most [`MAX_WALK_BASES`], a walk goal's length)
     /// from `stance` with joints `q` to a stance with an end on `target`.
-    /// Ties go to the bases in world order.
+    /// Ties go to the bases in world order. The steps from each stance are
+    /// planned on every core the process may use.
     pub fn route(
         &self,
         stance: Stance,
         q: JointVector,
         target: usize,
+    ) -> Result<Route, RouteError> {
+        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+        self.route_on_threads(stance, q, target, threads)
+    }
+
+    /// [`Planner::route`] with the steps from each stance planned on
+    /// `threads` threads (1: one after the other, on this thread). The route
+    /// found is the same for any number.
+    pub fn route_on_threads(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        target: usize,
+        threads: usize,
     ) -> Result<Route, RouteError> {
         let start = Instant::now();
         let done = |steps: Vec<StepPlan>, plans: usize, steps_plan_s: f64| Route {
@@ -114,14 +179,13 @@ impl Planner<'_> {
                 continue;
             }
             // The target first: a step onto it ends the search.
-            let order = std::iter::once(target)
+            let order: Vec<usize> = std::iter::once(target)
                 .chain((0..self.world.bases.len()).filter(|&b| b != target))
-                .filter(|&b| b != from.support_base && Some(b) != from.swing_base);
-            for b in order {
+                .filter(|&b| b != from.support_base && Some(b) != from.swing_base)
+                .collect();
+            let planned = self.plan_steps(from, q, &order, target, threads);
+            for (b, (plan, took)) in order.into_iter().zip(planned) {
                 plans += 1;
-                let t0 = Instant::now();
-                let plan = self.plan_step(from, q, b);
-                let took = t0.elapsed().as_secs_f64();
                 match plan {
                     Ok(step) if b == target => {
                         let mut steps = vec![step];

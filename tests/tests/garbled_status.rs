@@ -61,7 +61,11 @@ fn armctl_refuses_a_status_with_an_unknown_code_naming_it() {
             all.extend(["--instance", instance.as_str()]);
             let out = run(armctl(), &all, Duration::from_secs(30));
             let stderr = text(&out.stderr);
-            assert_eq!(out.status.code(), Some(1), "{args:?} took a garbled {field}");
+            assert_eq!(
+                out.status.code(),
+                Some(1),
+                "{args:?} took a garbled {field}"
+            );
             assert!(
                 stderr.contains(&format!(
                     "the daemon on instance `{instance}` published a status this armctl cannot read: status: {expected}"
