@@ -283,7 +283,18 @@ impl Supervisor {
             }
             None => {}
             Some(detail) => {
-                if self.raise(DaemonFault::BackendFault, detail) && busy {
+                let new = self.raise(DaemonFault::BackendFault, detail);
+                if new && busy && lagging(fb) {
+                    // The arm cannot keep up: decelerating along the path would take the
+                    // setpoint further ahead of it, and motors pulling towards it can load
+                    // the support latch beyond its hold. Hold where the arm is, at once.
+                    return Action::HoldAt {
+                        stance: self.with_reported_swing(belief, fb),
+                        q: measured,
+                        reason: reason!("backend fault: {}", detail),
+                    };
+                }
+                if new && busy {
                     return Action::Abort(reason!("backend fault: {}", detail));
                 }
                 // A faulted drive or a lost bus does not follow (a driver quick-stops):
@@ -311,7 +322,13 @@ impl Supervisor {
             );
             let new = self.raise(DaemonFault::TrackingError, detail);
             if busy && new {
-                return Action::Abort(reason!("tracking error: {}", detail));
+                // As for a backend that reports its own tracking error: hold where the arm
+                // is rather than decelerate along the path, ahead of the lagging arm.
+                return Action::HoldAt {
+                    stance: self.with_reported_swing(belief, fb),
+                    q: measured,
+                    reason: reason!("tracking error: {}", detail),
+                };
             }
             if !busy {
                 // Holding where the arm is, not chasing the setpoint.
@@ -426,6 +443,12 @@ impl Supervisor {
             None => "free",
         }
     }
+}
+
+/// The backend reports that its joints lag their setpoints beyond its bound (the motors
+/// cannot move the load).
+fn lagging(fb: &Feedback) -> bool {
+    matches!(fb.fault(), Ok(FaultCode::TrackingError))
 }
 
 /// The backend's fault means its joints do not follow setpoints (a faulted drive, a
@@ -679,9 +702,15 @@ mod tests {
         assert_eq!(s.on_feedback(&near, 1, stance, &q, true), Action::Nothing);
         let mut far = first;
         far.q[2] += 2.0 * bound;
-        let Action::Abort(reason) = s.on_feedback(&far, 2, stance, &q, true) else {
-            panic!("no abort")
+        // Mid-goal: the goal ends and the arm is held where it is at once, not decelerated
+        // along the path ahead of it.
+        let Action::HoldAt {
+            q: held, reason, ..
+        } = s.on_feedback(&far, 2, stance, &q, true)
+        else {
+            panic!("no hold")
         };
+        assert_eq!(held[2], far.q[2]);
         assert!(
             reason.as_str().starts_with("tracking error: joint 3"),
             "{reason}"
@@ -689,6 +718,35 @@ mod tests {
         // Idle: hold where the arm is instead of chasing the setpoint.
         let action = s.on_feedback(&far, 3, stance, &q, false);
         assert!(matches!(action, Action::HoldAt { .. }), "{action:?}");
+    }
+
+    #[test]
+    fn a_backend_tracking_error_mid_goal_holds_where_the_arm_is() {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (mut s, stance, q) = supervisor(&first);
+        let mut lagging = first;
+        lagging.fault_code = FaultCode::TrackingError as u8;
+        lagging.fault_detail = Reason::new("joint 3 is 0.210 rad from its reference");
+        lagging.q[2] -= 0.1;
+        let action = s.on_feedback(&lagging, 1, stance, &q, true);
+        let Action::HoldAt {
+            q: held, reason, ..
+        } = action
+        else {
+            panic!("{action:?}")
+        };
+        assert_eq!(held[2], lagging.q[2]);
+        assert!(reason.as_str().contains("joint 3 is 0.210 rad"), "{reason}");
+        assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendFault);
+        // A drive fault mid-goal still decelerates first (the drive quick-stops anyway).
+        let (mut s, stance, q) = supervisor(&first);
+        let mut faulty = first;
+        faulty.fault_code = FaultCode::DriveFault as u8;
+        assert!(matches!(
+            s.on_feedback(&faulty, 1, stance, &q, true),
+            Action::Abort(_)
+        ));
     }
 
     #[test]

@@ -1,18 +1,25 @@
-//! On the physics backend, a payload the motors cannot move (300 kg at end 1:
-//! 100 kg still walks the first step, slowly tracked) ends the walk's
+//! On the physics backend, a payload the motors cannot move (300 kg and 1000 kg
+//! at end 1: 100 kg still walks the first step, slowly tracked) ends the walk's
 //! goal `aborted` with the reason, never in a silent stall, and the arm still
-//! holds on its base. (At 1000 kg the stop itself pulls the support end off its
-//! base: a known limit in the README.)
+//! holds on its base: the daemon holds the lagging arm where it is instead of
+//! decelerating along the path ahead of it (which, at 1000 kg, had the motors
+//! pull the support end off its base).
 use inchworm_tests::{run_demo, text};
 
 #[test]
 fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
+    for kg in [300, 1000] {
+        payload_aborts_and_the_arm_stays_latched(kg);
+    }
+}
+
+fn payload_aborts_and_the_arm_stays_latched(kg: u32) {
     let dir = tempfile::tempdir().unwrap();
     let arm = dir.path().join("heavy.toml");
     let text_of_default = include_str!("../../config/arms/default.toml");
     let heavy = text_of_default.replacen(
         "name = \"default\"",
-        "name = \"heavy\"\npayload_kg = 300.0",
+        &format!("name = \"heavy\"\npayload_kg = {kg}.0"),
         1,
     );
     assert_ne!(
@@ -41,5 +48,5 @@ fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
         "the reason says why: {reason}"
     );
     // The arm still holds on the base it started on.
-    assert_eq!(report["final"]["latched"][0], true, "{report}");
+    assert_eq!(report["final"]["latched"][0], true, "{kg} kg: {report}");
 }
