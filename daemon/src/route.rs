@@ -106,22 +106,31 @@ impl Planner<'_> {
             }
             _ => (Vec::new(), bases),
         };
-        let chunk = rest.len().div_ceil(threads.max(1)).max(1);
-        std::thread::scope(|scope| {
-            let workers: Vec<_> = rest
-                .chunks(chunk)
-                .map(|bases| {
-                    scope.spawn(move || bases.iter().map(|&b| timed(b)).collect::<Vec<_>>())
+        // Plans differ a lot in cost (a refusal tries every latch candidate), so each
+        // thread takes the next unplanned base rather than a fixed share.
+        let next = std::sync::atomic::AtomicUsize::new(0);
+        let mut planned: Vec<(usize, Timed)> = std::thread::scope(|scope| {
+            let workers: Vec<_> = (0..threads.clamp(1, rest.len().max(1)))
+                .map(|_| {
+                    scope.spawn(|| {
+                        let mut mine = Vec::new();
+                        loop {
+                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                            let Some(&b) = rest.get(i) else {
+                                return mine;
+                            };
+                            mine.push((i, timed(b)));
+                        }
+                    })
                 })
                 .collect();
-            for worker in workers {
-                out.extend(
-                    worker
-                        .join()
-                        .unwrap_or_else(|e| std::panic::resume_unwind(e)),
-                );
-            }
+            workers
+                .into_iter()
+                .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
+                .collect()
         });
+        planned.sort_by_key(|(i, _)| *i);
+        out.extend(planned.into_iter().map(|(_, t)| t));
         out
     }
 
