@@ -284,10 +284,22 @@ impl Supervisor {
             None => {}
             Some(detail) => {
                 let new = self.raise(DaemonFault::BackendFault, detail);
-                if new && busy && lagging(fb) {
-                    // The arm cannot keep up: decelerating along the path would take the
-                    // setpoint further ahead of it, and motors pulling towards it can load
-                    // the support latch beyond its hold. Hold where the arm is, at once.
+                // Hold where the arm is, not along the path:
+                // - mid-goal, when the arm cannot keep up (a tracking error): decelerating
+                //   along the path would take the setpoint further ahead of it, and motors
+                //   pulling towards it can load the support latch beyond its hold;
+                // - once the goal is over, when a faulted drive or a lost bus does not
+                //   follow (a driver quick-stops), so that a reset enables the drives
+                //   without a jump or a chase.
+                // No tracking check: the backend's fault is the one that counts. Any other
+                // fault mid-goal decelerates, and a backend that still follows is brought
+                // to rest by the setpoint, as after a stop.
+                let hold_here = if busy {
+                    new && lagging(fb)
+                } else {
+                    not_following(fb)
+                };
+                if hold_here {
                     return Action::HoldAt {
                         stance: self.with_reported_swing(belief, fb),
                         q: measured,
@@ -296,19 +308,6 @@ impl Supervisor {
                 }
                 if new && busy {
                     return Action::Abort(reason!("backend fault: {}", detail));
-                }
-                // A faulted drive or a lost bus does not follow (a driver quick-stops):
-                // once the goal is over, the setpoint is where the arm is, so that a
-                // reset enables the drives without a jump or a chase. No tracking check:
-                // the backend's fault is the one that counts. Any other fault (a
-                // simulator's tracking error, say) leaves a backend that still follows:
-                // the arm is brought to rest by the setpoint, as after a stop.
-                if not_following(fb) && !busy {
-                    return Action::HoldAt {
-                        stance: self.with_reported_swing(belief, fb),
-                        q: measured,
-                        reason: reason!("backend fault: {}", detail),
-                    };
                 }
                 return Action::Nothing;
             }
