@@ -23,18 +23,10 @@ fn setpoint(seq: u64, q: &JointVector) -> Setpoint {
 
 #[test]
 fn a_drive_fault_is_reported_in_the_measured_state_and_reset_clears_it() {
-    let backend = HwBackend::simulated(vec![Injection::DriveFault {
+    let (mut driver, home) = configured(vec![Injection::DriveFault {
         joint: 2,
         at: Duration::from_millis(50),
     }]);
-    let mut driver = Driver::new(backend);
-    let setup = BackendSetup::at_world_start(
-        ArmModel::preset("default").expect("preset"),
-        World::preset("default").expect("preset"),
-    );
-    let home = setup.initial.q;
-    driver.configure(setup).expect("configure");
-    driver.activate(T0).expect("activate");
     let mut t = T0;
     for seq in 1..=100 {
         driver.apply(&setpoint(seq, &home), t).expect("apply");
