@@ -5,14 +5,14 @@
 //! calls the very `Planner` armd runs for a goal. Nothing is sent.
 use crate::daemon_link::{DaemonLink, LinkError};
 use clap::Args;
-use inchworm_daemon::route::{Route, RouteError};
-use inchworm_daemon::stance::Stance;
-use inchworm_daemon::step_plan::{PlanError, Planner, StepPlan};
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{
     arm_fingerprint, world_fingerprint, ArmEnd, ArmModel, Clearance, JointVector, ModelError,
     World, WorldError,
 };
+use inchworm_planner::route::{Route, RouteError};
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::{PlanError, Planner, StepPlan};
+use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{PhaseCode, Status};
 use serde_json::{json, Value};
 use std::time::{Duration, Instant};

@@ -12,10 +12,10 @@
 //!   a room's slabs as solids, 4 to 7 tilted bases on its surfaces).
 //!
 //! `cargo run --release -p inchworm-daemon --example acceptance -- [STATIONS] [SEED] [--reasons]`
-use inchworm_daemon::stance::Stance;
-use inchworm_daemon::step_plan::Planner;
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::Planner;
+use inchworm_planner::tuning::StepTuning;
 use std::time::Instant;
 
 #[path = "../tests/common/random_station.rs"]

@@ -4,10 +4,10 @@
 //! the ratio, and whether both found the same route (they must).
 //!
 //! `cargo run --release -p inchworm-daemon --example route_threads -- [TARGET]`
-use inchworm_daemon::stance::Stance;
-use inchworm_daemon::step_plan::Planner;
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::Planner;
+use inchworm_planner::tuning::StepTuning;
 
 fn main() {
     let target_name = std::env::args().nth(1).unwrap_or_else(|| "floor-c".into());

@@ -5,7 +5,7 @@ use crate::config::DaemonConfig;
 use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
 use crate::stance_record::{self, StanceRecord};
 use crate::step_machine::GoalEnd;
-use crate::step_plan::Planner;
+use inchworm_planner::step_plan::Planner;
 use inchworm_protocol::{
     goal_id, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault, EventNotifier, Name,
     Node, OpenError, OutcomeCode, PhaseCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,

@@ -3,8 +3,8 @@ use crate::rt_settings::RtRequest;
 use crate::stance_record::StanceRecord;
 use crate::supervision::SetupFingerprints;
 use crate::telemetry::TelemetryBound;
-use crate::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, World};
+use inchworm_planner::tuning::StepTuning;
 use std::path::PathBuf;
 use std::time::Duration;
 

@@ -13,11 +13,11 @@ use crate::latency::{Figure, LatencyHistograms};
 use crate::reason;
 use crate::rt_allocator::{self, AllocationCounts};
 use crate::rt_settings::{self, RtReport};
-use crate::stance::{latched_bases_of, AdoptError, Stance};
 use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
 use crate::supervision::{Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor};
 use crate::telemetry::{TelemetryRecord, TelemetrySender};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
+use inchworm_planner::stance::{latched_bases_of, AdoptError, Stance};
 use inchworm_protocol::{
     Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher,
     TopicSubscriber,
@@ -342,7 +342,7 @@ impl LoopState {
         machine: &mut StepMachine,
         handoff: &Handoff,
         goal_id: u64,
-        plan: crate::step_plan::WalkPlan,
+        plan: inchworm_planner::step_plan::WalkPlan,
         shutting_down: bool,
     ) {
         let refusal = if shutting_down {

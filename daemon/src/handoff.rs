@@ -1,13 +1,13 @@
 //! What crosses between the control loop and the other threads: bounded,
 //! lock-free crossbeam queues and atomics, filled before the loop starts. The
 //! loop only pushes and pops; it never blocks on them.
-use crate::stance::Stance;
 use crate::step_machine::GoalEnd;
-use crate::step_plan::WalkPlan;
 use crate::supervision::ActiveFault;
 use crate::telemetry::OutputHealth;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::WalkPlan;
 use inchworm_protocol::{DriveReports, PhaseCode, Reason};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 

@@ -3,14 +3,13 @@
 //!
 //! Where things are:
 //! - `control_loop`: the fixed-rate loop (deadlines in `deadline_clock`).
-//! - `step_machine`: the step state machine; `step_plan`: planning a step before motion.
+//! - `step_machine`: the step state machine (plans come from the `inchworm-planner` crate).
 //! - `command_service`: the command thread (requests, status, events).
 //! - `supervision`: is the backend alive, restarted, faulted, following; `config`: `DaemonConfig`.
 //! - `handoff`: the lock-free queues between them; `telemetry`, `latency`,
 //!   `histogram_files`: what the loop measures and where it goes.
 
 pub mod block_pool;
-pub mod cartesian_track;
 pub mod command_service;
 pub mod config;
 pub mod control_loop;
@@ -18,22 +17,16 @@ pub mod daemon;
 pub mod deadline_clock;
 pub mod handoff;
 pub mod histogram_files;
-pub mod latch_drop;
 pub mod latency;
 pub mod rate_bound;
 pub mod reason;
-pub mod route;
 pub mod rt_allocator;
 pub mod rt_settings;
 pub mod run_folder;
-pub mod stance;
 pub mod stance_record;
 pub mod step_machine;
-pub mod step_plan;
 pub mod supervision;
 pub mod telemetry;
-pub mod transfer_path;
-pub mod tuning;
 
 pub use config::{DaemonConfig, OutDir};
 pub use daemon::{run, DaemonError, DaemonReport, DaemonSummary};

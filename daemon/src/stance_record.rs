@@ -5,9 +5,9 @@
 //! from here, and only while the backend that the record was made with still runs
 //! (same incarnation, same arm and world). The command thread writes it whenever the
 //! stance changes (never the loop); armd reads it once, before the loop starts.
-use crate::stance::Stance;
 use crate::supervision::SetupFingerprints;
 use inchworm_kinematics::ArmEnd;
+use inchworm_planner::stance::Stance;
 use serde::{Deserialize, Serialize};
 use std::path::PathBuf;
 

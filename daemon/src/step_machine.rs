@@ -1,14 +1,14 @@
 //! The step state machine: release, retreat, transfer, approach, latch (with
 //! bounded retries), double support, support swap. It advances once per tick,
 //! driven by the backend's latch and unlatch confirmations. No allocation.
-use crate::cartesian_track::CartesianTrack;
 use crate::reason;
-use crate::stance::Stance;
-use crate::step_plan::{StepPlan, WalkPlan};
-use crate::tuning::StepTuning;
 use inchworm_kinematics::{
     ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
+use inchworm_planner::cartesian_track::CartesianTrack;
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::{StepPlan, WalkPlan};
+use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
 
 /// The backend's latest word, as the machine reads it.

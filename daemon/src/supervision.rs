@@ -2,8 +2,8 @@
 //! report a fault, do the measured joints follow the commanded ones, do its latches match
 //! what the daemon holds. It decides; the loop acts ([`Action`]). No allocation, no lock.
 use crate::reason;
-use crate::stance::{latched_bases_of, Stance};
 use inchworm_kinematics::{ArmModel, Chain, JointVector, World, JOINTS};
+use inchworm_planner::stance::{latched_bases_of, Stance};
 use inchworm_protocol::{DaemonFault, FaultCode, Feedback, Reason};
 
 /// How long the slowest joint may lag its setpoint at full speed before the gap is a
@@ -394,7 +394,7 @@ impl Supervisor {
         detail: Reason,
     ) -> Action {
         let reported = latched_bases_of(&self.world, fb.latched_base).unwrap_or([None, None]);
-        match crate::latch_drop::stance_after_drop(
+        match inchworm_planner::latch_drop::stance_after_drop(
             &self.world,
             &self.chains,
             belief,

@@ -1,10 +1,10 @@
 //! Routes over the bases: every step chained from where the one before ends,
 //! and a base no step reaches refused naming the nearest reachable base.
-use inchworm_daemon::route::RouteError;
-use inchworm_daemon::stance::Stance;
-use inchworm_daemon::step_plan::{PlanError, Planner};
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
+use inchworm_planner::route::RouteError;
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::{PlanError, Planner};
+use inchworm_planner::tuning::StepTuning;
 
 fn planner<'a>(model: &'a ArmModel, world: &'a World, tuning: &'a StepTuning) -> Planner<'a> {
     Planner {

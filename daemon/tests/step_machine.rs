@@ -2,11 +2,11 @@
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
-use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_machine::{GoalEnd, StepMachine};
-use inchworm_daemon::step_plan::Planner;
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmModel, JointVector, World};
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::Planner;
+use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;

@@ -3,10 +3,10 @@
 //! Every tick is checked against the joint limits independently of the planner.
 mod common;
 use common::walker::Walker;
-use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_machine::GoalEnd;
-use inchworm_daemon::step_plan::PlanError;
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, IkError, Pose, World};
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::PlanError;
 use inchworm_protocol::OutcomeCode;
 use proptest::prelude::*;
 

@@ -14,13 +14,13 @@ use crate::phase_table::transition_allowed;
 use inchworm_backend::{
     feedback_from, BackendIdentity, BackendSetup, Driver, MeasuredState, SimulatorQueries,
 };
-use inchworm_daemon::stance::Stance;
 use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
-use inchworm_daemon::step_plan::{Planner, WalkPlan};
 use inchworm_daemon::supervision::{Action, Supervisor};
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_daemon::DaemonConfig;
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
+use inchworm_planner::stance::Stance;
+use inchworm_planner::step_plan::{Planner, WalkPlan};
+use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
 use inchworm_sim::KinematicBackend;
 use rand::rngs::StdRng;

@@ -29,7 +29,7 @@
 //! a backend restart between them is not modelled.
 use crate::phase_table::successors;
 use inchworm_daemon::step_machine::guard_last_hold;
-use inchworm_daemon::tuning::StepTuning;
+use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::PhaseCode;
 use stateright::{Model, Property};
 

@@ -4,8 +4,8 @@
 //! surfaces at random places, each tilted off its surface by up to 30° on a
 //! short pedestal (so most are not axis-aligned), some in reach and some not.
 //! The same seed always gives the same station.
-use inchworm_daemon::tuning::StepTuning;
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, CollisionModel, JointVector, World};
+use inchworm_planner::tuning::StepTuning;
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use std::fmt::Write;

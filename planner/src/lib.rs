@@ -1,0 +1,16 @@
+//! The planner: everything decided before the arm moves, as pure code (no threads, no I/O,
+//! no iceoryx2). armd runs it for every goal; armctl runs the same code for `plan` and `route`.
+//!
+//! - `step_plan`: one step (release, retreat, transfer, approach, latch) and a walk of steps.
+//! - `transfer_path`: the joint-space transfer between retreat and approach.
+//! - `cartesian_track`: the retimed straight-line moves (retreat, approach) and their tracking.
+//! - `stance`: which end holds which base; `latch_drop`: the stance after a torn latch.
+//! - `route`: the search for a sequence of steps to a base; `tuning`: the planner's numbers.
+
+pub mod cartesian_track;
+pub mod latch_drop;
+pub mod route;
+pub mod stance;
+pub mod step_plan;
+pub mod transfer_path;
+pub mod tuning;
