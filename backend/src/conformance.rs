@@ -33,6 +33,8 @@ use inchworm_protocol::{Setpoint, SetpointVerdict, PROTOCOL_VERSION};
 use nalgebra::{Unit, UnitQuaternion, Vector3};
 use std::f64::consts::PI;
 
+pub mod stall;
+
 const MS: u64 = 1_000_000;
 /// Time of activation in every check (any non-zero origin will do).
 const T0: u64 = 1_000 * MS;
@@ -80,6 +82,7 @@ pub fn run_all<B: Backend>(make: impl Fn() -> B, tolerances: &Tolerances) {
     latches_inside_the_capture_envelope_after_settling(&make, tolerances);
     holds_on_lost_commands(&make, tolerances);
     rejects_bad_setpoints_and_holds(&make, tolerances);
+    stall::resumes_within_limits_after_a_stall(&make, tolerances);
 }
 
 /// Instantiate the suite for one backend: a module `$name` of `#[test]`s,
@@ -138,6 +141,10 @@ macro_rules! conformance_suite {
         #[test]
         fn rejects_bad_setpoints_and_holds() {
             $crate::conformance::rejects_bad_setpoints_and_holds(&$make, &$tolerances);
+        }
+        #[test]
+        fn resumes_within_limits_after_a_stall() {
+            $crate::conformance::stall::resumes_within_limits_after_a_stall(&$make, &$tolerances);
         }
     };
 }

@@ -195,7 +195,8 @@ pub fn run(
             );
         }
 
-        let out = machine.tick(&state.view);
+        let feedback_age_ns = state.supervisor.feedback_age_ns(monotonic_ns());
+        let out = machine.tick_aged(&state.view, feedback_age_ns);
         if out.ik_ns > 0 {
             state.histograms.record(Figure::Ik, out.ik_ns);
         }

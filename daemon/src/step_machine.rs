@@ -300,12 +300,30 @@ impl StepMachine {
         };
     }
 
-    /// One tick: advances the phase and the setpoint. No allocation.
+    /// One tick on feedback that keeps up (a backend run in step with the
+    /// machine): [`tick_aged`](Self::tick_aged) with fresh feedback.
     pub fn tick(&mut self, fb: &FeedbackView) -> TickOutput {
+        self.tick_aged(fb, 0)
+    }
+
+    /// One tick, `fb` being `feedback_age_ns` old: advances the phase and the
+    /// setpoint. The trajectory clock runs only while feedback keeps up
+    /// (see [`StepTuning::feedback_late_s`]). No allocation.
+    pub fn tick_aged(&mut self, fb: &FeedbackView, feedback_age_ns: u64) -> TickOutput {
         let mut out = TickOutput::default();
         let dt = self.dt;
+        let late = feedback_age_ns as f64 * 1e-9 > self.tuning.feedback_late_s;
+        if late && self.hold_for_late_feedback() {
+            out.guard_tripped = self.guard_last_hold(fb);
+            out.finished = self.take_finished();
+            return out;
+        }
+        let ramp = dt / self.stop_ramp_s.max(dt);
         if self.stop_requested && self.is_moving() {
-            self.time_scale = (self.time_scale - dt / self.stop_ramp_s.max(dt)).max(0.0);
+            self.time_scale = (self.time_scale - ramp).max(0.0);
+        } else if !self.stop_requested && self.time_scale < 1.0 {
+            // Back up to speed after feedback was late, as a stop slows.
+            self.time_scale = (self.time_scale + ramp).min(1.0);
         }
         let dt_traj = dt * self.time_scale;
         let swing = self.stance.swing();
@@ -361,7 +379,7 @@ impl StepMachine {
                         }
                         if track.finished() {
                             self.segment_finished();
-                        } else if self.time_scale <= 0.0 {
+                        } else if self.stop_requested && self.time_scale <= 0.0 {
                             self.stopped();
                         }
                     }
@@ -391,7 +409,7 @@ impl StepMachine {
                         track: step.approach,
                         attempts: 0,
                     }));
-                } else if self.time_scale <= 0.0 {
+                } else if self.stop_requested && self.time_scale <= 0.0 {
                     self.stopped();
                 }
             }
@@ -472,6 +490,24 @@ impl StepMachine {
         out.guard_tripped = self.guard_last_hold(fb);
         out.finished = self.take_finished();
         out
+    }
+
+    /// Feedback is late: a motion holds its setpoint, at rest, its clock
+    /// stopped (it ramps up again once feedback keeps up); a deceleration
+    /// ends where it is. `true` when it did (no phase advances this tick);
+    /// the waiting phases go on (their timeouts stand).
+    fn hold_for_late_feedback(&mut self) -> bool {
+        if self.is_moving() {
+            self.time_scale = 0.0;
+            self.hold();
+            return true;
+        }
+        if matches!(self.phase, Phase::Decelerate { .. }) {
+            self.hold();
+            self.phase = Phase::Idle;
+            return true;
+        }
+        false
     }
 
     fn is_moving(&self) -> bool {

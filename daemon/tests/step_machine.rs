@@ -191,3 +191,93 @@ fn a_stop_in_double_support_completes_that_step() {
         "stopped by request after step 1 of 2"
     );
 }
+
+/// The backend stalls mid-transfer for `stall_ticks` (nothing is applied, its feedback
+/// ages): the machine's setpoint runs on for at most the late bound, then holds at rest
+/// where it is; once feedback is fresh the clock ramps up again and the step succeeds.
+#[test]
+fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let stance = Stance::initial(&world);
+    let q0 = JointVector::from_column_slice(&world.home);
+    let planner = Planner {
+        model: &model,
+        world: &world,
+        tuning: &tuning,
+        dt: DT,
+    };
+    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    let mut backend = Driver::new(KinematicBackend::new());
+    backend
+        .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
+        .unwrap();
+    backend.activate(0).unwrap();
+    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
+    machine.start(7, plan).unwrap();
+
+    let stall_ticks = 800u64;
+    let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
+    let mut stall_from = None;
+    let mut measured = backend.read().unwrap();
+    let mut ends = Vec::new();
+    let mut held_at = None;
+    let mut tick = 0u64;
+    while tick < 200_000 {
+        tick += 1;
+        if stall_from.is_none() && machine.phase_code() == PhaseCode::Transfer && tick > 3_000 {
+            stall_from = Some(tick);
+        }
+        let stalled_for = stall_from
+            .map(|from| tick - from)
+            .filter(|&n| n < stall_ticks);
+        let age_ns = stalled_for.map_or(0, |n| (n + 1) * 1_000_000);
+        let out = machine.tick_aged(&view(&measured), age_ns);
+        let s = *machine.setpoint();
+        if let Some(n) = stalled_for {
+            let ahead = (s.q - measured.q).amax();
+            assert!(
+                ahead <= (late_bound_ticks + 1) as f64 * DT + 1e-9,
+                "tick {tick}: the setpoint ran {ahead} rad ahead of the stalled arm"
+            );
+            if n > late_bound_ticks {
+                let held = *held_at.get_or_insert(s.q);
+                assert_eq!(
+                    s.q, held,
+                    "tick {tick}: the setpoint holds while feedback is late"
+                );
+                assert_eq!(s.qd, JointVector::zeros(), "tick {tick}: at rest");
+            }
+        } else {
+            let now = (tick as f64 * DT * 1e9) as u64;
+            let sp = Setpoint::new(
+                tick,
+                now,
+                array(&s.q),
+                array(&s.qd),
+                array(&s.qdd),
+                machine.magnet_on(),
+            );
+            backend.apply(&sp, now).unwrap();
+            measured = backend.read().unwrap();
+        }
+        if let Some(end) = out.finished {
+            ends.push(end);
+        }
+        if !machine.is_busy() && machine.phase_code() == PhaseCode::Idle {
+            break;
+        }
+    }
+    assert!(
+        stall_from.is_some() && held_at.is_some(),
+        "the stall happened"
+    );
+    assert_eq!(ends.len(), 1);
+    assert_eq!(
+        ends[0].outcome,
+        OutcomeCode::Succeeded,
+        "{:?}",
+        ends[0].reason
+    );
+}

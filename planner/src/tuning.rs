@@ -40,6 +40,18 @@ pub struct StepTuning {
     pub double_support_dwell_s: f64,
     /// Time to decelerate to a hold on stop (s).
     pub stop_time_s: f64,
+    /// Feedback older than this holds the trajectory (s): the clock of the
+    /// motion stops and the setpoint stays where it is until the backend
+    /// answers again, then the clock ramps back up over the stop ramp. A
+    /// backend answers each setpoint within a period (its tick and the
+    /// one-way latency are a fraction of it), so ten periods without an
+    /// answer at 1 kHz is a backend that is not running (stalled, stopped,
+    /// starved), not jitter; by then the setpoint has gone at most 10 ms at
+    /// the planned speed (8 mrad at 0.8 rad/s) past where the arm was last
+    /// seen: far inside the tracking bound, and less than the motors pull
+    /// without saturating. Without it the setpoint ran on until the loss
+    /// bound (0.5 s), to 0.9 rad ahead of a stalled arm.
+    pub feedback_late_s: f64,
     /// Rolls about the target axis tried when planning (evenly spaced).
     pub roll_candidates: usize,
     /// Values of the locked support-side joint tried when planning.
@@ -66,6 +78,7 @@ impl Default for StepTuning {
             latch_attempts: 3,
             double_support_dwell_s: 0.1,
             stop_time_s: 0.3,
+            feedback_late_s: 0.010,
             roll_candidates: 12,
             lock_candidates: 12,
         }

@@ -5,13 +5,14 @@ use super::latch;
 use super::model::RapierArm;
 use super::motors;
 use super::options::PhysicsOptions;
+use super::reference::MotorReference;
 use crate::capture::capturing_base;
 use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
     Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
     SimulatorQueries,
 };
-use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
+use inchworm_kinematics::{ArmEnd, ArmModel, Chain, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
 use nalgebra::Vector3;
 use rapier3d_f64::prelude::ImpulseJointHandle;
@@ -25,8 +26,8 @@ struct PhysicsSimulation {
     magnets: [Electromagnet; 2],
     magnet_commands: [bool; 2],
     welds: [Option<ImpulseJointHandle>; 2],
-    q_ref: JointVector,
-    qd_ref: JointVector,
+    /// What the motors pull to (see [`MotorReference`]).
+    reference: MotorReference,
     now_ns: Option<u64>,
     fault: Option<BackendFault>,
     /// The end whose latch dropped, while that fault stands.
@@ -139,7 +140,7 @@ impl PhysicsBackend {
         self.options.torque_limit = [0.0; JOINTS];
         let options = self.options;
         let sim = self.sim_mut();
-        let (q, qd) = (sim.q_ref, sim.qd_ref);
+        let (q, qd) = (sim.reference.q, sim.reference.qd);
         motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
     }
 
@@ -187,8 +188,7 @@ impl Backend for PhysicsBackend {
             magnets,
             magnet_commands,
             welds,
-            q_ref: initial.q,
-            qd_ref: JointVector::zeros(),
+            reference: MotorReference::at_rest(initial.q),
             now_ns: None,
             fault: None,
             dropped: None,
@@ -219,8 +219,8 @@ impl Backend for PhysicsBackend {
         let (q, qd, effort) = motors::measure(
             &sim.rapier,
             &sim.arm,
-            &sim.q_ref,
-            &sim.qd_ref,
+            &sim.reference.q,
+            &sim.reference.qd,
             &self.options,
         );
         let end_state = |end: ArmEnd| {
@@ -244,9 +244,12 @@ impl Backend for PhysicsBackend {
     fn write(&mut self, command: &BackendCommand) {
         let options = self.options;
         let sim = self.sim_mut();
-        sim.q_ref = command.joints.q;
-        sim.qd_ref = command.joints.qd;
-        motors::set_reference(&mut sim.rapier, &sim.arm, &sim.q_ref, &sim.qd_ref, &options);
+        let limits = sim.arm.limits;
+        let step_s = options.step_ns as f64 * 1e-9;
+        let joints = &command.joints;
+        sim.reference.take(&joints.q, &joints.qd, &limits, step_s);
+        let (q, qd) = (sim.reference.q, sim.reference.qd);
+        motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
         sim.magnet_commands = command.magnets.on;
         if let Some(end) = sim.dropped {
             if !command.magnets.is_on(end) {
@@ -263,10 +266,11 @@ impl Backend for PhysicsBackend {
     fn hold(&mut self) {
         let options = self.options;
         let sim = self.sim_mut();
-        let (q, _, _) = motors::measure(&sim.rapier, &sim.arm, &sim.q_ref, &sim.qd_ref, &options);
-        sim.q_ref = q;
-        sim.qd_ref = JointVector::zeros();
-        motors::set_reference(&mut sim.rapier, &sim.arm, &sim.q_ref, &sim.qd_ref, &options);
+        let r = sim.reference;
+        let (q, _, _) = motors::measure(&sim.rapier, &sim.arm, &r.q, &r.qd, &options);
+        sim.reference = MotorReference::at_rest(q);
+        let (q, qd) = (sim.reference.q, sim.reference.qd);
+        motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
     }
 }
 
@@ -336,10 +340,10 @@ impl PhysicsSimulation {
         if self.dropped.is_some() {
             return;
         }
-        let (q, _, _) =
-            motors::measure(&self.rapier, &self.arm, &self.q_ref, &self.qd_ref, options);
+        let r = &self.reference;
+        let (q, _, _) = motors::measure(&self.rapier, &self.arm, &r.q, &r.qd, options);
         let worst = (0..JOINTS)
-            .map(|j| (j, (q[j] - self.q_ref[j]).abs()))
+            .map(|j| (j, (q[j] - r.q[j]).abs()))
             .max_by(|a, b| a.1.total_cmp(&b.1));
         self.fault = match worst {
             Some((j, error)) if error > options.tracking_fault_rad => Some(BackendFault::formatted(

@@ -5,6 +5,7 @@
 //! - [`model`]: bodies and joints from the arm model (and why impulse joints).
 //! - [`motors`]: motors re-framed at the reference; what the encoders read.
 //! - [`latch`]: welds that hold up to a force and a torque.
+//! - [`reference`]: what the motors pull to; a far setpoint approached within the limits.
 //! - [`backend`]: the `Backend` itself.
 
 pub mod backend;
@@ -13,6 +14,7 @@ pub mod latch;
 pub mod model;
 pub mod motors;
 pub mod options;
+pub mod reference;
 
 pub use backend::PhysicsBackend;
 pub use options::{body_masses, PhysicsOptions};
