@@ -409,8 +409,13 @@ impl LoopState {
         match action {
             Action::Nothing => {}
             Action::Abort(reason) => machine.abort(reason),
-            Action::HoldAt { stance, q, reason } => {
-                if let Some(end) = machine.hold_at(stance, q, reason) {
+            Action::HoldAt {
+                stance,
+                q,
+                qd,
+                reason,
+            } => {
+                if let Some(end) = machine.hold_at(stance, q, qd, reason) {
                     self.finish_goal(handoff, end);
                 }
             }

@@ -135,6 +135,8 @@ pub struct StepMachine {
     stop_requested: bool,
     /// How long a stop takes to bring the trajectory clock to zero (s).
     stop_ramp_s: f64,
+    /// Share of each acceleration limit a hold decelerates with ([`hold_share`]).
+    hold_share: f64,
     base_names: Vec<Name>,
 }
 
@@ -149,6 +151,18 @@ fn stop_ramp(limits: &[JointLimits; JOINTS], tuning: &StepTuning) -> f64 {
         .iter()
         .map(|l| f * l.max_velocity / ((1.0 - f) * l.max_acceleration))
         .fold(tuning.stop_time_s, f64::max)
+}
+
+/// Measured joint speeds below this are an arm at rest (rad/s): a hold takes it as is.
+const STILL_RAD_PER_S: f64 = 1e-3;
+
+/// Share of each joint's acceleration limit a hold decelerates with after a step timed
+/// with `timing_fraction` (1 at full speed): what the plan left unused at full speed
+/// (its decelerations and the stop ramp's stay within the limit), times the payload's
+/// slowing, so that a hold loads the latch as the slowed step does at most.
+fn hold_share(tuning: &StepTuning, timing_fraction: f64) -> f64 {
+    let f = tuning.joint_limit_fraction.clamp(0.05, 0.95);
+    f * timing_fraction.clamp(0.0, 1.0)
 }
 
 impl StepMachine {
@@ -178,6 +192,7 @@ impl StepMachine {
             time_scale: 1.0,
             stop_requested: false,
             stop_ramp_s: stop_ramp(&model.limits, &tuning),
+            hold_share: hold_share(&tuning, 1.0),
             base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
         }
     }
@@ -279,20 +294,51 @@ impl StepMachine {
         self.request_stop();
     }
 
-    /// Takes `q` (the backend's measured joints) as the setpoint, at rest, in `stance`, with
-    /// a magnet on for every latched end: no motion is commanded. Any active goal ends
-    /// `aborted` with `reason`, returned here.
-    pub fn hold_at(&mut self, stance: Stance, q: JointVector, reason: Reason) -> Option<GoalEnd> {
+    /// Holds the arm from where the backend measured it: joints `q` moving at `qd`,
+    /// decelerated to rest within the hold's acceleration (the latch-load rule's, see
+    /// [`hold_acceleration`](Self::hold_acceleration)), or taken at rest when still; in
+    /// `stance`, with a magnet on for every latched end. Any active goal ends `aborted`
+    /// with `reason`: returned here when the arm is at rest, else by the tick that
+    /// brings it to rest.
+    pub fn hold_at(
+        &mut self,
+        stance: Stance,
+        q: JointVector,
+        qd: JointVector,
+        reason: Reason,
+    ) -> Option<GoalEnd> {
         self.end_goal(OutcomeCode::Aborted, reason);
         let latched = stance.latched_bases();
         self.stance = stance;
-        self.setpoint = JointState::at_rest(q);
         self.magnet_on = [latched[0].is_some(), latched[1].is_some()];
+        let moving = qd
+            .iter()
+            .any(|v| v.abs() > STILL_RAD_PER_S || !v.is_finite());
+        if moving && qd.iter().all(|v| v.is_finite()) {
+            self.setpoint = JointState {
+                q,
+                qd,
+                qdd: JointVector::zeros(),
+            };
+            self.decelerate();
+            return None;
+        }
+        self.setpoint = JointState::at_rest(q);
         self.phase = Phase::Idle;
         self.take_finished()
     }
 
+    /// The deceleration a hold or an abort may use per joint (rad/s²): the share of the
+    /// acceleration limit the last step was timed with (its planned joint-limit fraction,
+    /// slowed for a payload by `latch_load`), so that a hold loads the support latch no
+    /// more than the step it ends.
+    pub fn hold_acceleration(&self) -> [f64; JOINTS] {
+        let share = self.hold_share;
+        self.limits.map(|l| share * l.max_acceleration)
+    }
+
     fn begin_step(&mut self, step: StepPlan) {
+        self.hold_share = hold_share(&self.tuning, step.timing_fraction);
         self.phase = if step.retreat.is_some() {
             Phase::Release { step, waited: 0.0 }
         } else {
@@ -493,13 +539,17 @@ impl StepMachine {
     }
 
     /// Feedback is late: a motion holds its setpoint, at rest, its clock
-    /// stopped (it ramps up again once feedback keeps up); a deceleration
-    /// ends where it is. `true` when it did (no phase advances this tick);
+    /// stopped (it ramps up again once feedback keeps up; a pending stop ends
+    /// it there); a deceleration ends where it is. `true` when it did (no phase advances this tick);
     /// the waiting phases go on (their timeouts stand).
     fn hold_for_late_feedback(&mut self) -> bool {
         if self.is_moving() {
             self.time_scale = 0.0;
             self.hold();
+            if self.stop_requested {
+                // A stop (a lost backend's abort) ends the goal here, at rest.
+                self.stopped();
+            }
             return true;
         }
         if matches!(self.phase, Phase::Decelerate { .. }) {
@@ -633,14 +683,13 @@ impl StepMachine {
         self.end_goal(OutcomeCode::Aborted, reason);
     }
 
-    /// From the present state to rest within the acceleration limits.
+    /// From the present setpoint to rest within the hold's acceleration.
     fn decelerate(&mut self) {
         let s = self.setpoint;
         let mut duration: f64 = 2.0 * self.dt;
         let mut end = s.q;
-        for i in 0..JOINTS {
-            let a = 0.5 * self.limits[i].max_acceleration;
-            duration = duration.max(1.875 * s.qd[i].abs() / a.max(1e-9));
+        for (qd, a) in s.qd.iter().zip(self.hold_acceleration()) {
+            duration = duration.max(1.875 * qd.abs() / a.max(1e-9));
         }
         for i in 0..JOINTS {
             end[i] += 0.5 * s.qd[i] * duration;

@@ -106,11 +106,13 @@ pub enum Action {
     Nothing,
     /// Stop the goal (if any) decelerating; it ends `aborted` with this reason.
     Abort(Reason),
-    /// Take the measured joints as the setpoint at rest in `stance` (no motion); any goal
-    /// ends `aborted` with `reason`.
+    /// Hold from the measured joints `q` and their speeds `qd` in `stance`: decelerated
+    /// to rest from where the arm is, within the latch-load rule's deceleration, never
+    /// from the setpoint ahead of it; any goal ends `aborted` with `reason`.
     HoldAt {
         stance: Stance,
         q: JointVector,
+        qd: JointVector,
         reason: Reason,
     },
 }
@@ -303,6 +305,7 @@ impl Supervisor {
                     return Action::HoldAt {
                         stance: self.with_reported_swing(belief, fb),
                         q: measured,
+                        qd: JointVector::from_column_slice(&fb.qd),
                         reason: reason!("backend fault: {}", detail),
                     };
                 }
@@ -326,6 +329,7 @@ impl Supervisor {
                 return Action::HoldAt {
                     stance: self.with_reported_swing(belief, fb),
                     q: measured,
+                    qd: JointVector::from_column_slice(&fb.qd),
                     reason: reason!("tracking error: {}", detail),
                 };
             }
@@ -334,6 +338,7 @@ impl Supervisor {
                 return Action::HoldAt {
                     stance: belief,
                     q: measured,
+                    qd: JointVector::from_column_slice(&fb.qd),
                     reason: reason!("tracking error: {}", detail),
                 };
             }
@@ -356,6 +361,7 @@ impl Supervisor {
             return Action::HoldAt {
                 stance: belief,
                 q: measured,
+                qd: JointVector::from_column_slice(&fb.qd),
                 reason: why,
             };
         }
@@ -379,6 +385,7 @@ impl Supervisor {
         Action::HoldAt {
             stance: adopted.unwrap_or(belief),
             q: measured,
+            qd: JointVector::from_column_slice(&fb.qd),
             reason: reason!("latch mismatch: {}", detail),
         }
     }
@@ -404,6 +411,7 @@ impl Supervisor {
             Some(stance) => Action::HoldAt {
                 stance,
                 q: measured,
+                qd: JointVector::from_column_slice(&fb.qd),
                 reason: reason!(
                     "latch dropped, holding on end {}: {}",
                     stance.support.index(),
@@ -413,6 +421,7 @@ impl Supervisor {
             None => Action::HoldAt {
                 stance: belief,
                 q: measured,
+                qd: JointVector::from_column_slice(&fb.qd),
                 reason: reason!("latch dropped and no end holds: {}", detail),
             },
         }

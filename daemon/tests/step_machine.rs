@@ -281,3 +281,73 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         ends[0].reason
     );
 }
+
+/// A fault hold mid-transfer (the arm lagging its setpoint): the setpoint starts from the
+/// measured joints and speeds, decelerates within the hold's acceleration (the latch-load
+/// rule's share of the limits), and the goal ends once, when the arm is at rest.
+#[test]
+fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration() {
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let stance = Stance::initial(&world);
+    let q0 = JointVector::from_column_slice(&world.home);
+    let planner = Planner {
+        model: &model,
+        world: &world,
+        tuning: &tuning,
+        dt: DT,
+    };
+    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
+    machine.start(7, plan).unwrap();
+    let mut fb = inchworm_daemon::step_machine::FeedbackView {
+        latched: [true, true],
+        latch_failed: [false, false],
+        q: q0,
+    };
+    // Into the transfer, then well into it (the arm moving).
+    let mut ticks = 0;
+    while machine.phase_code() != PhaseCode::Transfer || ticks < 3_000 {
+        if machine.phase_code() == PhaseCode::Retreat {
+            fb.latched = [true, false];
+        }
+        machine.tick(&fb);
+        fb.q = machine.setpoint().q;
+        ticks += 1;
+        assert!(ticks < 100_000);
+    }
+    let ahead = *machine.setpoint();
+    assert!(ahead.qd.amax() > 0.1, "precondition: moving");
+    // The arm lags: 0.1 rad behind on every joint, at half the setpoint's speed.
+    let measured_q = ahead.q - ahead.qd.map(|v| 0.1 * v.signum());
+    let measured_qd = ahead.qd * 0.5;
+    let reason = inchworm_protocol::Reason::new("tracking error: test");
+    let at_once = machine.hold_at(stance, measured_q, measured_qd, reason);
+    assert!(at_once.is_none(), "the goal ends once the arm is at rest");
+    let limit = machine.hold_acceleration();
+    let mut previous = *machine.setpoint();
+    assert_eq!(previous.q, measured_q, "from where the arm is");
+    let mut ends = Vec::new();
+    for _ in 0..20_000 {
+        let out = machine.tick(&fb);
+        let s = *machine.setpoint();
+        assert!(
+            (s.q - measured_q).amax() < 0.5,
+            "stays near the measured arm"
+        );
+        for (j, bound) in limit.iter().enumerate() {
+            let a = (s.qd[j] - previous.qd[j]).abs() / DT;
+            assert!(a <= bound * 1.01 + 1e-6, "joint {j}: {a} rad/s² > {bound}");
+        }
+        previous = s;
+        ends.extend(out.finished);
+        if !machine.is_busy() {
+            break;
+        }
+    }
+    assert_eq!(ends.len(), 1);
+    assert_eq!(ends[0].outcome, OutcomeCode::Aborted);
+    assert_eq!(ends[0].reason.as_str(), "tracking error: test");
+    assert_eq!(machine.setpoint().qd, JointVector::zeros(), "at rest");
+}

@@ -5,10 +5,12 @@
 //! - `transfer_path`: the joint-space transfer between retreat and approach.
 //! - `cartesian_track`: the retimed straight-line moves (retreat, approach) and their tracking.
 //! - `stance`: which end holds which base; `latch_drop`: the stance after a torn latch.
+//! - `latch_load`: a payload's step slowed to keep the support latch within its rating.
 //! - `route`: the search for a sequence of steps to a base; `tuning`: the planner's numbers.
 
 pub mod cartesian_track;
 pub mod latch_drop;
+pub mod latch_load;
 pub mod route;
 pub mod stance;
 pub mod step_plan;

@@ -35,6 +35,10 @@ pub struct StepPlan {
     pub pre_approach_q: JointVector,
     /// The least clearance each motion phase was checked with.
     pub clearance: PhaseClearance,
+    /// The factor on the tuning's joint-limit fraction and accelerations the
+    /// step was timed with: 1 at full speed, less for a payload
+    /// (`latch_load`); the daemon's holds decelerate within it.
+    pub timing_fraction: f64,
 }
 
 /// The least clearance found along each motion phase of a step (at the
@@ -153,6 +157,8 @@ pub enum PlanError {
     },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
+    #[error(transparent)]
+    PayloadTooHeavy(#[from] crate::latch_load::PayloadTooHeavy),
 }
 
 /// What the planner needs to know of the arm and the station.
@@ -213,8 +219,22 @@ impl Planner<'_> {
         Ok(plan)
     }
 
-    /// Plans one step of the swing end onto `target`.
+    /// Plans one step of the swing end onto `target`, timed for the payload
+    /// (`latch_load`: slowed so that it keeps the support latch within its
+    /// rating, or refused).
     pub fn plan_step(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        target: usize,
+    ) -> Result<StepPlan, PlanError> {
+        crate::latch_load::timed_for_payload(self, |planner| {
+            planner.plan_step_at_its_tuning(stance, q, target)
+        })
+    }
+
+    /// Plans one step of the swing end onto `target` at this planner's tuning.
+    fn plan_step_at_its_tuning(
         &self,
         stance: Stance,
         q: JointVector,
@@ -348,6 +368,7 @@ impl Planner<'_> {
                             transfer: transfer_clearance,
                             approach: approach_clearance,
                         },
+                        timing_fraction: 1.0,
                     });
                 }
                 Err(f) => blocked = blocked.or(Some(f)),

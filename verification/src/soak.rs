@@ -187,7 +187,12 @@ fn act(action: Action, machine: &mut StepMachine) -> (Option<GoalEnd>, bool) {
             machine.abort(reason);
             (None, false)
         }
-        Action::HoldAt { stance, q, reason } => (machine.hold_at(stance, q, reason), true),
+        Action::HoldAt {
+            stance,
+            q,
+            qd,
+            reason,
+        } => (machine.hold_at(stance, q, qd, reason), true),
     }
 }
 

@@ -1,6 +1,7 @@
 //! How the physics model is tuned, with defaults and where they come from;
 //! the masses are the arm model's (`inchworm_kinematics::link_mass`).
 use inchworm_kinematics::{ArmModel, LinkMass, JOINTS};
+use inchworm_planner::latch_load::LATCH_RATING;
 
 /// Tuning and physical constants of [`crate::PhysicsBackend`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -37,15 +38,16 @@ impl PhysicsOptions {
     pub const DEFAULT_DAMPING: f64 = 100.0;
     /// Default torque limit: 30 N m, the peak of a compact harmonic-drive joint.
     pub const DEFAULT_TORQUE_LIMIT: f64 = 30.0;
-    /// Default holding force: 300 N, an electromagnet holding about 30 kg-force
-    /// (a 40 mm holding magnet's rating), far above what 30 N m motors can
-    /// pull on a 0.3 m lever (100 N), so motion never breaks a latch.
-    pub const DEFAULT_HOLDING_FORCE: f64 = 300.0;
+    /// Default holding force: the latch's rating (300 N, an electromagnet
+    /// holding about 30 kg-force, a 40 mm holding magnet's), far above what
+    /// 30 N m motors can pull on a 0.3 m lever (100 N), so motion never breaks
+    /// a latch; the planner's latch-load rule plans against the same number.
+    pub const DEFAULT_HOLDING_FORCE: f64 = LATCH_RATING.force_n;
     /// Default holding torque: 120 N m, four motors' torque limit: saturated
     /// joints load the latch with the sum of their torques (two saturated
     /// joints were measured at 60 N m), so motion alone never twists a latch
     /// off; a load from outside can.
-    pub const DEFAULT_HOLDING_TORQUE: f64 = 120.0;
+    pub const DEFAULT_HOLDING_TORQUE: f64 = LATCH_RATING.torque_nm;
     /// Default tracking fault bound: 0.2 rad.
     pub const DEFAULT_TRACKING_FAULT: f64 = 0.2;
 }

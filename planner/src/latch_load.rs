@@ -1,0 +1,286 @@
+//! The latch-load rule: a step carrying a payload is slowed (lower velocity
+//! and acceleration along the same path) until the load the payload puts on
+//! the support latch stays within a margin of the latch's rating; a payload
+//! no admissible slowing brings within it is refused, naming the load.
+//!
+//! The load is measured on the planned step itself: the payload (a point
+//! mass at end 1's frame, as the arm file and the physics backend have it)
+//! is followed through every phase's joint path at the loop's rate, and its
+//! acceleration in the support's frame (fixed to the station while the
+//! support holds) gives the force `m a` and the torque `r x m a` about the
+//! latch. Slowing a path's timing by `k` scales every acceleration along it
+//! (tangential and centripetal) by `k^2`, so one measurement at full speed
+//! tells how slow the step must go. The links' own inertia is left to the
+//! margin (the default arm's 4 kg against the payload's tens to thousands).
+//!
+//! A hold uses the same bound: the daemon's fault holds decelerate each joint
+//! within the acceleration the step was timed with ([`StepPlan::timing_fraction`]),
+//! from a speed the step never exceeds, so a hold's payload load is within
+//! the step's, and a step whose hold could not keep within the rating is
+//! never accepted.
+use crate::step_plan::{PlanError, Planner, StepPlan};
+use crate::tuning::StepTuning;
+use inchworm_kinematics::{ArmEnd, Chain, JointLimits, JointVector, JOINTS};
+use nalgebra::Vector3;
+use thiserror::Error;
+
+/// A force and a torque on a latch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatchLoad {
+    pub force_n: f64,
+    pub torque_nm: f64,
+}
+
+impl LatchLoad {
+    /// The larger of the two as a fraction of `rating`'s.
+    pub fn fraction_of(&self, rating: &LatchLoad) -> f64 {
+        (self.force_n / rating.force_n).max(self.torque_nm / rating.torque_nm)
+    }
+
+    fn max(self, other: LatchLoad) -> LatchLoad {
+        LatchLoad {
+            force_n: self.force_n.max(other.force_n),
+            torque_nm: self.torque_nm.max(other.torque_nm),
+        }
+    }
+}
+
+/// What a latch is rated to hold: an electromagnet of about 30 kg-force
+/// (a 40 mm holding magnet's rating) and the torque of four joint motors.
+/// The physics backend tears a weld beyond exactly these.
+pub const LATCH_RATING: LatchLoad = LatchLoad {
+    force_n: 300.0,
+    torque_nm: 120.0,
+};
+
+/// Fraction of [`LATCH_RATING`] a planned step's payload may load the
+/// latch with: the rest is for what the rule leaves out (the links' inertia,
+/// a tracking transient, a hold that starts from a lagging arm).
+pub const LATCH_LOAD_MARGIN: f64 = 0.5;
+
+/// The slowest a step may be timed, as a fraction of the joint-limit fraction
+/// it is planned with at full speed (accelerations scale with it, speeds at
+/// least as much). Slower than this a 5 cm approach takes tens of seconds
+/// (the planner's crawl limit is 20 s) and a transfer minutes: a payload
+/// that needs it is refused rather than walked.
+pub const SLOWEST_TIMING_FRACTION: f64 = 0.01;
+
+/// A payload no admissible slowing keeps within the latch's rating.
+#[derive(Debug, Clone, Copy, PartialEq, Error)]
+#[error("a payload of {payload_kg:.0} kg loads the support latch with {force_n:.0} N and {torque_nm:.0} N m at full speed; within {margin:.0}% of its rating ({rated_force_n:.0} N, {rated_torque_nm:.0} N m) the step would have to go below {slowest:.2} of its timing")]
+pub struct PayloadTooHeavy {
+    pub payload_kg: f64,
+    pub force_n: f64,
+    pub torque_nm: f64,
+    pub margin: f64,
+    pub rated_force_n: f64,
+    pub rated_torque_nm: f64,
+    pub slowest: f64,
+}
+
+/// The peak load a `payload_kg` point mass at end 1 puts on the latch of
+/// `support` along `path` (joints every `dt`, in `chain`, rooted at the
+/// support). Zero when end 1 is the support (the payload sits on the latch).
+pub fn payload_load(
+    chain: &Chain,
+    support: ArmEnd,
+    payload_kg: f64,
+    path: impl IntoIterator<Item = JointVector>,
+    dt: f64,
+) -> LatchLoad {
+    let mut peak = LatchLoad {
+        force_n: 0.0,
+        torque_nm: 0.0,
+    };
+    if payload_kg <= 0.0 || support == ArmEnd::End1 {
+        return peak;
+    }
+    let mut window: [Option<Vector3<f64>>; 2] = [None, None];
+    for q in path {
+        let p = chain.fk(&q).translation.vector;
+        if let [Some(a), Some(b)] = window {
+            let acceleration = (p - 2.0 * b + a) / (dt * dt);
+            let force = acceleration * payload_kg;
+            peak = peak.max(LatchLoad {
+                force_n: force.norm(),
+                torque_nm: b.cross(&force).norm(),
+            });
+        }
+        window = [window[1], Some(p)];
+    }
+    peak
+}
+
+/// The peak payload load along every motion phase of `step`.
+pub fn step_load(
+    chain: &Chain,
+    limits: &[JointLimits; JOINTS],
+    payload_kg: f64,
+    step: &StepPlan,
+    dt: f64,
+) -> LatchLoad {
+    let support = step.before.support;
+    let load = |path: Vec<JointVector>| payload_load(chain, support, payload_kg, path, dt);
+    let retreat = step
+        .retreat
+        .map(|r| r.joint_path(chain, limits, &step.start_q, dt))
+        .unwrap_or_default();
+    let approach = step
+        .approach
+        .joint_path(chain, limits, &step.pre_approach_q, dt);
+    load(retreat)
+        .max(load(step.transfer.samples(dt).collect()))
+        .max(load(approach))
+}
+
+/// A step planned by `plan` (at the planner's tuning), timed for the payload:
+/// measured at full speed and, when the payload loads the latch beyond the
+/// margin, planned again with [`slowed`] tuning; refused when no admissible
+/// slowing is enough. The one place a step's timing meets the payload.
+pub fn timed_for_payload(
+    planner: &Planner,
+    plan: impl Fn(&Planner) -> Result<StepPlan, PlanError>,
+) -> Result<StepPlan, PlanError> {
+    let step = plan(planner)?;
+    let payload_kg = planner.model.payload_kg;
+    if payload_kg <= 0.0 {
+        return Ok(step);
+    }
+    let chain = Chain::new(planner.model, step.before.support);
+    let limits = &planner.model.limits;
+    let at_full_speed = step_load(&chain, limits, payload_kg, &step, planner.dt);
+    let fraction = timing_fraction(at_full_speed, payload_kg)?;
+    if fraction >= 1.0 {
+        return Ok(step);
+    }
+    let tuning = slowed(planner.tuning, fraction);
+    let slow = Planner {
+        tuning: &tuning,
+        ..*planner
+    };
+    let mut step = plan(&slow)?;
+    step.timing_fraction = fraction;
+    Ok(step)
+}
+
+/// How much slower than `tuning` a step whose payload load at full speed is
+/// `at_full_speed` must be timed: the factor on its joint-limit fraction and
+/// Cartesian accelerations (speeds get its square root), 1 when none is
+/// needed; refused below [`SLOWEST_TIMING_FRACTION`].
+pub fn timing_fraction(at_full_speed: LatchLoad, payload_kg: f64) -> Result<f64, PayloadTooHeavy> {
+    let allowed = LATCH_LOAD_MARGIN;
+    let used = at_full_speed.fraction_of(&LATCH_RATING);
+    if used <= allowed {
+        return Ok(1.0);
+    }
+    let fraction = allowed / used;
+    if fraction < SLOWEST_TIMING_FRACTION {
+        return Err(PayloadTooHeavy {
+            payload_kg,
+            force_n: at_full_speed.force_n,
+            torque_nm: at_full_speed.torque_nm,
+            margin: allowed * 100.0,
+            rated_force_n: LATCH_RATING.force_n,
+            rated_torque_nm: LATCH_RATING.torque_nm,
+            slowest: SLOWEST_TIMING_FRACTION,
+        });
+    }
+    Ok(fraction)
+}
+
+/// `tuning` slowed by `fraction` (from [`timing_fraction`]): accelerations,
+/// Cartesian and joint, times `fraction`; speeds times its square root
+/// (the joint-limit fraction bounds both, so joint speeds go down by
+/// `fraction` too, which only errs on the slow side).
+pub fn slowed(tuning: &StepTuning, fraction: f64) -> StepTuning {
+    let speed = fraction.sqrt();
+    StepTuning {
+        cartesian_speed: tuning.cartesian_speed * speed,
+        cartesian_acceleration: tuning.cartesian_acceleration * fraction,
+        angular_speed: tuning.angular_speed * speed,
+        angular_acceleration: tuning.angular_acceleration * fraction,
+        joint_limit_fraction: tuning.joint_limit_fraction * fraction,
+        ..*tuning
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::stance::Stance;
+    use inchworm_kinematics::{ArmModel, World};
+
+    fn plan(payload_kg: f64) -> (ArmModel, Result<StepPlan, PlanError>) {
+        let mut model = ArmModel::preset("default").unwrap();
+        model.payload_kg = payload_kg;
+        let world = World::preset("default").unwrap();
+        let tuning = StepTuning::default();
+        let planner = Planner {
+            model: &model,
+            world: &world,
+            tuning: &tuning,
+            dt: 1e-3,
+        };
+        let step = planner.plan_step(Stance::initial(&world), JointVector::from(world.home), 1);
+        (model, step)
+    }
+
+    fn load_of(model: &ArmModel, step: &StepPlan) -> LatchLoad {
+        let chain = Chain::new(model, step.before.support);
+        step_load(&chain, &model.limits, model.payload_kg, step, 1e-3)
+    }
+
+    #[test]
+    fn no_payload_is_planned_at_full_speed() {
+        let (model, step) = plan(0.0);
+        let step = step.unwrap();
+        assert_eq!(step.timing_fraction, 1.0);
+        assert_eq!(load_of(&model, &step).force_n, 0.0);
+    }
+
+    #[test]
+    fn a_payload_slows_the_step_along_the_same_path_within_the_margin() {
+        let (_, light) = plan(0.0);
+        let light = light.unwrap();
+        for kg in [500.0, 1000.0] {
+            let (model, heavy) = plan(kg);
+            let heavy = heavy.unwrap();
+            let mut at_full = model.clone();
+            at_full.payload_kg = kg;
+            let full_load = load_of(&at_full, &light);
+            assert!(
+                full_load.fraction_of(&LATCH_RATING) > LATCH_LOAD_MARGIN,
+                "precondition: {kg} kg at full speed loads the latch beyond the margin: {full_load:?}"
+            );
+            assert!(heavy.timing_fraction < 1.0, "{kg} kg: slowed");
+            let load = load_of(&model, &heavy);
+            assert!(
+                load.fraction_of(&LATCH_RATING) <= LATCH_LOAD_MARGIN,
+                "{kg} kg: {load:?} within {LATCH_LOAD_MARGIN} of {LATCH_RATING:?}"
+            );
+            assert!(heavy.motion_duration() > light.motion_duration());
+            assert!(
+                (heavy.pre_approach_q - light.pre_approach_q).amax() < 1e-9,
+                "same path"
+            );
+            assert!(
+                (heavy.latch_q - light.latch_q).amax() < 1e-6,
+                "same latch pose"
+            );
+        }
+    }
+
+    #[test]
+    fn a_payload_no_slowing_can_carry_is_refused_naming_the_load() {
+        let (_, step) = plan(1e6);
+        let Err(PlanError::PayloadTooHeavy(e)) = step else {
+            panic!("{step:?}")
+        };
+        assert_eq!(e.payload_kg, 1e6);
+        let text = e.to_string();
+        assert!(
+            text.contains("1000000 kg") && text.contains(" N m"),
+            "{text}"
+        );
+    }
+}
