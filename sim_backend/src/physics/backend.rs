@@ -247,7 +247,14 @@ impl Backend for PhysicsBackend {
         let limits = sim.arm.limits;
         let step_s = options.step_ns as f64 * 1e-9;
         let joints = &command.joints;
-        sim.reference.take(&joints.q, &joints.qd, &limits, step_s);
+        let at = sim.reference;
+        let (rapier, arm) = (&sim.rapier, &sim.arm);
+        let measure = || {
+            let (q, qd, _) = motors::measure(rapier, arm, &at.q, &at.qd, &options);
+            (q, qd)
+        };
+        sim.reference
+            .take((&joints.q, &joints.qd), &limits, step_s, measure);
         let (q, qd) = (sim.reference.q, sim.reference.qd);
         motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
         sim.magnet_commands = command.magnets.on;

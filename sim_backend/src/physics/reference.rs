@@ -18,6 +18,11 @@ pub const VELOCITY_SLACK: f64 = 1.1;
 /// jump: a stream planned at 80% of it, whose Cartesian moves take their
 /// speeds from finite differences.
 pub const ACCELERATION_SLACK: f64 = 2.0;
+/// A reference further than this from the measured arm (rad) is out of the
+/// arm's reach: an approach starts from the arm instead. Ten times the
+/// motors' lag on a reference at 80% of the limits (2.4 mrad measured), so
+/// that ordinary lag never re-bases an approach.
+pub const FAR_FROM_THE_ARM_RAD: f64 = 0.025;
 
 /// The reference the motors are framed at.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -40,27 +45,48 @@ impl MotorReference {
     /// Take the setpoint (`q`, `qd`): as written when it is within reach
     /// over the next physics step of `dt` (s), else one limited step
     /// towards it. The step, not the time since the last setpoint: the
-    /// motors pull to the reference from now on, whenever the last came.
+    /// motors pull to the reference from now on, whenever the last came. A
+    /// joint whose reference is itself out of reach of the arm (`arm_q`,
+    /// `arm_qd`, as measured) starts the approach from where the arm is.
     pub fn take(
         &mut self,
-        q: &JointVector,
-        qd: &JointVector,
+        setpoint: (&JointVector, &JointVector),
         limits: &[JointLimits; JOINTS],
         dt: f64,
+        arm: impl FnOnce() -> (JointVector, JointVector),
     ) {
+        let (q, qd) = setpoint;
+        let mut arm = Some(arm);
+        let mut measured: Option<(JointVector, JointVector)> = None;
         for j in 0..JOINTS {
             let v_max = limits[j].max_velocity * VELOCITY_SLACK;
             let a_max = limits[j].max_acceleration;
-            let gap = q[j] - self.q[j];
-            let speed_change = (qd[j] - self.qd[j]).abs();
-            if gap.abs() <= v_max * dt && speed_change <= a_max * ACCELERATION_SLACK * dt {
+            let within_reach = |from_q: f64, from_qd: f64| {
+                (q[j] - from_q).abs() <= v_max * dt
+                    && (qd[j] - from_qd).abs() <= a_max * ACCELERATION_SLACK * dt
+            };
+            if within_reach(self.q[j], self.qd[j]) {
                 self.q[j] = q[j];
                 self.qd[j] = qd[j].clamp(-v_max, v_max);
                 continue;
             }
+            let (arm_q, arm_qd) = *measured.get_or_insert_with(|| match arm.take() {
+                Some(read) => read(),
+                None => (self.q, self.qd),
+            });
+            if (self.q[j] - arm_q[j]).abs() > FAR_FROM_THE_ARM_RAD {
+                self.q[j] = arm_q[j];
+                self.qd[j] = arm_qd[j].clamp(-v_max, v_max);
+                if within_reach(self.q[j], self.qd[j]) {
+                    self.q[j] = q[j];
+                    self.qd[j] = qd[j].clamp(-v_max, v_max);
+                    continue;
+                }
+            }
+            let gap = q[j] - self.q[j];
             // Fastest approach from which a_max still comes to the
-            // setpoint's speed at the setpoint (a pursuit of a moving one).
-            // Within the limit itself: the slack is for a stream's jitter.
+            // setpoint's speed at the setpoint (a pursuit of a moving one),
+            // within the limit itself: the slack is for a stream's jitter.
             let v_limit = limits[j].max_velocity;
             let wanted =
                 (qd[j] + (2.0 * a_max * gap.abs()).sqrt().copysign(gap)).clamp(-v_limit, v_limit);
@@ -75,6 +101,27 @@ impl MotorReference {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_far_setpoint_is_approached_from_where_the_arm_is() {
+        let limits = limits();
+        // The reference ran 0.5 rad ahead of an arm that lags at rest.
+        let mut r = MotorReference::at_rest(JointVector::from_element(0.5));
+        let arm = JointVector::zeros();
+        r.take(
+            (&JointVector::from_element(1.0), &JointVector::zeros()),
+            &limits,
+            1e-3,
+            || (arm, JointVector::zeros()),
+        );
+        assert!(r.q.amax() < 0.01, "from the arm: {:?}", r.q);
+        // Held where the arm is (a daemon's hold): taken at once.
+        let mut r = MotorReference::at_rest(JointVector::from_element(0.5));
+        r.take((&arm, &JointVector::zeros()), &limits, 1e-3, || {
+            (arm, JointVector::zeros())
+        });
+        assert_eq!(r.q, arm);
+    }
+
     fn limits() -> [JointLimits; JOINTS] {
         inchworm_kinematics::ArmModel::preset("default")
             .expect("default arm")
@@ -87,7 +134,7 @@ mod tests {
         r.qd = JointVector::from_element(0.799);
         let q = JointVector::from_element(0.0008);
         let qd = JointVector::from_element(0.8);
-        r.take(&q, &qd, &limits(), 1e-3);
+        r.take((&q, &qd), &limits(), 1e-3, || panic!("not read"));
         assert_eq!(r.q, q);
         assert_eq!(r.qd, qd);
     }
@@ -99,7 +146,10 @@ mod tests {
         let far = JointVector::from_element(0.9);
         let mut previous = r;
         for _ in 0..5_000 {
-            r.take(&far, &JointVector::zeros(), &limits, 1e-3);
+            let at = r;
+            r.take((&far, &JointVector::zeros()), &limits, 1e-3, || {
+                (at.q, at.qd)
+            });
             for j in 0..JOINTS {
                 assert!(r.qd[j].abs() <= limits[j].max_velocity * VELOCITY_SLACK + 1e-12);
                 assert!(r.q[j] <= far[j] + 1e-3, "no overshoot beyond one step");

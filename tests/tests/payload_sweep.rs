@@ -1,0 +1,118 @@
+//! Issue 21: payloads from 0 to 2000 kg at end 1 on the physics backend, each walked
+//! with the demo over the real binaries. Each step succeeds or aborts (never a torn
+//! latch), no telemetry row has both ends unlatched, and what the user is told matches
+//! the telemetry. 2000 kg is beyond what an arm file may carry (1000 kg): refused at
+//! start, naming `payload_kg`.
+//!
+//! CI runs the heaviest few (`cargo test -p inchworm-tests --test payload_sweep`); the
+//! whole sweep is `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
+use inchworm_tests::{run_demo, text, Telemetry};
+
+/// Every payload of the sweep (kg).
+const SWEEP_KG: [u32; 9] = [0, 50, 100, 200, 300, 500, 700, 1000, 2000];
+/// The ones CI runs.
+const CI_KG: [u32; 3] = [500, 1000, 2000];
+
+#[test]
+fn the_heaviest_payloads_succeed_or_abort_on_a_latch() {
+    for kg in CI_KG {
+        walk_with_payload(kg);
+    }
+}
+
+#[test]
+#[ignore = "the whole sweep takes minutes: cargo test -p inchworm-tests --test payload_sweep -- --ignored"]
+fn every_payload_of_the_sweep_succeeds_or_aborts_on_a_latch() {
+    for kg in SWEEP_KG {
+        walk_with_payload(kg);
+    }
+}
+
+fn walk_with_payload(kg: u32) {
+    let dir = tempfile::tempdir().unwrap();
+    let arm = dir.path().join("carrying.toml");
+    let default_arm = include_str!("../../config/arms/default.toml");
+    let carrying = default_arm.replacen(
+        "name = \"default\"",
+        &format!("name = \"carrying\"\npayload_kg = {kg}.0"),
+        1,
+    );
+    assert_ne!(
+        carrying, default_arm,
+        "precondition: the payload line went in"
+    );
+    std::fs::write(&arm, carrying).unwrap();
+    let demo = run_demo(
+        &format!("payload{kg}"),
+        &["--backend", "physics", "--arm", arm.to_str().unwrap()],
+    );
+    let report = &demo.report;
+    let said = format!(
+        "{kg} kg\nstdout:\n{}\nstderr:\n{}",
+        text(&demo.out.stdout),
+        text(&demo.out.stderr)
+    );
+    if kg > 1000 {
+        assert_ne!(demo.out.status.code(), Some(0), "{said}");
+        assert!(
+            report.to_string().contains("payload_kg"),
+            "the refusal names the payload: {said}"
+        );
+        return;
+    }
+    assert!(
+        matches!(demo.out.status.code(), Some(0 | 1)),
+        "the walk succeeds or fails, no crash: {said}"
+    );
+    let steps = report["steps"].as_array().expect("steps");
+    assert!(!steps.is_empty(), "{said}");
+    for step in steps {
+        let outcome = step["outcome"].as_str().unwrap();
+        let reason = step["reason"].as_str().unwrap();
+        assert!(
+            outcome == "succeeded" || outcome == "aborted",
+            "{kg} kg: {step}"
+        );
+        assert!(
+            !reason.contains("tore off") && !reason.contains("latch dropped"),
+            "{kg} kg: nothing tears a latch: {reason}"
+        );
+    }
+
+    let t = Telemetry::read(&demo.run_dir.join("telemetry.csv"));
+    assert!(t.len() > 100, "{kg} kg: only {} rows", t.len());
+    for i in 0..t.len() {
+        assert!(
+            t.get(i, "latched0") > 0.5 || t.get(i, "latched1") > 0.5,
+            "{kg} kg: row {i}: both ends unlatched"
+        );
+    }
+    // What the report says of the arm at the end is what the telemetry shows.
+    let last = t.len() - 1;
+    for end in 0..2 {
+        let column = format!("latched{end}");
+        assert_eq!(
+            report["final"]["latched"][end] == true,
+            t.get(last, &column) > 0.5,
+            "{kg} kg: end {end} at the end: report {report}"
+        );
+    }
+    // A reason that names the end the arm holds on names a latched one.
+    for step in steps {
+        let reason = step["reason"].as_str().unwrap();
+        for end in 0..2 {
+            if reason.contains(&format!("holding on end {end}")) {
+                assert!(
+                    t.get(last, &format!("latched{end}")) > 0.5,
+                    "{kg} kg: `{reason}` but end {end} is not latched"
+                );
+            }
+        }
+    }
+    let aborted = steps.iter().any(|s| s["outcome"] == "aborted");
+    assert_eq!(
+        demo.out.status.code() == Some(0),
+        !aborted,
+        "{kg} kg: the exit code agrees with the steps: {said}"
+    );
+}
