@@ -33,8 +33,21 @@ fn stall_mid_transfer(stall_ms: u64) {
         "default",
         &out,
     );
-    let accepted = station.armctl(&["step", "wall", "--no-wait"], Duration::from_secs(30));
-    assert!(accepted.status.success(), "{}", text(&accepted.stderr));
+    // A loaded machine can starve the physics backend past the loss bound before the
+    // stall (the goal is then rejected, `backend lost`): wait for it, and send again.
+    let mut sent = 0;
+    loop {
+        station.wait_status(Duration::from_secs(60), |s| {
+            s["backend"]["alive"] == true && s["fault"].is_null()
+        });
+        let accepted = station.armctl(&["step", "wall", "--no-wait"], Duration::from_secs(30));
+        sent += 1;
+        if accepted.status.success() {
+            break;
+        }
+        let err = text(&accepted.stderr);
+        assert!(err.contains("backend lost") && sent < 5, "{err}");
+    }
     station.wait_status(Duration::from_secs(60), |s| {
         s["phase"] == "transfer" && s["goal"]["step_progress"].as_f64().unwrap_or(0.0) > 0.3
     });
