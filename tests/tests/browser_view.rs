@@ -4,8 +4,9 @@
 //! the pose of the run: the replay page the recorded joints at the time it was
 //! opened at, the live view the joints the daemon published.
 use inchworm_tests::chromium::{dump_dom, is_link_orange, probe, screenshot, Picture};
-use inchworm_tests::{armctl, latest_run, run, text, unique_instance, Running, Station, Telemetry};
-use std::io::{BufRead, BufReader, Read, Write};
+use inchworm_tests::live_view::LiveView;
+use inchworm_tests::{armctl, latest_run, run, text, unique_instance, Station, Telemetry};
+use std::io::{BufRead, BufReader, Write};
 use std::net::TcpStream;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
@@ -194,35 +195,17 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
     assert_eq!(std::fs::metadata(&page).unwrap().len(), size);
 }
 
-/// One HTTP request to the view; returns (status code, body).
-fn http(port: u16, method: &str, path: &str, body: &str) -> (u16, String) {
-    let mut s = TcpStream::connect(("127.0.0.1", port)).expect("connect to armctl view");
-    s.set_read_timeout(Some(Duration::from_secs(15))).unwrap();
+/// Reads `n` status events from /status as a second page would; returns them and the time taken.
+fn read_events(view: &LiveView, n: usize) -> (Vec<serde_json::Value>, Duration) {
+    let mut s = TcpStream::connect(("127.0.0.1", view.port)).unwrap();
+    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
     write!(
         s,
-        "{method} {path} HTTP/1.1\r\nHost: 127.0.0.1\r\nContent-Type: application/json\r\nContent-Length: {}\r\nConnection: close\r\n\r\n{body}",
-        body.len()
+        "GET {}/status HTTP/1.1\r\nHost: {}\r\n\r\n",
+        view.base,
+        view.host()
     )
     .unwrap();
-    let mut reply = String::new();
-    s.read_to_string(&mut reply).unwrap();
-    let code = reply
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or_else(|| panic!("no status line: {reply}"));
-    let body = reply
-        .split_once("\r\n\r\n")
-        .map_or("", |(_, b)| b)
-        .to_string();
-    (code, body)
-}
-
-/// Reads `n` status events from /status as a second page would; returns them and the time taken.
-fn read_events(port: u16, n: usize) -> (Vec<serde_json::Value>, Duration) {
-    let mut s = TcpStream::connect(("127.0.0.1", port)).unwrap();
-    s.set_read_timeout(Some(Duration::from_secs(10))).unwrap();
-    write!(s, "GET /status HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n").unwrap();
     let mut lines = BufReader::new(s).lines();
     let mut events = Vec::new();
     let mut started = None;
@@ -241,31 +224,13 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     let _browser = ONE_BROWSER.lock().unwrap_or_else(|e| e.into_inner());
     let out_dir = tempfile::tempdir().unwrap();
     let mut station = Station::start("live-view", "default", "default", out_dir.path());
-    let mut view = Running::spawn(
-        "armctl view",
-        armctl(),
-        &["view", "--instance", &station.instance, "--port", "0"],
-    );
-    let mut first = String::new();
-    BufReader::new(view.child.as_mut().unwrap().stdout.as_mut().unwrap())
-        .read_line(&mut first)
-        .unwrap();
-    println!("view: {}", first.trim());
-    let url = first
-        .split_whitespace()
-        .find(|w| w.starts_with("http://"))
-        .unwrap_or_else(|| panic!("armctl view printed no URL: {first:?}"))
-        .to_string();
-    let port: u16 = url
-        .trim_end_matches('/')
-        .rsplit(':')
-        .next()
-        .unwrap()
-        .parse()
-        .unwrap();
+    let view = LiveView::start(&station.instance, &[]);
+    println!("view: {}", view.url);
+    let url = view.url.clone();
+    let http = |method, path, body| view.send(&view.ask(method, path, body));
 
     // The command path: a base the world lacks is refused, a real one accepted.
-    let (code, body) = http(port, "POST", "/step", r#"{"base": "nowhere"}"#);
+    let (code, body) = http("POST", "~/step", r#"{"base": "nowhere"}"#);
     println!("POST /step nowhere: {code} {body}");
     let refused: serde_json::Value = serde_json::from_str(&body).unwrap();
     assert_eq!(refused["accepted"], false);
@@ -273,7 +238,7 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
         refused["reason"].as_str().unwrap().contains("nowhere"),
         "{body}"
     );
-    let (code, body) = http(port, "POST", "/step", r#"{"base": "wall"}"#);
+    let (code, body) = http("POST", "~/step", r#"{"base": "wall"}"#);
     println!("POST /step wall: {code} {body}");
     let accepted: serde_json::Value = serde_json::from_str(&body).unwrap();
     assert_eq!(accepted["accepted"], true, "{body}");
@@ -281,7 +246,7 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     assert!(goal_id > 0);
 
     // A second watcher reads events, then goes away; the view and the daemon carry on.
-    let (events, took) = read_events(port, 40);
+    let (events, took) = read_events(&view, 40);
     let ticks: Vec<u64> = events.iter().map(|e| e["tick"].as_u64().unwrap()).collect();
     assert!(
         ticks.windows(2).all(|w| w[0] < w[1]),
@@ -328,15 +293,15 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
         std::thread::sleep(Duration::from_millis(200));
     };
     assert_eq!(status["last_goal"]["outcome"], "succeeded", "{status}");
-    let (code, body) = http(port, "POST", "/stop", "{}");
+    let (code, body) = http("POST", "~/stop", "{}");
     println!("POST /stop: {code} {body}");
     assert_eq!(code, 200);
-    let (code, _) = http(port, "GET", "/nothing-here", "");
+    let (code, _) = http("GET", "~/nothing-here", "");
     assert_eq!(code, 404);
 
     let (exit, err) = station.terminate_daemon();
     assert!(exit.success(), "armd: {err}");
-    view.signal(libc::SIGTERM);
+    view.running.signal(libc::SIGTERM);
 
     // The joints the page drew are the daemon's setpoint at the tick it drew.
     let t = Telemetry::read(&latest_run(out_dir.path()).join("telemetry.csv"));

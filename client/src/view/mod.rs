@@ -1,15 +1,22 @@
 //! `armctl view`: the walk page served live. One thread follows the daemon
-//! (`status_feed`), one serves HTTP (`routes`), and each watching page gets a
-//! thread that streams the newest status to it as Server-Sent Events
-//! (`event_stream`). The daemon has one subscriber (this process), however
-//! many pages watch; a page that goes away ends its own thread only.
+//! (`status_feed`), a bounded pool serves HTTP (`bounded_server`, `routes`),
+//! and each watching page (at most `routes::MAX_PAGES`) gets a thread that
+//! streams the newest status to it as Server-Sent Events (`event_stream`).
+//! Every request passes `request_gate`: the view's own Host and Origin, and the
+//! run's token in its path. The daemon has one subscriber (this process),
+//! however many pages watch; a page that goes away or stops reading ends its
+//! own thread only.
+mod bounded_server;
 mod event_stream;
 mod live_status;
+mod request_gate;
 mod routes;
 mod status_feed;
 
 use clap::Args;
-use std::net::{IpAddr, Ipv4Addr};
+use std::net::{IpAddr, Ipv4Addr, TcpListener};
+use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
+use std::sync::Arc;
 
 #[derive(Debug, Args)]
 pub struct ViewArgs {
@@ -21,9 +28,14 @@ pub struct ViewArgs {
     port: u16,
     /// Address to listen on. Anything but a loopback address (127.0.0.1, ::1)
     /// exposes the page and its step and stop buttons, that is control of the
-    /// arm, to every host that can reach this one, with no authentication.
+    /// arm, to every host that can reach this one and knows the token: it needs
+    /// --token.
     #[arg(long, default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
     bind: IpAddr,
+    /// The secret in the page's URL (at least 16 letters, digits, `-` or `_`);
+    /// without it a fresh one is made each run (loopback only).
+    #[arg(long, value_name = "SECRET")]
+    token: Option<String>,
     /// `--arm` and `--world`: the ones the daemon runs.
     #[command(flatten)]
     setup: inchworm_backend::SetupArgs,
@@ -31,24 +43,43 @@ pub struct ViewArgs {
 
 pub fn run(args: &ViewArgs) -> Result<i32, String> {
     let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
+    let listener = TcpListener::bind((args.bind, args.port))
+        .map_err(|e| format!("cannot listen on {}:{}: {e}", args.bind, args.port))?;
+    let address = listener
+        .local_addr()
+        .map_err(|e| format!("cannot read the listening address: {e}"))?;
+    let gate =
+        request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
     let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
-    let server = tiny_http::Server::http((args.bind, args.port))
-        .map_err(|e| format!("cannot listen on {}:{}: {e}", args.bind, args.port))?;
-    let address = server
-        .server_addr()
-        .to_ip()
-        .map_or_else(|| format!("{}:{}", args.bind, args.port), |a| a.to_string());
     println!(
-        "armctl view: instance {} on http://{address}/ (Ctrl-C to stop)",
-        args.instance
+        "armctl view: instance {} on {} (Ctrl-C to stop)",
+        args.instance,
+        gate.url()
     );
     if !args.bind.is_loopback() {
         eprintln!(
-            "armctl view: warning: listening on {}: any host that reaches it can step and stop the arm",
+            "armctl view: warning: listening on {}: any host that reaches it and has the token can step and stop the arm",
             args.bind
         );
     }
-    routes::serve(&server, &page, &feed);
+    let stop = Arc::new(AtomicBool::new(false));
+    {
+        let stop = stop.clone();
+        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
+    }
+    let routes = Arc::new(routes::Routes {
+        gate,
+        page: Arc::from(page),
+        feed: feed.clone(),
+        streams: Arc::new(AtomicUsize::new(0)),
+    });
+    let served = bounded_server::serve(
+        listener,
+        Arc::new(move |request, stream| routes.answer(request, stream)),
+        &stop,
+    );
+    feed.stop.store(true, Ordering::SeqCst);
+    served.map_err(|e| format!("cannot serve: {e}"))?;
     Ok(0)
 }

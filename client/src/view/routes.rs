@@ -1,92 +1,112 @@
-//! The HTTP side: `GET /` the page, `GET /status` the event stream, `POST
-//! /step` (`{"base": NAME}`) and `POST /stop` the commands, answered as JSON.
+//! The HTTP side, under the run's token (`/<token>/...`, see `request_gate`):
+//! `GET /` the page, `GET /status` the event stream, `POST /step`
+//! (`{"base": NAME}`) and `POST /stop` the commands, answered as JSON. A
+//! command must be `application/json` (a cross-site form or `text/plain` post
+//! cannot send it without a preflight, which is never answered).
+use super::bounded_server::{response_bytes, Request};
 use super::event_stream;
+use super::request_gate::Gate;
 use super::status_feed::Feed;
 use inchworm_protocol::Command;
-use std::io::Read;
+use std::io::Write;
+use std::net::TcpStream;
 use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
-use tiny_http::{Header, Method, Request, Response, Server};
 
-/// Pages streaming at once; more are refused (503) rather than costing threads without end.
+/// Pages streaming at once; more are refused (503). A page that stops reading
+/// is dropped after `bounded_server::WRITE_TIMEOUT`, freeing its place.
 pub const MAX_PAGES: usize = 32;
-const MAX_BODY_BYTES: u64 = 4096;
 
-/// Serves until SIGINT or SIGTERM.
-pub fn serve(server: &Server, page: &str, feed: &Arc<Feed>) {
-    let page: Arc<str> = Arc::from(page);
-    let streams = Arc::new(AtomicUsize::new(0));
-    let stop = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    {
-        let stop = stop.clone();
-        let _ = ctrlc::set_handler(move || stop.store(true, Ordering::SeqCst));
-    }
-    while !stop.load(Ordering::SeqCst) {
-        let request = match server.recv_timeout(Duration::from_millis(200)) {
-            Ok(Some(r)) => r,
-            Ok(None) => continue,
-            Err(e) => {
-                eprintln!("armctl view: {e}");
-                continue;
-            }
-        };
-        let path = request.url().split('?').next().unwrap_or("").to_string();
-        match (request.method(), path.as_str()) {
-            (Method::Get, "/") | (Method::Get, "/index.html") => {
-                let _ = request.respond(
-                    Response::from_string(page.to_string())
-                        .with_header(header("Content-Type", "text/html; charset=utf-8")),
+/// What every request is answered from.
+pub struct Routes {
+    pub gate: Gate,
+    pub page: Arc<str>,
+    pub feed: Arc<Feed>,
+    pub streams: Arc<AtomicUsize>,
+}
+
+impl Routes {
+    /// Answers `request` on `stream`.
+    pub fn answer(&self, request: Request, mut stream: TcpStream) {
+        let path = match self.gate.admit(
+            request.host.as_deref(),
+            request.origin.as_deref(),
+            &request.path,
+        ) {
+            Ok(path) => path.to_string(),
+            Err(refusal) => {
+                return reply(
+                    &mut stream,
+                    403,
+                    &serde_json::json!({"reason": refusal.to_string()}),
                 );
             }
-            (Method::Get, "/status") => {
-                if streams.load(Ordering::SeqCst) >= MAX_PAGES {
-                    let _ = request.respond(json_response(
-                        503,
-                        &serde_json::json!({"reason": format!("{MAX_PAGES} pages already watch")}),
-                    ));
-                    continue;
-                }
-                let feed = feed.clone();
-                let streams = streams.clone();
-                streams.fetch_add(1, Ordering::SeqCst);
-                let spawned =
-                    std::thread::Builder::new()
-                        .name("view-page".into())
-                        .spawn(move || {
-                            let mut out = request.into_writer();
-                            event_stream::stream(&mut *out, &feed);
-                            streams.fetch_sub(1, Ordering::SeqCst);
-                        });
-                if spawned.is_err() {
-                    eprintln!("armctl view: cannot start a thread for a page");
-                }
-            }
-            (Method::Post, "/step") | (Method::Post, "/stop") => {
-                let feed = feed.clone();
-                let _ = std::thread::Builder::new()
-                    .name("view-command".into())
-                    .spawn(move || command(request, &path, &feed));
-            }
-            _ => {
-                let _ = request.respond(json_response(
-                    404,
-                    &serde_json::json!({"reason": format!("no such page: {path}")}),
+        };
+        match (request.method.as_str(), path.as_str()) {
+            ("GET", "/") | ("GET", "/index.html") => {
+                let _ = stream.write_all(&response_bytes(
+                    200,
+                    "text/html; charset=utf-8",
+                    self.page.as_bytes(),
                 ));
             }
+            ("GET", "/status") => self.stream_status(stream),
+            ("POST", "/step") | ("POST", "/stop") => {
+                let json = request.content_type.as_deref().is_some_and(|t| {
+                    t.split(';')
+                        .next()
+                        .unwrap_or("")
+                        .trim()
+                        .eq_ignore_ascii_case("application/json")
+                });
+                if !json {
+                    return reply(
+                        &mut stream,
+                        415,
+                        &serde_json::json!({"accepted": false, "goal_id": 0, "reason": "a command is sent as application/json"}),
+                    );
+                }
+                let (code, body) = command(&request.body, &path, &self.feed);
+                reply(&mut stream, code, &body);
+            }
+            _ => reply(
+                &mut stream,
+                404,
+                &serde_json::json!({"reason": format!("no such page: {path}")}),
+            ),
         }
     }
-    feed.stop.store(true, Ordering::SeqCst);
+
+    fn stream_status(&self, mut stream: TcpStream) {
+        if self.streams.fetch_add(1, Ordering::SeqCst) >= MAX_PAGES {
+            self.streams.fetch_sub(1, Ordering::SeqCst);
+            return reply(
+                &mut stream,
+                503,
+                &serde_json::json!({"reason": format!("{MAX_PAGES} pages already watch")}),
+            );
+        }
+        let feed = self.feed.clone();
+        let streams = self.streams.clone();
+        let spawned = std::thread::Builder::new()
+            .name("view-page".into())
+            .spawn(move || {
+                event_stream::stream(&mut stream, &feed);
+                streams.fetch_sub(1, Ordering::SeqCst);
+            });
+        if spawned.is_err() {
+            self.streams.fetch_sub(1, Ordering::SeqCst);
+            eprintln!("armctl view: cannot start a thread for a page");
+        }
+    }
 }
 
-fn header(name: &str, value: &str) -> Header {
-    Header::from_bytes(name.as_bytes(), value.as_bytes()).expect("ASCII header")
-}
-
-fn json_response(code: u16, body: &serde_json::Value) -> Response<std::io::Cursor<Vec<u8>>> {
-    Response::from_string(body.to_string())
-        .with_status_code(code)
-        .with_header(header("Content-Type", "application/json"))
+fn reply(stream: &mut TcpStream, code: u16, body: &serde_json::Value) {
+    let _ = stream.write_all(&response_bytes(
+        code,
+        "application/json",
+        body.to_string().as_bytes(),
+    ));
 }
 
 /// The base a step body names: `{"base": "wall"}`.
@@ -99,19 +119,14 @@ pub fn step_base(body: &str) -> Result<String, String> {
         .ok_or_else(|| "the body names no base: send {\"base\": NAME}".to_string())
 }
 
-fn command(mut request: Request, path: &str, feed: &Feed) {
-    let mut body = String::new();
-    let read = request
-        .as_reader()
-        .take(MAX_BODY_BYTES)
-        .read_to_string(&mut body);
-    let cmd = match (path, read) {
-        (_, Err(e)) => Err(format!("cannot read the request: {e}")),
-        ("/stop", Ok(_)) => Ok(Command::stop()),
-        (_, Ok(_)) => step_base(&body).and_then(|b| Command::step(&b).map_err(|e| e.to_string())),
+/// Runs the command `path` names; the status code and the JSON answer.
+fn command(body: &[u8], path: &str, feed: &Feed) -> (u16, serde_json::Value) {
+    let body = String::from_utf8_lossy(body);
+    let cmd = match path {
+        "/stop" => Ok(Command::stop()),
+        _ => step_base(&body).and_then(|b| Command::step(&b).map_err(|e| e.to_string())),
     };
-    let answer = cmd.and_then(|c| feed.call(c));
-    let (code, body) = match answer {
+    match cmd.and_then(|c| feed.call(c)) {
         Ok(r) => (
             200,
             serde_json::json!({"accepted": r.is_accepted(), "goal_id": r.goal_id, "reason": r.reason.as_str()}),
@@ -120,8 +135,7 @@ fn command(mut request: Request, path: &str, feed: &Feed) {
             400,
             serde_json::json!({"accepted": false, "goal_id": 0, "reason": reason}),
         ),
-    };
-    let _ = request.respond(json_response(code, &body));
+    }
 }
 
 #[cfg(test)]
