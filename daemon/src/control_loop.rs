@@ -129,6 +129,10 @@ pub fn run(
     let remembered = config
         .remembered_stance
         .and_then(|r| r.valid_for(first.backend_incarnation, &config.fingerprints()));
+    if let (Some(record), Some(_), true) = (config.remembered_stance, remembered, config.log_events)
+    {
+        eprintln!("armd: {}", record.adoption());
+    }
     let stance = latched_bases_of(&config.world, first.latched_base)
         .and_then(|latched| {
             Stance::from_backend(

@@ -24,8 +24,9 @@ static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
 /// armd takes the arm's state (latches, bases, joints) from the backend, so it can be
 /// restarted with the arm anywhere: the one thing the backend cannot tell, the roll of an
 /// end latched alone about its base axis, comes from the stance record the previous armd of
-/// the instance kept in <temp dir>/inchworm/<instance>.stance.json (used only while the
-/// backend it was made with still runs). SIGINT or SIGTERM decelerates to a hold, writes
+/// the instance kept in <state folder>/<instance>.stance.json (/run/inchworm for root,
+/// $XDG_RUNTIME_DIR/inchworm otherwise; used only while the backend it was made with still
+/// runs, refused with the check it fails if it was changed). SIGINT or SIGTERM decelerates to a hold, writes
 /// telemetry and histograms into this run's folder under --out, and exits 0 (1 if some
 /// records could not be written; the latency figures are printed either way).
 #[derive(Debug, Parser)]
@@ -112,7 +113,8 @@ fn start(args: Args) -> Result<(), String> {
     // The run folder is made by `daemon::run` once it owns the instance: a refused
     // start (a bad flag, a busy instance) leaves no empty folder.
     config.out_dir = OutDir::NewRunUnder(parent);
-    config.remembered_stance = stance_record::read(&args.instance.instance);
+    config.remembered_stance =
+        stance_record::read(&args.instance.instance, &config.world).map_err(|e| e.to_string())?;
     config.record_stance = true;
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {

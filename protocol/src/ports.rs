@@ -22,6 +22,7 @@ mod event_service;
 mod instance_owner;
 mod node;
 mod protocol_attribute;
+mod state_dir;
 mod topic;
 mod wait_timeout;
 
@@ -31,5 +32,6 @@ pub use event_service::EVENT_ID_MAX;
 pub use instance_owner::{InstanceOwner, OwnerError, Role};
 pub use node::Node;
 pub use protocol_attribute::PROTOCOL_VERSION_ATTRIBUTE;
+pub use state_dir::{default_location, user_name, StateDir, StateDirError, STATE_DIR_VARIABLE};
 pub use topic::{Topic, TopicPublisher, TopicSpec, TopicSubscriber};
 pub use wait_timeout::listener_timeout;

@@ -113,9 +113,8 @@ fn a_restarted_daemon_takes_back_an_arm_standing_on_one_end() {
     );
 
     // Without the record: refused, naming what is missing.
-    let record = std::env::temp_dir()
-        .join("inchworm")
-        .join(format!("{}.stance.json", station.instance));
+    let record =
+        inchworm_protocol::default_location().join(format!("{}.stance.json", station.instance));
     let kept = std::fs::read(&record).expect("the daemon keeps a stance record");
     drop(station.armd.take()); // SIGKILL
     std::fs::remove_file(&record).unwrap();

@@ -1,11 +1,13 @@
 //! One daemon and one backend per instance.
 //!
 //! A process that commands, publishes or writes for an instance first claims its role:
-//! an exclusive `flock` on `<temp dir>/inchworm/<instance>.<role>.lock`, which holds the
+//! an exclusive `flock` on `<instance>.<role>.lock` in the state folder ([`StateDir`]:
+//! this user's own, never through a link), which holds the
 //! owner's pid and program name for the message a second claimant gets. The kernel drops
 //! the lock when the owner exits in any way (`kill -9` included), so a crashed owner
 //! never blocks a new one; the stale file is simply taken over.
-use std::fs::{File, OpenOptions};
+use super::state_dir::{StateDir, StateDirError};
+use std::fs::File;
 use std::io::{Read, Seek, SeekFrom, Write};
 use std::os::fd::AsRawFd;
 use std::path::PathBuf;
@@ -44,7 +46,17 @@ pub enum OwnerError {
         /// The lock file.
         path: String,
     },
-    /// The lock file could not be created or locked.
+    /// The state folder is refused (a link, another user's).
+    #[error("cannot claim the {role} of instance `{instance}`: {source}")]
+    StateDir {
+        /// The role's word.
+        role: &'static str,
+        /// The instance.
+        instance: String,
+        /// Why the folder or the lock file is refused.
+        source: StateDirError,
+    },
+    /// The lock file could not be locked or written.
     #[error("cannot claim the {role} of instance `{instance}` at {path}: {source}")]
     Io {
         /// The role's word.
@@ -68,22 +80,21 @@ pub struct InstanceOwner {
 impl InstanceOwner {
     /// Claims `role` of `instance` for this process, or says who holds it.
     pub fn claim(instance: &str, role: Role) -> Result<InstanceOwner, OwnerError> {
-        let dir = std::env::temp_dir().join("inchworm");
-        let path = dir.join(format!("{instance}.{}.lock", role.name()));
+        let refused = |source: StateDirError| OwnerError::StateDir {
+            role: role.name(),
+            instance: instance.to_string(),
+            source,
+        };
+        let dir = StateDir::open().map_err(refused)?;
+        let name = format!("{instance}.{}.lock", role.name());
+        let path = dir.file(&name);
         let io = |source: std::io::Error| OwnerError::Io {
             role: role.name(),
             instance: instance.to_string(),
             path: path.display().to_string(),
             source,
         };
-        std::fs::create_dir_all(&dir).map_err(io)?;
-        let mut file = OpenOptions::new()
-            .read(true)
-            .write(true)
-            .create(true)
-            .truncate(false)
-            .open(&path)
-            .map_err(io)?;
+        let mut file = dir.open_lock(&name).map_err(refused)?;
         // SAFETY: flock on a file descriptor we own; no memory is involved.
         let rc = unsafe { libc::flock(file.as_raw_fd(), libc::LOCK_EX | libc::LOCK_NB) };
         if rc != 0 {
