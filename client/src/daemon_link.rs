@@ -10,6 +10,12 @@ use thiserror::Error;
 pub enum LinkError {
     #[error("cannot open iceoryx2 ports for instance `{instance}`: {reason}")]
     Open { instance: String, reason: String },
+    #[error("cannot reach the daemon on instance `{instance}`: its files in {path} belong to {owner}, another user; run armctl as {owner} (iceoryx2 makes them readable by their owner only)")]
+    ForeignFiles {
+        instance: String,
+        path: String,
+        owner: String,
+    },
     #[error("no daemon answers on instance `{instance}`: start armd (and armsim) with --instance {instance}, or run `armctl demo`")]
     NoDaemon { instance: String },
     #[error("the daemon on instance `{instance}` did not answer within {timeout_s:.1} s")]
@@ -62,7 +68,16 @@ impl DaemonLink {
             instance: instance.to_string(),
             reason: e.to_string(),
         };
-        let node = Node::open_named(instance, "armctl").map_err(|e| open_err(&e))?;
+        let node = Node::open_named(instance, "armctl").map_err(|e| {
+            match inchworm_protocol::iceoryx2_files_of_another_user() {
+                Some((path, owner)) => LinkError::ForeignFiles {
+                    instance: instance.to_string(),
+                    path: path.display().to_string(),
+                    owner,
+                },
+                None => open_err(&e),
+            }
+        })?;
         let client = CommandClient::open(&node).map_err(|e| open_err(&e))?;
         let status = TopicSubscriber::<Status>::open(&node).map_err(|e| open_err(&e))?;
         Ok(DaemonLink {

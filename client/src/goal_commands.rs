@@ -91,10 +91,15 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
 
 pub fn reset(c: &Connection) -> Result<i32, LinkError> {
     let mut link = DaemonLink::open(&c.instance)?;
+    // The daemon accepts a reset with nothing to clear: tell that case apart.
+    let had_fault = !matches!(
+        link.status(Duration::from_secs(2))?.fault(),
+        Ok(DaemonFault::None)
+    );
     let r = link.call(&Command::reset(), CALL_TIMEOUT)?;
     // A backend's own fault went to the backend: see whether it cleared.
     let to_backend = r.is_accepted() && !r.reason.is_empty();
-    let standing = if to_backend {
+    let standing = if r.is_accepted() && had_fault {
         fault_after_reset(&mut link)?
     } else {
         None
@@ -106,24 +111,31 @@ pub fn reset(c: &Connection) -> Result<i32, LinkError> {
             serde_json::json!({
                 "accepted": r.is_accepted(),
                 "reason": r.reason.as_str(),
+                "had_fault": had_fault,
                 "fault_standing": standing,
             })
         );
     } else if !r.is_accepted() {
         println!("reset refused: {}", r.reason);
-    } else if !to_backend {
-        println!("reset sent: a latched fault whose cause is gone is cleared");
+    } else if !had_fault {
+        println!("reset: there was no fault; nothing to clear");
     } else if let Some(fault) = &standing {
         println!(
             "reset {}, but the fault stands after {:.0} s: {fault}",
-            r.reason,
+            if to_backend {
+                r.reason.as_str()
+            } else {
+                "sent"
+            },
             RESET_WAIT.as_secs_f64()
         );
-    } else {
+    } else if to_backend {
         println!(
             "reset {}: the fault is cleared; the arm holds where it is",
             r.reason
         );
+    } else {
+        println!("reset: the fault is cleared (its cause is gone); the arm holds where it is");
     }
     Ok(if cleared { 0 } else { 1 })
 }

@@ -108,6 +108,12 @@ fn main() {
     } else {
         inchworm_protocol::set_log_level_quiet();
     }
+    if !matches!(
+        cli.command,
+        Command::Demo(_) | Command::Bench(_) | Command::View(_)
+    ) {
+        exit_quietly_on_a_closed_pipe();
+    }
     let instance = cli.instance;
     let daemon = || {
         instance
@@ -167,6 +173,17 @@ fn main() {
         }
     };
     std::process::exit(code);
+}
+
+/// `armctl status | head -1`: when the reader closes the pipe, end as a shell
+/// tool does (killed by SIGPIPE, no message) instead of panicking in `println!`.
+/// Not for the commands that host sockets or serve pages (demo, bench, view),
+/// which must outlive a peer that goes away.
+fn exit_quietly_on_a_closed_pipe() {
+    // SAFETY: restores the default disposition of one signal before any thread starts.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
 }
 
 fn report<E: std::fmt::Display>(result: Result<i32, E>) -> i32 {

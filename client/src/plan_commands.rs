@@ -70,6 +70,15 @@ pub enum PlanCommandError {
     },
     #[error(transparent)]
     Plan(#[from] PlanError),
+    #[error(transparent)]
+    Goal(#[from] inchworm_protocol::GoalRequestError),
+}
+
+/// Refuses a name the wire cannot carry (too long) before it is looked up, so that
+/// it is called too long rather than unknown; the limit is the goal command's own.
+fn wire_name(base: &str) -> Result<(), PlanCommandError> {
+    inchworm_protocol::Command::step(base)?;
+    Ok(())
 }
 
 /// The daemon's setup, checked, and where its arm stands.
@@ -165,6 +174,7 @@ fn stance_of(s: &Status, world: &World) -> Result<Stance, (usize, i32)> {
 
 /// `armctl plan BASE`.
 pub fn plan(args: &SetupArgs, base: &str) -> Result<i32, PlanCommandError> {
+    wire_name(base)?;
     let st = standing(&args.instance, &args.setup)?;
     let planner = st.planner();
     let target = planner.resolve(base)?;
@@ -214,6 +224,7 @@ pub fn plan(args: &SetupArgs, base: &str) -> Result<i32, PlanCommandError> {
 
 /// `armctl route BASE`.
 pub fn route(args: &SetupArgs, base: &str) -> Result<i32, PlanCommandError> {
+    wire_name(base)?;
     let st = standing(&args.instance, &args.setup)?;
     let planner = st.planner();
     let target = planner.resolve(base)?;
@@ -243,6 +254,7 @@ pub fn route_for_walk(
     args: &Setup,
     base: &str,
 ) -> Result<(Result<Route, RouteError>, Vec<String>), PlanCommandError> {
+    wire_name(base)?;
     let st = standing(instance, args)?;
     let planner = st.planner();
     let target = planner.resolve(base)?;

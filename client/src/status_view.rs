@@ -15,6 +15,29 @@ fn base_or_none(s: &Status, end: usize) -> Option<String> {
     })
 }
 
+/// Whether the daemon still waits for its backend's first feedback (then no
+/// feedback age or liveness means anything yet).
+fn waiting_for_backend(s: &Status) -> bool {
+    s.phase == PhaseCode::WaitingForBackend as u8
+}
+
+/// The status text's backend line.
+fn backend_line(s: &Status) -> String {
+    if waiting_for_backend(s) {
+        return "  backend: none yet (armd waits for the first feedback of armsim or armhw on this instance)\n".to_string();
+    }
+    format!(
+        "  backend: {}, last feedback {} ms ago, incarnation {:016x}\n",
+        if s.backend_alive != 0 {
+            "alive"
+        } else {
+            "LOST"
+        },
+        s.feedback_age_ms,
+        s.backend_incarnation
+    )
+}
+
 pub fn to_json(s: &Status) -> Value {
     json!({
         "phase": PhaseCode::describe(s.phase),
@@ -27,7 +50,8 @@ pub fn to_json(s: &Status) -> Value {
         "q_measured": s.q_measured,
         "backend": {
             "alive": s.backend_alive != 0,
-            "feedback_age_ms": s.feedback_age_ms,
+            "connected": !waiting_for_backend(s),
+            "feedback_age_ms": (!waiting_for_backend(s)).then_some(s.feedback_age_ms),
             "incarnation": format!("{:016x}", s.backend_incarnation),
         },
         "fault": fault_json(s),
@@ -175,16 +199,7 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         Ok(kind) => out += &format!("  FAULT {}: {}\n", kind.name(), s.fault_detail),
         Err(unknown) => out += &format!("  FAULT {unknown}: {}\n", s.fault_detail),
     }
-    out += &format!(
-        "  backend: {}, last feedback {} ms ago, incarnation {:016x}\n",
-        if s.backend_alive != 0 {
-            "alive"
-        } else {
-            "LOST"
-        },
-        s.feedback_age_ms,
-        s.backend_incarnation
-    );
+    out += &backend_line(s);
     out += &format!("  {}\n", drives_text(s.drives.reports()));
     out += &format!(
         "  q commanded [rad]: {}\n  q measured  [rad]: {}\n  ticks {}, missed deadlines {}",

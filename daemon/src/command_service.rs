@@ -228,7 +228,7 @@ impl CommandService<'_> {
         self.refresh();
         let Some(snapshot) = self.latest else {
             return CommandResponse::rejected(
-                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle",
+                "the daemon is waiting for its backend (armsim or armhw) to answer; try again when `armctl status` shows idle",
             );
         };
         if snapshot.goal_id.is_some() {

@@ -177,6 +177,16 @@ impl StateDir {
     }
 }
 
+/// iceoryx2's folder and its owner's name, when it belongs to another user than
+/// this process's: then the daemon's shared memory and sockets are not this user's
+/// to open (iceoryx2 makes them 0600), and a link to the daemon cannot be made.
+pub fn iceoryx2_files_of_another_user() -> Option<(PathBuf, String)> {
+    let root = iceoryx2::config::Config::global_config().global.root_path();
+    let path = PathBuf::from(root.to_string());
+    let meta = std::fs::metadata(&path).ok()?;
+    (meta.uid() != effective_uid()).then(|| (path, user_name(meta.uid())))
+}
+
 fn effective_uid() -> u32 {
     // SAFETY: geteuid has no preconditions and cannot fail.
     unsafe { libc::geteuid() }
