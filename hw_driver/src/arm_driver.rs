@@ -394,9 +394,13 @@ impl<B: Fieldbus> ArmDriver<B> {
         }
         let support = setup.initial.support;
         image.magnet_outputs[support.index()].coil = true;
-        let read = bus.exchange(&mut image) == bus.expected_working_counter();
+        // The first read of the drives' positions, retried over the enable sequence's
+        // time: one lost frame is not a silent bus.
+        let attempts = cycle.cycles_in(self.options.enable_timeout).max(1);
+        let read =
+            (0..attempts).any(|_| bus.exchange(&mut image) == bus.expected_working_counter());
         if !read {
-            return Err(DriverError::BusSilent { cycles: 1 });
+            return Err(DriverError::BusSilent { cycles: attempts });
         }
         let encoders: [JointEncoder; JOINTS] = std::array::from_fn(|joint| {
             JointEncoder::calibrated(

@@ -99,3 +99,25 @@ fn another_users_status_says_the_daemons_files_are_not_theirs() {
     assert!(err.contains("belong to root, another user"), "{err}");
     assert!(!err.contains("InternalError"), "{err}");
 }
+
+#[test]
+fn armhw_on_a_lossy_bus_retries_its_first_read_instead_of_exiting() {
+    let out_dir = tempfile::tempdir().unwrap();
+    let mut station = Station::with_backend(
+        "lossy-enable",
+        inchworm_tests::armhw(),
+        &["--inject", "frame-loss:rate=0.5"],
+        "default",
+        out_dir.path(),
+    );
+    // armd's loop runs: armhw configured the drives and answers.
+    let status = station.status();
+    assert_eq!(status["backend"]["connected"], true, "{status}");
+    let mut armhw = station.armsim.take().unwrap();
+    let running = armhw.child.as_mut().unwrap().try_wait().unwrap().is_none();
+    armhw.signal(libc::SIGTERM);
+    let (_, _, err) = armhw.wait_with_output(Duration::from_secs(20));
+    println!("armhw with frame-loss:rate=0.5: {}", err.trim());
+    assert!(!err.contains("answered none"), "{err}");
+    assert!(running, "armhw exited: {err}");
+}
