@@ -168,7 +168,8 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     };
     let summary_path = out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    if let Err(e) = std::fs::write(&summary_path, json) {
+    // Whole or not at all: a full disk leaves no empty summary.
+    if let Err(e) = inchworm_protocol::replace_file(&summary_path, json.as_bytes()) {
         output_faults.push(output_error(&summary_path, e));
     }
     let page = inchworm_walk_page::write_replay_page(&out_dir, &config.model, &config.world);

@@ -5,11 +5,14 @@
 use hdrhistogram::serialization::interval_log::{IntervalLogWriterBuilder, Tag};
 use hdrhistogram::serialization::V2DeflateSerializer;
 use hdrhistogram::Histogram;
+use inchworm_protocol::replace_file;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, SystemTime};
 
-/// Writes `<dir>/<name>.hlog` and `<dir>/<name>.hgrm`; returns both paths.
+/// Writes `<dir>/<name>.hlog` and `<dir>/<name>.hgrm`, each whole or not at all
+/// (made in memory, then [`replace_file`]: a full disk leaves no empty or cut file);
+/// returns both paths.
 pub fn write_histogram(
     dir: &Path,
     name: &str,
@@ -17,21 +20,22 @@ pub fn write_histogram(
     span: Duration,
 ) -> std::io::Result<[PathBuf; 2]> {
     let log_path = dir.join(format!("{name}.hlog"));
-    let mut file = std::fs::File::create(&log_path)?;
+    let mut log = Vec::new();
     let mut serializer = V2DeflateSerializer::new();
     let mut writer = IntervalLogWriterBuilder::new()
         .add_comment(&format!("inchworm {name}, values in nanoseconds"))
         .with_start_time(SystemTime::now())
         .with_max_value_divisor(1000.0)
-        .begin_log_with(&mut file, &mut serializer)?;
+        .begin_log_with(&mut log, &mut serializer)?;
     let tag = Tag::new(name);
     writer
         .write_histogram(h, Duration::ZERO, span, tag)
         .map_err(|e| std::io::Error::other(format!("{e}")))?;
     drop(writer);
+    replace_file(&log_path, &log)?;
 
     let text_path = dir.join(format!("{name}.hgrm"));
-    std::fs::write(&text_path, percentile_distribution(h, 1000.0))?;
+    replace_file(&text_path, percentile_distribution(h, 1000.0).as_bytes())?;
     Ok([log_path, text_path])
 }
 

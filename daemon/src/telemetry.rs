@@ -167,7 +167,7 @@ pub fn write_csv(
                     }
                     Err(e) => {
                         health.fail(&f.current, &e, rows);
-                        // A failed write may have left half a row: nothing more goes into this file.
+                        // The file ends at its last whole row; nothing more goes into it.
                         file = Err(());
                     }
                 },
@@ -213,7 +213,13 @@ impl RotatingCsv {
                 self.rotate(bound)?;
             }
         }
-        self.file.write_all(rows)?;
+        if let Err(e) = self.file.write_all(rows) {
+            // A full disk may have taken part of the batch: cut the file back to
+            // its last whole row, so that what is on disk is whole rows only and
+            // as many as were counted written.
+            let _ = self.file.set_len(self.bytes);
+            return Err(e);
+        }
         self.bytes += rows.len() as u64;
         Ok(())
     }

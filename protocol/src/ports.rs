@@ -33,8 +33,8 @@ pub use instance_owner::{InstanceOwner, OwnerError, Role};
 pub use node::Node;
 pub use protocol_attribute::PROTOCOL_VERSION_ATTRIBUTE;
 pub use state_dir::{
-    default_location, iceoryx2_files_of_another_user, user_name, StateDir, StateDirError,
-    STATE_DIR_VARIABLE,
+    default_location, iceoryx2_files_of_another_user, replace_file, user_name, StateDir,
+    StateDirError, STATE_DIR_VARIABLE,
 };
 pub use topic::{Topic, TopicPublisher, TopicSpec, TopicSubscriber};
 pub use wait_timeout::listener_timeout;

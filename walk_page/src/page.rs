@@ -78,7 +78,8 @@ pub fn write_replay_page(
         instance: None,
     });
     let path = dir.join(PAGE_FILE);
-    std::fs::write(&path, page).map_err(|e| PageError::Write {
+    // Whole or not at all (a full disk leaves no cut page).
+    inchworm_protocol::replace_file(&path, page.as_bytes()).map_err(|e| PageError::Write {
         path: path.clone(),
         reason: e.to_string(),
     })?;

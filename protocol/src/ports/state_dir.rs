@@ -156,24 +156,11 @@ impl StateDir {
         Ok(Some(text))
     }
 
-    /// Replaces `name` with `bytes`: written whole to a fresh file, synced, then
-    /// renamed over it (a rename replaces a link itself, never what it points at).
+    /// Replaces `name` with `bytes` ([`replace_file`]: a rename replaces a link
+    /// itself, never what it points at).
     pub fn replace(&self, name: &str, bytes: &[u8]) -> Result<(), StateDirError> {
         let path = self.file(name);
-        let aside = self.file(&format!(".{name}.{}.new", std::process::id()));
-        let _ = std::fs::remove_file(&aside);
-        let written = OpenOptions::new()
-            .write(true)
-            .create_new(true)
-            .mode(0o600)
-            .custom_flags(libc::O_NOFOLLOW)
-            .open(&aside)
-            .and_then(|mut f| f.write_all(bytes).and_then(|_| f.sync_all()))
-            .and_then(|_| std::fs::rename(&aside, &path));
-        written.map_err(|e| {
-            let _ = std::fs::remove_file(&aside);
-            StateDirError::io(&path, e)
-        })
+        replace_file(&path, bytes).map_err(|e| StateDirError::io(&path, e))
     }
 }
 
@@ -185,6 +172,30 @@ pub fn iceoryx2_files_of_another_user() -> Option<(PathBuf, String)> {
     let path = PathBuf::from(root.to_string());
     let meta = std::fs::metadata(&path).ok()?;
     (meta.uid() != effective_uid()).then(|| (path, user_name(meta.uid())))
+}
+
+/// Replaces `path` with `bytes` so that `path` is only ever the old file or the
+/// whole new one: written to a fresh file beside it (`create_new`, `O_NOFOLLOW`,
+/// 0600), synced, then renamed over it. On a failure (a full disk) the fresh file
+/// is removed and `path` is left as it was, never empty or cut short.
+pub fn replace_file(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    let name = path
+        .file_name()
+        .map_or_else(|| "file".into(), |n| n.to_string_lossy().into_owned());
+    let aside = path.with_file_name(format!(".{name}.{}.new", std::process::id()));
+    let _ = std::fs::remove_file(&aside);
+    let written = OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .mode(0o600)
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(&aside)
+        .and_then(|mut f| f.write_all(bytes).and_then(|_| f.sync_all()))
+        .and_then(|_| std::fs::rename(&aside, path));
+    if written.is_err() {
+        let _ = std::fs::remove_file(&aside);
+    }
+    written
 }
 
 fn effective_uid() -> u32 {
