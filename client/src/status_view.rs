@@ -55,6 +55,8 @@ pub fn to_json(s: &Status) -> Value {
             "incarnation": format!("{:016x}", s.backend_incarnation),
         },
         "fault": fault_json(s),
+        "stance_adopted": (s.stance_record_unix_s != 0)
+            .then(|| inchworm_daemon::stance_record::adopted_from(s.stance_record_unix_s)),
         "drives": drives_json(s),
         "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
@@ -200,6 +202,12 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         Err(unknown) => out += &format!("  FAULT {unknown}: {}\n", s.fault_detail),
     }
     out += &backend_line(s);
+    if s.stance_record_unix_s != 0 {
+        out += &format!(
+            "  {}\n",
+            inchworm_daemon::stance_record::adopted_from(s.stance_record_unix_s)
+        );
+    }
     out += &format!("  {}\n", drives_text(s.drives.reports()));
     out += &format!(
         "  q commanded [rad]: {}\n  q measured  [rad]: {}\n  ticks {}, missed deadlines {}",

@@ -441,6 +441,7 @@ impl CommandService<'_> {
             world_fingerprint: fingerprints.world,
             rate_hz: self.config.rate_hz,
             drives: s.drives,
+            stance_record_unix_s: self.handoff.stance_record_unix_s.load(Ordering::Relaxed),
         })
     }
 }

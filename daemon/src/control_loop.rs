@@ -129,9 +129,13 @@ pub fn run(
     let remembered = config
         .remembered_stance
         .and_then(|r| r.valid_for(first.backend_incarnation, &config.fingerprints()));
-    if let (Some(record), Some(_), true) = (config.remembered_stance, remembered, config.log_events)
-    {
-        eprintln!("armd: {}", record.adoption());
+    if let (Some(record), Some(_)) = (config.remembered_stance, remembered) {
+        handoff
+            .stance_record_unix_s
+            .store(record.written_unix_s, Ordering::Relaxed);
+        if config.log_events {
+            eprintln!("armd: {}", record.adoption());
+        }
     }
     let stance = latched_bases_of(&config.world, first.latched_base)
         .and_then(|latched| {

@@ -78,6 +78,8 @@ pub struct Handoff {
     pub reset_requested: AtomicBool,
     /// Events the loop could not queue (the queue was full); reported, never silent.
     pub events_dropped: AtomicU64,
+    /// The write time of the stance record the loop adopted at start (0: none), for status.
+    pub stance_record_unix_s: AtomicU64,
     /// Set by the loop once it has left.
     pub loop_finished: AtomicBool,
     /// The telemetry writer's health (the loop never touches it).
@@ -94,6 +96,7 @@ impl Default for Handoff {
             stop_requested: AtomicBool::new(false),
             reset_requested: AtomicBool::new(false),
             events_dropped: AtomicU64::new(0),
+            stance_record_unix_s: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
             output: OutputHealth::default(),
         }

@@ -134,15 +134,24 @@ impl StanceRecord {
 
     /// The log line a daemon that adopts this record writes.
     pub fn adoption(&self) -> String {
-        let when = UNIX_EPOCH + Duration::from_secs(self.written_unix_s);
         format!(
-            "stance adopted from the record of {} (support end {} on base #{}, roll {:.4} rad)",
-            humantime::format_rfc3339_seconds(when),
+            "{} (support end {} on base #{}, roll {:.4} rad)",
+            adopted_from(self.written_unix_s),
             self.support_end,
             self.support_base,
             self.support_roll
         )
     }
+}
+
+/// `stance adopted from the record of <time>`, for the record written at `unix_s`
+/// (the log's words and status's).
+pub fn adopted_from(unix_s: u64) -> String {
+    let when = UNIX_EPOCH + Duration::from_secs(unix_s);
+    format!(
+        "stance adopted from the record of {}",
+        humantime::format_rfc3339_seconds(when)
+    )
 }
 
 /// `roll` in [-pi, pi] (a roll about the base axis is the same a turn away).

@@ -445,6 +445,9 @@ pub struct Status {
     pub rate_hz: f64,
     /// The backend's joint drives from its newest feedback (`count` 0: it has none).
     pub drives: DriveReports,
+    /// When the stance record this daemon adopted at start was written (seconds since
+    /// 1970); 0: it took no stance from a record.
+    pub stance_record_unix_s: u64,
 }
 
 impl Status {
@@ -485,6 +488,7 @@ impl Status {
             world_fingerprint: 0,
             rate_hz: 0.0,
             drives: DriveReports::none(),
+            stance_record_unix_s: 0,
         }
     }
     /// The active fault; an unknown byte is an error.

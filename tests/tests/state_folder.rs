@@ -140,9 +140,23 @@ fn a_tampered_stance_record_refuses_the_start_and_the_untouched_one_is_adopted()
     std::fs::write(&record, &original).unwrap();
     let armd = station.spawn_armd(out_dir.path());
     station.armd = Some(armd);
-    station.wait_status(Duration::from_secs(60), |s| {
-        s["phase"] != serde_json::Value::Null
-    });
+    let status = station.wait_status(Duration::from_secs(60), |s| s["phase"] == "idle");
+    let said = status["stance_adopted"]
+        .as_str()
+        .unwrap_or_default()
+        .to_string();
+    println!("status: {said}");
+    assert!(
+        said.starts_with("stance adopted from the record of 20"),
+        "{status}"
+    );
+    let text = station.armctl(&["status"], Duration::from_secs(20));
+    assert!(
+        inchworm_tests::text(&text.stdout).contains("stance adopted from the record of"),
+        "{}",
+        inchworm_tests::text(&text.stdout)
+    );
+
     let (status, err) = station.terminate_daemon();
     assert!(status.success(), "{err}");
     let line = err
