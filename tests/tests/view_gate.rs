@@ -298,4 +298,30 @@ fn listening_off_loopback_needs_a_token_of_the_users() {
         view.url
     );
     assert_eq!(view.send(&view.ask("GET", "~/", "")).0, 200);
+
+    // The token from the environment (hidden from other users' `ps`).
+    let mut child = std::process::Command::new(armctl())
+        .args([
+            "view",
+            "--instance",
+            &instance,
+            "--port",
+            "0",
+            "--bind",
+            "0.0.0.0",
+        ])
+        .env("INCHWORM_VIEW_TOKEN", "a-token-from-the-environment")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut first = String::new();
+    std::io::BufRead::read_line(
+        &mut std::io::BufReader::new(child.stdout.as_mut().unwrap()),
+        &mut first,
+    )
+    .unwrap();
+    let _ = child.kill();
+    let _ = child.wait();
+    assert!(first.contains("/a-token-from-the-environment/"), "{first}");
 }

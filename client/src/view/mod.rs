@@ -33,8 +33,14 @@ pub struct ViewArgs {
     #[arg(long, default_value_t = IpAddr::V4(Ipv4Addr::LOCALHOST))]
     bind: IpAddr,
     /// The secret in the page's URL (at least 16 letters, digits, `-` or `_`);
-    /// without it a fresh one is made each run (loopback only).
-    #[arg(long, value_name = "SECRET")]
+    /// without it a fresh one is made each run (loopback only). Prefer the
+    /// environment variable: other local users can read a command line, not it.
+    #[arg(
+        long,
+        value_name = "SECRET",
+        env = "INCHWORM_VIEW_TOKEN",
+        hide_env_values = true
+    )]
     token: Option<String>,
     /// `--arm` and `--world`: the ones the daemon runs.
     #[command(flatten)]
