@@ -1,13 +1,16 @@
 //! The fixed-rate control loop. Per tick: wake at the absolute deadline, take
 //! the newest feedback and any new goal, let supervision judge the backend,
-//! advance the step machine, publish one setpoint, poll for its feedback until
-//! shortly before the next deadline, and record the timings. It waits only on
-//! its own clock (never on a listener whose wake-up the kernel rounds), so the
-//! backend being silent, slow or gone does not change its timing. After
-//! start-up it allocates nothing, takes no locks and writes nothing but shared
-//! memory.
+//! advance the step machine, publish one setpoint and notify the backend, hand
+//! off telemetry, then sleep until that setpoint's feedback arrives (woken by
+//! the backend's notify, `feedback_wait`) or shortly before the next deadline,
+//! and record the timings. Every timeout it sleeps with is an absolute
+//! CLOCK_MONOTONIC deadline in nanoseconds (never a listener's own timeout,
+//! which the kernel rounds to its tick), so the backend being silent, slow or
+//! gone does not change its timing. After start-up it allocates nothing, takes
+//! no locks and writes nothing but shared memory.
 use crate::config::DaemonConfig;
-use crate::deadline_clock::{monotonic_ns, sleep_until, DeadlineClock, Wake};
+use crate::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
+use crate::feedback_wait::{wait_ready_until, Woke};
 use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
 use crate::latency::{Figure, LatencyHistograms};
 use crate::reason;
@@ -52,8 +55,10 @@ pub enum LoopError {
     Rate(#[from] crate::rate_bound::RateOutOfBounds),
 }
 
-/// How often the loop looks for the feedback of the setpoint it just sent (ns).
-const FEEDBACK_POLL_NS: u64 = 50_000;
+/// The part of each period, before the next deadline, in which the loop no longer waits
+/// for feedback but sleeps to the deadline on its clock (a tenth: feedback that comes
+/// later is taken at the start of the next tick).
+const FEEDBACK_WAIT_END_DIVISOR: u64 = 10;
 
 /// Ticks before the steady state begins (ports warmed, first samples exchanged).
 pub const WARMUP_TICKS: u64 = 500;
@@ -201,33 +206,27 @@ pub fn run(
         }
         state.guard_trips += out.guard_tripped as u64;
 
-        let sent_ns = state.publish(&setpoints, &machine);
-        state.histograms.record(
-            Figure::TickCompute,
-            monotonic_ns().saturating_sub(wake.woke_ns),
+        let ready_ns = monotonic_ns();
+        state
+            .histograms
+            .record(Figure::TickCompute, ready_ns.saturating_sub(wake.woke_ns));
+        let sent_ns = state.publish(&setpoints, &machine, ready_ns);
+        state.hand_off(
+            &telemetry,
+            handoff,
+            &machine,
+            &wake,
+            dt,
+            clock.missed_deadlines(),
         );
-
-        state.record_telemetry(&telemetry, &machine, &wake, dt);
-        let _ = handoff
-            .snapshots
-            .force_push(state.snapshot(&machine, clock.missed_deadlines()));
         if let Some(end) = out.finished {
             state.finish_goal(handoff, end);
         }
 
-        // Poll for this setpoint's feedback on our own clock, at most until shortly before
-        // the next deadline, and only while the backend answers at all.
-        let until = clock.next_deadline_ns().saturating_sub(period_ns / 10);
-        while state.supervisor.alive() {
-            if state.take_feedback(&feedback, handoff, &mut machine, Some((state.seq, sent_ns))) {
-                break;
-            }
-            let now = monotonic_ns();
-            if now + FEEDBACK_POLL_NS >= until {
-                break;
-            }
-            sleep_until(now + FEEDBACK_POLL_NS);
-        }
+        let until = clock
+            .next_deadline_ns()
+            .saturating_sub(period_ns / FEEDBACK_WAIT_END_DIVISOR);
+        state.await_feedback(&feedback, handoff, &mut machine, sent_ns, until);
 
         if stopping_for_shutdown && !machine.is_busy() {
             break;
@@ -470,7 +469,42 @@ impl LoopState {
         self.view = view_of(&fb);
     }
 
-    fn publish(&mut self, setpoints: &TopicPublisher<Setpoint>, machine: &StepMachine) -> u64 {
+    /// Sleeps until the feedback of the setpoint just sent (`self.seq`, sent at `sent_ns`)
+    /// has been taken, or until `until_ns`, and only while the backend answers at all (a
+    /// lost backend is not waited for). Woken by the backend's notify, never by a poll
+    /// interval; takes every feedback that arrives meanwhile.
+    fn await_feedback(
+        &mut self,
+        feedback: &TopicSubscriber<Feedback>,
+        handoff: &Handoff,
+        machine: &mut StepMachine,
+        sent_ns: u64,
+        until_ns: u64,
+    ) {
+        let Some(ready) = feedback.ready_descriptor() else {
+            return;
+        };
+        while self.supervisor.alive() {
+            // Cleared before looking, so a notify that comes after the look wakes the wait.
+            let _ = feedback.clear_ready();
+            if self.take_feedback(feedback, handoff, machine, Some((self.seq, sent_ns))) {
+                return;
+            }
+            match wait_ready_until(ready, until_ns) {
+                Woke::Ready => {}
+                Woke::Deadline | Woke::Failed(_) => return,
+            }
+        }
+    }
+
+    /// Sends the tick's setpoint and notifies the backend; records the publish (from
+    /// `ready_ns`, the setpoint computed, to sent) and the notify. Returns when it was sent.
+    fn publish(
+        &mut self,
+        setpoints: &TopicPublisher<Setpoint>,
+        machine: &StepMachine,
+        ready_ns: u64,
+    ) -> u64 {
         self.seq += 1;
         let s = machine.setpoint();
         let sent_ns = monotonic_ns();
@@ -488,10 +522,40 @@ impl LoopState {
         sp.setup_fingerprint = self.fingerprints.setup;
         sp.arm_fingerprint = self.fingerprints.arm;
         sp.world_fingerprint = self.fingerprints.world;
-        if setpoints.send_and_notify(&sp).is_err() {
+        if setpoints.send(&sp).is_err() {
             self.send_errors += 1;
         }
+        let published_ns = monotonic_ns();
+        self.histograms
+            .record(Figure::Publish, published_ns.saturating_sub(ready_ns));
+        // A failed wake-up is not a failed send: the backend sees the sample at its next
+        // look (as `send_and_notify` does).
+        let _ = setpoints.notify();
+        self.histograms
+            .record(Figure::Notify, monotonic_ns().saturating_sub(published_ns));
         sent_ns
+    }
+
+    /// Queues the tick's telemetry record and status snapshot (lock-free, never blocking)
+    /// and records how long that took.
+    fn hand_off(
+        &mut self,
+        telemetry: &TelemetrySender,
+        handoff: &Handoff,
+        machine: &StepMachine,
+        wake: &Wake,
+        dt: f64,
+        missed_deadlines: u64,
+    ) {
+        let start = monotonic_ns();
+        self.record_telemetry(telemetry, machine, wake, dt);
+        let _ = handoff
+            .snapshots
+            .force_push(self.snapshot(machine, missed_deadlines));
+        self.histograms.record(
+            Figure::TelemetryHandoff,
+            monotonic_ns().saturating_sub(start),
+        );
     }
 
     fn end_poses(&self, stance: &Stance, q: &JointVector) -> [Pose; 2] {

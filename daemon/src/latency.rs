@@ -6,7 +6,8 @@ use hdrhistogram::Histogram;
 pub enum Figure {
     /// Wake time minus deadline.
     WakeLatency,
-    /// From wake to setpoint published.
+    /// From wake to setpoint ready (feedback taken, supervision, step machine, IK); the
+    /// publish, notify and telemetry hand-off that follow are figures of their own.
     TickCompute,
     /// One inverse-kinematics call.
     Ik,
@@ -17,16 +18,25 @@ pub enum Figure {
     /// The backend's own tick, as its feedback stamps it: setpoint taken to
     /// feedback published (the model advanced, the state read).
     BackendTick,
+    /// Publishing the setpoint: loan shared memory, write the sample, send it.
+    Publish,
+    /// Notifying the backend's listener of the setpoint (a system call).
+    Notify,
+    /// Handing off the tick's telemetry record and status snapshot (lock-free queues).
+    TelemetryHandoff,
 }
 
 impl Figure {
-    pub const ALL: [Figure; 6] = [
+    pub const ALL: [Figure; 9] = [
         Figure::WakeLatency,
         Figure::TickCompute,
         Figure::Ik,
         Figure::SetpointOneWay,
         Figure::RoundTrip,
         Figure::BackendTick,
+        Figure::Publish,
+        Figure::Notify,
+        Figure::TelemetryHandoff,
     ];
 
     /// The figure's file name (`inchworm_protocol::LATENCY_FIGURES`, in this order).
@@ -50,7 +60,7 @@ pub fn latency_histogram() -> Histogram<u64> {
 /// One histogram per [`Figure`], 3 significant digits, 1 ns .. 60 s.
 #[derive(Debug, Clone)]
 pub struct LatencyHistograms {
-    histograms: [Histogram<u64>; 6],
+    histograms: [Histogram<u64>; Figure::ALL.len()],
 }
 
 impl Default for LatencyHistograms {
@@ -61,9 +71,8 @@ impl Default for LatencyHistograms {
 
 impl LatencyHistograms {
     pub fn new() -> LatencyHistograms {
-        let make = latency_histogram;
         LatencyHistograms {
-            histograms: [make(), make(), make(), make(), make(), make()],
+            histograms: std::array::from_fn(|_| latency_histogram()),
         }
     }
 
@@ -148,5 +157,6 @@ mod tests {
         assert_eq!(names, inchworm_protocol::LATENCY_FIGURES);
         assert_eq!(Figure::Ik.name(), "ik");
         assert_eq!(Figure::BackendTick.name(), "backend_tick");
+        assert_eq!(Figure::TelemetryHandoff.name(), "telemetry_handoff");
     }
 }

@@ -2,7 +2,8 @@
 //! the tests can host it in-process. The binary in `main.rs` is a thin shell.
 //!
 //! Where things are:
-//! - `control_loop`: the fixed-rate loop (deadlines in `deadline_clock`).
+//! - `control_loop`: the fixed-rate loop (deadlines in `deadline_clock`, the feedback wait in
+//!   `feedback_wait`).
 //! - `step_machine`: the step state machine (plans come from the `inchworm-planner` crate).
 //! - `command_service`: the command thread (requests, status, events).
 //! - `supervision`: is the backend alive, restarted, faulted, following; `config`: `DaemonConfig`.
@@ -15,6 +16,7 @@ pub mod config;
 pub mod control_loop;
 pub mod daemon;
 pub mod deadline_clock;
+pub mod feedback_wait;
 pub mod handoff;
 pub mod histogram_files;
 pub mod latency;

@@ -2,7 +2,9 @@
 //! counting, pooling global allocator watches the loop thread and sees no call
 //! to the system allocator through
 //! - a whole two-step walk (Cartesian phases with IK on every tick,
-//!   joint-space transfers, latching, publish and receive over iceoryx2);
+//!   joint-space transfers, latching, publish and receive over iceoryx2, and
+//!   the sleep on the feedback topic's ready event until each setpoint's
+//!   feedback arrives: `feedback_wait`);
 //! - a stop in the middle of a step;
 //! - the backend lost in the middle of a step (its ports gone, no feedback);
 //! - a backend that refuses setpoints, then reports a fault in
@@ -183,6 +185,14 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
 
     let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
     assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
+    // The feedback wait ran and woke on feedback: most setpoints' round trips were taken
+    // inside it (a round trip is recorded only there).
+    let round_trips = report.loop_report.histograms.get(Figure::RoundTrip).len();
+    let sent = report.loop_report.counters.setpoints_sent;
+    assert!(
+        round_trips * 2 >= sent,
+        "only {round_trips} of {sent} setpoints' feedback was awaited"
+    );
     assert_no_system_allocation("walk", &report, 10_000, 0);
 }
 

@@ -133,7 +133,7 @@ fn a_short_bench_reports_every_figure_with_finite_ratios_and_writes_its_files() 
     );
 
     let aims = report["aims"].as_array().expect("aims");
-    assert_eq!(aims.len(), 7, "{aims:?}");
+    assert_eq!(aims.len(), 10, "{aims:?}");
     for a in aims {
         number_or_null(&a["measured"], "aim measured");
         assert!(

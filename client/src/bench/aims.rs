@@ -1,4 +1,4 @@
-//! The aims of issues 4 and 7, judged from the figures of this run (never assumed).
+//! The aims of issues 4, 7 and 20, judged from the figures of this run (never assumed).
 use super::figures::FigureSet;
 use super::sweep::{SweepPoint, WITHIN_FACTOR};
 use serde::Serialize;
@@ -39,21 +39,32 @@ pub fn judge(figures: &FigureSet, sweep: &[SweepPoint], top_rate_hz: f64) -> Vec
             1.2,
         ),
         at_most(
-            "tick_compute_p99_under_20us",
-            "tick compute time p99 (IK included) under 20 us".into(),
+            "tick_compute_p99_under_10us",
+            "tick compute p99 (wake to setpoint ready, IK included; publish, notify and telemetry hand-off are rows of their own) under 10 us".into(),
             figures
                 .get("tick_compute")
                 .filter(|r| r.summary.count > 0)
                 .map(|r| r.summary.p99_us),
-            20.0,
+            10.0,
         ),
     ];
     for mode in ["event", "poll"] {
         aims.push(at_most(
-            if mode == "event" { "setpoint_one_way_p50_within_2x_bare_event" } else { "setpoint_one_way_p50_within_2x_bare_poll" },
-            format!("setpoint one-way p50 at most 2 x bare iceoryx2 one-way p50 (backend waits by {mode})"),
+            if mode == "event" { "setpoint_one_way_p50_within_1.2x_bare_event" } else { "setpoint_one_way_p50_within_1.2x_bare_poll" },
+            format!("setpoint one-way p50 at most 1.2 x bare iceoryx2 one-way p50 (backend waits by {mode})"),
             ratio(&format!("setpoint_one_way_{mode}"), P50),
-            2.0,
+            1.2,
+        ));
+    }
+    for (mode, limit, name) in [
+        ("event", 1.5, "round_trip_p50_within_1.5x_bare_event"),
+        ("poll", 2.0, "round_trip_p50_within_2x_bare_poll"),
+    ] {
+        aims.push(at_most(
+            name,
+            format!("round trip p50 at most {limit} x bare iceoryx2 ping-pong p50 (backend waits by {mode})"),
+            ratio(&format!("round_trip_{mode}"), P50),
+            limit,
         ));
     }
     for mode in ["event", "poll"] {
@@ -70,15 +81,26 @@ pub fn judge(figures: &FigureSet, sweep: &[SweepPoint], top_rate_hz: f64) -> Vec
             0.25,
         ));
     }
-    let top = sweep.iter().find(|p| p.rate_hz == top_rate_hz);
-    aims.push(Aim {
-        name: "sustains_10khz_within_1.2x_baseline_missed_rate",
-        aim: format!(
-            "at {top_rate_hz:.0} Hz under the walk (IK per tick in Cartesian phases), smoothed missed-deadline rate at most {WITHIN_FACTOR} x the bare loop's"
+    for (rate_hz, name) in [
+        (
+            top_rate_hz / 2.0,
+            "sustains_5khz_within_1.2x_baseline_missed_rate",
         ),
-        measured: top.map(|p| p.smoothed_ratio),
-        limit: WITHIN_FACTOR,
-        met: top.map(|p| p.within),
-    });
+        (
+            top_rate_hz,
+            "sustains_10khz_within_1.2x_baseline_missed_rate",
+        ),
+    ] {
+        let point = sweep.iter().find(|p| p.rate_hz == rate_hz);
+        aims.push(Aim {
+            name,
+            aim: format!(
+                "at {rate_hz:.0} Hz under the walk (IK per tick in Cartesian phases), smoothed missed-deadline rate at most {WITHIN_FACTOR} x the bare loop's"
+            ),
+            measured: point.map(|p| p.smoothed_ratio),
+            limit: WITHIN_FACTOR,
+            met: point.map(|p| p.within),
+        });
+    }
     aims
 }

@@ -45,7 +45,7 @@ const TOP_RATE_HZ: f64 = 10_000.0;
 /// against the period for both runs (`backend_tick_event`, `backend_tick_poll`): with
 /// `--backend physics` that is a rigid-body step, which costs several times more on a core
 /// that slept since the last one.
-/// Prints one table with ratios to the baselines, the sweep and the aims of issues 4 and 7,
+/// Prints one table with ratios to the baselines, the sweep and the aims of issues 4, 7 and 20,
 /// and writes
 /// each histogram as .hlog (HdrHistogram log) and .hgrm (percentile distribution) plus
 /// latency.svg into --out. The daemon runs' own telemetry goes to --out/runs/.
@@ -240,12 +240,31 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         event.histograms.get(Figure::WakeLatency),
         Against::Row("bare_wake_latency".into()),
     );
-    figures.measured(
-        "tick_compute",
-        "control loop: wake to setpoint published",
-        event.histograms.get(Figure::TickCompute),
-        Against::Period { period_us },
-    );
+    for (name, what, figure) in [
+        (
+            "tick_compute",
+            "control loop: wake to setpoint ready",
+            Figure::TickCompute,
+        ),
+        (
+            "publish",
+            "control loop: loan, write, send",
+            Figure::Publish,
+        ),
+        ("notify", "control loop: notify the backend", Figure::Notify),
+        (
+            "telemetry_handoff",
+            "control loop: telemetry, snapshot queued",
+            Figure::TelemetryHandoff,
+        ),
+    ] {
+        figures.measured(
+            name,
+            what,
+            event.histograms.get(figure),
+            Against::Period { period_us },
+        );
+    }
     figures.measured(
         "ik",
         "one inverse-kinematics call",

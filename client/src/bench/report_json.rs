@@ -80,7 +80,7 @@ pub fn render(report: &BenchReport) -> Value {
         "rate_hz": report.rate_hz,
         "duration_s": report.duration_s,
         "realtime": report.realtime,
-        "units": "microseconds; ratio = figure's percentile / its baseline's (for tick_compute and ik: / the period)",
+        "units": "microseconds; ratio = figure's percentile / its baseline's (for tick_compute, publish, notify, telemetry_handoff and ik: / the period)",
         "round_trip_baseline": ROUND_TRIP_BASELINE,
         "figures": figures,
         "missed_deadlines": {"baseline": deadlines(&report.baseline_deadlines), "workloads": workloads},

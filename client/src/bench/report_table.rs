@@ -62,7 +62,7 @@ pub fn render(report: &BenchReport) -> String {
     );
     let _ = writeln!(
         out,
-        "tick_compute and ik have no same-run baseline: their ratio is the fraction of the period."
+        "tick_compute, publish, notify, telemetry_handoff and ik have no same-run baseline: their ratio is the fraction of the period."
     );
     let _ = writeln!(out, "{ROUND_TRIP_BASELINE}.");
 
@@ -119,7 +119,7 @@ pub fn render(report: &BenchReport) -> String {
     );
     let _ = writeln!(out, "  {SWEEP_SMOOTHING}.");
 
-    let _ = writeln!(out, "\naims (issues 4 and 7):");
+    let _ = writeln!(out, "\naims (issues 4, 7 and 20):");
     for aim in &report.aims {
         let verdict = match aim.met {
             Some(true) => "met",

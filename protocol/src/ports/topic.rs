@@ -370,6 +370,35 @@ impl<T: Copy + ZeroCopySend + Debug + 'static> TopicSubscriber<T> {
         }
     }
 
+    /// The descriptor that turns readable when a publisher notifies the paired ready event,
+    /// for a caller that waits on it together with a clock of its own (`ppoll` with a
+    /// nanosecond timeout, where iceoryx2's own timed waits round to the kernel tick or to
+    /// a millisecond); `None` on a topic without a ready event. Valid while `self` lives.
+    pub fn ready_descriptor(&self) -> Option<std::os::fd::RawFd> {
+        use iceoryx2::prelude::FileDescriptorBased;
+        // SAFETY: the handle is only read; the listener keeps the descriptor open as long
+        // as `self`, and callers only poll it.
+        self.listener
+            .as_ref()
+            .map(|listener| unsafe { listener.file_descriptor().native_handle() })
+    }
+
+    /// Takes the ready event's pending wake-ups without blocking, so that
+    /// [`ready_descriptor`](Self::ready_descriptor) stays quiet until the next notify.
+    /// No allocation; does nothing on a topic without a ready event.
+    pub fn clear_ready(&self) -> Result<(), WaitError> {
+        match &self.listener {
+            Some(listener) => match listener.try_wait(|_| ()) {
+                Ok(_) | Err(ListenerWaitError::InterruptSignal) => Ok(()),
+                Err(reason) => Err(WaitError::Listen {
+                    service: self.ready_service.clone(),
+                    reason,
+                }),
+            },
+            None => Ok(()),
+        }
+    }
+
     /// Whether [`wait`](Self::wait) sleeps on a paired ready event (`true`) or polls.
     pub fn has_ready_event(&self) -> bool {
         self.listener.is_some()
