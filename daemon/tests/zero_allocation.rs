@@ -124,6 +124,7 @@ impl Daemon {
                     && s.goal_active == 0
                     && s.last_outcome() != Ok(OutcomeCode::None)
                 {
+                    eprintln!("goal {goal_id} ended: {}", s.last_reason);
                     return s.last_outcome().expect("a known outcome code");
                 }
             }
