@@ -12,7 +12,7 @@ use parry3d_f64::query;
 use parry3d_f64::shape::{Capsule, Cuboid};
 
 /// Two segments per link.
-const SEGMENTS: usize = 2 * JOINTS;
+pub const SEGMENTS: usize = 2 * JOINTS;
 /// Clearances beyond this are not measured exactly (m): a link's bounding
 /// box that far from an obstacle's is reported at this distance.
 const FAR: f64 = 1.0;
@@ -34,6 +34,16 @@ pub struct Clearance {
     /// The link, numbered like the joint that turns it (1..=7).
     pub link: usize,
     pub obstacle: Obstacle,
+}
+
+/// One straight piece of a link's core: the link's surface is within its
+/// radius of the piece.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LinkSegment {
+    /// Numbered like the joint that turns it (1..=7).
+    pub link: usize,
+    pub start: Vector3<f64>,
+    pub end: Vector3<f64>,
 }
 
 /// The arm's capsules and the station's boxes, ready for queries.
@@ -107,14 +117,36 @@ impl CollisionModel {
         std::array::from_fn(|k| (0..JOINTS).map(|j| reach[j][k] * (a[j] - b[j]).abs()).sum())
     }
 
-    /// The link capsules at `q` for `chain` rooted at `root` (world pose of
-    /// the chain's base end): (link number, start, end, radius).
-    fn capsules(
+    /// An upper bound on how far any point of link `b` moves relative to
+    /// link `a` (numbered 1..=7, `a < b`) between `qa` and `qb` (m): only the
+    /// joints between them turn one against the other, whichever end is the
+    /// chain's base.
+    pub fn link_pair_displacement_bound(
+        &self,
+        a: usize,
+        b: usize,
+        qa: &JointVector,
+        qb: &JointVector,
+    ) -> f64 {
+        let reach = &self.link_reach[0];
+        (a..b)
+            .map(|j| reach[j][b - 1] * (qa[j] - qb[j]).abs())
+            .sum()
+    }
+
+    /// The link segments at `q` for `chain` rooted at `root` (world pose of
+    /// the chain's base end), two per link in order from end 0: each link's
+    /// `d` part then its `a` part, with the end links' faces pulled back by
+    /// their standoff. Every link's surface is within its radius
+    /// ([`Self::link_radius`]) of its two segments. The one description of
+    /// the link geometry: the exact check and the planner's sphere check both
+    /// read it.
+    pub fn link_segments(
         &self,
         chain: &Chain,
         root: &Pose,
         q: &JointVector,
-    ) -> [(usize, Capsule); SEGMENTS] {
+    ) -> [LinkSegment; SEGMENTS] {
         let mut frames = [Pose::identity(); JOINTS + 1];
         chain.fk_frames(q, &mut frames);
         // DH frame k of the model, in the world.
@@ -125,7 +157,12 @@ impl CollisionModel {
             };
             root * f
         };
-        let mut out = [(0, Capsule::new(ParryVector::ZERO, ParryVector::ZERO, 0.0)); SEGMENTS];
+        let zero = Vector3::zeros();
+        let mut out = [LinkSegment {
+            link: 0,
+            start: zero,
+            end: zero,
+        }; SEGMENTS];
         let mut previous = dh(0);
         for k in 0..JOINTS {
             let next = dh(k + 1);
@@ -150,12 +187,39 @@ impl CollisionModel {
                     a_part = (d_part.1, d_part.1);
                 }
             }
-            let r = self.radii[k];
-            out[2 * k] = (k + 1, Capsule::new(vector(&d_part.0), vector(&d_part.1), r));
-            out[2 * k + 1] = (k + 1, Capsule::new(vector(&a_part.0), vector(&a_part.1), r));
+            out[2 * k] = LinkSegment {
+                link: k + 1,
+                start: d_part.0,
+                end: d_part.1,
+            };
+            out[2 * k + 1] = LinkSegment {
+                link: k + 1,
+                start: a_part.0,
+                end: a_part.1,
+            };
             previous = next;
         }
         out
+    }
+
+    /// The radius of link `link` (numbered 1..=7) about its segments (m).
+    pub fn link_radius(&self, link: usize) -> f64 {
+        self.radii[link - 1]
+    }
+
+    /// The link capsules at `q` (from [`Self::link_segments`]): (link number, capsule).
+    fn capsules(
+        &self,
+        chain: &Chain,
+        root: &Pose,
+        q: &JointVector,
+    ) -> [(usize, Capsule); SEGMENTS] {
+        self.link_segments(chain, root, q).map(|s| {
+            (
+                s.link,
+                Capsule::new(vector(&s.start), vector(&s.end), self.radii[s.link - 1]),
+            )
+        })
     }
 
     /// The smallest clearance at `q` over every link against every solid and

@@ -30,7 +30,7 @@ pub mod world;
 
 pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
-pub use collision::{Clearance, CollisionModel, Obstacle};
+pub use collision::{Clearance, CollisionModel, LinkSegment, Obstacle};
 pub use error::{IkError, ModelError, WorldError};
 pub use fingerprint::{arm_fingerprint, setup_fingerprint, world_fingerprint};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};

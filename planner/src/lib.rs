@@ -8,6 +8,7 @@
 //! - `route`: the search for a sequence of steps to a base; `tuning`: the planner's numbers.
 
 pub mod cartesian_track;
+pub mod clearance;
 pub mod latch_drop;
 pub mod route;
 pub mod stance;
