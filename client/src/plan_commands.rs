@@ -312,7 +312,7 @@ fn phase_lines(planner: &Planner, step: &StepPlan) -> Vec<String> {
         ));
         lines.push(format!("retreat   {:6.2} s  {}", r.duration(), near(&c)));
     }
-    let segments = step.transfer.segments().len();
+    let segments = step.transfer.segment_count();
     lines.push(format!(
         "transfer  {:6.2} s  {}  {}",
         step.transfer.duration(),
@@ -320,7 +320,7 @@ fn phase_lines(planner: &Planner, step: &StepPlan) -> Vec<String> {
         if segments == 1 {
             "direct".to_string()
         } else {
-            format!("through {} raised posture(s)", segments - 1)
+            format!("through {} waypoint(s)", segments - 1)
         }
     ));
     lines.push(format!(
@@ -349,7 +349,7 @@ fn step_json(planner: &Planner, s: &StepPlan) -> Value {
     phases.push(json!({
         "phase": "transfer",
         "duration_s": s.transfer.duration(),
-        "segments": s.transfer.segments().len(),
+        "segments": s.transfer.segment_count(),
         "nearest": clearance_json(planner, &s.clearance.transfer),
     }));
     phases.push(json!({"phase": "approach", "duration_s": s.approach.duration(), "nearest": clearance_json(planner, &s.clearance.approach)}));

@@ -132,7 +132,7 @@ fn legal_walk(targets: &[usize], mut support: usize, mut swing: Option<usize>) -
 }
 
 /// A post put where the first step's direct transfer sweeps link 4: the step
-/// is then planned around it (through raised postures) and walked with every
+/// is then planned around it (the transfer search) and walked with every
 /// tick clear of it, or refused naming the link and the post.
 #[test]
 fn a_solid_in_the_transfers_way_is_gone_around_or_named() {
@@ -146,7 +146,7 @@ fn a_solid_in_the_transfers_way_is_gone_around_or_named() {
         .unwrap();
     let step = *plan.step(0).unwrap();
     assert_eq!(
-        step.transfer.segments().len(),
+        step.transfer.segment_count(),
         1,
         "the free station needs no detour"
     );

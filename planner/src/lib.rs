@@ -13,5 +13,6 @@ pub mod latch_drop;
 pub mod route;
 pub mod stance;
 pub mod step_plan;
+pub mod transfer;
 pub mod transfer_path;
 pub mod tuning;

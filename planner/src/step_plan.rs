@@ -14,8 +14,6 @@ use std::f64::consts::{FRAC_PI_4, TAU};
 
 /// Rolls about the base axis the released end may turn by while it backs away.
 const RETREAT_ROLLS: [f64; 3] = [0.0, FRAC_PI_4, -FRAC_PI_4];
-/// Cheapest latch candidates whose approach is tried before the step is refused.
-const APPROACH_CANDIDATES: usize = 24;
 use thiserror::Error;
 
 /// Everything the loop needs to run one step, in the support chain's frame.
@@ -101,14 +99,8 @@ pub enum MoveError {
         distance: f64,
         margin: f64,
     },
-    #[error("the transfer, direct and through {waypoints} raised postures, brings link {link} within {distance:.4} m of {obstacle} (margin {margin:.4} m)")]
-    TransferTooClose {
-        waypoints: usize,
-        link: usize,
-        obstacle: String,
-        distance: f64,
-        margin: f64,
-    },
+    #[error("the transfer found has {segments} segments after shortening, more than the {max} a plan holds")]
+    TransferTooLong { segments: usize, max: usize },
 }
 
 #[derive(Debug, Clone, PartialEq, Error)]
@@ -151,8 +143,38 @@ pub enum PlanError {
         tried: usize,
         reason: Box<PlanError>,
     },
+    #[error("every one of the {goals} pre-approach configurations for base `{base}` (over rolls, locked-joint values and IK branches) is in collision: the cheapest brings link {link} within {keep:.4} m of {obstacle}")]
+    GoalsBlocked {
+        base: String,
+        goals: usize,
+        link: usize,
+        obstacle: String,
+        /// The clearance the search's samples keep (m): the margin plus half the check step.
+        keep: f64,
+    },
+    #[error("the arm cannot start the transfer to base `{base}`: after the retreat link {link} is within {keep:.4} m of {obstacle} (the search keeps the margin plus half its check step)")]
+    TransferStartTooClose {
+        base: String,
+        link: usize,
+        obstacle: String,
+        keep: f64,
+    },
+    #[error("no transfer to base `{base}` found within the search budget ({iterations} iterations of RRT-Connect toward {goals} clear pre-approach configurations)")]
+    NoTransferPath {
+        base: String,
+        iterations: usize,
+        goals: usize,
+    },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
+}
+
+/// The limits a step's motion is timed with: each joint's velocity and
+/// acceleration limit times `fraction`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MotionLimits {
+    pub joints: [JointLimits; JOINTS],
+    pub fraction: f64,
 }
 
 /// What the planner needs to know of the arm and the station.
@@ -165,7 +187,7 @@ pub struct Planner<'a> {
 }
 
 impl Planner<'_> {
-    fn base_name(&self, i: usize) -> String {
+    pub(crate) fn base_name(&self, i: usize) -> String {
         self.world.bases[i].name.clone()
     }
 
@@ -238,7 +260,6 @@ impl Planner<'_> {
         let lock_index = joint_next_to(stance.support);
         let t = self.tuning;
 
-        let clearance = self.collision_model();
         let (retreat, retreat_clearance, transfer_start) = match self.plan_retreat(stance, &q)? {
             Some((track, q_after, c)) => (Some(track), Some(c), q_after),
             None => (None, None, q),
@@ -290,82 +311,15 @@ impl Planner<'_> {
             });
         }
         candidates.sort_by(|a, b| a.cost.total_cmp(&b.cost));
-
-        // The cheapest candidate whose approach can be followed tick by tick
-        // and from whose end the other end can back away again.
-        let mut blocked = None;
-        let mut stranded: Option<(String, PlanError)> = None;
-        let mut tried = 0;
-        for c in candidates.iter().take(APPROACH_CANDIDATES) {
-            tried += 1;
-            let (roll, pre_q) = (&c.roll, &c.pre_q);
-            let latch = latch_pose(&root_inv, self.world, target, *roll, swing);
-            let line = CartesianLine::new(chain.fk(pre_q), latch);
-            let found = self
-                .track(line, c.lock, &chain, pre_q)
-                .map_err(MoveError::from)
-                .and_then(|(approach, latch_q)| {
-                    let approach_clearance = self.clear(
-                        &clearance,
-                        &chain,
-                        &root,
-                        approach.joint_path(&chain, limits, pre_q, self.dt),
-                    )?;
-                    let (transfer, transfer_clearance) =
-                        self.transfer(&clearance, &chain, &root, &transfer_start, pre_q)?;
-                    Ok((
-                        approach,
-                        latch_q,
-                        transfer,
-                        approach_clearance,
-                        transfer_clearance,
-                    ))
-                });
-            match found {
-                Ok((approach, latch_q, transfer, approach_clearance, transfer_clearance)) => {
-                    let after = Stance {
-                        support: swing,
-                        support_base: target,
-                        support_roll: *roll,
-                        swing_base: Some(stance.support_base),
-                    };
-                    if let Err(e) = self.plan_retreat(after, &latch_q) {
-                        stranded = stranded.or(Some((self.base_name(stance.support_base), e)));
-                        continue;
-                    }
-                    return Ok(StepPlan {
-                        target_base: target,
-                        before: stance,
-                        after,
-                        start_q: q,
-                        retreat,
-                        transfer,
-                        approach,
-                        latch_q,
-                        pre_approach_q: *pre_q,
-                        clearance: PhaseClearance {
-                            retreat: retreat_clearance,
-                            transfer: transfer_clearance,
-                            approach: approach_clearance,
-                        },
-                    });
-                }
-                Err(f) => blocked = blocked.or(Some(f)),
-            }
-        }
-        if let Some((from, reason)) = stranded {
-            return Err(PlanError::WouldStrand {
-                base: base.name.clone(),
-                from,
-                tried,
-                reason: Box::new(reason),
-            });
-        }
-        Err(PlanError::ApproachBlocked {
-            base: base.name.clone(),
-            tried,
-            reason: blocked.expect("at least one candidate was tried"),
-        })
+        let request = StepRequest {
+            stance,
+            start_q: q,
+            target,
+            retreat,
+            retreat_clearance,
+            transfer_start,
+        };
+        self.reach_goal_set(&request, &chain, &root, &candidates)
     }
 
     /// Refuses a target farther from the support base than the arm's span:
@@ -466,7 +420,7 @@ impl Planner<'_> {
     }
 
     /// A timed, rehearsed Cartesian move from `q` along `line`.
-    fn track(
+    pub(crate) fn track(
         &self,
         line: CartesianLine,
         lock: LockedJoint,
@@ -484,7 +438,7 @@ impl Planner<'_> {
         )
     }
 
-    fn collision_model(&self) -> CollisionModel {
+    pub(crate) fn collision_model(&self) -> CollisionModel {
         CollisionModel::new(self.model, self.world, self.tuning.face_standoff)
     }
 
@@ -508,7 +462,7 @@ impl Planner<'_> {
         model.sweep(chain, root, path, margin, 0.5 * margin)
     }
 
-    fn clear(
+    pub(crate) fn clear(
         &self,
         model: &CollisionModel,
         chain: &Chain,
@@ -524,37 +478,14 @@ impl Planner<'_> {
             })
     }
 
-    /// The direct quintic from `from` to `to` if it keeps clear, else the
-    /// first clear path through raised postures (`raised_postures`).
-    fn transfer(
-        &self,
-        model: &CollisionModel,
-        chain: &Chain,
-        root: &Pose,
-        from: &JointVector,
-        to: &JointVector,
-    ) -> Result<(TransferPath, Clearance), MoveError> {
-        let fraction = self.tuning.joint_limit_fraction;
-        let limits = &self.model.limits;
-        let direct = TransferPath::through(&[*from, *to], limits, fraction);
-        let first = match self.sweep(model, chain, root, direct.samples(self.dt)) {
-            Ok(c) => return Ok((direct, c)),
-            Err(c) => c,
-        };
-        let options = raised_postures(from, to, limits);
-        for points in &options {
-            let path = TransferPath::through(points.as_slice(), limits, fraction);
-            if let Ok(c) = self.sweep(model, chain, root, path.samples(self.dt)) {
-                return Ok((path, c));
-            }
+    /// The joint limits and the fraction of them every motion phase of a
+    /// step (retreat, transfer, approach) is timed with: the one place that
+    /// decides how fast a step moves.
+    pub fn motion_limits(&self) -> MotionLimits {
+        MotionLimits {
+            joints: self.model.limits,
+            fraction: self.tuning.joint_limit_fraction,
         }
-        Err(MoveError::TransferTooClose {
-            waypoints: options.len(),
-            link: first.link,
-            obstacle: self.obstacle_name(first.obstacle),
-            distance: first.distance,
-            margin: self.tuning.clearance_margin,
-        })
     }
 
     fn path_limits(&self) -> PathLimits {
@@ -564,7 +495,7 @@ impl Planner<'_> {
             acceleration: t.cartesian_acceleration,
             angular_speed: t.angular_speed,
             angular_acceleration: t.angular_acceleration,
-            joint_fraction: t.joint_limit_fraction,
+            joint_fraction: self.motion_limits().fraction,
             max_duration: t.max_cartesian_duration_s,
         }
     }
@@ -577,48 +508,40 @@ impl Planner<'_> {
     }
 }
 
-/// Waypoint sets for a transfer the direct quintic cannot make: the inner
-/// joints (2 to 6) pulled toward the straight posture (all zero, the arm
-/// standing out of its support base) by half and in full, first as one
-/// waypoint between the ends, then as a lift at the start and a lowering at
-/// the goal. The end joints keep their values.
-fn raised_postures(
-    from: &JointVector,
-    to: &JointVector,
-    limits: &[JointLimits; JOINTS],
-) -> Vec<Vec<JointVector>> {
-    let raise = |q: &JointVector, by: f64| {
-        let mut r = *q;
-        for j in 1..JOINTS - 1 {
-            r[j] = (q[j] * (1.0 - by)).clamp(limits[j].min, limits[j].max);
-        }
-        r
-    };
-    let mid = (from + to) * 0.5;
-    let mut options = Vec::new();
-    for by in [0.5, 1.0] {
-        options.push(vec![*from, raise(&mid, by), *to]);
-        options.push(vec![*from, raise(from, by), raise(to, by), *to]);
-    }
-    options
-}
-
 /// Makes the lock of one end joint at a value.
 type LockAt = fn(f64) -> LockedJoint;
 
-/// A pre-approach pose solved in closed form, with what produced it.
-struct Candidate {
+/// A pre-approach pose solved in closed form, with what produced it: one
+/// configuration of the transfer's goal set.
+pub(crate) struct Candidate {
     /// Slowest joint's travel from the transfer start (s at full speed).
-    cost: f64,
+    pub(crate) cost: f64,
     /// Roll of the latch about the target axis (rad).
-    roll: f64,
-    pre_q: JointVector,
+    pub(crate) roll: f64,
+    pub(crate) pre_q: JointVector,
     /// The end joint held during the approach, at its value in `pre_q`.
-    lock: LockedJoint,
+    pub(crate) lock: LockedJoint,
+}
+
+/// What a step starts from, passed to the transfer search.
+pub(crate) struct StepRequest {
+    pub(crate) stance: Stance,
+    pub(crate) start_q: JointVector,
+    pub(crate) target: usize,
+    pub(crate) retreat: Option<CartesianTrack>,
+    pub(crate) retreat_clearance: Option<Clearance>,
+    /// Joints at the end of the retreat (the start when the swing end is free).
+    pub(crate) transfer_start: JointVector,
 }
 
 /// Pose of the swing end's frame, latched on `target` with `roll`, in the support chain's frame.
-fn latch_pose(root_inv: &Pose, world: &World, target: usize, roll: f64, swing: ArmEnd) -> Pose {
+pub(crate) fn latch_pose(
+    root_inv: &Pose,
+    world: &World,
+    target: usize,
+    roll: f64,
+    swing: ArmEnd,
+) -> Pose {
     root_inv * world.bases[target].frame(roll) * swing.latch_offset()
 }
 

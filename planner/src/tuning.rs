@@ -44,6 +44,18 @@ pub struct StepTuning {
     pub roll_candidates: usize,
     /// Values of the locked support-side joint tried when planning.
     pub lock_candidates: usize,
+    /// The transfer search's budget: iterations of RRT-Connect per step,
+    /// the same for a step that succeeds and one refused.
+    pub transfer_iterations: usize,
+    /// Longest extension of a search tree in one iteration (rad, Euclidean).
+    pub transfer_extend_rad: f64,
+    /// Largest motion of any link point between two checked samples of a
+    /// transfer edge (m): samples keep the margin plus half of it.
+    pub transfer_check_step_m: f64,
+    /// Cheapest goal configurations whose straight edge is tried before the search.
+    pub direct_goals: usize,
+    /// Random shortcuts tried on a found transfer before the greedy pass.
+    pub shortcut_tries: usize,
 }
 
 impl Default for StepTuning {
@@ -68,6 +80,11 @@ impl Default for StepTuning {
             stop_time_s: 0.3,
             roll_candidates: 12,
             lock_candidates: 12,
+            transfer_iterations: 1500,
+            transfer_extend_rad: 0.5,
+            transfer_check_step_m: 0.01,
+            direct_goals: 24,
+            shortcut_tries: 40,
         }
     }
 }
