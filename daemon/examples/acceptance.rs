@@ -2,7 +2,12 @@
 //! only: from the start, each step goes to a base neither end holds (the next
 //! in order), up to 6 steps, until the planner refuses one. Prints, per set,
 //! the acceptance rate of the steps tried, how many stations were walked all
-//! 6 steps, and the plan time per step (p50, p99) of this build.
+//! 6 steps, the plan time per step (p50, p99, max) of this build, the time
+//! to a refusal (p50, p99), and, with `--oracle`, how many refused steps the
+//! oracle (the same search with a budget of about 30 s a step: 100 000
+//! iterations and every goal's straight edge) finds possible, so acceptance
+//! is also given against the steps possible per the oracle. Then the demo
+//! walk's (floor, wall, ceiling on the default station) total motion time.
 //!
 //! - `perturbed`: the default station's three bases moved by up to 6 cm and
 //!   tilted by up to 20°, plus a fourth base at a random place and axis,
@@ -11,7 +16,7 @@
 //! - `rooms`: the property test's random stations (`tests/common/random_station.rs`:
 //!   a room's slabs as solids, 4 to 7 tilted bases on its surfaces).
 //!
-//! `cargo run --release -p inchworm-daemon --example acceptance -- [STATIONS] [SEED] [--reasons]`
+//! `cargo run --release -p inchworm-daemon --example acceptance -- [STATIONS] [SEED] [--reasons] [--oracle]`
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
@@ -76,36 +81,87 @@ fn main() {
     let mut args = std::env::args().skip(1);
     let stations: usize = args.next().map_or(40, |a| a.parse().expect("STATIONS"));
     let seed: u64 = args.next().map_or(11, |a| a.parse().expect("SEED"));
-    let verbose = args.next().is_some_and(|a| a == "--reasons");
+    let flags: Vec<String> = args.collect();
+    let verbose = flags.iter().any(|a| a == "--reasons");
+    let oracle = flags.iter().any(|a| a == "--oracle");
     let model = ArmModel::preset("default").unwrap();
     let mut rng = Rng(seed);
     let perturbed: Vec<World> = (0..stations)
         .map(|_| World::from_toml_str(&station(&mut rng), "random.toml").unwrap())
         .collect();
-    report("perturbed", seed, &walk_all(&model, &perturbed, verbose));
+    report(
+        "perturbed",
+        seed,
+        &walk_all(&model, &perturbed, verbose, oracle),
+    );
     let rooms: Vec<World> = (0..stations as u64)
         .map(|k| random_station::random_station(seed.wrapping_add(k), &model).1)
         .collect();
-    report("rooms", seed, &walk_all(&model, &rooms, verbose));
+    report("rooms", seed, &walk_all(&model, &rooms, verbose, oracle));
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let planner = Planner {
+        model: &model,
+        world: &world,
+        tuning: &tuning,
+        dt: 1e-3,
+    };
+    let targets = [1, 2];
+    let walk = planner
+        .plan_walk(
+            Stance::initial(&world),
+            JointVector::from_column_slice(&world.home),
+            &targets,
+        )
+        .expect("the demo walk is planned");
+    let steps: Vec<f64> = (0..walk.len())
+        .map(|i| walk.step(i).unwrap().motion_duration())
+        .collect();
+    println!(
+        "demo walk (floor, wall, ceiling): motion time {:.2} s (steps {:?} s)",
+        steps.iter().sum::<f64>(),
+        steps
+            .iter()
+            .map(|s| (s * 100.0).round() / 100.0)
+            .collect::<Vec<_>>()
+    );
 }
 
-/// Steps tried, accepted, stations walked all 6 steps, plan times (ms).
+/// The oracle's tuning: the planner's search with a budget of about 30 s
+/// a step (`None` on a build without the search).
+fn oracle_tuning() -> Option<StepTuning> {
+    Some(StepTuning {
+        transfer_iterations: 100_000,
+        direct_goals: usize::MAX,
+        ..StepTuning::default()
+    })
+}
+
+/// Steps tried, accepted, stations walked all 6 steps, plan times (ms),
+/// refusal times (ms), refused steps the oracle was asked about and found possible.
 struct Tally {
     stations: usize,
     tried: usize,
     accepted: usize,
     walked_through: usize,
     times: Vec<f64>,
+    refusal_times: Vec<f64>,
+    oracle_asked: usize,
+    oracle_possible: usize,
 }
 
-fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool) -> Tally {
+fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool, oracle: bool) -> Tally {
     let tuning = StepTuning::default();
+    let oracle = oracle.then(oracle_tuning).flatten();
     let mut tally = Tally {
         stations: worlds.len(),
         tried: 0,
         accepted: 0,
         walked_through: 0,
         times: Vec::new(),
+        refusal_times: Vec::new(),
+        oracle_asked: 0,
+        oracle_possible: 0,
     };
     for world in worlds {
         let planner = Planner {
@@ -128,7 +184,11 @@ fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool) -> Tally {
             tally.tried += 1;
             let start = Instant::now();
             let plan = planner.plan_step(stance, q, target);
-            tally.times.push(start.elapsed().as_secs_f64() * 1e3);
+            let ms = start.elapsed().as_secs_f64() * 1e3;
+            tally.times.push(ms);
+            if plan.is_err() {
+                tally.refusal_times.push(ms);
+            }
             match plan {
                 Ok(step) => {
                     tally.accepted += 1;
@@ -139,6 +199,18 @@ fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool) -> Tally {
                 Err(e) => {
                     if verbose {
                         println!("refused: {e}");
+                    }
+                    if let Some(oracle) = &oracle {
+                        let slow = Planner {
+                            tuning: oracle,
+                            ..planner
+                        };
+                        tally.oracle_asked += 1;
+                        let found = slow.plan_step(stance, q, target).is_ok();
+                        tally.oracle_possible += usize::from(found);
+                        if verbose && found {
+                            println!("  ... possible per the oracle");
+                        }
                     }
                     break;
                 }
@@ -151,19 +223,42 @@ fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool) -> Tally {
     tally
 }
 
+/// The `p` quantile of `v` (nearest rank), NaN when empty.
+fn quantile(v: &[f64], p: f64) -> f64 {
+    let mut v = v.to_vec();
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
 fn report(set: &str, seed: u64, t: &Tally) {
-    let mut times = t.times.clone();
-    times.sort_by(f64::total_cmp);
-    let pct = |p: f64| times[((times.len() - 1) as f64 * p).round() as usize];
     println!(
         "{set}: {} stations (seed {seed}): {}/{} steps accepted ({:.1} %), \
-         {} stations walked 6 steps; plan time per step p50 {:.1} ms, p99 {:.1} ms",
+         {} stations walked 6 steps; plan time per step p50 {:.2} ms, p99 {:.2} ms, max {:.2} ms; \
+         refusal time p50 {:.2} ms, p99 {:.2} ms ({} refusals)",
         t.stations,
         t.accepted,
         t.tried,
         100.0 * t.accepted as f64 / t.tried.max(1) as f64,
         t.walked_through,
-        pct(0.5),
-        pct(0.99)
+        quantile(&t.times, 0.5),
+        quantile(&t.times, 0.99),
+        quantile(&t.times, 1.0),
+        quantile(&t.refusal_times, 0.5),
+        quantile(&t.refusal_times, 0.99),
+        t.refusal_times.len(),
     );
+    if t.oracle_asked > 0 {
+        let possible = t.accepted + t.oracle_possible;
+        println!(
+            "{set}: oracle: {} of {} refused steps possible; accepted / possible per the oracle {}/{} ({:.1} %)",
+            t.oracle_possible,
+            t.oracle_asked,
+            t.accepted,
+            possible,
+            100.0 * t.accepted as f64 / possible.max(1) as f64
+        );
+    }
 }
