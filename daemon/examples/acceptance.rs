@@ -5,7 +5,7 @@
 //! 6 steps, the plan time per step (p50, p99, max) of this build, the time
 //! to a refusal (p50, p99), and, with `--oracle`, how many refused steps the
 //! oracle (the same search with a budget of about 30 s a step: 100 000
-//! iterations and every goal's straight edge) finds possible, so acceptance
+//! iterations, every goal's straight edge, every reached goal's approach) finds possible, so acceptance
 //! is also given against the steps possible per the oracle. Then the demo
 //! walk's (floor, wall, ceiling on the default station) total motion time.
 //!
@@ -133,6 +133,7 @@ fn oracle_tuning() -> Option<StepTuning> {
     Some(StepTuning {
         transfer_iterations: 100_000,
         direct_goals: usize::MAX,
+        goal_tries: usize::MAX,
         ..StepTuning::default()
     })
 }

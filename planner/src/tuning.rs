@@ -56,6 +56,9 @@ pub struct StepTuning {
     pub direct_goals: usize,
     /// Random shortcuts tried on a found transfer before the greedy pass.
     pub shortcut_tries: usize,
+    /// Reached goals whose approach (or strand check) is tried before the
+    /// step is refused: each costs a rehearsed Cartesian track.
+    pub goal_tries: usize,
 }
 
 impl Default for StepTuning {
@@ -85,6 +88,7 @@ impl Default for StepTuning {
             transfer_check_step_m: 0.01,
             direct_goals: 24,
             shortcut_tries: 40,
+            goal_tries: 24,
         }
     }
 }

@@ -80,8 +80,9 @@ impl Planner<'_> {
             &goal_qs,
             rng.clone(),
         );
-        let mut refusals: (usize, Option<MoveError>, Option<PlanError>) = (0, None, None);
-        let mut take = |found: Found, search: &mut GoalSearch| {
+        let mut refusals = (0, None, None);
+        type Refusals = (usize, Option<MoveError>, Option<PlanError>);
+        let mut take = |found: Found, search: &mut GoalSearch, refusals: &mut Refusals| {
             let goal = found.goal;
             match self.finish_step(request, chain, root, goals[goal], found, &check, &mut rng) {
                 Ok(plan) => Some(plan),
@@ -97,17 +98,20 @@ impl Planner<'_> {
             }
         };
         for goal in 0..goals.len().min(t.direct_goals) {
+            if refusals.0 >= t.goal_tries {
+                break;
+            }
             if let Some(found) = search.direct(goal) {
-                if let Some(plan) = take(found, &mut search) {
+                if let Some(plan) = take(found, &mut search, &mut refusals) {
                     return Ok(plan);
                 }
             }
         }
-        while search.iterations < t.transfer_iterations {
+        while search.iterations < t.transfer_iterations && refusals.0 < t.goal_tries {
             let Some(found) = search.run(t.transfer_iterations - search.iterations) else {
                 break;
             };
-            if let Some(plan) = take(found, &mut search) {
+            if let Some(plan) = take(found, &mut search, &mut refusals) {
                 return Ok(plan);
             }
         }
