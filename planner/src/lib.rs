@@ -8,9 +8,11 @@
 //! - `route`: the search for a sequence of steps to a base; `tuning`: the planner's numbers.
 
 pub mod cartesian_track;
+pub mod clearance;
 pub mod latch_drop;
 pub mod route;
 pub mod stance;
 pub mod step_plan;
+pub mod transfer;
 pub mod transfer_path;
 pub mod tuning;
