@@ -223,10 +223,14 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
     let mut measured = backend.read().unwrap();
     let mut ends = Vec::new();
     let mut held_at = None;
+    let mut in_transfer = 0u64;
     let mut tick = 0u64;
     while tick < 200_000 {
         tick += 1;
-        if stall_from.is_none() && machine.phase_code() == PhaseCode::Transfer && tick > 3_000 {
+        if machine.phase_code() == PhaseCode::Transfer {
+            in_transfer += 1;
+        }
+        if stall_from.is_none() && in_transfer == 300 {
             stall_from = Some(tick);
         }
         let stalled_for = stall_from
@@ -308,7 +312,9 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     };
     // Into the transfer, then well into it (the arm moving).
     let mut ticks = 0;
-    while machine.phase_code() != PhaseCode::Transfer || ticks < 3_000 {
+    let mut in_transfer = 0;
+    while in_transfer < 300 {
+        in_transfer += (machine.phase_code() == PhaseCode::Transfer) as u32;
         if machine.phase_code() == PhaseCode::Retreat {
             fb.latched = [true, false];
         }

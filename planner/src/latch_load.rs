@@ -173,7 +173,9 @@ pub fn timing_fraction(at_full_speed: LatchLoad, payload_kg: f64) -> Result<f64,
     if used <= allowed {
         return Ok(1.0);
     }
-    let fraction = allowed / used;
+    // 1% under the margin: a path timed exactly at it lands on it, give or
+    // take the sampling.
+    let fraction = 0.99 * allowed / used;
     if fraction < SLOWEST_TIMING_FRACTION {
         return Err(PayloadTooHeavy {
             payload_kg,

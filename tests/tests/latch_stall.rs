@@ -35,22 +35,22 @@ fn stall_mid_transfer(stall_ms: u64) {
     );
     // A loaded machine can starve the physics backend past the loss bound before the
     // stall (the goal is then rejected, `backend lost`): wait for it, and send again.
-    let mut sent = 0;
-    loop {
+    for attempt in 1.. {
         station.wait_status(Duration::from_secs(60), |s| {
             s["backend"]["alive"] == true && s["fault"].is_null()
         });
         let accepted = station.armctl(&["step", "wall", "--no-wait"], Duration::from_secs(30));
-        sent += 1;
-        if accepted.status.success() {
+        assert!(accepted.status.success(), "{}", text(&accepted.stderr));
+        let moving = station.wait_status(Duration::from_secs(60), |s| {
+            let far = s["goal"]["step_progress"].as_f64().unwrap_or(0.0) > 0.3;
+            (s["phase"] == "transfer" && far) || s["last_goal"]["outcome"] == "rejected"
+        });
+        if moving["phase"] == "transfer" {
             break;
         }
-        let err = text(&accepted.stderr);
-        assert!(err.contains("backend lost") && sent < 5, "{err}");
+        let why = moving["last_goal"]["reason"].as_str().unwrap_or("");
+        assert!(why.contains("backend lost") && attempt < 5, "{moving}");
     }
-    station.wait_status(Duration::from_secs(60), |s| {
-        s["phase"] == "transfer" && s["goal"]["step_progress"].as_f64().unwrap_or(0.0) > 0.3
-    });
     let backend = station.armsim.as_ref().expect("armsim runs");
     backend.signal(libc::SIGSTOP);
     std::thread::sleep(Duration::from_millis(stall_ms));

@@ -46,8 +46,8 @@ impl MotorReference {
     /// over the next physics step of `dt` (s), else one limited step
     /// towards it. The step, not the time since the last setpoint: the
     /// motors pull to the reference from now on, whenever the last came. A
-    /// joint whose reference is itself out of reach of the arm (`arm_q`,
-    /// `arm_qd`, as measured) starts the approach from where the arm is.
+    /// joint whose setpoint is near the arm (`arm`: measured joints and
+    /// speeds) and whose reference is not starts the approach from the arm.
     pub fn take(
         &mut self,
         setpoint: (&JointVector, &JointVector),
@@ -74,7 +74,12 @@ impl MotorReference {
                 Some(read) => read(),
                 None => (self.q, self.qd),
             });
-            if (self.q[j] - arm_q[j]).abs() > FAR_FROM_THE_ARM_RAD {
+            // A setpoint near the arm (a daemon's hold where the arm is) with a
+            // reference far from it (run ahead of a lagging arm): from the arm.
+            // A setpoint far from both (a stall, a load the motors cannot move)
+            // is approached from the reference, so a lagging arm still shows.
+            let near_the_arm = (q[j] - arm_q[j]).abs() <= FAR_FROM_THE_ARM_RAD;
+            if near_the_arm && (self.q[j] - arm_q[j]).abs() > FAR_FROM_THE_ARM_RAD {
                 self.q[j] = arm_q[j];
                 self.qd[j] = arm_qd[j].clamp(-v_max, v_max);
                 if within_reach(self.q[j], self.qd[j]) {
@@ -102,9 +107,10 @@ mod tests {
     use super::*;
 
     #[test]
-    fn a_far_setpoint_is_approached_from_where_the_arm_is() {
+    fn a_hold_where_the_arm_is_is_taken_from_the_arm_and_a_far_setpoint_from_the_reference() {
         let limits = limits();
-        // The reference ran 0.5 rad ahead of an arm that lags at rest.
+        // The reference ran 0.5 rad ahead of an arm that lags at rest; a
+        // setpoint further on is approached from the reference.
         let mut r = MotorReference::at_rest(JointVector::from_element(0.5));
         let arm = JointVector::zeros();
         r.take(
@@ -113,7 +119,11 @@ mod tests {
             1e-3,
             || (arm, JointVector::zeros()),
         );
-        assert!(r.q.amax() < 0.01, "from the arm: {:?}", r.q);
+        assert!(
+            (r.q.amax() - 0.5).abs() < 0.01,
+            "from the reference: {:?}",
+            r.q
+        );
         // Held where the arm is (a daemon's hold): taken at once.
         let mut r = MotorReference::at_rest(JointVector::from_element(0.5));
         r.take((&arm, &JointVector::zeros()), &limits, 1e-3, || {
