@@ -6,7 +6,8 @@
 //!
 //! CI runs the heaviest few (`cargo test -p inchworm-tests --test payload_sweep`); the
 //! whole sweep is `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
-use inchworm_tests::{run_demo, text, Telemetry};
+use inchworm_tests::{armctl, run, run_demo, text, unique_instance, Telemetry};
+use std::time::Duration;
 
 /// Every payload of the sweep (kg).
 const SWEEP_KG: [u32; 9] = [0, 50, 100, 200, 300, 500, 700, 1000, 2000];
@@ -42,6 +43,34 @@ fn walk_with_payload(kg: u32) {
         "precondition: the payload line went in"
     );
     std::fs::write(&arm, carrying).unwrap();
+    if kg > 1000 {
+        // Refused at start, before the demo reports anything.
+        let instance = unique_instance(&format!("payload{kg}"));
+        let out_dir = dir.path().join("out");
+        let refused = run(
+            armctl(),
+            &[
+                "demo",
+                "--json",
+                "--instance",
+                &instance,
+                "--out",
+                out_dir.to_str().unwrap(),
+                "--backend",
+                "physics",
+                "--arm",
+                arm.to_str().unwrap(),
+            ],
+            Duration::from_secs(60),
+        );
+        let err = text(&refused.stderr);
+        assert!(!refused.status.success(), "{kg} kg: {err}");
+        assert!(
+            err.contains("payload_kg") && err.contains(&kg.to_string()),
+            "{err}"
+        );
+        return;
+    }
     let demo = run_demo(
         &format!("payload{kg}"),
         &["--backend", "physics", "--arm", arm.to_str().unwrap()],
@@ -52,14 +81,6 @@ fn walk_with_payload(kg: u32) {
         text(&demo.out.stdout),
         text(&demo.out.stderr)
     );
-    if kg > 1000 {
-        assert_ne!(demo.out.status.code(), Some(0), "{said}");
-        assert!(
-            report.to_string().contains("payload_kg"),
-            "the refusal names the payload: {said}"
-        );
-        return;
-    }
     assert!(
         matches!(demo.out.status.code(), Some(0 | 1)),
         "the walk succeeds or fails, no crash: {said}"
