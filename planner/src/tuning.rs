@@ -88,7 +88,7 @@ impl Default for StepTuning {
             transfer_check_step_m: 0.01,
             direct_goals: 24,
             shortcut_tries: 40,
-            goal_tries: 24,
+            goal_tries: 48,
         }
     }
 }
