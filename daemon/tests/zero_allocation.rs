@@ -194,7 +194,9 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
         round_trips * 2 >= sent,
         "only {round_trips} of {sent} setpoints' feedback was awaited"
     );
-    assert_no_system_allocation("walk", &report, 10_000, 0);
+    // The two steps take about 8,000 ticks since transfers are searched paths (before,
+    // over 10,000): the bound says the whole walk ran in steady state, not a tick count.
+    assert_no_system_allocation("walk", &report, 6_000, 0);
 }
 
 #[test]
