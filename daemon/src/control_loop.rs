@@ -37,7 +37,7 @@ pub enum LoopError {
         #[source]
         source: OpenError,
     },
-    #[error("no backend answered on instance `{instance}` within {waited_s:.1} s: is armsim running with --instance {instance}?")]
+    #[error("no backend answered on instance `{instance}` within {waited_s:.1} s: is armsim or armhw running with --instance {instance}?")]
     NoBackend { instance: String, waited_s: f64 },
     #[error("cannot take the arm's state from the backend on instance `{instance}` (latched bases {bases:?}): {source}")]
     Adopt {
