@@ -262,21 +262,23 @@ fn print_route(json_out: bool, planner: &Planner, from: &str, to: &str, r: &Rout
                 "shortest": "steps",
                 "steps": r.steps.iter().map(|s| step_json(planner, s)).collect::<Vec<_>>(),
                 "motion_s": motion,
-                "plans_tried": r.plans_tried,
+                "step_plans": r.step_plans,
                 "search_s": r.search_s,
             })
         );
         return;
     }
     if r.steps.is_empty() {
-        println!("route to `{to}`: an end already holds it (0 steps)");
+        println!("route to `{to}`: an end already holds it (0 steps, 0 full step plans)");
         return;
     }
     println!(
-        "route from `{from}` to `{to}`: {} step(s), the fewest; {motion:.1} s of motion ({} steps planned in {:.1} s)",
+        "route from `{from}` to `{to}`: {} step(s), the fewest; {motion:.1} s of motion",
         r.steps.len(),
-        r.plans_tried,
-        r.search_s
+    );
+    println!(
+        "  searched in {:.3} s with {} full step plan(s)",
+        r.search_s, r.step_plans
     );
     for (i, s) in r.steps.iter().enumerate() {
         let least = s.clearance.least();

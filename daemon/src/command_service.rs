@@ -1,14 +1,20 @@
-//! The command thread: serves requests (step, walk, stop), plans goals and
-//! hands them to the loop, publishes status and events. Everything here may
-//! allocate and block; the loop never waits for it.
+//! The command thread: serves requests (step, walk, stop), has goals planned
+//! on the planning worker and hands them to the loop, publishes status and
+//! events. A goal's request is held while the worker plans it and answered
+//! when the plan is done, so status and events go on every 10 ms meanwhile;
+//! a stop ends the plan (`aborted: stopped by request`), and another goal is
+//! refused `busy` as while one runs. Everything here may allocate and block;
+//! the loop never waits for it.
 use crate::config::DaemonConfig;
 use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
+use crate::planning_worker::{PlanRequest, PlanningWorker};
 use crate::stance_record::{self, StanceRecord};
 use crate::step_machine::GoalEnd;
-use inchworm_planner::step_plan::Planner;
+use inchworm_planner::step_plan::{PlanError, Planner, WalkPlan};
 use inchworm_protocol::{
-    goal_id, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault, EventNotifier, Name,
-    Node, OpenError, OutcomeCode, PhaseCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,
+    goal_id, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
+    EventNotifier, HeldRequest, Name, Node, OpenError, OutcomeCode, PhaseCode, Reason, Status,
+    TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -26,7 +32,25 @@ pub enum CommandError {
         #[source]
         source: OpenError,
     },
+    #[error("cannot start the planning worker thread: {0}")]
+    Worker(#[source] std::io::Error),
 }
+
+/// A goal being planned on the worker.
+struct Planning {
+    kind: CommandKind,
+    /// The bases as sent, for the log.
+    names: String,
+    /// Where the plan starts.
+    stance: inchworm_planner::stance::Stance,
+    /// The client's request, answered when the plan is done.
+    request: Option<HeldRequest>,
+    /// A stop came while it was planned: the goal ends `aborted: stopped by request`.
+    stopped: bool,
+}
+
+/// The text every goal sent while another is planned or runs is refused with.
+const BUSY: &str = "busy: a goal is running; wait for it or send stop";
 
 /// Runs until the loop has finished. Errors opening ports are returned at once.
 pub fn run(
@@ -53,12 +77,18 @@ pub fn run(
         rate_warned: false,
         recorded: None,
         record_failed: false,
+        worker: PlanningWorker::start(config).map_err(CommandError::Worker)?,
+        planning: None,
+        own_events: Vec::new(),
     };
     let mut last_status = Instant::now() - STATUS_PERIOD;
     while !handoff.loop_finished.load(Ordering::Acquire) {
         let _ = server.wait_for_requests(Duration::from_millis(2));
         service.refresh();
-        let _ = server.serve_pending(|cmd| service.handle(cmd));
+        if let Ok(held) = server.serve_pending_or_hold(|cmd| service.handle(cmd)) {
+            service.hold(held);
+        }
+        service.answer_finished_plan();
         for event in service.drain_events() {
             let _ = notifier.notify(event);
         }
@@ -75,7 +105,9 @@ pub fn run(
             last_status = Instant::now();
         }
     }
-    // Last words: the final status and any events still queued.
+    // Last words: a plan under way is refused, then the final status and any events
+    // still queued.
+    service.end_planning("the daemon is shutting down");
     service.refresh();
     for event in service.drain_events() {
         let _ = notifier.notify(event);
@@ -100,6 +132,10 @@ struct CommandService<'a> {
     /// The stance record last written (`stance_record`).
     recorded: Option<StanceRecord>,
     record_failed: bool,
+    worker: PlanningWorker,
+    planning: Option<Planning>,
+    /// Events of this thread's own (a goal stopped while it was planned).
+    own_events: Vec<DaemonEvent>,
 }
 
 impl CommandService<'_> {
@@ -182,28 +218,34 @@ impl CommandService<'_> {
         }
     }
 
-    fn handle(&mut self, cmd: &Command) -> CommandResponse {
+    /// Answers `cmd` now, or hands its goal to the planning worker (the answer
+    /// comes when the plan is done).
+    fn handle(&mut self, cmd: &Command) -> Answer {
         if cmd.version != PROTOCOL_VERSION {
-            return CommandResponse::rejected(&format!(
+            return Answer::Now(CommandResponse::rejected(&format!(
                 "protocol version {} not supported (daemon speaks {PROTOCOL_VERSION})",
                 cmd.version
-            ));
+            )));
         }
         let Some(kind) = cmd.kind() else {
-            return CommandResponse::rejected(&format!(
+            return Answer::Now(CommandResponse::rejected(&format!(
                 "malformed command: unknown kind {}",
                 cmd.kind
-            ));
+            )));
         };
         if kind == CommandKind::Stop {
             self.handoff.stop_requested.store(true, Ordering::Release);
-            return CommandResponse::accepted(0);
+            if let Some(p) = &mut self.planning {
+                p.stopped = true;
+                self.worker.stop();
+            }
+            return Answer::Now(CommandResponse::accepted(0));
         }
         if kind == CommandKind::Reset {
-            return self.reset();
+            return Answer::Now(self.reset());
         }
         if self.shutdown.load(Ordering::Relaxed) {
-            return CommandResponse::rejected("the daemon is shutting down");
+            return Answer::Now(CommandResponse::rejected("the daemon is shutting down"));
         }
         let names = cmd.base_names();
         let count_ok = match kind {
@@ -211,7 +253,7 @@ impl CommandService<'_> {
             _ => !names.is_empty(),
         };
         if !count_ok {
-            return CommandResponse::rejected(&format!(
+            return Answer::Now(CommandResponse::rejected(&format!(
                 "malformed command: {} takes {} base name(s), got {}",
                 kind_name(kind),
                 if kind == CommandKind::Step {
@@ -220,46 +262,145 @@ impl CommandService<'_> {
                     "1 or more"
                 },
                 names.len()
-            ));
+            )));
         }
-        if self.handoff.goal_busy.load(Ordering::Acquire) {
-            return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
+        if self.planning.is_some() {
+            return Answer::Now(CommandResponse::rejected(BUSY));
         }
-        self.refresh();
-        let Some(snapshot) = self.latest else {
-            return CommandResponse::rejected(
-                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle",
-            );
+        let snapshot = match self.ready_for_goal() {
+            Ok(s) => s,
+            Err(refusal) => return Answer::Now(refusal),
         };
-        if snapshot.goal_id.is_some() {
-            return CommandResponse::rejected("busy: a goal is running; wait for it or send stop");
-        }
-        if let Some(f) = snapshot.fault {
-            return CommandResponse::rejected(&format!(
-                "fault: {}: {}; the arm holds ({})",
-                f.kind.name(),
-                f.detail,
-                remedy(f.kind)
-            ));
-        }
-        if !snapshot.backend_alive {
-            return CommandResponse::rejected(&format!(
-                "no live feedback from the backend ({} ms since the last); the arm holds",
-                snapshot.feedback_age_ns / 1_000_000
-            ));
-        }
         let planner = self.planner();
         let mut targets = Vec::with_capacity(names.len());
         for name in names {
             match planner.resolve(name.as_str()) {
                 Ok(i) => targets.push(i),
-                Err(e) => return CommandResponse::rejected(&e.to_string()),
+                Err(e) => return Answer::Now(CommandResponse::rejected(&e.to_string())),
             }
         }
-        let plan = match planner.plan_walk(snapshot.stance, snapshot.q, &targets) {
-            Ok(plan) => plan,
-            Err(e) => return CommandResponse::rejected(&e.to_string()),
+        let request = PlanRequest {
+            stance: snapshot.stance,
+            q: snapshot.q,
+            targets,
         };
+        if let Err(e) = self.worker.plan(request) {
+            return Answer::Now(CommandResponse::rejected(&e.to_string()));
+        }
+        let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
+        let names = list.join(" ");
+        if self.config.log_events {
+            eprintln!("armd: planning {} {names}", kind_name(kind));
+        }
+        self.planning = Some(Planning {
+            kind,
+            names,
+            stance: snapshot.stance,
+            request: None,
+            stopped: false,
+        });
+        Answer::Later
+    }
+
+    /// The loop's newest state if a goal may start from it; else the refusal.
+    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, CommandResponse> {
+        if self.handoff.goal_busy.load(Ordering::Acquire) {
+            return Err(CommandResponse::rejected(BUSY));
+        }
+        self.refresh();
+        let Some(snapshot) = self.latest else {
+            return Err(CommandResponse::rejected(
+                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle",
+            ));
+        };
+        if snapshot.goal_id.is_some() {
+            return Err(CommandResponse::rejected(BUSY));
+        }
+        if let Some(f) = snapshot.fault {
+            return Err(CommandResponse::rejected(&format!(
+                "fault: {}: {}; the arm holds ({})",
+                f.kind.name(),
+                f.detail,
+                remedy(f.kind)
+            )));
+        }
+        if !snapshot.backend_alive {
+            return Err(CommandResponse::rejected(&format!(
+                "no live feedback from the backend ({} ms since the last); the arm holds",
+                snapshot.feedback_age_ns / 1_000_000
+            )));
+        }
+        Ok(snapshot)
+    }
+
+    /// Keeps the request of the goal being planned, to answer it when the plan is done.
+    fn hold(&mut self, held: Vec<HeldRequest>) {
+        for request in held {
+            match &mut self.planning {
+                Some(p) if p.request.is_none() => p.request = Some(request),
+                // `take` holds one request at most, the one it gave the worker.
+                _ => {
+                    let _ = request.answer(CommandResponse::rejected(BUSY));
+                }
+            }
+        }
+    }
+
+    /// Answers the planned goal's request once the worker is done: accepted and
+    /// handed to the loop, rejected with the planner's reason, or (stopped while
+    /// it was planned) accepted and ended `aborted: stopped by request` at once.
+    fn answer_finished_plan(&mut self) {
+        let Some(result) = self.worker.finished() else {
+            return;
+        };
+        let Some(planning) = self.planning.take() else {
+            return;
+        };
+        let response = match result {
+            _ if planning.stopped => self.stopped_while_planned(&planning),
+            Ok(Err(PlanError::Stopped)) => self.stopped_while_planned(&planning),
+            Ok(Ok(plan)) => self.hand_to_loop(&planning, plan),
+            Ok(Err(e)) => CommandResponse::rejected(&e.to_string()),
+            Err(e) => CommandResponse::rejected(&e.to_string()),
+        };
+        if let Some(request) = planning.request {
+            let _ = request.answer(response);
+        }
+    }
+
+    /// A goal whose plan was stopped: it gets an id and ends there.
+    fn stopped_while_planned(&mut self, planning: &Planning) -> CommandResponse {
+        self.goals_issued += 1;
+        let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
+        let reason = Reason::new(&PlanError::Stopped.to_string());
+        if self.config.log_events {
+            eprintln!(
+                "armd: goal {goal_id} ({} {}) {}: {reason} while it was planned",
+                kind_name(planning.kind),
+                planning.names,
+                OutcomeCode::Aborted.name()
+            );
+        }
+        self.last_end = Some(GoalEnd {
+            goal_id,
+            outcome: OutcomeCode::Aborted,
+            reason,
+        });
+        self.own_events.push(DaemonEvent::GoalFinished);
+        CommandResponse::accepted(goal_id)
+    }
+
+    /// A planned goal to the loop, if the arm is still ready for it.
+    fn hand_to_loop(&mut self, planning: &Planning, plan: WalkPlan) -> CommandResponse {
+        let snapshot = match self.ready_for_goal() {
+            Ok(s) => s,
+            Err(refusal) => return refusal,
+        };
+        if snapshot.stance != planning.stance {
+            return CommandResponse::rejected(
+                "the arm moved while the goal was planned; send it again",
+            );
+        }
         self.goals_issued += 1;
         let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
         self.handoff.goal_busy.store(true, Ordering::Release);
@@ -273,14 +414,23 @@ impl CommandService<'_> {
             return CommandResponse::rejected("busy: the loop has not taken the previous goal yet");
         }
         if self.config.log_events {
-            let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
             eprintln!(
                 "armd: goal {goal_id} accepted: {} {}",
-                kind_name(kind),
-                list.join(" ")
+                kind_name(planning.kind),
+                planning.names
             );
         }
         CommandResponse::accepted(goal_id)
+    }
+
+    /// Ends a plan under way with a refusal (the daemon is leaving).
+    fn end_planning(&mut self, reason: &str) {
+        if let Some(planning) = self.planning.take() {
+            self.worker.stop();
+            if let Some(request) = planning.request {
+                let _ = request.answer(CommandResponse::rejected(reason));
+            }
+        }
     }
 
     /// `reset`: acknowledges a latched fault; refused while its cause is still there.
@@ -316,7 +466,7 @@ impl CommandService<'_> {
     }
 
     fn drain_events(&mut self) -> Vec<DaemonEvent> {
-        let mut out = Vec::new();
+        let mut out = std::mem::take(&mut self.own_events);
         while let Some(e) = self.handoff.events.pop() {
             let log = self.config.log_events;
             match e {

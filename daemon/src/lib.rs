@@ -18,6 +18,7 @@ pub mod deadline_clock;
 pub mod handoff;
 pub mod histogram_files;
 pub mod latency;
+pub mod planning_worker;
 pub mod rate_bound;
 pub mod reason;
 pub mod rt_allocator;

@@ -170,6 +170,65 @@ pub fn apply(request: &RtRequest) -> RtReport {
     }
 }
 
+/// What a thread that must not compete with the loop got ([`below_loop`]).
+#[derive(Debug, Clone, PartialEq, Eq, Serialize)]
+pub struct BelowLoopReport {
+    /// SCHED_OTHER, whatever the thread inherited.
+    pub scheduler: RtOutcome,
+    /// Every CPU the process may use but the loop's (`NotRequested` when the loop is not
+    /// pinned; refused when the loop's CPU is the only one).
+    pub affinity: RtOutcome,
+}
+
+impl BelowLoopReport {
+    /// One line for people.
+    pub fn line(&self) -> String {
+        format!(
+            "SCHED_OTHER {}; off the loop's CPU {}",
+            self.scheduler.describe(),
+            self.affinity.describe()
+        )
+    }
+}
+
+/// Puts the calling thread below the loop: the default scheduler (SCHED_OTHER, priority
+/// 0), and off `loop_cpu` when the loop is pinned there.
+pub fn below_loop(loop_cpu: Option<usize>) -> BelowLoopReport {
+    let param = libc::sched_param { sched_priority: 0 };
+    // SAFETY: pthread_self is always valid; param lives across the call.
+    let scheduler = RtOutcome::from_rc(unsafe {
+        libc::pthread_setschedparam(libc::pthread_self(), libc::SCHED_OTHER, &param)
+    });
+    let affinity = match loop_cpu {
+        None => RtOutcome::NotRequested,
+        Some(cpu) => {
+            let others: Vec<usize> = allowed_cpus().into_iter().filter(|&c| c != cpu).collect();
+            if others.is_empty() {
+                RtOutcome::Refused {
+                    reason: format!("CPU {cpu} is the only one this process may run on"),
+                }
+            } else {
+                // SAFETY: the cpu_set_t is ours and zeroed; every c came from CPU_ISSET,
+                // so it is below CPU_SETSIZE.
+                unsafe {
+                    let mut set: libc::cpu_set_t = core::mem::zeroed();
+                    for c in others {
+                        libc::CPU_SET(c, &mut set);
+                    }
+                    RtOutcome::from_errno(
+                        libc::sched_setaffinity(0, core::mem::size_of::<libc::cpu_set_t>(), &set)
+                            == 0,
+                    )
+                }
+            }
+        }
+    };
+    BelowLoopReport {
+        scheduler,
+        affinity,
+    }
+}
+
 /// Touches `bytes` of stack (rounded down to 16 KiB chunks), one frame per chunk.
 #[inline(never)]
 fn prefault_stack(bytes: usize) -> usize {
@@ -213,6 +272,33 @@ mod tests {
             prefault_stack_bytes: 0,
         });
         assert!(matches!(r.affinity, RtOutcome::Refused { .. }), "{r:?}");
+    }
+
+    #[test]
+    fn a_thread_below_the_loop_runs_on_the_default_scheduler_off_the_loops_cpu() {
+        let allowed = allowed_cpus();
+        let loop_cpu = allowed[0];
+        let (report, policy, now) = std::thread::spawn(move || {
+            let report = below_loop(Some(loop_cpu));
+            // SAFETY: plain queries of the calling thread.
+            let policy = unsafe { libc::sched_getscheduler(0) };
+            (report, policy, allowed_cpus())
+        })
+        .join()
+        .unwrap();
+        assert_eq!(report.scheduler, RtOutcome::Applied);
+        assert_eq!(policy, libc::SCHED_OTHER);
+        if allowed.len() > 1 {
+            assert_eq!(report.affinity, RtOutcome::Applied);
+            assert!(!now.contains(&loop_cpu), "{now:?}");
+            assert_eq!(now.len(), allowed.len() - 1);
+        } else {
+            assert!(
+                matches!(report.affinity, RtOutcome::Refused { .. }),
+                "{report:?}"
+            );
+        }
+        assert_eq!(below_loop(None).affinity, RtOutcome::NotRequested);
     }
 
     #[test]

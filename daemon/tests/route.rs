@@ -5,6 +5,7 @@ use inchworm_planner::route::RouteError;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{PlanError, Planner};
 use inchworm_planner::tuning::StepTuning;
+use std::cell::Cell;
 
 fn planner<'a>(model: &'a ArmModel, world: &'a World, tuning: &'a StepTuning) -> Planner<'a> {
     Planner {
@@ -44,6 +45,13 @@ fn a_route_chains_its_steps_and_a_far_base_names_the_nearest_reachable_one() {
         p.route(start, q, 0).unwrap().steps.is_empty(),
         "an end holds it"
     );
+    assert!(route.step_plans >= route.steps.len());
+    // armd plans `walk --to` as a walk of the route's bases, and gets the same steps.
+    let walk = p.plan_walk(start, q, &route.bases()).unwrap();
+    assert_eq!(walk.len(), route.steps.len());
+    for (i, step) in route.steps.iter().enumerate() {
+        assert_eq!(walk.step(i), Some(step), "step {i} planned again the same");
+    }
 
     let far = world.base_index("far").unwrap();
     match p.route(start, q, far) {
@@ -62,4 +70,39 @@ fn a_route_chains_its_steps_and_a_far_base_names_the_nearest_reachable_one() {
         }
         other => panic!("a base 1.6 m from every other is unreachable: {other:?}"),
     }
+}
+
+#[test]
+fn a_stop_check_ends_a_route_search_and_a_walk_plan_between_two_steps() {
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let p = planner(&model, &world, &tuning);
+    let start = Stance::initial(&world);
+    let q = JointVector::from_column_slice(&world.home);
+    let ceiling = world.base_index("ceiling").unwrap();
+    match p.route_unless(start, q, ceiling, &|| true) {
+        Err(RouteError::Stopped { base, plans }) => {
+            assert_eq!(base, "ceiling");
+            assert_eq!(plans, 0, "asked before the first step plan");
+        }
+        other => panic!("a stopped search ends stopped: {other:?}"),
+    }
+    assert!(p.route(start, q, ceiling).is_ok());
+
+    // The check is asked before every step plan; it answers true at the second.
+    let asked = Cell::new(0);
+    let second = || {
+        asked.set(asked.get() + 1);
+        asked.get() > 1
+    };
+    asked.set(0);
+    // The demo walk: two steps.
+    let bases = [world.base_index("wall").unwrap(), ceiling];
+    assert_eq!(
+        p.plan_walk_unless(start, q, &bases, &second).unwrap_err(),
+        PlanError::Stopped
+    );
+    assert_eq!(asked.get(), 2, "the walk stopped before its second step");
+    assert!(p.plan_walk_unless(start, q, &bases, &|| false).is_ok());
 }

@@ -1,12 +1,29 @@
 //! Routes: the fewest steps from where the arm stands to a base, found by a
-//! breadth-first search over stances, every step planned by the same
+//! lazy A* over postures. Every step of a route is planned by the same
 //! [`Planner::plan_step`] the daemon runs for a goal, from the stance and the
-//! joints the step before ends in.
+//! joints the step before ends in, so a walk of the route's bases plans the
+//! same steps again.
+//!
+//! - A node is which end holds which base, the base the other end holds, and
+//!   the [`PostureClass`] the arm holds them in (`posture`).
+//! - An edge is a step from a node onto a base within the span of its support
+//!   base. It costs one step; its lower bound to the target is
+//!   [`SpanHops`], the hops between bases within the span (consistent, so the
+//!   first route found has the fewest steps).
+//! - Edges are planned lazily, only when they lead the best candidate route
+//!   (lowest bound; on ties the deepest, then the base nearest the target,
+//!   then world order), and each is planned once: the accepted ones become
+//!   nodes, the refused ones are kept for the answer when there is no route.
+mod posture;
+
+pub use posture::{PostureClass, SpanHops};
+
 use crate::stance::Stance;
 use crate::step_plan::{PlanError, Planner, StepPlan};
 use inchworm_kinematics::JointVector;
 use inchworm_protocol::MAX_WALK_BASES;
-use std::collections::{HashMap, VecDeque};
+use std::cmp::{Ordering, Reverse};
+use std::collections::{BinaryHeap, HashMap};
 use std::time::Instant;
 use thiserror::Error;
 
@@ -14,8 +31,8 @@ use thiserror::Error;
 #[derive(Debug, Clone)]
 pub struct Route {
     pub steps: Vec<StepPlan>,
-    /// Steps planned during the search, accepted or not.
-    pub plans_tried: usize,
+    /// Full step plans made during the search, accepted or not.
+    pub step_plans: usize,
     /// Wall-clock time of the whole search (s).
     pub search_s: f64,
     /// Wall-clock time of planning the route's own steps (s): about what
@@ -54,213 +71,300 @@ pub enum RouteError {
         plans: usize,
         reason: Box<PlanError>,
     },
+    #[error("the route search for base `{base}` stopped by request ({plans} steps planned)")]
+    Stopped { base: String, plans: usize },
 }
 
-/// What identifies a node of the search: which end holds which base, and
-/// the base the other end holds. The first joints and roll that reach a node
-/// stand for it (a later path to the same latches is not searched again).
-type Node = (usize, usize, Option<usize>);
-
-fn node(s: &Stance) -> Node {
-    (s.support.index(), s.support_base, s.swing_base)
-}
+/// Identifies a node: support end, support base, the other end's base, and
+/// the posture class (`None` where the target is beyond every chain of spans:
+/// there the search only learns which bases the arm can get to).
+type NodeKey = (usize, usize, Option<usize>, Option<PostureClass>);
 
 /// One node reached: the stance, the joints, and the step that reached it.
 struct Reached {
     stance: Stance,
     q: JointVector,
     depth: usize,
-    /// Index of the node this was reached from and the step taken.
+    /// The node this was reached from, the step taken and its planning time (s).
     via: Option<(usize, StepPlan, f64)>,
 }
 
-/// A planned (or refused) step and the seconds its planning took.
-type Timed = (Result<StepPlan, PlanError>, f64);
+/// An edge not yet planned: the step from node `from` onto `base`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Edge {
+    /// Steps of the best route through this edge, at least (`usize::MAX`:
+    /// no route to the target goes through it).
+    bound: usize,
+    /// Steps to the end of this edge.
+    depth: usize,
+    /// Distance from `base` to the target (m).
+    toward: f64,
+    from: usize,
+    base: usize,
+}
 
-impl Planner<'_> {
-    /// Plans the steps from `from` onto each of `bases`, in their order. A
-    /// step onto `target` (first in `bases` when asked for) is planned alone,
-    /// and when it succeeds nothing else is; the others are planned on every
-    /// `threads` threads (each plan is independent, and the results come back
-    /// in `bases`' order, so the search is the same as one by one).
-    fn plan_steps(
-        &self,
-        from: Stance,
-        q: JointVector,
-        bases: &[usize],
-        target: usize,
-        threads: usize,
-    ) -> Vec<Timed> {
-        let timed = |b: usize| -> Timed {
-            let t0 = Instant::now();
-            let plan = self.plan_step(from, q, b);
-            (plan, t0.elapsed().as_secs_f64())
-        };
-        let (mut out, rest) = match bases.split_first() {
-            Some((&first, rest)) if first == target => {
-                let onto_target = timed(first);
-                if onto_target.0.is_ok() {
-                    return vec![onto_target];
-                }
-                (vec![onto_target], rest)
-            }
-            _ => (Vec::new(), bases),
-        };
-        // Plans differ a lot in cost (a refusal tries every latch candidate), so each
-        // thread takes the next unplanned base rather than a fixed share.
-        let next = std::sync::atomic::AtomicUsize::new(0);
-        let mut planned: Vec<(usize, Timed)> = std::thread::scope(|scope| {
-            let workers: Vec<_> = (0..threads.clamp(1, rest.len().max(1)))
-                .map(|_| {
-                    scope.spawn(|| {
-                        let mut mine = Vec::new();
-                        loop {
-                            let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
-                            let Some(&b) = rest.get(i) else {
-                                return mine;
-                            };
-                            mine.push((i, timed(b)));
-                        }
-                    })
-                })
-                .collect();
-            workers
-                .into_iter()
-                .flat_map(|w| w.join().unwrap_or_else(|e| std::panic::resume_unwind(e)))
-                .collect()
-        });
-        planned.sort_by_key(|(i, _)| *i);
-        out.extend(planned.into_iter().map(|(_, t)| t));
-        out
+impl Eq for Edge {}
+
+impl Ord for Edge {
+    /// The greatest is the edge to plan next (`BinaryHeap` pops the greatest).
+    fn cmp(&self, other: &Self) -> Ordering {
+        Reverse(self.bound)
+            .cmp(&Reverse(other.bound))
+            .then(self.depth.cmp(&other.depth))
+            .then(other.toward.total_cmp(&self.toward))
+            .then(Reverse(self.from).cmp(&Reverse(other.from)))
+            .then(Reverse(self.base).cmp(&Reverse(other.base)))
+    }
+}
+
+impl PartialOrd for Edge {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+/// The search's state: nodes, the edges left to plan, what was learned.
+struct Search<'p, 'a> {
+    planner: &'p Planner<'a>,
+    target: usize,
+    hops: SpanHops,
+    nodes: Vec<Reached>,
+    index: HashMap<NodeKey, usize>,
+    open: BinaryHeap<Edge>,
+    /// Every edge planned: accepted (the node it reached, if new) or refused.
+    planned: HashMap<(usize, usize), Result<(), PlanError>>,
+    plans: usize,
+    too_long: bool,
+    first_refusal: Option<PlanError>,
+}
+
+impl<'p, 'a> Search<'p, 'a> {
+    fn key(&self, stance: &Stance, q: &JointVector) -> NodeKey {
+        let posture = self
+            .hops
+            .from(stance.support_base)
+            .map(|_| PostureClass::of(stance, q, self.planner.tuning.roll_candidates));
+        (
+            stance.support.index(),
+            stance.support_base,
+            stance.swing_base,
+            posture,
+        )
     }
 
+    fn distance(&self, a: usize, b: usize) -> f64 {
+        let bases = &self.planner.world.bases;
+        (bases[a].position - bases[b].position).norm()
+    }
+
+    /// Adds a node unless its key is known; queues its edges.
+    fn reach(&mut self, node: Reached) -> Option<usize> {
+        let key = self.key(&node.stance, &node.q);
+        if self.index.contains_key(&key) {
+            return None;
+        }
+        let at = self.nodes.len();
+        self.index.insert(key, at);
+        let (from, depth) = (node.stance, node.depth + 1);
+        self.nodes.push(node);
+        for base in 0..self.planner.world.bases.len() {
+            if base == from.support_base
+                || Some(base) == from.swing_base
+                || self.distance(from.support_base, base) > self.hops.reach
+            {
+                continue;
+            }
+            let bound = self.hops.from(base).map_or(usize::MAX, |h| depth + h);
+            if depth > MAX_WALK_BASES || (bound != usize::MAX && bound > MAX_WALK_BASES) {
+                self.too_long |= bound != usize::MAX;
+                continue;
+            }
+            let toward = self.distance(base, self.target);
+            self.open.push(Edge {
+                bound,
+                depth,
+                toward,
+                from: at,
+                base,
+            });
+        }
+        Some(at)
+    }
+
+    /// The route's steps back from node `at` and the step onto the target.
+    fn steps_to(&self, at: usize, last: StepPlan, took: f64) -> (Vec<StepPlan>, f64) {
+        let (mut steps, mut plan_s, mut k) = (vec![last], took, at);
+        while let Some((prev, step, s)) = &self.nodes[k].via {
+            steps.push(*step);
+            plan_s += s;
+            k = *prev;
+        }
+        steps.reverse();
+        (steps, plan_s)
+    }
+}
+
+impl Planner<'_> {
     /// The fewest steps (at most [`MAX_WALK_BASES`], a walk goal's length)
     /// from `stance` with joints `q` to a stance with an end on `target`.
-    /// Ties go to the bases in world order. The steps from each stance are
-    /// planned on every core the process may use.
     pub fn route(
         &self,
         stance: Stance,
         q: JointVector,
         target: usize,
     ) -> Result<Route, RouteError> {
-        let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-        self.route_on_threads(stance, q, target, threads)
+        self.route_unless(stance, q, target, &|| false)
     }
 
-    /// [`Planner::route`] with the steps from each stance planned on
-    /// `threads` threads (1: one after the other, on this thread). The route
-    /// found is the same for any number.
-    pub fn route_on_threads(
+    /// [`Planner::route`] that asks `stopped` before each step's plan and
+    /// gives up with [`RouteError::Stopped`] once it answers true.
+    pub fn route_unless(
         &self,
         stance: Stance,
         q: JointVector,
         target: usize,
-        threads: usize,
+        stopped: &dyn Fn() -> bool,
     ) -> Result<Route, RouteError> {
         let start = Instant::now();
         let done = |steps: Vec<StepPlan>, plans: usize, steps_plan_s: f64| Route {
             steps,
-            plans_tried: plans,
+            step_plans: plans,
             search_s: start.elapsed().as_secs_f64(),
             steps_plan_s,
         };
         if stance.support_base == target || stance.swing_base == Some(target) {
             return Ok(done(Vec::new(), 0, 0.0));
         }
-        let mut reached = vec![Reached {
+        let mut search = Search {
+            planner: self,
+            target,
+            hops: SpanHops::toward(self, target),
+            nodes: Vec::new(),
+            index: HashMap::new(),
+            open: BinaryHeap::new(),
+            planned: HashMap::new(),
+            plans: 0,
+            too_long: false,
+            first_refusal: None,
+        };
+        search.reach(Reached {
             stance,
             q,
             depth: 0,
             via: None,
-        }];
-        let mut index: HashMap<Node, usize> = HashMap::from([(node(&stance), 0)]);
-        let mut queue = VecDeque::from([0usize]);
-        let mut plans = 0;
-        let mut first_refusal = None;
-        // Per reached base: the refusal of the step from it onto `target`.
-        let mut refused_onto_target: Vec<(usize, PlanError)> = Vec::new();
-        let mut too_long = false;
-        while let Some(at) = queue.pop_front() {
-            let (from, q, depth) = (reached[at].stance, reached[at].q, reached[at].depth);
-            if depth == MAX_WALK_BASES {
-                too_long = true;
-                continue;
+        });
+        while let Some(edge) = search.open.pop() {
+            if stopped() {
+                return Err(RouteError::Stopped {
+                    base: self.world.bases[target].name.clone(),
+                    plans: search.plans,
+                });
             }
-            // The target first: a step onto it ends the search.
-            let order: Vec<usize> = std::iter::once(target)
-                .chain((0..self.world.bases.len()).filter(|&b| b != target))
-                .filter(|&b| b != from.support_base && Some(b) != from.swing_base)
-                .collect();
-            let planned = self.plan_steps(from, q, &order, target, threads);
-            for (b, (plan, took)) in order.into_iter().zip(planned) {
-                plans += 1;
-                match plan {
-                    Ok(step) if b == target => {
-                        let mut steps = vec![step];
-                        let mut plan_s = took;
-                        let mut k = at;
-                        while let Some((prev, step, s)) = &reached[k].via {
-                            steps.push(*step);
-                            plan_s += s;
-                            k = *prev;
-                        }
-                        steps.reverse();
-                        return Ok(done(steps, plans, plan_s));
-                    }
-                    Ok(step) => {
-                        let key = node(&step.after);
-                        if index.contains_key(&key) {
-                            continue;
-                        }
-                        index.insert(key, reached.len());
-                        queue.push_back(reached.len());
-                        reached.push(Reached {
-                            stance: step.after,
-                            q: step.latch_q,
-                            depth: depth + 1,
-                            via: Some((at, step, took)),
-                        });
-                    }
-                    Err(e) => {
-                        if b == target {
-                            refused_onto_target.push((from.support_base, e.clone()));
-                        }
-                        first_refusal = first_refusal.or(Some(e));
-                    }
+            let from = &search.nodes[edge.from];
+            let (from_stance, from_q, depth) = (from.stance, from.q, from.depth);
+            let t0 = Instant::now();
+            let plan = self.plan_step(from_stance, from_q, edge.base);
+            let took = t0.elapsed().as_secs_f64();
+            search.plans += 1;
+            match plan {
+                Ok(step) if edge.base == target => {
+                    let (steps, plan_s) = search.steps_to(edge.from, step, took);
+                    return Ok(done(steps, search.plans, plan_s));
+                }
+                Ok(step) => {
+                    search.planned.insert((edge.from, edge.base), Ok(()));
+                    search.reach(Reached {
+                        stance: step.after,
+                        q: step.latch_q,
+                        depth: depth + 1,
+                        via: Some((edge.from, step, took)),
+                    });
+                }
+                Err(e) => {
+                    search.first_refusal = search.first_refusal.or_else(|| Some(e.clone()));
+                    search.planned.insert((edge.from, edge.base), Err(e));
                 }
             }
         }
-        let base = self.world.bases[target].name.clone();
-        if too_long {
+        self.no_route(search, start)
+    }
+
+    /// Why there is no route, once every edge within reach was planned.
+    fn no_route(&self, mut search: Search, began: Instant) -> Result<Route, RouteError> {
+        let base = self.world.bases[search.target].name.clone();
+        let target = search.target;
+        if search.nodes.len() == 1 {
+            let reason = match search.first_refusal.take() {
+                Some(e) => e,
+                None => {
+                    // No base within the span: the step onto the target says so.
+                    search.plans += 1;
+                    let start = &search.nodes[0];
+                    match self.plan_step(start.stance, start.q, target) {
+                        Err(e) => e,
+                        // Only if `within_span` let a step past the span through.
+                        Ok(step) => {
+                            return Ok(Route {
+                                steps: vec![step],
+                                step_plans: search.plans,
+                                search_s: began.elapsed().as_secs_f64(),
+                                steps_plan_s: 0.0,
+                            })
+                        }
+                    }
+                }
+            };
+            return Err(RouteError::Stuck {
+                base,
+                plans: search.plans,
+                reason: Box::new(reason),
+            });
+        }
+        if search.too_long {
             return Err(RouteError::TooLong {
                 base,
                 max: MAX_WALK_BASES,
-                plans,
+                plans: search.plans,
             });
         }
-        if reached.len() == 1 {
-            return Err(RouteError::Stuck {
-                base,
-                plans,
-                reason: Box::new(
-                    first_refusal.expect("a start with no step taken had its steps refused"),
-                ),
-            });
-        }
-        let goal = self.world.bases[target].position;
-        let (from, reason) = refused_onto_target
-            .into_iter()
-            .min_by(|a, b| {
-                let d = |i: usize| (self.world.bases[i].position - goal).norm();
-                d(a.0).total_cmp(&d(b.0))
+        // The reachable support base nearest to the target (the first reached on ties),
+        // and why the step from it was refused: planned in the search, or now.
+        let nearest = (0..search.nodes.len())
+            .min_by(|&a, &b| {
+                let d = |n: usize| search.distance(search.nodes[n].stance.support_base, target);
+                d(a).total_cmp(&d(b)).then(a.cmp(&b))
             })
-            .expect("every reached support base was asked for a step onto the target");
+            .expect("the start is a node");
+        let support = search.nodes[nearest].stance.support_base;
+        let refused = (0..search.nodes.len())
+            .filter(|&n| search.nodes[n].stance.support_base == support)
+            .find_map(|n| match search.planned.get(&(n, target)) {
+                Some(Err(e)) => Some(e.clone()),
+                _ => None,
+            });
+        let reason = match refused {
+            Some(e) => e,
+            None => {
+                search.plans += 1;
+                let node = &search.nodes[nearest];
+                match self.plan_step(node.stance, node.q, target) {
+                    Err(e) => e,
+                    // Accepted only past the walk's length (the search queued it otherwise).
+                    Ok(_) => {
+                        return Err(RouteError::TooLong {
+                            base,
+                            max: MAX_WALK_BASES,
+                            plans: search.plans,
+                        })
+                    }
+                }
+            }
+        };
         Err(RouteError::Unreachable {
             base,
-            plans,
-            nearest: self.world.bases[from].name.clone(),
-            distance: (self.world.bases[from].position - goal).norm(),
+            plans: search.plans,
+            nearest: self.world.bases[support].name.clone(),
+            distance: search.distance(support, target),
             reason: Box::new(reason),
         })
     }

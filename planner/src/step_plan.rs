@@ -153,6 +153,9 @@ pub enum PlanError {
     },
     #[error("a walk takes 1 to {max} bases, got {count}")]
     WalkLength { count: usize, max: usize },
+    /// The caller's stop check answered true between two steps' plans.
+    #[error("stopped by request")]
+    Stopped,
 }
 
 /// What the planner needs to know of the arm and the station.
@@ -192,6 +195,18 @@ impl Planner<'_> {
         q: JointVector,
         targets: &[usize],
     ) -> Result<WalkPlan, PlanError> {
+        self.plan_walk_unless(stance, q, targets, &|| false)
+    }
+
+    /// [`Planner::plan_walk`] that asks `stopped` before each step's plan and
+    /// gives up with [`PlanError::Stopped`] once it answers true.
+    pub fn plan_walk_unless(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        targets: &[usize],
+        stopped: &dyn Fn() -> bool,
+    ) -> Result<WalkPlan, PlanError> {
         if targets.is_empty() || targets.len() > MAX_WALK_BASES {
             return Err(PlanError::WalkLength {
                 count: targets.len(),
@@ -204,6 +219,9 @@ impl Planner<'_> {
         };
         let (mut stance, mut q) = (stance, q);
         for &target in targets {
+            if stopped() {
+                return Err(PlanError::Stopped);
+            }
             let step = self.plan_step(stance, q, target)?;
             stance = step.after;
             q = step.latch_q;

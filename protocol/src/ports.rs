@@ -25,7 +25,7 @@ mod protocol_attribute;
 mod topic;
 mod wait_timeout;
 
-pub use command_port::{CommandClient, CommandServer};
+pub use command_port::{Answer, CommandClient, CommandServer, HeldRequest};
 pub use event_port::{EventListener, EventNotifier};
 pub use event_service::EVENT_ID_MAX;
 pub use instance_owner::{InstanceOwner, OwnerError, Role};

@@ -7,6 +7,7 @@
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+use iceoryx2::active_request::ActiveRequest;
 use iceoryx2::port::client::Client;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
@@ -116,10 +117,26 @@ impl CommandServer {
         mut handler: impl FnMut(&Command) -> CommandResponse,
     ) -> Result<usize, ServeError> {
         let mut served = 0;
+        self.serve_pending_or_hold(|cmd| {
+            served += 1;
+            Answer::Now(handler(cmd))
+        })?;
+        Ok(served)
+    }
+
+    /// [`serve_pending`](Self::serve_pending) for a handler that may answer a
+    /// request later: each request it answers [`Answer::Later`] is returned,
+    /// held, for [`HeldRequest::answer`]. The client waits for it as for any
+    /// answer (up to its own timeout).
+    pub fn serve_pending_or_hold(
+        &self,
+        mut handler: impl FnMut(&Command) -> Answer,
+    ) -> Result<Vec<HeldRequest>, ServeError> {
+        let mut held = Vec::new();
         loop {
             let request = match self.server.receive() {
                 Ok(Some(request)) => request,
-                Ok(None) => return Ok(served),
+                Ok(None) => return Ok(held),
                 Err(reason) => {
                     return Err(ServeError::Receive {
                         service: self.service.clone(),
@@ -127,18 +144,15 @@ impl CommandServer {
                     })
                 }
             };
-            let response = handler(request.payload());
-            let slot = request.loan_uninit().map_err(|e| ServeError::Respond {
+            let answer = handler(request.payload());
+            let request = HeldRequest {
+                request,
                 service: self.service.clone(),
-                reason: e.to_string(),
-            })?;
-            slot.write_payload(response)
-                .send()
-                .map_err(|e| ServeError::Respond {
-                    service: self.service.clone(),
-                    reason: e.to_string(),
-                })?;
-            served += 1;
+            };
+            match answer {
+                Answer::Now(response) => request.answer(response)?,
+                Answer::Later => held.push(request),
+            }
         }
     }
 
@@ -175,6 +189,45 @@ impl CommandServer {
     fn has_requests(&self) -> bool {
         // A connection failure here shows up again, with its reason, in `receive`.
         self.server.has_requests().unwrap_or(true)
+    }
+}
+
+/// What a handler of [`CommandServer::serve_pending_or_hold`] does with a request.
+#[derive(Debug, Clone, Copy)]
+pub enum Answer {
+    Now(CommandResponse),
+    /// Keep the request and answer it with [`HeldRequest::answer`].
+    Later,
+}
+
+/// A request taken but not answered yet; its client is waiting.
+#[derive(Debug)]
+pub struct HeldRequest {
+    request: ActiveRequest<ipc::Service, Command, (), CommandResponse, ()>,
+    service: Arc<str>,
+}
+
+impl HeldRequest {
+    pub fn command(&self) -> &Command {
+        self.request.payload()
+    }
+
+    /// Sends the answer. A client that gave up waiting is not an error here.
+    pub fn answer(self, response: CommandResponse) -> Result<(), ServeError> {
+        let slot = self
+            .request
+            .loan_uninit()
+            .map_err(|e| ServeError::Respond {
+                service: self.service.clone(),
+                reason: e.to_string(),
+            })?;
+        slot.write_payload(response)
+            .send()
+            .map(|_| ())
+            .map_err(|e| ServeError::Respond {
+                service: self.service.clone(),
+                reason: e.to_string(),
+            })
     }
 }
 
