@@ -269,7 +269,7 @@ impl CommandService<'_> {
         }
         let snapshot = match self.ready_for_goal() {
             Ok(s) => s,
-            Err(refusal) => return Answer::Now(refusal),
+            Err(refusal) => return Answer::Now(CommandResponse::rejected(&refusal)),
         };
         let planner = self.planner();
         let mut targets = Vec::with_capacity(names.len());
@@ -302,33 +302,34 @@ impl CommandService<'_> {
         Answer::Later
     }
 
-    /// The loop's newest state if a goal may start from it; else the refusal.
-    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, CommandResponse> {
+    /// The loop's newest state if a goal may start from it; else why not.
+    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, String> {
         if self.handoff.goal_busy.load(Ordering::Acquire) {
-            return Err(CommandResponse::rejected(BUSY));
+            return Err(BUSY.to_string());
         }
         self.refresh();
         let Some(snapshot) = self.latest else {
-            return Err(CommandResponse::rejected(
-                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle",
-            ));
+            return Err(
+                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle"
+                    .to_string(),
+            );
         };
         if snapshot.goal_id.is_some() {
-            return Err(CommandResponse::rejected(BUSY));
+            return Err(BUSY.to_string());
         }
         if let Some(f) = snapshot.fault {
-            return Err(CommandResponse::rejected(&format!(
+            return Err(format!(
                 "fault: {}: {}; the arm holds ({})",
                 f.kind.name(),
                 f.detail,
                 remedy(f.kind)
-            )));
+            ));
         }
         if !snapshot.backend_alive {
-            return Err(CommandResponse::rejected(&format!(
+            return Err(format!(
                 "no live feedback from the backend ({} ms since the last); the arm holds",
                 snapshot.feedback_age_ns / 1_000_000
-            )));
+            ));
         }
         Ok(snapshot)
     }
@@ -394,7 +395,7 @@ impl CommandService<'_> {
     fn hand_to_loop(&mut self, planning: &Planning, plan: WalkPlan) -> CommandResponse {
         let snapshot = match self.ready_for_goal() {
             Ok(s) => s,
-            Err(refusal) => return refusal,
+            Err(refusal) => return CommandResponse::rejected(&refusal),
         };
         if snapshot.stance != planning.stance {
             return CommandResponse::rejected(
