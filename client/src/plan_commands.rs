@@ -70,6 +70,15 @@ pub enum PlanCommandError {
     },
     #[error(transparent)]
     Plan(#[from] PlanError),
+    #[error(transparent)]
+    Goal(#[from] inchworm_protocol::GoalRequestError),
+}
+
+/// Refuses a name the wire cannot carry (too long) before it is looked up, so that
+/// it is called too long rather than unknown; the limit is the goal command's own.
+fn wire_name(base: &str) -> Result<(), PlanCommandError> {
+    inchworm_protocol::Command::step(base)?;
+    Ok(())
 }
 
 /// The daemon's setup, checked, and where its arm stands.
@@ -165,6 +174,7 @@ fn stance_of(s: &Status, world: &World) -> Result<Stance, (usize, i32)> {
 
 /// `armctl plan BASE`.
 pub fn plan(args: &SetupArgs, base: &str) -> Result<i32, PlanCommandError> {
+    wire_name(base)?;
     let st = standing(&args.instance, &args.setup)?;
     let planner = st.planner();
     let target = planner.resolve(base)?;
@@ -214,6 +224,7 @@ pub fn plan(args: &SetupArgs, base: &str) -> Result<i32, PlanCommandError> {
 
 /// `armctl route BASE`.
 pub fn route(args: &SetupArgs, base: &str) -> Result<i32, PlanCommandError> {
+    wire_name(base)?;
     let st = standing(&args.instance, &args.setup)?;
     let planner = st.planner();
     let target = planner.resolve(base)?;
@@ -243,6 +254,7 @@ pub fn route_for_walk(
     args: &Setup,
     base: &str,
 ) -> Result<(Result<Route, RouteError>, Vec<String>), PlanCommandError> {
+    wire_name(base)?;
     let st = standing(instance, args)?;
     let planner = st.planner();
     let target = planner.resolve(base)?;
@@ -314,7 +326,7 @@ fn phase_lines(planner: &Planner, step: &StepPlan) -> Vec<String> {
         ));
         lines.push(format!("retreat   {:6.2} s  {}", r.duration(), near(&c)));
     }
-    let segments = step.transfer.segments().len();
+    let segments = step.transfer.segment_count();
     lines.push(format!(
         "transfer  {:6.2} s  {}  {}",
         step.transfer.duration(),
@@ -322,7 +334,7 @@ fn phase_lines(planner: &Planner, step: &StepPlan) -> Vec<String> {
         if segments == 1 {
             "direct".to_string()
         } else {
-            format!("through {} raised posture(s)", segments - 1)
+            format!("through {} waypoint(s)", segments - 1)
         }
     ));
     lines.push(format!(
@@ -351,7 +363,7 @@ fn step_json(planner: &Planner, s: &StepPlan) -> Value {
     phases.push(json!({
         "phase": "transfer",
         "duration_s": s.transfer.duration(),
-        "segments": s.transfer.segments().len(),
+        "segments": s.transfer.segment_count(),
         "nearest": clearance_json(planner, &s.clearance.transfer),
     }));
     phases.push(json!({"phase": "approach", "duration_s": s.approach.duration(), "nearest": clearance_json(planner, &s.clearance.approach)}));

@@ -310,7 +310,7 @@ impl CommandService<'_> {
         self.refresh();
         let Some(snapshot) = self.latest else {
             return Err(
-                "the daemon is waiting for its backend (armsim) to answer; try again when `armctl status` shows idle"
+                "the daemon is waiting for its backend (armsim or armhw) to answer; try again when `armctl status` shows idle"
                     .to_string(),
             );
         };
@@ -592,6 +592,7 @@ impl CommandService<'_> {
             world_fingerprint: fingerprints.world,
             rate_hz: self.config.rate_hz,
             drives: s.drives,
+            stance_record_unix_s: self.handoff.stance_record_unix_s.load(Ordering::Relaxed),
         })
     }
 }
