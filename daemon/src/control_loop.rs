@@ -208,7 +208,8 @@ pub fn run(
             );
         }
 
-        let out = machine.tick(&state.view);
+        let feedback_age_ns = state.supervisor.feedback_age_ns(monotonic_ns());
+        let out = machine.tick_aged(&state.view, feedback_age_ns);
         if out.ik_ns > 0 {
             state.histograms.record(Figure::Ik, out.ik_ns);
         }
@@ -415,8 +416,13 @@ impl LoopState {
         match action {
             Action::Nothing => {}
             Action::Abort(reason) => machine.abort(reason),
-            Action::HoldAt { stance, q, reason } => {
-                if let Some(end) = machine.hold_at(stance, q, reason) {
+            Action::HoldAt {
+                stance,
+                q,
+                qd,
+                reason,
+            } => {
+                if let Some(end) = machine.hold_at(stance, q, qd, reason) {
                     self.finish_goal(handoff, end);
                 }
             }

@@ -33,6 +33,10 @@ pub struct StepPlan {
     pub pre_approach_q: JointVector,
     /// The least clearance each motion phase was checked with.
     pub clearance: PhaseClearance,
+    /// The factor on the tuning's joint-limit fraction and accelerations the
+    /// step was timed with: 1 at full speed, less for a payload
+    /// (`latch_load`); the daemon's holds decelerate within it.
+    pub timing_fraction: f64,
 }
 
 /// The least clearance found along each motion phase of a step (at the
@@ -170,6 +174,8 @@ pub enum PlanError {
     /// The caller's stop check answered true between two steps' plans.
     #[error("stopped by request")]
     Stopped,
+    #[error(transparent)]
+    PayloadTooHeavy(#[from] crate::latch_load::PayloadTooHeavy),
 }
 
 /// The limits a step's motion is timed with: each joint's velocity and
@@ -253,8 +259,22 @@ impl Planner<'_> {
         Ok(plan)
     }
 
-    /// Plans one step of the swing end onto `target`.
+    /// Plans one step of the swing end onto `target`, timed for the payload
+    /// (`latch_load`: slowed so that it keeps the support latch within its
+    /// rating, or refused).
     pub fn plan_step(
+        &self,
+        stance: Stance,
+        q: JointVector,
+        target: usize,
+    ) -> Result<StepPlan, PlanError> {
+        crate::latch_load::timed_for_payload(self, |planner| {
+            planner.plan_step_at_its_tuning(stance, q, target)
+        })
+    }
+
+    /// Plans one step of the swing end onto `target` at this planner's tuning.
+    fn plan_step_at_its_tuning(
         &self,
         stance: Stance,
         q: JointVector,
@@ -498,7 +518,8 @@ impl Planner<'_> {
 
     /// The joint limits and the fraction of them every motion phase of a
     /// step (retreat, transfer, approach) is timed with: the one place that
-    /// decides how fast a step moves.
+    /// decides how fast a step moves. A payload's step is planned again with
+    /// a slowed tuning (`latch_load::timed_for_payload`), which reaches here.
     pub fn motion_limits(&self) -> MotionLimits {
         MotionLimits {
             joints: self.model.limits,

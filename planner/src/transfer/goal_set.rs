@@ -213,6 +213,7 @@ impl Planner<'_> {
                 transfer: corner_clearance(&exact, chain, root, &path),
                 approach: approach_clearance,
             },
+            timing_fraction: 1.0,
         })
     }
 }
