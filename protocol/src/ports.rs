@@ -26,7 +26,7 @@ mod state_dir;
 mod topic;
 mod wait_timeout;
 
-pub use command_port::{CommandClient, CommandServer};
+pub use command_port::{Answer, CommandClient, CommandServer, HeldRequest};
 pub use event_port::{EventListener, EventNotifier};
 pub use event_service::EVENT_ID_MAX;
 pub use instance_owner::{InstanceOwner, OwnerError, Role};
