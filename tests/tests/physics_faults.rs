@@ -1,13 +1,16 @@
-//! On the physics backend, a payload the motors cannot move (300 kg and 1000 kg
-//! at end 1: 100 kg still walks the first step, slowly tracked) ends the walk's
-//! goal `aborted` with the reason, never in a silent stall, and the arm still
-//! holds on its base: the daemon holds the lagging arm where it is instead of
-//! decelerating along the path ahead of it (which, at 1000 kg, had the motors
-//! pull the support end off its base).
+//! On the physics backend, a payload the motors cannot carry through the step
+//! (300 kg and 1000 kg at end 1: 100 kg still walks the first step, slowly
+//! tracked) ends the walk's goal `aborted` with the reason, never in a silent
+//! stall, and the arm still holds on its base: the daemon holds the lagging arm
+//! where it is instead of decelerating along the path ahead of it (which, at
+//! 1000 kg, had the motors pull the support end off its base). The planner slows
+//! a heavy payload's step (`planner/src/latch_load.rs`), so the arm may now reach
+//! the target and fail to settle there instead of falling behind on the way:
+//! either cause is a truthful reason.
 use inchworm_tests::{run_demo, text};
 
 #[test]
-fn a_payload_beyond_the_motors_aborts_the_step_with_a_tracking_error() {
+fn a_payload_beyond_the_motors_aborts_the_step_and_the_arm_stays_latched() {
     for kg in [300, 1000] {
         payload_aborts_and_the_arm_stays_latched(kg);
     }
@@ -44,8 +47,8 @@ fn payload_aborts_and_the_arm_stays_latched(kg: u32) {
     assert_eq!(steps[0]["outcome"], "aborted", "{report}");
     let reason = steps[0]["reason"].as_str().unwrap();
     assert!(
-        reason.contains("tracking error"),
-        "the reason says why: {reason}"
+        reason.contains("tracking error") || reason.contains("latch not confirmed"),
+        "{kg} kg: the reason says why: {reason}"
     );
     // The arm still holds on the base it started on.
     assert_eq!(report["final"]["latched"][0], true, "{kg} kg: {report}");
