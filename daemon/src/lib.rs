@@ -20,6 +20,7 @@ pub mod feedback_wait;
 pub mod handoff;
 pub mod histogram_files;
 pub mod latency;
+pub mod mcap_sink;
 pub mod planning_worker;
 pub mod rate_bound;
 pub mod reason;

@@ -139,6 +139,19 @@ impl OutputHealth {
     }
 }
 
+/// Where the writer hands every record besides the CSV (armd: `run.mcap`,
+/// `mcap_sink.rs`), on the writer's thread.
+pub trait RecordSink {
+    fn record(&mut self, record: &TelemetryRecord);
+    /// Called after each pass over the queue.
+    fn drained(&mut self) {}
+}
+
+/// No sink: the CSV alone.
+impl RecordSink for () {
+    fn record(&mut self, _: &TelemetryRecord) {}
+}
+
 /// Writes every record until the sender is gone and the queue empty. A write
 /// failure (a full disk) is recorded in `health` at once; from then on the
 /// writer keeps draining the queue and counts each record as unwritten, so the
@@ -148,6 +161,7 @@ pub fn write_csv(
     rx: TelemetryReceiver,
     bound: Option<TelemetryBound>,
     health: &OutputHealth,
+    sink: &mut dyn RecordSink,
 ) -> u64 {
     let mut file = RotatingCsv::open(path, bound).map_err(|e| health.fail(path, &e, 0));
     let mut batch = Vec::with_capacity(64 * 1024);
@@ -157,8 +171,10 @@ pub fn write_csv(
         let mut rows = 0u64;
         while let Some(r) = rx.queue.pop() {
             write_row(&mut batch, &r).expect("writing to memory");
+            sink.record(&r);
             rows += 1;
         }
+        sink.drained();
         if rows > 0 {
             match &mut file {
                 Ok(f) => match f.append(&batch) {
@@ -385,7 +401,7 @@ mod tests {
     ) -> (u64, u64) {
         let (tx, rx) = channel(capacity);
         let path = path.to_path_buf();
-        let writer = std::thread::spawn(move || write_csv(&path, rx, bound, &health));
+        let writer = std::thread::spawn(move || write_csv(&path, rx, bound, &health, &mut ()));
         for tick in 0..n {
             tx.send(record(tick));
             if tick % 16 == 15 {
