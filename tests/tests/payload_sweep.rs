@@ -69,6 +69,7 @@ fn walk_with_payload(kg: u32) {
             err.contains("payload_kg") && err.contains(&kg.to_string()),
             "{err}"
         );
+        println!("payload {kg} kg: refused at start: {}", err.trim());
         return;
     }
     let demo = run_demo(
@@ -130,6 +131,15 @@ fn walk_with_payload(kg: u32) {
             }
         }
     }
+    let outcomes: Vec<String> = steps
+        .iter()
+        .map(|s| format!("{} ({})", s["outcome"], s["reason"]))
+        .collect();
+    println!(
+        "payload {kg} kg: {}; {} telemetry rows, every one on a latch",
+        outcomes.join(", "),
+        t.len()
+    );
     let aborted = steps.iter().any(|s| s["outcome"] == "aborted");
     assert_eq!(
         demo.out.status.code() == Some(0),
