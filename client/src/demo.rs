@@ -6,7 +6,7 @@ use crate::daemon_link::DaemonLink;
 use crate::hosted_station::{HostedConfig, HostedStation};
 use crate::tracking_report::{self, TrackingReport};
 use clap::Args;
-use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::DaemonSummary;
 use inchworm_kinematics::World;
 use inchworm_protocol::{Command, OutcomeCode, PhaseCode, Status};
@@ -50,7 +50,8 @@ struct StepRecord {
 pub fn run(args: &DemoArgs) -> Result<i32, String> {
     let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
     inchworm_kinematics::bounds::check_home(&world, &model).map_err(|e| e.to_string())?;
-    inchworm_daemon::rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
+    inchworm_daemon::config::rate_bound::check_rate("--rate", args.rate)
+        .map_err(|e| e.to_string())?;
     if world.bases.len() < 3 {
         return Err(format!(
             "the demo walks over three bases; world `{}` has {}",

@@ -3,7 +3,7 @@
 //! iceoryx2; used by `armctl demo` and `armctl bench`.
 use crate::daemon_link::DaemonLink;
 use inchworm_backend::{RunConfig, RunError, RunReport, WaitMode};
-use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonReport, OutDir};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_sim::SIMULATORS;

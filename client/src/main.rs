@@ -3,8 +3,8 @@ use clap::{Parser, Subcommand};
 
 /// Keeps the hosted control loop off the system allocator (see armd's `rt_allocator`).
 #[global_allocator]
-static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
-    inchworm_daemon::rt_allocator::PoolingAllocator;
+static ALLOCATOR: inchworm_daemon::rt::rt_allocator::PoolingAllocator =
+    inchworm_daemon::rt::rt_allocator::PoolingAllocator;
 
 mod bench;
 mod daemon_link;

@@ -56,7 +56,7 @@ pub fn to_json(s: &Status) -> Value {
         },
         "fault": fault_json(s),
         "stance_adopted": (s.stance_record_unix_s != 0)
-            .then(|| inchworm_daemon::stance_record::adopted_from(s.stance_record_unix_s)),
+            .then(|| inchworm_daemon::records::stance_record::adopted_from(s.stance_record_unix_s)),
         "drives": drives_json(s),
         "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
@@ -205,7 +205,7 @@ pub fn to_text(instance: &str, s: &Status) -> String {
     if s.stance_record_unix_s != 0 {
         out += &format!(
             "  {}\n",
-            inchworm_daemon::stance_record::adopted_from(s.stance_record_unix_s)
+            inchworm_daemon::records::stance_record::adopted_from(s.stance_record_unix_s)
         );
     }
     out += &format!("  {}\n", drives_text(s.drives.reports()));

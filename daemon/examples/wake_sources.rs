@@ -14,11 +14,11 @@
 //! `cargo run --release -p inchworm-daemon --example wake_sources -- [HZ] [SECS]`
 use hdrhistogram::Histogram;
 use iceoryx2::prelude::{ipc, CallbackProgression, WaitSetBuilder};
-use inchworm_daemon::deadline_clock::{monotonic_ns, sleep_until, DeadlineClock};
-use inchworm_daemon::feedback_wait::wait_ready_until;
-use inchworm_daemon::latency::latency_histogram;
-use inchworm_daemon::rt_allocator::{self, PoolingAllocator};
-use inchworm_daemon::rt_settings::{self, RtRequest};
+use inchworm_daemon::r#loop::feedback_wait::wait_ready_until;
+use inchworm_daemon::records::latency::latency_histogram;
+use inchworm_daemon::rt::deadline_clock::{monotonic_ns, sleep_until, DeadlineClock};
+use inchworm_daemon::rt::rt_allocator::{self, PoolingAllocator};
+use inchworm_daemon::rt::rt_settings::{self, RtRequest};
 use inchworm_protocol::{Feedback, Node, TopicSubscriber};
 use std::time::Duration;
 

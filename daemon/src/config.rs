@@ -1,8 +1,10 @@
 //! What every armd thread is configured with.
-use crate::rt_settings::RtRequest;
-use crate::stance_record::StanceRecord;
-use crate::supervision::SetupFingerprints;
-use crate::telemetry::TelemetryBound;
+pub mod rate_bound;
+
+use crate::r#loop::supervision::SetupFingerprints;
+use crate::records::stance_record::StanceRecord;
+use crate::records::telemetry::TelemetryBound;
+use crate::rt::rt_settings::RtRequest;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_planner::tuning::StepTuning;
 use std::path::PathBuf;
@@ -26,17 +28,19 @@ impl OutDir {
     pub fn create(
         &self,
         start: std::time::SystemTime,
-    ) -> Result<PathBuf, crate::run_folder::RunFolderError> {
+    ) -> Result<PathBuf, crate::records::run_folder::RunFolderError> {
         match self {
             OutDir::Exactly(dir) => {
                 std::fs::create_dir_all(dir)
                     .map(|()| dir.clone())
-                    .map_err(|source| crate::run_folder::RunFolderError::Create {
-                        path: dir.clone(),
-                        source,
-                    })
+                    .map_err(
+                        |source| crate::records::run_folder::RunFolderError::Create {
+                            path: dir.clone(),
+                            source,
+                        },
+                    )
             }
-            OutDir::NewRunUnder(parent) => crate::run_folder::create(parent, start),
+            OutDir::NewRunUnder(parent) => crate::records::run_folder::create(parent, start),
         }
     }
 }

@@ -1,10 +1,10 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
 use inchworm_backend::{InstanceArgs, SetupArgs, VerboseArgs};
-use inchworm_daemon::rate_bound;
-use inchworm_daemon::rt_settings::{self, RtRequest};
-use inchworm_daemon::stance_record;
-use inchworm_daemon::telemetry::TelemetryBound;
+use inchworm_daemon::config::rate_bound;
+use inchworm_daemon::records::stance_record;
+use inchworm_daemon::records::telemetry::TelemetryBound;
+use inchworm_daemon::rt::rt_settings::{self, RtRequest};
 use inchworm_daemon::{run, DaemonConfig, OutDir};
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -13,8 +13,8 @@ use std::time::Duration;
 
 /// Keeps the control loop off the system allocator (see `rt_allocator`).
 #[global_allocator]
-static ALLOCATOR: inchworm_daemon::rt_allocator::PoolingAllocator =
-    inchworm_daemon::rt_allocator::PoolingAllocator;
+static ALLOCATOR: inchworm_daemon::rt::rt_allocator::PoolingAllocator =
+    inchworm_daemon::rt::rt_allocator::PoolingAllocator;
 
 /// The Inchworm control daemon: a fixed-rate loop that plans and runs steps of
 /// the walking arm, publishing setpoints to a backend (armsim) over iceoryx2.

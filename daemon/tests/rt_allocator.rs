@@ -6,8 +6,8 @@
 //!
 //! The global cases share the process's pool slots, and the last one takes
 //! them all, so they run in order inside one test.
-use inchworm_daemon::block_pool::{PoolRegistry, RegistryFull, MAX_POOLS};
-use inchworm_daemon::rt_allocator::{
+use inchworm_daemon::rt::block_pool::{PoolRegistry, RegistryFull, MAX_POOLS};
+use inchworm_daemon::rt::rt_allocator::{
     pools_reserved, serve_this_thread_from_pool, PoolingAllocator, BLOCK_BYTES,
 };
 use std::hint::black_box;

@@ -4,7 +4,9 @@
 //! Loom also checks the free list's memory ordering: a block's link is a
 //! `loom::cell::UnsafeCell`, so a read not ordered after its write fails the test.
 #![cfg(loom)]
-use inchworm_daemon::block_pool::{BlockPool, PoolRegistry, BLOCK_ALIGN, BLOCK_BYTES, MAX_POOLS};
+use inchworm_daemon::rt::block_pool::{
+    BlockPool, PoolRegistry, BLOCK_ALIGN, BLOCK_BYTES, MAX_POOLS,
+};
 use loom::sync::Arc;
 use loom::thread;
 use std::alloc::Layout;

@@ -2,7 +2,7 @@
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
-use inchworm_daemon::step_machine::{GoalEnd, StepMachine};
+use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
@@ -305,7 +305,7 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
-    let mut fb = inchworm_daemon::step_machine::FeedbackView {
+    let mut fb = inchworm_daemon::r#loop::step_machine::FeedbackView {
         latched: [true, true],
         latch_failed: [false, false],
         q: q0,

@@ -3,7 +3,7 @@
 //! Every tick is checked against the joint limits independently of the planner.
 mod common;
 use common::walker::Walker;
-use inchworm_daemon::step_machine::GoalEnd;
+use inchworm_daemon::r#loop::step_machine::GoalEnd;
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, IkError, Pose, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::PlanError;

@@ -11,9 +11,9 @@
 //!   `Feedback.fault_code`.
 //!
 //! Each case runs its own daemon, so its counts are its own.
-use inchworm_daemon::latency::Figure;
-use inchworm_daemon::rt_allocator::PoolingAllocator;
-use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::records::latency::Figure;
+use inchworm_daemon::rt::rt_allocator::PoolingAllocator;
+use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonError, DaemonReport, OutDir};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{

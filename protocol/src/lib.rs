@@ -17,6 +17,7 @@ pub mod incarnation;
 pub mod logging;
 pub mod payload;
 pub mod ports;
+pub mod reason;
 pub mod run_files;
 pub mod services;
 pub mod text;

@@ -3,7 +3,7 @@
 //! (`soak.rs`) holds the real machine to.
 use inchworm_protocol::PhaseCode::{self, *};
 
-/// Every allowed change of [`StepMachine::phase_code`](inchworm_daemon::step_machine::StepMachine::phase_code)
+/// Every allowed change of [`StepMachine::phase_code`](inchworm_daemon::r#loop::step_machine::StepMachine::phase_code)
 /// from one tick to the next. `Stopping` is a stop under way (the trajectory
 /// clock slowing, or a deceleration after an IK failure).
 pub const TRANSITIONS: &[(PhaseCode, PhaseCode)] = &[

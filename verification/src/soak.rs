@@ -14,8 +14,8 @@ use crate::phase_table::transition_allowed;
 use inchworm_backend::{
     feedback_from, BackendIdentity, BackendSetup, Driver, MeasuredState, SimulatorQueries,
 };
-use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
-use inchworm_daemon::supervision::{Action, Supervisor};
+use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
+use inchworm_daemon::r#loop::supervision::{Action, Supervisor};
 use inchworm_daemon::DaemonConfig;
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
 use inchworm_planner::stance::Stance;

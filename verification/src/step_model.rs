@@ -15,7 +15,7 @@
 //! How it is tied to the code: phases are the wire's [`PhaseCode`]; every
 //! phase change is drawn from [`crate::phase_table`], the table the soak holds
 //! the real `StepMachine` to on every tick; the magnets pass through the real
-//! guard, [`inchworm_daemon::step_machine::guard_last_hold`]; the attempt limit
+//! guard, [`inchworm_daemon::r#loop::step_machine::guard_last_hold`]; the attempt limit
 //! is the real [`StepTuning`] default.
 //!
 //! The supervision rules are modelled as the design wants them (issue 8,
@@ -28,7 +28,7 @@
 //! trajectory until then. The read and the publish of one tick are one step:
 //! a backend restart between them is not modelled.
 use crate::phase_table::successors;
-use inchworm_daemon::step_machine::guard_last_hold;
+use inchworm_daemon::r#loop::step_machine::guard_last_hold;
 use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::PhaseCode;
 use stateright::{Model, Property};

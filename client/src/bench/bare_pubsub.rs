@@ -9,8 +9,8 @@
 //! daemon's figures use. The services live under an instance of their own.
 use super::baseline_loop::latency_histogram;
 use hdrhistogram::Histogram;
-use inchworm_daemon::deadline_clock::{monotonic_ns, DeadlineClock};
-use inchworm_daemon::rt_settings::{self, RtRequest};
+use inchworm_daemon::rt::deadline_clock::{monotonic_ns, DeadlineClock};
+use inchworm_daemon::rt::rt_settings::{self, RtRequest};
 use inchworm_protocol::{
     Feedback, Node, Setpoint, TopicPublisher, TopicSpec, TopicSubscriber, JOINTS,
 };

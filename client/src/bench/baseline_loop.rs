@@ -2,9 +2,9 @@
 //! the same `DeadlineClock` the control loop uses, with the same real-time
 //! settings, so its wake latency and missed deadlines are the platform's own.
 use hdrhistogram::Histogram;
-use inchworm_daemon::deadline_clock::{monotonic_ns, DeadlineClock};
-pub use inchworm_daemon::latency::latency_histogram;
-use inchworm_daemon::rt_settings::{self, RtRequest};
+pub use inchworm_daemon::records::latency::latency_histogram;
+use inchworm_daemon::rt::deadline_clock::{monotonic_ns, DeadlineClock};
+use inchworm_daemon::rt::rt_settings::{self, RtRequest};
 use std::time::Duration;
 
 /// Deadlines served and missed by one loop run.

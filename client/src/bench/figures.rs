@@ -1,7 +1,7 @@
 //! The rows of the report: each figure's percentiles and, for a measured
 //! figure, the ratio of each percentile to its baseline's.
 use hdrhistogram::Histogram;
-use inchworm_daemon::latency::Summary;
+use inchworm_daemon::records::latency::Summary;
 
 /// The percentiles every row shows, in this order.
 pub const PERCENTILES: [&str; 5] = ["p50", "p90", "p99", "p99.9", "max"];

@@ -21,9 +21,9 @@ mod workload;
 
 use clap::Args;
 use figures::{Against, FigureSet};
-use inchworm_daemon::histogram_files::write_histogram;
-use inchworm_daemon::latency::Figure;
-use inchworm_daemon::rt_settings::RtRequest;
+use inchworm_daemon::records::histogram_files::write_histogram;
+use inchworm_daemon::records::latency::Figure;
+use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_sim::WaitMode;
 use report::{BenchReport, WorkloadInfo};
 use std::path::{Path, PathBuf};
@@ -98,7 +98,7 @@ impl BenchArgs {
                 self.duration
             ));
         }
-        use inchworm_daemon::rate_bound::check_rate;
+        use inchworm_daemon::config::rate_bound::check_rate;
         check_rate("--rate", self.rate).map_err(|e| e.to_string())?;
         for r in &self.rates {
             check_rate("--rates", *r).map_err(|e| e.to_string())?;

@@ -5,7 +5,7 @@
 //! finite ratio.
 use super::baseline_loop::{self, DeadlineCount};
 use super::workload::{self, WorkloadSpec};
-use inchworm_daemon::latency::Figure;
+use inchworm_daemon::records::latency::Figure;
 use serde::Serialize;
 
 /// The loop is "within" the baseline at a rate when its smoothed missed rate is at most this
@@ -68,7 +68,7 @@ pub fn highest_rate_within(points: &[SweepPoint]) -> Option<f64> {
 pub fn run<'a>(
     rates: &[f64],
     duration: std::time::Duration,
-    rt: inchworm_daemon::rt_settings::RtRequest,
+    rt: inchworm_daemon::rt::rt_settings::RtRequest,
     mut spec_at: impl FnMut(f64, usize) -> WorkloadSpec<'a>,
     mut progress: impl FnMut(&SweepPoint),
 ) -> Result<Vec<SweepPoint>, String> {

@@ -3,7 +3,7 @@
 //! when asked, the station's solids) independently of the planner.
 use super::tick_clearance::TickClearance;
 use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
-use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
+use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{PlanError, Planner};

@@ -1,7 +1,6 @@
 //! The step state machine: release, retreat, transfer, approach, latch (with
 //! bounded retries), double support, support swap. It advances once per tick,
 //! driven by the backend's latch and unlatch confirmations. No allocation.
-use crate::reason;
 use inchworm_kinematics::{
     ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
@@ -9,6 +8,7 @@ use inchworm_planner::cartesian_track::CartesianTrack;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
+use inchworm_protocol::reason;
 use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
 
 /// The backend's latest word, as the machine reads it.
@@ -409,9 +409,9 @@ impl StepMachine {
             | Phase::Approach { mut track, .. }
             | Phase::BackOff { mut track, .. } => {
                 let chain = self.chains[support.index()];
-                let start = crate::deadline_clock::monotonic_ns();
+                let start = crate::rt::deadline_clock::monotonic_ns();
                 let solved = track.advance(&chain, &self.limits, &self.setpoint.q, dt_traj, dt);
-                out.ik_ns = crate::deadline_clock::monotonic_ns()
+                out.ik_ns = crate::rt::deadline_clock::monotonic_ns()
                     .saturating_sub(start)
                     .max(1);
                 match solved {

@@ -8,7 +8,7 @@
 //! no system call, no page fault. Everything is counted, so a test can prove
 //! that the loop thread never reached the system allocator in steady state and
 //! see how many pool blocks it used. The lock-free parts live in
-//! [`crate::block_pool`].
+//! [`crate::rt::block_pool`].
 //!
 //! Install it in a binary with
 //! `#[global_allocator] static A: PoolingAllocator = PoolingAllocator;`.
@@ -16,7 +16,7 @@
 //! Under `--cfg loom` (the build that model-checks `block_pool`) loom's
 //! atomics cannot live in statics, so this allocator passes every call to
 //! the system allocator and no thread gets a pool.
-pub use crate::block_pool::{AllocationCounts, BlockPool, BLOCK_ALIGN, BLOCK_BYTES, MAX_POOLS};
+pub use crate::rt::block_pool::{AllocationCounts, BlockPool, BLOCK_ALIGN, BLOCK_BYTES, MAX_POOLS};
 
 /// The allocator. Threads without a pool go straight to the system allocator.
 pub struct PoolingAllocator;
@@ -24,7 +24,7 @@ pub struct PoolingAllocator;
 #[cfg(not(loom))]
 mod pooled {
     use super::PoolingAllocator;
-    use crate::block_pool::{BlockPool, PoolRegistry, BLOCK_ALIGN, BLOCK_BYTES};
+    use crate::rt::block_pool::{BlockPool, PoolRegistry, BLOCK_ALIGN, BLOCK_BYTES};
     use std::alloc::{GlobalAlloc, Layout, System};
     use std::cell::Cell;
     use std::ptr::NonNull;
@@ -110,7 +110,7 @@ mod pooled {
 #[cfg(loom)]
 mod pooled {
     use super::PoolingAllocator;
-    use crate::block_pool::BlockPool;
+    use crate::rt::block_pool::BlockPool;
     use std::alloc::{GlobalAlloc, Layout, System};
 
     unsafe impl GlobalAlloc for PoolingAllocator {

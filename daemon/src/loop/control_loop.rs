@@ -9,18 +9,20 @@
 //! gone does not change its timing. After start-up it allocates nothing, takes
 //! no locks and writes nothing but shared memory.
 use crate::config::DaemonConfig;
-use crate::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
-use crate::feedback_wait::{wait_ready_until, Woke};
-use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
-use crate::latency::{Figure, LatencyHistograms};
-use crate::reason;
-use crate::rt_allocator::{self, AllocationCounts};
-use crate::rt_settings::{self, RtReport};
-use crate::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
-use crate::supervision::{Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor};
-use crate::telemetry::{TelemetryRecord, TelemetrySender};
+use crate::r#loop::feedback_wait::{wait_ready_until, Woke};
+use crate::r#loop::goals_and_state::{Handoff, LoopEvent, LoopSnapshot};
+use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
+use crate::r#loop::supervision::{
+    Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor,
+};
+use crate::records::latency::{Figure, LatencyHistograms};
+use crate::records::telemetry::{TelemetryRecord, TelemetrySender};
+use crate::rt::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
+use crate::rt::rt_allocator::{self, AllocationCounts};
+use crate::rt::rt_settings::{self, RtReport};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_planner::stance::{latched_bases_of, AdoptError, Stance};
+use inchworm_protocol::reason;
 use inchworm_protocol::{
     Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher,
     TopicSubscriber,
@@ -52,7 +54,7 @@ pub enum LoopError {
         differs: SetupMismatch,
     },
     #[error(transparent)]
-    Rate(#[from] crate::rate_bound::RateOutOfBounds),
+    Rate(#[from] crate::config::rate_bound::RateOutOfBounds),
 }
 
 /// The part of each period, before the next deadline, in which the loop no longer waits
@@ -106,7 +108,7 @@ pub fn run(
     telemetry: TelemetrySender,
     shutdown: &AtomicBool,
 ) -> Result<LoopReport, LoopError> {
-    crate::rate_bound::check_rate("rate", config.rate_hz)?;
+    crate::config::rate_bound::check_rate("rate", config.rate_hz)?;
     let ports_err = |source: OpenError| LoopError::Ports {
         instance: config.instance.clone(),
         source,

@@ -9,9 +9,9 @@
 //! `Vec` on every wait (`examples/wake_sources.rs` measures all three). Both wait on the
 //! listener's descriptor; this waits on that descriptor with `ppoll`, whose timeout is a
 //! high-resolution timer in nanoseconds, like the `clock_nanosleep` of
-//! [`deadline_clock`](crate::deadline_clock). Written against libc as that one is: one
+//! [`deadline_clock`](crate::rt::deadline_clock). Written against libc as that one is: one
 //! system call, nothing to wrap. No allocation, no lock.
-use crate::deadline_clock::monotonic_ns;
+use crate::rt::deadline_clock::monotonic_ns;
 use std::os::fd::RawFd;
 
 /// Why [`wait_ready_until`] returned.

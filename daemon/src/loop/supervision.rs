@@ -1,9 +1,9 @@
 //! Supervision of the backend, on the control loop: is it alive, did it restart, does it
 //! report a fault, do the measured joints follow the commanded ones, do its latches match
 //! what the daemon holds. It decides; the loop acts ([`Action`]). No allocation, no lock.
-use crate::reason;
 use inchworm_kinematics::{ArmModel, Chain, JointVector, World, JOINTS};
 use inchworm_planner::stance::{latched_bases_of, Stance};
+use inchworm_protocol::reason;
 use inchworm_protocol::{DaemonFault, FaultCode, Feedback, Reason};
 
 /// How long the slowest joint may lag its setpoint at full speed before the gap is a

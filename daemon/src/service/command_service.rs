@@ -6,10 +6,10 @@
 //! refused `busy` as while one runs. Everything here may allocate and block;
 //! the loop never waits for it.
 use crate::config::DaemonConfig;
-use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
-use crate::planning_worker::{PlanRequest, PlanningWorker};
-use crate::stance_record::{self, StanceRecord};
-use crate::step_machine::GoalEnd;
+use crate::r#loop::goals_and_state::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
+use crate::r#loop::step_machine::GoalEnd;
+use crate::records::stance_record::{self, StanceRecord};
+use crate::service::planning_worker::{PlanRequest, PlanningWorker};
 use inchworm_planner::step_plan::{PlanError, Planner, WalkPlan};
 use inchworm_protocol::{
     goal_id, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
@@ -200,9 +200,11 @@ impl CommandService<'_> {
             return;
         }
         self.rate_warned = true;
-        if let Some(warning) =
-            crate::rate_bound::missed_rate_warning(self.config.rate_hz, s.tick, s.missed_deadlines)
-        {
+        if let Some(warning) = crate::config::rate_bound::missed_rate_warning(
+            self.config.rate_hz,
+            s.tick,
+            s.missed_deadlines,
+        ) {
             if self.config.log_events {
                 eprintln!("armd: {warning}");
             }

@@ -4,7 +4,7 @@
 //! when the loop is pinned: `rt_settings::below_loop`), plans one goal at a
 //! time, and gives a plan up between two steps once asked to stop.
 use crate::config::DaemonConfig;
-use crate::rt_settings;
+use crate::rt::rt_settings;
 use crossbeam::channel::{self, Receiver, Sender, TryRecvError};
 use inchworm_kinematics::JointVector;
 use inchworm_planner::stance::Stance;

@@ -1,9 +1,9 @@
 //! What crosses between the control loop and the other threads: bounded,
 //! lock-free crossbeam queues and atomics, filled before the loop starts. The
 //! loop only pushes and pops; it never blocks on them.
-use crate::step_machine::GoalEnd;
-use crate::supervision::ActiveFault;
-use crate::telemetry::OutputHealth;
+use crate::r#loop::step_machine::GoalEnd;
+use crate::r#loop::supervision::ActiveFault;
+use crate::records::telemetry::OutputHealth;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_planner::stance::Stance;

@@ -12,7 +12,7 @@
 //! by hand or torn refuses the start, naming the record and the check, instead of
 //! sending the next step to the wrong place. The checksum catches edits and damage,
 //! not a forger: the folder being this user's own is what keeps others out.
-use crate::supervision::SetupFingerprints;
+use crate::r#loop::supervision::SetupFingerprints;
 use inchworm_kinematics::{ArmEnd, World};
 use inchworm_planner::stance::Stance;
 use inchworm_protocol::{StateDir, StateDirError};

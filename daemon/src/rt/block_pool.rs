@@ -1,4 +1,4 @@
-//! The lock-free parts of the pooling allocator ([`crate::rt_allocator`]):
+//! The lock-free parts of the pooling allocator ([`crate::rt::rt_allocator`]):
 //! one thread's pool of fixed-size blocks, and the registry that finds the
 //! pool a freed block belongs to.
 //!

@@ -1,12 +1,12 @@
 //! The daemon as a whole: the control loop thread, the command thread and the
 //! telemetry writer, started together and stopped together.
-use crate::command_service::{self, CommandError};
 use crate::config::DaemonConfig;
-use crate::control_loop::{self, LoopCounters, LoopError, LoopReport};
-use crate::handoff::Handoff;
-use crate::histogram_files;
-use crate::latency::{Figure, Summary};
-use crate::telemetry;
+use crate::r#loop::control_loop::{self, LoopCounters, LoopError, LoopReport};
+use crate::r#loop::goals_and_state::Handoff;
+use crate::records::histogram_files;
+use crate::records::latency::{Figure, Summary};
+use crate::records::telemetry;
+use crate::service::command_service::{self, CommandError};
 use inchworm_protocol::{InstanceOwner, OwnerError, Role};
 use serde::Serialize;
 use std::path::{Path, PathBuf};
@@ -25,7 +25,7 @@ pub enum DaemonError {
     #[error("command thread: {0}")]
     Commands(#[from] CommandError),
     #[error(transparent)]
-    RunFolder(#[from] crate::run_folder::RunFolderError),
+    RunFolder(#[from] crate::records::run_folder::RunFolderError),
     #[error("cannot write to {path}: {source}")]
     Output {
         path: PathBuf,
@@ -55,7 +55,7 @@ pub struct DaemonSummary {
     pub latency_us: Vec<(String, Summary)>,
     pub realtime: String,
     /// Loop-thread allocations in steady state (`None` without the pooling allocator).
-    pub steady_state_allocations: Option<crate::control_loop::SteadyStateAllocations>,
+    pub steady_state_allocations: Option<crate::r#loop::control_loop::SteadyStateAllocations>,
 }
 
 pub struct DaemonReport {
