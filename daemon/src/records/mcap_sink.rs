@@ -2,7 +2,7 @@
 //! to this sink on its own thread (`telemetry::RecordSink`), which writes it
 //! into the run's MCAP recording (`inchworm-recording`). The loop sees none of
 //! it: it only pushes records into the telemetry queue, as before.
-use crate::telemetry::{RecordSink, TelemetryRecord};
+use crate::records::telemetry::{RecordSink, TelemetryRecord};
 use inchworm_protocol::{DaemonFault, PhaseCode};
 use inchworm_recording::{RunRecording, Tick};
 
