@@ -89,6 +89,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         recording: mcap_recording(&config, &out_dir)
             .map_err(|e| recording_faults.push(DaemonError::Recording(e)))
             .ok(),
+        handoff: handoff.clone(),
     };
     let writer = {
         let path = telemetry_path.clone();

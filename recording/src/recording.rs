@@ -99,13 +99,7 @@ impl Clock {
     /// For a recording made while the run goes: the offset between the
     /// system clock and CLOCK_MONOTONIC now.
     pub fn live() -> Clock {
-        let mut ts = libc::timespec {
-            tv_sec: 0,
-            tv_nsec: 0,
-        };
-        // SAFETY: clock_gettime writes the timespec it is given.
-        unsafe { libc::clock_gettime(libc::CLOCK_MONOTONIC, &mut ts) };
-        let monotonic = ts.tv_sec as i128 * 1_000_000_000 + ts.tv_nsec as i128;
+        let monotonic = inchworm_protocol::monotonic_ns() as i128;
         let now = std::time::SystemTime::now()
             .duration_since(std::time::UNIX_EPOCH)
             .map(|d| d.as_nanos() as i128)
@@ -449,6 +443,8 @@ impl RunRecording {
         }
         let names = std::mem::take(&mut self.joint_names);
         let none: &[f64] = &[];
+        // A backend without torques reports zeros: its joint states carry no efforts.
+        let effort = tick.effort.filter(|e| e.iter().any(|v| *v != 0.0));
         let measured = JointState {
             header: Header {
                 stamp,
@@ -457,7 +453,7 @@ impl RunRecording {
             name: &names,
             position: &tick.q_measured,
             velocity: tick.qd_measured.as_ref().map_or(none, |v| v.as_slice()),
-            effort: tick.effort.as_ref().map_or(none, |v| v.as_slice()),
+            effort: effort.as_ref().map_or(none, |v| v.as_slice()),
         };
         let commanded = JointState {
             position: &tick.q_set,

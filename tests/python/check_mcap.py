@@ -5,8 +5,8 @@ checks it against the folder's telemetry.csv:
   `mcap`; every CDR message decoded by `mcap-ros2-support` from the schema the
   file carries, and again by `rosbags` (its own CDR reader, with the types
   registered from the same `.msg` text); every JSON message parsed;
-- /joint_states, one per CSV row in order: the positions are the CSV's (as the
-  CSV writes them, 9 decimals), /joint_commands the setpoints;
+- /joint_states, one per CSV row in order: the positions and velocities are
+  the CSV's (as the CSV writes them, 9 decimals), /joint_commands the setpoints;
 - /tf: the chain world -> end0 -> ... -> end1 composed as quaternions and
   vectors gives the far end the telemetry records at that tick within 1e-6 m;
 - /robot_description is a URDF naming every frame /tf carries; /tf_static
@@ -141,6 +141,10 @@ def main():
                                   (c.position[j], f"q_set_{j+1}")):
                 if f"{value:.9f}" != row[column]:
                     fail(f"row {i + 2} {column}: {value:.9f} in the recording, {row[column]} in the CSV")
+        if "q_vel_1" in row:
+            for j in range(7):
+                if f"{a.velocity[j]:.9f}" != row[f"q_vel_{j+1}"]:
+                    fail(f"row {i + 2} q_vel_{j+1}: {a.velocity[j]:.9f} in the recording, {row[f'q_vel_{j+1}']} in the CSV")
         if list(a.name) != [f"joint_{j}" for j in range(1, 8)]:
             fail(f"joint names {a.name}")
         stamp = (a.header.stamp.sec, a.header.stamp.nanosec)

@@ -366,6 +366,14 @@ impl CommandService<'_> {
             Ok(Err(e)) => CommandResponse::rejected(&e.to_string()),
             Err(e) => CommandResponse::rejected(&e.to_string()),
         };
+        if response.accepted == 0 {
+            let asked = format!("{} {}", kind_name(planning.kind), planning.names);
+            self.note_goal(
+                0,
+                OutcomeCode::Rejected.name(),
+                format!("{asked}: {}", response.reason),
+            );
+        }
         if let Some(request) = planning.request {
             let _ = request.answer(response);
         }
@@ -390,7 +398,22 @@ impl CommandService<'_> {
             reason,
         });
         self.own_events.push(DaemonEvent::GoalFinished);
+        self.note_goal(goal_id, OutcomeCode::Aborted.name(), reason.to_string());
         CommandResponse::accepted(goal_id)
+    }
+
+    /// A goal's start or end for the run's recording (`run.mcap`'s goal channel),
+    /// queued for the telemetry writer; a full queue drops it.
+    fn note_goal(&self, goal_id: u64, state: &str, detail: String) {
+        let _ = self
+            .handoff
+            .recorded_goals
+            .push(inchworm_recording::GoalNote {
+                goal_id,
+                wall_ns: inchworm_protocol::monotonic_ns(),
+                state: state.to_string(),
+                detail,
+            });
     }
 
     /// A planned goal to the loop, if the arm is still ready for it.
@@ -423,6 +446,11 @@ impl CommandService<'_> {
                 planning.names
             );
         }
+        self.note_goal(
+            goal_id,
+            "accepted",
+            format!("{} {}", kind_name(planning.kind), planning.names),
+        );
         CommandResponse::accepted(goal_id)
     }
 
@@ -489,6 +517,7 @@ impl CommandService<'_> {
                         );
                     }
                     self.last_end = Some(end);
+                    self.note_goal(end.goal_id, end.outcome.name(), end.reason.to_string());
                     out.push(DaemonEvent::GoalFinished);
                 }
                 LoopEvent::Latched { end, base } => {
