@@ -626,3 +626,139 @@ pub struct FinishedRecording {
     /// Ticks past the bound (`RunRecording::create`'s `max_bytes`).
     pub skipped: u64,
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inchworm_protocol::{DaemonFault, PhaseCode};
+
+    fn tick(n: u64, phase: PhaseCode) -> Tick {
+        Tick {
+            tick: n,
+            wall_ns: 1_000_000 * n,
+            t_s: n as f64 * 1e-3,
+            phase,
+            support_end: 0,
+            q_set: [0.01 * n as f64; 7],
+            q_measured: [0.01 * n as f64 - 0.001; 7],
+            qd_measured: Some([0.5; 7]),
+            effort: Some([0.0; 7]),
+            end_position: [[0.0; 3], [0.3, 0.0, 0.4]],
+            end0_orientation: [1.0, 0.0, 0.0, 0.0],
+            magnet_on: [true, false],
+            latched: [true, false],
+            fault: DaemonFault::None,
+        }
+    }
+
+    /// Writes `n` ticks (idle, then a transfer from tick 10) and one goal into a
+    /// recording bounded by `max_bytes`; returns the file and the count per topic.
+    fn write(
+        n: u64,
+        max_bytes: Option<u64>,
+    ) -> (
+        tempfile::TempDir,
+        FinishedRecording,
+        BTreeMap<String, usize>,
+        Vec<u8>,
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let model = ArmModel::preset("default").unwrap();
+        let world = World::preset("default").unwrap();
+        let setup = RecordingSetup {
+            instance: "test",
+            model: &model,
+            world: &world,
+            rate_hz: 1000.0,
+        };
+        std::fs::write(dir.path().join("summary.json"), "{}").unwrap();
+        let path = dir.path().join(RECORDING_FILE);
+        let mut recording =
+            RunRecording::create(&path, &setup, Clock::starting_at(0, 0), max_bytes).unwrap();
+        for k in 0..n {
+            let phase = if k >= 10 {
+                PhaseCode::Transfer
+            } else {
+                PhaseCode::Idle
+            };
+            recording.record(&tick(k, phase));
+        }
+        recording.goal(&GoalNote {
+            goal_id: 7,
+            wall_ns: 5_000_000,
+            state: "accepted".into(),
+            detail: "step wall".into(),
+        });
+        let done = recording.finish(dir.path()).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let mut counts = BTreeMap::new();
+        for message in mcap::MessageStream::new(&bytes).unwrap() {
+            let message = message.unwrap();
+            *counts.entry(message.channel.topic.clone()).or_insert(0) += 1;
+            if message.channel.topic == "/inchworm/status" {
+                let status: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+                let mut keys: Vec<&str> = status
+                    .as_object()
+                    .unwrap()
+                    .keys()
+                    .map(|k| k.as_str())
+                    .collect();
+                keys.sort();
+                let mut expected = STATUS_FIELDS.to_vec();
+                expected.sort();
+                assert_eq!(keys, expected);
+            }
+        }
+        (dir, done, counts, bytes)
+    }
+
+    #[test]
+    fn a_recording_has_every_topic_and_its_attachments() {
+        let (_dir, done, counts, bytes) = write(100, None);
+        assert_eq!((done.recorded, done.skipped), (100, 0));
+        assert_eq!(counts["/joint_states"], 100);
+        assert_eq!(counts["/joint_commands"], 100);
+        // Every 10 ms of 1 ms ticks.
+        assert_eq!(counts["/tf"], 10);
+        // Periodic, plus the change to transfer at tick 10 (itself on a period).
+        assert_eq!(counts["/inchworm/status"], 10);
+        assert_eq!(counts["/inchworm/goals"], 1);
+        for once in ["/tf_static", "/robot_description", "/scene"] {
+            assert_eq!(counts[once], 1, "{once}");
+        }
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let names: Vec<String> = summary
+            .attachment_indexes
+            .iter()
+            .map(|a| a.name.clone())
+            .collect();
+        assert_eq!(names, ["arm.toml", "world.toml", "summary.json"]);
+        assert!(summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd"));
+    }
+
+    #[test]
+    fn past_its_bound_a_recording_counts_ticks_and_still_finishes_whole() {
+        let (_dir, unbounded, _, whole) = write(5000, None);
+        let bound = whole.len() as u64 / 4;
+        let (_dir, done, counts, bytes) = write(5000, Some(bound));
+        assert_eq!(unbounded.skipped, 0);
+        assert!(done.skipped > 0 && done.recorded < 5000, "{done:?}");
+        assert_eq!(done.recorded + done.skipped, 5000);
+        assert_eq!(counts["/joint_states"] as u64, done.recorded);
+        // Checked every 1024 ticks: at most that many past the bound.
+        assert!(
+            bytes.len() < whole.len(),
+            "{} of {}",
+            bytes.len(),
+            whole.len()
+        );
+        assert_eq!(counts["/robot_description"], 1);
+        assert!(
+            mcap::Summary::read(&bytes).unwrap().is_some(),
+            "finished with its summary"
+        );
+    }
+}
