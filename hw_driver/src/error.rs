@@ -1,7 +1,7 @@
 //! Errors of the hardware-driver stub. Variants carry named fields saying
 //! what was wrong; the text is for the person reading it.
-use crate::cia402_state::PowerState;
-use crate::cycle_time::accepted_micros;
+use crate::bus::cia402_state::PowerState;
+use crate::bus::cycle_time::accepted_micros;
 use thiserror::Error;
 
 fn accepted_list() -> String {

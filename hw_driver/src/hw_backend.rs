@@ -16,10 +16,10 @@
 //! - `reset_faults` (the user's `armctl reset`, through armd's setpoints):
 //!   a faulted driver's fault reset and enable sequence where the arm is;
 //! - `drives`: each drive's CiA 402 state, error code and following error.
-use crate::arm_driver::{ArmDriver, BusOpener, DriverFault, DriverOptions};
-use crate::fault_injection::Injection;
-use crate::fieldbus::Fieldbus;
-use crate::simulated_bus::SimulatedBus;
+use crate::bus::fieldbus::Fieldbus;
+use crate::master::arm_driver::{ArmDriver, BusOpener, DriverFault, DriverOptions};
+use crate::simulated::fault_injection::Injection;
+use crate::simulated::simulated_bus::SimulatedBus;
 use inchworm_backend::{
     Backend, BackendCommand, BackendError, BackendFault, BackendSetup, DriveReading, EndState,
     MeasuredState,

@@ -3,10 +3,10 @@
 //! loss tolerated and counted under the limit and a fault over it, enable
 //! timeouts naming the drive, the latch sensor as the only latch evidence.
 use inchworm_backend::BackendSetup;
-use inchworm_hw::cia402_state::ALL_POWER_STATES;
-use inchworm_hw::encoder::EncoderScale;
-use inchworm_hw::object_dictionary::{ERROR_FOLLOWING, ERROR_INJECTED};
-use inchworm_hw::process_image::ProcessImage;
+use inchworm_hw::bus::cia402_state::ALL_POWER_STATES;
+use inchworm_hw::bus::encoder::EncoderScale;
+use inchworm_hw::bus::object_dictionary::{ERROR_FOLLOWING, ERROR_INJECTED};
+use inchworm_hw::bus::process_image::ProcessImage;
 use inchworm_hw::{
     ArmDriver, Command, DriverError, DriverFault, DriverOptions, Fieldbus, Injection, PowerState,
     SimulatedBus, FRAME_LOSS_LIMIT,
@@ -115,15 +115,16 @@ fn bus_in_state(setup: &BackendSetup, state: PowerState) -> SimulatedBus {
 #[test]
 fn enabling_reaches_operation_enabled_from_every_start_state_without_a_jump() {
     for start in ALL_POWER_STATES {
-        let opener: inchworm_hw::arm_driver::BusOpener<SimulatedBus> = Box::new(move |setup, _| {
-            let bus = bus_in_state(setup, start);
-            let reached = PowerState::from_statusword(bus.drive(0).inputs().statusword);
-            // A pending fault becomes the reaction on the next cycle.
-            if start != PowerState::FaultReactionActive {
-                assert_eq!(reached, start, "precondition: the drives are in {start}");
-            }
-            Ok(bus)
-        });
+        let opener: inchworm_hw::master::arm_driver::BusOpener<SimulatedBus> =
+            Box::new(move |setup, _| {
+                let bus = bus_in_state(setup, start);
+                let reached = PowerState::from_statusword(bus.drive(0).inputs().statusword);
+                // A pending fault becomes the reaction on the next cycle.
+                if start != PowerState::FaultReactionActive {
+                    assert_eq!(reached, start, "precondition: the drives are in {start}");
+                }
+                Ok(bus)
+            });
         let mut driver = ArmDriver::new(DriverOptions::default(), opener);
         driver.configure(&setup()).expect("configure");
         let before = driver.bus().expect("bus").true_joints();

@@ -1,6 +1,6 @@
 //! The CiA 402 power state machine: every legal commanded transition, every
 //! other (state, command) pair ignored, the fault-reset edge, the statusword.
-use inchworm_hw::cia402_state::{
+use inchworm_hw::bus::cia402_state::{
     ALL_POWER_STATES, CW_FAULT_RESET, FAULT_RESET_CONTROLWORD, SW_REMOTE, SW_TARGET_REACHED,
 };
 use inchworm_hw::{Command, PowerState};
@@ -170,7 +170,7 @@ fn the_statusword_encodes_every_state_and_decodes_back() {
 
 #[test]
 fn the_masters_enable_steps_reach_operation_enabled_from_every_state() {
-    use inchworm_hw::cia402_state::enable_step;
+    use inchworm_hw::bus::cia402_state::enable_step;
     for start in ALL_POWER_STATES {
         let mut state = start;
         let mut previous = 0u16;

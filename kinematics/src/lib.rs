@@ -8,9 +8,11 @@
 //! its base and maps internally.
 
 pub mod bounds;
+pub mod capture;
 pub mod cartesian;
 pub mod chain;
 pub mod collision;
+pub mod electromagnet;
 pub mod error;
 pub mod fingerprint;
 pub mod ik_closed_form;
@@ -28,9 +30,11 @@ mod trig;
 pub mod urdf;
 pub mod world;
 
+pub use capture::{capture_offset, capturing_base, CaptureOffset};
 pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
 pub use collision::{Clearance, CollisionModel, LinkSegment, Obstacle};
+pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 pub use error::{IkError, ModelError, WorldError};
 pub use fingerprint::{arm_fingerprint, setup_fingerprint, world_fingerprint};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};

@@ -19,12 +19,13 @@
 //! [`SimulatorQueries::free_floating`] says so. Joints moving in double
 //! support are not resisted (no closed-chain constraint): the daemon must
 //! not do that. Efforts are zero: this model has no forces.
-use crate::capture::capturing_base;
-use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
     Backend, BackendCommand, BackendError, BackendSetup, EndState, MeasuredState, SimulatorQueries,
 };
-use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
+use inchworm_kinematics::{
+    capturing_base, ArmEnd, ArmModel, Chain, Electromagnet, JointVector, LatchChange, MagnetTiming,
+    Pose, World, JOINTS,
+};
 
 const ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
 

@@ -3,19 +3,15 @@
 //! `inchworm-backend` crate; this crate holds only simulators.
 //!
 //! - [`KinematicBackend`]: ideal joints, forward kinematics from the latched
-//!   end, one [`Electromagnet`] per end with a capture envelope.
+//!   end, one [`Electromagnet`](inchworm_kinematics::Electromagnet) per end with a capture envelope.
 //! - [`PhysicsBackend`]: a rigid-body arm (rapier3d-f64) with force-based
 //!   joint motors and magnets that hold up to a force and a torque.
 //! - [`SIMULATORS`]: the simulators by name (`armsim --backend NAME`).
 
-pub mod capture;
-pub mod electromagnet;
 pub mod kinematic;
 pub mod physics;
 pub mod registry;
 
-pub use capture::{capture_offset, capturing_base, CaptureOffset};
-pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 /// How the runner waits for setpoints (the boundary's; re-exported for the
 /// callers that pick it beside a simulator).
 pub use inchworm_backend::WaitMode;

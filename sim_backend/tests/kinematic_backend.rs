@@ -4,10 +4,11 @@
 use inchworm_backend::conformance::{hold_still, read_at};
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS};
 use inchworm_kinematics::{
-    solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
+    capturing_base, solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint,
+    Pose, World, JOINTS,
 };
 use inchworm_protocol::Setpoint;
-use inchworm_sim::{capturing_base, KinematicBackend};
+use inchworm_sim::KinematicBackend;
 use nalgebra::{Unit, Vector3};
 
 const MS: u64 = 1_000_000;

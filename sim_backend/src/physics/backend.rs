@@ -6,13 +6,14 @@ use super::model::RapierArm;
 use super::motors;
 use super::options::PhysicsOptions;
 use super::reference::MotorReference;
-use crate::capture::capturing_base;
-use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
     Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
     SimulatorQueries,
 };
-use inchworm_kinematics::{ArmEnd, ArmModel, Chain, Pose, World, JOINTS};
+use inchworm_kinematics::{
+    capturing_base, ArmEnd, ArmModel, Chain, Electromagnet, LatchChange, MagnetTiming, Pose, World,
+    JOINTS,
+};
 use inchworm_protocol::FaultCode;
 use nalgebra::Vector3;
 use rapier3d_f64::prelude::ImpulseJointHandle;

@@ -1,7 +1,7 @@
 //! The CiA 402 objects the stub uses, by index, and the setup a master
 //! writes to each drive (over the mailbox, SDO) before cyclic operation.
 //!
-//! Cyclic objects (in the process image, [`crate::process_image`]):
+//! Cyclic objects (in the process image, [`crate::bus::process_image`]):
 //! - outputs: controlword 0x6040 (UINT16), modes of operation 0x6060
 //!   (INT8), target position 0x607A (INT32 counts);
 //! - inputs: statusword 0x6041 (UINT16), modes of operation display 0x6061

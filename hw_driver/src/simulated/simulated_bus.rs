@@ -13,17 +13,17 @@
 //!    currents; the magnet controllers sense the latches;
 //! 4. a whole frame writes the inputs into the image and returns the
 //!    expected working counter (3 per device: read once, written once).
-use crate::arm_driver::BusOpener;
-use crate::arm_plant::ArmPlant;
-use crate::cycle_time::CycleTime;
-use crate::encoder::{EncoderScale, JointEncoder};
+use crate::bus::cycle_time::CycleTime;
+use crate::bus::encoder::{EncoderScale, JointEncoder};
+use crate::bus::fieldbus::{Fieldbus, WorkingCounter};
+use crate::bus::object_dictionary::{DriveSetup, ERROR_INJECTED, MODE_CYCLIC_SYNCHRONOUS_POSITION};
+use crate::bus::process_image::{ProcessImage, ENDS};
 use crate::error::BusError;
-use crate::fault_injection::Injection;
-use crate::fieldbus::{Fieldbus, WorkingCounter};
-use crate::magnet_controller::{CoilModel, MagnetController};
-use crate::object_dictionary::{DriveSetup, ERROR_INJECTED, MODE_CYCLIC_SYNCHRONOUS_POSITION};
-use crate::process_image::{ProcessImage, ENDS};
-use crate::servo_drive::{DriveModel, ServoDrive};
+use crate::master::arm_driver::BusOpener;
+use crate::simulated::arm_plant::ArmPlant;
+use crate::simulated::fault_injection::Injection;
+use crate::simulated::magnet_controller::{CoilModel, MagnetController};
+use crate::simulated::servo_drive::{DriveModel, ServoDrive};
 use inchworm_backend::InitialState;
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World, JOINTS};
 use std::time::Duration;

@@ -1,11 +1,13 @@
 //! The physical arm behind the simulated bus: joint angles from the drives'
 //! motors, end poses from them ([`LatchedPoses`]), and one electromagnet per
 //! end that latches by the simulator's rules (the capture envelope,
-//! [`inchworm_sim::capturing_base`], and the settle and release times,
-//! [`inchworm_sim::Electromagnet`]). It is what the latch sensors sense.
-use crate::latched_poses::LatchedPoses;
-use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, Pose, World};
-use inchworm_sim::{capturing_base, Electromagnet, LatchChange, MagnetTiming};
+//! [`inchworm_kinematics::capturing_base`], and the settle and release times,
+//! [`inchworm_kinematics::Electromagnet`]). It is what the latch sensors sense.
+use crate::master::latched_poses::LatchedPoses;
+use inchworm_kinematics::{
+    capturing_base, ArmEnd, ArmModel, Electromagnet, JointVector, LatchChange, MagnetTiming, Pose,
+    World,
+};
 
 const ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
 

@@ -37,20 +37,20 @@
 //! runs its cycles back to back at the instant it is called: on the
 //! simulated bus they take no time of the caller's (a real master would
 //! block for them, and its caller's clock would move on).
-use crate::cia402_state::{enable_step, Command, PowerState};
-use crate::cycle_time::CycleTime;
-use crate::encoder::{EncoderScale, JointEncoder};
+use crate::bus::cia402_state::{enable_step, Command, PowerState};
+use crate::bus::cycle_time::CycleTime;
+use crate::bus::encoder::{EncoderScale, JointEncoder};
+use crate::bus::fieldbus::Fieldbus;
+use crate::bus::object_dictionary::{DriveSetup, MODE_CYCLIC_SYNCHRONOUS_POSITION};
+use crate::bus::process_image::{ProcessImage, ENDS};
 use crate::error::{BusError, DriverError};
-use crate::fieldbus::Fieldbus;
-use crate::frame_loss::{FrameLossMonitor, FrameVerdict, FRAME_LOSS_LIMIT};
-use crate::latch_debounce::Debounced;
-use crate::latched_poses::LatchedPoses;
-use crate::object_dictionary::{DriveSetup, MODE_CYCLIC_SYNCHRONOUS_POSITION};
-use crate::process_image::{ProcessImage, ENDS};
+use crate::master::frame_loss::{FrameLossMonitor, FrameVerdict, FRAME_LOSS_LIMIT};
+use crate::master::latch_debounce::Debounced;
+use crate::master::latched_poses::LatchedPoses;
 use inchworm_backend::{BackendSetup, DriveReading};
+use inchworm_kinematics::{capture_offset, capturing_base};
 use inchworm_kinematics::{ArmEnd, JointLimits, JointVector, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
-use inchworm_sim::{capture_offset, capturing_base};
 use std::time::Duration;
 
 const BOTH_ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];

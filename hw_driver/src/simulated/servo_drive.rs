@@ -21,12 +21,14 @@
 //! A missed frame leaves the last outputs in force (the drive holds the
 //! last target; a real drive's sync-manager watchdog would also trip after
 //! some 100 ms, which the master's frame-loss limit always precedes).
-use crate::cia402_state::{
+use crate::bus::cia402_state::{
     PowerState, SW_FOLLOWING_ERROR, SW_FOLLOWS_TARGET, SW_REMOTE, SW_TARGET_REACHED,
 };
-use crate::cycle_time::CycleTime;
-use crate::object_dictionary::{DriveSetup, ERROR_FOLLOWING, MODE_CYCLIC_SYNCHRONOUS_POSITION};
-use crate::process_image::{DriveInputs, DriveOutputs};
+use crate::bus::cycle_time::CycleTime;
+use crate::bus::object_dictionary::{
+    DriveSetup, ERROR_FOLLOWING, MODE_CYCLIC_SYNCHRONOUS_POSITION,
+};
+use crate::bus::process_image::{DriveInputs, DriveOutputs};
 
 /// The mechanics behind one drive.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -253,7 +255,7 @@ impl ServoDrive {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cia402_state::Command;
+    use crate::bus::cia402_state::Command;
 
     fn model() -> DriveModel {
         DriveModel {
@@ -364,7 +366,7 @@ mod tests {
         );
         assert_eq!(drive.state(), PowerState::Fault);
         let reset = DriveOutputs {
-            controlword: crate::cia402_state::FAULT_RESET_CONTROLWORD,
+            controlword: crate::bus::cia402_state::FAULT_RESET_CONTROLWORD,
             ..outputs(Command::DisableVoltage, 0)
         };
         let inputs = drive.cycle(Some(&reset), CycleTime::DEFAULT);

@@ -6,9 +6,9 @@
 //! ([`MagnetController::energised`]). The latch sensor reports the physical
 //! latch the simulated bus computes from the geometry; a dead sensor reads
 //! false whatever happens. Debouncing is the master's job
-//! ([`crate::latch_debounce`]).
-use crate::cycle_time::CycleTime;
-use crate::process_image::{MagnetInputs, MagnetOutputs};
+//! ([`crate::master::latch_debounce`]).
+use crate::bus::cycle_time::CycleTime;
+use crate::bus::process_image::{MagnetInputs, MagnetOutputs};
 
 /// The coil's electrical behaviour.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -1,10 +1,10 @@
 //! The seam to real hardware: what the driver needs from a cyclic fieldbus.
 //! [`crate::SimulatedBus`] implements it in memory; an EtherCAT master
 //! (ethercrab) would implement it over a network interface.
-use crate::cycle_time::CycleTime;
+use crate::bus::cycle_time::CycleTime;
+use crate::bus::object_dictionary::DriveSetup;
+use crate::bus::process_image::ProcessImage;
 use crate::error::BusError;
-use crate::object_dictionary::DriveSetup;
-use crate::process_image::ProcessImage;
 
 /// The working counter a cycle's frame came back with.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -1,6 +1,6 @@
 //! The capture envelope test: is an arm end close enough to a base, and
 //! aligned well enough with its axis, for the base's electromagnet to hold it?
-use inchworm_kinematics::{ArmEnd, Base, CaptureEnvelope, Pose, World};
+use crate::{ArmEnd, Base, CaptureEnvelope, Pose, World};
 use nalgebra::Vector3;
 
 /// How far an end is from a base's latch frame.

@@ -9,7 +9,7 @@
 //!
 //! - [`EthercrabBus::open`]: start the frame task on `interface` (a thread
 //!   of its own), discover the devices into one group (PRE-OP), map each
-//!   drive's PDOs to [`process_image`](crate::process_image)'s layout over
+//!   drive's PDOs to [`process_image`](crate::bus::process_image)'s layout over
 //!   the mailbox (RxPDO 0x1600: 0x6040, 0x6060, 0x607A; TxPDO 0x1A00:
 //!   0x6041, 0x6061, 0x6064, 0x606C, 0x603F, assigned in 0x1C12/0x1C13), and
 //!   bring the group to OP;
@@ -26,15 +26,15 @@
 //! IO hardware chosen (here: output byte 0 bit 0 the coil; inputs byte 0
 //! bit 0 the latch sensor, bytes 1..3 the coil current in mA, little
 //! endian).
-use crate::cycle_time::CycleTime;
-use crate::error::BusError;
-use crate::fieldbus::{Fieldbus, WorkingCounter};
-use crate::object_dictionary::{
+use crate::bus::cycle_time::CycleTime;
+use crate::bus::fieldbus::{Fieldbus, WorkingCounter};
+use crate::bus::object_dictionary::{
     DriveSetup, CONTROLWORD, ERROR_CODE, FOLLOWING_ERROR_TIMEOUT, FOLLOWING_ERROR_WINDOW,
     INTERPOLATION_TIME_PERIOD, MODES_OF_OPERATION, MODES_OF_OPERATION_DISPLAY, POSITION_ACTUAL,
     STATUSWORD, TARGET_POSITION, VELOCITY_ACTUAL,
 };
-use crate::process_image::{DriveInputs, MagnetInputs, ProcessImage, ENDS};
+use crate::bus::process_image::{DriveInputs, MagnetInputs, ProcessImage, ENDS};
+use crate::error::BusError;
 use ethercrab::subdevice_group::Op;
 use ethercrab::{MainDevice, MainDeviceConfig, PduStorage, SubDeviceGroup, Timeouts};
 use futures_lite::future::block_on;
@@ -276,7 +276,7 @@ impl Fieldbus for EthercrabBus {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::cycle_time::accepted_micros;
+    use crate::bus::cycle_time::accepted_micros;
 
     #[test]
     fn every_accepted_cycle_is_an_exact_interpolation_period() {
