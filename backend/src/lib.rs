@@ -9,16 +9,16 @@
 //!   time, the one decoding of the wire ([`decode_setpoint`]), the watchdog.
 //! - [`run`]: the runner over iceoryx2 (setpoints in, feedback out), with
 //!   the non-fatal fault path ([`BackendFault`] in the feedback).
-//! - [`conformance`]: the suite every backend passes, instantiated per
-//!   backend with [`conformance_suite!`] and its [`conformance::Tolerances`].
+//! - `conformance` (feature `conformance`, for the backends' tests): the suite every
+//!   backend passes, instantiated per backend with `conformance_suite!` and its
+//!   `conformance::Tolerances`.
 //! - [`Registry`]: backends chosen by name.
-//! - [`SetupArgs`], [`InstanceArgs`]: the `--arm`, `--world` and `--instance`
-//!   flags every process of an arm shares, and the loading they name.
-//! - [`BackendProcessArgs`], [`run_until_signal`]: a backend as a process of
-//!   its own (armsim, armhw), run until SIGINT or SIGTERM.
+//! - [`run_until_signal`]: a backend as a process of its own (armsim, armhw),
+//!   run until SIGINT or SIGTERM; its flags are in `inchworm-cli-args`.
 
 pub mod backend;
 pub mod command;
+#[cfg(feature = "conformance")]
 pub mod conformance;
 pub mod driver;
 pub mod error;
@@ -29,7 +29,6 @@ pub mod process;
 pub mod registry;
 pub mod runner;
 pub mod setup;
-pub mod setup_args;
 pub mod state;
 
 pub use backend::{Backend, SimulatorQueries};
@@ -41,9 +40,8 @@ pub use error::{BackendError, RunError};
 pub use fault::BackendFault;
 pub use fault_reset::ResetRequests;
 pub use feedback::{drive_reports, feedback_from, BackendIdentity};
-pub use process::{run_until_signal, BackendProcessArgs};
+pub use process::run_until_signal;
 pub use registry::{BackendEntry, Registry, UnknownBackend};
 pub use runner::{run, RunConfig, RunReport, WaitMode, IDLE_FEEDBACK_PERIOD, SHUTDOWN_POLL_PERIOD};
 pub use setup::{BackendSetup, InitialState};
-pub use setup_args::{InstanceArgs, SetupArgs, SetupLoadError, VerboseArgs};
 pub use state::{DriveReading, EndState, MeasuredState};

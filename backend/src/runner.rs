@@ -47,25 +47,8 @@ pub const IDLE_FEEDBACK_PERIOD: Duration = Duration::from_millis(100);
 /// shutdown flag is seen promptly.
 pub const SHUTDOWN_POLL_PERIOD: Duration = Duration::from_millis(20);
 
-/// How the loop waits for setpoints.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, clap::ValueEnum)]
-pub enum WaitMode {
-    /// Sleep on the setpoint ready event (with a timeout).
-    #[default]
-    Event,
-    /// Busy-poll the setpoint subscriber (one core at 100%).
-    Poll,
-}
-
-impl WaitMode {
-    /// The name used on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            WaitMode::Event => "event",
-            WaitMode::Poll => "poll",
-        }
-    }
-}
+/// How the loop waits for setpoints (defined with the ports, where the flag finds it too).
+pub use inchworm_protocol::WaitMode;
 
 /// Everything [`run`] needs besides the backend.
 #[derive(Debug, Clone)]

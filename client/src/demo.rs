@@ -22,7 +22,7 @@ pub struct DemoArgs {
     pub instance: Option<String>,
     /// `--arm` and `--world`; the walk visits the world's first three bases.
     #[command(flatten)]
-    setup: inchworm_backend::SetupArgs,
+    setup: inchworm_cli_args::SetupArgs,
     /// The simulator the daemon drives.
     #[command(flatten)]
     backend: inchworm_sim::SimulatorArg,

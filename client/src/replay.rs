@@ -10,7 +10,7 @@ pub struct ReplayArgs {
     dir: PathBuf,
     /// `--arm` and `--world`: the ones the run used.
     #[command(flatten)]
-    setup: inchworm_backend::SetupArgs,
+    setup: inchworm_cli_args::SetupArgs,
 }
 
 pub fn run(args: &ReplayArgs) -> Result<i32, String> {

@@ -1,6 +1,6 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
-use inchworm_backend::{InstanceArgs, SetupArgs, VerboseArgs};
+use inchworm_cli_args::{InstanceArgs, SetupArgs, VerboseArgs};
 use inchworm_daemon::config::rate_bound;
 use inchworm_daemon::records::stance_record;
 use inchworm_daemon::records::telemetry::TelemetryBound;

@@ -3,7 +3,8 @@
 //! boundary's runner ([`inchworm_backend::run_until_signal`]); this file
 //! only reads the command line.
 use clap::Parser;
-use inchworm_backend::{run_until_signal, BackendProcessArgs};
+use inchworm_backend::{run_until_signal, RunConfig};
+use inchworm_cli_args::BackendProcessArgs;
 use inchworm_hw::{CycleTime, DriverOptions, HwBackend, Injection, FRAME_LOSS_LIMIT};
 use std::process::ExitCode;
 
@@ -39,7 +40,12 @@ fn main() -> ExitCode {
         cycle: args.cycle_us,
         ..DriverOptions::default()
     };
-    let config = args.process.config(arm, world);
+    let config = RunConfig {
+        instance: args.process.instance.instance.clone(),
+        arm,
+        world,
+        wait: args.process.wait,
+    };
     let banner = format!(
         "armhw: instance `{}`, simulated bus, cycle {} us, frame-loss limit {} in a row, {} injected fault(s), arm `{}`, world `{}`",
         config.instance,

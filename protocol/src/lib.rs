@@ -22,6 +22,7 @@ pub mod run_files;
 pub mod services;
 pub mod text;
 pub mod validation;
+pub mod wait_mode;
 pub mod wire_enum;
 
 pub use clock::monotonic_ns;
@@ -37,6 +38,7 @@ pub use run_files::LATENCY_FIGURES;
 pub use services::ServiceNames;
 pub use text::FixedText;
 pub use validation::*;
+pub use wait_mode::WaitMode;
 pub use wire_enum::UnknownCode;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.

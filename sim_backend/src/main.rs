@@ -2,7 +2,8 @@
 //! ([`inchworm_backend::run_until_signal`]) serving a simulator chosen by name
 //! from [`inchworm_sim::SIMULATORS`]. This file only reads the command line.
 use clap::Parser;
-use inchworm_backend::{run_until_signal, BackendProcessArgs};
+use inchworm_backend::{run_until_signal, RunConfig};
+use inchworm_cli_args::BackendProcessArgs;
 use inchworm_sim::{SimulatorArg, SIMULATORS};
 use std::process::ExitCode;
 
@@ -41,7 +42,12 @@ fn main() -> ExitCode {
             return ExitCode::from(2);
         }
     };
-    let config = args.process.config(arm, world);
+    let config = RunConfig {
+        instance: args.process.instance.instance.clone(),
+        arm,
+        world,
+        wait: args.process.wait,
+    };
     let banner = config.describe(&args.backend.name);
     run_until_signal("armsim", config, backend, &banner)
 }

@@ -78,7 +78,7 @@ pub struct BenchArgs {
     pub instance: Option<String>,
     /// `--arm` and `--world`; the walk uses the world's first three bases.
     #[command(flatten)]
-    setup: inchworm_backend::SetupArgs,
+    setup: inchworm_cli_args::SetupArgs,
     /// The simulator the daemon drives in every phase.
     #[command(flatten)]
     backend: inchworm_sim::SimulatorArg,

@@ -44,7 +44,7 @@ pub struct ViewArgs {
     token: Option<String>,
     /// `--arm` and `--world`: the ones the daemon runs.
     #[command(flatten)]
-    setup: inchworm_backend::SetupArgs,
+    setup: inchworm_cli_args::SetupArgs,
 }
 
 pub fn run(args: &ViewArgs) -> Result<i32, String> {
