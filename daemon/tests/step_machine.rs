@@ -286,6 +286,120 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
     );
 }
 
+/// A step slowed for a heavy payload, its feedback late mid-transfer: the setpoint is
+/// not stopped at once (that would brake the payload harder than the latch-load rule
+/// allows) but slows to rest over the stop ramp, its acceleration within the step's
+/// hold share on top of the slowed plan's own; the step then resumes and succeeds.
+#[test]
+fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
+    let mut model = ArmModel::preset("default").unwrap();
+    model.payload_kg = 200.0;
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let stance = Stance::initial(&world);
+    let q0 = JointVector::from_column_slice(&world.home);
+    let planner = Planner {
+        model: &model,
+        world: &world,
+        tuning: &tuning,
+        dt: DT,
+    };
+    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    let slowed = plan.step(0).expect("one step").timing_fraction;
+    assert!(
+        slowed < 1.0,
+        "precondition: 200 kg slows the step ({slowed})"
+    );
+    let mut backend = Driver::new(KinematicBackend::new());
+    backend
+        .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
+        .unwrap();
+    backend.activate(0).unwrap();
+    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
+    machine.start(7, plan).unwrap();
+
+    let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
+    let stall_ticks = 6000u64;
+    let mut stall_from = None;
+    let mut measured = backend.read().unwrap();
+    let mut ends = Vec::new();
+    let mut in_transfer = 0u64;
+    let mut came_to_rest = false;
+    let mut fastest_at_stall = 0.0f64;
+    let mut tick = 0u64;
+    let mut previous = *machine.setpoint();
+    while tick < 400_000 {
+        tick += 1;
+        if machine.phase_code() == PhaseCode::Transfer {
+            in_transfer += 1;
+        }
+        if stall_from.is_none() && in_transfer > 0 && previous.qd.amax() > 0.05 {
+            stall_from = Some(tick);
+            fastest_at_stall = previous.qd.amax();
+        }
+        let stalled_for = stall_from
+            .map(|from| tick - from)
+            .filter(|&n| n < stall_ticks);
+        let age_ns = stalled_for.map_or(0, |n| (n + 1) * 1_000_000);
+        let out = machine.tick_aged(&view(&measured), age_ns);
+        let s = *machine.setpoint();
+        let allowed = machine.hold_acceleration();
+        for j in 0..7 {
+            let acceleration = (s.qd[j] - previous.qd[j]).abs() / DT;
+            assert!(
+                acceleration <= 2.0 * allowed[j] + 1e-6,
+                "tick {tick}: joint {} changes speed at {acceleration} rad/s^2, beyond twice the \
+                 hold share {}",
+                j + 1,
+                allowed[j]
+            );
+        }
+        if let Some(n) = stalled_for {
+            if n > late_bound_ticks && s.qd == JointVector::zeros() {
+                came_to_rest = true;
+            }
+        } else {
+            let now = (tick as f64 * DT * 1e9) as u64;
+            let sp = Setpoint::new(
+                tick,
+                now,
+                array(&s.q),
+                array(&s.qd),
+                array(&s.qdd),
+                machine.magnet_on(),
+            );
+            backend.apply(&sp, now).unwrap();
+            measured = backend.read().unwrap();
+        }
+        previous = s;
+        if let Some(end) = out.finished {
+            ends.push(end);
+        }
+        if !machine.is_busy() && machine.phase_code() == PhaseCode::Idle {
+            break;
+        }
+    }
+    assert!(
+        stall_from.is_some(),
+        "the stall happened while the arm moved"
+    );
+    assert!(
+        fastest_at_stall > 0.05,
+        "the arm was moving when feedback stopped"
+    );
+    assert!(
+        came_to_rest,
+        "the setpoint came to rest while feedback was late"
+    );
+    assert_eq!(ends.len(), 1);
+    assert_eq!(
+        ends[0].outcome,
+        OutcomeCode::Succeeded,
+        "{:?}",
+        ends[0].reason
+    );
+}
+
 /// A fault hold mid-transfer (the arm lagging its setpoint): the setpoint starts from the
 /// measured joints and speeds, decelerates within the hold's acceleration (the latch-load
 /// rule's share of the limits), and the goal ends once, when the arm is at rest.

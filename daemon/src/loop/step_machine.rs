@@ -5,6 +5,7 @@ use inchworm_kinematics::{
     ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
 use inchworm_planner::cartesian_track::CartesianTrack;
+use inchworm_planner::latch_load::SLOWEST_TIMING_FRACTION;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
@@ -135,6 +136,12 @@ pub struct StepMachine {
     stop_requested: bool,
     /// How long a stop takes to bring the trajectory clock to zero (s).
     stop_ramp_s: f64,
+    /// Whether feedback that comes late slows the present step's trajectory clock over
+    /// the stop ramp (a step slowed for its payload: stopping its setpoint at once would
+    /// brake the payload harder than the latch-load rule allows) rather than stopping it
+    /// at once (any other step: the setpoint never runs more than a few periods ahead of
+    /// the arm).
+    late_hold_ramps: bool,
     /// Share of each acceleration limit a hold decelerates with ([`hold_share`]).
     hold_share: f64,
     base_names: Vec<Name>,
@@ -145,11 +152,24 @@ pub struct StepMachine {
 /// (joint speed over ramp time, at most the planned fraction of the velocity
 /// limit) fits in the acceleration the plan leaves unused. Plans use at most
 /// `joint_limit_fraction` of each limit, so the sum stays within the limit.
-fn stop_ramp(limits: &[JointLimits; JOINTS], tuning: &StepTuning) -> f64 {
+///
+/// A step slowed for its payload (`timing_fraction` < 1) moves at up to `f sqrt(k)` of
+/// each velocity limit and may load the latch only as its own `f k` share of each
+/// acceleration limit does ([`hold_share`]), so its ramp is also at least
+/// `v / (a sqrt(k))`: slowing from its fastest over the ramp decelerates within that share.
+fn stop_ramp(limits: &[JointLimits; JOINTS], tuning: &StepTuning, timing_fraction: f64) -> f64 {
     let f = tuning.joint_limit_fraction.clamp(0.0, 0.95);
+    let k = timing_fraction.clamp(SLOWEST_TIMING_FRACTION, 1.0);
     limits
         .iter()
-        .map(|l| f * l.max_velocity / ((1.0 - f) * l.max_acceleration))
+        .map(|l| {
+            let within_unused = f * l.max_velocity / ((1.0 - f) * l.max_acceleration);
+            if k < 1.0 {
+                within_unused.max(l.max_velocity / (l.max_acceleration * k.sqrt()))
+            } else {
+                within_unused
+            }
+        })
         .fold(tuning.stop_time_s, f64::max)
 }
 
@@ -191,7 +211,8 @@ impl StepMachine {
             goal: None,
             time_scale: 1.0,
             stop_requested: false,
-            stop_ramp_s: stop_ramp(&model.limits, &tuning),
+            stop_ramp_s: stop_ramp(&model.limits, &tuning, 1.0),
+            late_hold_ramps: false,
             hold_share: hold_share(&tuning, 1.0),
             base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
         }
@@ -339,6 +360,8 @@ impl StepMachine {
 
     fn begin_step(&mut self, step: StepPlan) {
         self.hold_share = hold_share(&self.tuning, step.timing_fraction);
+        self.stop_ramp_s = stop_ramp(&self.limits, &self.tuning, step.timing_fraction);
+        self.late_hold_ramps = step.timing_fraction < 1.0;
         self.phase = if step.retreat.is_some() {
             Phase::Release { step, waited: 0.0 }
         } else {
@@ -359,13 +382,14 @@ impl StepMachine {
         let mut out = TickOutput::default();
         let dt = self.dt;
         let late = feedback_age_ns as f64 * 1e-9 > self.tuning.feedback_late_s;
-        if late && self.hold_for_late_feedback() {
+        let slowing_for_late = late && self.late_hold_ramps && self.time_scale > 0.0;
+        if late && !slowing_for_late && self.hold_for_late_feedback() {
             out.guard_tripped = self.guard_last_hold(fb);
             out.finished = self.take_finished();
             return out;
         }
         let ramp = dt / self.stop_ramp_s.max(dt);
-        if self.stop_requested && self.is_moving() {
+        if (self.stop_requested || slowing_for_late) && self.is_moving() {
             self.time_scale = (self.time_scale - ramp).max(0.0);
         } else if !self.stop_requested && self.time_scale < 1.0 {
             // Back up to speed after feedback was late, as a stop slows.
