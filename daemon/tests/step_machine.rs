@@ -326,6 +326,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
     let mut in_transfer = 0u64;
     let mut came_to_rest = false;
     let mut fastest_at_stall = 0.0f64;
+    let mut speeds_at_stall = JointVector::zeros();
     let mut tick = 0u64;
     let mut previous = *machine.setpoint();
     while tick < 400_000 {
@@ -336,6 +337,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         if stall_from.is_none() && in_transfer > 0 && previous.qd.amax() > 0.05 {
             stall_from = Some(tick);
             fastest_at_stall = previous.qd.amax();
+            speeds_at_stall = previous.qd;
         }
         let stalled_for = stall_from
             .map(|from| tick - from)
@@ -355,6 +357,26 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
             );
         }
         if let Some(n) = stalled_for {
+            // Ahead of the stalled arm by no more than the late bound's travel plus the
+            // distance to rest when the clock slows as fast as the hold share lets the most
+            // constrained joint (from the fastest speeds since the stall; a tenth more for
+            // the plan's own acceleration under it).
+            for j in 0..7 {
+                speeds_at_stall[j] = speeds_at_stall[j].abs().max(s.qd[j].abs());
+            }
+            let time_to_rest = (0..7)
+                .map(|j| speeds_at_stall[j] / allowed[j])
+                .fold(0.0, f64::max);
+            for j in 0..7 {
+                let v = speeds_at_stall[j];
+                let bound = (late_bound_ticks + 1) as f64 * DT * v + 1.1 * v * time_to_rest / 2.0;
+                let ahead = (s.q[j] - measured.q[j]).abs();
+                assert!(
+                    ahead <= bound + 1e-3,
+                    "tick {tick}: joint {} ran {ahead} rad ahead of the stalled arm (bound {bound})",
+                    j + 1
+                );
+            }
             if n > late_bound_ticks && s.qd == JointVector::zeros() {
                 came_to_rest = true;
             }

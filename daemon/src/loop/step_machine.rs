@@ -136,8 +136,8 @@ pub struct StepMachine {
     stop_requested: bool,
     /// How long a stop takes to bring the trajectory clock to zero (s).
     stop_ramp_s: f64,
-    /// Whether feedback that comes late slows the present step's trajectory clock over
-    /// the stop ramp (a step slowed for its payload: stopping its setpoint at once would
+    /// Whether feedback that comes late slows the present step's trajectory clock within
+    /// the hold share (a step slowed for its payload: stopping its setpoint at once would
     /// brake the payload harder than the latch-load rule allows) rather than stopping it
     /// at once (any other step: the setpoint never runs more than a few periods ahead of
     /// the arm).
@@ -389,7 +389,9 @@ impl StepMachine {
             return out;
         }
         let ramp = dt / self.stop_ramp_s.max(dt);
-        if (self.stop_requested || slowing_for_late) && self.is_moving() {
+        if slowing_for_late && self.is_moving() {
+            self.time_scale = (self.time_scale - self.late_slowing_per_tick()).max(0.0);
+        } else if self.stop_requested && self.is_moving() {
             self.time_scale = (self.time_scale - ramp).max(0.0);
         } else if !self.stop_requested && self.time_scale < 1.0 {
             // Back up to speed after feedback was late, as a stop slows.
@@ -582,6 +584,21 @@ impl StepMachine {
             return true;
         }
         false
+    }
+
+    /// How much the trajectory clock slows in one tick while feedback is late on a
+    /// payload-slowed step: as fast as the hold share allows ([`hold_acceleration`](Self::hold_acceleration)),
+    /// so the setpoint comes to rest as soon as the latch-load rule lets it and runs
+    /// ahead of a stalled arm by no more than that stopping distance.
+    fn late_slowing_per_tick(&self) -> f64 {
+        let allowed = self.hold_acceleration();
+        let k = self.time_scale.max(f64::EPSILON);
+        (0..JOINTS)
+            .filter_map(|j| {
+                let path_speed = self.setpoint.qd[j].abs() / k;
+                (path_speed > STILL_RAD_PER_S).then(|| self.dt * allowed[j] / path_speed)
+            })
+            .fold(1.0, f64::min)
     }
 
     fn is_moving(&self) -> bool {
