@@ -1,8 +1,8 @@
 //! The flags a backend process (armsim, armhw) takes beyond [`crate::SetupArgs`]:
 //! [`BackendProcessArgs`]. The boundary's `run_until_signal` runs the process they configure.
 use crate::{InstanceArgs, SetupArgs, VerboseArgs};
-use inchworm_kinematics::{ArmModel, World};
 use clap::builder::{PossibleValuesParser, TypedValueParser};
+use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::WaitMode;
 use std::process::ExitCode;
 
