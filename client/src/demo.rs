@@ -88,11 +88,12 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         out_dir: inchworm_daemon::OutDir::NewRunUnder(args.out.clone()),
     })?;
     let walk = walk_two_steps(station.link(), &world, &say);
-    let report = station.stop()?;
+    let hosted = station.stop()?;
+    let report = &hosted.daemon;
     let (steps, final_status) = walk?;
 
     let ok = steps.len() == 2 && steps.iter().all(|s| s.outcome == OutcomeCode::Succeeded);
-    let page = crate::replay::page_line(&report.page);
+    let page = crate::replay::page_line(&hosted.page);
     let run_dir = &report.out_dir;
     let tracking = tracking_report::read(&run_dir.join("telemetry.csv"), &world);
     if args.json {

@@ -1,12 +1,16 @@
 //! armd and a simulator (chosen by name from `inchworm_sim::SIMULATORS`)
 //! hosted in this process, each on its own thread, still talking over
-//! iceoryx2; used by `armctl demo` and `armctl bench`.
+//! iceoryx2; used by `armctl demo` and `armctl bench`. When both have stopped, the replay
+//! page `walk.html` is written from the daemon's run folder (the daemon writes only its
+//! records).
 use crate::daemon_link::DaemonLink;
 use inchworm_backend::{RunConfig, RunError, RunReport, WaitMode};
 use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonConfig, DaemonReport, OutDir};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_sim::SIMULATORS;
+use inchworm_walk_page::{write_replay_page, PageError};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::thread::JoinHandle;
@@ -27,6 +31,13 @@ pub struct HostedConfig<'a> {
     pub out_dir: OutDir,
 }
 
+/// What a hosted run leaves: the daemon's report and the replay page written from its files.
+pub struct HostedReport {
+    pub daemon: DaemonReport,
+    /// `walk.html` (and what it warns about), or why there is none.
+    pub page: Result<(PathBuf, Vec<String>), PageError>,
+}
+
 /// The simulator and the daemon, each on its own thread, and a link to the daemon.
 pub struct HostedStation {
     sim_stop: Arc<AtomicBool>,
@@ -35,6 +46,9 @@ pub struct HostedStation {
     daemon: JoinHandle<Result<DaemonReport, inchworm_daemon::DaemonError>>,
     instance: String,
     link: Option<DaemonLink>,
+    /// The arm and world the replay page is drawn with.
+    model: ArmModel,
+    world: World,
 }
 
 impl HostedStation {
@@ -81,6 +95,8 @@ impl HostedStation {
             daemon,
             instance,
             link: None,
+            model: spec.model.clone(),
+            world: spec.world.clone(),
         };
         // armd answers while it waits for its backend: ready once its loop runs.
         let link = DaemonLink::open(&station.instance).and_then(|mut link| {
@@ -105,8 +121,9 @@ impl HostedStation {
         self.link.as_mut().expect("a started station has a link")
     }
 
-    /// Stops the daemon (it decelerates to a hold, writes its files), then the simulator.
-    pub fn stop(mut self) -> Result<DaemonReport, String> {
+    /// Stops the daemon (it decelerates to a hold, writes its files), then the simulator,
+    /// then writes the replay page from the daemon's files.
+    pub fn stop(mut self) -> Result<HostedReport, String> {
         self.link = None;
         self.daemon_stop.store(true, Ordering::SeqCst);
         let daemon = self
@@ -120,6 +137,10 @@ impl HostedStation {
             .map_err(|_| "the simulator thread panicked".to_string());
         let report = daemon?.map_err(|e| format!("armd on `{}`: {e}", self.instance))?;
         sim?.map_err(|e| format!("armsim on `{}`: {e}", self.instance))?;
-        Ok(report)
+        let page = write_replay_page(&report.out_dir, &self.model, &self.world);
+        Ok(HostedReport {
+            daemon: report,
+            page,
+        })
     }
 }

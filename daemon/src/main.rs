@@ -154,15 +154,10 @@ fn start(args: Args) -> Result<(), String> {
             a.ticks, a.counts.system_allocs, a.counts.system_frees, a.counts.pool_allocs
         );
     }
-    match &report.page {
-        Ok((path, warnings)) => {
-            eprintln!("armd: replay page {}", path.display());
-            for w in warnings {
-                eprintln!("armd: replay page warning: {w}");
-            }
-        }
-        Err(e) => eprintln!("armd: no replay page: {e}"),
-    }
+    eprintln!(
+        "armd: the replay page of this run: armctl replay {}",
+        report.out_dir.display()
+    );
     if let Some(warning) = rate_bound::missed_rate_warning(
         report.summary.rate_hz,
         report.summary.counters.ticks,

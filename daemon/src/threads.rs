@@ -62,16 +62,15 @@ pub struct DaemonReport {
     pub loop_report: LoopReport,
     pub summary: DaemonSummary,
     pub out_dir: PathBuf,
-    /// `walk.html` (and what it warns about), written from the files above after the loop ended.
-    pub page: Result<(PathBuf, Vec<String>), inchworm_walk_page::PageError>,
     /// Records that could not be written (telemetry, histograms, summary): the
     /// run itself went on; the caller reports these after the figures.
     pub output_faults: Vec<DaemonError>,
 }
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
-/// writes telemetry and histograms into `out_dir`, then the replay
-/// page `walk.html` from them, and returns.
+/// writes telemetry and histograms into `out_dir`, and returns. The replay page
+/// `walk.html` is drawn from these files by a tool (`armctl replay`; `armctl demo` and
+/// `bench` write it for their hosted runs).
 ///
 /// First of all it claims the daemon role of the instance: a second daemon is refused here,
 /// before it opens a port or a file.
@@ -172,12 +171,10 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     if let Err(e) = inchworm_protocol::replace_file(&summary_path, json.as_bytes()) {
         output_faults.push(output_error(&summary_path, e));
     }
-    let page = inchworm_walk_page::write_replay_page(&out_dir, &config.model, &config.world);
     Ok(DaemonReport {
         loop_report,
         summary,
         out_dir,
-        page,
         output_faults,
     })
 }

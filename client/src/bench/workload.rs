@@ -165,7 +165,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
                 step_no += 1;
                 let demo_walk_done = walk == WalkKind::RepeatedDemoWalk && step_no == 2;
                 if demo_walk_done && Instant::now() < deadline {
-                    tally.add(&station.stop()?)?;
+                    tally.add(&station.stop()?.daemon)?;
                     station_no += 1;
                     station = open_station(station_no)?;
                     step_no = 0;
@@ -179,7 +179,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
             }
             Ok(StepOutcome::Refused { .. }) => {
                 walk = WalkKind::RepeatedDemoWalk;
-                tally.add(&station.stop()?)?;
+                tally.add(&station.stop()?.daemon)?;
                 station_no += 1;
                 station = open_station(station_no)?;
                 step_no = 0;
@@ -189,7 +189,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
     };
     let last = station.stop();
     result?;
-    tally.add(&last?)?;
+    tally.add(&last?.daemon)?;
     Ok(WorkloadRun {
         histograms: tally.histograms,
         deadlines: tally.deadlines,
