@@ -12,7 +12,7 @@ pub struct RecordConvertArgs {
     dir: PathBuf,
     /// `--arm` and `--world`: the ones the run used.
     #[command(flatten)]
-    setup: inchworm_backend::SetupArgs,
+    setup: inchworm_cli_args::SetupArgs,
     /// The loop rate the run had (Hz), noted in the file's metadata.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
