@@ -428,7 +428,7 @@ impl RunRecording {
         if self.skipped > 0 {
             return true;
         }
-        if self.recorded % 1024 != 0 {
+        if !self.recorded.is_multiple_of(1024) {
             return false;
         }
         self.file.metadata().map(|m| m.len() > max).unwrap_or(false)
