@@ -1,13 +1,20 @@
-//! The `Backend` trait: the one interface behind the daemon's setpoints,
-//! whatever sits there (a simulator, a hardware driver).
+//! The backend lifecycle as types: a [`Backend`] is what can be configured
+//! (its options, nothing of an arm yet), and configuring it returns its
+//! [`ConfiguredBackend`], the model of one arm in one world, which is the
+//! only thing that can be advanced, read, written or held. An unconfigured
+//! backend has nothing to read, so no call on it can be made in the wrong
+//! order: as with ethercrab's `SubDeviceGroup<PreOp>::into_op(self)`, the
+//! transition consumes the earlier state and returns the next.
 //!
 //! The lifecycle follows ros2_control's hardware interfaces: `configure`
 //! (arm model, world, initial state) → `activate` → any number of
-//! `advance_to` / `write` / `read` → `deactivate`; a deactivated backend may
-//! be configured again. A backend does not police this order, nor time, nor
-//! the wire: the [`crate::Driver`] in front of it does, once for every
-//! backend, and calls a backend's methods only in a valid order with time
-//! that never decreases and commands that passed the checks.
+//! `advance_to` / `write` / `read` → `deactivate` (→ `activate` again). To
+//! configure anew, make a new backend: dropping the configured one releases
+//! what it holds (a bus). Active and inactive are told apart by the
+//! [`crate::Driver`]'s types ([`crate::ConfiguredDriver`],
+//! [`crate::ActiveDriver`]), which also police time and the wire once for
+//! every backend, so a backend only ever sees time that never decreases and
+//! commands that passed the checks.
 //!
 //! Time is always passed in, in nanoseconds on a clock of the caller's
 //! choosing (the runner uses CLOCK_MONOTONIC; tests use a counter), so that
@@ -19,10 +26,26 @@ use crate::setup::BackendSetup;
 use crate::state::{DriveReading, MeasuredState};
 use inchworm_kinematics::{ArmEnd, Pose, JOINTS};
 
-/// A simulated or real arm behind the daemon's setpoints.
+/// A simulated or real arm behind the daemon's setpoints, before it is
+/// configured: its options. [`Backend::configure`] turns it into the model
+/// that runs.
+pub trait Backend: Send {
+    /// The backend once configured.
+    type Configured: ConfiguredBackend;
+
+    /// A short name for messages (`kinematic`, `physics`, ...).
+    fn name(&self) -> &'static str;
+
+    /// Build the model from `setup`, which has passed [`BackendSetup::check`];
+    /// the arm is then at the initial state. `Err` is a setup the backend
+    /// cannot use (its own typed error says why).
+    fn configure(self, setup: &BackendSetup) -> Result<Self::Configured, BackendError>;
+}
+
+/// A configured backend: one arm in one world.
 ///
 /// Contract (checked by [`crate::conformance`]):
-/// - after `configure`, the arm is where the setup says: the support end
+/// - just configured, the arm is where the setup says: the support end
 ///   latched on its base, magnet on; the other free, magnet off;
 /// - `write` sets the reference: joints track it, never faster than their
 ///   velocity limits; magnets follow the magnet commands;
@@ -32,19 +55,13 @@ use inchworm_kinematics::{ArmEnd, Pose, JOINTS};
 ///   capture envelope of a base no other end is latched to, for a settle
 ///   time; otherwise the attempt is reported as failed;
 /// - a fault is reported in [`MeasuredState::fault`] and the backend keeps
-///   running; `Err` is only for a setup it cannot use or a start it cannot
-///   make.
+///   running; `Err` is only for a start it cannot make.
 ///
-/// `advance_to`, `read`, `write` and `hold` are called only once configured;
-/// they may panic on an unconfigured backend. On the runner's per-setpoint
-/// path they should not allocate.
-pub trait Backend: Send {
+/// On the runner's per-setpoint path (`advance_to`, `write`, `read`) it
+/// should not allocate.
+pub trait ConfiguredBackend: Send {
     /// A short name for messages (`kinematic`, `physics`, ...).
     fn name(&self) -> &'static str;
-
-    /// Build the model from `setup`, which has passed [`BackendSetup::check`].
-    /// Replaces any earlier model; the arm is then at the initial state.
-    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError>;
 
     /// Start following commands at `now_ns` (the backend has been advanced
     /// to it). Nothing to do for a simulator; a driver enables its drives.
@@ -87,6 +104,54 @@ pub trait Backend: Send {
     }
 }
 
+/// A backend chosen at run time (a [`crate::Registry`] row): any
+/// [`Backend`], configured into a boxed [`ConfiguredBackend`]. It is itself a
+/// [`Backend`], so the runner and the [`crate::Driver`] take it as they take
+/// any other.
+pub type AnyBackend = Box<dyn DynBackend>;
+
+/// The object-safe face of [`Backend`], for [`AnyBackend`]; implemented for
+/// every backend.
+pub trait DynBackend: Send {
+    /// [`Backend::name`].
+    fn name(&self) -> &'static str;
+
+    /// [`Backend::configure`], boxed.
+    fn configure_boxed(
+        self: Box<Self>,
+        setup: &BackendSetup,
+    ) -> Result<Box<dyn ConfiguredBackend>, BackendError>;
+}
+
+impl<B> DynBackend for B
+where
+    B: Backend + 'static,
+    B::Configured: 'static,
+{
+    fn name(&self) -> &'static str {
+        Backend::name(self)
+    }
+
+    fn configure_boxed(
+        self: Box<Self>,
+        setup: &BackendSetup,
+    ) -> Result<Box<dyn ConfiguredBackend>, BackendError> {
+        Ok(Box::new((*self).configure(setup)?))
+    }
+}
+
+impl Backend for AnyBackend {
+    type Configured = Box<dyn ConfiguredBackend>;
+
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn configure(self, setup: &BackendSetup) -> Result<Self::Configured, BackendError> {
+        <dyn DynBackend>::configure_boxed(self, setup)
+    }
+}
+
 /// Queries only a simulator can answer: ground truth that a real arm does
 /// not measure. The runner and the daemon never need them; tests and the
 /// conformance suite do.
@@ -99,12 +164,9 @@ pub trait SimulatorQueries {
     fn free_floating(&self) -> bool;
 }
 
-impl<B: Backend + ?Sized> Backend for Box<B> {
+impl<C: ConfiguredBackend + ?Sized> ConfiguredBackend for Box<C> {
     fn name(&self) -> &'static str {
         (**self).name()
-    }
-    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
-        (**self).configure(setup)
     }
     fn activate(&mut self, now_ns: u64) -> Result<(), BackendError> {
         (**self).activate(now_ns)

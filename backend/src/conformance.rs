@@ -23,9 +23,9 @@
 //! Expectations on timing, so that any reasonable backend fits: the latch
 //! settle time is above zero and below 500 ms; the command watchdog holds the
 //! arm within 250 ms of the last setpoint.
-use crate::backend::{Backend, SimulatorQueries};
-use crate::driver::Driver;
-use crate::error::BackendError;
+use crate::backend::{Backend, ConfiguredBackend, SimulatorQueries};
+use crate::driver::{ActiveDriver, Driver};
+use crate::error::{BackendError, TimeWentBackwards};
 use crate::setup::BackendSetup;
 use crate::state::MeasuredState;
 use inchworm_kinematics::{ArmEnd, ArmModel, Base, Chain, JointVector, Pose, World, JOINTS};
@@ -186,16 +186,18 @@ fn base_at(end: ArmEnd, end_pose: &Pose, name: &str, shift: f64, tilt: f64) -> B
 /// The incarnation the suite's backends run as.
 const INCARNATION: u64 = 0x1c0f_fee0;
 
-fn configured<B: Backend>(make: &impl Fn() -> B, arm: ArmModel, world: World) -> Driver<B> {
+fn configured<B: Backend>(
+    make: &impl Fn() -> B,
+    arm: ArmModel,
+    world: World,
+) -> ActiveDriver<B::Configured> {
     let mut driver = Driver::new(make());
     driver.set_incarnation(INCARNATION);
     driver
         .configure(BackendSetup::at_world_start(arm, world))
-        .expect("configure with a valid setup succeeds");
-    driver
+        .expect("configure with a valid setup succeeds")
         .activate(T0)
-        .expect("activate after configure succeeds");
-    driver
+        .expect("activate after configure succeeds")
 }
 
 fn setpoint(seq: u64, q: &JointVector, qd: &JointVector, magnets: [bool; 2]) -> Setpoint {
@@ -208,8 +210,8 @@ fn still(seq: u64, q: &JointVector, magnets: [bool; 2]) -> Setpoint {
 
 /// Send `setpoint` every period from `from_ns` (inclusive) to `to_ns`
 /// (exclusive), as the daemon would; returns the state at `to_ns`.
-fn send_repeatedly<B: Backend>(
-    driver: &mut Driver<B>,
+fn send_repeatedly<C: ConfiguredBackend>(
+    driver: &mut ActiveDriver<C>,
     setpoint: &Setpoint,
     from_ns: u64,
     to_ns: u64,
@@ -233,8 +235,8 @@ fn send_repeatedly<B: Backend>(
 /// Sends the still setpoint `q` with `magnets` every millisecond over
 /// `[from_ns, to_ns)`, each one applied; the state at `to_ns`. For a
 /// backend's own tests beyond the suite.
-pub fn hold_still<B: Backend>(
-    driver: &mut Driver<B>,
+pub fn hold_still<C: ConfiguredBackend>(
+    driver: &mut ActiveDriver<C>,
     q: &JointVector,
     magnets: [bool; 2],
     from_ns: u64,
@@ -244,9 +246,9 @@ pub fn hold_still<B: Backend>(
 }
 
 /// Advances to `t` and reads the measured state.
-pub fn read_at<B: Backend>(driver: &mut Driver<B>, t: u64) -> MeasuredState {
+pub fn read_at<C: ConfiguredBackend>(driver: &mut ActiveDriver<C>, t: u64) -> MeasuredState {
     driver.advance_to(t).expect("advance succeeds");
-    driver.read().expect("read succeeds")
+    driver.read()
 }
 
 fn max_joint_difference(a: &JointVector, b: &JointVector) -> f64 {
@@ -313,9 +315,9 @@ impl SmoothReference {
     /// Stream the reference from `start_ns` for `for_ns` (or to its end);
     /// returns the largest joint error seen against the reference and the
     /// largest joint speed as a fraction of its limit.
-    fn stream<B: Backend>(
+    fn stream<C: ConfiguredBackend>(
         &self,
-        driver: &mut Driver<B>,
+        driver: &mut ActiveDriver<C>,
         arm: &ArmModel,
         magnets: [bool; 2],
         start_ns: u64,
@@ -337,7 +339,7 @@ impl SmoothReference {
             );
             // The state at `t` answers the reference written one period
             // before (the one just written has not acted yet).
-            let state = driver.read().expect("read succeeds");
+            let state = driver.read();
             if let Some(followed) = previous {
                 worst_error = worst_error.max(max_joint_difference(&state.q, &followed));
             }
@@ -351,81 +353,80 @@ impl SmoothReference {
     }
 }
 
-/// Lifecycle misuse is refused with the matching error.
-pub fn enforces_the_lifecycle<B: Backend>(make: &impl Fn() -> B, _tolerances: &Tolerances) {
+/// The lifecycle's transitions work and time is policed. (Calls in the
+/// wrong order do not compile: see [`crate::driver`].) A configured, not yet
+/// active backend can be advanced and read and stands still; activated,
+/// deactivated and activated again, it follows setpoints; time handed in
+/// never goes back; a world without bases is refused at configure.
+pub fn enforces_the_lifecycle<B: Backend>(make: &impl Fn() -> B, tolerances: &Tolerances) {
     let arm = default_arm();
     let world = default_world();
-    let sp = still(1, &home(&world), [true, false]);
+    let start = home(&world);
+    let sp = still(1, &start, [true, false]);
 
-    let mut driver = Driver::new(make());
-    assert!(matches!(
-        driver.activate(T0),
-        Err(BackendError::ActivateBeforeConfigure)
-    ));
+    let mut configured = Driver::new(make())
+        .configure(BackendSetup::at_world_start(arm.clone(), world.clone()))
+        .expect("configure succeeds");
+    configured
+        .advance_to(T0 - 10 * MS)
+        .expect("a configured backend advances");
+    let before = configured.read();
     assert!(
-        matches!(driver.read(), Err(BackendError::NotConfigured { .. })),
-        "read before configure is refused"
+        max_joint_difference(&before.q, &start) <= tolerances.final_rad,
+        "configured, the joints are at the setup's start"
     );
     assert!(
         matches!(
-            driver.apply(&sp, T0),
-            Err(BackendError::NotConfigured { .. })
+            configured.advance_to(T0 - 11 * MS),
+            Err(TimeWentBackwards { previous_ns, now_ns }) if previous_ns == T0 - 10 * MS && now_ns == T0 - 11 * MS
         ),
-        "write before configure is refused"
+        "an inactive backend refuses time that goes back"
     );
-
-    driver
-        .configure(BackendSetup::at_world_start(arm.clone(), world.clone()))
-        .expect("configure succeeds");
-    assert!(
-        matches!(driver.apply(&sp, T0), Err(BackendError::NotActive { .. })),
-        "write before activate is refused"
-    );
-    assert!(
-        matches!(driver.deactivate(), Err(BackendError::NotActive { .. })),
-        "deactivate while inactive is refused"
-    );
-    driver
-        .activate(T0)
-        .expect("activate after configure succeeds");
-    assert!(matches!(
-        driver.activate(T0),
-        Err(BackendError::AlreadyActive)
-    ));
-    assert!(matches!(
-        driver.configure(BackendSetup::at_world_start(arm.clone(), world.clone())),
-        Err(BackendError::ConfigureWhileActive)
-    ));
+    let mut driver = configured.activate(T0).expect("activate after configure succeeds");
     assert_eq!(
         driver.apply(&sp, T0 + MS).ok(),
         Some(SetpointVerdict::Applied)
     );
     assert!(matches!(
         driver.advance_to(T0),
-        Err(BackendError::TimeWentBackwards {
+        Err(TimeWentBackwards {
             previous_ns,
             now_ns
         }) if previous_ns == T0 + MS && now_ns == T0
     ));
-    driver
-        .deactivate()
-        .expect("deactivate while active succeeds");
+    assert!(
+        matches!(driver.apply(&sp, T0), Err(TimeWentBackwards { .. })),
+        "a setpoint at an earlier time is refused"
+    );
+    let mut configured = driver.deactivate();
+    configured
+        .advance_to(T0 + 2 * MS)
+        .expect("a deactivated backend advances");
     assert!(
         matches!(
-            driver.apply(&sp, T0 + 2 * MS),
-            Err(BackendError::NotActive { .. })
+            configured.activate(T0 + MS),
+            Err(BackendError::TimeWentBackwards(TimeWentBackwards { .. }))
         ),
-        "write after deactivate is refused"
+        "activating at an earlier time is refused"
     );
-    driver
-        .configure(BackendSetup::at_world_start(arm, world))
-        .expect("a deactivated backend can be configured again");
+    let mut driver = Driver::new(make())
+        .configure(BackendSetup::at_world_start(arm.clone(), world.clone()))
+        .expect("configure succeeds")
+        .activate(T0)
+        .expect("activate succeeds")
+        .deactivate()
+        .activate(T0 + MS)
+        .expect("a deactivated backend activates again");
+    assert_eq!(
+        driver.apply(&sp, T0 + 2 * MS).ok(),
+        Some(SetpointVerdict::Applied),
+        "activated again, it follows setpoints"
+    );
 
     let mut empty = default_world();
     empty.bases.clear();
-    let mut driver = Driver::new(make());
     assert!(matches!(
-        driver.configure(BackendSetup::at_world_start(default_arm(), empty)),
+        Driver::new(make()).configure(BackendSetup::at_world_start(default_arm(), empty)),
         Err(BackendError::WorldWithoutBases { .. })
     ));
 }
@@ -610,7 +611,7 @@ pub fn latches_inside_the_capture_envelope_after_settling<B: Backend>(
     let q = home(&world);
     let sp = still(1, &q, [true, true]);
     assert_eq!(driver.apply(&sp, T0).ok(), Some(SetpointVerdict::Applied));
-    let first = driver.read().expect("read succeeds");
+    let first = driver.read();
     assert_eq!(
         first.end(ArmEnd::End1).latched_base,
         None,
@@ -623,7 +624,7 @@ pub fn latches_inside_the_capture_envelope_after_settling<B: Backend>(
     while t <= T0 + 500 * MS {
         next.seq += 1;
         driver.apply(&next, t).expect("write succeeds");
-        let state = driver.read().expect("read succeeds");
+        let state = driver.read();
         if state.end(ArmEnd::End1).is_latched() {
             assert_eq!(
                 state.end(ArmEnd::End1).latched_base,
@@ -761,7 +762,7 @@ pub fn rejects_bad_setpoints_and_holds<B: Backend>(make: &impl Fn() -> B, tolera
     for (what, bad, expected) in cases {
         let mut driver = configured(make, arm.clone(), world.clone());
         reference.stream(&mut driver, &arm, [true, false], T0, moving_for);
-        let moving = driver.read().expect("read succeeds");
+        let moving = driver.read();
         assert!(
             moving.qd.amax() > 0.0,
             "precondition: the arm is moving when the bad setpoint arrives"
@@ -772,7 +773,7 @@ pub fn rejects_bad_setpoints_and_holds<B: Backend>(make: &impl Fn() -> B, tolera
             verdict, expected,
             "{what} is refused with the matching verdict"
         );
-        let at_refusal = driver.read().expect("read succeeds");
+        let at_refusal = driver.read();
         let settled = read_at(&mut driver, at + tolerances.settle_ns.max(PERIOD));
         let after = read_at(&mut driver, at + tolerances.settle_ns + 1_000 * MS);
         assert!(
@@ -799,14 +800,15 @@ pub fn rejects_bad_setpoints_and_holds<B: Backend>(make: &impl Fn() -> B, tolera
 
 /// Ground truth of a simulator: end 0 sits on the first base with the start
 /// roll, end 1 is where forward kinematics puts it, the arm does not float.
-pub fn ends_are_where_forward_kinematics_puts_them<B: Backend + SimulatorQueries>(
-    make: &impl Fn() -> B,
-    tolerances: &Tolerances,
-) {
+pub fn ends_are_where_forward_kinematics_puts_them<B>(make: &impl Fn() -> B, tolerances: &Tolerances)
+where
+    B: Backend,
+    B::Configured: SimulatorQueries,
+{
     let arm = default_arm();
     let world = default_world();
     let mut driver = configured(make, arm.clone(), world.clone());
-    let check = |driver: &mut Driver<B>, q: &JointVector, when: &str| {
+    let check = |driver: &mut ActiveDriver<C>, q: &JointVector, when: &str| {
         let sim = driver.simulator("ground truth").expect("configured");
         assert!(!sim.free_floating(), "{when}: the arm does not float");
         let expected_root = world.bases[0].frame(world.start_roll) * ArmEnd::End0.latch_offset();
@@ -821,12 +823,9 @@ pub fn ends_are_where_forward_kinematics_puts_them<B: Backend + SimulatorQueries
             root.rotation.angle_to(&expected_root.rotation) <= position_tolerance,
             "{when}: end 0 has the start roll"
         );
-        let measured = driver.read().expect("read").q;
+        let measured = driver.read().q;
         let expected_tip = expected_root * Chain::new(&arm, ArmEnd::End0).fk(&measured);
-        let tip = driver
-            .simulator("ground truth")
-            .expect("configured")
-            .end_pose_in_world(ArmEnd::End1);
+        let tip = driver.backend().end_pose_in_world(ArmEnd::End1);
         // A tracking model's links flex a little at the joints: allow the
         // final joint tolerance over the arm's length.
         let lever = 1e-9 + tolerances.final_rad * 1.5;

@@ -1,9 +1,37 @@
 //! The [`Driver`]: what stands in front of every backend and enforces, once
 //! for all of them, the lifecycle order, time that never decreases, the
 //! wire checks ([`crate::decode_setpoint`]) and the command watchdog.
-use crate::backend::{Backend, SimulatorQueries};
+//!
+//! The lifecycle is in the types, one per state, each transition consuming
+//! the state before it:
+//!
+//! ```text
+//! Driver<B> --configure--> ConfiguredDriver<C> --activate--> ActiveDriver<C>
+//!                                 ^                               |
+//!                                 +----------- deactivate --------+
+//! ```
+//!
+//! ([`Driver::start`] is configure then activate.) Only an [`ActiveDriver`]
+//! applies setpoints, and only a configured one can be advanced or read, so
+//! a call in the wrong order does not compile:
+//!
+//! ```compile_fail
+//! # use inchworm_backend::{ConfiguredDriver, ConfiguredBackend};
+//! # use inchworm_protocol::Setpoint;
+//! fn write_inactive<C: ConfiguredBackend>(driver: &mut ConfiguredDriver<C>, sp: &Setpoint) {
+//!     driver.apply(sp, 0); // only an ActiveDriver applies setpoints
+//! }
+//! ```
+//!
+//! ```compile_fail
+//! # use inchworm_backend::{Backend, Driver};
+//! fn read_unconfigured<B: Backend>(driver: &Driver<B>) {
+//!     driver.read(); // nothing to read before configure
+//! }
+//! ```
+use crate::backend::{Backend, ConfiguredBackend};
 use crate::command::decode_setpoint;
-use crate::error::BackendError;
+use crate::error::{BackendError, TimeWentBackwards};
 use crate::fault_reset::ResetRequests;
 use crate::setup::BackendSetup;
 use crate::state::{DriveReading, MeasuredState};
@@ -13,22 +41,14 @@ use inchworm_protocol::{Setpoint, SetpointVerdict};
 /// Default command watchdog: 50 ms without an applied setpoint, the arm holds.
 pub const DEFAULT_HOLD_TIMEOUT_NS: u64 = 50_000_000;
 
-/// A backend behind its lifecycle, time, wire and watchdog checks.
+/// A backend not yet configured, with the checks that will stand in front
+/// of it.
 #[derive(Debug)]
 pub struct Driver<B> {
     backend: B,
     hold_timeout_ns: u64,
-    /// The joint limits of the configured arm (`None`: not configured).
-    limits: Option<[JointLimits; JOINTS]>,
-    active: bool,
-    /// The latest time handed in since `configure`.
-    now_ns: Option<u64>,
-    /// When the watchdog makes the arm hold, while a setpoint is followed.
-    hold_deadline_ns: Option<u64>,
     /// This backend's incarnation, which setpoints must name (0: not checked).
     incarnation: u64,
-    /// The user's reset requests, told from the setpoints.
-    resets: ResetRequests,
 }
 
 impl<B: Backend> Driver<B> {
@@ -43,12 +63,7 @@ impl<B: Backend> Driver<B> {
         Driver {
             backend,
             hold_timeout_ns,
-            limits: None,
-            active: false,
-            now_ns: None,
-            hold_deadline_ns: None,
             incarnation: 0,
-            resets: ResetRequests::default(),
         }
     }
 
@@ -63,72 +78,91 @@ impl<B: Backend> Driver<B> {
         self.backend.name()
     }
 
-    /// The backend itself (for what only it knows).
-    pub fn backend(&self) -> &B {
+    /// Check `setup` and configure the backend with it.
+    pub fn configure(
+        self,
+        setup: BackendSetup,
+    ) -> Result<ConfiguredDriver<B::Configured>, BackendError> {
+        setup.check()?;
+        let backend = self.backend.configure(&setup)?;
+        Ok(ConfiguredDriver {
+            backend,
+            hold_timeout_ns: self.hold_timeout_ns,
+            incarnation: self.incarnation,
+            limits: setup.arm.limits,
+            now_ns: None,
+            resets: ResetRequests::default(),
+        })
+    }
+
+    /// Configure with `setup`, then activate at `now_ns`.
+    pub fn start(
+        self,
+        setup: BackendSetup,
+        now_ns: u64,
+    ) -> Result<ActiveDriver<B::Configured>, BackendError> {
+        self.configure(setup)?.activate(now_ns)
+    }
+}
+
+/// A configured backend that does not follow setpoints (before `activate`,
+/// after `deactivate`): it can be advanced and read.
+#[derive(Debug)]
+pub struct ConfiguredDriver<C> {
+    backend: C,
+    hold_timeout_ns: u64,
+    incarnation: u64,
+    /// The joint limits of the configured arm.
+    limits: [JointLimits; JOINTS],
+    /// The latest time handed in since `configure`.
+    now_ns: Option<u64>,
+    /// The user's reset requests, told from the setpoints.
+    resets: ResetRequests,
+}
+
+impl<C: ConfiguredBackend> ConfiguredDriver<C> {
+    /// The backend's name.
+    pub fn name(&self) -> &'static str {
+        self.backend.name()
+    }
+
+    /// The configured backend itself (for what only it knows).
+    pub fn backend(&self) -> &C {
         &self.backend
     }
 
-    /// The backend itself, mutably (tests reach into a model this way).
-    pub fn backend_mut(&mut self) -> &mut B {
+    /// The configured backend, mutably (tests reach into a model this way).
+    pub fn backend_mut(&mut self) -> &mut C {
         &mut self.backend
     }
 
-    /// Whether the backend follows setpoints.
-    pub fn is_active(&self) -> bool {
-        self.active
+    /// Advance the model to `now_ns`.
+    pub fn advance_to(&mut self, now_ns: u64) -> Result<(), TimeWentBackwards> {
+        self.advance_with_watchdog(now_ns, &mut None)
     }
 
-    /// Check `setup` and configure the backend with it. Refused while active.
-    pub fn configure(&mut self, setup: BackendSetup) -> Result<(), BackendError> {
-        if self.active {
-            return Err(BackendError::ConfigureWhileActive);
-        }
-        setup.check()?;
-        self.limits = None;
-        self.backend.configure(&setup)?;
-        self.limits = Some(setup.arm.limits);
-        self.now_ns = None;
-        self.hold_deadline_ns = None;
-        self.resets = ResetRequests::default();
-        Ok(())
-    }
-
-    /// Advance to `now_ns` and start following setpoints.
-    pub fn activate(&mut self, now_ns: u64) -> Result<(), BackendError> {
-        if self.active {
-            return Err(BackendError::AlreadyActive);
-        }
-        if self.limits.is_none() {
-            return Err(BackendError::ActivateBeforeConfigure);
-        }
-        self.advance_to(now_ns)?;
-        self.backend.activate(now_ns)?;
-        self.active = true;
-        Ok(())
-    }
-
-    /// Advance the model to `now_ns`. If the watchdog expires on the way,
-    /// the model is advanced to that instant, told to hold, then advanced on.
-    pub fn advance_to(&mut self, now_ns: u64) -> Result<(), BackendError> {
-        if self.limits.is_none() {
-            return Err(BackendError::NotConfigured {
-                operation: "advance_to",
-            });
-        }
+    /// Advance the model to `now_ns`; if `hold_deadline_ns` passes on the
+    /// way, the model is advanced to that instant, told to hold (the
+    /// deadline cleared), then advanced on.
+    fn advance_with_watchdog(
+        &mut self,
+        now_ns: u64,
+        hold_deadline_ns: &mut Option<u64>,
+    ) -> Result<(), TimeWentBackwards> {
         if let Some(previous_ns) = self.now_ns {
             if now_ns < previous_ns {
-                return Err(BackendError::TimeWentBackwards {
+                return Err(TimeWentBackwards {
                     previous_ns,
                     now_ns,
                 });
             }
         }
-        if let Some(deadline) = self.hold_deadline_ns {
+        if let Some(deadline) = *hold_deadline_ns {
             if deadline <= now_ns {
                 self.backend
                     .advance_to(deadline.max(self.now_ns.unwrap_or(0)));
                 self.backend.hold();
-                self.hold_deadline_ns = None;
+                *hold_deadline_ns = None;
             }
         }
         self.backend.advance_to(now_ns);
@@ -137,11 +171,66 @@ impl<B: Backend> Driver<B> {
     }
 
     /// The measured state at the time last advanced to.
-    pub fn read(&self) -> Result<MeasuredState, BackendError> {
-        if self.limits.is_none() {
-            return Err(BackendError::NotConfigured { operation: "read" });
-        }
-        Ok(self.backend.read())
+    pub fn read(&self) -> MeasuredState {
+        self.backend.read()
+    }
+
+    /// Each joint drive as last seen (`None`: the backend has no drives).
+    pub fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        self.backend.drives()
+    }
+
+    /// Advance to `now_ns` and start following setpoints.
+    pub fn activate(mut self, now_ns: u64) -> Result<ActiveDriver<C>, BackendError> {
+        self.advance_to(now_ns)?;
+        self.backend.activate(now_ns)?;
+        Ok(ActiveDriver {
+            configured: self,
+            hold_deadline_ns: None,
+        })
+    }
+}
+
+/// A configured backend following setpoints, behind the wire checks and
+/// the command watchdog.
+#[derive(Debug)]
+pub struct ActiveDriver<C> {
+    configured: ConfiguredDriver<C>,
+    /// When the watchdog makes the arm hold, while a setpoint is followed.
+    hold_deadline_ns: Option<u64>,
+}
+
+impl<C: ConfiguredBackend> ActiveDriver<C> {
+    /// The backend's name.
+    pub fn name(&self) -> &'static str {
+        self.configured.name()
+    }
+
+    /// The configured backend itself (for what only it knows).
+    pub fn backend(&self) -> &C {
+        self.configured.backend()
+    }
+
+    /// The configured backend, mutably (tests reach into a model this way).
+    pub fn backend_mut(&mut self) -> &mut C {
+        self.configured.backend_mut()
+    }
+
+    /// Advance the model to `now_ns`. If the watchdog expires on the way,
+    /// the model is advanced to that instant, told to hold, then advanced on.
+    pub fn advance_to(&mut self, now_ns: u64) -> Result<(), TimeWentBackwards> {
+        self.configured
+            .advance_with_watchdog(now_ns, &mut self.hold_deadline_ns)
+    }
+
+    /// The measured state at the time last advanced to.
+    pub fn read(&self) -> MeasuredState {
+        self.configured.read()
+    }
+
+    /// Each joint drive as last seen (`None`: the backend has no drives).
+    pub fn drives(&self) -> Option<[DriveReading; JOINTS]> {
+        self.configured.drives()
     }
 
     /// Advance to `now_ns` and apply one wire setpoint: decoded and checked
@@ -149,61 +238,34 @@ impl<B: Backend> Driver<B> {
     /// arm holds (and the refused setpoint's magnet commands are ignored).
     /// A valid setpoint that carries a new reset request
     /// ([`ResetRequests`]) first has the backend clear its fault
-    /// ([`Backend::reset_faults`]). `Err` is lifecycle misuse only.
+    /// ([`ConfiguredBackend::reset_faults`]).
     pub fn apply(
         &mut self,
         setpoint: &Setpoint,
         now_ns: u64,
-    ) -> Result<SetpointVerdict, BackendError> {
-        let Some(limits) = self.limits else {
-            return Err(BackendError::NotConfigured { operation: "write" });
-        };
-        if !self.active {
-            return Err(BackendError::NotActive { operation: "write" });
-        }
+    ) -> Result<SetpointVerdict, TimeWentBackwards> {
         self.advance_to(now_ns)?;
-        match decode_setpoint(setpoint, &limits, self.incarnation) {
+        let configured = &mut self.configured;
+        match decode_setpoint(setpoint, &configured.limits, configured.incarnation) {
             Ok(command) => {
-                if self.resets.requested(setpoint) {
-                    self.backend.reset_faults();
+                if configured.resets.requested(setpoint) {
+                    configured.backend.reset_faults();
                 }
-                self.backend.write(&command);
-                self.hold_deadline_ns = Some(now_ns.saturating_add(self.hold_timeout_ns));
+                configured.backend.write(&command);
+                self.hold_deadline_ns = Some(now_ns.saturating_add(configured.hold_timeout_ns));
                 Ok(SetpointVerdict::Applied)
             }
             Err(refusal) => {
-                self.backend.hold();
+                configured.backend.hold();
                 self.hold_deadline_ns = None;
                 Ok(refusal.verdict())
             }
         }
     }
 
-    /// Each joint drive as last seen (`None`: the backend has no drives).
-    pub fn drives(&self) -> Option<[DriveReading; JOINTS]> {
-        self.limits.and(self.backend.drives())
-    }
-
     /// Stop following setpoints; the arm holds.
-    pub fn deactivate(&mut self) -> Result<(), BackendError> {
-        if !self.active {
-            return Err(BackendError::NotActive {
-                operation: "deactivate",
-            });
-        }
-        self.backend.deactivate();
-        self.hold_deadline_ns = None;
-        self.active = false;
-        Ok(())
-    }
-}
-
-impl<B: Backend + SimulatorQueries> Driver<B> {
-    /// The simulator's ground truth, once configured.
-    pub fn simulator(&self, operation: &'static str) -> Result<&B, BackendError> {
-        if self.limits.is_none() {
-            return Err(BackendError::NotConfigured { operation });
-        }
-        Ok(&self.backend)
+    pub fn deactivate(mut self) -> ConfiguredDriver<C> {
+        self.configured.backend.deactivate();
+        self.configured
     }
 }

@@ -7,38 +7,24 @@
 use std::sync::Arc;
 use thiserror::Error;
 
-/// What a backend (or the [`crate::Driver`] in front of it) refuses to do.
+/// Time handed to a backend went backwards (what advancing and applying a
+/// setpoint can refuse; the order of calls is in the types).
+#[derive(Debug, Error, Clone, Copy, PartialEq, Eq)]
+#[error("time went backwards: previous {previous_ns} ns, now {now_ns} ns")]
+pub struct TimeWentBackwards {
+    /// The latest time the backend had seen.
+    pub previous_ns: u64,
+    /// The earlier time it was handed.
+    pub now_ns: u64,
+}
+
+/// Why a backend cannot be configured or activated: a setup it cannot use,
+/// a start it cannot make.
 #[derive(Debug, Error, Clone)]
 pub enum BackendError {
-    /// `read`, `write` or a pose query before `configure`.
-    #[error("backend is not configured: `{operation}` needs `configure` first")]
-    NotConfigured {
-        /// The call that was refused.
-        operation: &'static str,
-    },
-    /// `activate` on a backend that was never configured.
-    #[error("`activate` before `configure`: the backend has no arm model or world yet")]
-    ActivateBeforeConfigure,
-    /// `configure` while active: deactivate first.
-    #[error("`configure` while active: deactivate the backend first")]
-    ConfigureWhileActive,
-    /// `activate` on an already active backend.
-    #[error("backend is already active")]
-    AlreadyActive,
-    /// `write` or `deactivate` while inactive.
-    #[error("backend is not active: `{operation}` needs `activate` first")]
-    NotActive {
-        /// The call that was refused.
-        operation: &'static str,
-    },
-    /// Time passed to the backend went backwards.
-    #[error("time went backwards: previous {previous_ns} ns, now {now_ns} ns")]
-    TimeWentBackwards {
-        /// The latest time the backend had seen.
-        previous_ns: u64,
-        /// The earlier time it was handed.
-        now_ns: u64,
-    },
+    /// `activate` at a time before one the backend was advanced to.
+    #[error(transparent)]
+    TimeWentBackwards(#[from] TimeWentBackwards),
     /// The world has no base to start on.
     #[error("world `{world}` has no bases: the arm needs one to start latched on")]
     WorldWithoutBases {
@@ -88,7 +74,7 @@ pub enum BackendError {
 /// Why the runner ([`crate::run`]) stopped with an error.
 #[derive(Debug, Error)]
 pub enum RunError {
-    /// The backend refused a lifecycle call.
+    /// The backend refused its setup or its start.
     #[error("backend `{backend}`: {source}")]
     Backend {
         /// Which backend.
@@ -96,6 +82,15 @@ pub enum RunError {
         /// What it refused.
         #[source]
         source: BackendError,
+    },
+    /// The clock handed to the backend went backwards.
+    #[error("backend `{backend}`: {source}")]
+    Time {
+        /// Which backend.
+        backend: &'static str,
+        /// The two times.
+        #[source]
+        source: TimeWentBackwards,
     },
     /// An iceoryx2 service or port could not be opened.
     #[error("cannot open {what} for instance `{instance}`: {reason}")]

@@ -2,11 +2,13 @@
 //! one backend. The simulators (`inchworm-sim`, armsim) and the hardware
 //! driver build on this crate; none depends on another backend.
 //!
-//! - [`Backend`]: the lifecycle trait (configure, activate, advance to a
-//!   time, read, write a typed [`BackendCommand`], hold, deactivate);
-//!   [`SimulatorQueries`]: ground truth only a simulator has.
-//! - [`Driver`]: what stands in front of every backend: lifecycle order,
-//!   time, the one decoding of the wire ([`decode_setpoint`]), the watchdog.
+//! - [`Backend`]: a backend's options, which `configure` turns into its
+//!   [`ConfiguredBackend`] (activate, advance to a time, read, write a typed
+//!   [`BackendCommand`], hold, deactivate); [`SimulatorQueries`]: ground
+//!   truth only a simulator has; [`AnyBackend`]: one chosen at run time.
+//! - [`Driver`] → [`ConfiguredDriver`] → [`ActiveDriver`]: what stands in
+//!   front of every backend, one type per lifecycle state; time, the one
+//!   decoding of the wire ([`decode_setpoint`]), the watchdog.
 //! - [`run`]: the runner over iceoryx2 (setpoints in, feedback out), with
 //!   the non-fatal fault path ([`BackendFault`] in the feedback).
 //! - [`conformance`]: the suite every backend passes, instantiated per
@@ -32,12 +34,12 @@ pub mod setup;
 pub mod setup_args;
 pub mod state;
 
-pub use backend::{Backend, SimulatorQueries};
+pub use backend::{AnyBackend, Backend, ConfiguredBackend, DynBackend, SimulatorQueries};
 pub use command::{
     decode_setpoint, BackendCommand, JointCommand, MagnetCommand, SetpointRefusal, LIMIT_SLACK_RAD,
 };
-pub use driver::{Driver, DEFAULT_HOLD_TIMEOUT_NS};
-pub use error::{BackendError, RunError};
+pub use driver::{ActiveDriver, ConfiguredDriver, Driver, DEFAULT_HOLD_TIMEOUT_NS};
+pub use error::{BackendError, RunError, TimeWentBackwards};
 pub use fault::BackendFault;
 pub use fault_reset::ResetRequests;
 pub use feedback::{drive_reports, feedback_from, BackendIdentity};

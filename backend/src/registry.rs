@@ -2,7 +2,7 @@
 //! name, a one-line summary and a constructor. `armsim --backend` and
 //! `armctl demo --backend` look names up in the same table; adding a backend
 //! is adding a row, not a match arm.
-use crate::backend::Backend;
+use crate::backend::AnyBackend;
 
 /// One backend that can be chosen by name.
 #[derive(Debug, Clone, Copy)]
@@ -12,7 +12,7 @@ pub struct BackendEntry {
     /// What it models, in one line (for `--help` and messages).
     pub summary: &'static str,
     /// A new, unconfigured backend with its default options.
-    pub make: fn() -> Box<dyn Backend>,
+    pub make: fn() -> AnyBackend,
 }
 
 /// A name that no entry has.
@@ -64,7 +64,7 @@ impl Registry {
     }
 
     /// A new backend called `name`.
-    pub fn make(&self, name: &str) -> Result<Box<dyn Backend>, UnknownBackend> {
+    pub fn make(&self, name: &str) -> Result<AnyBackend, UnknownBackend> {
         self.find(name).map(|e| (e.make)())
     }
 }

@@ -22,7 +22,8 @@
 //!   This is how a daemon sees the initial state before it sends anything.
 //!   Daemons number setpoints from 1.
 //! - A backend fault is not an error: it travels in the feedback and the
-//!   loop goes on. Only lifecycle errors and iceoryx2 failures end the run.
+//!   loop goes on. Only a setup or start the backend refuses, time that
+//!   went backwards and iceoryx2 failures end the run.
 //!
 //! Wait modes: [`WaitMode::Event`] sleeps on the setpoint ready event (with a
 //! timeout so that shutdown and idle feedback are never late);
@@ -151,14 +152,16 @@ pub fn run<B: Backend>(
     let mut driver = Driver::new(backend);
     driver.set_incarnation(identity.incarnation);
     let name = driver.name();
-    let backend_error = |source| RunError::Backend {
+    let time_error = |source| RunError::Time {
         backend: name,
         source,
     };
-    driver
-        .configure(BackendSetup::at_world_start(arm, world))
-        .map_err(backend_error)?;
-    driver.activate(monotonic_ns()).map_err(backend_error)?;
+    let mut driver = driver
+        .start(BackendSetup::at_world_start(arm, world), monotonic_ns())
+        .map_err(|source| RunError::Backend {
+            backend: name,
+            source,
+        })?;
 
     let mut report = RunReport::default();
     let idle_period_ns = IDLE_FEEDBACK_PERIOD.as_nanos() as u64;
@@ -178,8 +181,8 @@ pub fn run<B: Backend>(
     while !shutdown.load(Ordering::Relaxed) {
         let now = monotonic_ns();
         if now.saturating_sub(last_feedback_ns) >= idle_period_ns {
-            driver.advance_to(now).map_err(backend_error)?;
-            let state = driver.read().map_err(backend_error)?;
+            driver.advance_to(now).map_err(time_error)?;
+            let state = driver.read();
             let mut fb = feedback_from(&state, identity, 0, 0, now, SetpointVerdict::Applied);
             fb.drives = drive_reports(driver.drives());
             if publish(&mut fb, &mut report) {
@@ -215,13 +218,13 @@ pub fn run<B: Backend>(
         report.setpoints_received += 1;
         let verdict = driver
             .apply(&setpoint, received_ns)
-            .map_err(backend_error)?;
+            .map_err(time_error)?;
         if verdict == SetpointVerdict::Applied {
             report.setpoints_applied += 1;
         } else {
             report.setpoints_rejected += 1;
         }
-        let state = driver.read().map_err(backend_error)?;
+        let state = driver.read();
         let mut fb = feedback_from(
             &state,
             identity,
@@ -236,6 +239,6 @@ pub fn run<B: Backend>(
         }
         last_feedback_ns = received_ns;
     }
-    driver.deactivate().map_err(backend_error)?;
+    driver.deactivate();
     Ok(report)
 }

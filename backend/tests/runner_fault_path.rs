@@ -3,8 +3,8 @@
 //! on answering setpoints; the runner stamps its incarnation, the setup
 //! fingerprint and the efforts.
 use inchworm_backend::{
-    run, Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, JointCommand,
-    MeasuredState, RunConfig, WaitMode,
+    run, Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend,
+    EndState, JointCommand, MeasuredState, RunConfig, WaitMode,
 };
 use inchworm_kinematics::{setup_fingerprint, ArmModel, JointVector, World};
 use inchworm_protocol::{
@@ -17,41 +17,54 @@ use std::time::{Duration, Instant};
 /// A test double: joints jump to the reference, the effort is the reference
 /// velocity, and a reference for joint 1 above [`FAULT_ABOVE`] makes it report
 /// a drive fault (and hold) instead of moving.
-struct FaultOnFarReference {
-    state: Option<MeasuredState>,
+struct FaultOnFarReference;
+
+/// [`FaultOnFarReference`] configured: the state it reports.
+struct FaultOnFarReferenceArm {
+    state: MeasuredState,
 }
 
 const FAULT_ABOVE: f64 = 0.5;
 
+const NAME: &str = "fault-on-far-reference";
+
 impl Backend for FaultOnFarReference {
+    type Configured = FaultOnFarReferenceArm;
     fn name(&self) -> &'static str {
-        "fault-on-far-reference"
+        NAME
     }
-    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
+    fn configure(self, setup: &BackendSetup) -> Result<FaultOnFarReferenceArm, BackendError> {
         let mut ends = [EndState::default(); 2];
         ends[setup.initial.support.index()] = EndState {
             magnet_on: true,
             latched_base: Some(setup.initial.support_base),
             latch_failed: false,
         };
-        self.state = Some(MeasuredState {
-            time_ns: 0,
-            q: setup.initial.q,
-            qd: JointVector::zeros(),
-            effort: JointVector::zeros(),
-            ends,
-            fault: None,
-        });
-        Ok(())
+        Ok(FaultOnFarReferenceArm {
+            state: MeasuredState {
+                time_ns: 0,
+                q: setup.initial.q,
+                qd: JointVector::zeros(),
+                effort: JointVector::zeros(),
+                ends,
+                fault: None,
+            },
+        })
+    }
+}
+
+impl ConfiguredBackend for FaultOnFarReferenceArm {
+    fn name(&self) -> &'static str {
+        NAME
     }
     fn advance_to(&mut self, now_ns: u64) {
-        self.state.as_mut().expect("configured").time_ns = now_ns;
+        self.state.time_ns = now_ns;
     }
     fn read(&self) -> MeasuredState {
-        self.state.expect("configured")
+        self.state
     }
     fn write(&mut self, command: &BackendCommand) {
-        let state = self.state.as_mut().expect("configured");
+        let state = &mut self.state;
         let JointCommand { q, qd, .. } = command.joints;
         if q[0] > FAULT_ABOVE {
             state.fault = Some(BackendFault::formatted(
@@ -104,7 +117,7 @@ fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
     let shutdown = Arc::new(AtomicBool::new(false));
     let runner = {
         let shutdown = shutdown.clone();
-        std::thread::spawn(move || run(config, FaultOnFarReference { state: None }, &shutdown))
+        std::thread::spawn(move || run(config, FaultOnFarReference, &shutdown))
     };
     let node = Node::open(&instance).expect("node");
     let feedback = TopicSubscriber::<Feedback>::open(&node).expect("feedback subscriber");
@@ -178,7 +191,7 @@ fn a_second_backend_on_one_instance_is_refused() {
     let first = {
         let shutdown = shutdown.clone();
         let config = config.clone();
-        std::thread::spawn(move || run(config, FaultOnFarReference { state: None }, &shutdown))
+        std::thread::spawn(move || run(config, FaultOnFarReference, &shutdown))
     };
     // The first runner answers once it holds the claim.
     let node = Node::open(&instance).expect("node");
@@ -186,7 +199,7 @@ fn a_second_backend_on_one_instance_is_refused() {
     next_feedback(&feedback, 0);
     let second = run(
         config,
-        FaultOnFarReference { state: None },
+        FaultOnFarReference,
         &AtomicBool::new(true),
     );
     let error = second.expect_err("a second backend is refused").to_string();

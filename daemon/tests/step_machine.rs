@@ -48,21 +48,19 @@ fn run_walk_stopping(
         .plan_walk(stance, q0, targets)
         .expect("the default walk plans");
 
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(
+    let mut backend = Driver::new(KinematicBackend::new())
+    .start(BackendSetup::at_world_start(
             model.clone(),
             sim_world.clone(),
-        ))
-        .unwrap();
-    backend.activate(0).unwrap();
+        ), 0)
+    .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine
         .start(7, plan)
         .expect("the machine starts at the plan's start");
 
     let mut ends = Vec::new();
-    let mut measured = backend.read().unwrap();
+    let mut measured = backend.read();
     let mut previous = machine.setpoint().q;
     let mut tick = 0u64;
     while tick < 200_000 {
@@ -96,7 +94,7 @@ fn run_walk_stopping(
             machine.magnet_on(),
         );
         backend.apply(&sp, now).unwrap();
-        measured = backend.read().unwrap();
+        measured = backend.read();
         let latched = view(&measured).latched;
         assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
         assert!(
@@ -209,18 +207,16 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         dt: DT,
     };
     let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
-        .unwrap();
-    backend.activate(0).unwrap();
+    let mut backend = Driver::new(KinematicBackend::new())
+    .start(BackendSetup::at_world_start(model.clone(), world.clone()), 0)
+    .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
     let stall_ticks = 800u64;
     let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
     let mut stall_from = None;
-    let mut measured = backend.read().unwrap();
+    let mut measured = backend.read();
     let mut ends = Vec::new();
     let mut held_at = None;
     let mut in_transfer = 0u64;
@@ -264,7 +260,7 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
                 machine.magnet_on(),
             );
             backend.apply(&sp, now).unwrap();
-            measured = backend.read().unwrap();
+            measured = backend.read();
         }
         if let Some(end) = out.finished {
             ends.push(end);

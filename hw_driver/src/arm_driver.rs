@@ -245,13 +245,14 @@ struct Arm {
 /// master would ignore the setup and open its network interface).
 pub type BusOpener<B> = Box<dyn FnMut(&BackendSetup, CycleTime) -> Result<B, BusError> + Send>;
 
-/// The driver of seven drives and two magnet controllers over a bus.
+/// The driver of seven drives and two magnet controllers over a bus, once
+/// configured ([`ArmDriver::configure`] opens the bus and returns it): there
+/// is no driver without its bus and its calibrated arm.
 pub struct ArmDriver<B: Fieldbus> {
-    open_bus: BusOpener<B>,
     options: DriverOptions,
-    bus: Option<B>,
+    bus: B,
     image: ProcessImage,
-    arm: Option<Arm>,
+    arm: Arm,
     mode: Mode,
     active: bool,
     fault: Option<DriverFault>,
@@ -270,23 +271,6 @@ pub struct TimeWentBackwards {
 }
 
 impl<B: Fieldbus> ArmDriver<B> {
-    /// An unconfigured driver that opens its bus with `open_bus` at configure.
-    pub fn new(options: DriverOptions, open_bus: BusOpener<B>) -> ArmDriver<B> {
-        ArmDriver {
-            open_bus,
-            options,
-            bus: None,
-            image: ProcessImage::default(),
-            arm: None,
-            mode: Mode::PowerOff,
-            active: false,
-            fault: None,
-            frame_loss: FrameLossMonitor::with_limit(options.frame_loss_limit),
-            next_cycle_ns: None,
-            last_now_ns: None,
-        }
-    }
-
     /// The latest time handed in (ns, the caller's clock).
     pub fn now_ns(&self) -> Option<u64> {
         self.last_now_ns
@@ -295,11 +279,6 @@ impl<B: Fieldbus> ArmDriver<B> {
     /// The options.
     pub fn options(&self) -> &DriverOptions {
         &self.options
-    }
-
-    /// Configured (a bus is open).
-    pub fn is_configured(&self) -> bool {
-        self.arm.is_some()
     }
 
     /// Active (activated and not deactivated; a fault does not deactivate).
@@ -313,13 +292,13 @@ impl<B: Fieldbus> ArmDriver<B> {
     }
 
     /// The bus, for in-process fault injection and inspection.
-    pub fn bus_mut(&mut self) -> Option<&mut B> {
-        self.bus.as_mut()
+    pub fn bus_mut(&mut self) -> &mut B {
+        &mut self.bus
     }
 
     /// The bus.
-    pub fn bus(&self) -> Option<&B> {
-        self.bus.as_ref()
+    pub fn bus(&self) -> &B {
+        &self.bus
     }
 
     /// Lost-frame counters.
@@ -339,12 +318,11 @@ impl<B: Fieldbus> ArmDriver<B> {
         })
     }
 
-    /// Each drive for the boundary, once configured: state, error code and
-    /// following error (the target last sent minus the actual position, in
-    /// radians).
-    pub fn drive_readings(&self) -> Option<[DriveReading; JOINTS]> {
-        let arm = self.arm.as_ref()?;
-        Some(std::array::from_fn(|joint| {
+    /// Each drive for the boundary: state, error code and following error
+    /// (the target last sent minus the actual position, in radians).
+    pub fn drive_readings(&self) -> [DriveReading; JOINTS] {
+        let arm = &self.arm;
+        std::array::from_fn(|joint| {
             let inputs = &self.image.drive_inputs[joint];
             let encoder = &arm.encoders[joint];
             let target = self.image.drive_outputs[joint].target_position;
@@ -354,33 +332,34 @@ impl<B: Fieldbus> ArmDriver<B> {
                 following_error_rad: encoder.to_rad(target)
                     - encoder.to_rad(inputs.position_actual),
             }
-        }))
+        })
     }
 
     /// Each magnet controller as last seen.
     pub fn magnet_status(&self) -> [MagnetStatus; ENDS] {
         std::array::from_fn(|end| MagnetStatus {
             coil: self.image.magnet_outputs[end].coil,
-            sensor: self
-                .arm
-                .as_ref()
-                .is_some_and(|arm| arm.ends[end].sensor.level()),
+            sensor: self.arm.ends[end].sensor.level(),
             current_ma: self.image.magnet_inputs[end].coil_current_ma,
         })
     }
 
-    /// Open the bus for `setup`, write every drive's setup, read the
-    /// encoders and calibrate. Refused while active (the caller checks).
-    pub fn configure(&mut self, setup: &BackendSetup) -> Result<(), DriverError> {
-        let cycle = self.options.cycle;
-        let mut bus =
-            (self.open_bus)(setup, cycle).map_err(|source| DriverError::Setup { source })?;
+    /// Open the bus for `setup` with `open_bus`, write every drive's setup,
+    /// read the encoders and calibrate: the driver, configured, its power
+    /// stages off.
+    pub fn configure(
+        options: DriverOptions,
+        open_bus: &mut BusOpener<B>,
+        setup: &BackendSetup,
+    ) -> Result<ArmDriver<B>, DriverError> {
+        let cycle = options.cycle;
+        let mut bus = open_bus(setup, cycle).map_err(|source| DriverError::Setup { source })?;
         let scale = EncoderScale::STUB;
-        let window = (self.options.following_window_rad / scale.rad_per_count()).round() as u32;
+        let window = (options.following_window_rad / scale.rad_per_count()).round() as u32;
         let drive_setup = DriveSetup {
             mode: MODE_CYCLIC_SYNCHRONOUS_POSITION,
             following_window_counts: window,
-            following_timeout_ms: self.options.following_timeout_ms,
+            following_timeout_ms: options.following_timeout_ms,
             interpolation_period_us: cycle.micros(),
         };
         for joint in 0..JOINTS {
@@ -396,7 +375,7 @@ impl<B: Fieldbus> ArmDriver<B> {
         image.magnet_outputs[support.index()].coil = true;
         // The first read of the drives' positions, retried over the enable sequence's
         // time: one lost frame is not a silent bus.
-        let attempts = cycle.cycles_in(self.options.enable_timeout).max(1);
+        let attempts = cycle.cycles_in(options.enable_timeout).max(1);
         let read =
             (0..attempts).any(|_| bus.exchange(&mut image) == bus.expected_working_counter());
         if !read {
@@ -409,7 +388,7 @@ impl<B: Fieldbus> ArmDriver<B> {
                 setup.initial.q[joint],
             )
         });
-        let debounce = cycle.cycles_in(self.options.latch_debounce);
+        let debounce = cycle.cycles_in(options.latch_debounce);
         let ends = std::array::from_fn(|end| {
             let is_support = end == support.index();
             EndTracker {
@@ -429,7 +408,7 @@ impl<B: Fieldbus> ArmDriver<B> {
         let mut coil = [false; ENDS];
         coil[support.index()] = true;
         let arm = &setup.arm;
-        self.arm = Some(Arm {
+        let arm = Arm {
             world: setup.world.clone(),
             encoders,
             limits: arm.limits,
@@ -447,15 +426,19 @@ impl<B: Fieldbus> ArmDriver<B> {
             .into(),
             qd: JointVector::zeros(),
             hold_deadline_ns: None,
-        });
-        self.bus = Some(bus);
-        self.image = image;
-        self.mode = Mode::PowerOff;
-        self.fault = None;
-        self.frame_loss = FrameLossMonitor::with_limit(self.options.frame_loss_limit);
-        self.next_cycle_ns = None;
-        self.last_now_ns = None;
-        Ok(())
+        };
+        Ok(ArmDriver {
+            options,
+            bus,
+            image,
+            arm,
+            mode: Mode::PowerOff,
+            active: false,
+            fault: None,
+            frame_loss: FrameLossMonitor::with_limit(options.frame_loss_limit),
+            next_cycle_ns: None,
+            last_now_ns: None,
+        })
     }
 
     /// Advance the bus to `now_ns`, then run the enable sequence.
@@ -516,9 +499,6 @@ impl<B: Fieldbus> ArmDriver<B> {
             }
         }
         self.last_now_ns = Some(now_ns);
-        if self.arm.is_none() {
-            return Ok(());
-        }
         let cycle_ns = self.options.cycle.nanos();
         let mut next = self
             .next_cycle_ns
@@ -539,9 +519,7 @@ impl<B: Fieldbus> ArmDriver<B> {
         if self.fault.is_some() {
             return;
         }
-        let Some(arm) = self.arm.as_mut() else {
-            return;
-        };
+        let arm = &mut self.arm;
         for joint in 0..JOINTS {
             arm.desired[joint] = arm.encoders[joint].to_counts(q[joint]);
         }
@@ -559,13 +537,13 @@ impl<B: Fieldbus> ArmDriver<B> {
     }
 
     /// The joint limits of the configured arm.
-    pub fn limits(&self) -> Option<&[JointLimits; JOINTS]> {
-        self.arm.as_ref().map(|arm| &arm.limits)
+    pub fn limits(&self) -> &[JointLimits; JOINTS] {
+        &self.arm.limits
     }
 
     /// What the driver measured, as of the last whole frame.
-    pub fn reading(&self) -> Option<DriverReading> {
-        let arm = self.arm.as_ref()?;
+    pub fn reading(&self) -> DriverReading {
+        let arm = &self.arm;
         let end = |e: usize| {
             let tracker = &arm.ends[e];
             EndReading {
@@ -574,31 +552,28 @@ impl<B: Fieldbus> ArmDriver<B> {
                 latch_failed: tracker.latch_failed,
             }
         };
-        Some(DriverReading {
+        DriverReading {
             q: arm.q,
             qd: arm.qd,
             ends: [end(0), end(1)],
             free_floating: arm.poses.free_floating(),
             fault: self.fault,
-        })
+        }
     }
 
     /// World pose of `end` as the driver estimates it.
-    pub fn end_pose(&self, end: ArmEnd) -> Option<Pose> {
-        let arm = self.arm.as_ref()?;
-        Some(arm.poses.end_pose(end, &arm.q))
+    pub fn end_pose(&self, end: ArmEnd) -> Pose {
+        self.arm.poses.end_pose(end, &self.arm.q)
     }
 
     /// Hold where the drives are: desired := actual. Magnet commands stay.
     pub fn hold(&mut self) {
-        if let Some(arm) = self.arm.as_mut() {
-            for joint in 0..JOINTS {
-                let actual = self.image.drive_inputs[joint].position_actual;
-                arm.desired[joint] = actual;
-                self.image.drive_outputs[joint].target_position = actual;
-            }
-            arm.hold_deadline_ns = None;
+        for joint in 0..JOINTS {
+            let actual = self.image.drive_inputs[joint].position_actual;
+            self.arm.desired[joint] = actual;
+            self.image.drive_outputs[joint].target_position = actual;
         }
+        self.arm.hold_deadline_ns = None;
     }
 
     fn enable_sequence(&mut self) -> Result<(), DriverError> {
@@ -643,17 +618,14 @@ impl<B: Fieldbus> ArmDriver<B> {
         if self.mode == Mode::Operating {
             let due = self
                 .arm
-                .as_ref()
-                .and_then(|arm| arm.hold_deadline_ns)
+                .hold_deadline_ns
                 .is_some_and(|deadline| t_ns >= deadline);
             if due {
                 self.hold();
             }
         }
         self.fill_outputs();
-        let (Some(bus), Some(_)) = (self.bus.as_mut(), self.arm.as_ref()) else {
-            return false;
-        };
+        let bus = &mut self.bus;
         let whole = bus.exchange(&mut self.image) == bus.expected_working_counter();
         match self.frame_loss.record(whole) {
             FrameVerdict::Fault { consecutive } if self.mode == Mode::Operating => {
@@ -668,9 +640,7 @@ impl<B: Fieldbus> ArmDriver<B> {
     }
 
     fn fill_outputs(&mut self) {
-        let Some(arm) = self.arm.as_ref() else {
-            return;
-        };
+        let arm = &self.arm;
         for joint in 0..JOINTS {
             let inputs = self.image.drive_inputs[joint];
             let outputs = &mut self.image.drive_outputs[joint];
@@ -708,9 +678,7 @@ impl<B: Fieldbus> ArmDriver<B> {
     fn take_inputs(&mut self, t_ns: u64) {
         let latch_timeout_ns = self.options.latch_timeout.as_nanos() as u64;
         let mut new_fault = None;
-        let Some(arm) = self.arm.as_mut() else {
-            return;
-        };
+        let arm = &mut self.arm;
         for joint in 0..JOINTS {
             let inputs = self.image.drive_inputs[joint];
             arm.q[joint] = arm.encoders[joint].to_rad(inputs.position_actual);

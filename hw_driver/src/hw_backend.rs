@@ -1,9 +1,9 @@
-//! The hardware-driver stub behind the backend boundary: [`HwBackend`] is an
-//! [`ArmDriver`] over a [`Fieldbus`] (the [`SimulatedBus`] by default)
-//! implementing [`inchworm_backend::Backend`].
+//! The hardware-driver stub behind the backend boundary: [`HwBackend`] (the
+//! driver's options and how to open its bus) configures into [`HwArm`], an
+//! [`ArmDriver`] over a [`Fieldbus`] (the [`SimulatedBus`] by default).
 //!
 //! - `configure`: the driver opens its bus for the setup, writes each
-//!   drive's setup, reads and calibrates the encoders;
+//!   drive's setup, reads and calibrates the encoders ([`ArmDriver::configure`]);
 //! - `activate`: the enable sequence; a drive that does not follow is an
 //!   error naming it;
 //! - `advance_to`: the bus cycles up to that time;
@@ -21,8 +21,8 @@ use crate::fault_injection::Injection;
 use crate::fieldbus::Fieldbus;
 use crate::simulated_bus::SimulatedBus;
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, DriveReading, EndState,
-    MeasuredState,
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend,
+    DriveReading, EndState, MeasuredState,
 };
 use inchworm_kinematics::{JointVector, JOINTS};
 use std::sync::Arc;
@@ -30,8 +30,15 @@ use std::sync::Arc;
 /// The backend's name on the command line and in messages.
 pub const HW_STUB_NAME: &str = "hw-stub";
 
-/// The stub as a backend.
+/// The stub as a backend, before it is configured: the driver's options and
+/// how to open its bus.
 pub struct HwBackend<B: Fieldbus = SimulatedBus> {
+    options: DriverOptions,
+    open_bus: BusOpener<B>,
+}
+
+/// The stub once configured: the driver over its open bus.
+pub struct HwArm<B: Fieldbus = SimulatedBus> {
     driver: ArmDriver<B>,
 }
 
@@ -64,11 +71,11 @@ impl<B: Fieldbus> HwBackend<B> {
             hold_timeout: None,
             ..options
         };
-        HwBackend {
-            driver: ArmDriver::new(options, open_bus),
-        }
+        HwBackend { options, open_bus }
     }
+}
 
+impl<B: Fieldbus> HwArm<B> {
     /// The driver, for status and in-process fault injection.
     pub fn driver(&self) -> &ArmDriver<B> {
         &self.driver
@@ -93,12 +100,22 @@ pub fn backend_fault(fault: &DriverFault) -> BackendFault {
 }
 
 impl<B: Fieldbus + Send> Backend for HwBackend<B> {
+    type Configured = HwArm<B>;
+
     fn name(&self) -> &'static str {
         HW_STUB_NAME
     }
 
-    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
-        self.driver.configure(setup).map_err(model_error)
+    fn configure(mut self, setup: &BackendSetup) -> Result<HwArm<B>, BackendError> {
+        let driver =
+            ArmDriver::configure(self.options, &mut self.open_bus, setup).map_err(model_error)?;
+        Ok(HwArm { driver })
+    }
+}
+
+impl<B: Fieldbus + Send> ConfiguredBackend for HwArm<B> {
+    fn name(&self) -> &'static str {
+        HW_STUB_NAME
     }
 
     fn activate(&mut self, now_ns: u64) -> Result<(), BackendError> {
@@ -111,10 +128,7 @@ impl<B: Fieldbus + Send> Backend for HwBackend<B> {
     }
 
     fn read(&self) -> MeasuredState {
-        let reading = self
-            .driver
-            .reading()
-            .expect("read is called only once configured");
+        let reading = self.driver.reading();
         let end = |e: usize| EndState {
             magnet_on: reading.ends[e].magnet_on,
             latched_base: reading.ends[e].latched_base,
@@ -155,6 +169,6 @@ impl<B: Fieldbus + Send> Backend for HwBackend<B> {
     }
 
     fn drives(&self) -> Option<[DriveReading; JOINTS]> {
-        self.driver.drive_readings()
+        Some(self.driver.drive_readings())
     }
 }

@@ -45,7 +45,7 @@ pub use error::{BusError, CycleTimeError, DriverError, InjectSpecError};
 pub use fault_injection::Injection;
 pub use fieldbus::{Fieldbus, WorkingCounter};
 pub use frame_loss::{FrameLossMonitor, FRAME_LOSS_LIMIT};
-pub use hw_backend::{HwBackend, HW_STUB_NAME};
+pub use hw_backend::{HwArm, HwBackend, HW_STUB_NAME};
 pub use registry::HW_BACKENDS;
 
 #[cfg(feature = "ethercrab")]

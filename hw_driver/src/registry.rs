@@ -1,9 +1,9 @@
 //! The stub as a row of a backend table, so that a host that chooses
 //! backends by name (`armctl demo --backend hw-stub`) can run it.
 use crate::hw_backend::{HwBackend, HW_STUB_NAME};
-use inchworm_backend::{Backend, BackendEntry, Registry};
+use inchworm_backend::{AnyBackend, BackendEntry, Registry};
 
-fn hw_stub() -> Box<dyn Backend> {
+fn hw_stub() -> AnyBackend {
     Box::new(HwBackend::default())
 }
 

@@ -29,9 +29,12 @@ fn home() -> JointVector {
 }
 
 fn driver(injections: Vec<Injection>) -> ArmDriver<SimulatedBus> {
-    let mut driver = ArmDriver::new(DriverOptions::default(), SimulatedBus::opener(injections));
-    driver.configure(&setup()).expect("configure");
-    driver
+    ArmDriver::configure(
+        DriverOptions::default(),
+        &mut SimulatedBus::opener(injections),
+        &setup(),
+    )
+    .expect("configure")
 }
 
 fn active_driver(injections: Vec<Injection>) -> ArmDriver<SimulatedBus> {
@@ -115,7 +118,7 @@ fn bus_in_state(setup: &BackendSetup, state: PowerState) -> SimulatedBus {
 #[test]
 fn enabling_reaches_operation_enabled_from_every_start_state_without_a_jump() {
     for start in ALL_POWER_STATES {
-        let opener: inchworm_hw::arm_driver::BusOpener<SimulatedBus> = Box::new(move |setup, _| {
+        let mut opener: inchworm_hw::arm_driver::BusOpener<SimulatedBus> = Box::new(move |setup, _| {
             let bus = bus_in_state(setup, start);
             let reached = PowerState::from_statusword(bus.drive(0).inputs().statusword);
             // A pending fault becomes the reaction on the next cycle.
@@ -124,9 +127,9 @@ fn enabling_reaches_operation_enabled_from_every_start_state_without_a_jump() {
             }
             Ok(bus)
         });
-        let mut driver = ArmDriver::new(DriverOptions::default(), opener);
-        driver.configure(&setup()).expect("configure");
-        let before = driver.bus().expect("bus").true_joints();
+        let mut driver = ArmDriver::configure(DriverOptions::default(), &mut opener, &setup())
+            .expect("configure");
+        let before = driver.bus().true_joints();
         driver
             .activate(T0)
             .unwrap_or_else(|e| panic!("enabling from {start}: {e}"));
@@ -137,7 +140,7 @@ fn enabling_reaches_operation_enabled_from_every_start_state_without_a_jump() {
         );
         // Hold for 100 ms: nothing moves, enabling did not jump.
         driver.advance(T0 + 100 * MS).expect("forward");
-        let after = driver.bus().expect("bus").true_joints();
+        let after = driver.bus().true_joints();
         let count = EncoderScale::STUB.rad_per_count();
         assert!(
             (after - before).amax() <= count,
@@ -162,7 +165,7 @@ fn positions_are_quantised_within_one_count() {
         target[joint] += 0.01 + count * (0.137 + 0.1 * joint as f64);
     }
     send(&mut driver, &target, T0, T0 + 500 * MS);
-    let measured = driver.reading().expect("configured").q;
+    let measured = driver.reading().q;
     for joint in 0..JOINTS {
         let off = (measured[joint] - target[joint]).abs();
         assert!(
@@ -184,7 +187,7 @@ fn the_actual_position_lags_the_target_while_moving() {
     target[2] += 0.5;
     send(&mut driver, &target, T0, T0 + 200 * MS);
     let status = driver.drive_status();
-    let measured = driver.reading().expect("configured");
+    let measured = driver.reading();
     assert!(
         measured.qd[2] > 0.5,
         "joint 3 moves ({} rad/s)",
@@ -223,12 +226,12 @@ fn a_following_error_faults_the_drive_quick_stops_the_others_and_holds() {
         assert_eq!(*state, PowerState::QuickStopActive, "joint {}", joint + 1);
     }
     // The arm holds: more setpoints change nothing.
-    let held = driver.bus().expect("bus").true_joints();
+    let held = driver.bus().true_joints();
     let mut other = home();
     other[0] += 0.3;
     send(&mut driver, &other, T0 + 300 * MS, T0 + 600 * MS);
-    assert_eq!(driver.bus().expect("bus").true_joints(), held);
-    let measured = driver.reading().expect("configured");
+    assert_eq!(driver.bus().true_joints(), held);
+    let measured = driver.reading();
     assert_eq!(
         measured.ends[0].latched_base,
         Some(0),
@@ -257,7 +260,7 @@ fn a_reset_clears_a_drive_fault_and_a_new_motion_succeeds() {
         ),
         "{fault:?}"
     );
-    let stopped_at = driver.reading().expect("configured").q;
+    let stopped_at = driver.reading().q;
     assert!(
         (stopped_at[1] - target[1]).abs() > 0.05,
         "the fault stopped the motion short of the target"
@@ -269,10 +272,10 @@ fn a_reset_clears_a_drive_fault_and_a_new_motion_succeeds() {
     // No goal resumes by itself: without new setpoints, nothing moves.
     let t = T0 + 300 * MS;
     driver.advance(t).expect("forward");
-    let after_reset = driver.reading().expect("configured").q;
+    let after_reset = driver.reading().q;
     assert!((after_reset - stopped_at).amax() <= EncoderScale::STUB.rad_per_count());
     send(&mut driver, &target, t, t + 600 * MS);
-    let reached = driver.reading().expect("configured").q;
+    let reached = driver.reading().q;
     assert!(
         (reached[1] - target[1]).abs() <= EncoderScale::STUB.rad_per_count(),
         "a new motion after the reset reaches its target"
@@ -287,13 +290,13 @@ fn frame_loss_under_the_limit_is_tolerated_and_counted() {
     send(&mut driver, &target, T0, T0 + 2_000 * MS);
     assert!(driver.fault().is_none(), "{:?}", driver.fault());
     let lost = driver.frame_loss().total_lost();
-    let bus_lost = driver.bus().expect("bus").frames_lost();
+    let bus_lost = driver.bus().frames_lost();
     assert!(
         lost > 200,
         "about a fifth of 2000 frames lost, counted {lost}"
     );
     assert_eq!(lost, bus_lost, "every frame the bus lost is counted");
-    let reached = driver.reading().expect("configured").q;
+    let reached = driver.reading().q;
     assert!((reached[0] - target[0]).abs() <= EncoderScale::STUB.rad_per_count());
 }
 
@@ -303,7 +306,6 @@ fn frame_loss_over_the_limit_is_a_bus_fault() {
     send(&mut driver, &home(), T0, T0 + 20 * MS);
     driver
         .bus_mut()
-        .expect("bus")
         .inject(Injection::FrameLoss { rate: 1.0 });
     send(&mut driver, &home(), T0 + 20 * MS, T0 + 20 * MS + 9 * MS);
     assert!(
@@ -319,7 +321,6 @@ fn frame_loss_over_the_limit_is_a_bus_fault() {
     );
     driver
         .bus_mut()
-        .expect("bus")
         .inject(Injection::FrameLoss { rate: 0.0 });
     send(&mut driver, &home(), T0 + 40 * MS, T0 + 60 * MS);
     for state in states(&driver) {
@@ -363,7 +364,6 @@ fn a_dead_latch_sensor_on_the_support_is_a_latch_dropped_fault() {
     send(&mut driver, &home(), T0, T0 + 20 * MS);
     driver
         .bus_mut()
-        .expect("bus")
         .inject(Injection::LatchSensorDead { end: ArmEnd::End0 });
     send(&mut driver, &home(), T0 + 20 * MS, T0 + 40 * MS);
     assert_eq!(
@@ -373,7 +373,6 @@ fn a_dead_latch_sensor_on_the_support_is_a_latch_dropped_fault() {
     assert!(
         driver
             .bus()
-            .expect("bus")
             .plant()
             .latched_base(ArmEnd::End0)
             .is_some(),

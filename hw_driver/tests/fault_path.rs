@@ -1,8 +1,8 @@
 //! Faults of the stub reach the boundary as the non-fatal fault path: the
 //! backend keeps running, the measured state carries the fault code and a
 //! detail naming the drive, and a reset clears it.
-use inchworm_backend::{Backend, BackendSetup, Driver};
-use inchworm_hw::{HwBackend, Injection};
+use inchworm_backend::{ActiveDriver, BackendSetup, ConfiguredBackend, Driver};
+use inchworm_hw::{HwArm, HwBackend, Injection};
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
 use inchworm_protocol::{DriveState, FaultCode, Setpoint};
 use std::time::Duration;
@@ -32,7 +32,7 @@ fn a_drive_fault_is_reported_in_the_measured_state_and_reset_clears_it() {
         driver.apply(&setpoint(seq, &home), t).expect("apply");
         t += MS;
     }
-    let state = driver.read().expect("read");
+    let state = driver.read();
     let fault = state.fault.expect("the injected drive fault is reported");
     assert_eq!(fault.code, FaultCode::DriveFault);
     let detail = fault.detail.as_str();
@@ -51,19 +51,22 @@ fn a_drive_fault_is_reported_in_the_measured_state_and_reset_clears_it() {
     assert!(backend.read().fault.is_none(), "the reset clears the fault");
 }
 
-fn configured(injections: Vec<Injection>) -> (Driver<HwBackend>, JointVector) {
-    let mut driver = Driver::new(HwBackend::simulated(injections));
+fn configured(injections: Vec<Injection>) -> (ActiveDriver<HwArm>, JointVector) {
+    let driver = Driver::new(HwBackend::simulated(injections));
     let setup = BackendSetup::at_world_start(
         ArmModel::preset("default").expect("preset"),
         World::preset("default").expect("preset"),
     );
     let home = setup.initial.q;
-    driver.configure(setup).expect("configure");
-    driver.activate(T0).expect("activate");
+    let driver = driver
+        .configure(setup)
+        .expect("configure")
+        .activate(T0)
+        .expect("activate");
     (driver, home)
 }
 
-fn drive_states(driver: &Driver<HwBackend>) -> Vec<DriveState> {
+fn drive_states(driver: &ActiveDriver<HwArm>) -> Vec<DriveState> {
     driver
         .drives()
         .expect("the stub has drives")
@@ -80,7 +83,7 @@ fn the_reset_count_in_the_setpoints_resets_the_drives_once_and_only_on_a_change(
     }]);
     let daemon = 0xD1;
     let mut t = T0;
-    let send = |driver: &mut Driver<HwBackend>, seq: u64, reset_seq: u16, t: u64| {
+    let send = |driver: &mut ActiveDriver<HwArm>, seq: u64, reset_seq: u16, t: u64| {
         let mut s = setpoint(seq, &home);
         s.daemon_incarnation = daemon;
         s.reset_seq = reset_seq;
@@ -106,10 +109,10 @@ fn the_reset_count_in_the_setpoints_resets_the_drives_once_and_only_on_a_change(
         send(&mut driver, seq, 0, t);
         t += MS;
     }
-    assert!(driver.read().unwrap().fault.is_some());
+    assert!(driver.read().fault.is_some());
     // One change of the count: fault reset (rising edge of bit 7) and enable.
     send(&mut driver, 111, 1, t);
-    let state = driver.read().unwrap();
+    let state = driver.read();
     assert!(state.fault.is_none(), "{:?}", state.fault);
     assert!(
         drive_states(&driver)
@@ -134,7 +137,7 @@ fn a_reset_of_a_healthy_stub_runs_no_enable_sequence() {
     let (mut driver, home) = configured(Vec::new());
     let mut target = home;
     target[0] += 0.2;
-    let frames = |d: &Driver<HwBackend>| d.backend().driver().frame_loss().total();
+    let frames = |d: &ActiveDriver<HwArm>| d.backend().driver().frame_loss().total();
     let mut t = T0;
     for seq in 1..=50 {
         let mut s = setpoint(seq, &target);

@@ -8,11 +8,11 @@
 //! step after a sleep of most of a period, as a backend waiting by event
 //! runs it (on a virtual machine a core that slept is cold).
 use criterion::{criterion_group, Criterion};
-use inchworm_backend::{BackendSetup, Driver};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver};
 use inchworm_kinematics::{ArmModel, JointQuintic, JointState, JointVector, World, JOINTS};
 use inchworm_protocol::Setpoint;
 use inchworm_sim::physics::model::RapierArm;
-use inchworm_sim::{PhysicsBackend, PhysicsOptions};
+use inchworm_sim::{PhysicsArm, PhysicsBackend, PhysicsOptions};
 use std::hint::black_box;
 use std::time::{Duration, Instant};
 
@@ -41,7 +41,7 @@ fn solvers() -> [(&'static str, PhysicsOptions); 2] {
 }
 
 struct Tick {
-    driver: Driver<PhysicsBackend>,
+    driver: ActiveDriver<PhysicsArm>,
     reference: JointQuintic,
     k: u64,
 }
@@ -51,11 +51,9 @@ impl Tick {
         let arm = ArmModel::preset("default").expect("default arm");
         let world = World::preset("default").expect("default world");
         let home = JointVector::from(world.home);
-        let mut driver = Driver::new(PhysicsBackend::with_options(options));
-        driver
-            .configure(BackendSetup::at_world_start(arm, world))
-            .expect("configure");
-        driver.activate(T0).expect("activate");
+        let mut driver = Driver::new(PhysicsBackend::with_options(options))
+        .start(BackendSetup::at_world_start(arm, world), T0)
+        .expect("configure and activate");
         let reference = JointQuintic::with_duration(
             &JointState::at_rest(home),
             &JointState::at_rest(home + JointVector::from(DELTA)),
@@ -91,7 +89,7 @@ impl Tick {
             [true, false],
         );
         self.driver.apply(&sp, now).expect("apply");
-        let state = self.driver.read().expect("read");
+        let state = self.driver.read();
         (state.q - s.q).amax()
     }
 }

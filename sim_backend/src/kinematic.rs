@@ -22,7 +22,8 @@
 use crate::capture::capturing_base;
 use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendSetup, EndState, MeasuredState, SimulatorQueries,
+    Backend, BackendCommand, BackendError, BackendSetup, ConfiguredBackend, EndState,
+    MeasuredState, SimulatorQueries,
 };
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
 
@@ -52,9 +53,11 @@ impl Default for KinematicOptions {
     }
 }
 
-/// The model state once configured.
+/// The kinematic backend once configured: the model of one arm in one
+/// world.
 #[derive(Debug, Clone)]
-struct ArmSimulation {
+pub struct KinematicArm {
+    step_ns: u64,
     arm: ArmModel,
     world: World,
     chains: [Chain; 2],
@@ -72,17 +75,11 @@ struct ArmSimulation {
     now_ns: Option<u64>,
 }
 
-/// The kinematic backend (`--backend kinematic`).
-#[derive(Debug, Clone)]
+/// The kinematic backend (`--backend kinematic`), before it is configured:
+/// its options.
+#[derive(Debug, Clone, Default)]
 pub struct KinematicBackend {
     options: KinematicOptions,
-    simulation: Option<ArmSimulation>,
-}
-
-impl Default for KinematicBackend {
-    fn default() -> KinematicBackend {
-        KinematicBackend::new()
-    }
 }
 
 impl KinematicBackend {
@@ -93,78 +90,73 @@ impl KinematicBackend {
 
     /// An unconfigured backend with the given options.
     pub fn with_options(options: KinematicOptions) -> KinematicBackend {
-        KinematicBackend {
-            options,
-            simulation: None,
-        }
+        KinematicBackend { options }
     }
 
     /// The options this backend runs with.
     pub fn options(&self) -> &KinematicOptions {
         &self.options
     }
-
-    /// The end that is currently the kinematic root, once configured.
-    pub fn root(&self) -> Option<ArmEnd> {
-        self.simulation.as_ref().map(|s| s.root)
-    }
-
-    fn simulation(&self) -> &ArmSimulation {
-        self.simulation
-            .as_ref()
-            .expect("the Driver calls a backend only once configured")
-    }
-
-    fn simulation_mut(&mut self) -> &mut ArmSimulation {
-        self.simulation
-            .as_mut()
-            .expect("the Driver calls a backend only once configured")
-    }
 }
 
 impl Backend for KinematicBackend {
+    type Configured = KinematicArm;
+
     fn name(&self) -> &'static str {
-        "kinematic"
+        KinematicArm::NAME
     }
 
-    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
-        self.simulation = Some(ArmSimulation::new(setup, self.options.magnet));
-        Ok(())
+    fn configure(self, setup: &BackendSetup) -> Result<KinematicArm, BackendError> {
+        Ok(KinematicArm::new(setup, self.options))
+    }
+}
+
+impl ConfiguredBackend for KinematicArm {
+    fn name(&self) -> &'static str {
+        KinematicArm::NAME
     }
 
     fn advance_to(&mut self, now_ns: u64) {
-        let step_ns = self.options.max_substep_ns.max(1);
-        self.simulation_mut().advance(now_ns, step_ns);
+        self.advance(now_ns);
     }
 
     fn read(&self) -> MeasuredState {
-        self.simulation().measured()
+        self.measured()
     }
 
     fn write(&mut self, command: &BackendCommand) {
-        let simulation = self.simulation_mut();
-        simulation.target = command.joints.q;
-        simulation.magnet_commands = command.magnets.on;
-        simulation.update_magnets();
+        self.target = command.joints.q;
+        self.magnet_commands = command.magnets.on;
+        self.update_magnets();
     }
 
     fn hold(&mut self) {
-        self.simulation_mut().hold();
+        self.target = self.q;
+        self.qd = JointVector::zeros();
     }
 }
 
-impl SimulatorQueries for KinematicBackend {
+impl SimulatorQueries for KinematicArm {
     fn end_pose_in_world(&self, end: ArmEnd) -> Pose {
-        self.simulation().end_pose(end)
+        self.end_pose(end)
     }
 
     fn free_floating(&self) -> bool {
-        self.simulation().free_floating
+        self.free_floating
     }
 }
 
-impl ArmSimulation {
-    fn new(setup: &BackendSetup, timing: MagnetTiming) -> ArmSimulation {
+impl KinematicArm {
+    /// The backend's name.
+    pub const NAME: &'static str = "kinematic";
+
+    /// The end that is currently the kinematic root.
+    pub fn root(&self) -> ArmEnd {
+        self.root
+    }
+
+    fn new(setup: &BackendSetup, options: KinematicOptions) -> KinematicArm {
+        let timing = options.magnet;
         let BackendSetup {
             arm,
             world,
@@ -179,7 +171,8 @@ impl ArmSimulation {
         let mut latched_pose = [None; 2];
         latched_pose[support.index()] = Some(root_pose);
         let chains = [Chain::new(arm, ArmEnd::End0), Chain::new(arm, ArmEnd::End1)];
-        ArmSimulation {
+        KinematicArm {
+            step_ns: options.max_substep_ns.max(1),
             arm: arm.clone(),
             world: world.clone(),
             chains,
@@ -196,15 +189,10 @@ impl ArmSimulation {
         }
     }
 
-    /// Stop where the joints are now.
-    fn hold(&mut self) {
-        self.target = self.q;
-        self.qd = JointVector::zeros();
-    }
-
     /// Advance the model to `now_ns`: joints towards the target in steps of
-    /// at most `step_ns`, then the magnets after every step.
-    fn advance(&mut self, now_ns: u64, step_ns: u64) {
+    /// at most the substep, then the magnets after every step.
+    fn advance(&mut self, now_ns: u64) {
+        let step_ns = self.step_ns;
         let Some(mut t) = self.now_ns else {
             self.now_ns = Some(now_ns);
             self.update_magnets();

@@ -19,6 +19,6 @@ pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 /// How the runner waits for setpoints (the boundary's; re-exported for the
 /// callers that pick it beside a simulator).
 pub use inchworm_backend::WaitMode;
-pub use kinematic::{KinematicBackend, KinematicOptions};
-pub use physics::{PhysicsBackend, PhysicsOptions};
+pub use kinematic::{KinematicArm, KinematicBackend, KinematicOptions};
+pub use physics::{PhysicsArm, PhysicsBackend, PhysicsOptions};
 pub use registry::{SimulatorArg, SIMULATORS};

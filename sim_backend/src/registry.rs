@@ -2,13 +2,13 @@
 //! is the default.
 use crate::kinematic::KinematicBackend;
 use crate::physics::PhysicsBackend;
-use inchworm_backend::{Backend, BackendEntry, Registry};
+use inchworm_backend::{AnyBackend, BackendEntry, Registry};
 
-fn kinematic() -> Box<dyn Backend> {
+fn kinematic() -> AnyBackend {
     Box::new(KinematicBackend::new())
 }
 
-fn physics() -> Box<dyn Backend> {
+fn physics() -> AnyBackend {
     Box::new(PhysicsBackend::new())
 }
 

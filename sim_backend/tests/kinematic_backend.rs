@@ -2,12 +2,12 @@
 //! velocity clamping and watchdog timing, latching on a base reached by closed-form
 //! inverse kinematics, the support swap, floating.
 use inchworm_backend::conformance::{hold_still, read_at};
-use inchworm_backend::{BackendSetup, Driver, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS};
 use inchworm_kinematics::{
     solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
 };
 use inchworm_protocol::Setpoint;
-use inchworm_sim::{capturing_base, KinematicBackend};
+use inchworm_sim::{capturing_base, KinematicArm, KinematicBackend};
 use nalgebra::{Unit, Vector3};
 
 const MS: u64 = 1_000_000;
@@ -21,13 +21,10 @@ fn world() -> World {
     World::preset("default").expect("default world")
 }
 
-fn active_backend(world: World) -> Driver<KinematicBackend> {
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(arm(), world))
-        .expect("configure succeeds");
-    backend.activate(T0).expect("activate succeeds");
-    backend
+fn active_backend(world: World) -> ActiveDriver<KinematicArm> {
+    Driver::new(KinematicBackend::new())
+        .start(BackendSetup::at_world_start(arm(), world), T0)
+        .expect("configure and activate")
 }
 
 fn setpoint(seq: u64, q: &JointVector, magnets: [bool; 2]) -> Setpoint {
@@ -181,7 +178,7 @@ fn the_root_moves_to_the_other_end_when_the_support_releases_in_double_support()
     assert!(!backend.backend().free_floating());
     assert_eq!(
         backend.backend().root(),
-        Some(ArmEnd::End1),
+        ArmEnd::End1,
         "end 1 is now the root"
     );
     let end0_after = backend.backend().end_pose_in_world(ArmEnd::End0);

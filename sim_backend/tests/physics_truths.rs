@@ -1,10 +1,10 @@
 //! Truth checks of the physics model: what rigid bodies and a welded latch
 //! must do whatever the controller does.
 use inchworm_backend::conformance::hold_still;
-use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver, SimulatorQueries};
 use inchworm_kinematics::{ArmEnd, ArmModel, Base, Chain, JointVector, Pose, World, JOINTS};
 use inchworm_protocol::{FaultCode, Setpoint};
-use inchworm_sim::{PhysicsBackend, PhysicsOptions};
+use inchworm_sim::{PhysicsArm, PhysicsBackend, PhysicsOptions};
 use nalgebra::{Unit, Vector3};
 
 const MS: u64 = 1_000_000;
@@ -32,12 +32,10 @@ fn world_with_base_under_end1() -> World {
     world
 }
 
-fn driver(options: PhysicsOptions, world: World) -> Driver<PhysicsBackend> {
-    let mut driver = Driver::new(PhysicsBackend::with_options(options));
-    driver
-        .configure(BackendSetup::at_world_start(arm(), world))
-        .expect("configure");
-    driver.activate(T0).expect("activate");
+fn driver(options: PhysicsOptions, world: World) -> ActiveDriver<PhysicsArm> {
+    let mut driver = Driver::new(PhysicsBackend::with_options(options))
+    .start(BackendSetup::at_world_start(arm(), world), T0)
+    .expect("configure and activate");
     driver
 }
 
@@ -145,7 +143,7 @@ fn double_support_stays_still_through_the_dwell_and_the_swap_makes_no_jump() {
         Some(0),
         "end 0 latched"
     );
-    let poses = |d: &Driver<PhysicsBackend>| {
+    let poses = |d: &ActiveDriver<PhysicsArm>| {
         [ArmEnd::End0, ArmEnd::End1].map(|e| d.backend().end_pose_in_world(e))
     };
     let start = poses(&driver);
@@ -168,7 +166,7 @@ fn double_support_stays_still_through_the_dwell_and_the_swap_makes_no_jump() {
     );
 
     // The swap: end 0 lets go; step by step nothing may jump.
-    let mut before = driver.read().expect("read");
+    let mut before = driver.read();
     let mut worst_step: f64 = 0.0;
     let mut worst_speed: f64 = 0.0;
     for k in 0..200u64 {
@@ -249,11 +247,9 @@ fn a_payload_too_heavy_for_the_motors_is_a_tracking_fault_with_its_reason() {
     let world = World::preset("default").expect("default world");
     let mut heavy = arm();
     heavy.payload_kg = 100.0;
-    let mut driver = Driver::new(PhysicsBackend::new());
-    driver
-        .configure(BackendSetup::at_world_start(heavy, world.clone()))
-        .expect("configure");
-    driver.activate(T0).expect("activate");
+    let mut driver = Driver::new(PhysicsBackend::new())
+    .start(BackendSetup::at_world_start(heavy, world.clone()), T0)
+    .expect("configure and activate");
     let start = home(&world);
     let mut target = start;
     target[0] += 1.0;
@@ -266,7 +262,7 @@ fn a_payload_too_heavy_for_the_motors_is_a_tracking_fault_with_its_reason() {
         qd[0] = if s < 1.0 { 1.0 } else { 0.0 };
         let sp = Setpoint::new(k + 1, 0, q.into(), qd, [0.0; JOINTS], [true, false]);
         driver.apply(&sp, T0 + k * MS).expect("apply");
-        if let Some(f) = driver.read().expect("read").fault {
+        if let Some(f) = driver.read().fault {
             fault = Some(f);
             break;
         }

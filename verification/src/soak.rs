@@ -12,7 +12,8 @@
 //! counted, never panics.
 use crate::phase_table::transition_allowed;
 use inchworm_backend::{
-    feedback_from, BackendIdentity, BackendSetup, Driver, MeasuredState, SimulatorQueries,
+    feedback_from, ActiveDriver, BackendIdentity, BackendSetup, Driver, MeasuredState,
+    SimulatorQueries,
 };
 use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_daemon::supervision::{Action, Supervisor};
@@ -22,7 +23,7 @@ use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
-use inchworm_sim::KinematicBackend;
+use inchworm_sim::{KinematicArm, KinematicBackend};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use std::collections::{BTreeMap, HashMap};
@@ -269,15 +270,13 @@ impl Soak {
         plan
     }
 
-    fn backend(&self, world: &World, now_ns: u64) -> Driver<KinematicBackend> {
-        let mut b = Driver::new(KinematicBackend::new());
-        b.configure(BackendSetup::at_world_start(
-            self.model.clone(),
-            world.clone(),
-        ))
-        .expect("the kinematic backend configures");
-        b.activate(now_ns).expect("the backend activates");
-        b
+    fn backend(&self, world: &World, now_ns: u64) -> ActiveDriver<KinematicArm> {
+        Driver::new(KinematicBackend::new())
+            .start(
+                BackendSetup::at_world_start(self.model.clone(), world.clone()),
+                now_ns,
+            )
+            .expect("the kinematic backend configures and activates")
     }
 
     /// Runs one sequence from `seed` and returns its figures.
@@ -321,7 +320,7 @@ impl Soak {
                 };
                 feedback_from(m, identity, seq, now, now, verdict)
             };
-        let mut measured = backend.read().expect("read");
+        let mut measured = backend.read();
         let mut feedback = answer(&measured, 0, SetpointVerdict::Applied, incarnation, now_ns);
         let mut view = view_of(&feedback);
         let mut supervisor = Supervisor::new(

@@ -64,7 +64,7 @@ fn resumes_after<B: Backend>(make: &impl Fn() -> B, tolerances: &Tolerances, sta
             .apply(&sp, T0 + t)
             .expect("write while active succeeds");
         assert_eq!(verdict, SetpointVerdict::Applied);
-        let state = driver.read().expect("read succeeds");
+        let state = driver.read();
         for j in 0..JOINTS {
             fastest = fastest.max(state.qd[j].abs() / arm.limits[j].max_velocity);
         }

@@ -2,14 +2,14 @@
 //! goal after goal, with every tick checked against the joint limits (and,
 //! when asked, the station's solids) independently of the planner.
 use super::tick_clearance::TickClearance;
-use inchworm_backend::{BackendSetup, Driver, MeasuredState, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver, MeasuredState, SimulatorQueries};
 use inchworm_daemon::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{PlanError, Planner};
 use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{PhaseCode, Setpoint};
-use inchworm_sim::KinematicBackend;
+use inchworm_sim::{KinematicArm, KinematicBackend};
 
 pub const DT: f64 = 1e-3;
 
@@ -35,7 +35,7 @@ pub struct Walker {
     pub model: ArmModel,
     pub world: World,
     pub tuning: StepTuning,
-    pub backend: Driver<KinematicBackend>,
+    pub backend: ActiveDriver<KinematicArm>,
     pub machine: StepMachine,
     pub measured: MeasuredState,
     pub tick: u64,
@@ -62,12 +62,10 @@ impl Walker {
         let tuning = StepTuning::default();
         let stance = Stance::initial(&world);
         let q0 = JointVector::from_column_slice(&world.home);
-        let mut backend = Driver::new(KinematicBackend::new());
-        backend
-            .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
-            .unwrap();
-        backend.activate(0).unwrap();
-        let measured = backend.read().unwrap();
+        let mut backend = Driver::new(KinematicBackend::new())
+        .start(BackendSetup::at_world_start(model.clone(), world.clone()), 0)
+        .expect("configure and activate");
+        let measured = backend.read();
         let machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
         Walker {
             model,
@@ -118,7 +116,7 @@ impl Walker {
                 self.machine.magnet_on(),
             );
             self.backend.apply(&sp, now).unwrap();
-            self.measured = self.backend.read().unwrap();
+            self.measured = self.backend.read();
             let latched = view(&self.measured).latched;
             assert!(
                 latched[0] || latched[1],

@@ -9,8 +9,8 @@ use super::reference::MotorReference;
 use crate::capture::capturing_base;
 use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
-    SimulatorQueries,
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend,
+    EndState, MeasuredState, SimulatorQueries,
 };
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
@@ -19,7 +19,10 @@ use rapier3d_f64::prelude::ImpulseJointHandle;
 
 const ENDS: [ArmEnd; 2] = [ArmEnd::End0, ArmEnd::End1];
 
-struct PhysicsSimulation {
+/// The physics backend once configured: the rigid-body model of one arm
+/// in one world.
+pub struct PhysicsArm {
+    options: PhysicsOptions,
     arm: ArmModel,
     world: World,
     rapier: RapierArm,
@@ -34,11 +37,11 @@ struct PhysicsSimulation {
     dropped: Option<ArmEnd>,
 }
 
-/// The physics backend.
+/// The physics backend (`--backend physics`), before it is configured: its
+/// options.
 pub struct PhysicsBackend {
     options: PhysicsOptions,
     timing: MagnetTiming,
-    simulation: Option<PhysicsSimulation>,
 }
 
 impl Default for PhysicsBackend {
@@ -58,7 +61,6 @@ impl PhysicsBackend {
         PhysicsBackend {
             options,
             timing: MagnetTiming::default(),
-            simulation: None,
         }
     }
 
@@ -67,22 +69,16 @@ impl PhysicsBackend {
         &self.options
     }
 
-    fn sim(&self) -> &PhysicsSimulation {
-        self.simulation
-            .as_ref()
-            .expect("the Driver calls a backend only once configured")
-    }
+}
 
-    fn sim_mut(&mut self) -> &mut PhysicsSimulation {
-        self.simulation
-            .as_mut()
-            .expect("the Driver calls a backend only once configured")
-    }
+impl PhysicsArm {
+    /// The backend's name.
+    pub const NAME: &'static str = "physics";
 
     /// Push on an end with a constant external force (N, world frame) from
     /// now on (zero removes it): a test's hand pulling on the arm.
     pub fn set_external_force(&mut self, end: ArmEnd, force: Vector3<f64>) {
-        let sim = self.sim_mut();
+        let sim = &mut *self;
         let handle = sim.rapier.end_body(end);
         let body = &mut sim.rapier.bodies[handle];
         body.reset_forces(true);
@@ -92,7 +88,7 @@ impl PhysicsBackend {
     /// Total linear momentum (kg m/s) and angular momentum about the world
     /// origin (kg m^2/s) of the arm's links.
     pub fn momentum(&self) -> (Vector3<f64>, Vector3<f64>) {
-        let rapier = &self.sim().rapier;
+        let rapier = &self.rapier;
         let mut linear = Vector3::zeros();
         let mut angular = Vector3::zeros();
         for handle in rapier.links {
@@ -115,7 +111,7 @@ impl PhysicsBackend {
 
     /// Kinetic energy of the links (J).
     pub fn kinetic_energy(&self) -> f64 {
-        let rapier = &self.sim().rapier;
+        let rapier = &self.rapier;
         rapier
             .links
             .iter()
@@ -139,7 +135,7 @@ impl PhysicsBackend {
         self.options.damping = [0.0; JOINTS];
         self.options.torque_limit = [0.0; JOINTS];
         let options = self.options;
-        let sim = self.sim_mut();
+        let sim = &mut *self;
         let (q, qd) = (sim.reference.q, sim.reference.qd);
         motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
     }
@@ -147,7 +143,7 @@ impl PhysicsBackend {
     /// Give every link a velocity (m/s, rad/s in the world frame), for the
     /// free-floating truth checks.
     pub fn push_links(&mut self, linear: Vector3<f64>, angular: Vector3<f64>) {
-        let sim = self.sim_mut();
+        let sim = &mut *self;
         for (k, handle) in sim.rapier.links.into_iter().enumerate() {
             let body = &mut sim.rapier.bodies[handle];
             let spin = angular * (1.0 + k as f64 * 0.1);
@@ -158,11 +154,13 @@ impl PhysicsBackend {
 }
 
 impl Backend for PhysicsBackend {
+    type Configured = PhysicsArm;
+
     fn name(&self) -> &'static str {
-        "physics"
+        PhysicsArm::NAME
     }
 
-    fn configure(&mut self, setup: &BackendSetup) -> Result<(), BackendError> {
+    fn configure(self, setup: &BackendSetup) -> Result<PhysicsArm, BackendError> {
         let BackendSetup {
             arm,
             world,
@@ -181,7 +179,8 @@ impl Backend for PhysicsBackend {
             Electromagnet::latched(self.timing, initial.support_base);
         let mut magnet_commands = [false; 2];
         magnet_commands[initial.support.index()] = true;
-        self.simulation = Some(PhysicsSimulation {
+        Ok(PhysicsArm {
+            options: self.options,
             arm: arm.clone(),
             world: world.clone(),
             rapier,
@@ -192,13 +191,19 @@ impl Backend for PhysicsBackend {
             now_ns: None,
             fault: None,
             dropped: None,
-        });
-        Ok(())
+        })
     }
+}
+
+impl ConfiguredBackend for PhysicsArm {
+    fn name(&self) -> &'static str {
+        PhysicsArm::NAME
+    }
+
 
     fn advance_to(&mut self, now_ns: u64) {
         let options = self.options;
-        let sim = self.sim_mut();
+        let sim = &mut *self;
         let Some(mut t) = sim.now_ns else {
             sim.now_ns = Some(now_ns);
             sim.update_magnets(now_ns);
@@ -215,13 +220,13 @@ impl Backend for PhysicsBackend {
     }
 
     fn read(&self) -> MeasuredState {
-        let sim = self.sim();
+        let sim = self;
         let (q, qd, effort) = motors::measure(
             &sim.rapier,
             &sim.arm,
             &sim.reference.q,
             &sim.reference.qd,
-            &self.options,
+            &sim.options,
         );
         let end_state = |end: ArmEnd| {
             let magnet = &sim.magnets[end.index()];
@@ -243,7 +248,7 @@ impl Backend for PhysicsBackend {
 
     fn write(&mut self, command: &BackendCommand) {
         let options = self.options;
-        let sim = self.sim_mut();
+        let sim = &mut *self;
         let limits = sim.arm.limits;
         let step_s = options.step_ns as f64 * 1e-9;
         let joints = &command.joints;
@@ -272,7 +277,7 @@ impl Backend for PhysicsBackend {
 
     fn hold(&mut self) {
         let options = self.options;
-        let sim = self.sim_mut();
+        let sim = &mut *self;
         let r = sim.reference;
         let (q, _, _) = motors::measure(&sim.rapier, &sim.arm, &r.q, &r.qd, &options);
         sim.reference = MotorReference::at_rest(q);
@@ -281,17 +286,17 @@ impl Backend for PhysicsBackend {
     }
 }
 
-impl SimulatorQueries for PhysicsBackend {
+impl SimulatorQueries for PhysicsArm {
     fn end_pose_in_world(&self, end: ArmEnd) -> Pose {
-        self.sim().rapier.end_pose(end)
+        self.rapier.end_pose(end)
     }
 
     fn free_floating(&self) -> bool {
-        self.sim().welds.iter().all(Option::is_none)
+        self.welds.iter().all(Option::is_none)
     }
 }
 
-impl PhysicsSimulation {
+impl PhysicsArm {
     /// Feed both magnets the time, their commands and the capturing bases;
     /// weld on a latch, unweld on a release.
     fn update_magnets(&mut self, now_ns: u64) {

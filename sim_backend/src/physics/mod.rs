@@ -16,5 +16,5 @@ pub mod motors;
 pub mod options;
 pub mod reference;
 
-pub use backend::PhysicsBackend;
+pub use backend::{PhysicsArm, PhysicsBackend};
 pub use options::{body_masses, PhysicsOptions};
