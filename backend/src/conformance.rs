@@ -382,7 +382,9 @@ pub fn enforces_the_lifecycle<B: Backend>(make: &impl Fn() -> B, tolerances: &To
         ),
         "an inactive backend refuses time that goes back"
     );
-    let mut driver = configured.activate(T0).expect("activate after configure succeeds");
+    let mut driver = configured
+        .activate(T0)
+        .expect("activate after configure succeeds");
     assert_eq!(
         driver.apply(&sp, T0 + MS).ok(),
         Some(SetpointVerdict::Applied)
@@ -800,16 +802,18 @@ pub fn rejects_bad_setpoints_and_holds<B: Backend>(make: &impl Fn() -> B, tolera
 
 /// Ground truth of a simulator: end 0 sits on the first base with the start
 /// roll, end 1 is where forward kinematics puts it, the arm does not float.
-pub fn ends_are_where_forward_kinematics_puts_them<B>(make: &impl Fn() -> B, tolerances: &Tolerances)
-where
+pub fn ends_are_where_forward_kinematics_puts_them<B>(
+    make: &impl Fn() -> B,
+    tolerances: &Tolerances,
+) where
     B: Backend,
     B::Configured: SimulatorQueries,
 {
     let arm = default_arm();
     let world = default_world();
     let mut driver = configured(make, arm.clone(), world.clone());
-    let check = |driver: &mut ActiveDriver<C>, q: &JointVector, when: &str| {
-        let sim = driver.simulator("ground truth").expect("configured");
+    let check = |driver: &mut ActiveDriver<B::Configured>, q: &JointVector, when: &str| {
+        let sim = driver.backend();
         assert!(!sim.free_floating(), "{when}: the arm does not float");
         let expected_root = world.bases[0].frame(world.start_roll) * ArmEnd::End0.latch_offset();
         let root = sim.end_pose_in_world(ArmEnd::End0);

@@ -216,9 +216,7 @@ pub fn run<B: Backend>(
         };
         let received_ns = monotonic_ns();
         report.setpoints_received += 1;
-        let verdict = driver
-            .apply(&setpoint, received_ns)
-            .map_err(time_error)?;
+        let verdict = driver.apply(&setpoint, received_ns).map_err(time_error)?;
         if verdict == SetpointVerdict::Applied {
             report.setpoints_applied += 1;
         } else {

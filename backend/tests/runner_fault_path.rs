@@ -197,11 +197,7 @@ fn a_second_backend_on_one_instance_is_refused() {
     let node = Node::open(&instance).expect("node");
     let feedback = TopicSubscriber::<Feedback>::open(&node).expect("feedback subscriber");
     next_feedback(&feedback, 0);
-    let second = run(
-        config,
-        FaultOnFarReference,
-        &AtomicBool::new(true),
-    );
+    let second = run(config, FaultOnFarReference, &AtomicBool::new(true));
     let error = second.expect_err("a second backend is refused").to_string();
     assert!(
         error.contains(&instance) && error.contains("backend"),

@@ -49,11 +49,11 @@ fn run_walk_stopping(
         .expect("the default walk plans");
 
     let mut backend = Driver::new(KinematicBackend::new())
-    .start(BackendSetup::at_world_start(
-            model.clone(),
-            sim_world.clone(),
-        ), 0)
-    .expect("configure and activate");
+        .start(
+            BackendSetup::at_world_start(model.clone(), sim_world.clone()),
+            0,
+        )
+        .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine
         .start(7, plan)
@@ -208,8 +208,11 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
     };
     let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
     let mut backend = Driver::new(KinematicBackend::new())
-    .start(BackendSetup::at_world_start(model.clone(), world.clone()), 0)
-    .expect("configure and activate");
+        .start(
+            BackendSetup::at_world_start(model.clone(), world.clone()),
+            0,
+        )
+        .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 

@@ -118,15 +118,16 @@ fn bus_in_state(setup: &BackendSetup, state: PowerState) -> SimulatedBus {
 #[test]
 fn enabling_reaches_operation_enabled_from_every_start_state_without_a_jump() {
     for start in ALL_POWER_STATES {
-        let mut opener: inchworm_hw::arm_driver::BusOpener<SimulatedBus> = Box::new(move |setup, _| {
-            let bus = bus_in_state(setup, start);
-            let reached = PowerState::from_statusword(bus.drive(0).inputs().statusword);
-            // A pending fault becomes the reaction on the next cycle.
-            if start != PowerState::FaultReactionActive {
-                assert_eq!(reached, start, "precondition: the drives are in {start}");
-            }
-            Ok(bus)
-        });
+        let mut opener: inchworm_hw::arm_driver::BusOpener<SimulatedBus> =
+            Box::new(move |setup, _| {
+                let bus = bus_in_state(setup, start);
+                let reached = PowerState::from_statusword(bus.drive(0).inputs().statusword);
+                // A pending fault becomes the reaction on the next cycle.
+                if start != PowerState::FaultReactionActive {
+                    assert_eq!(reached, start, "precondition: the drives are in {start}");
+                }
+                Ok(bus)
+            });
         let mut driver = ArmDriver::configure(DriverOptions::default(), &mut opener, &setup())
             .expect("configure");
         let before = driver.bus().true_joints();
@@ -304,9 +305,7 @@ fn frame_loss_under_the_limit_is_tolerated_and_counted() {
 fn frame_loss_over_the_limit_is_a_bus_fault() {
     let mut driver = active_driver(vec![]);
     send(&mut driver, &home(), T0, T0 + 20 * MS);
-    driver
-        .bus_mut()
-        .inject(Injection::FrameLoss { rate: 1.0 });
+    driver.bus_mut().inject(Injection::FrameLoss { rate: 1.0 });
     send(&mut driver, &home(), T0 + 20 * MS, T0 + 20 * MS + 9 * MS);
     assert!(
         driver.fault().is_none(),
@@ -319,9 +318,7 @@ fn frame_loss_over_the_limit_is_a_bus_fault() {
             consecutive: FRAME_LOSS_LIMIT
         })
     );
-    driver
-        .bus_mut()
-        .inject(Injection::FrameLoss { rate: 0.0 });
+    driver.bus_mut().inject(Injection::FrameLoss { rate: 0.0 });
     send(&mut driver, &home(), T0 + 40 * MS, T0 + 60 * MS);
     for state in states(&driver) {
         assert_eq!(
@@ -371,11 +368,7 @@ fn a_dead_latch_sensor_on_the_support_is_a_latch_dropped_fault() {
         Some(&DriverFault::LatchDropped { end: ArmEnd::End0 })
     );
     assert!(
-        driver
-            .bus()
-            .plant()
-            .latched_base(ArmEnd::End0)
-            .is_some(),
+        driver.bus().plant().latched_base(ArmEnd::End0).is_some(),
         "physically the end is still latched; only the sensor is dead"
     );
 }

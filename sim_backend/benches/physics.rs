@@ -51,9 +51,9 @@ impl Tick {
         let arm = ArmModel::preset("default").expect("default arm");
         let world = World::preset("default").expect("default world");
         let home = JointVector::from(world.home);
-        let mut driver = Driver::new(PhysicsBackend::with_options(options))
-        .start(BackendSetup::at_world_start(arm, world), T0)
-        .expect("configure and activate");
+        let driver = Driver::new(PhysicsBackend::with_options(options))
+            .start(BackendSetup::at_world_start(arm, world), T0)
+            .expect("configure and activate");
         let reference = JointQuintic::with_duration(
             &JointState::at_rest(home),
             &JointState::at_rest(home + JointVector::from(DELTA)),

@@ -2,7 +2,9 @@
 //! velocity clamping and watchdog timing, latching on a base reached by closed-form
 //! inverse kinematics, the support swap, floating.
 use inchworm_backend::conformance::{hold_still, read_at};
-use inchworm_backend::{ActiveDriver, BackendSetup, Driver, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS};
+use inchworm_backend::{
+    ActiveDriver, BackendSetup, Driver, SimulatorQueries, DEFAULT_HOLD_TIMEOUT_NS,
+};
 use inchworm_kinematics::{
     solve_closed_form, ArmEnd, ArmModel, Base, Chain, JointVector, LockedJoint, Pose, World, JOINTS,
 };

@@ -33,9 +33,9 @@ fn world_with_base_under_end1() -> World {
 }
 
 fn driver(options: PhysicsOptions, world: World) -> ActiveDriver<PhysicsArm> {
-    let mut driver = Driver::new(PhysicsBackend::with_options(options))
-    .start(BackendSetup::at_world_start(arm(), world), T0)
-    .expect("configure and activate");
+    let driver = Driver::new(PhysicsBackend::with_options(options))
+        .start(BackendSetup::at_world_start(arm(), world), T0)
+        .expect("configure and activate");
     driver
 }
 
@@ -248,8 +248,8 @@ fn a_payload_too_heavy_for_the_motors_is_a_tracking_fault_with_its_reason() {
     let mut heavy = arm();
     heavy.payload_kg = 100.0;
     let mut driver = Driver::new(PhysicsBackend::new())
-    .start(BackendSetup::at_world_start(heavy, world.clone()), T0)
-    .expect("configure and activate");
+        .start(BackendSetup::at_world_start(heavy, world.clone()), T0)
+        .expect("configure and activate");
     let start = home(&world);
     let mut target = start;
     target[0] += 1.0;

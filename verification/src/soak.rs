@@ -530,7 +530,7 @@ impl Soak {
                     let verdict = backend
                         .apply(&sp, now_ns)
                         .expect("the backend takes a write");
-                    measured = backend.read().expect("the backend reads");
+                    measured = backend.read();
                     feedback = answer(&measured, tick, verdict, incarnation, now_ns);
                 } else {
                     // A silent backend is a hung one: it neither moves nor answers.

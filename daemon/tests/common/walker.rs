@@ -62,9 +62,12 @@ impl Walker {
         let tuning = StepTuning::default();
         let stance = Stance::initial(&world);
         let q0 = JointVector::from_column_slice(&world.home);
-        let mut backend = Driver::new(KinematicBackend::new())
-        .start(BackendSetup::at_world_start(model.clone(), world.clone()), 0)
-        .expect("configure and activate");
+        let backend = Driver::new(KinematicBackend::new())
+            .start(
+                BackendSetup::at_world_start(model.clone(), world.clone()),
+                0,
+            )
+            .expect("configure and activate");
         let measured = backend.read();
         let machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
         Walker {

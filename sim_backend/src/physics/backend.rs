@@ -9,8 +9,8 @@ use super::reference::MotorReference;
 use crate::capture::capturing_base;
 use crate::electromagnet::{Electromagnet, LatchChange, MagnetTiming};
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend,
-    EndState, MeasuredState, SimulatorQueries,
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend, EndState,
+    MeasuredState, SimulatorQueries,
 };
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
@@ -68,7 +68,6 @@ impl PhysicsBackend {
     pub fn options(&self) -> &PhysicsOptions {
         &self.options
     }
-
 }
 
 impl PhysicsArm {
@@ -199,7 +198,6 @@ impl ConfiguredBackend for PhysicsArm {
     fn name(&self) -> &'static str {
         PhysicsArm::NAME
     }
-
 
     fn advance_to(&mut self, now_ns: u64) {
         let options = self.options;
