@@ -1,7 +1,7 @@
 //! A client's connection to a running daemon: commands, status, outcomes.
 use inchworm_protocol::{
-    goal_id, CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status,
-    TopicSubscriber,
+    goal_id, AbortCause, CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode,
+    Status, TopicSubscriber,
 };
 use std::time::{Duration, Instant};
 use thiserror::Error;
@@ -48,6 +48,9 @@ pub enum LinkError {
 pub struct GoalResult {
     pub goal_id: u64,
     pub outcome: OutcomeCode,
+    /// Why it did not succeed ([`AbortCause::None`] when it did).
+    pub cause: AbortCause,
+    /// The cause's text, for people.
     pub reason: String,
     pub duration_s: f64,
     pub final_status: Status,
@@ -188,12 +191,14 @@ impl DaemonLink {
                     last_tick = Some(s.tick);
                     on_status(&s);
                 }
-                // A received status passed validate: its outcome byte is a known code.
+                // A received status passed validate: its outcome and cause bytes are known codes.
                 let outcome = s.last_outcome().unwrap_or(OutcomeCode::None);
+                let cause = s.last_cause().unwrap_or(AbortCause::None);
                 if s.last_goal_id == goal_id && outcome != OutcomeCode::None && s.goal_active == 0 {
                     return Ok(GoalResult {
                         goal_id,
                         outcome,
+                        cause,
                         reason: s.last_reason.as_str().to_string(),
                         duration_s: start.elapsed().as_secs_f64(),
                         final_status: s,

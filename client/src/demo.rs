@@ -9,7 +9,7 @@ use clap::Args;
 use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::DaemonSummary;
 use inchworm_kinematics::World;
-use inchworm_protocol::{Command, OutcomeCode, PhaseCode, Status};
+use inchworm_protocol::{AbortCause, Command, OutcomeCode, PhaseCode, Status};
 use inchworm_sim::WaitMode;
 use serde_json::json;
 use std::path::PathBuf;
@@ -43,6 +43,7 @@ struct StepRecord {
     base: String,
     axis: [f64; 3],
     outcome: OutcomeCode,
+    cause: AbortCause,
     reason: String,
     duration_s: f64,
 }
@@ -142,6 +143,7 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
                 base: base.name.clone(),
                 axis,
                 outcome: OutcomeCode::Rejected,
+                cause: response.cause().unwrap_or(AbortCause::None),
                 reason: response.reason.as_str().to_string(),
                 duration_s: 0.0,
             });
@@ -178,6 +180,7 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
             base: base.name.clone(),
             axis,
             outcome: result.outcome,
+            cause: result.cause,
             reason: result.reason,
             duration_s: result.duration_s,
         });
@@ -215,7 +218,7 @@ fn summary_json(
         .collect();
     json!({
         "succeeded": ok,
-        "steps": steps.iter().map(|s| json!({"base": s.base, "axis": s.axis, "outcome": s.outcome.name(), "reason": s.reason, "duration_s": s.duration_s})).collect::<Vec<_>>(),
+        "steps": steps.iter().map(|s| json!({"base": s.base, "axis": s.axis, "outcome": s.outcome.name(), "cause": s.cause.name(), "reason": s.reason, "duration_s": s.duration_s})).collect::<Vec<_>>(),
         "final": latch_state(status),
         "latency": latency,
         "ticks": summary.counters.ticks,

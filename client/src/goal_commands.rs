@@ -2,7 +2,7 @@
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
-use inchworm_protocol::{Command, DaemonFault, OutcomeCode, PhaseCode};
+use inchworm_protocol::{AbortCause, Command, DaemonFault, OutcomeCode, PhaseCode};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
@@ -194,7 +194,7 @@ fn run_goal(
         if c.json {
             println!(
                 "{}",
-                serde_json::json!({"accepted": false, "outcome": "rejected", "reason": response.reason.as_str()})
+                serde_json::json!({"accepted": false, "outcome": "rejected", "cause": AbortCause::describe(response.cause), "reason": response.reason.as_str()})
             );
         } else {
             eprintln!("armctl: {what} rejected: {}", response.reason);
@@ -262,6 +262,7 @@ fn print_result(json: bool, what: &str, r: &GoalResult) {
                 "accepted": true,
                 "goal_id": r.goal_id,
                 "outcome": r.outcome.name(),
+                "cause": r.cause.name(),
                 "reason": r.reason,
                 "duration_s": r.duration_s,
                 "status": status_view::to_json(&r.final_status),

@@ -1,6 +1,6 @@
 //! Status for people and for scripts.
 use inchworm_protocol::{
-    DaemonFault, DriveReport, DriveReportError, OutcomeCode, PhaseCode, Status,
+    AbortCause, DaemonFault, DriveReport, DriveReportError, OutcomeCode, PhaseCode, Status,
 };
 use serde_json::{json, Value};
 
@@ -70,6 +70,7 @@ pub fn to_json(s: &Status) -> Value {
         "last_goal": {
             "id": s.last_goal_id,
             "outcome": OutcomeCode::describe(s.last_outcome),
+            "cause": AbortCause::describe(s.last_cause),
             "reason": s.last_reason.as_str(),
         },
         "tick": s.tick,

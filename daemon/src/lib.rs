@@ -22,6 +22,7 @@ pub mod threads;
 
 /// The real-time loop thread and what it runs. (`loop` is a Rust keyword, hence `r#loop`.)
 pub mod r#loop {
+    pub mod abort;
     pub mod control_loop;
     pub mod feedback_wait;
     pub mod goals_and_state;

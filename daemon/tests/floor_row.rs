@@ -27,7 +27,7 @@ fn walk_row(world: World) {
     let mut w = Walker::on(ArmModel::preset("default").unwrap(), world);
     w.check_clearance_every_tick();
     let end = w.walk(&targets).expect("the row is planned");
-    assert_eq!(end.outcome, OutcomeCode::Succeeded, "{}", end.reason);
+    assert_eq!(end.outcome, OutcomeCode::Succeeded, "{}", end.abort.reason);
     let stance = w.machine.stance();
     assert_eq!(stance.support_base, targets.len());
     assert!(w.can_back_away());

@@ -54,7 +54,7 @@ fn accepted_steps_are_walked_clear_and_refusals_come_before_motion() {
                             OutcomeCode::Succeeded,
                             "station {seed}, step onto {}: {}\n{text}",
                             world.bases[target].name,
-                            end.reason
+                            end.abort.reason
                         );
                         assert!(
                             w.can_back_away(),

@@ -2,12 +2,13 @@
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
+use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
+use inchworm_protocol::{AbortCause, OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
@@ -126,7 +127,7 @@ fn a_two_step_walk_succeeds_and_ends_in_double_support_on_the_third_base() {
         run.ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        run.ends[0].reason
+        run.ends[0].abort
     );
     assert_eq!(run.ends[0].goal_id, 7);
     assert_eq!(run.final_latched, [true, true]);
@@ -144,7 +145,7 @@ proptest! {
         let run = run_walk(&[1, 2], &world, Some(stop_at));
         prop_assert_eq!(run.ends.len(), 1, "exactly one outcome");
         let end = run.ends[0];
-        prop_assert!(end.outcome == OutcomeCode::Succeeded || (end.outcome == OutcomeCode::Aborted && end.reason.as_str().contains("stopped")), "{:?}", end);
+        prop_assert!(end.outcome == OutcomeCode::Succeeded || (end.outcome == OutcomeCode::Aborted && end.abort.cause == AbortCause::StoppedByRequest), "{:?}", end);
         prop_assert!(run.final_latched[0] || run.final_latched[1]);
     }
 
@@ -159,7 +160,8 @@ proptest! {
         let run = run_walk(&[1, 2], &sim_world, None);
         prop_assert_eq!(run.ends.len(), 1);
         prop_assert_eq!(run.ends[0].outcome, OutcomeCode::Aborted);
-        prop_assert!(run.ends[0].reason.as_str().contains("after 3 attempts"), "{:?}", run.ends[0].reason);
+        prop_assert_eq!(run.ends[0].abort.cause, AbortCause::LatchNotConfirmed, "{:?}", run.ends[0].abort);
+        prop_assert!(run.ends[0].abort.reason.as_str().contains("after 3 attempts"), "{:?}", run.ends[0].abort);
         prop_assert_eq!(run.final_latched, [true, false]);
         prop_assert_eq!(run.final_stance.support_base, 0);
     }
@@ -177,7 +179,7 @@ fn a_stop_in_double_support_completes_that_step() {
         last.ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        last.ends[0].reason
+        last.ends[0].abort
     );
     assert_eq!(last.final_latched, [true, true]);
 
@@ -185,7 +187,11 @@ fn a_stop_in_double_support_completes_that_step() {
     assert_eq!(first_of_two.ends.len(), 1);
     assert_eq!(first_of_two.ends[0].outcome, OutcomeCode::Aborted);
     assert_eq!(
-        first_of_two.ends[0].reason.as_str(),
+        first_of_two.ends[0].abort.cause,
+        AbortCause::StoppedByRequest
+    );
+    assert_eq!(
+        first_of_two.ends[0].abort.reason.as_str(),
         "stopped by request after step 1 of 2"
     );
 }
@@ -281,7 +287,7 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        ends[0].reason
+        ends[0].abort
     );
 }
 
@@ -327,8 +333,8 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     // The arm lags: 0.1 rad behind on every joint, at half the setpoint's speed.
     let measured_q = ahead.q - ahead.qd.map(|v| 0.1 * v.signum());
     let measured_qd = ahead.qd * 0.5;
-    let reason = inchworm_protocol::Reason::new("tracking error: test");
-    let at_once = machine.hold_at(stance, measured_q, measured_qd, reason);
+    let abort = Abort::tracking_error("test");
+    let at_once = machine.hold_at(stance, measured_q, measured_qd, abort);
     assert!(at_once.is_none(), "the goal ends once the arm is at rest");
     let limit = machine.hold_acceleration();
     let mut previous = *machine.setpoint();
@@ -353,6 +359,10 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     }
     assert_eq!(ends.len(), 1);
     assert_eq!(ends[0].outcome, OutcomeCode::Aborted);
-    assert_eq!(ends[0].reason.as_str(), "tracking error: test");
+    assert_eq!(
+        ends[0].abort, abort,
+        "the goal ends with the hold's cause and words"
+    );
+    assert_eq!(ends[0].abort.cause, AbortCause::TrackingError);
     assert_eq!(machine.setpoint().qd, JointVector::zeros(), "at rest");
 }

@@ -12,7 +12,7 @@ use proptest::prelude::*;
 
 fn succeeded(end: Result<GoalEnd, PlanError>, what: &str) {
     match end {
-        Ok(e) => assert_eq!(e.outcome, OutcomeCode::Succeeded, "{what}: {:?}", e.reason),
+        Ok(e) => assert_eq!(e.outcome, OutcomeCode::Succeeded, "{what}: {:?}", e.abort),
         Err(e) => panic!("{what}: rejected: {e}"),
     }
 }
@@ -102,7 +102,7 @@ proptest! {
                         prop_assert!(w.can_back_away(), "stranded after {:?}", command);
                     } else {
                         prop_assert!(
-                            command.stop_after.is_some() && end.reason.as_str().contains("stopped"),
+                            command.stop_after.is_some() && end.abort.cause == inchworm_protocol::AbortCause::StoppedByRequest,
                             "{:?} ended {:?}", command, end
                         );
                     }
@@ -167,7 +167,7 @@ fn a_solid_in_the_transfers_way_is_gone_around_or_named() {
     w.check_clearance_every_tick();
     match w.walk(&[wall]) {
         Ok(end) => {
-            assert_eq!(end.outcome, OutcomeCode::Succeeded, "{:?}", end.reason);
+            assert_eq!(end.outcome, OutcomeCode::Succeeded, "{:?}", end.abort);
             println!("walked around the post");
         }
         Err(e) => {

@@ -320,7 +320,9 @@ pub struct CommandResponse {
     pub version: u32,
     /// 1 = accepted.
     pub accepted: u8,
-    pub _pad: [u8; 3],
+    /// Why it was refused, an [`AbortCause`] as u8 (0 when accepted).
+    pub cause: u8,
+    pub _pad: [u8; 2],
     /// Id of the accepted goal (0 when rejected).
     pub goal_id: u64,
     pub reason: Reason,
@@ -331,19 +333,27 @@ impl CommandResponse {
         CommandResponse {
             version: PROTOCOL_VERSION,
             accepted: 1,
-            _pad: [0; 3],
+            cause: AbortCause::None as u8,
+            _pad: [0; 2],
             goal_id,
             reason: Reason::empty(),
         }
     }
-    pub fn rejected(reason: &str) -> CommandResponse {
+    /// Refused for `cause`, with `reason` for people.
+    pub fn rejected(cause: AbortCause, reason: &str) -> CommandResponse {
         CommandResponse {
             version: PROTOCOL_VERSION,
             accepted: 0,
-            _pad: [0; 3],
+            cause: cause as u8,
+            _pad: [0; 2],
             goal_id: 0,
             reason: Reason::new(reason),
         }
+    }
+    /// Why it was refused ([`AbortCause::None`] when accepted); an unknown byte is an
+    /// error.
+    pub fn cause(&self) -> Result<AbortCause, UnknownCode> {
+        AbortCause::try_from(self.cause)
     }
     pub fn is_accepted(&self) -> bool {
         self.accepted != 0
@@ -375,6 +385,62 @@ crate::wire_enum! {
         Succeeded = 1 => "succeeded",
         Rejected = 2 => "rejected",
         Aborted = 3 => "aborted",
+    }
+}
+
+crate::wire_enum! {
+    /// Why a goal ended without succeeding, on the wire beside the text for people
+    /// (the text carries the values: which base, how many ms). Every goal that is
+    /// aborted, or rejected once it was taken, has exactly one; a client tells causes
+    /// apart by this code, never by parsing the text. `None` for a goal that succeeded.
+    pub enum AbortCause ("abort cause") {
+        None = 0 => "none",
+        /// `armctl stop` (the goal ended at rest, or between two steps).
+        StoppedByRequest = 1 => "stopped-by-request",
+        /// armd was told to exit (SIGINT, SIGTERM) with the goal running or planned.
+        Shutdown = 2 => "shutdown",
+        /// No feedback from the backend within the daemon's feedback timeout.
+        BackendLost = 3 => "backend-lost",
+        /// A new backend incarnation, feedback after a silence, or a backend fault
+        /// cleared: the arm is held where the backend says it is.
+        BackendResync = 4 => "backend-resync",
+        /// The backend runs another arm or world than the daemon.
+        SetupMismatch = 5 => "setup-mismatch",
+        /// The backend reports a fault (a drive, the bus).
+        BackendFault = 6 => "backend-fault",
+        /// A joint is farther from its setpoint than the tracking bound, or the
+        /// backend reports a tracking error.
+        TrackingError = 7 => "tracking-error",
+        /// The backend's latches are not the daemon's stance.
+        LatchMismatch = 8 => "latch-mismatch",
+        /// A latch let go under load.
+        LatchDropped = 9 => "latch-dropped",
+        /// The free end did not latch on its target within the attempts allowed.
+        LatchNotConfirmed = 10 => "latch-not-confirmed",
+        /// The support end is not confirmed latched, so the release was refused.
+        SupportNotLatched = 11 => "support-not-latched",
+        /// The swing end's unlatch was not confirmed in time.
+        UnlatchNotConfirmed = 12 => "unlatch-not-confirmed",
+        /// Inverse kinematics failed on a Cartesian move in flight.
+        IkFailed = 13 => "ik-failed",
+        /// A step of the goal has no plan.
+        NoPlan = 14 => "no-plan",
+        /// The backend refused a setpoint.
+        SetpointRefused = 15 => "setpoint-refused",
+        /// The loop ended the goal without saying why (a defect).
+        NoOutcome = 16 => "no-outcome",
+        /// A goal was already running or waiting for the loop.
+        Busy = 17 => "busy",
+        /// The arm's stance changed between the plan and its start.
+        StanceChanged = 18 => "stance-changed",
+        /// The planner refused the goal (out of reach, blocked, no path, ...).
+        PlanRefused = 19 => "plan-refused",
+        /// The daemon holds a fault that `armctl reset` must acknowledge first.
+        FaultActive = 20 => "fault-active",
+        /// The daemon's backend is not running (no live feedback yet).
+        BackendNotRunning = 21 => "backend-not-running",
+        /// The request could not be read: wrong version, malformed, unknown base.
+        BadRequest = 22 => "bad-request",
     }
 }
 
@@ -415,6 +481,9 @@ pub struct Status {
     /// Name of the base each end is latched on (empty when free).
     pub latched_base_names: [Name; 2],
     pub last_reason: Reason,
+    /// Why the last finished goal did not succeed, an [`AbortCause`] as u8 (0: it
+    /// succeeded, or no goal has finished); `last_reason` is its text.
+    pub last_cause: u8,
     /// The publishing daemon's incarnation id (random per process start, never 0).
     pub daemon_incarnation: u64,
     /// The backend's incarnation id from its newest feedback (0: not stated).
@@ -474,6 +543,7 @@ impl Status {
             target_base: Name::empty(),
             latched_base_names: [Name::empty(); 2],
             last_reason: Reason::empty(),
+            last_cause: AbortCause::None as u8,
             daemon_incarnation: 0,
             backend_incarnation: 0,
             q_measured: [0.0; JOINTS],
@@ -507,5 +577,9 @@ impl Status {
     /// How the last goal ended; an unknown byte is an error.
     pub fn last_outcome(&self) -> Result<OutcomeCode, UnknownCode> {
         OutcomeCode::try_from(self.last_outcome)
+    }
+    /// Why the last goal did not succeed; an unknown byte is an error.
+    pub fn last_cause(&self) -> Result<AbortCause, UnknownCode> {
+        AbortCause::try_from(self.last_cause)
     }
 }

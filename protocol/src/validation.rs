@@ -130,10 +130,13 @@ pub enum ReportError {
         /// Our version.
         expected: u32,
     },
-    /// A phase, outcome or fault byte that is no known code.
-    #[error("status: {source}")]
+    /// A phase, outcome, cause or fault byte that is no known code.
+    #[error("{payload}: {source}")]
     Code {
+        /// `command response` or `status`.
+        payload: &'static str,
         /// Which enum, and the byte.
+        #[source]
         source: crate::UnknownCode,
     },
     /// A joint position is NaN or infinite.
@@ -270,7 +273,7 @@ impl Command {
 }
 
 impl CommandResponse {
-    /// Checks the version.
+    /// Checks the version and that the cause byte is a known code.
     pub fn validate(&self) -> Result<(), ReportError> {
         if self.version != PROTOCOL_VERSION {
             return Err(ReportError::Version {
@@ -279,12 +282,16 @@ impl CommandResponse {
                 expected: PROTOCOL_VERSION,
             });
         }
+        self.cause().map_err(|source| ReportError::Code {
+            payload: "command response",
+            source,
+        })?;
         Ok(())
     }
 }
 
 impl Status {
-    /// Checks the version, that the phase, outcome and fault bytes are known codes, and
+    /// Checks the version, that the phase, outcome, cause and fault bytes are known codes, and
     /// that the commanded and measured joints are finite.
     pub fn validate(&self) -> Result<(), ReportError> {
         if self.version != PROTOCOL_VERSION {
@@ -294,12 +301,22 @@ impl Status {
                 expected: PROTOCOL_VERSION,
             });
         }
-        self.phase()
-            .map_err(|source| ReportError::Code { source })?;
-        self.last_outcome()
-            .map_err(|source| ReportError::Code { source })?;
-        self.fault()
-            .map_err(|source| ReportError::Code { source })?;
+        self.phase().map_err(|source| ReportError::Code {
+            payload: "status",
+            source,
+        })?;
+        self.last_outcome().map_err(|source| ReportError::Code {
+            payload: "status",
+            source,
+        })?;
+        self.last_cause().map_err(|source| ReportError::Code {
+            payload: "status",
+            source,
+        })?;
+        self.fault().map_err(|source| ReportError::Code {
+            payload: "status",
+            source,
+        })?;
         for q in [&self.q, &self.q_measured] {
             if let Some((joint, value)) = first_non_finite(q) {
                 return Err(ReportError::NotFinite { joint, value });
@@ -312,6 +329,7 @@ impl Status {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::payload::AbortCause;
 
     fn still_setpoint() -> Setpoint {
         Setpoint::new(
@@ -401,22 +419,43 @@ mod tests {
     }
 
     #[test]
-    fn a_status_with_an_unknown_phase_outcome_or_fault_byte_is_refused() {
+    fn a_status_with_an_unknown_phase_outcome_cause_or_fault_byte_is_refused() {
+        let unknown_cause = AbortCause::ALL.len() as u8;
+        let cause_message = format!("status: abort cause code {unknown_cause} is unknown");
         for (field, message) in [
             (0, "status: phase code 11 is unknown"),
             (1, "status: outcome code 4 is unknown"),
             (2, "status: daemon fault code 6 is unknown"),
+            (3, cause_message.as_str()),
         ] {
             let mut status = Status::empty();
             assert_eq!(status.validate(), Ok(()));
             match field {
                 0 => status.phase = 11,
                 1 => status.last_outcome = 4,
-                _ => status.fault_code = 6,
+                2 => status.fault_code = 6,
+                _ => status.last_cause = unknown_cause,
             }
             let refused = status.validate().unwrap_err();
             assert!(matches!(refused, ReportError::Code { .. }), "{refused:?}");
             assert_eq!(refused.to_string(), message);
         }
+    }
+
+    #[test]
+    fn every_cause_survives_a_response_and_an_unknown_one_is_refused() {
+        for &cause in AbortCause::ALL {
+            let response = CommandResponse::rejected(cause, "why");
+            assert_eq!(response.validate(), Ok(()));
+            assert_eq!(response.cause(), Ok(cause));
+        }
+        let mut response = CommandResponse::accepted(7);
+        assert_eq!(response.cause(), Ok(AbortCause::None));
+        response.cause = 200;
+        let refused = response.validate().unwrap_err();
+        assert_eq!(
+            refused.to_string(),
+            "command response: abort cause code 200 is unknown"
+        );
     }
 }

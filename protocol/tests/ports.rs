@@ -5,9 +5,9 @@ use std::thread;
 use std::time::Duration;
 
 use inchworm_protocol::{
-    CallError, Command, CommandClient, CommandResponse, CommandServer, DaemonEvent, EventListener,
-    EventNotifier, Feedback, Node, OpenError, Setpoint, Status, TopicPublisher, TopicSubscriber,
-    JOINTS, PROTOCOL_VERSION,
+    AbortCause, CallError, Command, CommandClient, CommandResponse, CommandServer, DaemonEvent,
+    EventListener, EventNotifier, Feedback, Node, OpenError, Setpoint, Status, TopicPublisher,
+    TopicSubscriber, JOINTS, PROTOCOL_VERSION,
 };
 
 /// Generous bound so that a broken test fails instead of hanging; never a timing claim.
@@ -179,7 +179,7 @@ fn a_rejection_carries_its_reason_back() {
         while std::time::Instant::now() < give_up {
             if server
                 .serve_for(Duration::from_millis(100), |_| {
-                    CommandResponse::rejected("busy")
+                    CommandResponse::rejected(AbortCause::Busy, "busy")
                 })
                 .unwrap()
                 > 0
@@ -194,6 +194,11 @@ fn a_rejection_carries_its_reason_back() {
     let answer = client.call(&Command::stop(), PATIENCE).unwrap();
     assert!(!answer.is_accepted());
     assert_eq!(answer.reason.as_str(), "busy");
+    assert_eq!(
+        answer.cause(),
+        Ok(AbortCause::Busy),
+        "the cause crosses the wire"
+    );
     serving.join().unwrap();
 }
 

@@ -22,7 +22,7 @@ use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
+use inchworm_protocol::{AbortCause, Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
 use inchworm_sim::{KinematicArm, KinematicBackend};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
@@ -184,16 +184,16 @@ fn view_of(fb: &Feedback) -> FeedbackView {
 fn act(action: Action, machine: &mut StepMachine) -> (Option<GoalEnd>, bool) {
     match action {
         Action::Nothing => (None, false),
-        Action::Abort(reason) => {
-            machine.abort(reason);
+        Action::Abort(abort) => {
+            machine.abort(abort);
             (None, false)
         }
         Action::HoldAt {
             stance,
             q,
             qd,
-            reason,
-        } => (machine.hold_at(stance, q, qd, reason), true),
+            abort,
+        } => (machine.hold_at(stance, q, qd, abort), true),
     }
 }
 
@@ -219,16 +219,12 @@ fn starts_motion(from: PhaseCode, to: PhaseCode) -> bool {
 }
 
 /// The outcome's label: kind, and the reason's leading words (numbers cut).
-fn outcome_label(outcome: OutcomeCode, reason: &str) -> String {
-    let words: Vec<&str> = reason
-        .split_whitespace()
-        .take_while(|w| !w.chars().any(|c| c.is_ascii_digit()))
-        .take(5)
-        .collect();
-    if words.is_empty() {
+/// `outcome` alone, or `outcome: cause` (the cause's wire name, never its words).
+fn outcome_label(outcome: OutcomeCode, cause: AbortCause) -> String {
+    if cause == AbortCause::None {
         outcome.name().to_string()
     } else {
-        format!("{}: {}", outcome.name(), words.join(" "))
+        format!("{}: {}", outcome.name(), cause.name())
     }
 }
 
@@ -510,7 +506,7 @@ impl Soak {
                         breach(Violation::SecondOutcome, &mut f);
                     } else {
                         *f.outcomes
-                            .entry(outcome_label(end.outcome, end.reason.as_str()))
+                            .entry(outcome_label(end.outcome, end.abort.cause))
                             .or_default() += 1;
                     }
                 }

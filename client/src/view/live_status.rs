@@ -1,7 +1,7 @@
 //! The daemon's `Status` as the live page reads it: the drawn pose (from the
 //! support end's base and roll, through the kinematics crate) and the goal.
 use inchworm_kinematics::{ArmEnd, ArmModel, World};
-use inchworm_protocol::{OutcomeCode, PhaseCode, Status};
+use inchworm_protocol::{AbortCause, OutcomeCode, PhaseCode, Status};
 use inchworm_walk_page::{magnet_state, root_from_support, skeleton};
 use serde_json::{json, Value};
 
@@ -33,6 +33,7 @@ pub fn message(s: &Status, model: &ArmModel, world: &World, t_s: f64) -> Option<
         "target_base": s.target_base.as_str(),
         "last_goal_id": s.last_goal_id,
         "last_outcome": OutcomeCode::describe(s.last_outcome),
+        "last_cause": AbortCause::describe(s.last_cause),
         "last_reason": s.last_reason.as_str(),
         "missed_deadlines": s.missed_deadlines,
     }))

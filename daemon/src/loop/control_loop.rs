@@ -23,6 +23,8 @@ use crate::rt::rt_settings::{self, RtReport};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_planner::stance::{latched_bases_of, AdoptError, Stance};
 use inchworm_protocol::reason;
+
+use super::abort::Abort;
 use inchworm_protocol::{
     Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher,
     TopicSubscriber,
@@ -183,7 +185,7 @@ pub fn run(
 
         if shutdown.load(Ordering::Relaxed) && !stopping_for_shutdown {
             stopping_for_shutdown = true;
-            machine.abort(reason!("the daemon is shutting down"));
+            machine.abort(Abort::shutdown());
         }
         if handoff.stop_requested.swap(false, Ordering::AcqRel) {
             machine.request_stop();
@@ -356,25 +358,23 @@ impl LoopState {
         shutting_down: bool,
     ) {
         let refusal = if shutting_down {
-            Some(reason!("the daemon is shutting down"))
+            Some(Abort::shutdown())
         } else if let Some(why) = self.supervisor.refusal() {
             Some(why)
         } else {
             match machine.start(goal_id, plan) {
                 Ok(()) => None,
-                Err(StartRefusal::Busy) => Some(reason!("busy")),
-                Err(StartRefusal::StanceChanged) => Some(reason!(
-                    "the arm moved after the goal was planned; send it again"
-                )),
+                Err(StartRefusal::Busy) => Some(Abort::busy()),
+                Err(StartRefusal::StanceChanged) => Some(Abort::stance_changed()),
             }
         };
         match refusal {
             None => handoff.push_event(LoopEvent::GoalStarted { goal_id }),
-            Some(reason) => {
+            Some(abort) => {
                 handoff.push_event(LoopEvent::GoalFinished(GoalEnd {
                     goal_id,
                     outcome: OutcomeCode::Rejected,
-                    reason,
+                    abort,
                 }));
                 if !machine.is_busy() {
                     handoff.goal_busy.store(false, Ordering::Release);
@@ -417,14 +417,14 @@ impl LoopState {
     fn act(&mut self, action: Action, machine: &mut StepMachine, handoff: &Handoff) {
         match action {
             Action::Nothing => {}
-            Action::Abort(reason) => machine.abort(reason),
+            Action::Abort(abort) => machine.abort(abort),
             Action::HoldAt {
                 stance,
                 q,
                 qd,
-                reason,
+                abort,
             } => {
-                if let Some(end) = machine.hold_at(stance, q, qd, reason) {
+                if let Some(end) = machine.hold_at(stance, q, qd, abort) {
                     self.finish_goal(handoff, end);
                 }
             }

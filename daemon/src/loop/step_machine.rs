@@ -1,6 +1,7 @@
 //! The step state machine: release, retreat, transfer, approach, latch (with
 //! bounded retries), double support, support swap. It advances once per tick,
 //! driven by the backend's latch and unlatch confirmations. No allocation.
+use super::abort::Abort;
 use inchworm_kinematics::{
     ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
@@ -8,8 +9,7 @@ use inchworm_planner::cartesian_track::CartesianTrack;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::reason;
-use inchworm_protocol::{Name, OutcomeCode, PhaseCode, Reason};
+use inchworm_protocol::{Name, OutcomeCode, PhaseCode};
 
 /// The backend's latest word, as the machine reads it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -92,7 +92,8 @@ impl Phase {
 pub struct GoalEnd {
     pub goal_id: u64,
     pub outcome: OutcomeCode,
-    pub reason: Reason,
+    /// Why it did not succeed ([`Abort::none`] when it did): the cause and its text.
+    pub abort: Abort,
 }
 
 /// What one tick produced besides the setpoint.
@@ -111,7 +112,7 @@ struct ActiveGoal {
     plan: WalkPlan,
     step: usize,
     /// Set once the goal's fate is known while the arm still has to come to rest.
-    ending: Option<(OutcomeCode, Reason)>,
+    ending: Option<(OutcomeCode, Abort)>,
 }
 
 /// Why a goal could not start.
@@ -287,10 +288,10 @@ impl StepMachine {
         }
     }
 
-    /// Ends the active goal `aborted` with `reason` (a stop with a cause: a lost or faulted
+    /// Ends the active goal `aborted` for `abort` (a stop with a cause: a lost or faulted
     /// backend) and decelerates to a hold as [`request_stop`](Self::request_stop) does.
-    pub fn abort(&mut self, reason: Reason) {
-        self.end_goal(OutcomeCode::Aborted, reason);
+    pub fn abort(&mut self, abort: Abort) {
+        self.end_goal(OutcomeCode::Aborted, abort);
         self.request_stop();
     }
 
@@ -298,16 +299,16 @@ impl StepMachine {
     /// decelerated to rest within the hold's acceleration (the latch-load rule's, see
     /// [`hold_acceleration`](Self::hold_acceleration)), or taken at rest when still; in
     /// `stance`, with a magnet on for every latched end. Any active goal ends `aborted`
-    /// with `reason`: returned here when the arm is at rest, else by the tick that
+    /// for `abort`: returned here when the arm is at rest, else by the tick that
     /// brings it to rest.
     pub fn hold_at(
         &mut self,
         stance: Stance,
         q: JointVector,
         qd: JointVector,
-        reason: Reason,
+        abort: Abort,
     ) -> Option<GoalEnd> {
-        self.end_goal(OutcomeCode::Aborted, reason);
+        self.end_goal(OutcomeCode::Aborted, abort);
         let latched = stance.latched_bases();
         self.stance = stance;
         self.magnet_on = [latched[0].is_some(), latched[1].is_some()];
@@ -380,10 +381,7 @@ impl StepMachine {
             Phase::Release { step, waited } => {
                 if !fb.latched[support.index()] {
                     self.magnet_on[swing.index()] = true;
-                    self.abort_at_rest(reason!(
-                        "support end {} is not confirmed latched; release refused",
-                        support.index()
-                    ));
+                    self.abort_at_rest(Abort::support_not_latched(support.index()));
                 } else if !fb.latched[swing.index()] {
                     self.hold();
                     self.next_phase_or_stop(
@@ -391,10 +389,9 @@ impl StepMachine {
                     );
                 } else if waited > self.tuning.release_timeout_s {
                     self.magnet_on[swing.index()] = true;
-                    self.abort_at_rest(reason!(
-                        "unlatch of end {} not confirmed within {:.2} s",
+                    self.abort_at_rest(Abort::unlatch_not_confirmed(
                         swing.index(),
-                        self.tuning.release_timeout_s
+                        self.tuning.release_timeout_s,
                     ));
                 } else {
                     self.magnet_on[swing.index()] = false;
@@ -430,10 +427,7 @@ impl StepMachine {
                         }
                     }
                     Err(e) => {
-                        self.end_goal(
-                            OutcomeCode::Aborted,
-                            reason!("inverse kinematics failed at t = {:.3} s: {}", track.t, e),
-                        );
+                        self.end_goal(OutcomeCode::Aborted, Abort::ik_failed(track.t, e));
                         self.decelerate();
                     }
                 }
@@ -620,11 +614,7 @@ impl StepMachine {
             let name = self.base_names[step.target_base];
             self.end_goal(
                 OutcomeCode::Aborted,
-                reason!(
-                    "latch not confirmed on base {} after {} attempts",
-                    name,
-                    attempts
-                ),
+                Abort::latch_not_confirmed(name, attempts),
             );
         }
         self.phase = Phase::BackOff {
@@ -646,21 +636,15 @@ impl StepMachine {
         let next = goal.plan.step(done).copied();
         if done >= total {
             self.phase = Phase::Idle;
-            self.end_goal(OutcomeCode::Succeeded, Reason::empty());
+            self.end_goal(OutcomeCode::Succeeded, Abort::none());
         } else if self.stop_requested {
             self.phase = Phase::Idle;
-            self.end_goal(
-                OutcomeCode::Aborted,
-                reason!("stopped by request after step {} of {}", done, total),
-            );
+            self.end_goal(OutcomeCode::Aborted, Abort::stopped_after(done, total));
         } else if let Some(next) = next {
             self.begin_step(next);
         } else {
             self.phase = Phase::Idle;
-            self.end_goal(
-                OutcomeCode::Aborted,
-                reason!("step {} of {} has no plan", done + 1, total),
-            );
+            self.end_goal(OutcomeCode::Aborted, Abort::no_plan(done + 1, total));
         }
     }
 
@@ -674,13 +658,13 @@ impl StepMachine {
     }
 
     fn stopped(&mut self) {
-        self.abort_at_rest(reason!("stopped by request"));
+        self.abort_at_rest(Abort::stopped());
     }
 
-    fn abort_at_rest(&mut self, reason: Reason) {
+    fn abort_at_rest(&mut self, abort: Abort) {
         self.hold();
         self.phase = Phase::Idle;
-        self.end_goal(OutcomeCode::Aborted, reason);
+        self.end_goal(OutcomeCode::Aborted, abort);
     }
 
     /// From the present setpoint to rest within the hold's acceleration.
@@ -699,10 +683,10 @@ impl StepMachine {
     }
 
     /// Records the goal's outcome (the first one wins); it is reported once the phase is idle.
-    fn end_goal(&mut self, outcome: OutcomeCode, reason: Reason) {
+    fn end_goal(&mut self, outcome: OutcomeCode, abort: Abort) {
         if let Some(g) = self.goal.as_mut() {
             if g.ending.is_none() {
-                g.ending = Some((outcome, reason));
+                g.ending = Some((outcome, abort));
             }
         }
     }
@@ -714,14 +698,13 @@ impl StepMachine {
         let g = self.goal.take()?;
         self.stop_requested = false;
         self.time_scale = 1.0;
-        let (outcome, reason) = g.ending.unwrap_or((
-            OutcomeCode::Aborted,
-            reason!("goal left idle without an outcome"),
-        ));
+        let (outcome, abort) = g
+            .ending
+            .unwrap_or((OutcomeCode::Aborted, Abort::no_outcome()));
         Some(GoalEnd {
             goal_id: g.id,
             outcome,
-            reason,
+            abort,
         })
     }
 

@@ -6,6 +6,8 @@ use inchworm_planner::stance::{latched_bases_of, Stance};
 use inchworm_protocol::reason;
 use inchworm_protocol::{DaemonFault, FaultCode, Feedback, Reason};
 
+use super::abort::Abort;
+
 /// How long the slowest joint may lag its setpoint at full speed before the gap is a
 /// tracking error (s). The kinematic backend lags by one tick.
 pub const TRACKING_WINDOW_S: f64 = 0.2;
@@ -104,16 +106,16 @@ pub struct ActiveFault {
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub enum Action {
     Nothing,
-    /// Stop the goal (if any) decelerating; it ends `aborted` with this reason.
-    Abort(Reason),
+    /// Stop the goal (if any) decelerating; it ends `aborted` with this cause.
+    Abort(Abort),
     /// Hold from the measured joints `q` and their speeds `qd` in `stance`: decelerated
     /// to rest from where the arm is, within the latch-load rule's deceleration, never
-    /// from the setpoint ahead of it; any goal ends `aborted` with `reason`.
+    /// from the setpoint ahead of it; any goal ends `aborted` with `abort`.
     HoldAt {
         stance: Stance,
         q: JointVector,
         qd: JointVector,
-        reason: Reason,
+        abort: Abort,
     },
 }
 
@@ -178,11 +180,11 @@ impl Supervisor {
     }
 
     /// Why a goal is refused now, if it is.
-    pub fn refusal(&self) -> Option<Reason> {
+    pub fn refusal(&self) -> Option<Abort> {
         if let Some(f) = self.fault {
-            return Some(reason!("fault: {}: {}", f.kind.name(), f.detail));
+            return Some(Abort::fault_active(f.kind.name(), f.detail));
         }
-        (!self.alive).then(|| reason!("no live feedback from the backend"))
+        (!self.alive).then(Abort::backend_not_running)
     }
 
     fn raise(&mut self, kind: DaemonFault, detail: Reason) -> bool {
@@ -204,7 +206,7 @@ impl Supervisor {
             self.alive = false;
             let detail = reason!("no feedback from the backend for {} ms", age_ms);
             self.raise(DaemonFault::BackendLost, detail);
-            return Action::Abort(reason!("backend lost: no feedback for {} ms", age_ms));
+            return Action::Abort(Abort::backend_lost(age_ms));
         }
         Action::Nothing
     }
@@ -249,9 +251,9 @@ impl Supervisor {
         if was_lost || restarted {
             self.clear(DaemonFault::BackendLost);
             let why = if restarted {
-                reason!("backend restarted")
+                Abort::resync("backend restarted")
             } else {
-                reason!("backend silent for {} ms", silent_ms)
+                Abort::resync(format_args!("backend silent for {silent_ms} ms"))
             };
             return self.resync(fb, belief, measured, why);
         }
@@ -261,7 +263,7 @@ impl Supervisor {
         {
             let detail = reason!("the backend runs another {} than the daemon", m.parts());
             if self.raise(DaemonFault::SetupMismatch, detail) {
-                return Action::Abort(reason!("setup mismatch: {}", detail));
+                return Action::Abort(Abort::setup_mismatch(detail));
             }
             return Action::Nothing;
         }
@@ -281,7 +283,7 @@ impl Supervisor {
                 // Cleared (a driver's fault reset): hold where the arm is, latches compared.
                 self.fault = None;
                 let stance = self.with_reported_swing(belief, fb);
-                return self.resync(fb, stance, measured, reason!("backend fault cleared"));
+                return self.resync(fb, stance, measured, Abort::resync("backend fault cleared"));
             }
             None => {}
             Some(detail) => {
@@ -306,11 +308,11 @@ impl Supervisor {
                         stance: self.with_reported_swing(belief, fb),
                         q: measured,
                         qd: JointVector::from_column_slice(&fb.qd),
-                        reason: reason!("backend fault: {}", detail),
+                        abort: Abort::backend_fault(fb.fault(), detail),
                     };
                 }
                 if new && busy {
-                    return Action::Abort(reason!("backend fault: {}", detail));
+                    return Action::Abort(Abort::backend_fault(fb.fault(), detail));
                 }
                 return Action::Nothing;
             }
@@ -330,7 +332,7 @@ impl Supervisor {
                     stance: self.with_reported_swing(belief, fb),
                     q: measured,
                     qd: JointVector::from_column_slice(&fb.qd),
-                    reason: reason!("tracking error: {}", detail),
+                    abort: Abort::tracking_error(detail),
                 };
             }
             if !busy {
@@ -339,7 +341,7 @@ impl Supervisor {
                     stance: belief,
                     q: measured,
                     qd: JointVector::from_column_slice(&fb.qd),
-                    reason: reason!("tracking error: {}", detail),
+                    abort: Abort::tracking_error(detail),
                 };
             }
         }
@@ -353,7 +355,7 @@ impl Supervisor {
         fb: &Feedback,
         belief: Stance,
         measured: JointVector,
-        why: Reason,
+        why: Abort,
     ) -> Action {
         let believed = belief.latched_bases();
         let reported = latched_bases_of(&self.world, fb.latched_base);
@@ -362,7 +364,7 @@ impl Supervisor {
                 stance: belief,
                 q: measured,
                 qd: JointVector::from_column_slice(&fb.qd),
-                reason: why,
+                abort: why,
             };
         }
         let adopted = reported.and_then(|latched| {
@@ -370,7 +372,7 @@ impl Supervisor {
         });
         let detail = reason!(
             "{}: the daemon held end 0 {}, end 1 {}; the backend reports end 0 {}, end 1 {}{}",
-            why,
+            why.reason,
             self.base_text(believed[0]),
             self.base_text(believed[1]),
             self.base_text(reported.ok().and_then(|r| r[0])),
@@ -386,7 +388,7 @@ impl Supervisor {
             stance: adopted.unwrap_or(belief),
             q: measured,
             qd: JointVector::from_column_slice(&fb.qd),
-            reason: reason!("latch mismatch: {}", detail),
+            abort: Abort::latch_mismatch(detail),
         }
     }
 
@@ -412,17 +414,13 @@ impl Supervisor {
                 stance,
                 q: measured,
                 qd: JointVector::from_column_slice(&fb.qd),
-                reason: reason!(
-                    "latch dropped, holding on end {}: {}",
-                    stance.support.index(),
-                    detail
-                ),
+                abort: Abort::latch_dropped(stance.support.index(), detail),
             },
             None => Action::HoldAt {
                 stance: belief,
                 q: measured,
                 qd: JointVector::from_column_slice(&fb.qd),
-                reason: reason!("latch dropped and no end holds: {}", detail),
+                abort: Abort::latch_dropped_no_end_holds(detail),
             },
         }
     }
@@ -471,7 +469,7 @@ fn not_following(fb: &Feedback) -> bool {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use inchworm_protocol::FaultCode;
+    use inchworm_protocol::{AbortCause, FaultCode};
 
     fn setup() -> (ArmModel, World) {
         (
@@ -506,10 +504,14 @@ mod tests {
         let (mut s, _, _) = supervisor(&first);
         assert_eq!(s.on_tick(400_000_000), Action::Nothing);
         assert!(s.accepts_goals());
-        let Action::Abort(reason) = s.on_tick(600_000_000) else {
+        let Action::Abort(abort) = s.on_tick(600_000_000) else {
             panic!("no abort")
         };
-        assert!(reason.as_str().starts_with("backend lost"), "{reason}");
+        assert_eq!(abort.cause, AbortCause::BackendLost, "{abort:?}");
+        assert!(
+            abort.reason.as_str().starts_with("backend lost"),
+            "{abort:?}"
+        );
         assert!(!s.alive() && !s.accepts_goals());
         assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendLost);
         // Said once, not every tick.
@@ -566,12 +568,13 @@ mod tests {
         let mut faulty = first;
         faulty.fault_code = FaultCode::DriveFault as u8;
         faulty.fault_detail = Reason::new("joint 3 drive");
-        let Action::Abort(reason) = s.on_feedback(&faulty, 1, stance, &q, true) else {
+        let Action::Abort(abort) = s.on_feedback(&faulty, 1, stance, &q, true) else {
             panic!("no abort")
         };
-        assert!(
-            reason.as_str().contains("drive fault: joint 3 drive"),
-            "{reason}"
+        assert_eq!(abort.cause, AbortCause::BackendFault, "{abort:?}");
+        assert_eq!(
+            abort.reason.as_str(),
+            "backend fault: drive fault: joint 3 drive"
         );
         assert_eq!(s.on_feedback(&faulty, 2, stance, &q, true), Action::Nothing);
         assert!(!s.accepts_goals());
@@ -579,7 +582,7 @@ mod tests {
         // Cleared: hold where the arm is (same latches, so no new fault).
         let action = s.on_feedback(&first, 3, stance, &q, false);
         assert!(
-            matches!(action, Action::HoldAt { reason, .. } if reason.as_str() == "backend fault cleared"),
+            matches!(action, Action::HoldAt { abort, .. } if abort.cause == AbortCause::BackendResync && abort.reason.as_str() == "backend fault cleared"),
             "{action:?}"
         );
         assert!(s.accepts_goals());
@@ -674,18 +677,20 @@ mod tests {
         let action = s.on_feedback(&torn, 1, belief, &q, true);
         let Action::HoldAt {
             stance: held,
-            reason,
+            abort,
             ..
         } = action
         else {
             panic!("{action:?}")
         };
         assert_eq!(held, stance, "held on end 0 alone");
+        assert_eq!(abort.cause, AbortCause::LatchDropped, "{abort:?}");
         assert!(
-            reason
+            abort
+                .reason
                 .as_str()
                 .starts_with("latch dropped, holding on end 0: latch dropped: end 1 tore off"),
-            "{reason}"
+            "{abort:?}"
         );
         assert!(!s.accepts_goals(), "the fault stands");
         // Said once; while it stands nothing more is done (the arm holds on end 0).
@@ -712,16 +717,14 @@ mod tests {
         far.q[2] += 2.0 * bound;
         // Mid-goal: the goal ends and the arm is held where it is at once, not decelerated
         // along the path ahead of it.
-        let Action::HoldAt {
-            q: held, reason, ..
-        } = s.on_feedback(&far, 2, stance, &q, true)
-        else {
+        let Action::HoldAt { q: held, abort, .. } = s.on_feedback(&far, 2, stance, &q, true) else {
             panic!("no hold")
         };
         assert_eq!(held[2], far.q[2]);
+        assert_eq!(abort.cause, AbortCause::TrackingError, "{abort:?}");
         assert!(
-            reason.as_str().starts_with("tracking error: joint 3"),
-            "{reason}"
+            abort.reason.as_str().starts_with("tracking error: joint 3"),
+            "{abort:?}"
         );
         // Idle: hold where the arm is instead of chasing the setpoint.
         let action = s.on_feedback(&far, 3, stance, &q, false);
@@ -738,14 +741,19 @@ mod tests {
         lagging.fault_detail = Reason::new("joint 3 is 0.210 rad from its reference");
         lagging.q[2] -= 0.1;
         let action = s.on_feedback(&lagging, 1, stance, &q, true);
-        let Action::HoldAt {
-            q: held, reason, ..
-        } = action
-        else {
+        let Action::HoldAt { q: held, abort, .. } = action else {
             panic!("{action:?}")
         };
         assert_eq!(held[2], lagging.q[2]);
-        assert!(reason.as_str().contains("joint 3 is 0.210 rad"), "{reason}");
+        assert_eq!(
+            abort.cause,
+            AbortCause::TrackingError,
+            "the backend's own tracking error is a tracking error: {abort:?}"
+        );
+        assert!(
+            abort.reason.as_str().contains("joint 3 is 0.210 rad"),
+            "{abort:?}"
+        );
         assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendFault);
         // A drive fault mid-goal still decelerates first (the drive quick-stops anyway).
         let (mut s, stance, q) = supervisor(&first);

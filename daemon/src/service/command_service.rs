@@ -6,6 +6,7 @@
 //! refused `busy` as while one runs. Everything here may allocate and block;
 //! the loop never waits for it.
 use crate::config::DaemonConfig;
+use crate::r#loop::abort::Abort;
 use crate::r#loop::goals_and_state::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
 use crate::r#loop::step_machine::GoalEnd;
 use crate::records::stance_record::{self, StanceRecord};
@@ -50,7 +51,6 @@ struct Planning {
 }
 
 /// The text every goal sent while another is planned or runs is refused with.
-const BUSY: &str = "busy: a goal is running; wait for it or send stop";
 
 /// Runs until the loop has finished. Errors opening ports are returned at once.
 pub fn run(
@@ -107,7 +107,7 @@ pub fn run(
     }
     // Last words: a plan under way is refused, then the final status and any events
     // still queued.
-    service.end_planning("the daemon is shutting down");
+    service.end_planning(Abort::shutdown());
     service.refresh();
     for event in service.drain_events() {
         let _ = notifier.notify(event);
@@ -224,16 +224,12 @@ impl CommandService<'_> {
     /// comes when the plan is done).
     fn handle(&mut self, cmd: &Command) -> Answer {
         if cmd.version != PROTOCOL_VERSION {
-            return Answer::Now(CommandResponse::rejected(&format!(
-                "protocol version {} not supported (daemon speaks {PROTOCOL_VERSION})",
-                cmd.version
-            )));
+            return Answer::Now(Abort::version_unsupported(cmd.version).response());
         }
         let Some(kind) = cmd.kind() else {
-            return Answer::Now(CommandResponse::rejected(&format!(
-                "malformed command: unknown kind {}",
-                cmd.kind
-            )));
+            return Answer::Now(
+                Abort::malformed(format_args!("unknown kind {}", cmd.kind)).response(),
+            );
         };
         if kind == CommandKind::Stop {
             self.handoff.stop_requested.store(true, Ordering::Release);
@@ -247,7 +243,7 @@ impl CommandService<'_> {
             return Answer::Now(self.reset());
         }
         if self.shutdown.load(Ordering::Relaxed) {
-            return Answer::Now(CommandResponse::rejected("the daemon is shutting down"));
+            return Answer::Now(Abort::shutdown().response());
         }
         let names = cmd.base_names();
         let count_ok = match kind {
@@ -255,30 +251,33 @@ impl CommandService<'_> {
             _ => !names.is_empty(),
         };
         if !count_ok {
-            return Answer::Now(CommandResponse::rejected(&format!(
-                "malformed command: {} takes {} base name(s), got {}",
-                kind_name(kind),
-                if kind == CommandKind::Step {
-                    "1"
-                } else {
-                    "1 or more"
-                },
-                names.len()
-            )));
+            return Answer::Now(
+                Abort::malformed(format_args!(
+                    "{} takes {} base name(s), got {}",
+                    kind_name(kind),
+                    if kind == CommandKind::Step {
+                        "1"
+                    } else {
+                        "1 or more"
+                    },
+                    names.len()
+                ))
+                .response(),
+            );
         }
         if self.planning.is_some() {
-            return Answer::Now(CommandResponse::rejected(BUSY));
+            return Answer::Now(Abort::busy_with_goal().response());
         }
         let snapshot = match self.ready_for_goal() {
             Ok(s) => s,
-            Err(refusal) => return Answer::Now(CommandResponse::rejected(&refusal)),
+            Err(refusal) => return Answer::Now(refusal.response()),
         };
         let planner = self.planner();
         let mut targets = Vec::with_capacity(names.len());
         for name in names {
             match planner.resolve(name.as_str()) {
                 Ok(i) => targets.push(i),
-                Err(e) => return Answer::Now(CommandResponse::rejected(&e.to_string())),
+                Err(e) => return Answer::Now(Abort::bad_request(e).response()),
             }
         }
         let request = PlanRequest {
@@ -287,7 +286,7 @@ impl CommandService<'_> {
             targets,
         };
         if let Err(e) = self.worker.plan(request) {
-            return Answer::Now(CommandResponse::rejected(&e.to_string()));
+            return Answer::Now(Abort::plan_refused(e).response());
         }
         let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
         let names = list.join(" ");
@@ -305,32 +304,23 @@ impl CommandService<'_> {
     }
 
     /// The loop's newest state if a goal may start from it; else why not.
-    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, String> {
+    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, Abort> {
         if self.handoff.goal_busy.load(Ordering::Acquire) {
-            return Err(BUSY.to_string());
+            return Err(Abort::busy_with_goal());
         }
         self.refresh();
         let Some(snapshot) = self.latest else {
-            return Err(
-                "the daemon is waiting for its backend (armsim or armhw) to answer; try again when `armctl status` shows idle"
-                    .to_string(),
-            );
+            return Err(Abort::waiting_for_backend());
         };
         if snapshot.goal_id.is_some() {
-            return Err(BUSY.to_string());
+            return Err(Abort::busy_with_goal());
         }
         if let Some(f) = snapshot.fault {
-            return Err(format!(
-                "fault: {}: {}; the arm holds ({})",
-                f.kind.name(),
-                f.detail,
-                remedy(f.kind)
-            ));
+            return Err(Abort::fault_holds(f.kind.name(), f.detail, remedy(f.kind)));
         }
         if !snapshot.backend_alive {
-            return Err(format!(
-                "no live feedback from the backend ({} ms since the last); the arm holds",
-                snapshot.feedback_age_ns / 1_000_000
+            return Err(Abort::no_live_feedback(
+                snapshot.feedback_age_ns / 1_000_000,
             ));
         }
         Ok(snapshot)
@@ -343,7 +333,7 @@ impl CommandService<'_> {
                 Some(p) if p.request.is_none() => p.request = Some(request),
                 // `take` holds one request at most, the one it gave the worker.
                 _ => {
-                    let _ = request.answer(CommandResponse::rejected(BUSY));
+                    let _ = request.answer(Abort::busy_with_goal().response());
                 }
             }
         }
@@ -363,8 +353,8 @@ impl CommandService<'_> {
             _ if planning.stopped => self.stopped_while_planned(&planning),
             Ok(Err(PlanError::Stopped)) => self.stopped_while_planned(&planning),
             Ok(Ok(plan)) => self.hand_to_loop(&planning, plan),
-            Ok(Err(e)) => CommandResponse::rejected(&e.to_string()),
-            Err(e) => CommandResponse::rejected(&e.to_string()),
+            Ok(Err(e)) => Abort::plan_refused(e).response(),
+            Err(e) => Abort::plan_refused(e).response(),
         };
         if let Some(request) = planning.request {
             let _ = request.answer(response);
@@ -375,19 +365,20 @@ impl CommandService<'_> {
     fn stopped_while_planned(&mut self, planning: &Planning) -> CommandResponse {
         self.goals_issued += 1;
         let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
-        let reason = Reason::new(&PlanError::Stopped.to_string());
+        let abort = Abort::stopped();
         if self.config.log_events {
             eprintln!(
-                "armd: goal {goal_id} ({} {}) {}: {reason} while it was planned",
+                "armd: goal {goal_id} ({} {}) {}: {} while it was planned",
                 kind_name(planning.kind),
                 planning.names,
-                OutcomeCode::Aborted.name()
+                OutcomeCode::Aborted.name(),
+                abort.reason
             );
         }
         self.last_end = Some(GoalEnd {
             goal_id,
             outcome: OutcomeCode::Aborted,
-            reason,
+            abort,
         });
         self.own_events.push(DaemonEvent::GoalFinished);
         CommandResponse::accepted(goal_id)
@@ -397,12 +388,10 @@ impl CommandService<'_> {
     fn hand_to_loop(&mut self, planning: &Planning, plan: WalkPlan) -> CommandResponse {
         let snapshot = match self.ready_for_goal() {
             Ok(s) => s,
-            Err(refusal) => return CommandResponse::rejected(&refusal),
+            Err(refusal) => return refusal.response(),
         };
         if snapshot.stance != planning.stance {
-            return CommandResponse::rejected(
-                "the arm moved while the goal was planned; send it again",
-            );
+            return Abort::moved_while_planned().response();
         }
         self.goals_issued += 1;
         let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
@@ -414,7 +403,7 @@ impl CommandService<'_> {
             .is_err()
         {
             self.handoff.goal_busy.store(false, Ordering::Release);
-            return CommandResponse::rejected("busy: the loop has not taken the previous goal yet");
+            return Abort::busy_handing_over().response();
         }
         if self.config.log_events {
             eprintln!(
@@ -427,11 +416,11 @@ impl CommandService<'_> {
     }
 
     /// Ends a plan under way with a refusal (the daemon is leaving).
-    fn end_planning(&mut self, reason: &str) {
+    fn end_planning(&mut self, abort: Abort) {
         if let Some(planning) = self.planning.take() {
             self.worker.stop();
             if let Some(request) = planning.request {
-                let _ = request.answer(CommandResponse::rejected(reason));
+                let _ = request.answer(abort.response());
             }
         }
     }
@@ -459,12 +448,9 @@ impl CommandService<'_> {
                 self.handoff.reset_requested.store(true, Ordering::Release);
                 CommandResponse::accepted(0)
             }
-            Some(f) => CommandResponse::rejected(&format!(
-                "fault: {}: {}; reset cannot clear it ({})",
-                f.kind.name(),
-                f.detail,
-                remedy(f.kind)
-            )),
+            Some(f) => {
+                Abort::reset_cannot_clear(f.kind.name(), f.detail, remedy(f.kind)).response()
+            }
         }
     }
 
@@ -484,8 +470,12 @@ impl CommandService<'_> {
                             "armd: goal {} {}{}{}",
                             end.goal_id,
                             end.outcome.name(),
-                            if end.reason.is_empty() { "" } else { ": " },
-                            end.reason
+                            if end.abort.reason.is_empty() {
+                                ""
+                            } else {
+                                ": "
+                            },
+                            end.abort.reason
                         );
                     }
                     self.last_end = Some(end);
@@ -547,9 +537,9 @@ impl CommandService<'_> {
             .target_base
             .and_then(|i| self.config.world.bases.get(i))
             .map_or(Name::empty(), |b| Name::new(&b.name));
-        let (last_outcome, last_goal_id, last_reason) = match self.last_end {
-            Some(e) => (e.outcome, e.goal_id, e.reason),
-            None => (OutcomeCode::None, 0, Reason::empty()),
+        let (last_outcome, last_goal_id, last_abort) = match self.last_end {
+            Some(e) => (e.outcome, e.goal_id, e.abort),
+            None => (OutcomeCode::None, 0, Abort::none()),
         };
         let (fault_code, fault_detail) = match s.fault {
             Some(f) => (f.kind, f.detail),
@@ -579,7 +569,8 @@ impl CommandService<'_> {
                     .and_then(|i| self.config.world.bases.get(i))
                     .map_or(Name::empty(), |base| Name::new(&base.name))
             }),
-            last_reason,
+            last_reason: last_abort.reason,
+            last_cause: last_abort.cause as u8,
             daemon_incarnation: self.config.incarnation,
             backend_incarnation: s.backend_incarnation,
             q_measured: s.q_measured.into(),
