@@ -432,6 +432,22 @@ impl Station {
         run(armctl(), &all, limit)
     }
 
+    /// `armctl step BASE --json`, which must be refused: its answer (`outcome`
+    /// `rejected`, the `cause`'s name and the `reason`).
+    pub fn refused_step(&self, base: &str) -> serde_json::Value {
+        let out = self.armctl(&["step", base, "--json"], Duration::from_secs(30));
+        assert!(!out.status.success(), "the step to {base} was not refused");
+        let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+            panic!(
+                "refusal JSON ({e}): {}{}",
+                text(&out.stdout),
+                text(&out.stderr)
+            )
+        });
+        assert_eq!(answer["outcome"], "rejected", "{answer}");
+        answer
+    }
+
     pub fn status(&self) -> serde_json::Value {
         let out = self.armctl(&["status", "--json"], Duration::from_secs(20));
         assert!(out.status.success(), "status failed: {}", text(&out.stderr));

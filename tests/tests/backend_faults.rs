@@ -27,14 +27,18 @@ fn a_backend_fault_stops_the_goal_and_is_published() {
     backend.set_fault(FaultCode::DriveFault);
     let after = station.wait_status(Duration::from_secs(30), |s| s["goal"]["active"] == false);
     assert_eq!(after["last_goal"]["outcome"], "aborted", "{after}");
+    assert_eq!(after["last_goal"]["cause"], "backend-fault", "{after}");
     let reason = after["last_goal"]["reason"].as_str().unwrap();
     assert_eq!(reason, "backend fault: drive fault: scripted by the test");
     assert_eq!(after["fault"]["kind"], "backend fault", "{after}");
-    let refused = station.armctl(&["step", "wall"], Duration::from_secs(30));
+    let refused = station.refused_step("wall");
+    assert_eq!(refused["cause"], "fault-active", "{refused}");
     assert!(
-        text(&refused.stderr).contains("backend fault"),
-        "{}",
-        text(&refused.stderr)
+        refused["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("fault: backend fault: drive fault"),
+        "the refusal names the fault: {refused}"
     );
 
     // Healthy again: the fault clears by itself.
@@ -53,6 +57,7 @@ fn joints_that_stop_following_are_a_tracking_error() {
     let after = station.wait_status(Duration::from_secs(30), |s| {
         s["goal"]["active"] == false && s["last_goal"]["outcome"] != "none"
     });
+    assert_eq!(after["last_goal"]["cause"], "tracking-error", "{after}");
     let reason = after["last_goal"]["reason"].as_str().unwrap();
     assert!(reason.starts_with("tracking error: joint"), "{after}");
     assert_eq!(after["fault"]["kind"], "tracking error", "{after}");

@@ -28,12 +28,12 @@ fn a_goal_cut_short_by_a_lost_backend_ends_aborted_with_that_cause() {
         s["goal"]["active"] == false && s["last_goal"]["outcome"] != "none"
     });
     assert_eq!(after["last_goal"]["outcome"], "aborted", "{after}");
+    assert_eq!(after["last_goal"]["cause"], "backend-lost", "{after}");
     let reason = after["last_goal"]["reason"].as_str().unwrap();
     assert!(
         reason.starts_with("backend lost: no feedback for"),
         "{reason}"
     );
-    assert!(!reason.contains("by request"), "{reason}");
     assert_eq!(after["backend"]["alive"], false, "{after}");
     assert!(
         after["backend"]["feedback_age_ms"].as_u64().unwrap() >= 500,
@@ -42,12 +42,14 @@ fn a_goal_cut_short_by_a_lost_backend_ends_aborted_with_that_cause() {
     assert_eq!(after["fault"]["kind"], "backend lost", "{after}");
     assert!(after["q_measured"].is_array() && after["q_commanded"].is_array());
 
-    let refused = station.armctl(&["step", "wall"], Duration::from_secs(30));
-    assert!(!refused.status.success());
-    let err = text(&refused.stderr);
+    let refused = station.refused_step("wall");
+    assert_eq!(refused["cause"], "fault-active", "{refused}");
     assert!(
-        err.contains("rejected") && err.contains("backend lost"),
-        "{err}"
+        refused["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("fault: backend lost"),
+        "the refusal names the fault: {refused}"
     );
 
     let shown = station.armctl(&["status"], Duration::from_secs(20));
@@ -74,6 +76,10 @@ fn a_stop_by_request_and_a_shutdown_each_say_so() {
         .status
         .success());
     let stopped = station.wait_status(Duration::from_secs(30), |s| s["goal"]["active"] == false);
+    assert_eq!(
+        stopped["last_goal"]["cause"], "stopped-by-request",
+        "{stopped}"
+    );
     assert_eq!(
         stopped["last_goal"]["reason"], "stopped by request",
         "{stopped}"

@@ -38,11 +38,14 @@ fn a_restarted_backend_is_held_at_its_measured_state_and_a_latch_mismatch_waits_
     // The backend's latches are adopted: end 0 on the floor, end 1 free.
     assert_eq!(settled["latched_base"], serde_json::json!(["floor", null]));
 
-    let refused = station.armctl(&["step", "wall"], Duration::from_secs(30));
+    let refused = station.refused_step("wall");
+    assert_eq!(refused["cause"], "fault-active", "{refused}");
     assert!(
-        text(&refused.stderr).contains("latch mismatch"),
-        "{}",
-        text(&refused.stderr)
+        refused["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("fault: latch mismatch"),
+        "the refusal names the fault: {refused}"
     );
     let reset = station.armctl(&["reset"], Duration::from_secs(20));
     assert!(reset.status.success(), "{}", text(&reset.stdout));

@@ -1,6 +1,6 @@
 //! Goals that cannot be met are rejected before any motion, with a reason.
 use inchworm_kinematics::World;
-use inchworm_protocol::{Command, CommandClient, Node, PROTOCOL_VERSION};
+use inchworm_protocol::{AbortCause, Command, CommandClient, Node, PROTOCOL_VERSION};
 use inchworm_tests::{text, world_toml, Station};
 use nalgebra::{Point3, Vector3};
 use std::time::Duration;
@@ -85,27 +85,19 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
     let mut bad_kind = Command::stop();
     bad_kind.kind = 42;
     let r = client.call(&bad_kind, Duration::from_secs(5)).unwrap();
-    assert!(
-        !r.is_accepted() && r.reason.as_str().contains("malformed"),
-        "{:?}",
-        r.reason
-    );
+    assert!(!r.is_accepted(), "{:?}", r.reason);
+    assert_eq!(r.cause(), Ok(AbortCause::BadRequest), "{:?}", r.reason);
+    assert_eq!(r.reason.as_str(), "malformed command: unknown kind 42");
     let mut no_base = Command::step(&world.bases[1].name).unwrap();
     no_base.base_count = 0;
     let r = client.call(&no_base, Duration::from_secs(5)).unwrap();
-    assert!(
-        !r.is_accepted() && r.reason.as_str().contains("malformed"),
-        "{:?}",
-        r.reason
-    );
+    assert!(!r.is_accepted(), "{:?}", r.reason);
+    assert_eq!(r.cause(), Ok(AbortCause::BadRequest), "{:?}", r.reason);
     let mut old = Command::step(&world.bases[1].name).unwrap();
     old.version = PROTOCOL_VERSION + 1;
     let r = client.call(&old, Duration::from_secs(5)).unwrap();
-    assert!(
-        !r.is_accepted() && r.reason.as_str().contains("version"),
-        "{:?}",
-        r.reason
-    );
+    assert!(!r.is_accepted(), "{:?}", r.reason);
+    assert_eq!(r.cause(), Ok(AbortCause::BadRequest), "{:?}", r.reason);
 
     let after = station.status();
     assert_eq!(q_of(&before), q_of(&after), "a rejected goal moved the arm");
@@ -118,13 +110,15 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
         Duration::from_secs(60),
     );
     assert!(first.status.success(), "{}", text(&first.stderr));
-    let second = station.armctl(&["step", &world.bases[2].name], Duration::from_secs(30));
-    assert!(!second.status.success());
-    assert!(
-        text(&second.stderr).contains("busy"),
-        "{}",
-        text(&second.stderr)
+    let second = station.armctl(
+        &["step", &world.bases[2].name, "--json"],
+        Duration::from_secs(30),
     );
+    assert!(!second.status.success());
+    let refused: serde_json::Value =
+        serde_json::from_str(text(&second.stdout).trim()).expect("refusal JSON");
+    assert_eq!(refused["outcome"], "rejected", "{refused}");
+    assert_eq!(refused["cause"], "busy", "{refused}");
 
     // Stop: the running goal decelerates to a hold and ends aborted, with the reason.
     let stop = station.armctl(&["stop"], Duration::from_secs(30));
@@ -142,12 +136,6 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
         std::thread::sleep(Duration::from_millis(20));
     };
     assert_eq!(last["last_goal"]["outcome"], "aborted", "{last}");
-    assert!(
-        last["last_goal"]["reason"]
-            .as_str()
-            .unwrap()
-            .contains("stopped"),
-        "{last}"
-    );
+    assert_eq!(last["last_goal"]["cause"], "stopped-by-request", "{last}");
     assert_eq!(last["latched"][0], true);
 }

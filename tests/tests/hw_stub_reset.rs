@@ -37,12 +37,14 @@ fn a_drive_fault_is_cleared_by_armctl_reset_and_a_step_then_succeeds() {
     assert_eq!(drives[0]["state"], "quick stop active");
 
     // Goals are refused while the drive is faulted, naming the fault.
-    let refused = station.armctl(&["step", &world.bases[1].name], Duration::from_secs(30));
-    assert!(!refused.status.success());
+    let refused = station.refused_step(&world.bases[1].name);
+    assert_eq!(refused["cause"], "fault-active", "{refused}");
     assert!(
-        text(&refused.stderr).contains("backend fault"),
-        "{}",
-        text(&refused.stderr)
+        refused["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("fault: backend fault"),
+        "the refusal names the fault: {refused}"
     );
 
     let reset = station.armctl(&["reset"], Duration::from_secs(30));

@@ -27,11 +27,9 @@ fn a_base_just_outside_the_envelope_aborts_after_retries_and_the_support_holds()
     );
     let result: serde_json::Value = serde_json::from_slice(&step.stdout).expect("JSON outcome");
     assert_eq!(result["outcome"], "aborted");
+    assert_eq!(result["cause"], "latch-not-confirmed", "{result}");
     let reason = result["reason"].as_str().unwrap();
-    assert!(
-        reason.contains("latch not confirmed") && reason.contains("3 attempts"),
-        "{reason}"
-    );
+    assert!(reason.ends_with("after 3 attempts"), "{reason}");
 
     let status = station.status();
     assert_eq!(

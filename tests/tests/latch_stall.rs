@@ -48,8 +48,14 @@ fn stall_mid_transfer(stall_ms: u64) {
         if moving["phase"] == "transfer" {
             break;
         }
-        let why = moving["last_goal"]["reason"].as_str().unwrap_or("");
-        assert!(why.contains("backend lost") && attempt < 5, "{moving}");
+        // Refused while the backend was not yet seen alive after the last run's stall.
+        assert!(
+            matches!(
+                moving["last_goal"]["cause"].as_str(),
+                Some("fault-active" | "backend-not-running")
+            ) && attempt < 5,
+            "{moving}"
+        );
     }
     let backend = station.armsim.as_ref().expect("armsim runs");
     backend.signal(libc::SIGSTOP);
@@ -61,18 +67,15 @@ fn stall_mid_transfer(stall_ms: u64) {
     });
     let outcome = after["last_goal"]["outcome"].as_str().unwrap().to_string();
     let reason = after["last_goal"]["reason"].as_str().unwrap().to_string();
-    assert!(
-        !reason.contains("tore off") && !reason.contains("latch dropped"),
-        "{stall_ms} ms: {reason}"
-    );
+    let cause = after["last_goal"]["cause"].as_str().unwrap().to_string();
+    assert_ne!(cause, "latch-dropped", "{stall_ms} ms: {reason}");
+    assert_ne!(cause, "backend-fault", "{stall_ms} ms: {reason}");
     if stall_ms < 500 {
         assert_eq!(outcome, "succeeded", "{stall_ms} ms: {reason}");
+        assert_eq!(cause, "none", "{stall_ms} ms: {reason}");
     } else {
         assert_eq!(outcome, "aborted", "{stall_ms} ms: {after}");
-        assert!(
-            reason.starts_with("backend lost"),
-            "{stall_ms} ms: {reason}"
-        );
+        assert_eq!(cause, "backend-lost", "{stall_ms} ms: {reason}");
     }
     // The backend answers again; the arm is on its support end, no fault left.
     let settled = station.wait_status(Duration::from_secs(30), |s| {

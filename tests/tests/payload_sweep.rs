@@ -90,14 +90,19 @@ fn walk_with_payload(kg: u32) {
     assert!(!steps.is_empty(), "{said}");
     for step in steps {
         let outcome = step["outcome"].as_str().unwrap();
-        let reason = step["reason"].as_str().unwrap();
+        let cause = step["cause"].as_str().unwrap();
         assert!(
             outcome == "succeeded" || outcome == "aborted",
             "{kg} kg: {step}"
         );
-        assert!(
-            !reason.contains("tore off") && !reason.contains("latch dropped"),
-            "{kg} kg: nothing tears a latch: {reason}"
+        assert_eq!(
+            outcome == "succeeded",
+            cause == "none",
+            "{kg} kg: a cause exactly when it did not succeed: {step}"
+        );
+        assert_ne!(
+            cause, "latch-dropped",
+            "{kg} kg: nothing tears a latch: {step}"
         );
     }
 

@@ -45,10 +45,11 @@ fn payload_aborts_and_the_arm_stays_latched(kg: u32) {
     let steps = report["steps"].as_array().expect("steps");
     assert_eq!(steps.len(), 1, "the walk stops at the first step: {report}");
     assert_eq!(steps[0]["outcome"], "aborted", "{report}");
-    let reason = steps[0]["reason"].as_str().unwrap();
+    let cause = steps[0]["cause"].as_str().unwrap();
     assert!(
-        reason.contains("tracking error") || reason.contains("latch not confirmed"),
-        "{kg} kg: the reason says why: {reason}"
+        cause == "tracking-error" || cause == "latch-not-confirmed",
+        "{kg} kg: the cause says why: {}",
+        steps[0]
     );
     // The arm still holds on the base it started on.
     assert_eq!(report["final"]["latched"][0], true, "{kg} kg: {report}");

@@ -53,13 +53,16 @@ fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
     // before any plan otherwise, so the probe never takes the worker itself).
     let limit = Duration::from_secs(120);
     loop {
-        let probe = station.armctl(&["step", "nowhere"], limit);
-        let said = text(&probe.stderr);
+        let probe = station.armctl(&["step", "nowhere", "--json"], limit);
         assert!(!probe.status.success());
-        if said.contains("busy: a goal is running; wait for it or send stop") {
+        let said: serde_json::Value =
+            serde_json::from_str(text(&probe.stdout).trim()).expect("refusal JSON");
+        assert_eq!(said["outcome"], "rejected", "{said}");
+        if said["cause"] == "busy" {
             break;
         }
-        assert!(said.contains("unknown base `nowhere`"), "{said}");
+        assert_eq!(said["cause"], "bad-request", "{said}");
+        assert_eq!(said["reason"], "unknown base `nowhere`", "{said}");
         let exited = walk.child.as_mut().unwrap().try_wait().unwrap();
         assert!(
             exited.is_none(),
@@ -94,6 +97,7 @@ fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
     let answer: serde_json::Value = serde_json::from_str(stdout.trim()).expect("walk JSON");
     assert_eq!(answer["accepted"], true, "{answer}");
     assert_eq!(answer["outcome"], "aborted", "{answer}");
+    assert_eq!(answer["cause"], "stopped-by-request", "{answer}");
     assert_eq!(answer["reason"], "stopped by request", "{answer}");
 
     let after = station.status();
@@ -102,6 +106,7 @@ fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
         "the arm never moved"
     );
     assert_eq!(after["last_goal"]["outcome"], "aborted", "{after}");
+    assert_eq!(after["last_goal"]["cause"], "stopped-by-request", "{after}");
     assert_eq!(
         after["last_goal"]["reason"], "stopped by request",
         "{after}"
