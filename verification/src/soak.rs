@@ -16,7 +16,7 @@ use inchworm_backend::{
     SimulatorQueries,
 };
 use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
-use inchworm_daemon::r#loop::supervision::{Action, Supervisor};
+use inchworm_daemon::r#loop::supervision::{Action, GoalActivity, Supervisor};
 use inchworm_daemon::DaemonConfig;
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
 use inchworm_planner::stance::Stance;
@@ -429,7 +429,7 @@ impl Soak {
                         now_ns,
                         machine.stance(),
                         &machine.setpoint().q,
-                        machine.is_busy(),
+                        GoalActivity::of(machine.is_busy()),
                     );
                     let (end, h) = act(action, &mut machine);
                     ends[0] = end;

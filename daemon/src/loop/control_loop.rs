@@ -13,7 +13,7 @@ use crate::r#loop::feedback_wait::{wait_ready_until, Woke};
 use crate::r#loop::goals_and_state::{Handoff, LoopEvent, LoopSnapshot};
 use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
 use crate::r#loop::supervision::{
-    Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor,
+    Action, ActiveFault, GoalActivity, SetupFingerprints, SetupMismatch, Supervisor,
 };
 use crate::records::latency::{Figure, LatencyHistograms};
 use crate::records::telemetry::{TelemetryRecord, TelemetrySender};
@@ -63,6 +63,13 @@ pub enum LoopError {
 /// for feedback but sleeps to the deadline on its clock (a tenth: feedback that comes
 /// later is taken at the start of the next tick).
 const FEEDBACK_WAIT_END_DIVISOR: u64 = 10;
+
+/// The setpoint whose feedback the loop waits for: its number and when it was sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct AwaitedFeedback {
+    seq: u64,
+    sent_ns: u64,
+}
 
 /// Ticks before the steady state begins (ports warmed, first samples exchanged).
 pub const WARMUP_TICKS: u64 = 500;
@@ -395,18 +402,18 @@ impl LoopState {
         feedback: &TopicSubscriber<Feedback>,
         handoff: &Handoff,
         machine: &mut StepMachine,
-        awaited: Option<(u64, u64)>,
+        awaited: Option<AwaitedFeedback>,
     ) -> bool {
         let mut answered = false;
         while let Ok(Some(fb)) = feedback.try_recv() {
-            answered |= awaited.is_some_and(|(seq, _)| fb.seq == seq);
+            answered |= awaited.is_some_and(|a| fb.seq == a.seq);
             self.accept_feedback(fb, handoff, awaited);
             let action = self.supervisor.on_feedback(
                 &fb,
                 monotonic_ns(),
                 machine.stance(),
                 &machine.setpoint().q,
-                machine.is_busy(),
+                GoalActivity::of(machine.is_busy()),
             );
             self.act(action, machine, handoff);
         }
@@ -440,7 +447,12 @@ impl LoopState {
         }
     }
 
-    fn accept_feedback(&mut self, fb: Feedback, handoff: &Handoff, awaited: Option<(u64, u64)>) {
+    fn accept_feedback(
+        &mut self,
+        fb: Feedback,
+        handoff: &Handoff,
+        awaited: Option<AwaitedFeedback>,
+    ) {
         let now = monotonic_ns();
         if fb.seq != 0 {
             self.histograms.record(
@@ -452,7 +464,7 @@ impl LoopState {
                     .record(Figure::BackendTick, fb.sent_ns - fb.received_ns);
             }
         }
-        if let Some((seq, sent_ns)) = awaited {
+        if let Some(AwaitedFeedback { seq, sent_ns }) = awaited {
             if fb.seq == seq {
                 self.histograms
                     .record(Figure::RoundTrip, now.saturating_sub(sent_ns));
@@ -503,7 +515,11 @@ impl LoopState {
         while self.supervisor.alive() {
             // Cleared before looking, so a notify that comes after the look wakes the wait.
             let _ = feedback.clear_ready();
-            if self.take_feedback(feedback, handoff, machine, Some((self.seq, sent_ns))) {
+            let awaited = AwaitedFeedback {
+                seq: self.seq,
+                sent_ns,
+            };
+            if self.take_feedback(feedback, handoff, machine, Some(awaited)) {
                 return;
             }
             match wait_ready_until(ready, until_ns) {

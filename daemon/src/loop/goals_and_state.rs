@@ -86,12 +86,22 @@ pub struct Handoff {
     pub output: OutputHealth,
 }
 
+/// Goals handed to the loop and not yet taken: one a goal at a time, and room for the next
+/// while the loop takes the first (a third is refused `busy`).
+pub const GOAL_QUEUE: usize = 2;
+/// Loop snapshots for the command thread, which keeps the newest: a few ticks' worth, so a
+/// command thread late by a tick or two still finds one.
+pub const SNAPSHOT_QUEUE: usize = 8;
+/// Loop events (goal ends, latches, faults) for the command thread, drained every 10 ms: at
+/// 1 kHz about a second of one event per tick before any is dropped (and counted).
+pub const EVENT_QUEUE: usize = 1024;
+
 impl Default for Handoff {
     fn default() -> Self {
         Handoff {
-            goals: ArrayQueue::new(2),
-            snapshots: ArrayQueue::new(8),
-            events: ArrayQueue::new(1024),
+            goals: ArrayQueue::new(GOAL_QUEUE),
+            snapshots: ArrayQueue::new(SNAPSHOT_QUEUE),
+            events: ArrayQueue::new(EVENT_QUEUE),
             goal_busy: AtomicBool::new(false),
             stop_requested: AtomicBool::new(false),
             reset_requested: AtomicBool::new(false),

@@ -2,6 +2,7 @@
 //! bounded retries), double support, support swap. It advances once per tick,
 //! driven by the backend's latch and unlatch confirmations. No allocation.
 use super::abort::Abort;
+use inchworm_kinematics::quintic::VELOCITY_PEAK;
 use inchworm_kinematics::{
     ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
 };
@@ -86,6 +87,11 @@ impl Phase {
         }
     }
 }
+
+/// A backend's `latch failed` ends an attempt only once the energised latch phase has
+/// waited this long (s): until the backend has seen the magnet on again, the flag may
+/// still stand from the attempt before.
+pub const LATCH_FAILED_GRACE_S: f64 = 0.05;
 
 /// How a goal ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -481,7 +487,7 @@ impl StepMachine {
             } => {
                 self.magnet_on[swing.index()] = true;
                 self.hold();
-                let failed = fb.latch_failed[swing.index()] && waited > 0.05;
+                let failed = fb.latch_failed[swing.index()] && waited > LATCH_FAILED_GRACE_S;
                 if fb.latched[swing.index()] {
                     self.phase = Phase::DoubleSupport { step, waited: 0.0 };
                 } else if failed || waited > self.tuning.latch_timeout_s {
@@ -672,8 +678,10 @@ impl StepMachine {
         let s = self.setpoint;
         let mut duration: f64 = 2.0 * self.dt;
         let mut end = s.q;
+        // The velocity falls along the quintic's smoothstep, whose steepest slope is
+        // VELOCITY_PEAK times the mean: the deceleration peaks at VELOCITY_PEAK * |qd| / T.
         for (qd, a) in s.qd.iter().zip(self.hold_acceleration()) {
-            duration = duration.max(1.875 * qd.abs() / a.max(1e-9));
+            duration = duration.max(VELOCITY_PEAK * qd.abs() / a.max(1e-9));
         }
         for i in 0..JOINTS {
             end[i] += 0.5 * s.qd[i] * duration;

@@ -119,6 +119,27 @@ pub enum Action {
     },
 }
 
+/// Whether a goal runs when a feedback is judged: mid-goal a fault ends the goal, idle the
+/// arm is only held.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GoalActivity {
+    /// A goal runs (or is ending).
+    Running,
+    /// No goal.
+    Idle,
+}
+
+impl GoalActivity {
+    /// `Running` when `busy`.
+    pub fn of(busy: bool) -> GoalActivity {
+        if busy {
+            GoalActivity::Running
+        } else {
+            GoalActivity::Idle
+        }
+    }
+}
+
 /// What the daemon knows of its backend.
 pub struct Supervisor {
     bound: TrackingBound,
@@ -231,15 +252,16 @@ impl Supervisor {
     }
 
     /// One feedback from the backend. `belief` and `commanded` are the daemon's stance and
-    /// setpoint, `busy` whether a goal runs.
+    /// setpoint, `goal` whether a goal runs.
     pub fn on_feedback(
         &mut self,
         fb: &Feedback,
         now_ns: u64,
         belief: Stance,
         commanded: &JointVector,
-        busy: bool,
+        goal: GoalActivity,
     ) -> Action {
+        let busy = goal == GoalActivity::Running;
         let was_lost = !self.alive;
         let restarted = fb.backend_incarnation != 0 && fb.backend_incarnation != self.incarnation;
         let silent_ms = self.feedback_age_ns(now_ns) / 1_000_000;
@@ -525,7 +547,7 @@ mod tests {
         let (mut s, stance, q) = supervisor(&first);
         let mut again = start_feedback(&world, 8);
         again.q[1] = 0.3;
-        let action = s.on_feedback(&again, 1_000_000, stance, &q, false);
+        let action = s.on_feedback(&again, 1_000_000, stance, &q, GoalActivity::Idle);
         let Action::HoldAt { q: held, .. } = action else {
             panic!("{action:?}")
         };
@@ -545,7 +567,13 @@ mod tests {
             swing_base: Some(1),
             ..Stance::initial(&world)
         };
-        let action = s.on_feedback(&start_feedback(&world, 9), 1_000_000, belief, &q, false);
+        let action = s.on_feedback(
+            &start_feedback(&world, 9),
+            1_000_000,
+            belief,
+            &q,
+            GoalActivity::Idle,
+        );
         let Action::HoldAt { stance, .. } = action else {
             panic!("{action:?}")
         };
@@ -568,7 +596,8 @@ mod tests {
         let mut faulty = first;
         faulty.fault_code = FaultCode::DriveFault as u8;
         faulty.fault_detail = Reason::new("joint 3 drive");
-        let Action::Abort(abort) = s.on_feedback(&faulty, 1, stance, &q, true) else {
+        let Action::Abort(abort) = s.on_feedback(&faulty, 1, stance, &q, GoalActivity::Running)
+        else {
             panic!("no abort")
         };
         assert_eq!(abort.cause, AbortCause::BackendFault, "{abort:?}");
@@ -576,18 +605,24 @@ mod tests {
             abort.reason.as_str(),
             "backend fault: drive fault: joint 3 drive"
         );
-        assert_eq!(s.on_feedback(&faulty, 2, stance, &q, true), Action::Nothing);
+        assert_eq!(
+            s.on_feedback(&faulty, 2, stance, &q, GoalActivity::Running),
+            Action::Nothing
+        );
         assert!(!s.accepts_goals());
         assert!(s.reset_goes_to_backend());
         // Cleared: hold where the arm is (same latches, so no new fault).
-        let action = s.on_feedback(&first, 3, stance, &q, false);
+        let action = s.on_feedback(&first, 3, stance, &q, GoalActivity::Idle);
         assert!(
             matches!(action, Action::HoldAt { abort, .. } if abort.cause == AbortCause::BackendResync && abort.reason.as_str() == "backend fault cleared"),
             "{action:?}"
         );
         assert!(s.accepts_goals());
         assert!(!s.reset_goes_to_backend());
-        assert_eq!(s.on_feedback(&first, 4, stance, &q, false), Action::Nothing);
+        assert_eq!(
+            s.on_feedback(&first, 4, stance, &q, GoalActivity::Idle),
+            Action::Nothing
+        );
     }
 
     #[test]
@@ -600,14 +635,14 @@ mod tests {
         // Quick-stopped far from the daemon's setpoint: no tracking error on top.
         stopped.q[2] += 3.0 * TrackingBound::from_model(&model).per_joint[2];
         assert!(matches!(
-            s.on_feedback(&stopped, 1, stance, &q, true),
+            s.on_feedback(&stopped, 1, stance, &q, GoalActivity::Running),
             Action::Abort(_)
         ));
         assert_eq!(
-            s.on_feedback(&stopped, 2, stance, &q, true),
+            s.on_feedback(&stopped, 2, stance, &q, GoalActivity::Running),
             Action::Nothing
         );
-        let action = s.on_feedback(&stopped, 3, stance, &q, false);
+        let action = s.on_feedback(&stopped, 3, stance, &q, GoalActivity::Idle);
         let Action::HoldAt { q: held, .. } = action else {
             panic!("{action:?}")
         };
@@ -627,15 +662,19 @@ mod tests {
         };
         let mut faulty = first;
         faulty.fault_code = FaultCode::DriveFault as u8;
-        s.on_feedback(&faulty, 1, belief, &q, true);
-        let Action::HoldAt { stance, .. } = s.on_feedback(&faulty, 2, belief, &q, false) else {
+        s.on_feedback(&faulty, 1, belief, &q, GoalActivity::Running);
+        let Action::HoldAt { stance, .. } =
+            s.on_feedback(&faulty, 2, belief, &q, GoalActivity::Idle)
+        else {
             panic!("no hold")
         };
         assert_eq!(
             stance.swing_base, None,
             "no magnet on for an end in the air"
         );
-        let Action::HoldAt { stance, .. } = s.on_feedback(&first, 3, belief, &q, false) else {
+        let Action::HoldAt { stance, .. } =
+            s.on_feedback(&first, 3, belief, &q, GoalActivity::Idle)
+        else {
             panic!("no hold")
         };
         assert_eq!(stance, Stance::initial(&world));
@@ -649,13 +688,13 @@ mod tests {
         let (mut s, stance, q) = supervisor(&first);
         let mut faulty = first;
         faulty.fault_code = FaultCode::LatchDropped as u8;
-        s.on_feedback(&faulty, 1, stance, &q, false);
+        s.on_feedback(&faulty, 1, stance, &q, GoalActivity::Idle);
         // The support end's sensor no longer confirms the latch after the reset.
         let mut cleared = first;
         cleared.latched = [0, 0];
         cleared.latched_base = [-1, -1];
         assert!(matches!(
-            s.on_feedback(&cleared, 2, stance, &q, false),
+            s.on_feedback(&cleared, 2, stance, &q, GoalActivity::Idle),
             Action::HoldAt { .. }
         ));
         assert_eq!(s.fault().unwrap().kind, DaemonFault::LatchMismatch);
@@ -674,7 +713,7 @@ mod tests {
         let mut torn = first;
         torn.fault_code = FaultCode::LatchDropped as u8;
         torn.fault_detail = Reason::new("end 1 tore off base 1");
-        let action = s.on_feedback(&torn, 1, belief, &q, true);
+        let action = s.on_feedback(&torn, 1, belief, &q, GoalActivity::Running);
         let Action::HoldAt {
             stance: held,
             abort,
@@ -694,10 +733,13 @@ mod tests {
         );
         assert!(!s.accepts_goals(), "the fault stands");
         // Said once; while it stands nothing more is done (the arm holds on end 0).
-        assert_eq!(s.on_feedback(&torn, 2, held, &q, false), Action::Nothing);
+        assert_eq!(
+            s.on_feedback(&torn, 2, held, &q, GoalActivity::Idle),
+            Action::Nothing
+        );
         assert!(!s.accepts_goals(), "the fault stands");
         // Acknowledged and cleared by the backend: held in place, latches agree, it goes.
-        match s.on_feedback(&first, 3, held, &q, false) {
+        match s.on_feedback(&first, 3, held, &q, GoalActivity::Idle) {
             Action::HoldAt { stance, .. } => assert_eq!(stance, held),
             other => panic!("{other:?}"),
         }
@@ -712,12 +754,17 @@ mod tests {
         let bound = TrackingBound::from_model(&model).per_joint[2];
         let mut near = first;
         near.q[2] += 0.5 * bound;
-        assert_eq!(s.on_feedback(&near, 1, stance, &q, true), Action::Nothing);
+        assert_eq!(
+            s.on_feedback(&near, 1, stance, &q, GoalActivity::Running),
+            Action::Nothing
+        );
         let mut far = first;
         far.q[2] += 2.0 * bound;
         // Mid-goal: the goal ends and the arm is held where it is at once, not decelerated
         // along the path ahead of it.
-        let Action::HoldAt { q: held, abort, .. } = s.on_feedback(&far, 2, stance, &q, true) else {
+        let Action::HoldAt { q: held, abort, .. } =
+            s.on_feedback(&far, 2, stance, &q, GoalActivity::Running)
+        else {
             panic!("no hold")
         };
         assert_eq!(held[2], far.q[2]);
@@ -727,7 +774,7 @@ mod tests {
             "{abort:?}"
         );
         // Idle: hold where the arm is instead of chasing the setpoint.
-        let action = s.on_feedback(&far, 3, stance, &q, false);
+        let action = s.on_feedback(&far, 3, stance, &q, GoalActivity::Idle);
         assert!(matches!(action, Action::HoldAt { .. }), "{action:?}");
     }
 
@@ -740,7 +787,7 @@ mod tests {
         lagging.fault_code = FaultCode::TrackingError as u8;
         lagging.fault_detail = Reason::new("joint 3 is 0.210 rad from its reference");
         lagging.q[2] -= 0.1;
-        let action = s.on_feedback(&lagging, 1, stance, &q, true);
+        let action = s.on_feedback(&lagging, 1, stance, &q, GoalActivity::Running);
         let Action::HoldAt { q: held, abort, .. } = action else {
             panic!("{action:?}")
         };
@@ -760,7 +807,7 @@ mod tests {
         let mut faulty = first;
         faulty.fault_code = FaultCode::DriveFault as u8;
         assert!(matches!(
-            s.on_feedback(&faulty, 1, stance, &q, true),
+            s.on_feedback(&faulty, 1, stance, &q, GoalActivity::Running),
             Action::Abort(_)
         ));
     }
@@ -780,7 +827,7 @@ mod tests {
             1,
             Stance::initial(&world),
             &JointVector::from_column_slice(&world.home),
-            true,
+            GoalActivity::Running,
         );
         assert!(matches!(action, Action::Abort(_)), "{action:?}");
         let fault = s.fault().unwrap();
