@@ -1,6 +1,6 @@
 //! armd: the Inchworm control daemon.
 use clap::Parser;
-use inchworm_backend::{InstanceArgs, SetupArgs, VerboseArgs};
+use inchworm_backend::{InstanceArgs, SetupArgs, SetupLoadError, VerboseArgs};
 use inchworm_daemon::config::rate_bound;
 use inchworm_daemon::records::stance_record;
 use inchworm_daemon::records::telemetry::TelemetryBound;
@@ -73,36 +73,70 @@ struct Args {
 /// Longest `--wait-backend`: an hour.
 const WAIT_BACKEND_MAX_S: f64 = 3600.0;
 
+/// Why armd could not start, or ended with records unwritten: one error type for the
+/// binary, each variant keeping its cause (`#[source]`), printed with its chain.
+#[derive(Debug, thiserror::Error)]
+enum ArmdError {
+    #[error(transparent)]
+    Setup(#[from] SetupLoadError),
+    #[error(transparent)]
+    Rate(#[from] rate_bound::RateOutOfBounds),
+    #[error("--wait-backend {} s is outside (0, {WAIT_BACKEND_MAX_S}] s", inchworm_kinematics::bounds::number(*.0))]
+    WaitBackend(f64),
+    #[error(transparent)]
+    Cpu(#[from] rt_settings::CpuNotAllowed),
+    #[error("--rt-priority must be 0..=99, got {0}")]
+    RtPriority(i32),
+    #[error("--telemetry-cap-mb {0} is beyond {max} MiB", max = u64::MAX >> 20)]
+    TelemetryCap(u64),
+    #[error(transparent)]
+    StanceRecord(#[from] stance_record::RecordError),
+    #[error("cannot install the signal handler: {0}")]
+    SignalHandler(#[source] ctrlc::Error),
+    #[error(transparent)]
+    Daemon(#[from] inchworm_daemon::DaemonError),
+    #[error("the run went on, but some records were not written:\n  {}", .0.join("\n  "))]
+    RecordsUnwritten(Vec<String>),
+}
+
+/// `error` and every cause in its chain that its own words do not already say.
+fn with_chain(error: &dyn std::error::Error) -> String {
+    let mut text = error.to_string();
+    let mut source = error.source();
+    while let Some(cause) = source {
+        let said = cause.to_string();
+        if !text.contains(&said) {
+            text = format!("{text}: {said}");
+        }
+        source = cause.source();
+    }
+    text
+}
+
 fn main() {
     let args = Args::parse();
     args.verbose.apply();
     let code = match start(args) {
         Ok(()) => 0,
-        Err(message) => {
-            eprintln!("armd: error: {message}");
+        Err(error) => {
+            eprintln!("armd: error: {}", with_chain(&error));
             1
         }
     };
     std::process::exit(code);
 }
 
-fn start(args: Args) -> Result<(), String> {
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
-    rate_bound::check_rate("--rate", args.rate).map_err(|e| e.to_string())?;
+fn start(args: Args) -> Result<(), ArmdError> {
+    let (model, world) = args.setup.load()?;
+    rate_bound::check_rate("--rate", args.rate)?;
     if !(args.wait_backend > 0.0 && args.wait_backend <= WAIT_BACKEND_MAX_S) {
-        return Err(format!(
-            "--wait-backend {} s is outside (0, {WAIT_BACKEND_MAX_S}] s",
-            inchworm_kinematics::bounds::number(args.wait_backend)
-        ));
+        return Err(ArmdError::WaitBackend(args.wait_backend));
     }
     if let Some(cpu) = args.cpu {
-        rt_settings::check_cpu(cpu).map_err(|e| e.to_string())?;
+        rt_settings::check_cpu(cpu)?;
     }
     if !(0..=99).contains(&args.rt_priority) {
-        return Err(format!(
-            "--rt-priority must be 0..=99, got {}",
-            args.rt_priority
-        ));
+        return Err(ArmdError::RtPriority(args.rt_priority));
     }
     let mut config = DaemonConfig::new(&args.instance.instance, model, world);
     config.rate_hz = args.rate;
@@ -113,8 +147,7 @@ fn start(args: Args) -> Result<(), String> {
     // The run folder is made by `daemon::run` once it owns the instance: a refused
     // start (a bad flag, a busy instance) leaves no empty folder.
     config.out_dir = OutDir::NewRunUnder(parent);
-    config.remembered_stance =
-        stance_record::read(&args.instance.instance, &config.world).map_err(|e| e.to_string())?;
+    config.remembered_stance = stance_record::read(&args.instance.instance, &config.world)?;
     config.record_stance = true;
     config.startup_timeout = Duration::from_secs_f64(args.wait_backend);
     config.rt = RtRequest {
@@ -127,7 +160,7 @@ fn start(args: Args) -> Result<(), String> {
     {
         let shutdown = shutdown.clone();
         ctrlc::set_handler(move || shutdown.store(true, Ordering::SeqCst))
-            .map_err(|e| format!("cannot install the signal handler: {e}"))?;
+            .map_err(ArmdError::SignalHandler)?;
     }
     eprintln!(
         "armd: instance {}, arm {} (span {:.3} m), world {} ({} bases), {} Hz; waiting for the backend",
@@ -138,7 +171,7 @@ fn start(args: Args) -> Result<(), String> {
         config.world.bases.len(),
         config.rate_hz
     );
-    let report = run(config, shutdown).map_err(|e| e.to_string())?;
+    let report = run(config, shutdown)?;
     eprintln!(
         "armd: {} ticks, {} missed deadlines, {} telemetry rows ({} dropped, {} unwritten); output in {}",
         report.summary.counters.ticks,
@@ -179,19 +212,16 @@ fn start(args: Args) -> Result<(), String> {
     if report.output_faults.is_empty() {
         return Ok(());
     }
-    let faults: Vec<String> = report.output_faults.iter().map(|e| e.to_string()).collect();
-    Err(format!(
-        "the run went on, but some records were not written:\n  {}",
-        faults.join("\n  ")
-    ))
+    let faults: Vec<String> = report.output_faults.iter().map(|e| with_chain(e)).collect();
+    Err(ArmdError::RecordsUnwritten(faults))
 }
 
 /// `--telemetry-cap-mb` in bytes; 0 means no bound.
-fn telemetry_cap_bytes(mib: u64) -> Result<Option<u64>, String> {
+fn telemetry_cap_bytes(mib: u64) -> Result<Option<u64>, ArmdError> {
     if mib == 0 {
         return Ok(None);
     }
     mib.checked_mul(1 << 20)
         .map(Some)
-        .ok_or_else(|| format!("--telemetry-cap-mb {mib} is beyond {} MiB", u64::MAX >> 20))
+        .ok_or(ArmdError::TelemetryCap(mib))
 }
