@@ -315,18 +315,19 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         slowed < 1.0,
         "precondition: 200 kg slows the step ({slowed})"
     );
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
-        .unwrap();
-    backend.activate(0).unwrap();
+    let mut backend = Driver::new(KinematicBackend::new())
+        .start(
+            BackendSetup::at_world_start(model.clone(), world.clone()),
+            0,
+        )
+        .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
     let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
     let stall_ticks = 6000u64;
     let mut stall_from = None;
-    let mut measured = backend.read().unwrap();
+    let mut measured = backend.read();
     let mut ends = Vec::new();
     let mut in_transfer = 0u64;
     let mut came_to_rest = false;
@@ -396,7 +397,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
                 machine.magnet_on(),
             );
             backend.apply(&sp, now).unwrap();
-            measured = backend.read().unwrap();
+            measured = backend.read();
         }
         previous = s;
         if let Some(end) = out.finished {
@@ -423,7 +424,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        ends[0].reason
+        ends[0].abort
     );
 }
 
