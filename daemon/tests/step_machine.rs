@@ -352,14 +352,13 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         let out = machine.tick_aged(&view(&measured), age_ns);
         let s = *machine.setpoint();
         let allowed = machine.hold_acceleration();
-        for j in 0..7 {
+        for (j, share) in allowed.iter().enumerate() {
             let acceleration = (s.qd[j] - previous.qd[j]).abs() / DT;
             assert!(
-                acceleration <= 2.0 * allowed[j] + 1e-6,
+                acceleration <= 2.0 * share + 1e-6,
                 "tick {tick}: joint {} changes speed at {acceleration} rad/s^2, beyond twice the \
-                 hold share {}",
+                 hold share {share}",
                 j + 1,
-                allowed[j]
             );
         }
         if let Some(n) = stalled_for {

@@ -33,10 +33,9 @@ fn world_with_base_under_end1() -> World {
 }
 
 fn driver(options: PhysicsOptions, world: World) -> ActiveDriver<PhysicsArm> {
-    let driver = Driver::new(PhysicsBackend::with_options(options))
+    Driver::new(PhysicsBackend::with_options(options))
         .start(BackendSetup::at_world_start(arm(), world), T0)
-        .expect("configure and activate");
-    driver
+        .expect("configure and activate")
 }
 
 fn distance(a: &Pose, b: &Pose) -> f64 {

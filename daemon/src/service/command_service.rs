@@ -50,8 +50,6 @@ struct Planning {
     stopped: bool,
 }
 
-/// The text every goal sent while another is planned or runs is refused with.
-
 /// Runs until the loop has finished. Errors opening ports are returned at once.
 pub fn run(
     config: &DaemonConfig,
@@ -304,24 +302,30 @@ impl CommandService<'_> {
     }
 
     /// The loop's newest state if a goal may start from it; else why not.
-    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, Abort> {
+    /// (The refusal is boxed: an [`Abort`] carries its text inline, and this is the
+    /// command thread, not the loop.)
+    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, Box<Abort>> {
         if self.handoff.goal_busy.load(Ordering::Acquire) {
-            return Err(Abort::busy_with_goal());
+            return Err(Box::new(Abort::busy_with_goal()));
         }
         self.refresh();
         let Some(snapshot) = self.latest else {
-            return Err(Abort::waiting_for_backend());
+            return Err(Box::new(Abort::waiting_for_backend()));
         };
         if snapshot.goal_id.is_some() {
-            return Err(Abort::busy_with_goal());
+            return Err(Box::new(Abort::busy_with_goal()));
         }
         if let Some(f) = snapshot.fault {
-            return Err(Abort::fault_holds(f.kind.name(), f.detail, remedy(f.kind)));
+            return Err(Box::new(Abort::fault_holds(
+                f.kind.name(),
+                f.detail,
+                remedy(f.kind),
+            )));
         }
         if !snapshot.backend_alive {
-            return Err(Abort::no_live_feedback(
+            return Err(Box::new(Abort::no_live_feedback(
                 snapshot.feedback_age_ns / 1_000_000,
-            ));
+            )));
         }
         Ok(snapshot)
     }
