@@ -2,12 +2,13 @@
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
+use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{OutcomeCode, PhaseCode, Setpoint};
+use inchworm_protocol::{AbortCause, OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
@@ -48,21 +49,19 @@ fn run_walk_stopping(
         .plan_walk(stance, q0, targets)
         .expect("the default walk plans");
 
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(
-            model.clone(),
-            sim_world.clone(),
-        ))
-        .unwrap();
-    backend.activate(0).unwrap();
+    let mut backend = Driver::new(KinematicBackend::new())
+        .start(
+            BackendSetup::at_world_start(model.clone(), sim_world.clone()),
+            0,
+        )
+        .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine
         .start(7, plan)
         .expect("the machine starts at the plan's start");
 
     let mut ends = Vec::new();
-    let mut measured = backend.read().unwrap();
+    let mut measured = backend.read();
     let mut previous = machine.setpoint().q;
     let mut tick = 0u64;
     while tick < 200_000 {
@@ -96,7 +95,7 @@ fn run_walk_stopping(
             machine.magnet_on(),
         );
         backend.apply(&sp, now).unwrap();
-        measured = backend.read().unwrap();
+        measured = backend.read();
         let latched = view(&measured).latched;
         assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
         assert!(
@@ -128,7 +127,7 @@ fn a_two_step_walk_succeeds_and_ends_in_double_support_on_the_third_base() {
         run.ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        run.ends[0].reason
+        run.ends[0].abort
     );
     assert_eq!(run.ends[0].goal_id, 7);
     assert_eq!(run.final_latched, [true, true]);
@@ -146,7 +145,7 @@ proptest! {
         let run = run_walk(&[1, 2], &world, Some(stop_at));
         prop_assert_eq!(run.ends.len(), 1, "exactly one outcome");
         let end = run.ends[0];
-        prop_assert!(end.outcome == OutcomeCode::Succeeded || (end.outcome == OutcomeCode::Aborted && end.reason.as_str().contains("stopped")), "{:?}", end);
+        prop_assert!(end.outcome == OutcomeCode::Succeeded || (end.outcome == OutcomeCode::Aborted && end.abort.cause == AbortCause::StoppedByRequest), "{:?}", end);
         prop_assert!(run.final_latched[0] || run.final_latched[1]);
     }
 
@@ -161,7 +160,8 @@ proptest! {
         let run = run_walk(&[1, 2], &sim_world, None);
         prop_assert_eq!(run.ends.len(), 1);
         prop_assert_eq!(run.ends[0].outcome, OutcomeCode::Aborted);
-        prop_assert!(run.ends[0].reason.as_str().contains("after 3 attempts"), "{:?}", run.ends[0].reason);
+        prop_assert_eq!(run.ends[0].abort.cause, AbortCause::LatchNotConfirmed, "{:?}", run.ends[0].abort);
+        prop_assert!(run.ends[0].abort.reason.as_str().contains("after 3 attempts"), "{:?}", run.ends[0].abort);
         prop_assert_eq!(run.final_latched, [true, false]);
         prop_assert_eq!(run.final_stance.support_base, 0);
     }
@@ -179,7 +179,7 @@ fn a_stop_in_double_support_completes_that_step() {
         last.ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        last.ends[0].reason
+        last.ends[0].abort
     );
     assert_eq!(last.final_latched, [true, true]);
 
@@ -187,7 +187,11 @@ fn a_stop_in_double_support_completes_that_step() {
     assert_eq!(first_of_two.ends.len(), 1);
     assert_eq!(first_of_two.ends[0].outcome, OutcomeCode::Aborted);
     assert_eq!(
-        first_of_two.ends[0].reason.as_str(),
+        first_of_two.ends[0].abort.cause,
+        AbortCause::StoppedByRequest
+    );
+    assert_eq!(
+        first_of_two.ends[0].abort.reason.as_str(),
         "stopped by request after step 1 of 2"
     );
 }
@@ -209,18 +213,19 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         dt: DT,
     };
     let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
-        .unwrap();
-    backend.activate(0).unwrap();
+    let mut backend = Driver::new(KinematicBackend::new())
+        .start(
+            BackendSetup::at_world_start(model.clone(), world.clone()),
+            0,
+        )
+        .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
     let stall_ticks = 800u64;
     let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
     let mut stall_from = None;
-    let mut measured = backend.read().unwrap();
+    let mut measured = backend.read();
     let mut ends = Vec::new();
     let mut held_at = None;
     let mut in_transfer = 0u64;
@@ -264,7 +269,7 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
                 machine.magnet_on(),
             );
             backend.apply(&sp, now).unwrap();
-            measured = backend.read().unwrap();
+            measured = backend.read();
         }
         if let Some(end) = out.finished {
             ends.push(end);
@@ -282,7 +287,7 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        ends[0].reason
+        ends[0].abort
     );
 }
 
@@ -310,18 +315,19 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         slowed < 1.0,
         "precondition: 200 kg slows the step ({slowed})"
     );
-    let mut backend = Driver::new(KinematicBackend::new());
-    backend
-        .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
-        .unwrap();
-    backend.activate(0).unwrap();
+    let mut backend = Driver::new(KinematicBackend::new())
+        .start(
+            BackendSetup::at_world_start(model.clone(), world.clone()),
+            0,
+        )
+        .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
     let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
     let stall_ticks = 6000u64;
     let mut stall_from = None;
-    let mut measured = backend.read().unwrap();
+    let mut measured = backend.read();
     let mut ends = Vec::new();
     let mut in_transfer = 0u64;
     let mut came_to_rest = false;
@@ -346,14 +352,13 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         let out = machine.tick_aged(&view(&measured), age_ns);
         let s = *machine.setpoint();
         let allowed = machine.hold_acceleration();
-        for j in 0..7 {
+        for (j, share) in allowed.iter().enumerate() {
             let acceleration = (s.qd[j] - previous.qd[j]).abs() / DT;
             assert!(
-                acceleration <= 2.0 * allowed[j] + 1e-6,
+                acceleration <= 2.0 * share + 1e-6,
                 "tick {tick}: joint {} changes speed at {acceleration} rad/s^2, beyond twice the \
-                 hold share {}",
+                 hold share {share}",
                 j + 1,
-                allowed[j]
             );
         }
         if let Some(n) = stalled_for {
@@ -391,7 +396,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
                 machine.magnet_on(),
             );
             backend.apply(&sp, now).unwrap();
-            measured = backend.read().unwrap();
+            measured = backend.read();
         }
         previous = s;
         if let Some(end) = out.finished {
@@ -418,7 +423,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        ends[0].reason
+        ends[0].abort
     );
 }
 
@@ -464,8 +469,8 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     // The arm lags: 0.1 rad behind on every joint, at half the setpoint's speed.
     let measured_q = ahead.q - ahead.qd.map(|v| 0.1 * v.signum());
     let measured_qd = ahead.qd * 0.5;
-    let reason = inchworm_protocol::Reason::new("tracking error: test");
-    let at_once = machine.hold_at(stance, measured_q, measured_qd, reason);
+    let abort = Abort::tracking_error("test");
+    let at_once = machine.hold_at(stance, measured_q, measured_qd, abort);
     assert!(at_once.is_none(), "the goal ends once the arm is at rest");
     let limit = machine.hold_acceleration();
     let mut previous = *machine.setpoint();
@@ -490,6 +495,10 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     }
     assert_eq!(ends.len(), 1);
     assert_eq!(ends[0].outcome, OutcomeCode::Aborted);
-    assert_eq!(ends[0].reason.as_str(), "tracking error: test");
+    assert_eq!(
+        ends[0].abort, abort,
+        "the goal ends with the hold's cause and words"
+    );
+    assert_eq!(ends[0].abort.cause, AbortCause::TrackingError);
     assert_eq!(machine.setpoint().qd, JointVector::zeros(), "at rest");
 }
