@@ -15,7 +15,7 @@ use crate::{
     trig::sin_cos,
     JointVector, Pose, JOINTS,
 };
-use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use nalgebra::{Isometry3, Matrix3, Translation3, UnitQuaternion, Vector3};
 
 /// An end of the symmetric arm. `End0` is next to joint 1, `End1` next to joint 7.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
@@ -197,7 +197,9 @@ impl Chain {
     }
 
     /// FK with the six chain joints `first..first + 6` free and the other
-    /// one folded into `head` and `tail` (from `fold_lock`).
+    /// one folded into `head` and `tail` (from `fold_lock`): the product
+    /// that `BranchCheck` splits, kept as its reference in the tests.
+    #[cfg(test)]
     pub(crate) fn fk_six(
         &self,
         q: &JointVector,
@@ -214,6 +216,12 @@ impl Chain {
         }
         let (s, c) = trig[5];
         frame.turn_then(c, s, tail)
+    }
+
+    /// The angle chain joint `k` turns its link by: `theta_k + o_k`.
+    #[inline]
+    fn link_angle(&self, k: usize, q: &JointVector) -> f64 {
+        self.theta(k, q) + self.link_offsets[k]
     }
 
     /// The DH frames of the model in order from the chain's base end,
@@ -261,5 +269,236 @@ impl Chain {
         }
         let tip = frame.turn(self.end_turn.0, self.end_turn.1);
         (directions, points, tip.to_pose())
+    }
+}
+
+/// The FK check of the branches of one closed-form call, to the tolerance
+/// of `Frame::within`, for a few of the products of a full FK a branch.
+///
+/// With the six free chain joints `first..first + 6` (local 0..6, the
+/// locked one folded into `head` and `tail` as for `fk_six`), the chain is
+/// `F = Pre Mid Post`: `Pre = head Rz(a_0) L_0 .. Rz(a_(p-1)) L_(p-1)`,
+/// `Mid = Rz(a_p) L_p Rz(a_(p+1)) L_(p+1) Rz(a_(p+2))` and
+/// `Post = L_(p+2) .. Rz(a_5) tail`. `F = T` exactly when
+/// `Mid = G = Pre^-1 T Post^-1`; and the gaps of `F` against `T` (position
+/// of the tip, angle of the rotation) are those of `Mid` against `G` with
+/// the position taken at `Post`'s origin, since `Pre` and `Post` are rigid
+/// (`Frame::within_at`). Every branch is checked whole, from its own joint
+/// values; what the split saves is that the closed form's branches share
+/// the joints outside `Mid` (the first free joint's two values and the
+/// wrist's four pairs, when `Mid` holds the three parallel joints: `p = 1`,
+/// or `p = 2` for a chain solved on the inverse pose), so `Pre`, `Post` and
+/// `G` are formed again only when those joint values change (compared bit
+/// for bit), and each branch costs three `sin_cos` and two links.
+pub(crate) struct BranchCheck {
+    first: usize,
+    split: usize,
+    head: Frame,
+    tail: Frame,
+    target: Frame,
+    tolerance: f64,
+    /// The angles `Pre` was formed for, `Pre.r^T T.r` and `Pre^-1 T.t`.
+    pre: Option<([u64; 2], Matrix3<f64>, Vector3<f64>)>,
+    /// The angles `Post` was formed for, and `Post`.
+    post: Option<([u64; 2], Frame)>,
+    /// `G.r`, for the current `pre` and `post`.
+    gap_rotation: Option<Matrix3<f64>>,
+}
+
+impl BranchCheck {
+    /// The check of branches against `target` for the free joints from
+    /// `first`, split before local joint `split` (1 or 2: `Pre` and `Post`
+    /// hold one or two joints; the last free joint's link is in `tail`).
+    pub(crate) fn new(
+        first: usize,
+        split: usize,
+        head: Frame,
+        tail: Frame,
+        target: Frame,
+        tolerance: f64,
+    ) -> BranchCheck {
+        debug_assert!(
+            (1..=2).contains(&split),
+            "Pre and Post hold one or two joints"
+        );
+        BranchCheck {
+            first,
+            split,
+            head,
+            tail,
+            target,
+            tolerance,
+            pre: None,
+            post: None,
+            gap_rotation: None,
+        }
+    }
+
+    /// Whether `fk_six(q)` is within the tolerance of the target (to
+    /// rounding: the same products in another order).
+    pub(crate) fn passes(&mut self, chain: &Chain, q: &JointVector) -> bool {
+        let (first, split) = (self.first, self.split);
+        let angle = |i: usize| chain.link_angle(first + i, q);
+        let link = |i: usize| &chain.links[first + i];
+        let mut pre_key = [0u64; 2];
+        for (i, key) in pre_key.iter_mut().enumerate().take(split) {
+            *key = angle(i).to_bits();
+        }
+        let mut post_key = [0u64; 2];
+        for (i, key) in post_key.iter_mut().enumerate().take(3 - split) {
+            *key = angle(split + 3 + i).to_bits();
+        }
+        if self.pre.is_none_or(|(key, _, _)| key != pre_key) {
+            let mut pre = self.head;
+            for i in 0..split {
+                let (s, c) = sin_cos(angle(i));
+                pre = pre.turn_link(c, s, link(i));
+            }
+            let back = pre.r.transpose();
+            self.pre = Some((
+                pre_key,
+                back * self.target.r,
+                back * (self.target.t - pre.t),
+            ));
+            self.gap_rotation = None;
+        }
+        if self.post.is_none_or(|(key, _)| key != post_key) {
+            let mut post = link(split + 2).frame();
+            for i in split + 3..5 {
+                let (s, c) = sin_cos(angle(i));
+                post = post.turn_link(c, s, link(i));
+            }
+            let (s, c) = sin_cos(angle(5));
+            self.post = Some((post_key, post.turn_then(c, s, &self.tail)));
+            self.gap_rotation = None;
+        }
+        let (Some((_, pre_rotation, point)), Some((_, post))) = (self.pre, self.post) else {
+            unreachable!("both formed above");
+        };
+        let gap_rotation = *self
+            .gap_rotation
+            .get_or_insert_with(|| pre_rotation * post.r.transpose());
+        let trig: [(f64, f64); 3] = std::array::from_fn(|i| sin_cos(angle(split + i)));
+        let mid = link(split)
+            .turned(trig[0].1, trig[0].0)
+            .turn_link(trig[1].1, trig[1].0, link(split + 1))
+            .turn(trig[2].1, trig[2].0);
+        mid.within_at(&post.t, &point, &gap_rotation, self.tolerance)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit(state: &mut u64) -> f64 {
+        *state ^= *state << 13;
+        *state ^= *state >> 7;
+        *state ^= *state << 17;
+        (*state >> 11) as f64 / (1u64 << 53) as f64
+    }
+
+    /// `target` moved by `distance` (m) along a seeded direction and turned
+    /// by `angle` (rad) about another.
+    fn moved(target: &Frame, distance: f64, angle: f64, state: &mut u64) -> Frame {
+        let direction = |state: &mut u64| {
+            Vector3::new(unit(state) - 0.5, unit(state) - 0.5, unit(state) - 0.5).normalize()
+        };
+        let turn = UnitQuaternion::from_axis_angle(
+            &nalgebra::Unit::new_normalize(direction(state)),
+            angle,
+        );
+        Frame {
+            r: target.r * turn.to_rotation_matrix().into_inner(),
+            t: target.t + distance * direction(state),
+        }
+    }
+
+    /// Every chain and lock the closed form solves, with its split.
+    fn setups() -> Vec<(Chain, bool, usize)> {
+        let mut out = Vec::new();
+        for name in ["default", "seed"] {
+            let model = ArmModel::preset(name).unwrap();
+            for end in [ArmEnd::End0, ArmEnd::End1] {
+                let chain = Chain::new(&model, end);
+                for tip in [false, true] {
+                    let reduced = chain.reduced[usize::from(tip)].expect("both presets reduce");
+                    out.push((chain, tip, 1 + usize::from(reduced.inverted)));
+                }
+            }
+        }
+        out
+    }
+
+    /// The split check gives the verdict of the full six-joint FK, at every
+    /// split, for targets on both sides of the tolerance in position and in
+    /// angle; only gaps within rounding of the tolerance may differ.
+    #[test]
+    fn the_split_check_agrees_with_the_full_fk_on_both_sides_of_the_tolerance() {
+        let tolerance = 1e-9;
+        let mut state = 0x5eed_0b5e_55ed_u64;
+        let mut checked = [0usize; 2];
+        for (chain, tip, _) in setups() {
+            for _ in 0..300 {
+                let q = JointVector::from_fn(|_, _| 9.0 * unit(&mut state) - 4.5);
+                let locked = if tip { JOINTS - 1 } else { 0 };
+                let (first, head, tail) = chain.fold_lock(tip, chain.theta(locked, &q));
+                let exact = chain.fk_six(&q, first, &head, &tail);
+                for (distance, angle) in [
+                    (0.0, 0.0),
+                    (0.5e-9, 0.0),
+                    (0.0, 0.5e-9),
+                    (0.7e-9, 0.7e-9),
+                    (1.1e-9, 0.0),
+                    (0.0, 1.1e-9),
+                    (3e-9, 3e-9),
+                    (1e-3, 0.0),
+                    (0.0, 0.2),
+                    (0.0, 3.0),
+                ] {
+                    let target = moved(&exact, distance, angle, &mut state);
+                    let full = exact.within(&target, tolerance);
+                    for split in [1, 2] {
+                        let mut check =
+                            BranchCheck::new(first, split, head, tail, target, tolerance);
+                        assert_eq!(
+                            check.passes(&chain, &q),
+                            full,
+                            "{:?} tip {tip} split {split}: {distance:e} m {angle:e} rad",
+                            chain.base
+                        );
+                    }
+                    checked[usize::from(full)] += 1;
+                }
+            }
+        }
+        assert!(checked[0] > 1000 && checked[1] > 1000, "{checked:?}");
+    }
+
+    /// What is formed once and kept follows the joint values: changing any
+    /// one free joint of a passing vector by 1e-6 fails the check, and the
+    /// vector passes again after, in every order of calls.
+    #[test]
+    fn the_kept_products_follow_every_free_joint() {
+        let mut state = 0xc0ff_ee11_u64;
+        for (chain, tip, split) in setups() {
+            let q = JointVector::from_fn(|_, _| 6.0 * unit(&mut state) - 3.0);
+            let locked = if tip { JOINTS - 1 } else { 0 };
+            let (first, head, tail) = chain.fold_lock(tip, chain.theta(locked, &q));
+            let target = chain.fk_six(&q, first, &head, &tail);
+            let mut check = BranchCheck::new(first, split, head, tail, target, 1e-9);
+            assert!(check.passes(&chain, &q));
+            for free in 0..6 {
+                let mut other = q;
+                other[chain.model_index[first + free]] += 1e-6;
+                assert!(!check.passes(&chain, &other), "free joint {free}");
+                assert!(check.passes(&chain, &q), "back from free joint {free}");
+                assert!(!check.passes(&chain, &other), "free joint {free} again");
+            }
+            // The locked joint is folded into head and tail: not a free joint.
+            let mut locked_moved = q;
+            locked_moved[chain.model_index[locked]] += 1e-6;
+            assert!(check.passes(&chain, &locked_moved));
+        }
     }
 }

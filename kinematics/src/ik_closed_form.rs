@@ -1,8 +1,10 @@
 //! Closed-form IK with one end joint locked: three parallel axes remain,
 //! up to 8 branches (the solve itself is in `ik_reduced`). Every returned
-//! branch is checked by FK of the returned vector against the target.
+//! branch is checked by FK of the returned vector against the target
+//! (`BranchCheck`: the whole chain, with the products the branches share
+//! formed once).
 use crate::{
-    chain::Chain,
+    chain::{BranchCheck, Chain},
     error::IkError,
     ik_reduced::{canonical_branches, Failure},
     model::JointLimits,
@@ -94,16 +96,13 @@ fn is_finite_pose(pose: &Pose) -> bool {
 }
 
 /// The branches of one closed-form solve, wrapped into the limits but not
-/// yet checked, and what the FK check needs: the locked joint folded, once,
-/// into the frames before and after the six free joints.
+/// yet checked, and the FK check: the locked joint folded, once, into the
+/// frames before and after the six free joints.
 struct Candidates {
     branches: [JointVector; 8],
     len: usize,
     failure: Failure,
-    first: usize,
-    head: Frame,
-    tail: Frame,
-    target: Frame,
+    check: BranchCheck,
 }
 
 impl Candidates {
@@ -111,10 +110,7 @@ impl Candidates {
     /// position and rotation residuals below `BRANCH_TOLERANCE`. A failure
     /// is remembered as the reason if no branch passes.
     fn check(&mut self, chain: &Chain, q: &JointVector) -> bool {
-        let ok = chain
-            .fk_six(q, self.first, &self.head, &self.tail)
-            .within(&self.target, BRANCH_TOLERANCE)
-            && q.iter().all(|v| v.is_finite());
+        let ok = q.iter().all(|v| v.is_finite()) && self.check.passes(chain, q);
         if !ok && self.failure.singular.is_none() {
             self.failure.singular = Some(IkError::Singular {
                 kind: "branch inaccurate near a singularity",
@@ -178,14 +174,14 @@ fn candidates(
         before.inverse().then(&target_frame).then(&after.inverse())
     };
 
+    // The branches share the joints outside the three parallel ones, which
+    // are free joints 1..4 of the chain (2..5 when solved on the inverse).
+    let split = 1 + usize::from(reduced.inverted);
     let mut out = Candidates {
         branches: [JointVector::zeros(); 8],
         len: 0,
         failure: Failure::default(),
-        first,
-        head,
-        tail,
-        target: target_frame,
+        check: BranchCheck::new(first, split, head, tail, target_frame, BRANCH_TOLERANCE),
     };
     let mut phis = [[0.0; 6]; 8];
     let count = canonical_branches(&reduced, &m, &mut phis, &mut out.failure);

@@ -13,7 +13,7 @@
 //!    (2 branches);
 //! 3. `phi6` and the sum of the parallel angles follow from the rotation;
 //! 4. the planar 3R (law of cosines) gives `phi2`, `phi3`, `phi4` (2 branches).
-use crate::{chain::Chain, error::IkError, transform::Frame, Pose};
+use crate::{chain::Chain, error::IkError, transform::Frame, trig::atan2, Pose};
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 
 /// Below this |sin| of the angle between the wrist axis and the parallel
@@ -169,12 +169,12 @@ fn unturn(c: f64, s: f64, v: &Vector3<f64>) -> Vector3<f64> {
 }
 
 /// `base +- acos(cosine)` with the cosine and sine of each, from those of
-/// `base` and from `cosine` itself: no further trigonometry.
+/// `base` and from `cosine` itself: one arc tangent, no further trigonometry.
 #[inline]
 fn plus_minus_acos(base: f64, cos_base: f64, sin_base: f64, cosine: f64) -> [(f64, f64, f64); 2] {
     let cosine = cosine.clamp(-1.0, 1.0);
-    let spread = cosine.acos();
     let sine = ((1.0 - cosine) * (1.0 + cosine)).sqrt();
+    let spread = atan2(sine, cosine);
     [
         (
             base + spread,
@@ -190,8 +190,11 @@ fn plus_minus_acos(base: f64, cos_base: f64, sin_base: f64, cosine: f64) -> [(f6
 }
 
 /// The canonical 6R solve; writes up to 8 angle sets, returns how many.
-/// Each angle comes from one `atan2` or `acos`; the rotations built from
-/// the angles use sines and cosines known from the same vectors.
+/// Each angle comes from one arc tangent (`trig::atan2`, inlined; an arc
+/// cosine is the arc tangent of the sine the solve needs anyway); the
+/// rotations built from the angles use sines and cosines known from the same
+/// vectors. Lengths are plain square roots, not `hypot`: every vector here
+/// is a unit vector or within the reach bound, so nothing overflows.
 pub(crate) fn canonical_branches(
     r: &ReducedChain,
     m: &Frame,
@@ -204,7 +207,7 @@ pub(crate) fn canonical_branches(
     let a = wrist.x * r.u.x + wrist.y * r.u.y;
     let b = wrist.y * r.u.x - wrist.x * r.u.y;
     let rhs = r.wrist_height - wrist.z * r.u.z;
-    let radius = a.hypot(b);
+    let radius = (a * a + b * b).sqrt();
     if radius < 1e-12 {
         failure.singular = Some(IkError::Singular {
             kind: "wrist point on the axis of the first free joint",
@@ -221,7 +224,7 @@ pub(crate) fn canonical_branches(
     }
     let [l1, l2] = r.link;
     let mut count = 0;
-    for (phi1, c, s) in plus_minus_acos(b.atan2(a), a / radius, b / radius, c1) {
+    for (phi1, c, s) in plus_minus_acos(atan2(b, a), a / radius, b / radius, c1) {
         // 2. phi5 from the angle between the last axis and the parallel axes.
         let c5 = (unturn(c, s, &z6).dot(&r.u) - r.vz_w4z) / r.radius5;
         if c5.abs() > 1.0 + 1e-12 {
@@ -238,43 +241,43 @@ pub(crate) fn canonical_branches(
         let n_mat = r.r1t * turned;
         let wrist_local = r.r1t * (unturn(c, s, &wrist) - r.t1);
         let bv: Vector3<f64> = n_mat.row(2).transpose();
-        let bv_xy = bv.x.hypot(bv.y);
-        if bv_xy < WRIST_SINGULARITY {
+        let bv_xy2 = bv.x * bv.x + bv.y * bv.y;
+        if bv_xy2 < WRIST_SINGULARITY * WRIST_SINGULARITY {
             failure.singular = Some(IkError::Singular {
                 kind: "wrist axis parallel to the parallel axes",
             });
             continue;
         }
-        let bv_angle = bv.y.atan2(bv.x);
         for (phi5, c, s) in plus_minus_acos(r.base5, r.cos_base5, r.sin_base5, c5) {
             // 3. phi6 and the sum of the parallel angles; `av` and `x0` are
             // rows 2 and 0 of `R4 Rz(phi5) R5`.
             let av = r.r5t * unturn(c, s, &r.r4_row2);
-            let av_xy = av.x.hypot(av.y);
-            if av_xy < WRIST_SINGULARITY {
+            let av_xy2 = av.x * av.x + av.y * av.y;
+            if av_xy2 < WRIST_SINGULARITY * WRIST_SINGULARITY {
                 failure.singular = Some(IkError::Singular {
                     kind: "wrist axis parallel to the parallel axes",
                 });
                 continue;
             }
-            let phi6 = av.y.atan2(av.x) - bv_angle;
-            let scale = 1.0 / (av_xy * bv_xy);
-            let c6 = (av.x * bv.x + av.y * bv.y) * scale;
-            let s6 = (av.y * bv.x - av.x * bv.y) * scale;
+            // phi6 is the angle of `av` less that of `bv` (in the xy plane).
+            let (c6, s6) = (av.x * bv.x + av.y * bv.y, av.y * bv.x - av.x * bv.y);
+            let phi6 = atan2(s6, c6);
+            let scale = 1.0 / (av_xy2 * bv_xy2).sqrt();
+            let (c6, s6) = (c6 * scale, s6 * scale);
             let y = unturn(c6, s6, &(r.r5t * unturn(c, s, &r.r4_row0)));
             let (sum_c, sum_s) = ((n_mat.row(0) * y).x, (n_mat.row(1) * y).x);
-            let sum = sum_s.atan2(sum_c);
+            let sum = atan2(sum_s, sum_c);
             // 4. the planar 3R.
-            let norm = sum_c.hypot(sum_s);
+            let norm = (sum_c * sum_c + sum_s * sum_s).sqrt();
             let (cs, ss) = (sum_c / norm, sum_s / norm);
             let o = &r.wrist_offset;
             let dx = wrist_local.x - (cs * o.x - ss * o.y);
             let dy = wrist_local.y - (ss * o.x + cs * o.y);
-            let distance = dx.hypot(dy);
-            let cos_elbow = (distance * distance - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
+            let distance2 = dx * dx + dy * dy;
+            let cos_elbow = (distance2 - l1 * l1 - l2 * l2) / (2.0 * l1 * l2);
             if cos_elbow.abs() > 1.0 + NEAR_STRETCHED {
                 failure.reach = Some(IkError::OutOfReach {
-                    distance,
+                    distance: distance2.sqrt(),
                     min_reach: (l1 - l2).abs(),
                     max_reach: l1 + l2,
                 });
@@ -287,10 +290,10 @@ pub(crate) fn canonical_branches(
                 continue;
             }
             let cos_elbow = cos_elbow.clamp(-1.0, 1.0);
-            let elbow = cos_elbow.acos();
             let sin_elbow = ((1.0 - cos_elbow) * (1.0 + cos_elbow)).sqrt();
-            let toward = dy.atan2(dx);
-            let bend = (l2 * sin_elbow).atan2(l1 + l2 * cos_elbow);
+            let elbow = atan2(sin_elbow, cos_elbow);
+            let toward = atan2(dy, dx);
+            let bend = atan2(l2 * sin_elbow, l1 + l2 * cos_elbow);
             for (delta, bend) in [(elbow, bend), (-elbow, -bend)] {
                 let psi1 = toward - bend;
                 let phi2 = psi1 - r.link_angle[0];

@@ -140,14 +140,35 @@ impl Frame {
     }
 
     /// Whether `gap(other)` is below `tolerance` in both parts, without a
-    /// square root or an arc tangent: `atan2(s, c) < tol` holds exactly when
-    /// `c > 0` and `s < c tan(tol)`.
-    #[inline]
+    /// square root or an arc tangent (the tests' reference for `within_at`).
+    #[cfg(test)]
     pub fn within(&self, other: &Frame, tolerance: f64) -> bool {
-        if (self.t - other.t).norm_squared() >= tolerance * tolerance {
+        self.within_at(&Vector3::zeros(), &other.t, &other.r, tolerance)
+    }
+
+    /// `within` for a frame `self` is the middle of: whether the point
+    /// `lever` (in `self`'s end frame) lands within `tolerance` of `point`,
+    /// and `self.r` within `tolerance` (rad) of `rotation`. With
+    /// `A self B = T` wanted, `lever = B.t`, `point = A^-1 T.t` and
+    /// `rotation = A.r^T T.r B.r^T`, these are exactly the position and
+    /// rotation gaps of `A self B` against `T`. The rotation test
+    /// `atan2(s, c) < tol` holds exactly when `c > 0` and `s < c tan(tol)`.
+    #[inline]
+    pub fn within_at(
+        &self,
+        lever: &Vector3<f64>,
+        point: &Vector3<f64>,
+        rotation: &Matrix3<f64>,
+        tolerance: f64,
+    ) -> bool {
+        if (self.r * lever + self.t - point).norm_squared() >= tolerance * tolerance {
             return false;
         }
-        let (cosine, sine) = self.rotation_gap_parts(other);
+        let other = Frame {
+            r: *rotation,
+            t: *point,
+        };
+        let (cosine, sine) = self.rotation_gap_parts(&other);
         let bound = cosine * tolerance.tan();
         cosine > 0.0 && sine < bound
     }
@@ -166,6 +187,18 @@ pub(crate) struct Link {
 impl Link {
     pub fn frame(&self) -> Frame {
         Frame::IDENTITY.turn_link(1.0, 0.0, self)
+    }
+
+    /// `Rz(theta) * self` for `c = cos theta`, `s = sin theta`: the
+    /// `turn_link` of the identity, without its products by 0 and 1.
+    #[inline]
+    pub fn turned(&self, c: f64, s: f64) -> Frame {
+        let (cb, sb) = (self.cos_beta, self.sin_beta);
+        let t = &self.t;
+        Frame {
+            r: Matrix3::new(c, -cb * s, sb * s, s, cb * c, -sb * c, 0.0, sb, cb),
+            t: Vector3::new(c * t.x - s * t.y, s * t.x + c * t.y, t.z),
+        }
     }
 }
 
