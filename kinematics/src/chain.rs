@@ -11,7 +11,7 @@
 use crate::{
     ik_reduced::{reduce_for_lock, ReducedChain},
     model::ArmModel,
-    transform::{Frame, Link},
+    transform::{Frame, GapBound, Link},
     trig::sin_cos,
     JointVector, Pose, JOINTS,
 };
@@ -80,6 +80,8 @@ pub struct Chain {
     /// The reduced 6R problems for a locked base joint and a locked tip
     /// joint; `None` when the model lacks the three-parallel-axes structure.
     pub(crate) reduced: [Option<ReducedChain>; 2],
+    /// `reach_bound`, summed once.
+    reach: f64,
 }
 
 /// The constant part of a DH row: `Rz(offset) Tz(d) Tx(a) Rx(alpha)`.
@@ -95,12 +97,7 @@ impl Chain {
     /// (m): the sum of the constant offsets between successive joint frames.
     /// A target further than this is out of reach whatever the joints do.
     pub fn reach_bound(&self) -> f64 {
-        self.head.translation.vector.norm()
-            + self
-                .tails
-                .iter()
-                .map(|t| t.translation.vector.norm())
-                .sum::<f64>()
+        self.reach
     }
 
     /// Chain rooted at `base`. For `End0` this is the model's DH chain
@@ -144,6 +141,11 @@ impl Chain {
             }),
             end_turn: (end_cos, end_sin),
             reduced: [None, None],
+            reach: head.translation.vector.norm()
+                + tails
+                    .iter()
+                    .map(|t| t.translation.vector.norm())
+                    .sum::<f64>(),
         };
         chain.reduced = [
             reduce_for_lock(&chain, false),
@@ -296,7 +298,7 @@ pub(crate) struct BranchCheck {
     head: Frame,
     tail: Frame,
     target: Frame,
-    tolerance: f64,
+    bound: GapBound,
     /// The angles `Pre` was formed for, `Pre.r^T T.r` and `Pre^-1 T.t`.
     pre: Option<([u64; 2], Matrix3<f64>, Vector3<f64>)>,
     /// The angles `Post` was formed for, and `Post`.
@@ -315,7 +317,7 @@ impl BranchCheck {
         head: Frame,
         tail: Frame,
         target: Frame,
-        tolerance: f64,
+        bound: GapBound,
     ) -> BranchCheck {
         debug_assert!(
             (1..=2).contains(&split),
@@ -327,7 +329,7 @@ impl BranchCheck {
             head,
             tail,
             target,
-            tolerance,
+            bound,
             pre: None,
             post: None,
             gap_rotation: None,
@@ -383,7 +385,7 @@ impl BranchCheck {
             .turned(trig[0].1, trig[0].0)
             .turn_link(trig[1].1, trig[1].0, link(split + 1))
             .turn(trig[2].1, trig[2].0);
-        mid.within_at(&post.t, &point, &gap_rotation, self.tolerance)
+        mid.within_at(&post.t, &point, &gap_rotation, &self.bound)
     }
 }
 
@@ -459,8 +461,14 @@ mod tests {
                     let target = moved(&exact, distance, angle, &mut state);
                     let full = exact.within(&target, tolerance);
                     for split in [1, 2] {
-                        let mut check =
-                            BranchCheck::new(first, split, head, tail, target, tolerance);
+                        let mut check = BranchCheck::new(
+                            first,
+                            split,
+                            head,
+                            tail,
+                            target,
+                            GapBound::new(tolerance),
+                        );
                         assert_eq!(
                             check.passes(&chain, &q),
                             full,
@@ -486,7 +494,7 @@ mod tests {
             let locked = if tip { JOINTS - 1 } else { 0 };
             let (first, head, tail) = chain.fold_lock(tip, chain.theta(locked, &q));
             let target = chain.fk_six(&q, first, &head, &tail);
-            let mut check = BranchCheck::new(first, split, head, tail, target, 1e-9);
+            let mut check = BranchCheck::new(first, split, head, tail, target, GapBound::new(1e-9));
             assert!(check.passes(&chain, &q));
             for free in 0..6 {
                 let mut other = q;

@@ -8,7 +8,7 @@ use crate::{
     error::IkError,
     ik_reduced::{canonical_branches, Failure},
     model::JointLimits,
-    transform::Frame,
+    transform::{Frame, GapBound},
     trig::sin_cos,
     JointVector, Pose, JOINTS,
 };
@@ -16,6 +16,7 @@ use std::f64::consts::PI;
 
 /// Largest FK residual (m, rad) a returned branch may have.
 pub const BRANCH_TOLERANCE: f64 = 1e-9;
+const BRANCH_BOUND: GapBound = GapBound::new(BRANCH_TOLERANCE);
 
 /// Which joint is held fixed, relative to the chain: the joint next to the
 /// chain's base end or next to its tip end.
@@ -181,7 +182,7 @@ fn candidates(
         branches: [JointVector::zeros(); 8],
         len: 0,
         failure: Failure::default(),
-        check: BranchCheck::new(first, split, head, tail, target_frame, BRANCH_TOLERANCE),
+        check: BranchCheck::new(first, split, head, tail, target_frame, BRANCH_BOUND),
     };
     let mut phis = [[0.0; 6]; 8];
     let count = canonical_branches(&reduced, &m, &mut phis, &mut out.failure);

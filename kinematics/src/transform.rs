@@ -143,25 +143,29 @@ impl Frame {
     /// square root or an arc tangent (the tests' reference for `within_at`).
     #[cfg(test)]
     pub fn within(&self, other: &Frame, tolerance: f64) -> bool {
-        self.within_at(&Vector3::zeros(), &other.t, &other.r, tolerance)
+        self.within_at(
+            &Vector3::zeros(),
+            &other.t,
+            &other.r,
+            &GapBound::new(tolerance),
+        )
     }
 
     /// `within` for a frame `self` is the middle of: whether the point
-    /// `lever` (in `self`'s end frame) lands within `tolerance` of `point`,
-    /// and `self.r` within `tolerance` (rad) of `rotation`. With
-    /// `A self B = T` wanted, `lever = B.t`, `point = A^-1 T.t` and
+    /// `lever` (in `self`'s end frame) lands within the bound of `point`,
+    /// and `self.r` within the bound (rad) of `rotation`. With `A self B = T`
+    /// wanted, `lever = B.t`, `point = A^-1 T.t` and
     /// `rotation = A.r^T T.r B.r^T`, these are exactly the position and
-    /// rotation gaps of `A self B` against `T`. The rotation test
-    /// `atan2(s, c) < tol` holds exactly when `c > 0` and `s < c tan(tol)`.
+    /// rotation gaps of `A self B` against `T`.
     #[inline]
     pub fn within_at(
         &self,
         lever: &Vector3<f64>,
         point: &Vector3<f64>,
         rotation: &Matrix3<f64>,
-        tolerance: f64,
+        bound: &GapBound,
     ) -> bool {
-        if (self.r * lever + self.t - point).norm_squared() >= tolerance * tolerance {
+        if (self.r * lever + self.t - point).norm_squared() >= bound.squared {
             return false;
         }
         let other = Frame {
@@ -169,8 +173,29 @@ impl Frame {
             t: *point,
         };
         let (cosine, sine) = self.rotation_gap_parts(&other);
-        let bound = cosine * tolerance.tan();
-        cosine > 0.0 && sine < bound
+        cosine > 0.0 && sine < cosine * bound.tan
+    }
+}
+
+/// One small tolerance (m for positions, rad for angles) as
+/// `Frame::within_at` compares against it, formed at compile time: its
+/// square, and its tangent, since `atan2(s, c) < tolerance` holds exactly
+/// when `c > 0` and `s < c tan(tolerance)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct GapBound {
+    squared: f64,
+    tan: f64,
+}
+
+impl GapBound {
+    /// For `0 < tolerance <= 1e-4`, where `tan x = x + x^3 / 3` to within
+    /// `2 x^5 / 15`, below a tenth of a unit in the last place.
+    pub const fn new(tolerance: f64) -> GapBound {
+        assert!(tolerance > 0.0 && tolerance <= 1e-4);
+        GapBound {
+            squared: tolerance * tolerance,
+            tan: tolerance + tolerance * tolerance * tolerance / 3.0,
+        }
     }
 }
 
@@ -262,6 +287,16 @@ mod tests {
                 .turn(c1, s1)
                 .gap(&frame);
             assert!(dp < 1e-15 && dr < 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_gap_bound_holds_the_tangent_of_its_tolerance() {
+        for tolerance in [1e-12, 1e-9, 1.2e-9, 3e-7, 1e-6, 1e-5, 1e-4] {
+            let bound = GapBound::new(tolerance);
+            let ulp = f64::EPSILON * tolerance;
+            assert!((bound.tan - tolerance.tan()).abs() <= ulp, "{tolerance:e}");
+            assert_eq!(bound.squared, tolerance * tolerance);
         }
     }
 
