@@ -161,22 +161,39 @@ fn bench(c: &mut Criterion) {
     group.finish();
 }
 
-/// Mean time per call (ns) over the pose set, repeated, and successes.
-fn measure(mut f: impl FnMut(&Case) -> bool, cases: &[Case], rounds: usize) -> (f64, usize) {
+/// What `measure` found: time per call (ns) at the 10th and 50th
+/// percentile of its rounds, and the successes over the pose set.
+struct Figures {
+    p10: f64,
+    p50: f64,
+    ok: usize,
+}
+
+/// Time per call over the whole pose set, once per round: a round is short
+/// (a few hundred microseconds for the closed form), so on a loaded machine
+/// most rounds run unpreempted and the low percentiles show the code, the
+/// median the machine.
+fn measure(mut f: impl FnMut(&Case) -> bool, cases: &[Case], rounds: usize) -> Figures {
     let mut ok = 0;
     for case in cases {
         ok += usize::from(f(case));
     }
-    let start = Instant::now();
-    for _ in 0..rounds {
-        for case in cases {
-            black_box(f(case));
-        }
-    }
-    (
-        start.elapsed().as_nanos() as f64 / (rounds * cases.len()) as f64,
+    let mut per_call: Vec<f64> = (0..rounds)
+        .map(|_| {
+            let start = Instant::now();
+            for case in cases {
+                black_box(f(case));
+            }
+            start.elapsed().as_nanos() as f64 / cases.len() as f64
+        })
+        .collect();
+    per_call.sort_by(f64::total_cmp);
+    let at = |fraction: f64| per_call[((rounds - 1) as f64 * fraction).round() as usize];
+    Figures {
+        p10: at(0.1),
+        p50: at(0.5),
         ok,
-    )
+    }
 }
 
 fn summary() {
@@ -189,19 +206,27 @@ fn summary() {
             solver.solve(&s.arm, &k_pose(&c.target)).is_ok()
         },
         &s.cases,
-        3,
+        5,
     );
-    let all = measure(
-        |c| match solve_closed_form(&s.chain, limits, &c.target, LockedJoint::Base(c.q[0])) {
-            Ok(found) => found.as_slice().iter().all(|q| {
+    // Outside the timing: every branch checked again by the full FK, and
+    // the generating configuration looked for among the branches.
+    let (mut verified, mut generating) = (0, 0);
+    for c in &s.cases {
+        if let Ok(found) = solve_closed_form(&s.chain, limits, &c.target, LockedJoint::Base(c.q[0]))
+        {
+            verified += usize::from(found.as_slice().iter().all(|q| {
                 let (p, r) = residuals(&s.chain, q, &c.target);
                 p < 1e-9 && r < 1e-9
-            }),
-            Err(_) => false,
-        },
+            }));
+            generating += usize::from(found.as_slice().iter().any(|q| same_angles(q, &c.q)));
+        }
+    }
+    let mut all = measure(
+        |c| solve_closed_form(&s.chain, limits, &c.target, LockedJoint::Base(c.q[0])).is_ok(),
         &s.cases,
         200,
     );
+    all.ok = all.ok.min(verified);
     let nearest = measure(
         |c| {
             solve_nearest(
@@ -242,26 +267,43 @@ fn summary() {
         2000,
     );
     println!(
-        "\nsummary over {POSES} seeded reachable poses (default arm, End0 chain, joint 1 locked):"
+        "\nsummary over {POSES} seeded reachable poses (default arm, End0 chain, joint 1 locked);\n\
+         ns per call at the 10th and 50th percentile of the rounds over all poses:"
     );
     println!(
-        "{:<34} {:>12} {:>14} {:>10}",
-        "method", "ns/call", "k time / ours", "success"
+        "{:<34} {:>10} {:>10} {:>16} {:>10}",
+        "method", "p10 ns", "p50 ns", "k p50 / ours p50", "success"
     );
-    for (name, (ns, ok)) in [
-        ("closed form, all branches", all),
-        ("closed form, nearest branch", nearest),
-        ("numeric DLS (start q +- 0.1)", numeric),
-        ("k JacobianIkSolver (same start)", k),
-        ("FK", fk),
-        ("quintic eval (7 joints)", quintic),
+    for (name, figures) in [
+        ("closed form, all branches", &all),
+        ("closed form, nearest branch", &nearest),
+        ("numeric DLS (start q +- 0.1)", &numeric),
+        ("k JacobianIkSolver (same start)", &k),
+        ("FK", &fk),
+        ("quintic eval (7 joints)", &quintic),
     ] {
         println!(
-            "{name:<34} {ns:>12.1} {:>14.1} {:>9.1}%",
-            k.0 / ns,
-            100.0 * ok as f64 / POSES as f64
+            "{name:<34} {:>10.1} {:>10.1} {:>16.1} {:>9.1}%",
+            figures.p10,
+            figures.p50,
+            k.p50 / figures.p50,
+            100.0 * figures.ok as f64 / POSES as f64
         );
     }
+    println!(
+        "closed form, all branches: every branch within 1e-9 by the full FK for {verified} of \
+         {POSES} poses; the generating configuration among the branches for {generating} of {POSES} \
+         ({:.1}%)",
+        100.0 * generating as f64 / POSES as f64
+    );
+}
+
+/// Whether `a` and `b` are the same joint angles up to whole turns (1e-6).
+fn same_angles(a: &JointVector, b: &JointVector) -> bool {
+    a.iter().zip(b.iter()).all(|(x, y)| {
+        let d = (x - y).rem_euclid(std::f64::consts::TAU);
+        d.min(std::f64::consts::TAU - d) < 1e-6
+    })
 }
 
 criterion_group!(benches, bench);
