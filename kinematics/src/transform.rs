@@ -126,11 +126,18 @@ impl Frame {
     /// Well conditioned at every angle, unlike `acos((trace - 1) / 2)`.
     #[inline]
     fn rotation_gap_parts(&self, other: &Frame) -> (f64, f64) {
+        let (cosine, sine_squared) = self.rotation_gap_squared(other);
+        (cosine, sine_squared.sqrt())
+    }
+
+    /// `rotation_gap_parts` with the sine squared (no square root).
+    #[inline]
+    fn rotation_gap_squared(&self, other: &Frame) -> (f64, f64) {
         let (a, b) = (&self.r, &other.r);
         let d = |i: usize, j: usize| a.column(i).dot(&b.column(j));
         let cosine = a.component_mul(b).sum() - 1.0;
-        let sine = Vector3::new(d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1)).norm();
-        (cosine, sine)
+        let vee = Vector3::new(d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1));
+        (cosine, vee.norm_squared())
     }
 
     /// Position distance (m) and rotation angle (rad) between two frames.
@@ -172,8 +179,10 @@ impl Frame {
             r: *rotation,
             t: *point,
         };
-        let (cosine, sine) = self.rotation_gap_parts(&other);
-        cosine > 0.0 && sine < cosine * bound.tan
+        // `sine < cosine tan` for a positive cosine, squared.
+        let (cosine, sine_squared) = self.rotation_gap_squared(&other);
+        let most = cosine * bound.tan;
+        cosine > 0.0 && sine_squared < most * most
     }
 }
 
