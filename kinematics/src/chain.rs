@@ -297,6 +297,8 @@ pub(crate) struct BranchCheck {
     split: usize,
     head: Frame,
     tail: Frame,
+    /// `L_(p+2)` as a frame: where `Post` starts.
+    post_link: Frame,
     target: Frame,
     bound: GapBound,
     /// The angles `Pre` was formed for, `Pre.r^T T.r` and `Pre^-1 T.t`.
@@ -312,6 +314,7 @@ impl BranchCheck {
     /// `first`, split before local joint `split` (1 or 2: `Pre` and `Post`
     /// hold one or two joints; the last free joint's link is in `tail`).
     pub(crate) fn new(
+        chain: &Chain,
         first: usize,
         split: usize,
         head: Frame,
@@ -328,6 +331,7 @@ impl BranchCheck {
             split,
             head,
             tail,
+            post_link: chain.links[first + split + 2].frame(),
             target,
             bound,
             pre: None,
@@ -365,7 +369,7 @@ impl BranchCheck {
             self.gap_rotation = None;
         }
         if self.post.is_none_or(|(key, _)| key != post_key) {
-            let mut post = link(split + 2).frame();
+            let mut post = self.post_link;
             for i in split + 3..5 {
                 let (s, c) = sin_cos(angle(i));
                 post = post.turn_link(c, s, link(i));
@@ -462,6 +466,7 @@ mod tests {
                     let full = exact.within(&target, tolerance);
                     for split in [1, 2] {
                         let mut check = BranchCheck::new(
+                            &chain,
                             first,
                             split,
                             head,
@@ -494,7 +499,15 @@ mod tests {
             let locked = if tip { JOINTS - 1 } else { 0 };
             let (first, head, tail) = chain.fold_lock(tip, chain.theta(locked, &q));
             let target = chain.fk_six(&q, first, &head, &tail);
-            let mut check = BranchCheck::new(first, split, head, tail, target, GapBound::new(1e-9));
+            let mut check = BranchCheck::new(
+                &chain,
+                first,
+                split,
+                head,
+                tail,
+                target,
+                GapBound::new(1e-9),
+            );
             assert!(check.passes(&chain, &q));
             for free in 0..6 {
                 let mut other = q;

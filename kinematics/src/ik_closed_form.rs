@@ -182,7 +182,7 @@ fn candidates(
         branches: [JointVector::zeros(); 8],
         len: 0,
         failure: Failure::default(),
-        check: BranchCheck::new(first, split, head, tail, target_frame, BRANCH_BOUND),
+        check: BranchCheck::new(chain, first, split, head, tail, target_frame, BRANCH_BOUND),
     };
     let mut phis = [[0.0; 6]; 8];
     let count = canonical_branches(&reduced, &m, &mut phis, &mut out.failure);
