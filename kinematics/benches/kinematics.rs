@@ -1,8 +1,12 @@
 //! Kinematics benchmark: closed-form IK (all branches, nearest branch), the
 //! numeric solver, the `k` crate's Jacobian IK on the same arm (loaded from
 //! our URDF) and poses, FK, and quintic evaluation. After the criterion
-//! groups a summary prints each time, the ratio to the `k` solver and the
-//! success rates, measured in the same run.
+//! groups a summary prints each time at the 10th and 50th percentile of
+//! rounds over all poses (on a loaded machine criterion's figures are mostly
+//! the other processes' share of the CPU), the ratio to the `k` solver and
+//! the success rates, measured in the same run: for the closed form, every
+//! branch checked again by the full FK and the generating configuration
+//! found among the branches.
 use criterion::{criterion_group, Criterion};
 use inchworm_kinematics::{
     residuals, solve_closed_form, solve_nearest, solve_numeric, urdf::to_urdf, ArmEnd, ArmModel,
