@@ -1,10 +1,39 @@
 //! A client's connection to a running daemon: commands, status, outcomes.
+//!
+//! One command layer ([`DaemonLink`]) over two links ([`Transport`]): the daemon's
+//! iceoryx2 services on this host ([`LocalLink`]), or armgw over zenoh from another
+//! host (`ground_link::RemoteLink`, `armctl --connect`).
 use inchworm_protocol::{
     goal_id, CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode, Status,
     TopicSubscriber,
 };
 use std::time::{Duration, Instant};
 use thiserror::Error;
+
+/// What the command layer needs of a link to the daemon.
+pub trait Transport {
+    /// The instance, for messages.
+    fn instance(&self) -> &str;
+    /// Whether a daemon serves commands at the other end.
+    fn daemon_present(&mut self) -> Result<bool, LinkError>;
+    fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError>;
+    /// A status the daemon published since the last call, if any (unchecked: the
+    /// command layer validates every status, whatever the link).
+    fn newest(&mut self) -> Result<Option<Status>, LinkError>;
+    /// How long nothing at all came over the link (a status or armgw's heartbeat);
+    /// `None` for a link with nothing between this client and the daemon.
+    fn link_silence(&self) -> Option<Duration> {
+        None
+    }
+    /// Age of the newest status now, where the link can tell it.
+    fn status_age(&self) -> Option<Duration> {
+        None
+    }
+    /// The far end's locator, for a link to another host.
+    fn locator(&self) -> Option<&str> {
+        None
+    }
+}
 
 #[derive(Debug, Error)]
 pub enum LinkError {
@@ -32,6 +61,16 @@ pub enum LinkError {
     DaemonRestarted { instance: String, goal_id: u64 },
     #[error(transparent)]
     Request(#[from] inchworm_protocol::GoalRequestError),
+    #[error(transparent)]
+    Ground(#[from] inchworm_gateway::GroundError),
+    #[error("link lost; goal {goal_id} still running on the arm (no word from armgw at {locator} for {silent_s:.1} s); `armctl --connect {locator} status` shows its outcome once the link is back")]
+    LinkLost {
+        locator: String,
+        goal_id: u64,
+        silent_s: f64,
+    },
+    #[error("goal {goal_id} ended while armctl could not see it: the daemon has run goal {newer} since; `armctl status` shows the newest goal only")]
+    Superseded { goal_id: u64, newer: u64 },
     #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
     NoStatus { instance: String, timeout_s: f64 },
     #[error(
@@ -53,17 +92,17 @@ pub struct GoalResult {
     pub final_status: Status,
 }
 
-pub struct DaemonLink {
+/// The daemon's iceoryx2 services on this host.
+pub struct LocalLink {
     instance: String,
     client: CommandClient,
     status: TopicSubscriber<Status>,
-    newest: Option<Status>,
     // The node must outlive its ports.
     _node: Node,
 }
 
-impl DaemonLink {
-    pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
+impl LocalLink {
+    pub fn open(instance: &str) -> Result<LocalLink, LinkError> {
         let open_err = |e: &dyn std::fmt::Display| LinkError::Open {
             instance: instance.to_string(),
             reason: e.to_string(),
@@ -80,25 +119,25 @@ impl DaemonLink {
         })?;
         let client = CommandClient::open(&node).map_err(|e| open_err(&e))?;
         let status = TopicSubscriber::<Status>::open(&node).map_err(|e| open_err(&e))?;
-        Ok(DaemonLink {
+        Ok(LocalLink {
             instance: instance.to_string(),
             client,
             status,
-            newest: None,
             _node: node,
         })
     }
+}
 
-    /// Whether a daemon serves commands on this instance.
-    pub fn daemon_present(&self) -> bool {
-        self.client.daemon_present()
-    }
-
-    pub fn instance(&self) -> &str {
+impl Transport for LocalLink {
+    fn instance(&self) -> &str {
         &self.instance
     }
 
-    pub fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
+    fn daemon_present(&mut self) -> Result<bool, LinkError> {
+        Ok(self.client.daemon_present())
+    }
+
+    fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
         self.client.call(cmd, timeout).map_err(|e| match e {
             CallError::NoDaemon { .. } => LinkError::NoDaemon {
                 instance: self.instance.clone(),
@@ -114,14 +153,71 @@ impl DaemonLink {
         })
     }
 
+    fn newest(&mut self) -> Result<Option<Status>, LinkError> {
+        Ok(self.status.latest().ok().flatten())
+    }
+}
+
+/// The commands and waits every command of armctl shares, over either link.
+pub struct DaemonLink {
+    link: Box<dyn Transport>,
+    newest: Option<Status>,
+}
+
+impl DaemonLink {
+    /// The daemon of `instance` on this host.
+    pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
+        Ok(DaemonLink::over(Box::new(LocalLink::open(instance)?)))
+    }
+
+    /// The daemon of `instance`, here or (with `remote`) through armgw.
+    pub fn connect(
+        instance: &str,
+        remote: Option<&crate::ground_link::RemoteTarget>,
+    ) -> Result<DaemonLink, LinkError> {
+        match remote {
+            None => DaemonLink::open(instance),
+            Some(target) => Ok(DaemonLink::over(Box::new(
+                crate::ground_link::RemoteLink::connect(instance, target)?,
+            ))),
+        }
+    }
+
+    pub fn over(link: Box<dyn Transport>) -> DaemonLink {
+        DaemonLink { link, newest: None }
+    }
+
+    /// Whether a daemon serves commands on this instance.
+    pub fn daemon_present(&mut self) -> Result<bool, LinkError> {
+        self.link.daemon_present()
+    }
+
+    pub fn instance(&self) -> &str {
+        self.link.instance()
+    }
+
+    pub fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
+        self.link.call(cmd, timeout)
+    }
+
+    /// Age of the newest status, where the link can tell it (over armgw).
+    pub fn status_age(&self) -> Option<Duration> {
+        self.link.status_age()
+    }
+
+    /// The far end's locator when the daemon is on another host.
+    pub fn locator(&self) -> Option<&str> {
+        self.link.locator()
+    }
+
     /// The newest status received since the last call, checked
     /// ([`Status::validate`]) before anything reads it.
     fn receive(&mut self) -> Result<Option<Status>, LinkError> {
-        let Ok(Some(s)) = self.status.latest() else {
+        let Some(s) = self.link.newest()? else {
             return Ok(None);
         };
         s.validate().map_err(|source| LinkError::BadStatus {
-            instance: self.instance.clone(),
+            instance: self.link.instance().to_string(),
             source,
         })?;
         self.newest = Some(s);
@@ -142,7 +238,7 @@ impl DaemonLink {
                 return match self.newest {
                     Some(s) => Ok(s),
                     None => Err(LinkError::NoStatus {
-                        instance: self.instance.clone(),
+                        instance: self.link.instance().to_string(),
                         timeout_s: timeout.as_secs_f64(),
                     }),
                 };
@@ -165,6 +261,10 @@ impl DaemonLink {
     }
 
     /// Follows the daemon's status until goal `goal_id` ends; `on_status` sees every new status.
+    ///
+    /// Over armgw a silent link is not a lost goal: the daemon owns it. armctl says so
+    /// once (`link lost; goal N still running on the arm`) and goes on waiting for the
+    /// link, and the outcome, until `timeout`.
     pub fn wait_for_goal(
         &mut self,
         goal_id: u64,
@@ -174,11 +274,12 @@ impl DaemonLink {
         let start = Instant::now();
         let mut last_tick = None;
         let mut last_news = Instant::now();
+        let mut lost: Option<f64> = None;
         loop {
             if let Some(s) = self.receive()? {
                 if !goal_id::issued_by(goal_id, s.daemon_incarnation) {
                     return Err(LinkError::DaemonRestarted {
-                        instance: self.instance.clone(),
+                        instance: self.instance().to_string(),
                         goal_id,
                     });
                 }
@@ -199,16 +300,51 @@ impl DaemonLink {
                         final_status: s,
                     });
                 }
+                // The daemon numbers its goals in order: a newer one finished or running
+                // means this one ended unseen (while the link was down).
+                let newest = s.last_goal_id.max(s.active_goal_id);
+                if newest > goal_id && s.active_goal_id != goal_id {
+                    return Err(LinkError::Superseded {
+                        goal_id,
+                        newer: newest,
+                    });
+                }
+            }
+            match self.link.link_silence() {
+                Some(silent) if silent >= STATUS_SILENCE => {
+                    if lost.is_none() {
+                        eprintln!("armctl: link lost; goal {goal_id} still running on the arm");
+                        lost = Some(silent.as_secs_f64());
+                    }
+                    // Nothing is known of the daemon while the link is down.
+                    last_news = Instant::now();
+                }
+                _ => {
+                    if lost.take().is_some() {
+                        eprintln!("armctl: link back; following goal {goal_id}");
+                    }
+                }
             }
             if start.elapsed() >= timeout {
+                if let (Some(silent), Some(locator), true) = (
+                    self.link.link_silence(),
+                    self.link.locator(),
+                    lost.is_some(),
+                ) {
+                    return Err(LinkError::LinkLost {
+                        locator: locator.to_string(),
+                        goal_id,
+                        silent_s: silent.as_secs_f64(),
+                    });
+                }
                 return Err(LinkError::Timeout {
-                    instance: self.instance.clone(),
+                    instance: self.instance().to_string(),
                     timeout_s: timeout.as_secs_f64(),
                 });
             }
             if last_news.elapsed() >= STATUS_SILENCE {
                 return Err(LinkError::DaemonGone {
-                    instance: self.instance.clone(),
+                    instance: self.instance().to_string(),
                     goal_id,
                     silent_s: STATUS_SILENCE.as_secs_f64(),
                 });

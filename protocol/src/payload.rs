@@ -5,6 +5,7 @@ use crate::text::FixedText;
 use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
 use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
 
 pub const JOINTS: usize = 7;
 /// Longest base name on the wire (bytes).
@@ -244,7 +245,7 @@ pub enum GoalRequestError {
 }
 
 /// Client to daemon (request-response request).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::Command")]
 #[repr(C)]
 pub struct Command {
@@ -313,7 +314,7 @@ impl Command {
 }
 
 /// Daemon to client (request-response response).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::CommandResponse")]
 #[repr(C)]
 pub struct CommandResponse {
@@ -379,7 +380,7 @@ crate::wire_enum! {
 }
 
 /// Daemon to clients, published continuously.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::Status")]
 #[repr(C)]
 pub struct Status {
@@ -448,6 +449,9 @@ pub struct Status {
     /// When the stance record this daemon adopted at start was written (seconds since
     /// 1970); 0: it took no stance from a record.
     pub stance_record_unix_s: u64,
+    /// When the daemon published this status, CLOCK_MONOTONIC of its host (ns): a
+    /// reader on that host (armgw) tells its age from it.
+    pub published_ns: u64,
 }
 
 impl Status {
@@ -489,6 +493,7 @@ impl Status {
             rate_hz: 0.0,
             drives: DriveReports::none(),
             stance_record_unix_s: 0,
+            published_ns: 0,
         }
     }
     /// The active fault; an unknown byte is an error.
