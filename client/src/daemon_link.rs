@@ -356,3 +356,135 @@ impl DaemonLink {
 
 /// The daemon publishes status every 10 ms; this much silence means it is gone.
 const STATUS_SILENCE: Duration = Duration::from_secs(2);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inchworm_protocol::{goal_id, Status};
+
+    const INCARNATION: u64 = 0x0123_4567_89ab_cdef;
+
+    /// A link that hands out scripted statuses at given times; `remote` says whether it
+    /// reports link silence (as the link through armgw does) or not (as iceoryx2).
+    struct Scripted {
+        start: Instant,
+        script: Vec<(Duration, Status)>,
+        next: usize,
+        last_word: Instant,
+        remote: bool,
+    }
+
+    impl Scripted {
+        fn new(remote: bool, script: Vec<(Duration, Status)>) -> Scripted {
+            Scripted {
+                start: Instant::now(),
+                script,
+                next: 0,
+                last_word: Instant::now(),
+                remote,
+            }
+        }
+    }
+
+    impl Transport for Scripted {
+        fn instance(&self) -> &str {
+            "scripted"
+        }
+        fn daemon_present(&mut self) -> Result<bool, LinkError> {
+            Ok(true)
+        }
+        fn call(&self, _: &Command, _: Duration) -> Result<CommandResponse, LinkError> {
+            Ok(CommandResponse::accepted(1))
+        }
+        fn newest(&mut self) -> Result<Option<Status>, LinkError> {
+            let mut out = None;
+            while self.next < self.script.len() && self.start.elapsed() >= self.script[self.next].0 {
+                out = Some(self.script[self.next].1);
+                self.last_word = Instant::now();
+                self.next += 1;
+            }
+            Ok(out)
+        }
+        fn link_silence(&self) -> Option<Duration> {
+            self.remote.then(|| self.last_word.elapsed())
+        }
+        fn locator(&self) -> Option<&str> {
+            self.remote.then_some("tls/arm:7447")
+        }
+    }
+
+    fn running(goal: u64, tick: u64) -> Status {
+        Status {
+            daemon_incarnation: INCARNATION,
+            goal_active: 1,
+            active_goal_id: goal,
+            steps_total: 1,
+            tick,
+            ..Status::empty()
+        }
+    }
+
+    fn ended(goal: u64, tick: u64) -> Status {
+        Status {
+            daemon_incarnation: INCARNATION,
+            last_goal_id: goal,
+            last_outcome: OutcomeCode::Succeeded as u8,
+            tick,
+            ..Status::empty()
+        }
+    }
+
+    #[test]
+    fn over_a_remote_link_silence_is_not_a_lost_goal_and_the_outcome_comes_after() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        // Nothing at all for 2.6 s (more than the silence bound), then the outcome.
+        let script = vec![
+            (Duration::ZERO, running(goal, 1)),
+            (Duration::from_millis(2600), ended(goal, 2600)),
+        ];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(true, script)));
+        let r = link
+            .wait_for_goal(goal, Duration::from_secs(20), |_| {})
+            .expect("the goal's outcome after the link came back");
+        assert_eq!(r.goal_id, goal);
+        assert_eq!(r.outcome, OutcomeCode::Succeeded);
+    }
+
+    #[test]
+    fn over_a_remote_link_that_stays_silent_the_wait_ends_saying_the_goal_runs_on() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        let script = vec![(Duration::ZERO, running(goal, 1))];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(true, script)));
+        let e = link
+            .wait_for_goal(goal, Duration::from_millis(2500), |_| {})
+            .unwrap_err();
+        assert!(matches!(e, LinkError::LinkLost { goal_id, .. } if goal_id == goal), "{e}");
+        assert!(e.to_string().starts_with(&format!("link lost; goal {goal} still running on the arm")));
+    }
+
+    #[test]
+    fn over_iceoryx2_the_same_silence_means_the_daemon_is_gone() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        let script = vec![
+            (Duration::ZERO, running(goal, 1)),
+            (Duration::from_millis(2600), ended(goal, 2600)),
+        ];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(false, script)));
+        let e = link
+            .wait_for_goal(goal, Duration::from_secs(20), |_| {})
+            .unwrap_err();
+        assert!(matches!(e, LinkError::DaemonGone { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_newer_goal_in_the_status_means_ours_ended_unseen() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        let newer = goal_id::goal_id(INCARNATION, 4);
+        let script = vec![(Duration::ZERO, ended(newer, 9))];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(true, script)));
+        let e = link
+            .wait_for_goal(goal, Duration::from_secs(5), |_| {})
+            .unwrap_err();
+        assert!(matches!(e, LinkError::Superseded { newer: n, .. } if n == newer), "{e}");
+    }
+}

@@ -159,10 +159,14 @@ fn main() {
     };
     let over_link = matches!(
         cli.command,
-        Command::Status(_) | Command::Step { .. } | Command::Stop(_) | Command::Reset(_)
+        Command::Status(_)
+            | Command::Step { .. }
+            | Command::Stop(_)
+            | Command::Reset(_)
+            | Command::View(_)
     ) || matches!(&cli.command, Command::Walk { to: None, .. });
     if remote.is_some() && !over_link {
-        eprintln!("armctl: --connect serves status, step, walk (a list of bases), stop and reset; run the others on the arm's host");
+        eprintln!("armctl: --connect serves status, step, walk (a list of bases), stop, reset and view; run the others on the arm's host");
         std::process::exit(2);
     }
     let instance = cli.instance;
@@ -225,6 +229,7 @@ fn main() {
         Command::Replay(args) => report(replay::run(&args)),
         Command::View(mut args) => {
             args.instance = daemon();
+            args.remote = remote;
             report(view::run(&args))
         }
     };

@@ -71,7 +71,7 @@ pub fn run(
         .map_err(|e| declare(&keys.status(), &e))?;
     let events_out = session
         .declare_publisher(keys.events())
-        .congestion_control(CongestionControl::Block)
+        .congestion_control(CongestionControl::Drop)
         .wait()
         .map_err(|e| declare(&keys.events(), &e))?;
 
@@ -91,7 +91,7 @@ pub fn run(
 
     let mut newest: Option<Status> = None;
     let mut seq = 0u64;
-    let mut last_sent = Instant::now() - HEARTBEAT;
+    let mut last_sent: Option<Instant> = None;
     let mut event_seq = 0u64;
     while !shutdown.load(Ordering::Relaxed) {
         let fresh = match status_in.latest() {
@@ -101,7 +101,7 @@ pub fn run(
             }
             _ => false,
         };
-        if fresh || last_sent.elapsed() >= HEARTBEAT {
+        if fresh || last_sent.is_none_or(|t| t.elapsed() >= HEARTBEAT) {
             let envelope = StatusEnvelope {
                 protocol_version: PROTOCOL_VERSION,
                 seq,
@@ -114,7 +114,7 @@ pub fn run(
             // A put fails only when the session closes; the loop ends with it.
             let _ = status_out.put(encode(&envelope)).wait();
             seq += 1;
-            last_sent = Instant::now();
+            last_sent = Some(Instant::now());
         }
         while let Ok(Some(event)) = events_in.try_wait() {
             let Some(name) = event_name(event) else {

@@ -155,7 +155,7 @@ pub fn ground_config(connect: &str, security: &Security, open_timeout_ms: u64) -
 
 /// zenoh's access control for `roles`: everything is denied unless a rule allows it.
 /// Every role may subscribe to status and events (and be sent them); each may query
-/// its own role's command key only (and be sent its replies). The gateway then checks
+/// its own role's command key only (and be told of its queryable, and sent its replies). The gateway then checks
 /// the command against the role the key proves (`Role::may`), so that a refusal can
 /// name the role that was lacking instead of leaving the query unanswered.
 pub fn access_control(keys: &Keys, roles: &Roles, security: &Security, plaintext_role: Role) -> serde_json::Value {
@@ -172,7 +172,16 @@ pub fn access_control(keys: &Keys, roles: &Roles, security: &Security, plaintext
                           "permission": "allow", "key_exprs": [keys.command(role)]}));
         rules.push(json!({"id": format!("{role}-reply"), "messages": ["reply"], "flows": ["egress"],
                           "permission": "allow", "key_exprs": [keys.command(role)]}));
-        let rule_ids = json!(["read-subscribe", "read-deliver", format!("{role}-query"), format!("{role}-reply")]);
+        // The console learns of its own role's queryable only.
+        rules.push(json!({"id": format!("{role}-queryable"), "messages": ["declare_queryable"], "flows": ["egress"],
+                          "permission": "allow", "key_exprs": [keys.command(role)]}));
+        let rule_ids = json!([
+            "read-subscribe",
+            "read-deliver",
+            format!("{role}-query"),
+            format!("{role}-reply"),
+            format!("{role}-queryable")
+        ]);
         let names = roles.names(role);
         if !names.is_empty() {
             subjects.push(json!({"id": role.name(), "cert_common_names": names}));
@@ -246,7 +255,13 @@ mod tests {
         };
         assert_eq!(
             policy_of("monitor"),
-            json!(["read-subscribe", "read-deliver", "monitor-query", "monitor-reply"])
+            json!([
+                "read-subscribe",
+                "read-deliver",
+                "monitor-query",
+                "monitor-reply",
+                "monitor-queryable"
+            ])
         );
         // Plaintext peers get the plaintext role's rules, the monitor's here.
         assert_eq!(policy_of("plaintext"), policy_of("monitor"));

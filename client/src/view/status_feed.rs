@@ -3,6 +3,7 @@
 //! runs the pages' step and stop commands through the same command service
 //! `armctl step` and `armctl stop` use.
 use crate::daemon_link::DaemonLink;
+use crate::ground_link::RemoteTarget;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, CommandResponse};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -72,8 +73,13 @@ impl Feed {
     }
 }
 
-/// Starts the feed thread for `instance`.
-pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>, String> {
+/// Starts the feed thread for `instance`, here or (with `remote`) through armgw.
+pub fn start(
+    instance: &str,
+    remote: Option<RemoteTarget>,
+    model: ArmModel,
+    world: World,
+) -> Result<Arc<Feed>, String> {
     let (calls, incoming) = mpsc::channel();
     let feed = Arc::new(Feed {
         latest: Mutex::new(Latest::default()),
@@ -81,20 +87,36 @@ pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>,
         calls: Mutex::new(calls),
         stop: AtomicBool::new(false),
     });
-    let link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
+    let link = DaemonLink::connect(instance, remote.as_ref()).map_err(|e| e.to_string())?;
     drop(link); // opened once here so that a bad instance fails before serving
     let thread_feed = feed.clone();
     let instance = instance.to_string();
     std::thread::Builder::new()
         .name("view-feed".into())
-        .spawn(move || follow(&instance, &model, &world, &thread_feed, &incoming))
+        .spawn(move || {
+            follow(
+                &instance,
+                remote.as_ref(),
+                &model,
+                &world,
+                &thread_feed,
+                &incoming,
+            )
+        })
         .map_err(|e| format!("cannot start the status thread: {e}"))?;
     Ok(feed)
 }
 
-fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &Receiver<Call>) {
+fn follow(
+    instance: &str,
+    remote: Option<&RemoteTarget>,
+    model: &ArmModel,
+    world: &World,
+    feed: &Feed,
+    calls: &Receiver<Call>,
+) {
     let started = Instant::now();
-    let mut link = match DaemonLink::open(instance) {
+    let mut link = match DaemonLink::connect(instance, remote) {
         Ok(link) => link,
         Err(e) => {
             feed.publish(None, Some(e.to_string()));
@@ -131,9 +153,15 @@ fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &
                 silent = true;
                 feed.publish(
                     None,
-                    Some(format!(
-                        "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
-                    )),
+                    Some(match link.locator() {
+                        Some(locator) => format!(
+                            "no new status through armgw at {locator} for {:.0} s: the link or the daemon is silent; what is drawn is stale",
+                            SILENCE.as_secs_f64()
+                        ),
+                        None => format!(
+                            "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
+                        ),
+                    }),
                 );
             }
             _ => {}
