@@ -398,7 +398,8 @@ mod tests {
         }
         fn newest(&mut self) -> Result<Option<Status>, LinkError> {
             let mut out = None;
-            while self.next < self.script.len() && self.start.elapsed() >= self.script[self.next].0 {
+            while self.next < self.script.len() && self.start.elapsed() >= self.script[self.next].0
+            {
                 out = Some(self.script[self.next].1);
                 self.last_word = Instant::now();
                 self.next += 1;
@@ -458,8 +459,13 @@ mod tests {
         let e = link
             .wait_for_goal(goal, Duration::from_millis(2500), |_| {})
             .unwrap_err();
-        assert!(matches!(e, LinkError::LinkLost { goal_id, .. } if goal_id == goal), "{e}");
-        assert!(e.to_string().starts_with(&format!("link lost; goal {goal} still running on the arm")));
+        assert!(
+            matches!(e, LinkError::LinkLost { goal_id, .. } if goal_id == goal),
+            "{e}"
+        );
+        assert!(e
+            .to_string()
+            .starts_with(&format!("link lost; goal {goal} still running on the arm")));
     }
 
     #[test]
@@ -485,6 +491,9 @@ mod tests {
         let e = link
             .wait_for_goal(goal, Duration::from_secs(5), |_| {})
             .unwrap_err();
-        assert!(matches!(e, LinkError::Superseded { newer: n, .. } if n == newer), "{e}");
+        assert!(
+            matches!(e, LinkError::Superseded { newer: n, .. } if n == newer),
+            "{e}"
+        );
     }
 }

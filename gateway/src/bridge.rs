@@ -4,8 +4,7 @@
 use crate::keys::Keys;
 use crate::roles::{command_name, Role};
 use crate::wire::{
-    encode, unix_now_ns, CommandReply, CommandRequest, EventMessage, GatewayFailure,
-    StatusEnvelope,
+    encode, unix_now_ns, CommandReply, CommandRequest, EventMessage, GatewayFailure, StatusEnvelope,
 };
 use crossbeam::channel::{bounded, Receiver, RecvTimeoutError, Sender, TrySendError};
 use inchworm_protocol::{
@@ -161,7 +160,10 @@ fn enqueue(requests: &Sender<(Role, Query)>, role: Role, query: Query) {
     match requests.try_send((role, query)) {
         Ok(()) => {}
         Err(TrySendError::Full((_, query)) | TrySendError::Disconnected((_, query))) => {
-            reply(&query, &CommandReply::Failed(GatewayFailure::Busy(COMMAND_QUEUE)));
+            reply(
+                &query,
+                &CommandReply::Failed(GatewayFailure::Busy(COMMAND_QUEUE)),
+            );
         }
     }
 }
@@ -234,7 +236,10 @@ fn serve(client: &CommandClient, role: Role, query: &Query) -> CommandReply {
         )));
     };
     if !role.may(kind) {
-        eprintln!("armgw: refused {} from a {role} console", command_name(kind));
+        eprintln!(
+            "armgw: refused {} from a {role} console",
+            command_name(kind)
+        );
         return CommandReply::Refused {
             command: command_name(kind).to_string(),
             role,

@@ -3,8 +3,7 @@
 use crate::keys::{KeyError, Keys};
 use crate::roles::{role_list, Role};
 use crate::wire::{
-    encode, unix_now_ns, CommandReply, CommandRequest, GatewayFailure, StatusEnvelope,
-    WireError,
+    encode, unix_now_ns, CommandReply, CommandRequest, GatewayFailure, StatusEnvelope, WireError,
 };
 use crate::zenoh_config::{ground_config, ConfigError, Security};
 use crossbeam::channel::{unbounded, RecvTimeoutError};
@@ -82,7 +81,11 @@ impl GroundLink {
     /// Connects to armgw at `locator` for instance `instance`; fails when the first
     /// connection cannot be made within [`OPEN_TIMEOUT`] (a certificate armgw does
     /// not trust ends here).
-    pub fn connect(locator: &str, instance: &str, security: &Security) -> Result<GroundLink, GroundError> {
+    pub fn connect(
+        locator: &str,
+        instance: &str,
+        security: &Security,
+    ) -> Result<GroundLink, GroundError> {
         let keys = Keys::new(instance)?;
         let config = ground_config(locator, security, OPEN_TIMEOUT.as_millis() as u64)?;
         let session = zenoh::open(config).wait().map_err(|e| GroundError::Open {
@@ -121,14 +124,16 @@ impl GroundLink {
     pub fn poll(&mut self) -> Result<Option<&Received>, GroundError> {
         if let Ok(Some(sample)) = self.status.try_recv() {
             let received_at = Instant::now();
-            let envelope = StatusEnvelope::decode(&sample.payload().to_bytes()).map_err(|source| {
-                GroundError::Wire {
-                    locator: self.locator.clone(),
-                    source,
-                }
-            })?;
+            let envelope =
+                StatusEnvelope::decode(&sample.payload().to_bytes()).map_err(|source| {
+                    GroundError::Wire {
+                        locator: self.locator.clone(),
+                        source,
+                    }
+                })?;
             let transit = unix_now_ns().saturating_sub(envelope.sent_unix_ns);
-            let age_on_arrival = Duration::from_nanos(envelope.age_at_gateway_ns.saturating_add(transit));
+            let age_on_arrival =
+                Duration::from_nanos(envelope.age_at_gateway_ns.saturating_add(transit));
             self.newest = Some(Received {
                 envelope,
                 received_at,
@@ -142,7 +147,11 @@ impl GroundLink {
     /// daemon's answer. The request goes to every role's key at once: armgw's access
     /// control lets through only the one of this certificate's role, so the console
     /// need not know its role, and armgw knows it from the key.
-    pub fn call(&self, command: &Command, timeout: Duration) -> Result<CommandResponse, GroundError> {
+    pub fn call(
+        &self,
+        command: &Command,
+        timeout: Duration,
+    ) -> Result<CommandResponse, GroundError> {
         let request = encode(&CommandRequest::new(*command, timeout.as_millis() as u64));
         let wait = timeout + QUERY_MARGIN;
         let (tx, rx) = unbounded();
@@ -179,7 +188,11 @@ impl GroundLink {
         };
         match CommandReply::decode(&bytes).map_err(wire)? {
             CommandReply::Daemon(response) => Ok(response),
-            CommandReply::Refused { command, role, needs } => Err(GroundError::Refused {
+            CommandReply::Refused {
+                command,
+                role,
+                needs,
+            } => Err(GroundError::Refused {
                 locator: self.locator.clone(),
                 command,
                 role,
@@ -194,7 +207,10 @@ impl GroundLink {
 }
 
 /// Waits up to `limit` for the first envelope (a status or a heartbeat).
-pub fn first_envelope(link: &mut GroundLink, limit: Duration) -> Result<Option<Received>, GroundError> {
+pub fn first_envelope(
+    link: &mut GroundLink,
+    limit: Duration,
+) -> Result<Option<Received>, GroundError> {
     let start = Instant::now();
     loop {
         if let Some(r) = link.poll()? {

@@ -102,7 +102,11 @@ fn run(args: &Args) -> Result<(), GatewayError> {
         "armgw: instance {} on {} ({}); roles: {} monitor, {} operator, {} safety",
         args.instance,
         args.listen,
-        if args.plaintext { "plaintext" } else { "TLS, client certificates" },
+        if args.plaintext {
+            "plaintext"
+        } else {
+            "TLS, client certificates"
+        },
         count(Role::Monitor),
         count(Role::Operator),
         count(Role::Safety),

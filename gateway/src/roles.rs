@@ -96,7 +96,9 @@ pub enum RolesError {
         path: PathBuf,
         source: toml::de::Error,
     },
-    #[error("the roles file names `{name}` both as {first} and as {second}: a certificate has one role")]
+    #[error(
+        "the roles file names `{name}` both as {first} and as {second}: a certificate has one role"
+    )]
     TwoRoles {
         name: String,
         first: Role,

@@ -221,6 +221,9 @@ mod tests {
         let bytes = encode(&Text(&"x".repeat(40)));
         assert!(postcard::from_bytes::<Name>(&bytes).is_err());
         let bytes = encode(&Text("wall"));
-        assert_eq!(postcard::from_bytes::<Name>(&bytes).unwrap().as_str(), "wall");
+        assert_eq!(
+            postcard::from_bytes::<Name>(&bytes).unwrap().as_str(),
+            "wall"
+        );
     }
 }

@@ -87,7 +87,11 @@ impl Security {
     }
 }
 
-fn insert(config: &mut zenoh::Config, key: &'static str, value: serde_json::Value) -> Result<(), ConfigError> {
+fn insert(
+    config: &mut zenoh::Config,
+    key: &'static str,
+    value: serde_json::Value,
+) -> Result<(), ConfigError> {
     config
         .insert_json5(key, &value.to_string())
         .map_err(|e| ConfigError::Zenoh {
@@ -107,15 +111,39 @@ fn common(mode: &str, security: &Security) -> Result<zenoh::Config, ConfigError>
     insert(&mut c, "transport/shared_memory/enabled", json!(false))?;
     if let Security::Tls(files) = security {
         let path = |p: &Path| json!(p.display().to_string());
-        insert(&mut c, "transport/link/tls/root_ca_certificate", path(&files.ca))?;
+        insert(
+            &mut c,
+            "transport/link/tls/root_ca_certificate",
+            path(&files.ca),
+        )?;
         insert(&mut c, "transport/link/tls/enable_mtls", json!(true))?;
-        insert(&mut c, "transport/link/tls/verify_name_on_connect", json!(true))?;
+        insert(
+            &mut c,
+            "transport/link/tls/verify_name_on_connect",
+            json!(true),
+        )?;
         if mode == "client" {
-            insert(&mut c, "transport/link/tls/connect_certificate", path(&files.cert))?;
-            insert(&mut c, "transport/link/tls/connect_private_key", path(&files.key))?;
+            insert(
+                &mut c,
+                "transport/link/tls/connect_certificate",
+                path(&files.cert),
+            )?;
+            insert(
+                &mut c,
+                "transport/link/tls/connect_private_key",
+                path(&files.key),
+            )?;
         } else {
-            insert(&mut c, "transport/link/tls/listen_certificate", path(&files.cert))?;
-            insert(&mut c, "transport/link/tls/listen_private_key", path(&files.key))?;
+            insert(
+                &mut c,
+                "transport/link/tls/listen_certificate",
+                path(&files.cert),
+            )?;
+            insert(
+                &mut c,
+                "transport/link/tls/listen_private_key",
+                path(&files.key),
+            )?;
         }
     }
     Ok(c)
@@ -133,13 +161,21 @@ pub fn gateway_config(
     security.check_locator(listen)?;
     let mut c = common("router", security)?;
     insert(&mut c, "listen/endpoints", json!([listen]))?;
-    insert(&mut c, "access_control", access_control(keys, roles, security, plaintext_role))?;
+    insert(
+        &mut c,
+        "access_control",
+        access_control(keys, roles, security, plaintext_role),
+    )?;
     Ok(c)
 }
 
 /// The ground end: a client of the gateway at `connect`. The first connection is
 /// tried for `open_timeout_ms`; after a cut the session reconnects by itself.
-pub fn ground_config(connect: &str, security: &Security, open_timeout_ms: u64) -> Result<zenoh::Config, ConfigError> {
+pub fn ground_config(
+    connect: &str,
+    security: &Security,
+    open_timeout_ms: u64,
+) -> Result<zenoh::Config, ConfigError> {
     security.check_locator(connect)?;
     let mut c = common("client", security)?;
     insert(&mut c, "connect/endpoints", json!([connect]))?;
@@ -158,7 +194,12 @@ pub fn ground_config(connect: &str, security: &Security, open_timeout_ms: u64) -
 /// its own role's command key only (and be told of its queryable, and sent its replies). The gateway then checks
 /// the command against the role the key proves (`Role::may`), so that a refusal can
 /// name the role that was lacking instead of leaving the query unanswered.
-pub fn access_control(keys: &Keys, roles: &Roles, security: &Security, plaintext_role: Role) -> serde_json::Value {
+pub fn access_control(
+    keys: &Keys,
+    roles: &Roles,
+    security: &Security,
+    plaintext_role: Role,
+) -> serde_json::Value {
     let mut rules = vec![
         json!({"id": "read-subscribe", "messages": ["declare_subscriber"], "flows": ["ingress"],
                "permission": "allow", "key_exprs": [keys.status(), keys.events()]}),
@@ -168,10 +209,14 @@ pub fn access_control(keys: &Keys, roles: &Roles, security: &Security, plaintext
     let mut subjects = Vec::new();
     let mut policies = Vec::new();
     for role in Role::ALL {
-        rules.push(json!({"id": format!("{role}-query"), "messages": ["query"], "flows": ["ingress"],
-                          "permission": "allow", "key_exprs": [keys.command(role)]}));
-        rules.push(json!({"id": format!("{role}-reply"), "messages": ["reply"], "flows": ["egress"],
-                          "permission": "allow", "key_exprs": [keys.command(role)]}));
+        rules.push(
+            json!({"id": format!("{role}-query"), "messages": ["query"], "flows": ["ingress"],
+                          "permission": "allow", "key_exprs": [keys.command(role)]}),
+        );
+        rules.push(
+            json!({"id": format!("{role}-reply"), "messages": ["reply"], "flows": ["egress"],
+                          "permission": "allow", "key_exprs": [keys.command(role)]}),
+        );
         // The console learns of its own role's queryable only.
         rules.push(json!({"id": format!("{role}-queryable"), "messages": ["declare_queryable"], "flows": ["egress"],
                           "permission": "allow", "key_exprs": [keys.command(role)]}));
@@ -221,7 +266,9 @@ mod tests {
             tls.check_locator("udp/10.0.0.1:7447"),
             Err(ConfigError::WrongProtocol { .. })
         ));
-        assert!(Security::Plaintext.check_locator("tcp/10.0.0.1:7447").is_ok());
+        assert!(Security::Plaintext
+            .check_locator("tcp/10.0.0.1:7447")
+            .is_ok());
     }
 
     #[test]
@@ -242,7 +289,10 @@ mod tests {
                 .unwrap_or_else(|| panic!("no rule {id}"))
                 .clone()
         };
-        assert_eq!(rule("safety-query")["key_exprs"], json!(["inchworm/arm/command/safety"]));
+        assert_eq!(
+            rule("safety-query")["key_exprs"],
+            json!(["inchworm/arm/command/safety"])
+        );
         assert_eq!(acl["default_permission"], "deny");
         let policy_of = |subject: &str| {
             acl["policies"]

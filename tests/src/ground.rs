@@ -32,7 +32,11 @@ fn ip(args: &[&str]) -> Result<(), String> {
     if out.status.success() {
         Ok(())
     } else {
-        Err(format!("ip {}: {}", args.join(" "), text(&out.stderr).trim()))
+        Err(format!(
+            "ip {}: {}",
+            args.join(" "),
+            text(&out.stderr).trim()
+        ))
     }
 }
 
@@ -62,10 +66,22 @@ impl TwoHosts {
         let made = (|| {
             ip(&["netns", "add", &arm])?;
             ip(&["netns", "add", &ground])?;
-            ip(&["link", "add", &arm_dev, "type", "veth", "peer", "name", &ground_dev])?;
+            ip(&[
+                "link",
+                "add",
+                &arm_dev,
+                "type",
+                "veth",
+                "peer",
+                "name",
+                &ground_dev,
+            ])?;
             ip(&["link", "set", &arm_dev, "netns", &arm])?;
             ip(&["link", "set", &ground_dev, "netns", &ground])?;
-            for (ns, dev, addr) in [(&arm, &arm_dev, &arm_addr), (&ground, &ground_dev, &ground_addr)] {
+            for (ns, dev, addr) in [
+                (&arm, &arm_dev, &arm_addr),
+                (&ground, &ground_dev, &ground_addr),
+            ] {
                 ip(&["-n", ns, "addr", "add", &format!("{addr}/24"), "dev", dev])?;
                 ip(&["-n", ns, "link", "set", dev, "up"])?;
                 ip(&["-n", ns, "link", "set", "lo", "up"])?;
@@ -97,14 +113,27 @@ impl TwoHosts {
         self.namespaces.is_some()
     }
 
-    fn wrap<'a>(&'a self, ns: Option<&'a str>, program: &'a Path, args: &[&'a str]) -> (PathBuf, Vec<String>) {
+    fn wrap<'a>(
+        &'a self,
+        ns: Option<&'a str>,
+        program: &'a Path,
+        args: &[&'a str],
+    ) -> (PathBuf, Vec<String>) {
         match ns {
             Some(ns) => {
-                let mut all = vec!["netns".to_string(), "exec".into(), ns.into(), program.display().to_string()];
+                let mut all = vec![
+                    "netns".to_string(),
+                    "exec".into(),
+                    ns.into(),
+                    program.display().to_string(),
+                ];
                 all.extend(args.iter().map(|a| a.to_string()));
                 (PathBuf::from("ip"), all)
             }
-            None => (program.to_path_buf(), args.iter().map(|a| a.to_string()).collect()),
+            None => (
+                program.to_path_buf(),
+                args.iter().map(|a| a.to_string()).collect(),
+            ),
         }
     }
 
@@ -163,16 +192,36 @@ impl TwoHosts {
     pub fn delay(&self, ms: u32) {
         let ns = self.arm_ns().expect("netem needs the namespaces");
         let args: Vec<String> = if ms == 0 {
-            vec!["qdisc".into(), "del".into(), "dev".into(), self.arm_dev.clone(), "root".into()]
+            vec![
+                "qdisc".into(),
+                "del".into(),
+                "dev".into(),
+                self.arm_dev.clone(),
+                "root".into(),
+            ]
         } else {
-            vec!["qdisc".into(), "replace".into(), "dev".into(), self.arm_dev.clone(), "root".into(), "netem".into(), "delay".into(), format!("{ms}ms")]
+            vec![
+                "qdisc".into(),
+                "replace".into(),
+                "dev".into(),
+                self.arm_dev.clone(),
+                "root".into(),
+                "netem".into(),
+                "delay".into(),
+                format!("{ms}ms"),
+            ]
         };
         let out = Command::new("ip")
             .args(["netns", "exec", ns, "tc"])
             .args(&args)
             .output()
             .expect("tc");
-        assert!(out.status.success(), "tc {}: {}", args.join(" "), text(&out.stderr));
+        assert!(
+            out.status.success(),
+            "tc {}: {}",
+            args.join(" "),
+            text(&out.stderr)
+        );
     }
 }
 
@@ -195,7 +244,9 @@ impl Drop for ArmHost {
             p.signal(libc::SIGTERM);
             let start = Instant::now();
             while let Some(child) = p.child.as_mut() {
-                if matches!(child.try_wait(), Ok(Some(_))) || start.elapsed() > Duration::from_secs(10) {
+                if matches!(child.try_wait(), Ok(Some(_)))
+                    || start.elapsed() > Duration::from_secs(10)
+                {
                     break;
                 }
                 std::thread::sleep(Duration::from_millis(50));
@@ -218,8 +269,16 @@ impl Drop for ArmHost {
 /// Test certificates from `deploy/make-test-certs.sh`, for a gateway at `address`.
 pub fn make_certs(dir: &Path, address: &str) {
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/make-test-certs.sh");
-    let out = run(Path::new("sh"), &[script.to_str().unwrap(), dir.to_str().unwrap(), address], Duration::from_secs(60));
-    assert!(out.status.success(), "make-test-certs.sh: {}", text(&out.stderr));
+    let out = run(
+        Path::new("sh"),
+        &[script.to_str().unwrap(), dir.to_str().unwrap(), address],
+        Duration::from_secs(60),
+    );
+    assert!(
+        out.status.success(),
+        "make-test-certs.sh: {}",
+        text(&out.stderr)
+    );
 }
 
 /// armsim, armd and armgw on the arm's host, with certificates for the three roles.
@@ -247,7 +306,15 @@ impl ArmHost {
         let armd = hosts.spawn_on_arm(
             "armd",
             armd(),
-            &["--instance", &instance, "--out", &out_dir, "--rt-priority", "0", "--no-mlock"],
+            &[
+                "--instance",
+                &instance,
+                "--out",
+                &out_dir,
+                "--rt-priority",
+                "0",
+                "--no-mlock",
+            ],
         );
         let listen = format!("tls/{}:{PORT}", hosts.arm_addr);
         let gw_dir = certs.path().join("gateway");
@@ -316,17 +383,26 @@ impl ArmHost {
 
     pub fn local_status(&self) -> serde_json::Value {
         let out = self.local(&["status", "--json"], Duration::from_secs(20));
-        assert!(out.status.success(), "local status failed: {}", text(&out.stderr));
+        assert!(
+            out.status.success(),
+            "local status failed: {}",
+            text(&out.stderr)
+        );
         serde_json::from_slice(&out.stdout).expect("status JSON")
     }
 
     /// Polls the local status until `done` holds; panics after `limit`.
-    pub fn wait_local(&self, limit: Duration, done: impl Fn(&serde_json::Value) -> bool) -> serde_json::Value {
+    pub fn wait_local(
+        &self,
+        limit: Duration,
+        done: impl Fn(&serde_json::Value) -> bool,
+    ) -> serde_json::Value {
         let start = Instant::now();
         loop {
             let out = self.local(&["status", "--json"], Duration::from_secs(20));
             if out.status.success() {
-                let s: serde_json::Value = serde_json::from_slice(&out.stdout).expect("status JSON");
+                let s: serde_json::Value =
+                    serde_json::from_slice(&out.stdout).expect("status JSON");
                 if done(&s) {
                     return s;
                 }

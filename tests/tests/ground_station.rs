@@ -47,12 +47,22 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     assert!(out.status.success(), "ground status: {}", text(&out.stderr));
     let ground = json(&out);
     let local = arm.local_status();
-    for key in ["phase", "support_base", "latched", "latched_base", "daemon_incarnation"] {
+    for key in [
+        "phase",
+        "support_base",
+        "latched",
+        "latched_base",
+        "daemon_incarnation",
+    ] {
         assert_eq!(ground[key], local[key], "{key}");
     }
     assert_eq!(ground["stale"], false, "{ground}");
     let text_status = arm.ground("monitor", &["status"], Duration::from_secs(30));
-    assert!(text_status.status.success(), "{}", text(&text_status.stderr));
+    assert!(
+        text_status.status.success(),
+        "{}",
+        text(&text_status.stderr)
+    );
     assert!(!text(&text_status.stdout).contains("STALE"));
 
     // A monitor may not send a goal, a safety console neither; nothing moves.
@@ -62,7 +72,9 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
         assert_eq!(out.status.code(), Some(1), "{role}: {}", text(&out.stderr));
         let err = text(&out.stderr);
         assert!(
-            err.contains(&format!("step needs role operator; this certificate has role {role}")),
+            err.contains(&format!(
+                "step needs role operator; this certificate has role {role}"
+            )),
             "{role}: {err}"
         );
     }
@@ -80,7 +92,10 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     assert!(text(&stop.stdout).contains("stop sent"));
     let (status, out, err) = wait_for_exit(walker, GOAL_LIMIT);
     assert_eq!(status.code(), Some(1), "stdout {out}\nstderr {err}");
-    assert!(out.contains("stopped by request"), "stdout {out}\nstderr {err}");
+    assert!(
+        out.contains("stopped by request"),
+        "stdout {out}\nstderr {err}"
+    );
     let stopped = arm.wait_local(Duration::from_secs(30), |s| s["goal"]["active"] == false);
     assert_eq!(stopped["last_goal"]["outcome"], "aborted");
 
@@ -93,7 +108,11 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
         text(&ground_walk.stderr)
     );
     let local_walk = arm.local(&["walk", b2], GOAL_LIMIT);
-    assert!(local_walk.status.success(), "local walk: {}", text(&local_walk.stderr));
+    assert!(
+        local_walk.status.success(),
+        "local walk: {}",
+        text(&local_walk.stderr)
+    );
     let g = text(&ground_walk.stdout);
     let l = text(&local_walk.stdout);
     assert!(g.contains(&format!("walk {b1}: succeeded in ")), "{g}");
@@ -127,7 +146,10 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     );
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
-    assert!(err.contains("/nonexistent/ca.pem is missing") || err.contains("give --plaintext"), "{err}");
+    assert!(
+        err.contains("/nonexistent/ca.pem is missing") || err.contains("give --plaintext"),
+        "{err}"
+    );
 }
 
 #[test]
@@ -160,7 +182,10 @@ fn a_link_cut_mid_step_leaves_the_step_to_the_arm_and_the_client_reports_loss_th
         err.contains(&format!("link lost; goal {goal} still running on the arm")),
         "stderr {err}"
     );
-    assert!(out.contains(&format!("step to {b1}: succeeded")), "stdout {out}\nstderr {err}");
+    assert!(
+        out.contains(&format!("step to {b1}: succeeded")),
+        "stdout {out}\nstderr {err}"
+    );
     assert!(status.success(), "stdout {out}\nstderr {err}");
     let after = arm.ground("monitor", &["status", "--json"], Duration::from_secs(30));
     assert!(after.status.success(), "{}", text(&after.stderr));
@@ -231,7 +256,12 @@ fn twenty_ground_watchers_leave_the_loop_alone() {
         counts.iter().max().unwrap()
     );
     // Every watcher saw the status flow (100 a second, over at least the window).
-    assert!(counts.iter().all(|c| *c as f64 > 50.0 * window.as_secs_f64()), "{counts:?}");
+    assert!(
+        counts
+            .iter()
+            .all(|c| *c as f64 > 50.0 * window.as_secs_f64()),
+        "{counts:?}"
+    );
     // The loop does not know the watchers exist: armgw is one iceoryx2 subscriber
     // however many watch. Allow the noise of a loaded machine, no more: 0.5 % of the
     // window's ticks beyond what it missed with none.

@@ -59,7 +59,12 @@ pub fn run(args: &ViewArgs) -> Result<i32, String> {
         .map_err(|e| format!("cannot read the listening address: {e}"))?;
     let gate =
         request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
-    let feed = status_feed::start(&args.instance, args.remote.clone(), model.clone(), world.clone())?;
+    let feed = status_feed::start(
+        &args.instance,
+        args.remote.clone(),
+        model.clone(),
+        world.clone(),
+    )?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     println!(
         "armctl view: instance {} on {} (Ctrl-C to stop)",

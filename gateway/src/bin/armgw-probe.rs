@@ -65,7 +65,8 @@ fn watch(args: &Args) -> Result<Vec<u64>, String> {
     let start = Instant::now();
     match args.side {
         Side::Local => {
-            let node = Node::open_named(&args.instance, "armgw-probe").map_err(|e| e.to_string())?;
+            let node =
+                Node::open_named(&args.instance, "armgw-probe").map_err(|e| e.to_string())?;
             let sub = TopicSubscriber::<Status>::open(&node).map_err(|e| e.to_string())?;
             while start.elapsed() < limit {
                 record(sub.latest().ok().flatten());
@@ -80,9 +81,13 @@ fn watch(args: &Args) -> Result<Vec<u64>, String> {
                 Security::Tls(TlsFiles::in_dir(dir).map_err(|e| e.to_string())?)
             };
             let locator = args.connect.as_deref().expect("clap requires --connect");
-            let mut link = GroundLink::connect(locator, &args.instance, &security).map_err(|e| e.to_string())?;
+            let mut link = GroundLink::connect(locator, &args.instance, &security)
+                .map_err(|e| e.to_string())?;
             while start.elapsed() < limit {
-                let s = link.poll().map_err(|e| e.to_string())?.and_then(|r| r.envelope.status);
+                let s = link
+                    .poll()
+                    .map_err(|e| e.to_string())?
+                    .and_then(|r| r.envelope.status);
                 record(s);
                 std::thread::sleep(POLL);
             }
