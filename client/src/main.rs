@@ -53,6 +53,8 @@ fn remote_target(cli: &Cli) -> Result<Option<ground_link::RemoteTarget>, String>
     let Some(locator) = &cli.connect else {
         return Ok(None);
     };
+    inchworm_gateway::zenoh_config::check_locator(locator, cli.plaintext)
+        .map_err(|e| e.to_string())?;
     let security = if cli.plaintext {
         eprintln!("armctl: WARNING: --plaintext: the link to {locator} is neither encrypted nor authenticated");
         inchworm_gateway::Security::Plaintext
@@ -64,7 +66,6 @@ fn remote_target(cli: &Cli) -> Result<Option<ground_link::RemoteTarget>, String>
             inchworm_gateway::TlsFiles::in_dir(dir).map_err(|e| e.to_string())?,
         )
     };
-    security.check_locator(locator).map_err(|e| e.to_string())?;
     Ok(Some(ground_link::RemoteTarget {
         locator: locator.clone(),
         security,

@@ -66,20 +66,7 @@ impl Security {
     /// The locator's protocol must be the security's: `tls/` for TLS, `tcp/` only
     /// with plaintext allowed.
     pub fn check_locator(&self, locator: &str) -> Result<(), ConfigError> {
-        let expected = match self {
-            Security::Tls(_) => "tls",
-            Security::Plaintext => "tcp",
-        };
-        match locator.split_once('/') {
-            Some((proto, _)) if proto == expected => Ok(()),
-            Some(("tcp", _)) => Err(ConfigError::PlaintextNotAllowed {
-                locator: locator.to_string(),
-            }),
-            _ => Err(ConfigError::WrongProtocol {
-                locator: locator.to_string(),
-                expected,
-            }),
-        }
+        check_locator(locator, self.is_plaintext())
     }
 
     pub fn is_plaintext(&self) -> bool {
@@ -107,8 +94,6 @@ fn common(mode: &str, security: &Security) -> Result<zenoh::Config, ConfigError>
     insert(&mut c, "scouting/multicast/enabled", json!(false))?;
     insert(&mut c, "scouting/gossip/enabled", json!(false))?;
     insert(&mut c, "transport/link/tx/lease", json!(LEASE_MS))?;
-    // The arm's host runs iceoryx2 for shared memory; zenoh's own is not used.
-    insert(&mut c, "transport/shared_memory/enabled", json!(false))?;
     if let Security::Tls(files) = security {
         let path = |p: &Path| json!(p.display().to_string());
         insert(

@@ -146,10 +146,7 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     );
     assert_eq!(out.status.code(), Some(2));
     let err = text(&out.stderr);
-    assert!(
-        err.contains("/nonexistent/ca.pem is missing") || err.contains("give --plaintext"),
-        "{err}"
-    );
+    assert!(err.contains("is plain TCP: give --plaintext"), "{err}");
 }
 
 #[test]
