@@ -92,7 +92,12 @@ pub fn run(
     let mut seq = 0u64;
     let mut last_sent: Option<Instant> = None;
     let mut event_seq = 0u64;
+    let mut present = (false, None::<Instant>);
     while !shutdown.load(Ordering::Relaxed) {
+        // Asked at the heartbeat's pace: the question cleans up dead iceoryx2 nodes.
+        if present.1.is_none_or(|t| t.elapsed() >= HEARTBEAT) {
+            present = (presence.daemon_present(), Some(Instant::now()));
+        }
         let fresh = match status_in.latest() {
             Ok(Some(s)) if Some(s) != newest => {
                 newest = Some(s);
@@ -105,7 +110,7 @@ pub fn run(
                 protocol_version: PROTOCOL_VERSION,
                 seq,
                 sent_unix_ns: unix_now_ns(),
-                daemon_present: presence.daemon_present(),
+                daemon_present: present.0,
                 age_at_gateway_ns: newest
                     .map_or(0, |s| monotonic_ns().saturating_sub(s.published_ns)),
                 status: newest,
