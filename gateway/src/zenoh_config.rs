@@ -74,6 +74,21 @@ impl Security {
     }
 }
 
+/// `tls/HOST:PORT`, or `tcp/HOST:PORT` only when `plaintext` is allowed.
+pub fn check_locator(locator: &str, plaintext: bool) -> Result<(), ConfigError> {
+    let expected = if plaintext { "tcp" } else { "tls" };
+    match locator.split_once('/') {
+        Some((proto, _)) if proto == expected => Ok(()),
+        Some(("tcp", _)) => Err(ConfigError::PlaintextNotAllowed {
+            locator: locator.to_string(),
+        }),
+        _ => Err(ConfigError::WrongProtocol {
+            locator: locator.to_string(),
+            expected,
+        }),
+    }
+}
+
 fn insert(
     config: &mut zenoh::Config,
     key: &'static str,
