@@ -12,17 +12,18 @@
 //! counted, never panics.
 use crate::phase_table::transition_allowed;
 use inchworm_backend::{
-    feedback_from, BackendIdentity, BackendSetup, Driver, MeasuredState, SimulatorQueries,
+    feedback_from, ActiveDriver, BackendIdentity, BackendSetup, Driver, MeasuredState,
+    SimulatorQueries,
 };
 use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
-use inchworm_daemon::r#loop::supervision::{Action, Supervisor};
+use inchworm_daemon::r#loop::supervision::{Action, GoalActivity, Supervisor};
 use inchworm_daemon::DaemonConfig;
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
-use inchworm_sim::KinematicBackend;
+use inchworm_protocol::{AbortCause, Feedback, OutcomeCode, PhaseCode, Setpoint, SetpointVerdict};
+use inchworm_sim::{KinematicArm, KinematicBackend};
 use rand::rngs::StdRng;
 use rand::{RngExt, SeedableRng};
 use std::collections::{BTreeMap, HashMap};
@@ -183,16 +184,16 @@ fn view_of(fb: &Feedback) -> FeedbackView {
 fn act(action: Action, machine: &mut StepMachine) -> (Option<GoalEnd>, bool) {
     match action {
         Action::Nothing => (None, false),
-        Action::Abort(reason) => {
-            machine.abort(reason);
+        Action::Abort(abort) => {
+            machine.abort(abort);
             (None, false)
         }
         Action::HoldAt {
             stance,
             q,
             qd,
-            reason,
-        } => (machine.hold_at(stance, q, qd, reason), true),
+            abort,
+        } => (machine.hold_at(stance, q, qd, abort), true),
     }
 }
 
@@ -218,16 +219,12 @@ fn starts_motion(from: PhaseCode, to: PhaseCode) -> bool {
 }
 
 /// The outcome's label: kind, and the reason's leading words (numbers cut).
-fn outcome_label(outcome: OutcomeCode, reason: &str) -> String {
-    let words: Vec<&str> = reason
-        .split_whitespace()
-        .take_while(|w| !w.chars().any(|c| c.is_ascii_digit()))
-        .take(5)
-        .collect();
-    if words.is_empty() {
+/// `outcome` alone, or `outcome: cause` (the cause's wire name, never its words).
+fn outcome_label(outcome: OutcomeCode, cause: AbortCause) -> String {
+    if cause == AbortCause::None {
         outcome.name().to_string()
     } else {
-        format!("{}: {}", outcome.name(), words.join(" "))
+        format!("{}: {}", outcome.name(), cause.name())
     }
 }
 
@@ -269,15 +266,13 @@ impl Soak {
         plan
     }
 
-    fn backend(&self, world: &World, now_ns: u64) -> Driver<KinematicBackend> {
-        let mut b = Driver::new(KinematicBackend::new());
-        b.configure(BackendSetup::at_world_start(
-            self.model.clone(),
-            world.clone(),
-        ))
-        .expect("the kinematic backend configures");
-        b.activate(now_ns).expect("the backend activates");
-        b
+    fn backend(&self, world: &World, now_ns: u64) -> ActiveDriver<KinematicArm> {
+        Driver::new(KinematicBackend::new())
+            .start(
+                BackendSetup::at_world_start(self.model.clone(), world.clone()),
+                now_ns,
+            )
+            .expect("the kinematic backend configures and activates")
     }
 
     /// Runs one sequence from `seed` and returns its figures.
@@ -321,7 +316,7 @@ impl Soak {
                 };
                 feedback_from(m, identity, seq, now, now, verdict)
             };
-        let mut measured = backend.read().expect("read");
+        let mut measured = backend.read();
         let mut feedback = answer(&measured, 0, SetpointVerdict::Applied, incarnation, now_ns);
         let mut view = view_of(&feedback);
         let mut supervisor = Supervisor::new(
@@ -434,7 +429,7 @@ impl Soak {
                         now_ns,
                         machine.stance(),
                         &machine.setpoint().q,
-                        machine.is_busy(),
+                        GoalActivity::of(machine.is_busy()),
                     );
                     let (end, h) = act(action, &mut machine);
                     ends[0] = end;
@@ -511,7 +506,7 @@ impl Soak {
                         breach(Violation::SecondOutcome, &mut f);
                     } else {
                         *f.outcomes
-                            .entry(outcome_label(end.outcome, end.reason.as_str()))
+                            .entry(outcome_label(end.outcome, end.abort.cause))
                             .or_default() += 1;
                     }
                 }
@@ -531,7 +526,7 @@ impl Soak {
                     let verdict = backend
                         .apply(&sp, now_ns)
                         .expect("the backend takes a write");
-                    measured = backend.read().expect("the backend reads");
+                    measured = backend.read();
                     feedback = answer(&measured, tick, verdict, incarnation, now_ns);
                 } else {
                     // A silent backend is a hung one: it neither moves nor answers.
