@@ -393,7 +393,11 @@ impl CommandService<'_> {
             abort,
         });
         self.own_events.push(DaemonEvent::GoalFinished);
-        self.note_goal(goal_id, OutcomeCode::Aborted.name(), reason.to_string());
+        self.note_goal(
+            goal_id,
+            OutcomeCode::Aborted.name(),
+            abort.reason.to_string(),
+        );
         CommandResponse::accepted(goal_id)
     }
 
@@ -511,7 +515,11 @@ impl CommandService<'_> {
                         );
                     }
                     self.last_end = Some(end);
-                    self.note_goal(end.goal_id, end.outcome.name(), end.reason.to_string());
+                    self.note_goal(
+                        end.goal_id,
+                        end.outcome.name(),
+                        end.abort.reason.to_string(),
+                    );
                     out.push(DaemonEvent::GoalFinished);
                 }
                 LoopEvent::Latched { end, base } => {
