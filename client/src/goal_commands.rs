@@ -1,6 +1,5 @@
 //! `armctl status`, `step`, `walk`, `stop`: talking to a running daemon.
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
-use crate::ground_link::RemoteTarget;
 use crate::status_view;
 use clap::Args;
 use inchworm_protocol::{AbortCause, Command, DaemonFault, OutcomeCode, PhaseCode};
@@ -12,9 +11,6 @@ pub struct Connection {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
-    /// The global --connect: armgw on the arm's host (set by `main`).
-    #[arg(skip)]
-    pub remote: Option<RemoteTarget>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -61,48 +57,24 @@ pub fn goal_call_timeout(steps: usize, planned_s: f64) -> Duration {
     CALL_TIMEOUT + allowance.max(Duration::from_secs_f64(3.0 * planned_s))
 }
 
-/// A status older than this is shown as stale, never as the arm now (the daemon
-/// publishes every 10 ms, armgw at least every 100 ms).
-pub const STALE_AFTER: Duration = Duration::from_secs(1);
-
-impl Connection {
-    fn link(&self) -> Result<DaemonLink, LinkError> {
-        DaemonLink::connect(&self.instance, self.remote.as_ref())
-    }
-}
-
 pub fn status(c: &Connection) -> Result<i32, LinkError> {
-    let mut link = c.link()?;
-    if !link.daemon_present()? {
+    let mut link = DaemonLink::open(&c.instance)?;
+    if !link.daemon_present() {
         return Err(LinkError::NoDaemon {
             instance: c.instance.clone(),
         });
     }
     let s = link.status(Duration::from_secs(2))?;
-    let age = link.status_age();
-    let stale = age.filter(|a| *a > STALE_AFTER);
     if c.json {
-        let mut json = status_view::to_json(&s);
-        if let (Some(age), Some(fields)) = (age, json.as_object_mut()) {
-            fields.insert("age_s".into(), serde_json::json!(age.as_secs_f64()));
-            fields.insert("stale".into(), serde_json::json!(stale.is_some()));
-        }
-        println!("{json}");
+        println!("{}", status_view::to_json(&s));
     } else {
-        if let Some(age) = stale {
-            println!(
-                "STALE: this status is {:.1} s old (more than {:.0} s): the daemon or the link to armgw is silent; it is not the arm now",
-                age.as_secs_f64(),
-                STALE_AFTER.as_secs_f64()
-            );
-        }
         println!("{}", status_view::to_text(link.instance(), &s));
     }
     Ok(0)
 }
 
 pub fn stop(c: &Connection) -> Result<i32, LinkError> {
-    let link = c.link()?;
+    let link = DaemonLink::open(&c.instance)?;
     let r = link.call(&Command::stop(), CALL_TIMEOUT)?;
     if c.json {
         println!(
@@ -118,7 +90,7 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
 }
 
 pub fn reset(c: &Connection) -> Result<i32, LinkError> {
-    let mut link = c.link()?;
+    let mut link = DaemonLink::open(&c.instance)?;
     // The daemon accepts a reset with nothing to clear: tell that case apart.
     let had_fault = !matches!(
         link.status(Duration::from_secs(2))?.fault(),
@@ -216,7 +188,7 @@ fn run_goal(
     call_timeout: Duration,
 ) -> Result<i32, LinkError> {
     let c = &args.connection;
-    let mut link = c.link()?;
+    let mut link = DaemonLink::open(&c.instance)?;
     let response = link.call(cmd, call_timeout)?;
     if !response.is_accepted() {
         if c.json {

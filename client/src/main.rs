@@ -10,7 +10,6 @@ mod bench;
 mod daemon_link;
 mod demo;
 mod goal_commands;
-mod ground_link;
 mod hosted_station;
 mod offline;
 mod plan_commands;
@@ -35,42 +34,6 @@ struct Cli {
     /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
     #[arg(long, global = true)]
     verbose: bool,
-    /// Reach the daemon on another host through its armgw: a zenoh locator,
-    /// tls/HOST:PORT (tcp/HOST:PORT with --plaintext). For status, step, walk,
-    /// stop and reset. Before or after the subcommand.
-    #[arg(long, global = true, value_name = "LOCATOR")]
-    connect: Option<String>,
-    /// With --connect: the folder with this console's ca.pem, cert.pem and key.pem
-    /// (deploy/make-test-certs.sh makes one per role).
-    #[arg(long, global = true, value_name = "DIR", env = "INCHWORM_TLS_DIR")]
-    tls_dir: Option<std::path::PathBuf>,
-    /// With --connect: a plain TCP link, neither encrypted nor authenticated.
-    #[arg(long, global = true)]
-    plaintext: bool,
-}
-
-/// The remote target of the global --connect, --tls-dir and --plaintext.
-fn remote_target(cli: &Cli) -> Result<Option<ground_link::RemoteTarget>, String> {
-    let Some(locator) = &cli.connect else {
-        return Ok(None);
-    };
-    inchworm_gateway::zenoh_config::check_locator(locator, cli.plaintext)
-        .map_err(|e| e.to_string())?;
-    let security = if cli.plaintext {
-        eprintln!("armctl: WARNING: --plaintext: the link to {locator} is neither encrypted nor authenticated");
-        inchworm_gateway::Security::Plaintext
-    } else {
-        let dir = cli.tls_dir.as_deref().ok_or_else(|| {
-            format!("--connect {locator} needs --tls-dir DIR (ca.pem, cert.pem, key.pem) or --plaintext")
-        })?;
-        inchworm_gateway::Security::Tls(
-            inchworm_gateway::TlsFiles::in_dir(dir).map_err(|e| e.to_string())?,
-        )
-    };
-    Ok(Some(ground_link::RemoteTarget {
-        locator: locator.clone(),
-        security,
-    }))
 }
 
 #[derive(Debug, Subcommand)]
@@ -156,25 +119,6 @@ fn main() {
     ) {
         exit_quietly_on_a_closed_pipe();
     }
-    let remote = match remote_target(&cli) {
-        Ok(remote) => remote,
-        Err(e) => {
-            eprintln!("armctl: {e}");
-            std::process::exit(2);
-        }
-    };
-    let over_link = matches!(
-        cli.command,
-        Command::Status(_)
-            | Command::Step { .. }
-            | Command::Stop(_)
-            | Command::Reset(_)
-            | Command::View(_)
-    ) || matches!(&cli.command, Command::Walk { to: None, .. });
-    if remote.is_some() && !over_link {
-        eprintln!("armctl: --connect serves status, step, walk (a list of bases), stop, reset and view; run the others on the arm's host");
-        std::process::exit(2);
-    }
     let instance = cli.instance;
     let daemon = || {
         instance
@@ -185,12 +129,10 @@ fn main() {
         Command::Offline(cmd) => offline::run(cmd),
         Command::Status(mut c) => {
             c.instance = daemon();
-            c.remote = remote;
             report(goal_commands::status(&c))
         }
         Command::Step { base, mut goal } => {
             goal.connection.instance = daemon();
-            goal.connection.remote = remote;
             report(goal_commands::step(&goal, &base))
         }
         Command::Walk {
@@ -200,7 +142,6 @@ fn main() {
             mut goal,
         } => {
             goal.connection.instance = daemon();
-            goal.connection.remote = remote;
             match to {
                 Some(base) => report(plan_commands::walk_to(&goal, &setup, &base)),
                 None => report(goal_commands::walk(&goal, &bases, 0.0)),
@@ -216,7 +157,6 @@ fn main() {
         }
         Command::Stop(mut c) => {
             c.instance = daemon();
-            c.remote = remote;
             report(goal_commands::stop(&c))
         }
         Command::Demo(mut args) => {
@@ -229,14 +169,12 @@ fn main() {
         }
         Command::Reset(mut c) => {
             c.instance = daemon();
-            c.remote = remote;
             report(goal_commands::reset(&c))
         }
         Command::Replay(args) => report(replay::run(&args)),
         Command::RecordConvert(args) => report(record_convert::run(&args, &daemon())),
         Command::View(mut args) => {
             args.instance = daemon();
-            args.remote = remote;
             report(view::run(&args))
         }
     };

@@ -5,7 +5,6 @@ use crate::text::FixedText;
 use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
 use iceoryx2::prelude::*;
-use serde::{Deserialize, Serialize};
 
 pub const JOINTS: usize = 7;
 /// Longest base name on the wire (bytes).
@@ -245,7 +244,7 @@ pub enum GoalRequestError {
 }
 
 /// Client to daemon (request-response request).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Command")]
 #[repr(C)]
 pub struct Command {
@@ -314,7 +313,7 @@ impl Command {
 }
 
 /// Daemon to client (request-response response).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::CommandResponse")]
 #[repr(C)]
 pub struct CommandResponse {
@@ -446,7 +445,7 @@ crate::wire_enum! {
 }
 
 /// Daemon to clients, published continuously.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Status")]
 #[repr(C)]
 pub struct Status {
@@ -518,9 +517,6 @@ pub struct Status {
     /// When the stance record this daemon adopted at start was written (seconds since
     /// 1970); 0: it took no stance from a record.
     pub stance_record_unix_s: u64,
-    /// When the daemon published this status, CLOCK_MONOTONIC of its host (ns): a
-    /// reader on that host (armgw) tells its age from it.
-    pub published_ns: u64,
 }
 
 impl Status {
@@ -563,7 +559,6 @@ impl Status {
             rate_hz: 0.0,
             drives: DriveReports::none(),
             stance_record_unix_s: 0,
-            published_ns: 0,
         }
     }
     /// The active fault; an unknown byte is an error.

@@ -2,7 +2,6 @@
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
 pub mod chromium;
-pub mod ground;
 pub mod live_view;
 pub mod python;
 pub mod scripted_backend;
@@ -68,10 +67,6 @@ fn prebuilt(bin: &str) -> Option<PathBuf> {
 
 /// The binary `bin` of `package`: the one `cargo test --workspace` built if it
 /// is current, else built now (as when only this package's tests are run).
-pub(crate) fn build_bin(package: &str, bin: &str) -> PathBuf {
-    build(package, bin)
-}
-
 fn build(package: &str, bin: &str) -> PathBuf {
     if let Some(path) = prebuilt(bin) {
         return path;

@@ -23,9 +23,6 @@ pub struct ViewArgs {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
-    /// The global --connect: armgw on the arm's host (set by `main`).
-    #[arg(skip)]
-    pub remote: Option<crate::ground_link::RemoteTarget>,
     /// TCP port to serve on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8740)]
     port: u16,
@@ -59,12 +56,7 @@ pub fn run(args: &ViewArgs) -> Result<i32, String> {
         .map_err(|e| format!("cannot read the listening address: {e}"))?;
     let gate =
         request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
-    let feed = status_feed::start(
-        &args.instance,
-        args.remote.clone(),
-        model.clone(),
-        world.clone(),
-    )?;
+    let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     println!(
         "armctl view: instance {} on {} (Ctrl-C to stop)",

@@ -3,7 +3,6 @@
 //! runs the pages' step and stop commands through the same command service
 //! `armctl step` and `armctl stop` use.
 use crate::daemon_link::DaemonLink;
-use crate::ground_link::RemoteTarget;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, CommandResponse};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -73,13 +72,8 @@ impl Feed {
     }
 }
 
-/// Starts the feed thread for `instance`, here or (with `remote`) through armgw.
-pub fn start(
-    instance: &str,
-    remote: Option<RemoteTarget>,
-    model: ArmModel,
-    world: World,
-) -> Result<Arc<Feed>, String> {
+/// Starts the feed thread for `instance`.
+pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>, String> {
     let (calls, incoming) = mpsc::channel();
     let feed = Arc::new(Feed {
         latest: Mutex::new(Latest::default()),
@@ -87,36 +81,20 @@ pub fn start(
         calls: Mutex::new(calls),
         stop: AtomicBool::new(false),
     });
-    let link = DaemonLink::connect(instance, remote.as_ref()).map_err(|e| e.to_string())?;
+    let link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
     drop(link); // opened once here so that a bad instance fails before serving
     let thread_feed = feed.clone();
     let instance = instance.to_string();
     std::thread::Builder::new()
         .name("view-feed".into())
-        .spawn(move || {
-            follow(
-                &instance,
-                remote.as_ref(),
-                &model,
-                &world,
-                &thread_feed,
-                &incoming,
-            )
-        })
+        .spawn(move || follow(&instance, &model, &world, &thread_feed, &incoming))
         .map_err(|e| format!("cannot start the status thread: {e}"))?;
     Ok(feed)
 }
 
-fn follow(
-    instance: &str,
-    remote: Option<&RemoteTarget>,
-    model: &ArmModel,
-    world: &World,
-    feed: &Feed,
-    calls: &Receiver<Call>,
-) {
+fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &Receiver<Call>) {
     let started = Instant::now();
-    let mut link = match DaemonLink::connect(instance, remote) {
+    let mut link = match DaemonLink::open(instance) {
         Ok(link) => link,
         Err(e) => {
             feed.publish(None, Some(e.to_string()));
@@ -153,15 +131,9 @@ fn follow(
                 silent = true;
                 feed.publish(
                     None,
-                    Some(match link.locator() {
-                        Some(locator) => format!(
-                            "no new status through armgw at {locator} for {:.0} s: the link or the daemon is silent; what is drawn is stale",
-                            SILENCE.as_secs_f64()
-                        ),
-                        None => format!(
-                            "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
-                        ),
-                    }),
+                    Some(format!(
+                        "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
+                    )),
                 );
             }
             _ => {}

@@ -570,7 +570,6 @@ impl CommandService<'_> {
                 arm_fingerprint: fingerprints.arm,
                 world_fingerprint: fingerprints.world,
                 rate_hz: self.config.rate_hz,
-                published_ns: inchworm_protocol::monotonic_ns(),
                 ..Status::empty()
             });
         };
@@ -628,8 +627,6 @@ impl CommandService<'_> {
             rate_hz: self.config.rate_hz,
             drives: s.drives,
             stance_record_unix_s: self.handoff.stance_record_unix_s.load(Ordering::Relaxed),
-            // Stamped as it is built: `status()` is called right before the send.
-            published_ns: inchworm_protocol::monotonic_ns(),
         })
     }
 }
