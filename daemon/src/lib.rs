@@ -15,8 +15,7 @@
 //! - [`service`]: the threads that serve clients: `command_service` (requests, status,
 //!   events) and `planning_worker` (plans goals below the loop).
 //! - [`records`]: what a run leaves behind: `telemetry`, `latency`, `histogram_files`,
-//!   `run_folder`, `stance_record` (the stance kept for the next daemon), and `mcap_sink`
-//!   (`run.mcap`, written from the telemetry records on the writer's thread).
+//!   `run_folder`, and `stance_record` (the stance kept for the next daemon).
 
 pub mod config;
 pub mod threads;
@@ -49,7 +48,6 @@ pub mod service {
 pub mod records {
     pub mod histogram_files;
     pub mod latency;
-    pub mod mcap_sink;
     pub mod run_folder;
     pub mod stance_record;
     pub mod telemetry;

@@ -3,7 +3,6 @@
 //! reading telemetry.
 pub mod chromium;
 pub mod live_view;
-pub mod python;
 pub mod scripted_backend;
 pub mod walk_invariants;
 
