@@ -52,6 +52,9 @@ pub struct BackendCommand {
     pub joints: JointCommand,
     /// The magnets.
     pub magnets: MagnetCommand,
+    /// Engage every joint's holding brake (the daemon's emergency stop, once at rest):
+    /// the joints then hold where they are, whatever the joint reference says.
+    pub brakes: bool,
 }
 
 /// Why a setpoint was refused (the arm then holds).
@@ -95,9 +98,9 @@ impl SetpointRefusal {
             SetpointRefusal::Wire(SetpointError::NotFinite { .. }) => {
                 SetpointVerdict::RejectedNotFinite
             }
-            SetpointRefusal::Wire(SetpointError::MagnetFlag { .. }) => {
-                SetpointVerdict::RejectedMalformed
-            }
+            SetpointRefusal::Wire(
+                SetpointError::MagnetFlag { .. } | SetpointError::BrakeFlag { .. },
+            ) => SetpointVerdict::RejectedMalformed,
             SetpointRefusal::OutsideLimits { .. } => SetpointVerdict::RejectedOutsideLimits,
             SetpointRefusal::Stale { .. } => SetpointVerdict::RejectedStale,
         }
@@ -142,6 +145,7 @@ pub fn decode_setpoint(
         magnets: MagnetCommand {
             on: [setpoint.magnet(0), setpoint.magnet(1)],
         },
+        brakes: setpoint.brakes_engaged(),
     })
 }
 

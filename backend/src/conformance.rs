@@ -83,6 +83,7 @@ pub fn run_all<B: Backend>(make: impl Fn() -> B, tolerances: &Tolerances) {
     holds_on_lost_commands(&make, tolerances);
     rejects_bad_setpoints_and_holds(&make, tolerances);
     stall::resumes_within_limits_after_a_stall(&make, tolerances);
+    brakes_hold_until_released_and_reset(&make, tolerances);
 }
 
 /// Instantiate the suite for one backend: a module `$name` of `#[test]`s,
@@ -145,6 +146,10 @@ macro_rules! conformance_suite {
         #[test]
         fn resumes_within_limits_after_a_stall() {
             $crate::conformance::stall::resumes_within_limits_after_a_stall(&$make, &$tolerances);
+        }
+        #[test]
+        fn brakes_hold_until_released_and_reset() {
+            $crate::conformance::brakes_hold_until_released_and_reset(&$make, &$tolerances);
         }
     };
 }
@@ -857,4 +862,52 @@ pub fn ends_are_where_forward_kinematics_puts_them<B: Backend + SimulatorQueries
         end + tolerances.settle_ns.max(PERIOD),
     );
     check(&mut driver, &target, "after a motion");
+}
+
+/// The daemon's emergency stop at the boundary: setpoints with the brake command
+/// engage the brakes (reported in the measured state), and the joints then hold where
+/// they are whatever the joint reference says, the support still latched; the brake
+/// command off together with a reset request (as the daemon sends them after
+/// `armctl reset`) releases them, and the arm follows setpoints again.
+pub fn brakes_hold_until_released_and_reset<B: Backend>(
+    make: &impl Fn() -> B,
+    tolerances: &Tolerances,
+) {
+    let arm = default_arm();
+    let world = default_world();
+    let mut driver = configured(make, arm.clone(), world.clone());
+    let start = home(&world);
+    let far = target_towards_far_limits(&arm, &world, 0.2);
+    let send = |driver: &mut Driver<B>, q: &JointVector, brakes: bool, reset: u16, from: u64, to: u64| {
+        let mut t = from;
+        while t < to {
+            let mut sp = still(t / PERIOD, q, [true, false]);
+            sp.brakes = brakes as u8;
+            sp.reset_seq = reset;
+            sp.daemon_incarnation = 0xB4A;
+            let verdict = driver.apply(&sp, t).expect("write while active succeeds");
+            assert_eq!(verdict, SetpointVerdict::Applied, "a brake command is applied");
+            t += PERIOD;
+        }
+        read_at(driver, to)
+    };
+    let engaged = send(&mut driver, &start, true, 0, T0, T0 + 100 * MS);
+    assert!(engaged.brakes_engaged, "the brakes are reported engaged");
+    let held = send(&mut driver, &far, true, 0, T0 + 100 * MS, T0 + 600 * MS);
+    let moved = max_joint_difference(&held.q, &engaged.q);
+    assert!(
+        moved <= tolerances.still_rad.max(1e-3),
+        "braked, the joints hold whatever the reference (moved {moved} rad towards it)"
+    );
+    assert!(held.brakes_engaged);
+    assert_eq!(held.end(ArmEnd::End0).latched_base, Some(0), "the support holds");
+    let here = held.q;
+    let released = send(&mut driver, &here, false, 1, T0 + 600 * MS, T0 + 700 * MS);
+    assert!(!released.brakes_engaged, "released by the brake command and a reset");
+    let after = send(&mut driver, &far, false, 1, T0 + 700 * MS, T0 + 1_700 * MS);
+    let travelled = max_joint_difference(&after.q, &here);
+    assert!(
+        travelled > 0.1 * max_joint_difference(&far, &here),
+        "released, the arm follows again (moved {travelled} rad)"
+    );
 }

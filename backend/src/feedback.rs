@@ -40,6 +40,8 @@ pub fn feedback_from(
         Some(fault) => (fault.code as u8, fault.detail),
         None => (FaultCode::None as u8, Reason::empty()),
     };
+    fb.brakes_engaged = flag(state.brakes_engaged);
+    fb.estop_input = flag(state.estop_input);
     fb.seq = seq;
     fb.setpoint_sent_ns = setpoint_sent_ns;
     fb.received_ns = received_ns;

@@ -50,6 +50,10 @@ pub struct MeasuredState {
     pub ends: [EndState; 2],
     /// The standing fault, if any (the backend keeps running).
     pub fault: Option<BackendFault>,
+    /// Every joint's holding brake is engaged (the joints hold where they are).
+    pub brakes_engaged: bool,
+    /// The backend's own emergency-stop input is pressed (a stop button wired to it).
+    pub estop_input: bool,
 }
 
 impl MeasuredState {

@@ -41,6 +41,8 @@ impl Backend for FaultOnFarReference {
             effort: JointVector::zeros(),
             ends,
             fault: None,
+            brakes_engaged: false,
+            estop_input: false,
         });
         Ok(())
     }

@@ -2,7 +2,7 @@
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
-use inchworm_protocol::{Command, DaemonFault, OutcomeCode, PhaseCode};
+use inchworm_protocol::{Command, DaemonFault, EmergencyStopState, OutcomeCode, PhaseCode};
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
 
@@ -89,14 +89,87 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
     Ok(if r.is_accepted() { 0 } else { 1 })
 }
 
+#[derive(Debug, Args)]
+pub struct EstopArgs {
+    #[command(flatten)]
+    pub connection: Connection,
+    /// Release the emergency stop (the brakes stay on until `armctl reset`).
+    #[arg(long)]
+    pub release: bool,
+}
+
+/// How long `estop` waits for the brakes once the daemon has the stop.
+const ESTOP_BRAKE_WAIT: Duration = Duration::from_secs(10);
+
+/// `armctl estop`: the daemon stops the arm at the joints' acceleration limits, then
+/// brakes; waits until the brakes are on (exit 0) or says they are not. `--release`:
+/// lets the stop be reset.
+pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
+    let c = &args.connection;
+    let mut link = DaemonLink::open(&c.instance)?;
+    let cmd = if args.release {
+        Command::emergency_stop_release()
+    } else {
+        Command::emergency_stop()
+    };
+    let r = link.call(&cmd, CALL_TIMEOUT)?;
+    let mut braked = None;
+    if r.is_accepted() && !args.release {
+        let start = std::time::Instant::now();
+        loop {
+            let s = link.status(Duration::from_secs(2))?;
+            if s.estop() == Ok(EmergencyStopState::Braked) && s.brakes_engaged != 0 {
+                braked = Some(true);
+                break;
+            }
+            if start.elapsed() >= ESTOP_BRAKE_WAIT {
+                braked = Some(false);
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    if c.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "accepted": r.is_accepted(),
+                "reason": r.reason.as_str(),
+                "brakes_engaged": braked,
+            })
+        );
+    } else if !r.is_accepted() {
+        println!(
+            "{} refused: {}",
+            if args.release { "release" } else { "emergency stop" },
+            r.reason
+        );
+    } else if args.release {
+        println!("emergency stop released: `armctl reset` releases the brakes and takes goals again");
+    } else if braked == Some(true) {
+        println!("emergency stop: the arm is at rest and braked; goals are refused until `armctl estop --release` and `armctl reset`");
+    } else {
+        println!(
+            "emergency stop sent, but the brakes were not reported engaged within {:.0} s",
+            ESTOP_BRAKE_WAIT.as_secs_f64()
+        );
+    }
+    Ok(if r.is_accepted() && braked != Some(false) {
+        0
+    } else {
+        1
+    })
+}
+
 pub fn reset(c: &Connection) -> Result<i32, LinkError> {
     let mut link = DaemonLink::open(&c.instance)?;
     // The daemon accepts a reset with nothing to clear: tell that case apart.
-    let had_fault = !matches!(
-        link.status(Duration::from_secs(2))?.fault(),
-        Ok(DaemonFault::None)
-    );
+    let before = link.status(Duration::from_secs(2))?;
+    let had_fault = !matches!(before.fault(), Ok(DaemonFault::None));
     let r = link.call(&Command::reset(), CALL_TIMEOUT)?;
+    if before.estop() != Ok(EmergencyStopState::Clear) {
+        return estop_reset(c, &mut link, r);
+    }
     // A backend's own fault went to the backend: see whether it cleared.
     let to_backend = r.is_accepted() && !r.reason.is_empty();
     let standing = if r.is_accepted() && had_fault {
@@ -136,6 +209,47 @@ pub fn reset(c: &Connection) -> Result<i32, LinkError> {
         );
     } else {
         println!("reset: the fault is cleared (its cause is gone); the arm holds where it is");
+    }
+    Ok(if cleared { 0 } else { 1 })
+}
+
+/// `reset` after an emergency stop's release: waits until the stop is clear and the
+/// brakes are off.
+fn estop_reset(
+    c: &Connection,
+    link: &mut DaemonLink,
+    r: inchworm_protocol::CommandResponse,
+) -> Result<i32, LinkError> {
+    let mut cleared = false;
+    if r.is_accepted() {
+        let start = std::time::Instant::now();
+        while start.elapsed() < RESET_WAIT {
+            let s = link.status(Duration::from_secs(2))?;
+            if s.estop() == Ok(EmergencyStopState::Clear) && s.brakes_engaged == 0 {
+                cleared = true;
+                break;
+            }
+            std::thread::sleep(Duration::from_millis(10));
+        }
+    }
+    if c.json {
+        println!(
+            "{}",
+            serde_json::json!({
+                "accepted": r.is_accepted(),
+                "reason": r.reason.as_str(),
+                "estop_cleared": cleared,
+            })
+        );
+    } else if !r.is_accepted() {
+        println!("reset refused: {}", r.reason);
+    } else if cleared {
+        println!("reset: the emergency stop is cleared and the brakes are off; the arm holds where it is");
+    } else {
+        println!(
+            "reset sent, but the brakes were still reported on after {:.0} s",
+            RESET_WAIT.as_secs_f64()
+        );
     }
     Ok(if cleared { 0 } else { 1 })
 }

@@ -11,6 +11,7 @@ mod daemon_link;
 mod demo;
 mod goal_commands;
 mod hosted_station;
+mod jog_commands;
 mod offline;
 mod plan_commands;
 mod replay;
@@ -84,6 +85,12 @@ enum Command {
     },
     /// Decelerate to a hold and end the running goal (aborted: stopped by request).
     Stop(goal_commands::Connection),
+    /// Emergency stop: every joint decelerates at its acceleration limit, then the
+    /// brakes engage, in any phase; goals are refused until `--release` and `reset`.
+    Estop(goal_commands::EstopArgs),
+    /// Jog one joint or the free end while commands keep coming (a 200 ms deadman);
+    /// `jog latency` measures key-to-motion.
+    Jog(jog_commands::JogArgs),
     /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked
     /// (refused while the fault's cause is still there), or ask the backend to clear its
     /// own fault (a driver's drive fault: fault reset and enable where the arm is).
@@ -161,6 +168,14 @@ fn main() {
         Command::Bench(mut args) => {
             args.instance = instance;
             report(bench::run(&args))
+        }
+        Command::Jog(mut args) => {
+            args.connection.instance = daemon();
+            report(jog_commands::run(&args))
+        }
+        Command::Estop(mut args) => {
+            args.connection.instance = daemon();
+            report(goal_commands::estop(&args))
         }
         Command::Reset(mut c) => {
             c.instance = daemon();

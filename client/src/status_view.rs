@@ -1,6 +1,7 @@
 //! Status for people and for scripts.
 use inchworm_protocol::{
-    DaemonFault, DriveReport, DriveReportError, OutcomeCode, PhaseCode, Status,
+    DaemonFault, DriveReport, DriveReportError, EmergencyStopSource, EmergencyStopState,
+    OutcomeCode, PhaseCode, Status,
 };
 use serde_json::{json, Value};
 
@@ -55,6 +56,12 @@ pub fn to_json(s: &Status) -> Value {
             "incarnation": format!("{:016x}", s.backend_incarnation),
         },
         "fault": fault_json(s),
+        "estop": estop_json(s),
+        "jog": {
+            "active": s.jog_active != 0,
+            "stopped": (!s.jog_stop.is_empty()).then(|| s.jog_stop.as_str()),
+            "commands": s.jog_commands,
+        },
         "stance_adopted": (s.stance_record_unix_s != 0)
             .then(|| inchworm_daemon::stance_record::adopted_from(s.stance_record_unix_s)),
         "drives": drives_json(s),
@@ -77,6 +84,51 @@ pub fn to_json(s: &Status) -> Value {
         "records_unwritten": s.records_unwritten,
         "output_fault": (!s.output_fault.is_empty()).then(|| s.output_fault.as_str()),
     })
+}
+
+/// The emergency stop: `null` when clear, else its state and source; the brakes and
+/// the backend's input always.
+fn estop_json(s: &Status) -> Value {
+    json!({
+        "state": EmergencyStopState::describe(s.estop),
+        "source": (s.estop != EmergencyStopState::Clear as u8)
+            .then(|| EmergencyStopSource::describe(s.estop_source)),
+        "brakes_engaged": s.brakes_engaged != 0,
+        "input_pressed": s.estop_input != 0,
+    })
+}
+
+/// The status text's emergency-stop line, when there is anything to say.
+fn estop_text(s: &Status) -> Option<String> {
+    let state = s.estop();
+    let next = match state {
+        Ok(EmergencyStopState::Clear) => None,
+        Ok(EmergencyStopState::Stopping) => Some("decelerating; the brakes engage at rest"),
+        Ok(EmergencyStopState::Braked) => {
+            Some("`armctl estop --release`, then `armctl reset`")
+        }
+        Ok(EmergencyStopState::Released) => Some("`armctl reset` releases the brakes"),
+        Err(_) => Some("unknown state"),
+    };
+    let brakes = if s.brakes_engaged != 0 {
+        "brakes engaged"
+    } else {
+        "brakes off"
+    };
+    let input = if s.estop_input != 0 {
+        ", the backend's emergency-stop input is PRESSED"
+    } else {
+        ""
+    };
+    match next {
+        None if s.brakes_engaged == 0 && s.estop_input == 0 => None,
+        None => Some(format!("  {brakes}{input}\n")),
+        Some(next) => Some(format!(
+            "  EMERGENCY STOP {} (from {}); {brakes}{input}; {next}\n",
+            EmergencyStopState::describe(s.estop),
+            EmergencyStopSource::describe(s.estop_source)
+        )),
+    }
 }
 
 fn fault_json(s: &Status) -> Value {
@@ -201,6 +253,15 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         Ok(kind) => out += &format!("  FAULT {}: {}\n", kind.name(), s.fault_detail),
         Err(unknown) => out += &format!("  FAULT {unknown}: {}\n", s.fault_detail),
     }
+    if let Some(line) = estop_text(s) {
+        out += &line;
+    }
+    if s.jog_active != 0 {
+        out += "  jogging\n";
+    }
+    if !s.jog_stop.is_empty() {
+        out += &format!("  last jog stopped: {}\n", s.jog_stop);
+    }
     out += &backend_line(s);
     if s.stance_record_unix_s != 0 {
         out += &format!(
@@ -235,6 +296,25 @@ mod tests {
             drives,
             ..Status::empty()
         }
+    }
+
+    #[test]
+    fn an_emergency_stop_is_said_with_what_comes_next() {
+        let mut s = Status::empty();
+        assert!(!to_text("i", &s).contains("EMERGENCY"));
+        assert_eq!(to_json(&s)["estop"]["state"], "clear");
+        assert_eq!(to_json(&s)["estop"]["source"], Value::Null);
+        s.estop = EmergencyStopState::Braked as u8;
+        s.estop_source = EmergencyStopSource::BackendInput as u8;
+        s.brakes_engaged = 1;
+        let text = to_text("i", &s);
+        assert!(
+            text.contains("EMERGENCY STOP braked (from the backend's emergency-stop input); brakes engaged; `armctl estop --release`, then `armctl reset`"),
+            "{text}"
+        );
+        let j = to_json(&s);
+        assert_eq!(j["estop"]["state"], "braked");
+        assert_eq!(j["estop"]["brakes_engaged"], true);
     }
 
     #[test]

@@ -6,6 +6,8 @@
 //! refused `busy` as while one runs. Everything here may allocate and block;
 //! the loop never waits for it.
 use crate::config::DaemonConfig;
+use crate::emergency_stop;
+use crate::jog::{JogFrame, JogKind, JogOrder};
 use crate::handoff::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
 use crate::planning_worker::{PlanRequest, PlanningWorker};
 use crate::stance_record::{self, StanceRecord};
@@ -13,7 +15,8 @@ use crate::step_machine::GoalEnd;
 use inchworm_planner::step_plan::{PlanError, Planner, WalkPlan};
 use inchworm_protocol::{
     goal_id, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
-    EventNotifier, HeldRequest, Name, Node, OpenError, OutcomeCode, PhaseCode, Reason, Status,
+    EmergencyStopState, EventNotifier, JogFrameCode, HeldRequest, Name, Node, OpenError, OutcomeCode, PhaseCode,
+    Reason, Status,
     TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -79,6 +82,7 @@ pub fn run(
         record_failed: false,
         worker: PlanningWorker::start(config).map_err(CommandError::Worker)?,
         planning: None,
+        jog_check_stance: None,
         own_events: Vec::new(),
     };
     let mut last_status = Instant::now() - STATUS_PERIOD;
@@ -134,6 +138,8 @@ struct CommandService<'a> {
     record_failed: bool,
     worker: PlanningWorker,
     planning: Option<Planning>,
+    /// The stance whose collision check the loop was last given for jogs.
+    jog_check_stance: Option<inchworm_planner::stance::Stance>,
     /// Events of this thread's own (a goal stopped while it was planned).
     own_events: Vec<DaemonEvent>,
 }
@@ -244,6 +250,15 @@ impl CommandService<'_> {
         if kind == CommandKind::Reset {
             return Answer::Now(self.reset());
         }
+        if matches!(
+            kind,
+            CommandKind::EmergencyStop | CommandKind::EmergencyStopRelease
+        ) {
+            return Answer::Now(self.emergency_stop(kind));
+        }
+        if matches!(kind, CommandKind::JogJoint | CommandKind::JogCartesian) {
+            return Answer::Now(self.jog(cmd, kind));
+        }
         if self.shutdown.load(Ordering::Relaxed) {
             return Answer::Now(CommandResponse::rejected("the daemon is shutting down"));
         }
@@ -316,6 +331,13 @@ impl CommandService<'_> {
         };
         if snapshot.goal_id.is_some() {
             return Err(BUSY.to_string());
+        }
+        if snapshot.estop != EmergencyStopState::Clear {
+            return Err(format!(
+                "emergency stop ({}, {}): the arm is braked; `armctl estop --release`, then `armctl reset`",
+                snapshot.estop_source.name(),
+                snapshot.estop.name()
+            ));
         }
         if let Some(f) = snapshot.fault {
             return Err(format!(
@@ -439,6 +461,18 @@ impl CommandService<'_> {
     /// can (a driver's fault-reset sequence; a simulator ignores it).
     fn reset(&mut self) -> CommandResponse {
         self.refresh();
+        if let Some(s) = self.latest.filter(|s| s.estop != EmergencyStopState::Clear) {
+            return match emergency_stop::mirror(s.estop).reset_allowed() {
+                Ok(()) => {
+                    self.handoff.reset_requested.store(true, Ordering::Release);
+                    CommandResponse {
+                        reason: Reason::new("emergency stop cleared: the brakes come off"),
+                        ..CommandResponse::accepted(0)
+                    }
+                }
+                Err(e) => CommandResponse::rejected(&e.to_string()),
+            };
+        }
         match self.latest.and_then(|s| s.fault) {
             None => CommandResponse::accepted(0),
             Some(f) if f.kind == DaemonFault::BackendFault => {
@@ -464,6 +498,115 @@ impl CommandService<'_> {
                 remedy(f.kind)
             )),
         }
+    }
+
+    /// `estop`: the loop stops at once (a goal being planned is given up, as for a stop).
+    /// `estop --release`: refused while the arm is stopping or the backend's input is
+    /// pressed, as the loop would refuse it.
+    fn emergency_stop(&mut self, kind: CommandKind) -> CommandResponse {
+        if kind == CommandKind::EmergencyStop {
+            self.handoff.estop_requested.store(true, Ordering::Release);
+            if let Some(p) = &mut self.planning {
+                p.stopped = true;
+                self.worker.stop();
+            }
+            if self.config.log_events {
+                eprintln!("armd: emergency stop requested");
+            }
+            return CommandResponse::accepted(0);
+        }
+        self.refresh();
+        let Some(s) = self.latest else {
+            return CommandResponse::rejected("the daemon's loop has not started");
+        };
+        match emergency_stop::mirror(s.estop).release(s.estop_input) {
+            Ok(()) => {
+                self.handoff
+                    .estop_release_requested
+                    .store(true, Ordering::Release);
+                CommandResponse::accepted(0)
+            }
+            Err(e) => CommandResponse::rejected(&e.to_string()),
+        }
+    }
+
+    /// A jog command: refused unless the arm stands on one end, idle, with no fault and
+    /// no emergency stop; else handed to the loop with the collision check of the stance
+    /// when the loop has not had it (built here: the loop allocates nothing).
+    fn jog(&mut self, cmd: &Command, kind: CommandKind) -> CommandResponse {
+        while let Some(spent) = self.handoff.jog_checks_spent.pop() {
+            drop(spent);
+        }
+        if let Err(e) = cmd.validate() {
+            return CommandResponse::rejected(&format!("malformed jog: {e}"));
+        }
+        if self.planning.is_some() {
+            return CommandResponse::rejected(BUSY);
+        }
+        self.refresh();
+        let Some(s) = self.latest else {
+            return CommandResponse::rejected("the daemon's loop has not started");
+        };
+        if s.goal_id.is_some() || self.handoff.goal_busy.load(Ordering::Acquire) {
+            return CommandResponse::rejected("jog refused: a goal is running; stop it first");
+        }
+        if s.estop != EmergencyStopState::Clear {
+            return CommandResponse::rejected(
+                "jog refused: emergency stop; `armctl estop --release`, then `armctl reset`",
+            );
+        }
+        if s.latched[0] && s.latched[1] {
+            return CommandResponse::rejected(
+                "jog refused: the arm stands in double support (both ends latched, the chain is closed); step first",
+            );
+        }
+        if !s.latched[s.stance.support.index()] {
+            return CommandResponse::rejected("jog refused: the support end is not reported latched");
+        }
+        if let Some(f) = s.fault {
+            return CommandResponse::rejected(&format!(
+                "jog refused: fault: {}: {} ({})",
+                f.kind.name(),
+                f.detail,
+                remedy(f.kind)
+            ));
+        }
+        if !s.backend_alive {
+            return CommandResponse::rejected("jog refused: no live feedback from the backend");
+        }
+        let stance = s.stance;
+        let check = (self.jog_check_stance != Some(stance))
+            .then(|| Box::new(self.planner().jog_check(&stance)));
+        let j = &cmd.jog;
+        let jog_kind = match kind {
+            CommandKind::JogJoint => JogKind::Joint {
+                joint: usize::from(j.joint) - 1,
+                speed: j.velocity[0],
+            },
+            _ => JogKind::Cartesian {
+                linear: [j.velocity[0], j.velocity[1], j.velocity[2]],
+                angular: [j.velocity[3], j.velocity[4], j.velocity[5]],
+                frame: if j.frame == JogFrameCode::End as u8 {
+                    JogFrame::End
+                } else {
+                    JogFrame::World
+                },
+            },
+        };
+        let had_check = check.is_some();
+        let order = JogOrder {
+            kind: jog_kind,
+            sent_ns: j.sent_ns,
+            stance,
+            check,
+        };
+        if self.handoff.jogs.push(order).is_err() {
+            return CommandResponse::rejected("busy: the loop has not taken the last jog commands yet");
+        }
+        if had_check {
+            self.jog_check_stance = Some(stance);
+        }
+        CommandResponse::accepted(0)
     }
 
     fn drain_events(&mut self) -> Vec<DaemonEvent> {
@@ -511,6 +654,12 @@ impl CommandService<'_> {
                     if log {
                         eprintln!("armd: fault cleared by reset");
                     }
+                }
+                LoopEvent::EmergencyStop { state, source } => {
+                    if log {
+                        eprintln!("armd: emergency stop ({}): {}", source.name(), state.name());
+                    }
+                    out.push(DaemonEvent::Fault);
                 }
             }
         }
@@ -593,6 +742,16 @@ impl CommandService<'_> {
             rate_hz: self.config.rate_hz,
             drives: s.drives,
             stance_record_unix_s: self.handoff.stance_record_unix_s.load(Ordering::Relaxed),
+            estop: s.estop as u8,
+            estop_source: s.estop_source as u8,
+            brakes_engaged: s.brakes_engaged as u8,
+            estop_input: s.estop_input as u8,
+            jog_active: s.jog_active as u8,
+            _estop_pad: [0; 3],
+            jog_commands: s.jog_commands,
+            jog_sent_ns: s.jog_latency.0,
+            jog_moved_ns: s.jog_latency.1,
+            jog_stop: s.jog_stop,
         })
     }
 }
@@ -616,5 +775,9 @@ fn kind_name(kind: CommandKind) -> &'static str {
         CommandKind::Walk => "walk",
         CommandKind::Stop => "stop",
         CommandKind::Reset => "reset",
+        CommandKind::EmergencyStop => "estop",
+        CommandKind::EmergencyStopRelease => "estop --release",
+        CommandKind::JogJoint => "jog joint",
+        CommandKind::JogCartesian => "jog cartesian",
     }
 }

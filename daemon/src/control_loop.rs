@@ -10,6 +10,8 @@
 //! no locks and writes nothing but shared memory.
 use crate::config::DaemonConfig;
 use crate::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
+use crate::emergency_stop::{EmergencyStop, EstopReset};
+use crate::jog::{JogStop, Jogger};
 use crate::feedback_wait::{wait_ready_until, Woke};
 use crate::handoff::{Handoff, LoopEvent, LoopSnapshot};
 use crate::latency::{Figure, LatencyHistograms};
@@ -22,8 +24,8 @@ use crate::telemetry::{TelemetryRecord, TelemetrySender};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_planner::stance::{latched_bases_of, AdoptError, Stance};
 use inchworm_protocol::{
-    Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict, TopicPublisher,
-    TopicSubscriber,
+    EmergencyStopSource, Reason, Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict,
+    TopicPublisher, TopicSubscriber,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::Duration;
@@ -189,9 +191,12 @@ pub fn run(
         state.take_feedback(&feedback, handoff, &mut machine, None);
         let action = state.supervisor.on_tick(monotonic_ns());
         state.act(action, &mut machine, handoff);
+        state.emergency_stop_requests(handoff, &mut machine);
         if handoff.reset_requested.swap(false, Ordering::AcqRel) {
             let measured = state.view.q;
-            if state.supervisor.reset_goes_to_backend() {
+            if state.reset_emergency_stop(handoff, &mut machine) {
+                // The stop is cleared (or refused); its reset went to the backend too.
+            } else if state.supervisor.reset_goes_to_backend() {
                 // The backend clears its own fault (its setpoints carry the request).
                 state.reset_seq = state.reset_seq.wrapping_add(1);
             } else if state.supervisor.reset(&machine.setpoint().q, &measured) {
@@ -210,6 +215,9 @@ pub fn run(
 
         let feedback_age_ns = state.supervisor.feedback_age_ns(monotonic_ns());
         let out = machine.tick_aged(&state.view, feedback_age_ns);
+        state.jog(handoff, &mut machine, dt);
+        state.estop.after_tick(&mut machine, state.view.latched);
+        state.report_estop(handoff);
         if out.ik_ns > 0 {
             state.histograms.record(Figure::Ik, out.ik_ns);
         }
@@ -299,6 +307,10 @@ struct LoopState {
     supervisor: Supervisor,
     /// The fault last reported, so that each is said once.
     reported_fault: Option<ActiveFault>,
+    /// The emergency stop, and its state last reported.
+    estop: EmergencyStop,
+    reported_estop: EmergencyStop,
+    jogger: Jogger,
     incarnation: u64,
     fingerprints: SetupFingerprints,
     chains: [Chain; 2],
@@ -328,6 +340,9 @@ impl LoopState {
                 monotonic_ns(),
             ),
             reported_fault: None,
+            estop: EmergencyStop::default(),
+            reported_estop: EmergencyStop::default(),
+            jogger: Jogger::new(&config.model),
             incarnation: config.incarnation,
             fingerprints: config.fingerprints(),
             chains: [
@@ -355,6 +370,10 @@ impl LoopState {
     ) {
         let refusal = if shutting_down {
             Some(reason!("the daemon is shutting down"))
+        } else if let Some(why) = self.estop.goal_refusal() {
+            Some(why)
+        } else if self.jogger.active() {
+            Some(reason!("busy: a jog runs; wait for it to come to a hold"))
         } else if let Some(why) = self.supervisor.refusal() {
             Some(why)
         } else {
@@ -378,6 +397,122 @@ impl LoopState {
                     handoff.goal_busy.store(false, Ordering::Release);
                 }
             }
+        }
+    }
+
+    /// `estop`, the backend's emergency-stop input, and `estop --release`.
+    fn emergency_stop_requests(&mut self, handoff: &Handoff, machine: &mut StepMachine) {
+        if handoff.estop_requested.swap(false, Ordering::AcqRel) {
+            self.jogger.cancel();
+            self.estop.engage(EmergencyStopSource::Command, machine);
+        }
+        let input = self.last_feedback.estop_input != 0;
+        if input {
+            self.jogger.cancel();
+            self.estop.engage(EmergencyStopSource::BackendInput, machine);
+        }
+        if handoff.estop_release_requested.swap(false, Ordering::AcqRel) {
+            // Refused (still stopping, input pressed): the command thread has said so.
+            let _ = self.estop.release(input);
+        }
+    }
+
+    /// `reset` while an emergency stop is engaged: a released stop is cleared (the brakes
+    /// come off, the arm holds from where it is measured, the backend gets the reset as
+    /// for a fault of its own); an unreleased one refuses it. `false` when no stop is
+    /// engaged: the reset is a fault's.
+    fn reset_emergency_stop(&mut self, handoff: &Handoff, machine: &mut StepMachine) -> bool {
+        match self.estop.reset() {
+            Ok(EstopReset::NotEngaged) => false,
+            Err(_) => true,
+            Ok(EstopReset::Cleared) => {
+                self.reset_seq = self.reset_seq.wrapping_add(1);
+                let measured = self.view.q;
+                let _ = self.supervisor.reset(&measured, &measured);
+                let stance = self
+                    .supervisor
+                    .with_reported_swing(machine.stance(), &self.last_feedback);
+                if let Some(end) = machine.hold_at(
+                    stance,
+                    measured,
+                    JointVector::zeros(),
+                    reason!("emergency stop reset"),
+                ) {
+                    self.finish_goal(handoff, end);
+                }
+                true
+            }
+        }
+    }
+
+    /// Takes the jog commands that came, and runs the jog's tick after the machine's:
+    /// the setpoint is the jog's while one runs (only with no goal, the machine idle, no
+    /// fault and no emergency stop; otherwise it decelerates to a hold). No allocation:
+    /// a collision check the jog no longer needs goes back to the command thread.
+    fn jog(&mut self, handoff: &Handoff, machine: &mut StepMachine, dt: f64) {
+        let now = monotonic_ns();
+        while let Some(mut order) = handoff.jogs.pop() {
+            let refused = machine.is_busy() || self.estop.engaged();
+            let spent = if refused {
+                order.check.take()
+            } else {
+                self.jogger.take(order, now, &self.world)
+            };
+            if let Some(check) = spent {
+                if let Err(check) = handoff.jog_checks_spent.push(check) {
+                    // Never reached: the command thread sends one check per stance and
+                    // frees what comes back every 2 ms. Kept rather than freed here.
+                    std::mem::forget(check);
+                }
+            }
+        }
+        if self.estop.engaged() {
+            self.jogger.cancel();
+            return;
+        }
+        if self.supervisor.fault().is_some() || !self.supervisor.alive() {
+            self.jogger.halt();
+        }
+        if let Some(s) = self.jogger.tick(now, machine.setpoint(), &machine.stance(), dt) {
+            if !machine.jog_to(s) {
+                self.jogger.cancel();
+            }
+        }
+    }
+
+    /// Why the newest jog stopped early, for a person.
+    fn jog_stop_text(&self) -> Reason {
+        match self.jogger.stopped() {
+            None => Reason::empty(),
+            Some(JogStop::JointLimit { joint }) => {
+                reason!("joint {} at its limit", joint + 1)
+            }
+            Some(JogStop::Contact(c)) => match c.obstacle {
+                inchworm_kinematics::Obstacle::Solid(i) => reason!(
+                    "link {} would come within the margin of solid `{}`",
+                    c.link,
+                    self.world.solids.get(i).map_or("?", |s| s.name.as_str())
+                ),
+                inchworm_kinematics::Obstacle::Link(l) => reason!(
+                    "link {} would come within the margin of link {}",
+                    c.link,
+                    l
+                ),
+            },
+            Some(JogStop::StanceChanged) => reason!("the arm no longer stands as the jog began"),
+            Some(JogStop::NoCheck) => reason!("no collision check for this stance yet"),
+            Some(JogStop::Halted) => reason!("a fault or a lost backend halted it"),
+        }
+    }
+
+    /// Says each change of the emergency stop once.
+    fn report_estop(&mut self, handoff: &Handoff) {
+        if self.estop != self.reported_estop {
+            self.reported_estop = self.estop;
+            handoff.push_event(LoopEvent::EmergencyStop {
+                state: self.estop.state(),
+                source: self.estop.source(),
+            });
         }
     }
 
@@ -533,6 +668,7 @@ impl LoopState {
         sp.daemon_incarnation = self.incarnation;
         sp.backend_incarnation = self.supervisor.incarnation();
         sp.reset_seq = self.reset_seq;
+        sp.brakes = self.estop.brakes() as u8;
         sp.setup_fingerprint = self.fingerprints.setup;
         sp.arm_fingerprint = self.fingerprints.arm;
         sp.world_fingerprint = self.fingerprints.world;
@@ -617,6 +753,10 @@ impl LoopState {
             latched: self.view.latched,
             wake_latency_ns: wake.latency_ns(),
             fault: self.supervisor.fault().map_or(0, |f| f.kind as u8),
+            estop: self.estop.state() as u8,
+            brakes: self.estop.brakes(),
+            brakes_engaged: self.last_feedback.brakes_engaged != 0,
+            jog: self.jogger.active(),
         });
     }
 
@@ -642,6 +782,14 @@ impl LoopState {
             backend_incarnation: self.supervisor.incarnation(),
             fault: self.supervisor.fault(),
             drives: self.last_feedback.drives,
+            estop: self.estop.state(),
+            estop_source: self.estop.source(),
+            brakes_engaged: self.last_feedback.brakes_engaged != 0,
+            estop_input: self.last_feedback.estop_input != 0,
+            jog_active: self.jogger.active(),
+            jog_stop: self.jog_stop_text(),
+            jog_commands: self.jogger.commands(),
+            jog_latency: self.jogger.latency(),
         }
     }
 }

@@ -1,6 +1,7 @@
 //! What crosses between the control loop and the other threads: bounded,
 //! lock-free crossbeam queues and atomics, filled before the loop starts. The
 //! loop only pushes and pops; it never blocks on them.
+use crate::jog::JogOrder;
 use crate::step_machine::GoalEnd;
 use crate::supervision::ActiveFault;
 use crate::telemetry::OutputHealth;
@@ -8,7 +9,9 @@ use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::WalkPlan;
-use inchworm_protocol::{DriveReports, PhaseCode, Reason};
+use inchworm_protocol::{
+    DriveReports, EmergencyStopSource, EmergencyStopState, PhaseCode, Reason,
+};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// A planned goal on its way to the loop.
@@ -44,6 +47,18 @@ pub struct LoopSnapshot {
     pub fault: Option<ActiveFault>,
     /// The backend's drives from its newest feedback (none for a simulator).
     pub drives: DriveReports,
+    /// The emergency stop (`emergency_stop.rs`) and what set it off.
+    pub estop: EmergencyStopState,
+    pub estop_source: EmergencyStopSource,
+    /// The backend's newest word on its brakes and its emergency-stop input.
+    pub brakes_engaged: bool,
+    pub estop_input: bool,
+    /// A jog runs; why the newest stopped early (empty: it did not); its commands taken;
+    /// the newest key-to-motion pair (the client's stamp, the first tick that moved).
+    pub jog_active: bool,
+    pub jog_stop: Reason,
+    pub jog_commands: u64,
+    pub jog_latency: (u64, u64),
 }
 
 /// Things that happened on the loop, in order.
@@ -65,10 +80,19 @@ pub enum LoopEvent {
     },
     /// A latched fault was acknowledged by `reset`.
     FaultCleared,
+    /// The emergency stop changed state.
+    EmergencyStop {
+        state: EmergencyStopState,
+        source: EmergencyStopSource,
+    },
 }
 
 pub struct Handoff {
     pub goals: ArrayQueue<GoalHandoff>,
+    /// Jog commands on their way to the loop (with a collision check when it is new).
+    pub jogs: ArrayQueue<JogOrder>,
+    /// Collision checks the loop is done with, for the command thread to free.
+    pub jog_checks_spent: ArrayQueue<Box<inchworm_planner::clearance::SphereCheck>>,
     pub snapshots: ArrayQueue<LoopSnapshot>,
     pub events: ArrayQueue<LoopEvent>,
     /// Set by the command thread when it accepts a goal, cleared by the loop when it ends.
@@ -76,6 +100,9 @@ pub struct Handoff {
     pub stop_requested: AtomicBool,
     /// Set by the command thread on `reset`, taken by the loop.
     pub reset_requested: AtomicBool,
+    /// Set by the command thread on `estop` and `estop --release`, taken by the loop.
+    pub estop_requested: AtomicBool,
+    pub estop_release_requested: AtomicBool,
     /// Events the loop could not queue (the queue was full); reported, never silent.
     pub events_dropped: AtomicU64,
     /// The write time of the stance record the loop adopted at start (0: none), for status.
@@ -90,11 +117,15 @@ impl Default for Handoff {
     fn default() -> Self {
         Handoff {
             goals: ArrayQueue::new(2),
+            jogs: ArrayQueue::new(8),
+            jog_checks_spent: ArrayQueue::new(16),
             snapshots: ArrayQueue::new(8),
             events: ArrayQueue::new(1024),
             goal_busy: AtomicBool::new(false),
             stop_requested: AtomicBool::new(false),
             reset_requested: AtomicBool::new(false),
+            estop_requested: AtomicBool::new(false),
+            estop_release_requested: AtomicBool::new(false),
             events_dropped: AtomicU64::new(0),
             stance_record_unix_s: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),

@@ -6,6 +6,8 @@
 //!   `feedback_wait`).
 //! - `step_machine`: the step state machine (plans come from the `inchworm-planner` crate).
 //! - `command_service`: the command thread (requests, status, events).
+//! - `jog`: jogging a joint or the free end with a deadman, checked against limits and solids.
+//! - `emergency_stop`: `armctl estop`: decelerate at the limits, brake, release, reset.
 //! - `supervision`: is the backend alive, restarted, faulted, following; `config`: `DaemonConfig`.
 //! - `handoff`: the lock-free queues between them; `telemetry`, `latency`,
 //!   `histogram_files`: what the loop measures and where it goes.
@@ -16,9 +18,11 @@ pub mod config;
 pub mod control_loop;
 pub mod daemon;
 pub mod deadline_clock;
+pub mod emergency_stop;
 pub mod feedback_wait;
 pub mod handoff;
 pub mod histogram_files;
+pub mod jog;
 pub mod latency;
 pub mod planning_worker;
 pub mod rate_bound;

@@ -683,12 +683,43 @@ impl StepMachine {
         self.end_goal(OutcomeCode::Aborted, reason);
     }
 
+    /// An emergency stop (category 1), whatever the phase: the goal ends `aborted` with
+    /// `reason`, and every joint decelerates from the present setpoint at its full
+    /// acceleration limit (not the hold's share) to rest; the machine is then idle.
+    /// The magnets are the caller's ([`set_magnets`](Self::set_magnets)).
+    pub fn emergency_stop(&mut self, reason: Reason) {
+        self.end_goal(OutcomeCode::Aborted, reason);
+        let full = self.limits.map(|l| l.max_acceleration);
+        self.decelerate_within(full);
+    }
+
+    /// A jog's setpoint, taken only while no goal runs and the machine is idle (the
+    /// jog never touches a magnet). `false` when refused.
+    pub fn jog_to(&mut self, setpoint: JointState) -> bool {
+        if self.goal.is_some() || !matches!(self.phase, Phase::Idle) {
+            return false;
+        }
+        self.setpoint = setpoint;
+        true
+    }
+
+    /// Commands the magnets as given, through the release guard. For an emergency
+    /// stop, which keeps a magnet on exactly where the backend reports a latch.
+    pub fn set_magnets(&mut self, on: [bool; 2], latched: [bool; 2]) {
+        self.magnet_on = guard_last_hold(latched, on).0;
+    }
+
     /// From the present setpoint to rest within the hold's acceleration.
     fn decelerate(&mut self) {
+        self.decelerate_within(self.hold_acceleration());
+    }
+
+    /// From the present setpoint to rest within `acceleration` per joint.
+    fn decelerate_within(&mut self, acceleration: [f64; JOINTS]) {
         let s = self.setpoint;
         let mut duration: f64 = 2.0 * self.dt;
         let mut end = s.q;
-        for (qd, a) in s.qd.iter().zip(self.hold_acceleration()) {
+        for (qd, a) in s.qd.iter().zip(acceleration) {
             duration = duration.max(1.875 * qd.abs() / a.max(1e-9));
         }
         for i in 0..JOINTS {

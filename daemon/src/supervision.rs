@@ -431,7 +431,7 @@ impl Supervisor {
     /// between the swing end's release and its latch, where the step machine's stance
     /// still names the base the swing end left; the support end stays the daemon's (a
     /// difference there is a latch mismatch for `resync` to find).
-    fn with_reported_swing(&self, belief: Stance, fb: &Feedback) -> Stance {
+    pub fn with_reported_swing(&self, belief: Stance, fb: &Feedback) -> Stance {
         match latched_bases_of(&self.world, fb.latched_base) {
             Ok(reported) => Stance {
                 swing_base: reported[belief.swing().index()],

@@ -31,6 +31,13 @@ pub struct TelemetryRecord {
     pub wake_latency_ns: u64,
     /// The active fault, a `DaemonFault` as u8 (0: none).
     pub fault: u8,
+    /// The emergency stop's state, an `EmergencyStopState` as u8 (0: clear).
+    pub estop: u8,
+    /// The brakes the setpoint commands, and the brakes the backend reports engaged.
+    pub brakes: bool,
+    pub brakes_engaged: bool,
+    /// A jog runs this tick (the setpoint is the jog's).
+    pub jog: bool,
 }
 
 pub const CSV_HEADER: &str = "tick,wall_ns,t_s,phase,support_end,\
@@ -38,7 +45,7 @@ q_set_1,q_set_2,q_set_3,q_set_4,q_set_5,q_set_6,q_set_7,\
 q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,q_meas_6,q_meas_7,\
 end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,end0_qw,end0_qx,end0_qy,end0_qz,\
 end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,end1_qw,end1_qx,end1_qy,end1_qz,\
-magnet0,magnet1,latched0,latched1,wake_latency_ns,fault";
+magnet0,magnet1,latched0,latched1,wake_latency_ns,fault,estop,brakes,brakes_engaged,jog";
 
 /// The loop's end of the queue. Dropping it tells the writer to finish.
 pub struct TelemetrySender {
@@ -271,13 +278,17 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
     }
     writeln!(
         out,
-        ",{},{},{},{},{},{}",
+        ",{},{},{},{},{},{},{},{},{},{}",
         r.magnet_on[0] as u8,
         r.magnet_on[1] as u8,
         r.latched[0] as u8,
         r.latched[1] as u8,
         r.wake_latency_ns,
-        r.fault
+        r.fault,
+        r.estop,
+        r.brakes as u8,
+        r.brakes_engaged as u8,
+        r.jog as u8
     )
 }
 
@@ -301,6 +312,10 @@ mod tests {
             latched: [true, false],
             wake_latency_ns: 5,
             fault: 0,
+            estop: 0,
+            brakes: false,
+            brakes_engaged: false,
+            jog: false,
         }
     }
 

@@ -368,3 +368,49 @@ fn backend_loss_restart_and_reset_allocate_nothing() {
     sim.join().unwrap();
     assert_no_system_allocation("backend loss, restart and reset", &report, 1_000, 400);
 }
+
+#[test]
+fn jogs_a_deadman_hold_and_an_emergency_stop_allocate_nothing() {
+    inchworm_protocol::set_log_level_quiet();
+    let instance = format!("t{}-zero-alloc-jog", std::process::id());
+    let (sim, sim_stop) = start_sim(&instance);
+    let daemon = Daemon::start(&instance);
+    // Let the warm-up pass, so the jogs run in the steady state.
+    std::thread::sleep(Duration::from_millis(800));
+    let call = |cmd: Command| {
+        let r = daemon.client.call(&cmd, Duration::from_secs(10)).unwrap();
+        assert!(r.is_accepted(), "{}", r.reason);
+    };
+    // A joint jog held for 1 s (a command every 50 ms), then the deadman's hold.
+    for _ in 0..20 {
+        call(Command::jog_joint(1, 0.2, 0));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(800));
+    // A Cartesian jog in the end's frame, then the hold.
+    for _ in 0..20 {
+        call(Command::jog_cartesian(
+            [0.0, 0.0, 0.02],
+            [0.0; 3],
+            inchworm_protocol::JogFrameCode::End,
+            0,
+        ));
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    std::thread::sleep(Duration::from_millis(800));
+    // A jog cut short by the emergency stop, braked, released and reset.
+    call(Command::jog_joint(2, -0.2, 0));
+    std::thread::sleep(Duration::from_millis(100));
+    call(Command::emergency_stop());
+    wait_for_status(&daemon.status, "braked", |s| s.brakes_engaged != 0);
+    call(Command::emergency_stop_release());
+    std::thread::sleep(Duration::from_millis(50));
+    call(Command::reset());
+    wait_for_status(&daemon.status, "clear", |s| s.estop == 0 && s.brakes_engaged == 0);
+    let s = daemon.status.latest().unwrap().unwrap();
+    assert!(s.jog_commands >= 41, "the loop took {} jog commands", s.jog_commands);
+    let report = daemon.finish();
+    sim_stop.store(true, Ordering::SeqCst);
+    sim.join().unwrap();
+    assert_no_system_allocation("jog and estop", &report, 3_000, 0);
+}

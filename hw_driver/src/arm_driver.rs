@@ -19,6 +19,14 @@
 //!   new reference for [`DriverOptions::hold_timeout`], holds the arm where
 //!   it is;
 //! - **deactivate**: disable operation (switched on), targets held;
+//! - **emergency stop** ([`ArmDriver::emergency_stop`], the setpoints' brake
+//!   command, or the estop input of the process image): quick stop for
+//!   [`DriverOptions::quick_stop_time`], then the brake outputs on for
+//!   [`DriverOptions::brake_engage_time`], then the drives disabled (switch on
+//!   disabled) with the brakes holding; setpoints are ignored. It is latched:
+//!   only a reset request ([`ArmDriver::arm_estop_release`]) with the input let
+//!   go, followed by a brake release ([`ArmDriver::release_brakes`]), enables
+//!   the drives again where the arm is, then lifts the brakes;
 //! - **faults**: a drive leaving operation enabled, [`FrameLossMonitor`]'s
 //!   limit of frames lost in a row, or a latch sensor dropping while its
 //!   coil is on, puts every drive into quick stop and records a
@@ -77,6 +85,10 @@ pub struct DriverOptions {
     pub frame_loss_limit: u32,
     /// Coil current from which a magnet is reported on (mA).
     pub coil_on_ma: u16,
+    /// An emergency stop holds the drives in quick stop this long before the brakes.
+    pub quick_stop_time: Duration,
+    /// The brake outputs are on this long before the drives are disabled.
+    pub brake_engage_time: Duration,
 }
 
 impl Default for DriverOptions {
@@ -91,6 +103,8 @@ impl Default for DriverOptions {
             latch_timeout: Duration::from_millis(100),
             frame_loss_limit: FRAME_LOSS_LIMIT,
             coil_on_ma: 750,
+            quick_stop_time: Duration::from_millis(10),
+            brake_engage_time: Duration::from_millis(20),
         }
     }
 }
@@ -200,6 +214,23 @@ pub struct DriverReading {
     pub free_floating: bool,
     /// The standing fault.
     pub fault: Option<DriverFault>,
+    /// The brake outputs are on.
+    pub brakes_engaged: bool,
+    /// The emergency-stop input is pressed.
+    pub estop_input: bool,
+    /// Where an emergency stop stands (`None`: none).
+    pub estop: Option<EstopStage>,
+}
+
+/// The stages of the driver's emergency stop, in order.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum EstopStage {
+    /// Every drive in quick stop.
+    QuickStop,
+    /// Brake outputs on, drives still in quick stop.
+    Braking,
+    /// Drives disabled, brakes holding.
+    Disabled,
 }
 
 /// What the driver is doing with the drives.
@@ -215,6 +246,8 @@ enum Mode {
     Disabled,
     /// Faulted: quick stop.
     QuickStopped,
+    /// Emergency stop, at `stage` since `since_ns`.
+    EmergencyStop { stage: EstopStage, since_ns: u64 },
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -258,6 +291,10 @@ pub struct ArmDriver<B: Fieldbus> {
     frame_loss: FrameLossMonitor,
     next_cycle_ns: Option<u64>,
     last_now_ns: Option<u64>,
+    /// The estop input as last read.
+    estop_input: bool,
+    /// A reset arrived with the estop input let go: the next brake release may run.
+    estop_release_armed: bool,
 }
 
 /// The caller's time went backwards.
@@ -284,6 +321,8 @@ impl<B: Fieldbus> ArmDriver<B> {
             frame_loss: FrameLossMonitor::with_limit(options.frame_loss_limit),
             next_cycle_ns: None,
             last_now_ns: None,
+            estop_input: false,
+            estop_release_armed: false,
         }
     }
 
@@ -455,7 +494,69 @@ impl<B: Fieldbus> ArmDriver<B> {
         self.frame_loss = FrameLossMonitor::with_limit(self.options.frame_loss_limit);
         self.next_cycle_ns = None;
         self.last_now_ns = None;
+        self.estop_input = false;
+        self.estop_release_armed = false;
         Ok(())
+    }
+
+    /// Start an emergency stop at the time last advanced to (nothing if one runs):
+    /// quick stop, then brakes, then drives disabled (see the module's text).
+    pub fn emergency_stop(&mut self) {
+        if matches!(self.mode, Mode::EmergencyStop { .. }) || self.arm.is_none() {
+            return;
+        }
+        self.hold();
+        self.estop_release_armed = false;
+        self.mode = Mode::EmergencyStop {
+            stage: EstopStage::QuickStop,
+            since_ns: self.last_now_ns.unwrap_or(0),
+        };
+    }
+
+    /// Where the emergency stop stands, if one does.
+    pub fn estop_stage(&self) -> Option<EstopStage> {
+        match self.mode {
+            Mode::EmergencyStop { stage, .. } => Some(stage),
+            _ => None,
+        }
+    }
+
+    /// The user's reset during an emergency stop: arms the brake release if the
+    /// estop input is let go and the stop has reached its last stage. `true` when armed.
+    pub fn arm_estop_release(&mut self) -> bool {
+        let done = self.estop_stage() == Some(EstopStage::Disabled);
+        self.estop_release_armed = done && !self.estop_input;
+        self.estop_release_armed
+    }
+
+    /// Lift an emergency stop once a reset armed it: the enable sequence where the
+    /// arm is, then the brakes off (the arm holds until a new setpoint). Nothing
+    /// when no release is armed. A drive that does not enable is the fault.
+    pub fn release_brakes(&mut self, now_ns: u64) -> Result<bool, DriverError> {
+        if !self.estop_release_armed || self.estop_input {
+            return Ok(false);
+        }
+        self.estop_release_armed = false;
+        self.advance(now_ns).ok();
+        match self.enable_sequence() {
+            Ok(()) => Ok(true),
+            Err(e) => {
+                if let DriverError::EnableTimeout {
+                    joint,
+                    state,
+                    error_code,
+                    ..
+                } = e
+                {
+                    self.declare(DriverFault::Drive {
+                        joint,
+                        state,
+                        error_code,
+                    });
+                }
+                Err(e)
+            }
+        }
     }
 
     /// Advance the bus to `now_ns`, then run the enable sequence.
@@ -539,6 +640,19 @@ impl<B: Fieldbus> ArmDriver<B> {
         if self.fault.is_some() {
             return;
         }
+        if matches!(self.mode, Mode::EmergencyStop { .. }) {
+            // The joints stand; the coils still follow (the daemon keeps a holding
+            // magnet on and switches a free end's off).
+            if let Some(arm) = self.arm.as_mut() {
+                for (end, on) in magnets.into_iter().enumerate() {
+                    if !on {
+                        arm.ends[end].coil_on_since_ns = None;
+                    }
+                    arm.coil[end] = on;
+                }
+            }
+            return;
+        }
         let Some(arm) = self.arm.as_mut() else {
             return;
         };
@@ -580,6 +694,9 @@ impl<B: Fieldbus> ArmDriver<B> {
             ends: [end(0), end(1)],
             free_floating: arm.poses.free_floating(),
             fault: self.fault,
+            brakes_engaged: self.image.drive_outputs.iter().all(|d| d.brake),
+            estop_input: self.estop_input,
+            estop: self.estop_stage(),
         })
     }
 
@@ -638,8 +755,34 @@ impl<B: Fieldbus> ArmDriver<B> {
         })
     }
 
+    /// An emergency stop's next stage once its time is up.
+    fn advance_estop(&mut self, t_ns: u64) {
+        let Mode::EmergencyStop { stage, since_ns } = self.mode else {
+            return;
+        };
+        let elapsed = t_ns.saturating_sub(since_ns);
+        let next = match stage {
+            EstopStage::QuickStop
+                if elapsed >= self.options.quick_stop_time.as_nanos() as u64 =>
+            {
+                EstopStage::Braking
+            }
+            EstopStage::Braking
+                if elapsed >= self.options.brake_engage_time.as_nanos() as u64 =>
+            {
+                EstopStage::Disabled
+            }
+            _ => return,
+        };
+        self.mode = Mode::EmergencyStop {
+            stage: next,
+            since_ns: t_ns,
+        };
+    }
+
     /// One bus cycle at `t_ns`; true when the frame came back whole.
     fn cycle_at(&mut self, t_ns: u64) -> bool {
+        self.advance_estop(t_ns);
         if self.mode == Mode::Operating {
             let due = self
                 .arm
@@ -676,6 +819,13 @@ impl<B: Fieldbus> ArmDriver<B> {
             let outputs = &mut self.image.drive_outputs[joint];
             let actual = inputs.position_actual;
             outputs.mode = MODE_CYCLIC_SYNCHRONOUS_POSITION;
+            // The brakes hold through an emergency stop's last two stages and come
+            // off only once the drives are enabled again (operating).
+            outputs.brake = match self.mode {
+                Mode::EmergencyStop { stage, .. } => stage != EstopStage::QuickStop,
+                Mode::Operating => false,
+                _ => outputs.brake,
+            };
             let (controlword, target) = match self.mode {
                 Mode::PowerOff => (Command::DisableVoltage.controlword(), actual),
                 Mode::Enabling => (
@@ -696,6 +846,12 @@ impl<B: Fieldbus> ArmDriver<B> {
                 }
                 Mode::Disabled => (Command::SwitchOn.controlword(), outputs.target_position),
                 Mode::QuickStopped => (Command::QuickStop.controlword(), actual),
+                Mode::EmergencyStop { stage, .. } => match stage {
+                    EstopStage::QuickStop | EstopStage::Braking => {
+                        (Command::QuickStop.controlword(), actual)
+                    }
+                    EstopStage::Disabled => (Command::DisableVoltage.controlword(), actual),
+                },
             };
             outputs.controlword = controlword;
             outputs.target_position = target;
@@ -727,6 +883,7 @@ impl<B: Fieldbus> ArmDriver<B> {
                 });
             }
         }
+        self.estop_input = self.image.safety_inputs.estop_pressed;
         for end in BOTH_ENDS {
             let e = end.index();
             let inputs = self.image.magnet_inputs[e];
@@ -758,6 +915,9 @@ impl<B: Fieldbus> ArmDriver<B> {
         }
         if let Some(fault) = new_fault {
             self.declare(fault);
+        }
+        if self.estop_input {
+            self.emergency_stop();
         }
     }
 

@@ -200,6 +200,9 @@ impl EthercrabBus {
                     latch_sensor: i[0] & 1 != 0,
                     coil_current_ma: u16::from_le_bytes([i[1], i[2]]),
                 };
+                if end == 0 {
+                    image.safety_inputs.estop_pressed = i[0] & 2 != 0;
+                }
             }
         }
         Ok(())

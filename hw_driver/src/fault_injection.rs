@@ -12,7 +12,9 @@
 //!   faults it;
 //! - `latch-sensor-dead:end=E`: the latch sensor of end E reads false;
 //! - `drive-stuck:joint=J`: the drive never finishes its self-test, so
-//!   enabling times out naming it.
+//!   enabling times out naming it;
+//! - `estop:at=SECONDS[,for=SECONDS]`: the emergency-stop button is pressed at
+//!   `at` (and let go `for` seconds later; held for good without `for`).
 use crate::error::InjectSpecError;
 use inchworm_kinematics::{ArmEnd, JOINTS};
 use std::str::FromStr;
@@ -49,6 +51,13 @@ pub enum Injection {
     DriveStuck {
         /// Joint index (0 = joint 1).
         joint: usize,
+    },
+    /// The emergency-stop button is pressed at `at`, and let go after `held` if given.
+    EmergencyStop {
+        /// Bus time it is pressed.
+        at: Duration,
+        /// How long it stays pressed (`None`: for good).
+        held: Option<Duration>,
     },
 }
 
@@ -102,11 +111,19 @@ impl<'a> Params<'a> {
     }
 
     fn at(&self) -> Result<Duration, InjectSpecError> {
-        let value = self.get("at")?;
+        self.seconds("at")
+    }
+
+    fn seconds(&self, key: &str) -> Result<Duration, InjectSpecError> {
+        let value = self.get(key)?;
         match value.parse::<f64>() {
             Ok(s) if s.is_finite() && s >= 0.0 => Ok(Duration::from_secs_f64(s)),
-            _ => Err(bad(self.spec, format!("at={value}: seconds, 0 or more"))),
+            _ => Err(bad(self.spec, format!("{key}={value}: seconds, 0 or more"))),
         }
+    }
+
+    fn has(&self, key: &str) -> bool {
+        self.pairs.iter().any(|(k, _)| *k == key)
     }
 }
 
@@ -157,6 +174,17 @@ impl FromStr for Injection {
                 let p = Params::parse(spec, rest, &["joint"])?;
                 Ok(Injection::DriveStuck { joint: p.joint()? })
             }
+            "estop" => {
+                let p = Params::parse(spec, rest, &["at", "for"])?;
+                Ok(Injection::EmergencyStop {
+                    at: p.at()?,
+                    held: if p.has("for") {
+                        Some(p.seconds("for")?)
+                    } else {
+                        None
+                    },
+                })
+            }
             _ => Err(InjectSpecError::UnknownKind {
                 spec: spec.to_string(),
                 kind: kind.to_string(),
@@ -197,6 +225,20 @@ mod tests {
             "drive-stuck:joint=1".parse(),
             Ok(Injection::DriveStuck { joint: 0 })
         );
+        assert_eq!(
+            "estop:at=2.5".parse(),
+            Ok(Injection::EmergencyStop {
+                at: Duration::from_millis(2_500),
+                held: None
+            })
+        );
+        assert_eq!(
+            "estop:at=1,for=0.5".parse(),
+            Ok(Injection::EmergencyStop {
+                at: Duration::from_secs(1),
+                held: Some(Duration::from_millis(500))
+            })
+        );
     }
 
     #[test]
@@ -210,6 +252,8 @@ mod tests {
             ("latch-sensor-dead:end=2", "end=2"),
             ("encoder-stuck:joint=2,at=-1", "at=-1"),
             ("encoder-stuck:joint", "not KEY=VALUE"),
+            ("estop:at=1,for=-2", "for=-2"),
+            ("estop:for=2", "missing `at=`"),
         ] {
             let error = spec.parse::<Injection>().expect_err(spec).to_string();
             assert!(error.contains(needle), "`{spec}` gave `{error}`");

@@ -127,11 +127,21 @@ impl<B: Fieldbus + Send> Backend for HwBackend<B> {
             effort: JointVector::zeros(),
             ends: [end(0), end(1)],
             fault: reading.fault.as_ref().map(backend_fault),
+            brakes_engaged: reading.brakes_engaged,
+            estop_input: reading.estop_input,
         }
     }
 
+    /// The brake command is the daemon's emergency stop once the arm is at rest:
+    /// on, the driver's stop sequence (quick stop, brakes, drives disabled); off
+    /// after a reset, the enable sequence and the brakes lifted.
     fn write(&mut self, command: &BackendCommand) {
         let now_ns = self.driver.now_ns().unwrap_or(0);
+        if command.brakes {
+            self.driver.emergency_stop();
+        } else if self.driver.estop_stage().is_some() {
+            let _ = self.driver.release_brakes(now_ns);
+        }
         self.driver
             .apply(&command.joints.q, command.magnets.on, now_ns);
     }
@@ -148,6 +158,10 @@ impl<B: Fieldbus + Send> Backend for HwBackend<B> {
     /// enable sequence (a healthy one is left alone: a reset never stops a
     /// motion). A drive that does not enable stays the standing fault.
     fn reset_faults(&mut self) {
+        if self.driver.estop_stage().is_some() {
+            self.driver.arm_estop_release();
+            return;
+        }
         if self.driver.fault().is_some() {
             let now_ns = self.driver.now_ns().unwrap_or(0);
             let _ = self.driver.reset(now_ns);

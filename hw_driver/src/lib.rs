@@ -38,7 +38,9 @@ pub mod registry;
 pub mod servo_drive;
 pub mod simulated_bus;
 
-pub use arm_driver::{ArmDriver, DriveStatus, DriverFault, DriverOptions, MagnetStatus};
+pub use arm_driver::{
+    ArmDriver, DriveStatus, DriverFault, DriverOptions, EstopStage, MagnetStatus,
+};
 pub use cia402_state::{Command, PowerState};
 pub use cycle_time::CycleTime;
 pub use error::{BusError, CycleTimeError, DriverError, InjectSpecError};

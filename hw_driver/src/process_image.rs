@@ -16,6 +16,8 @@ pub struct DriveOutputs {
     pub mode: i8,
     /// 0x607A target position (counts).
     pub target_position: i32,
+    /// 0x60FE:01 digital outputs, bit 0: engage the joint's holding brake.
+    pub brake: bool,
 }
 
 /// One drive's inputs (TxPDO): 0x6041, 0x6061, 0x6064, 0x606C, 0x603F.
@@ -49,6 +51,14 @@ pub struct MagnetInputs {
     pub coil_current_ma: u16,
 }
 
+/// The safety inputs: the emergency-stop button, wired to input bit 1 of end 0's
+/// magnet IO module (a real cell wires it to a safety relay as well).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct SafetyInputs {
+    /// The emergency-stop button is pressed.
+    pub estop_pressed: bool,
+}
+
 /// The whole image, as the master holds it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct ProcessImage {
@@ -60,4 +70,6 @@ pub struct ProcessImage {
     pub magnet_outputs: [MagnetOutputs; ENDS],
     /// Per end; valid after a cycle with the full working counter.
     pub magnet_inputs: [MagnetInputs; ENDS],
+    /// Valid after a cycle with the full working counter.
+    pub safety_inputs: SafetyInputs,
 }

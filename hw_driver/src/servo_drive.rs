@@ -8,7 +8,8 @@
 //!    (→ fault reaction active), the fault reaction ends (→ fault);
 //! 3. the motor moves: in operation enabled and mode 8 the position
 //!    controller's demand is the target, otherwise the motor stands (held
-//!    at the encoder's reading in quick stop, braked otherwise). The
+//!    at the encoder's reading in quick stop, braked otherwise; the holding
+//!    brake output, 0x60FE:01 bit 0, stands it in any state). The
 //!    motor closes a first-order lag on the demand (time constant
 //!    [`DriveModel::lag_time_constant_s`]) limited to the drive's speed, in
 //!    whole counts, so the actual position lags the target;
@@ -101,6 +102,11 @@ impl ServoDrive {
         self.state
     }
 
+    /// The holding brake is engaged (0x60FE:01 bit 0 as last received).
+    pub fn brake_engaged(&self) -> bool {
+        self.outputs.brake
+    }
+
     /// The motor's true position (counts), whatever the encoder reads.
     pub fn true_position(&self) -> i64 {
         self.position
@@ -179,7 +185,7 @@ impl ServoDrive {
     }
 
     fn move_motor(&mut self, cycle: CycleTime) {
-        if !self.following() {
+        if !self.following() || self.outputs.brake {
             // Holding where the encoder reads (quick stop) or braked with the
             // power stage off: the motor does not move.
             self.velocity = 0;

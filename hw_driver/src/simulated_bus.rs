@@ -52,6 +52,8 @@ pub struct SimulatedBus {
     rng: fastrand::Rng,
     cycles: u64,
     frames_lost: u64,
+    /// The emergency-stop button is pressed.
+    estop_pressed: bool,
 }
 
 impl SimulatedBus {
@@ -104,6 +106,7 @@ impl SimulatedBus {
             rng: fastrand::Rng::with_seed(FRAME_LOSS_SEED),
             cycles: 0,
             frames_lost: 0,
+            estop_pressed: false,
         }
     }
 
@@ -177,7 +180,16 @@ impl SimulatedBus {
                 Injection::FrameLoss { rate } => self.frame_loss_rate = rate,
                 Injection::LatchSensorDead { end } => self.magnets[end.index()].kill_sensor(),
                 Injection::DriveStuck { joint } => self.drives[joint].never_become_ready(),
-                Injection::DriveFault { .. } | Injection::EncoderStuck { .. } => continue,
+                Injection::EmergencyStop { at, held } if at <= now => {
+                    let released = held.is_some_and(|h| at + h <= now);
+                    self.estop_pressed = !released;
+                    if held.is_some() && !released {
+                        continue;
+                    }
+                }
+                Injection::DriveFault { .. }
+                | Injection::EncoderStuck { .. }
+                | Injection::EmergencyStop { .. } => continue,
             }
             pending.done = true;
         }
@@ -251,6 +263,7 @@ impl Fieldbus for SimulatedBus {
             let latched = self.plant.latched_base(end).is_some();
             image.magnet_inputs[end.index()] = self.magnets[end.index()].inputs(latched);
         }
+        image.safety_inputs.estop_pressed = self.estop_pressed;
         self.expected_working_counter()
     }
 }

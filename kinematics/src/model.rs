@@ -15,6 +15,7 @@
 //! max_acceleration = 2.0    # rad/s^2
 //! radius = 0.02             # m, optional: the link after this joint is a capsule this thick
 //! mass = 0.49               # kg, optional (see `link_mass.rs`, with `inertia` and `payload_kg`)
+//! brake_torque = 20.0       # N m, optional: the torque the joint's holding brake holds against
 //! ```
 use crate::bounds;
 use crate::link_mass::{self, LinkMass, MassEntry};
@@ -58,10 +59,18 @@ pub struct ArmModel {
     pub link_masses: [LinkMass; JOINTS],
     /// A point mass carried at end 1 (kg).
     pub payload_kg: f64,
+    /// The torque each joint's holding brake holds against before it slips (N m).
+    pub brake_torques_nm: [f64; JOINTS],
 }
 
 /// Capsule radius of a link whose `[[joint]]` gives none (m).
 pub const DEFAULT_LINK_RADIUS: f64 = 0.02;
+
+/// Holding torque of a joint brake whose `[[joint]]` gives none (N m): a small
+/// space-arm joint's power-off brake (the presets' motors give at most 30 N m).
+pub const DEFAULT_BRAKE_TORQUE_NM: f64 = 20.0;
+/// Largest brake torque a file may give (N m): beyond any joint of an arm this size.
+pub const MAX_BRAKE_TORQUE_NM: f64 = 10_000.0;
 
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -86,6 +95,7 @@ struct JointEntry {
     radius: Option<f64>,
     mass: Option<f64>,
     inertia: Option<[f64; 3]>,
+    brake_torque: Option<f64>,
 }
 
 impl ArmModel {
@@ -175,6 +185,7 @@ impl ArmModel {
             bound,
         })?;
         let link_radii = link_radii(&file.joint, source_name)?;
+        let brake_torques_nm = brake_torques(&file.joint, source_name)?;
         let rows: [DhRow; JOINTS] = std::array::from_fn(|i| {
             let j = &file.joint[i];
             DhRow {
@@ -203,6 +214,7 @@ impl ArmModel {
             link_radii,
             link_masses,
             payload_kg,
+            brake_torques_nm,
             limits: std::array::from_fn(|i| {
                 let j = &file.joint[i];
                 JointLimits {
@@ -270,4 +282,24 @@ fn link_radii(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS],
         }
     }
     Ok(radii)
+}
+
+/// The optional `brake_torque` of every `[[joint]]`: positive, finite and at most
+/// [`MAX_BRAKE_TORQUE_NM`], or [`DEFAULT_BRAKE_TORQUE_NM`].
+fn brake_torques(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS], ModelError> {
+    let mut torques = [DEFAULT_BRAKE_TORQUE_NM; JOINTS];
+    for (i, (j, t)) in joints.iter().zip(torques.iter_mut()).enumerate() {
+        if let Some(torque) = j.brake_torque {
+            if !(torque.is_finite() && torque > 0.0 && torque <= MAX_BRAKE_TORQUE_NM) {
+                return Err(ModelError::InvalidField {
+                    source_name: source_name.to_string(),
+                    field: format!("joint[{}].brake_torque", i + 1),
+                    value: torque.to_string(),
+                    reason: format!("must be a torque in (0, {MAX_BRAKE_TORQUE_NM}] N m"),
+                });
+            }
+            *t = torque;
+        }
+    }
+    Ok(torques)
 }

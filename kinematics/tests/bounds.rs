@@ -119,3 +119,29 @@ fn an_ik_target_of_1e300_m_is_out_of_reach_not_singular() {
         "{text}"
     );
 }
+
+#[test]
+fn a_brake_torque_is_optional_positive_and_bounded() {
+    use inchworm_kinematics::{ArmModel, ModelError};
+    let model = ArmModel::preset("default").unwrap();
+    assert!(model
+        .brake_torques_nm
+        .iter()
+        .all(|t| *t == inchworm_kinematics::model::DEFAULT_BRAKE_TORQUE_NM));
+    let base = include_str!("../../config/arms/default.toml");
+    let given = base.replacen("radius = 0.02", "radius = 0.02\nbrake_torque = 7.5", 1);
+    let model = ArmModel::from_toml_str(&given, "arm.toml").unwrap();
+    assert_eq!(model.brake_torques_nm[0], 7.5);
+    assert_eq!(model.brake_torques_nm[1], 20.0);
+    for bad in ["0.0", "-3.0", "1e9", "nan"] {
+        let text = base.replacen(
+            "radius = 0.02",
+            &format!("radius = 0.02\nbrake_torque = {bad}"),
+            1,
+        );
+        match ArmModel::from_toml_str(&text, "arm.toml").unwrap_err() {
+            ModelError::InvalidField { field, .. } => assert_eq!(field, "joint[1].brake_torque"),
+            other => panic!("{bad}: {other:?}"),
+        }
+    }
+}

@@ -10,6 +10,7 @@
 
 pub mod cartesian_track;
 pub mod clearance;
+pub mod jog_check;
 pub mod latch_drop;
 pub mod latch_load;
 pub mod route;

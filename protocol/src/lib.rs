@@ -39,7 +39,7 @@ pub use validation::*;
 pub use wire_enum::UnknownCode;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
-pub const PROTOCOL_VERSION: u32 = 4;
+pub const PROTOCOL_VERSION: u32 = 5;
 
 /// Default instance name (service prefix).
 pub const DEFAULT_INSTANCE: &str = "inchworm";

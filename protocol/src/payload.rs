@@ -47,6 +47,10 @@ pub struct Setpoint {
     pub q: [f64; JOINTS],
     pub qd: [f64; JOINTS],
     pub qdd: [f64; JOINTS],
+    /// 1 = engage every joint's holding brake (an emergency stop once the arm is at
+    /// rest; 0 or 1, anything else is refused as malformed).
+    pub brakes: u8,
+    pub _brakes_pad: [u8; 7],
 }
 
 impl Setpoint {
@@ -72,10 +76,16 @@ impl Setpoint {
             q,
             qd,
             qdd,
+            brakes: 0,
+            _brakes_pad: [0; 7],
         }
     }
     pub fn magnet(&self, end: usize) -> bool {
         self.magnet_on[end] != 0
+    }
+    /// The brakes are commanded engaged.
+    pub fn brakes_engaged(&self) -> bool {
+        self.brakes != 0
     }
 }
 
@@ -151,7 +161,12 @@ pub struct Feedback {
     pub latch_failed: [u8; 2],
     /// A [`FaultCode`] as u8 (0: healthy). The backend keeps running.
     pub fault_code: u8,
-    pub _pad: [u8; 4],
+    /// 1 = every joint's holding brake is engaged.
+    pub brakes_engaged: u8,
+    /// 1 = the backend's own emergency-stop input is pressed (a hardware stop button);
+    /// the daemon stops as for `armctl estop`.
+    pub estop_input: u8,
+    pub _pad: [u8; 2],
     /// Sequence number of the setpoint this answers.
     pub seq: u64,
     /// The setpoint's `sent_ns`, echoed.
@@ -189,7 +204,9 @@ impl Feedback {
             verdict: SetpointVerdict::Applied as u8,
             latch_failed: [0; 2],
             fault_code: FaultCode::None as u8,
-            _pad: [0; 4],
+            brakes_engaged: 0,
+            estop_input: 0,
+            _pad: [0; 2],
             seq: 0,
             setpoint_sent_ns: 0,
             received_ns: 0,
@@ -224,8 +241,56 @@ pub enum CommandKind {
     Step = 1,
     Walk = 2,
     Stop = 3,
-    /// Acknowledge a latched fault (latch mismatch, tracking error) once its cause is gone.
+    /// Acknowledge a latched fault (latch mismatch, tracking error) once its cause is gone;
+    /// after an emergency stop's release, release the brakes.
     Reset = 4,
+    /// Emergency stop (category 1): decelerate at the acceleration limits, then brake.
+    EmergencyStop = 5,
+    /// Release an emergency stop (the brakes stay on until `Reset`).
+    EmergencyStopRelease = 6,
+    /// Jog one joint (`Command::jog`: `joint`, `velocity[0]`), good for 200 ms.
+    JogJoint = 7,
+    /// Jog the free end (`Command::jog`: `velocity` linear then angular, `frame`),
+    /// good for 200 ms.
+    JogCartesian = 8,
+}
+
+crate::wire_enum! {
+    /// The frame a Cartesian jog's velocities are given in.
+    pub enum JogFrameCode ("jog frame") {
+        World = 0 => "world",
+        /// The free end's own frame.
+        End = 1 => "end",
+    }
+}
+
+/// A jog's request, in a [`Command`] of kind `JogJoint` or `JogCartesian`.
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[type_name("inchworm::JogRequest")]
+#[repr(C)]
+pub struct JogRequest {
+    /// The joint, 1 to 7 (joint jog; 0 otherwise).
+    pub joint: u8,
+    /// A [`JogFrameCode`] (Cartesian jog).
+    pub frame: u8,
+    pub _pad: [u8; 6],
+    /// The client's CLOCK_MONOTONIC when it sent the command (ns; 0: not stated), for
+    /// the key-to-motion latency.
+    pub sent_ns: u64,
+    /// Joint jog: `[0]` the speed (rad/s). Cartesian: linear (m/s) then angular (rad/s).
+    pub velocity: [f64; 6],
+}
+
+impl JogRequest {
+    pub fn none() -> JogRequest {
+        JogRequest {
+            joint: 0,
+            frame: 0,
+            _pad: [0; 6],
+            sent_ns: 0,
+            velocity: [0.0; 6],
+        }
+    }
 }
 
 /// A goal request that cannot be put on the wire as given.
@@ -254,6 +319,8 @@ pub struct Command {
     pub base_count: u8,
     pub _pad: [u8; 2],
     pub bases: [Name; MAX_WALK_BASES],
+    /// What a jog asks for (kinds `JogJoint` and `JogCartesian`; empty otherwise).
+    pub jog: JogRequest,
 }
 
 impl Command {
@@ -264,13 +331,43 @@ impl Command {
             base_count: 0,
             _pad: [0; 2],
             bases: [Name::empty(); MAX_WALK_BASES],
+            jog: JogRequest::none(),
         }
+    }
+    /// Jog joint `joint` (1 to 7) at `speed` (rad/s), stamped `sent_ns`.
+    pub fn jog_joint(joint: u8, speed: f64, sent_ns: u64) -> Command {
+        let mut c = Command::empty(CommandKind::JogJoint);
+        c.jog.joint = joint;
+        c.jog.velocity[0] = speed;
+        c.jog.sent_ns = sent_ns;
+        c
+    }
+    /// Jog the free end at `linear` (m/s) and `angular` (rad/s) in `frame`.
+    pub fn jog_cartesian(
+        linear: [f64; 3],
+        angular: [f64; 3],
+        frame: JogFrameCode,
+        sent_ns: u64,
+    ) -> Command {
+        let mut c = Command::empty(CommandKind::JogCartesian);
+        c.jog.frame = frame as u8;
+        c.jog.velocity = [
+            linear[0], linear[1], linear[2], angular[0], angular[1], angular[2],
+        ];
+        c.jog.sent_ns = sent_ns;
+        c
     }
     pub fn stop() -> Command {
         Command::empty(CommandKind::Stop)
     }
     pub fn reset() -> Command {
         Command::empty(CommandKind::Reset)
+    }
+    pub fn emergency_stop() -> Command {
+        Command::empty(CommandKind::EmergencyStop)
+    }
+    pub fn emergency_stop_release() -> Command {
+        Command::empty(CommandKind::EmergencyStopRelease)
     }
     /// A step onto `base`; a name longer than [`NAME_BYTES`] is refused, never cut.
     pub fn step(base: &str) -> Result<Command, GoalRequestError> {
@@ -304,6 +401,10 @@ impl Command {
             2 => Some(CommandKind::Walk),
             3 => Some(CommandKind::Stop),
             4 => Some(CommandKind::Reset),
+            5 => Some(CommandKind::EmergencyStop),
+            6 => Some(CommandKind::EmergencyStopRelease),
+            7 => Some(CommandKind::JogJoint),
+            8 => Some(CommandKind::JogCartesian),
             _ => None,
         }
     }
@@ -365,6 +466,31 @@ crate::wire_enum! {
         Stopping = 9 => "stopping",
         /// The daemon runs but its backend has not answered yet.
         WaitingForBackend = 10 => "waiting-for-backend",
+    }
+}
+
+crate::wire_enum! {
+    /// Where the daemon's emergency stop stands, in its [`Status`].
+    pub enum EmergencyStopState ("emergency stop state") {
+        /// No emergency stop.
+        Clear = 0 => "clear",
+        /// Stopped, every joint decelerating at its acceleration limit.
+        Stopping = 1 => "stopping",
+        /// At rest with the brakes engaged; goals refused until released and reset.
+        Braked = 2 => "braked",
+        /// Released (`armctl estop --release`); brakes still on until `armctl reset`.
+        Released = 3 => "released",
+    }
+}
+
+crate::wire_enum! {
+    /// What set off the emergency stop.
+    pub enum EmergencyStopSource ("emergency stop source") {
+        None = 0 => "none",
+        /// `armctl estop` (or the live view's button).
+        Command = 1 => "armctl estop",
+        /// The backend's own emergency-stop input (`Feedback::estop_input`).
+        BackendInput = 2 => "the backend's emergency-stop input",
     }
 }
 
@@ -448,6 +574,25 @@ pub struct Status {
     /// When the stance record this daemon adopted at start was written (seconds since
     /// 1970); 0: it took no stance from a record.
     pub stance_record_unix_s: u64,
+    /// An [`EmergencyStopState`] as u8.
+    pub estop: u8,
+    /// An [`EmergencyStopSource`] as u8 (what set the present or last emergency stop off).
+    pub estop_source: u8,
+    /// 1 = the backend reports its brakes engaged.
+    pub brakes_engaged: u8,
+    /// 1 = the backend's emergency-stop input is pressed.
+    pub estop_input: u8,
+    /// 1 = a jog runs (moving, or decelerating to its hold).
+    pub jog_active: u8,
+    pub _estop_pad: [u8; 3],
+    /// Jog commands the loop has taken.
+    pub jog_commands: u64,
+    /// The newest jog that set the arm moving from rest: the client's stamp of its
+    /// command and the loop's CLOCK_MONOTONIC of the first tick that moved (ns; 0: none).
+    pub jog_sent_ns: u64,
+    pub jog_moved_ns: u64,
+    /// Why the newest jog stopped before its commands did (empty: it did not).
+    pub jog_stop: Reason,
 }
 
 impl Status {
@@ -489,7 +634,25 @@ impl Status {
             rate_hz: 0.0,
             drives: DriveReports::none(),
             stance_record_unix_s: 0,
+            estop: EmergencyStopState::Clear as u8,
+            estop_source: EmergencyStopSource::None as u8,
+            brakes_engaged: 0,
+            estop_input: 0,
+            jog_active: 0,
+            _estop_pad: [0; 3],
+            jog_commands: 0,
+            jog_sent_ns: 0,
+            jog_moved_ns: 0,
+            jog_stop: Reason::empty(),
         }
+    }
+    /// The emergency stop's state; an unknown byte is an error.
+    pub fn estop(&self) -> Result<EmergencyStopState, UnknownCode> {
+        EmergencyStopState::try_from(self.estop)
+    }
+    /// What set the emergency stop off; an unknown byte is an error.
+    pub fn estop_source(&self) -> Result<EmergencyStopSource, UnknownCode> {
+        EmergencyStopSource::try_from(self.estop_source)
     }
     /// The active fault; an unknown byte is an error.
     pub fn fault(&self) -> Result<DaemonFault, UnknownCode> {

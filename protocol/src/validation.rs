@@ -34,6 +34,12 @@ pub enum SetpointError {
         /// The offending byte.
         value: u8,
     },
+    /// The brake command is neither 0 nor 1.
+    #[error("setpoint brake command is {value}, expected 0 or 1")]
+    BrakeFlag {
+        /// The offending byte.
+        value: u8,
+    },
 }
 
 /// Why a [`Feedback`] is refused.
@@ -64,6 +70,14 @@ pub enum FeedbackError {
         flag: &'static str,
         /// The arm end (0 or 1).
         end: usize,
+        /// The offending byte.
+        value: u8,
+    },
+    /// `brakes_engaged` or `estop_input` is neither 0 nor 1.
+    #[error("feedback flag `{flag}` is {value}, expected 0 or 1")]
+    SafetyFlag {
+        /// `brakes_engaged` or `estop_input`.
+        flag: &'static str,
         /// The offending byte.
         value: u8,
     },
@@ -115,6 +129,15 @@ pub enum CommandError {
         /// Index of the base in the command.
         index: usize,
     },
+    /// A jog velocity is NaN or infinite.
+    #[error("a jog velocity is not finite: {value}")]
+    JogNotFinite { value: f64 },
+    /// A joint jog names no joint 1 to 7.
+    #[error("a joint jog names joint {joint}; joints are 1 to 7")]
+    JogJoint { joint: u8 },
+    /// A Cartesian jog's frame byte is no known frame.
+    #[error("a Cartesian jog's frame code {frame} is unknown (0 world, 1 end)")]
+    JogFrame { frame: u8 },
 }
 
 /// Why a [`CommandResponse`] or a [`Status`] is refused.
@@ -184,6 +207,9 @@ impl Setpoint {
         if let Some((end, value)) = first_non_flag(&self.magnet_on) {
             return Err(SetpointError::MagnetFlag { end, value });
         }
+        if self.brakes > 1 {
+            return Err(SetpointError::BrakeFlag { value: self.brakes });
+        }
         Ok(())
     }
 }
@@ -213,6 +239,14 @@ impl Feedback {
         ] {
             if let Some((end, value)) = first_non_flag(flags) {
                 return Err(FeedbackError::Flag { flag, end, value });
+            }
+        }
+        for (flag, value) in [
+            ("brakes_engaged", self.brakes_engaged),
+            ("estop_input", self.estop_input),
+        ] {
+            if value > 1 {
+                return Err(FeedbackError::SafetyFlag { flag, value });
             }
         }
         if self.verdict().is_err() {
@@ -254,7 +288,12 @@ impl Command {
         let fits = match kind {
             CommandKind::Step => count == 1,
             CommandKind::Walk => (1..=MAX_WALK_BASES).contains(&count),
-            CommandKind::Stop | CommandKind::Reset => count == 0,
+            CommandKind::Stop
+            | CommandKind::Reset
+            | CommandKind::EmergencyStop
+            | CommandKind::EmergencyStopRelease
+            | CommandKind::JogJoint
+            | CommandKind::JogCartesian => count == 0,
         };
         if !fits {
             return Err(CommandError::BaseCount {
@@ -264,6 +303,21 @@ impl Command {
         }
         if let Some(index) = self.base_names().iter().position(|name| name.is_empty()) {
             return Err(CommandError::EmptyBaseName { index });
+        }
+        if let Some(value) = self.jog.velocity.iter().copied().find(|v| !v.is_finite()) {
+            return Err(CommandError::JogNotFinite { value });
+        }
+        if kind == CommandKind::JogJoint && !(1..=JOINTS as u8).contains(&self.jog.joint) {
+            return Err(CommandError::JogJoint {
+                joint: self.jog.joint,
+            });
+        }
+        if kind == CommandKind::JogCartesian
+            && crate::JogFrameCode::try_from(self.jog.frame).is_err()
+        {
+            return Err(CommandError::JogFrame {
+                frame: self.jog.frame,
+            });
         }
         Ok(())
     }
@@ -300,6 +354,10 @@ impl Status {
             .map_err(|source| ReportError::Code { source })?;
         self.fault()
             .map_err(|source| ReportError::Code { source })?;
+        self.estop()
+            .map_err(|source| ReportError::Code { source })?;
+        self.estop_source()
+            .map_err(|source| ReportError::Code { source })?;
         for q in [&self.q, &self.q_measured] {
             if let Some((joint, value)) = first_non_finite(q) {
                 return Err(ReportError::NotFinite { joint, value });
@@ -327,6 +385,35 @@ mod tests {
     #[test]
     fn a_finite_setpoint_is_valid() {
         assert_eq!(still_setpoint().validate(), Ok(()));
+    }
+
+    #[test]
+    fn a_brake_command_is_0_or_1() {
+        let mut setpoint = still_setpoint();
+        setpoint.brakes = 1;
+        assert_eq!(setpoint.validate(), Ok(()));
+        setpoint.brakes = 2;
+        assert_eq!(
+            setpoint.validate(),
+            Err(SetpointError::BrakeFlag { value: 2 })
+        );
+    }
+
+    #[test]
+    fn safety_flags_and_estop_codes_are_checked() {
+        let mut fb = Feedback::empty();
+        fb.estop_input = 3;
+        assert_eq!(
+            fb.validate(),
+            Err(FeedbackError::SafetyFlag {
+                flag: "estop_input",
+                value: 3
+            })
+        );
+        let mut status = Status::empty();
+        assert_eq!(status.validate(), Ok(()));
+        status.estop = 9;
+        assert!(matches!(status.validate(), Err(ReportError::Code { .. })));
     }
 
     #[test]

@@ -7,7 +7,9 @@
 //!   advances in fixed steps of at most [`KinematicOptions::max_substep_ns`];
 //!   each joint moves towards its target by at most `max_velocity * dt`, so a
 //!   jump in the setpoint is followed at the velocity limit, not at once.
-//!   `hold` makes the current position the target. (The watchdog, the wire
+//!   `hold` makes the current position the target. Brakes commanded on hold
+//!   the joints where they are (the joint reference is ignored until they are
+//!   released), which is all a brake is to an ideal joint. (The watchdog, the wire
 //!   checks and the lifecycle order are the [`inchworm_backend::Driver`]'s.)
 //! - Magnet commands are kept as last written: a lost link never drops the arm.
 //!
@@ -70,6 +72,8 @@ struct ArmSimulation {
     free_floating: bool,
     /// Model time; `None` until first advanced.
     now_ns: Option<u64>,
+    /// The brakes are engaged: the joints hold.
+    brakes: bool,
 }
 
 /// The kinematic backend (`--backend kinematic`).
@@ -143,7 +147,13 @@ impl Backend for KinematicBackend {
 
     fn write(&mut self, command: &BackendCommand) {
         let simulation = self.simulation_mut();
-        simulation.target = command.joints.q;
+        if command.brakes && !simulation.brakes {
+            simulation.hold();
+        }
+        simulation.brakes = command.brakes;
+        if !command.brakes {
+            simulation.target = command.joints.q;
+        }
         simulation.magnet_commands = command.magnets.on;
         simulation.update_magnets();
     }
@@ -193,6 +203,7 @@ impl ArmSimulation {
             root_pose,
             free_floating: false,
             now_ns: None,
+            brakes: false,
         }
     }
 
@@ -305,6 +316,8 @@ impl ArmSimulation {
             effort: JointVector::zeros(),
             ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
             fault: None,
+            brakes_engaged: self.brakes,
+            estop_input: false,
         }
     }
 }

@@ -465,7 +465,8 @@ function reportWarning(text) {
 function startLive(view) {
   const controls = document.getElementById("controls");
   const stop = el("button", {}, "stop");
-  controls.append(stop);
+  const estop = el("button", { id: "estop", style: "background:#c0392b;color:#fff;font-weight:bold" }, "EMERGENCY STOP");
+  controls.append(stop, estop);
   // The live page has no recorded run to lay out on a timeline.
   document.getElementById("timeline").hidden = true;
   const below = document.getElementById("below");
@@ -496,6 +497,13 @@ function startLive(view) {
     outcome.textContent = r.accepted ? "stop: the arm decelerates to a hold" : `stop refused: ${r.reason}`;
     probe.last_command = r; publishProbe();
   };
+  // The same command as `armctl estop`, through the same gate as the others.
+  estop.onclick = async () => {
+    const r = await send("estop");
+    outcome.textContent = r.accepted ? "EMERGENCY STOP: the arm decelerates at its limits, then brakes; `armctl estop --release`, then `armctl reset`"
+      : `emergency stop refused: ${r.reason}`;
+    probe.last_command = r; publishProbe();
+  };
 
   // A rolling plot of the joints against the limits.
   const L = limits();
@@ -524,8 +532,10 @@ function startLive(view) {
     probe.drawn_frames += 1;
     const goal = s.goal_active ? `goal ${s.active_goal_id} step ${s.steps_done + 1}/${s.steps_total} to ${s.target_base} (${fmt(100 * s.step_progress, 0)}%)`
       : `last goal ${s.last_goal_id}: ${s.last_outcome}${s.last_reason ? ": " + s.last_reason : ""}`;
+    const halted = s.estop !== "clear" ? `  EMERGENCY STOP ${s.estop}${s.brakes_engaged ? " (braked)" : ""}` : "";
+    probe.estop = s.estop;
     document.getElementById("status").textContent = `${DATA.instance}  tick ${s.tick}  phase ${s.phase}  support end ${s.support_end}  `
-      + `magnets ${MAGNET_NAMES[s.magnets[0]]}/${MAGNET_NAMES[s.magnets[1]]}  ${goal}`;
+      + `magnets ${MAGNET_NAMES[s.magnets[0]]}/${MAGNET_NAMES[s.magnets[1]]}  ${goal}${halted}`;
     joints.textContent = s.q.map((v, j) => `q${j + 1} ${fmt(v, 3).padStart(7)}`).join("\n");
     if (pending && s.last_goal_id === pending.id && !s.goal_active && s.last_outcome !== "none") {
       outcome.textContent = `goal ${pending.id} (step to ${pending.base}): ${s.last_outcome}${s.last_reason ? ": " + s.last_reason : ""}`;

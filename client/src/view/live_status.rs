@@ -1,7 +1,7 @@
 //! The daemon's `Status` as the live page reads it: the drawn pose (from the
 //! support end's base and roll, through the kinematics crate) and the goal.
 use inchworm_kinematics::{ArmEnd, ArmModel, World};
-use inchworm_protocol::{OutcomeCode, PhaseCode, Status};
+use inchworm_protocol::{EmergencyStopState, OutcomeCode, PhaseCode, Status};
 use inchworm_walk_page::{magnet_state, root_from_support, skeleton};
 use serde_json::{json, Value};
 
@@ -35,5 +35,7 @@ pub fn message(s: &Status, model: &ArmModel, world: &World, t_s: f64) -> Option<
         "last_outcome": OutcomeCode::describe(s.last_outcome),
         "last_reason": s.last_reason.as_str(),
         "missed_deadlines": s.missed_deadlines,
+        "estop": EmergencyStopState::describe(s.estop),
+        "brakes_engaged": s.brakes_engaged != 0,
     }))
 }

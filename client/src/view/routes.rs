@@ -1,6 +1,7 @@
 //! The HTTP side, under the run's token (`/<token>/...`, see `request_gate`):
 //! `GET /` the page, `GET /status` the event stream, `POST /step`
-//! (`{"base": NAME}`) and `POST /stop` the commands, answered as JSON. A
+//! (`{"base": NAME}`), `POST /stop` and `POST /estop` (the emergency stop, as
+//! `armctl estop`) the commands, answered as JSON. A
 //! command must be `application/json` (a cross-site form or `text/plain` post
 //! cannot send it without a preflight, which is never answered).
 use super::bounded_server::{response_bytes, Request};
@@ -51,7 +52,7 @@ impl Routes {
                 ));
             }
             ("GET", "/status") => self.stream_status(stream),
-            ("POST", "/step") | ("POST", "/stop") => {
+            ("POST", "/step") | ("POST", "/stop") | ("POST", "/estop") => {
                 let json = request.content_type.as_deref().is_some_and(|t| {
                     t.split(';')
                         .next()
@@ -124,6 +125,7 @@ fn command(body: &[u8], path: &str, feed: &Feed) -> (u16, serde_json::Value) {
     let body = String::from_utf8_lossy(body);
     let cmd = match path {
         "/stop" => Ok(Command::stop()),
+        "/estop" => Ok(Command::emergency_stop()),
         _ => step_base(&body).and_then(|b| Command::step(&b).map_err(|e| e.to_string())),
     };
     match cmd.and_then(|c| feed.call(c)) {

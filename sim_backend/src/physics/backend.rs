@@ -1,6 +1,7 @@
 //! The physics backend (`--backend physics`): the rigid-body arm of
 //! [`super::model`], driven by the motors of [`super::motors`], held by the
 //! latches of [`super::latch`], stepped at a fixed step of at most 1 ms.
+use super::brakes;
 use super::latch;
 use super::model::RapierArm;
 use super::motors;
@@ -12,7 +13,7 @@ use inchworm_backend::{
     Backend, BackendCommand, BackendError, BackendFault, BackendSetup, EndState, MeasuredState,
     SimulatorQueries,
 };
-use inchworm_kinematics::{ArmEnd, ArmModel, Chain, Pose, World, JOINTS};
+use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
 use inchworm_protocol::FaultCode;
 use nalgebra::Vector3;
 use rapier3d_f64::prelude::ImpulseJointHandle;
@@ -32,6 +33,10 @@ struct PhysicsSimulation {
     fault: Option<BackendFault>,
     /// The end whose latch dropped, while that fault stands.
     dropped: Option<ArmEnd>,
+    /// The brakes are engaged (the motors are the brakes, see [`brakes`]).
+    brakes: bool,
+    /// Where each braked joint is held.
+    brake_anchor: JointVector,
 }
 
 /// The physics backend.
@@ -192,6 +197,8 @@ impl Backend for PhysicsBackend {
             now_ns: None,
             fault: None,
             dropped: None,
+            brakes: false,
+            brake_anchor: initial.q,
         });
         Ok(())
     }
@@ -207,6 +214,12 @@ impl Backend for PhysicsBackend {
         while t + options.step_ns <= now_ns {
             sim.rapier.step();
             t += options.step_ns;
+            if sim.brakes {
+                let (rapier, arm) = (&mut sim.rapier, &sim.arm);
+                if brakes::slip(rapier, arm, &mut sim.brake_anchor, &options) {
+                    sim.reference = MotorReference::at_rest(sim.brake_anchor);
+                }
+            }
             sim.check_welds(t, &options);
             sim.update_magnets(t);
         }
@@ -216,13 +229,17 @@ impl Backend for PhysicsBackend {
 
     fn read(&self) -> MeasuredState {
         let sim = self.sim();
-        let (q, qd, effort) = motors::measure(
-            &sim.rapier,
-            &sim.arm,
-            &sim.reference.q,
-            &sim.reference.qd,
-            &self.options,
-        );
+        let (q, qd, effort) = if sim.brakes {
+            brakes::torques(&sim.rapier, &sim.arm, &sim.brake_anchor, &self.options)
+        } else {
+            motors::measure(
+                &sim.rapier,
+                &sim.arm,
+                &sim.reference.q,
+                &sim.reference.qd,
+                &self.options,
+            )
+        };
         let end_state = |end: ArmEnd| {
             let magnet = &sim.magnets[end.index()];
             EndState {
@@ -238,12 +255,22 @@ impl Backend for PhysicsBackend {
             effort,
             ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
             fault: sim.fault,
+            brakes_engaged: sim.brakes,
+            estop_input: false,
         }
     }
 
     fn write(&mut self, command: &BackendCommand) {
         let options = self.options;
         let sim = self.sim_mut();
+        if command.brakes != sim.brakes {
+            sim.switch_brakes(command.brakes, &options);
+        }
+        if sim.brakes {
+            // Braked: the joints hold where the brakes hold them; only the magnets follow.
+            sim.take_magnet_commands(command);
+            return;
+        }
         let limits = sim.arm.limits;
         let step_s = options.step_ns as f64 * 1e-9;
         let joints = &command.joints;
@@ -257,22 +284,15 @@ impl Backend for PhysicsBackend {
             .take((&joints.q, &joints.qd), &limits, step_s, measure);
         let (q, qd) = (sim.reference.q, sim.reference.qd);
         motors::set_reference(&mut sim.rapier, &sim.arm, &q, &qd, &options);
-        sim.magnet_commands = command.magnets.on;
-        if let Some(end) = sim.dropped {
-            if !command.magnets.is_on(end) {
-                // The daemon has switched the dropped end's magnet off: acknowledged.
-                sim.dropped = None;
-                sim.fault = None;
-            }
-        }
-        if let Some(now) = sim.now_ns {
-            sim.update_magnets(now);
-        }
+        sim.take_magnet_commands(command);
     }
 
     fn hold(&mut self) {
         let options = self.options;
         let sim = self.sim_mut();
+        if sim.brakes {
+            return;
+        }
         let r = sim.reference;
         let (q, _, _) = motors::measure(&sim.rapier, &sim.arm, &r.q, &r.qd, &options);
         sim.reference = MotorReference::at_rest(q);
@@ -292,6 +312,46 @@ impl SimulatorQueries for PhysicsBackend {
 }
 
 impl PhysicsSimulation {
+    /// The magnet commands of `command`, and the acknowledgement of a dropped latch.
+    fn take_magnet_commands(&mut self, command: &BackendCommand) {
+        self.magnet_commands = command.magnets.on;
+        if let Some(end) = self.dropped {
+            if !command.magnets.is_on(end) {
+                // The daemon has switched the dropped end's magnet off: acknowledged.
+                self.dropped = None;
+                self.fault = None;
+            }
+        }
+        if let Some(now) = self.now_ns {
+            self.update_magnets(now);
+        }
+    }
+
+    /// Engage the brakes where the joints stand, or release them into motors
+    /// holding there.
+    fn switch_brakes(&mut self, engage: bool, options: &PhysicsOptions) {
+        let here = if self.brakes {
+            brakes::torques(&self.rapier, &self.arm, &self.brake_anchor, options).0
+        } else {
+            let r = self.reference;
+            motors::measure(&self.rapier, &self.arm, &r.q, &r.qd, options).0
+        };
+        self.reference = MotorReference::at_rest(here);
+        self.brakes = engage;
+        if engage {
+            self.brake_anchor = here;
+            brakes::engage(&mut self.rapier, &self.arm, &here, options);
+            if matches!(
+                self.fault.map(|f| f.code),
+                Some(FaultCode::TrackingError)
+            ) {
+                self.fault = None;
+            }
+        } else {
+            motors::set_reference(&mut self.rapier, &self.arm, &here, &JointVector::zeros(), options);
+        }
+    }
+
     /// Feed both magnets the time, their commands and the capturing bases;
     /// weld on a latch, unweld on a release.
     fn update_magnets(&mut self, now_ns: u64) {
@@ -344,7 +404,8 @@ impl PhysicsSimulation {
     /// A joint far from its reference is a tracking fault while it lasts
     /// (a dropped latch outranks it).
     fn check_tracking(&mut self, options: &PhysicsOptions) {
-        if self.dropped.is_some() {
+        if self.dropped.is_some() || self.brakes {
+            // A braked joint follows no reference.
             return;
         }
         let r = &self.reference;

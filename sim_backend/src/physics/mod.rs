@@ -5,10 +5,12 @@
 //! - [`model`]: bodies and joints from the arm model (and why impulse joints).
 //! - [`motors`]: motors re-framed at the reference; what the encoders read.
 //! - [`latch`]: welds that hold up to a force and a torque.
+//! - [`brakes`]: joint brakes that hold up to the arm file's brake torque, then slip.
 //! - [`reference`]: what the motors pull to; a far setpoint approached within the limits.
 //! - [`backend`]: the `Backend` itself.
 
 pub mod backend;
+pub mod brakes;
 mod convert;
 pub mod latch;
 pub mod model;

@@ -1,0 +1,319 @@
+//! The emergency stop over the real binaries (armd, a backend, armctl, iceoryx2):
+//! `armctl estop` mid-step and idle, the hardware stub's own estop input, and the
+//! physics backend's brakes. Each run's telemetry is held to the walk's invariants on
+//! every row (never both ends free, no setpoint step beyond the velocity limit) and to
+//! the stop's: a magnet on exactly where a latch is, the brakes commanded only at rest.
+use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
+use inchworm_tests::walk_invariants::assert_walk_invariants;
+use inchworm_tests::{armhw, armsim, latest_run, text, Station, Telemetry};
+use serde_json::Value;
+use std::time::{Duration, Instant};
+
+const LONG: Duration = Duration::from_secs(120);
+const SHORT: Duration = Duration::from_secs(20);
+
+/// Sends the emergency stop itself the moment the daemon's status shows `phase` on
+/// step `steps_done` (status comes every 10 ms; armctl would add a process start).
+fn estop_when(instance: &str, phase: PhaseCode, steps_done: u8, limit: Duration) -> Status {
+    let node = Node::open_named(instance, "estop-test").expect("node");
+    let client = CommandClient::open(&node).expect("command client");
+    let status = TopicSubscriber::<Status>::open(&node).expect("status subscriber");
+    let start = Instant::now();
+    loop {
+        if let Ok(Some(s)) = status.latest() {
+            if s.phase() == Ok(phase) && s.steps_done == steps_done && s.goal_active != 0 {
+                let r = client
+                    .call(&Command::emergency_stop(), Duration::from_secs(5))
+                    .expect("estop answered");
+                assert!(r.is_accepted(), "estop refused: {}", r.reason);
+                return s;
+            }
+        }
+        assert!(
+            start.elapsed() < limit,
+            "the walk never showed {phase:?} on step {}",
+            steps_done + 1
+        );
+        std::thread::sleep(Duration::from_micros(500));
+    }
+}
+
+/// Every row of a run's telemetry: the walk's invariants, and during the stop a magnet
+/// on exactly where the backend reports a latch (from the row after the stop, whose
+/// magnets the stop set), the brakes commanded only from rest on. Returns the phase
+/// of the first row of the stop.
+fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8 {
+    let t = Telemetry::read(&latest_run(out).join("telemetry.csv"));
+    assert_walk_invariants(&t, model, world, 1000.0);
+    let first = (0..t.len())
+        .find(|&i| t.get(i, "estop") > 0.5)
+        .expect("a row of the stop");
+    let mut braked_rows = 0;
+    for i in first + 1..t.len() {
+        if t.get(i, "estop") < 0.5 {
+            continue;
+        }
+        for e in 0..2 {
+            assert_eq!(
+                t.get(i, &format!("magnet{e}")) > 0.5,
+                t.get(i - 1, &format!("latched{e}")) > 0.5,
+                "row {i}: during the stop end {e}'s magnet is on exactly where it is latched"
+            );
+        }
+        if t.get(i, "brakes") > 0.5 {
+            braked_rows += 1;
+            for j in 1..=7 {
+                let col = format!("q_set_{j}");
+                assert_eq!(
+                    t.get(i, &col),
+                    t.get(i - 1, &col),
+                    "row {i}: braked, the setpoint of joint {j} stands"
+                );
+            }
+        }
+    }
+    assert!(braked_rows > 100, "braked for {braked_rows} rows only");
+    t.get(first, "phase") as u8
+}
+
+fn json(out: &std::process::Output) -> Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        )
+    })
+}
+
+#[test]
+fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() {
+    let out = tempfile::tempdir().unwrap();
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let mut station = Station::start("estop", "default", "default", out.path());
+    let walk = station.armctl(&["walk", "wall", "ceiling", "--no-wait"], LONG);
+    assert!(walk.status.success(), "{}", text(&walk.stderr));
+
+    // In the second step's transfer: end 0 has let go of the floor, end 1 holds the wall.
+    let seen = estop_when(&station.instance, PhaseCode::Transfer, 1, LONG);
+    assert_eq!(seen.latched, [0, 1]);
+    // armctl estop waits for the brakes (a second press changes nothing).
+    let estop = station.armctl(&["estop"], SHORT);
+    assert!(
+        estop.status.success(),
+        "{}{}",
+        text(&estop.stdout),
+        text(&estop.stderr)
+    );
+    assert!(text(&estop.stdout).contains("at rest and braked"));
+    let s = station.status();
+    assert_eq!(s["estop"]["state"], "braked", "{s:#}");
+    assert_eq!(s["estop"]["source"], "armctl estop");
+    assert_eq!(s["estop"]["brakes_engaged"], true, "the backend reports its brakes");
+    assert_eq!(s["magnet_on"], s["latched"], "a magnet on exactly where a latch is");
+    assert_eq!(s["latched"], serde_json::json!([false, true]));
+    assert_eq!(s["last_goal"]["outcome"], "aborted");
+    assert!(
+        s["last_goal"]["reason"]
+            .as_str()
+            .unwrap()
+            .starts_with("emergency stop (armctl estop)"),
+        "{s:#}"
+    );
+    let said = text(&station.armctl(&["status"], SHORT).stdout);
+    assert!(said.contains("EMERGENCY STOP braked (from armctl estop)"), "{said}");
+
+    // Goals are refused, and a reset before the release.
+    let step = station.armctl(&["step", "ceiling"], LONG);
+    assert!(!step.status.success());
+    assert!(text(&step.stderr).contains("emergency stop"), "{}", text(&step.stderr));
+    let early = station.armctl(&["reset"], SHORT);
+    assert!(!early.status.success());
+    assert!(
+        text(&early.stdout).contains("`armctl estop --release` first"),
+        "{}",
+        text(&early.stdout)
+    );
+
+    let release = station.armctl(&["estop", "--release"], SHORT);
+    assert!(release.status.success(), "{}", text(&release.stdout));
+    let s = station.status();
+    assert_eq!(s["estop"]["state"], "released");
+    assert_eq!(s["estop"]["brakes_engaged"], true, "released, still braked");
+    let step = station.armctl(&["step", "ceiling"], LONG);
+    assert!(!step.status.success(), "still refused before the reset");
+
+    let reset = station.armctl(&["reset", "--json"], SHORT);
+    assert!(reset.status.success(), "{}", text(&reset.stdout));
+    assert_eq!(json(&reset)["estop_cleared"], true);
+    let s = station.status();
+    assert_eq!(s["estop"]["state"], "clear");
+    assert_eq!(s["estop"]["brakes_engaged"], false);
+
+    // The next step plans from where the arm stopped, mid-air.
+    let step = station.armctl(&["step", "ceiling", "--json"], LONG);
+    assert!(
+        step.status.success(),
+        "{}{}",
+        text(&step.stdout),
+        text(&step.stderr)
+    );
+    assert_eq!(json(&step)["outcome"], "succeeded");
+    let (exit, stderr) = station.terminate_daemon();
+    assert!(exit.success(), "{stderr}");
+    assert!(stderr.contains("armd: emergency stop (armctl estop): braked"), "{stderr}");
+    let phase = check_telemetry(out.path(), &model, &world);
+    assert_eq!(phase, PhaseCode::Transfer as u8);
+}
+
+#[test]
+fn the_stop_in_double_support_keeps_both_magnets_on() {
+    let out = tempfile::tempdir().unwrap();
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let mut station = Station::start("estopds", "default", "default", out.path());
+    let walk = station.armctl(&["walk", "wall", "--no-wait"], LONG);
+    assert!(walk.status.success(), "{}", text(&walk.stderr));
+    estop_when(&station.instance, PhaseCode::DoubleSupport, 0, LONG);
+    let s = station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
+    assert_eq!(s["latched"], serde_json::json!([true, true]), "{s:#}");
+    assert_eq!(s["magnet_on"], serde_json::json!([true, true]));
+    assert!(station.armctl(&["estop", "--release"], SHORT).status.success());
+    assert!(station.armctl(&["reset"], SHORT).status.success());
+    let s = station.status();
+    assert_eq!(s["estop"]["state"], "clear");
+    // Standing on both bases: the next step plans from there (end 1 leaves the wall).
+    let step = station.armctl(&["step", "ceiling", "--json"], LONG);
+    assert!(
+        step.status.success(),
+        "{}{}",
+        text(&step.stdout),
+        text(&step.stderr)
+    );
+    assert_eq!(json(&step)["outcome"], "succeeded");
+    let (exit, stderr) = station.terminate_daemon();
+    assert!(exit.success(), "{stderr}");
+    let phase = check_telemetry(out.path(), &model, &world);
+    assert_eq!(phase, PhaseCode::DoubleSupport as u8);
+}
+
+#[test]
+fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
+    let out = tempfile::tempdir().unwrap();
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    // Pressed 4 s of bus time after armhw starts, let go 5 s later.
+    let mut station = Station::with_backend(
+        "estophw",
+        armhw(),
+        &["--inject", "estop:at=4,for=5"],
+        "default",
+        out.path(),
+    );
+    let _ = station.armctl(&["walk", "wall", "ceiling", "--no-wait"], LONG);
+    let s = station.wait_status(LONG, |s| {
+        s["estop"]["state"] == "braked" && s["estop"]["input_pressed"] == true
+    });
+    assert_eq!(s["estop"]["source"], "the backend's emergency-stop input");
+    assert_eq!(s["estop"]["brakes_engaged"], true);
+    for d in s["drives"].as_array().expect("drives") {
+        assert_eq!(d["state"], "switch on disabled", "{s:#}");
+    }
+    assert_eq!(s["magnet_on"], s["latched"]);
+    // A goal that ran ended naming the input; one sent now is refused.
+    if s["last_goal"]["outcome"] != "none" {
+        let reason = s["last_goal"]["reason"].as_str().unwrap();
+        assert!(
+            reason.starts_with("emergency stop (the backend's emergency-stop input)"),
+            "{s:#}"
+        );
+    }
+    let step = station.armctl(&["step", "wall"], LONG);
+    assert!(!step.status.success());
+    assert!(text(&step.stderr).contains("emergency stop"));
+    // The release is refused while the input is pressed.
+    let release = station.armctl(&["estop", "--release"], SHORT);
+    assert!(!release.status.success());
+    assert!(
+        text(&release.stdout).contains("input is still pressed"),
+        "{}",
+        text(&release.stdout)
+    );
+    station.wait_status(LONG, |s| s["estop"]["input_pressed"] == false);
+    let release = station.armctl(&["estop", "--release"], SHORT);
+    assert!(release.status.success(), "{}", text(&release.stdout));
+    let reset = station.armctl(&["reset"], SHORT);
+    assert!(
+        reset.status.success(),
+        "{}{}",
+        text(&reset.stdout),
+        text(&reset.stderr)
+    );
+    let s = station.wait_status(SHORT, |s| {
+        s["drives"]
+            .as_array()
+            .is_some_and(|d| d.iter().all(|d| d["state"] == "operation enabled"))
+    });
+    assert_eq!(s["estop"]["brakes_engaged"], false);
+    let free = if s["latched"][1] == true { "ceiling" } else { "wall" };
+    let step = station.armctl(&["step", free, "--json"], LONG);
+    assert!(
+        step.status.success(),
+        "{}{}",
+        text(&step.stdout),
+        text(&step.stderr)
+    );
+    let (exit, stderr) = station.terminate_daemon();
+    assert!(exit.success(), "{stderr}");
+    check_telemetry(out.path(), &model, &world);
+}
+
+#[test]
+fn on_the_physics_backend_the_brakes_hold_the_stopped_arm() {
+    let out = tempfile::tempdir().unwrap();
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    let mut station = Station::with_backend(
+        "estopphys",
+        armsim(),
+        &["--backend", "physics"],
+        "default",
+        out.path(),
+    );
+    let walk = station.armctl(&["walk", "wall", "--no-wait"], LONG);
+    assert!(walk.status.success(), "{}", text(&walk.stderr));
+    estop_when(&station.instance, PhaseCode::Transfer, 0, LONG);
+    let braked = station.wait_status(SHORT, |s| {
+        s["estop"]["state"] == "braked" && s["estop"]["brakes_engaged"] == true
+    });
+    std::thread::sleep(Duration::from_secs(1));
+    let later = station.status();
+    let q = |s: &Value| -> Vec<f64> {
+        s["q_measured"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let drift = q(&braked)
+        .iter()
+        .zip(q(&later))
+        .map(|(a, b)| (a - b).abs())
+        .fold(0.0, f64::max);
+    assert!(drift < 2e-3, "braked, the arm moved {drift} rad in 1 s");
+    assert!(station.armctl(&["estop", "--release"], SHORT).status.success());
+    assert!(station.armctl(&["reset"], SHORT).status.success());
+    let step = station.armctl(&["step", "wall", "--json"], LONG);
+    assert!(
+        step.status.success(),
+        "{}{}",
+        text(&step.stdout),
+        text(&step.stderr)
+    );
+    let (exit, stderr) = station.terminate_daemon();
+    assert!(exit.success(), "{stderr}");
+    check_telemetry(out.path(), &model, &world);
+}
