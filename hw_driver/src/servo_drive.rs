@@ -283,6 +283,7 @@ mod tests {
             controlword: command.controlword(),
             mode: MODE_CYCLIC_SYNCHRONOUS_POSITION,
             target_position: target,
+            brake: false,
         }
     }
 
