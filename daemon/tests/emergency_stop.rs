@@ -7,8 +7,8 @@
 //! there; a release then a reset clear it; and the next step plans from where the
 //! arm stands and is walked to its end.
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
-use inchworm_daemon::emergency_stop::{EmergencyStop, EstopRefusal, EstopReset};
-use inchworm_daemon::step_machine::StepMachine;
+use inchworm_daemon::r#loop::emergency_stop::{EmergencyStop, EstopRefusal, EstopReset};
+use inchworm_daemon::r#loop::step_machine::StepMachine;
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
@@ -82,7 +82,7 @@ impl Arm {
     }
 
     /// One tick as the loop runs it; the goal's end if it ended.
-    fn tick(&mut self) -> Option<inchworm_daemon::step_machine::GoalEnd> {
+    fn tick(&mut self) -> Option<inchworm_daemon::r#loop::step_machine::GoalEnd> {
         self.tick += 1;
         let measured = self.backend.read().unwrap();
         let fb = view(&measured);

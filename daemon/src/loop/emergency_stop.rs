@@ -10,8 +10,8 @@
 //!
 //! The states and their order are [`EmergencyStopState`]'s; every change is one
 //! method here, called by the loop, and allocates nothing.
-use crate::reason;
-use crate::step_machine::StepMachine;
+use inchworm_protocol::reason;
+use crate::r#loop::step_machine::StepMachine;
 use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, Reason};
 
 /// The loop's emergency stop.
@@ -194,7 +194,7 @@ mod tests {
             .starts_with("emergency stop"));
         assert_eq!(e.reset(), Err(EstopRefusal::NotReleased));
         assert_eq!(e.release(false), Err(EstopRefusal::StillStopping));
-        let fb = crate::step_machine::FeedbackView {
+        let fb = crate::r#loop::step_machine::FeedbackView {
             latched: [true, false],
             latch_failed: [false; 2],
             q: m.setpoint().q,
