@@ -539,7 +539,13 @@ impl<B: Fieldbus> ArmDriver<B> {
         self.estop_release_armed = false;
         self.advance(now_ns).ok();
         match self.enable_sequence() {
-            Ok(()) => Ok(true),
+            Ok(()) => {
+                // Enabled: the brakes come off with the next frame.
+                for outputs in &mut self.image.drive_outputs {
+                    outputs.brake = false;
+                }
+                Ok(true)
+            }
             Err(e) => {
                 if let DriverError::EnableTimeout {
                     joint,

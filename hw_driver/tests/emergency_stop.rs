@@ -72,14 +72,15 @@ fn the_brake_command_quick_stops_then_brakes_then_disables_and_a_reset_lifts_it(
     let mut stub = Stub::new(Vec::new());
     let home = stub.home;
     stub.send(&home, false, 5);
-    stub.send(&home, true, 1);
+    // The command, then one bus cycle on it.
+    stub.send(&home, true, 2);
     assert_eq!(stub.stage(), Some(EstopStage::QuickStop));
     assert!(stub
         .states()
         .iter()
         .all(|s| *s == DriveState::QuickStopActive));
     assert!(!stub.driver.read().unwrap().brakes_engaged);
-    stub.send(&home, true, 12);
+    stub.send(&home, true, 11);
     assert_eq!(stub.stage(), Some(EstopStage::Braking));
     assert!(stub.driver.read().unwrap().brakes_engaged);
     stub.send(&home, true, 25);
