@@ -404,12 +404,22 @@ mod tests {
             now += 1_000_000;
             ticks += 1;
             assert!(ticks < 10_000);
+            // Commands every 50 ms for 400 ms, then none.
+            if now < 400_000_000 && now % 50_000_000 == 0 {
+                let kind = JogKind::Joint {
+                    joint: 0,
+                    speed: 5.0,
+                };
+                jog.take(order(kind, stance, None), now, &world);
+            }
         }
         assert!((peak - cap).abs() < 1e-9, "capped at {cap}: {peak}");
         assert!(!jog.active());
         assert_eq!(jog.stopped(), None, "the deadman ended it");
-        // 200 ms good, then the deceleration: at most cap / accel more.
-        let longest = (DEADMAN_NS as f64 * 1e-9 + cap / accel) * 1e3 + 2.0;
+        // The last command at 350 ms is good for 200 ms, then the deceleration: at most
+        // cap / accel more.
+        let longest = (0.35 + DEADMAN_NS as f64 * 1e-9 + cap / accel) * 1e3 + 2.0;
+        assert!((ticks as f64) >= 550.0, "{ticks} ticks: the deadman waits 200 ms");
         assert!((ticks as f64) <= longest, "{ticks} ticks");
         assert_eq!(jog.latency(), (7, 0));
     }
