@@ -407,8 +407,8 @@ fn jogs_a_deadman_hold_and_an_emergency_stop_allocate_nothing() {
     std::thread::sleep(Duration::from_millis(50));
     call(Command::reset());
     wait_for_status(&daemon.status, "clear", |s| s.estop == 0 && s.brakes_engaged == 0);
-    let s = daemon.status.latest().unwrap().unwrap();
-    assert!(s.jog_commands >= 41, "the loop took {} jog commands", s.jog_commands);
+    // The loop took every jog command (the two held jogs and the one cut short).
+    wait_for_status(&daemon.status, "41 jog commands taken", |s| s.jog_commands >= 41);
     let report = daemon.finish();
     sim_stop.store(true, Ordering::SeqCst);
     sim.join().unwrap();
