@@ -15,8 +15,12 @@ const CALL_TIMEOUT: Duration = Duration::from_secs(5);
 pub struct JogArgs {
     #[command(subcommand)]
     pub what: JogWhat,
-    #[command(flatten)]
-    pub connection: Connection,
+    /// The global --instance (set by `main`).
+    #[arg(skip)]
+    pub instance: String,
+    /// Print JSON instead of text.
+    #[arg(long, global = true)]
+    pub json: bool,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -31,7 +35,7 @@ pub enum JogWhat {
     /// `--for` seconds, then the deadman brings it to a hold.
     Joint {
         joint: u8,
-        #[arg(allow_hyphen_values = true)]
+        #[arg(allow_negative_numbers = true)]
         speed: f64,
         /// How long to keep sending (s).
         #[arg(long = "for", default_value_t = 1.0)]
@@ -40,7 +44,7 @@ pub enum JogWhat {
     /// The free end at VX VY VZ m/s and WX WY WZ rad/s (capped at 0.05 m/s and
     /// 0.2 rad/s) in the world frame or the end's own, for `--for` seconds.
     Cartesian {
-        #[arg(allow_hyphen_values = true, num_args = 3..=6, value_names = ["VX", "VY", "VZ", "WX", "WY", "WZ"])]
+        #[arg(allow_negative_numbers = true, num_args = 3..=6, required = true, value_names = ["VX", "VY", "VZ", "WX", "WY", "WZ"])]
         velocity: Vec<f64>,
         #[arg(long, value_enum, default_value_t = Frame::World)]
         frame: Frame,
@@ -90,7 +94,10 @@ fn wait_for_rest(link: &mut DaemonLink, limit: Duration) -> Result<Status, LinkE
 }
 
 pub fn run(args: &JogArgs) -> Result<i32, LinkError> {
-    let c = &args.connection;
+    let c = &Connection {
+        instance: args.instance.clone(),
+        json: args.json,
+    };
     let mut link = DaemonLink::open(&c.instance)?;
     let seconds = match &args.what {
         JogWhat::Latency { samples } => return latency(&mut link, c, *samples),

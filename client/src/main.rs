@@ -170,7 +170,7 @@ fn main() {
             report(bench::run(&args))
         }
         Command::Jog(mut args) => {
-            args.connection.instance = daemon();
+            args.instance = daemon();
             report(jog_commands::run(&args))
         }
         Command::Estop(mut args) => {

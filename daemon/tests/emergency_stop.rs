@@ -87,7 +87,7 @@ impl Arm {
         let measured = self.backend.read().unwrap();
         let fb = view(&measured);
         let out = self.machine.tick(&fb);
-        self.estop.after_tick(&mut self.machine, fb.latched);
+        self.estop.after_tick(&mut self.machine, fb.latched, &fb.q);
         let s = *self.machine.setpoint();
         let stopping = self.estop.state() == EmergencyStopState::Stopping;
         for j in 0..7 {

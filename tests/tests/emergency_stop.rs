@@ -40,9 +40,9 @@ fn estop_when(instance: &str, phase: PhaseCode, steps_done: u8, limit: Duration)
 }
 
 /// Every row of a run's telemetry: the walk's invariants, and during the stop a magnet
-/// on exactly where the backend reports a latch (from the row after the stop, whose
-/// magnets the stop set), the brakes commanded only from rest on. Returns the phase
-/// of the first row of the stop.
+/// on exactly where the backend reports a latch (from the row after the stop's first),
+/// the setpoint standing while the brakes are commanded. Returns the phase the stop
+/// came in.
 fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8 {
     let t = Telemetry::read(&latest_run(out).join("telemetry.csv"));
     assert_walk_invariants(&t, model, world, 1000.0);
@@ -57,7 +57,7 @@ fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8
         for e in 0..2 {
             assert_eq!(
                 t.get(i, &format!("magnet{e}")) > 0.5,
-                t.get(i - 1, &format!("latched{e}")) > 0.5,
+                t.get(i, &format!("latched{e}")) > 0.5,
                 "row {i}: during the stop end {e}'s magnet is on exactly where it is latched"
             );
         }
@@ -74,7 +74,9 @@ fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8
         }
     }
     assert!(braked_rows > 100, "braked for {braked_rows} rows only");
-    t.get(first, "phase") as u8
+    // The row before the stop's first says the phase it came in (that row is already
+    // `stopping`).
+    t.get(first - 1, "phase") as u8
 }
 
 fn json(out: &std::process::Output) -> Value {

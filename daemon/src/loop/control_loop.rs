@@ -218,7 +218,7 @@ pub fn run(
         let feedback_age_ns = state.supervisor.feedback_age_ns(monotonic_ns());
         let out = machine.tick_aged(&state.view, feedback_age_ns);
         state.jog(handoff, &mut machine, dt);
-        state.estop.after_tick(&mut machine, state.view.latched);
+        state.estop.after_tick(&mut machine, state.view.latched, &state.view.q);
         state.report_estop(handoff);
         if out.ik_ns > 0 {
             state.histograms.record(Figure::Ik, out.ik_ns);

@@ -14,6 +14,10 @@ use inchworm_protocol::reason;
 use crate::r#loop::step_machine::StepMachine;
 use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, Reason};
 
+/// How close the setpoint at rest must be to the measured joints before the brakes
+/// engage (rad): well under one tick's motion at a joint's velocity limit.
+pub const SETTLED_RAD: f64 = 1e-4;
+
 /// The loop's emergency stop.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EmergencyStop {
@@ -101,16 +105,30 @@ impl EmergencyStop {
 
     /// Once per tick after the machine's tick: while engaged, a magnet is on exactly
     /// where the backend reports a latch; a stopping arm at rest engages the brakes.
-    pub fn after_tick(&mut self, machine: &mut StepMachine, latched: [bool; 2]) {
+    /// A setpoint at rest away from the measured joints `measured` (a drive that quick-
+    /// stopped by itself, on its own estop input) first glides to them within the
+    /// joints' limits, so that neither the brakes' release nor the reset's hold at the
+    /// measured joints makes the setpoint jump.
+    pub fn after_tick(
+        &mut self,
+        machine: &mut StepMachine,
+        latched: [bool; 2],
+        measured: &inchworm_kinematics::JointVector,
+    ) {
         if !self.engaged() {
             return;
         }
         machine.set_magnets(latched, latched);
-        if self.state == EmergencyStopState::Stopping
-            && !machine.is_busy()
-            && machine.setpoint().qd.iter().all(|v| *v == 0.0)
-        {
-            self.state = EmergencyStopState::Braked;
+        let at_rest = !machine.is_busy()
+            && machine.phase_code() == inchworm_protocol::PhaseCode::Idle
+            && machine.setpoint().qd.iter().all(|v| *v == 0.0);
+        if self.state == EmergencyStopState::Stopping && at_rest {
+            let gap = (measured - machine.setpoint().q).amax();
+            if gap > SETTLED_RAD {
+                machine.glide_to(measured);
+            } else {
+                self.state = EmergencyStopState::Braked;
+            }
         }
     }
 
@@ -201,7 +219,7 @@ mod tests {
         };
         for _ in 0..10 {
             m.tick(&fb);
-            e.after_tick(&mut m, fb.latched);
+            e.after_tick(&mut m, fb.latched, &fb.q);
         }
         assert_eq!(e.state(), EmergencyStopState::Braked);
         assert!(e.brakes());
@@ -222,10 +240,10 @@ mod tests {
         let mut e = EmergencyStop::default();
         e.engage(EmergencyStopSource::BackendInput, &mut m);
         // Both reported latched (a stop in the release phase): both stay on.
-        e.after_tick(&mut m, [true, true]);
+        e.after_tick(&mut m, [true, true], &m.setpoint().q.clone());
         assert_eq!(m.magnet_on(), [true, true]);
         // The free end's magnet goes off.
-        e.after_tick(&mut m, [true, false]);
+        e.after_tick(&mut m, [true, false], &m.setpoint().q.clone());
         assert_eq!(m.magnet_on(), [true, false]);
     }
 }

@@ -703,6 +703,25 @@ impl StepMachine {
         true
     }
 
+    /// From the setpoint at rest to rest at `q`, within 80 % of each joint's velocity and
+    /// acceleration limits (a quintic), with no goal running: the emergency stop's
+    /// settling onto joints a backend stopped by itself.
+    pub fn glide_to(&mut self, q: &JointVector) {
+        if self.goal.is_some() {
+            return;
+        }
+        let from = JointState::at_rest(self.setpoint.q);
+        let mut duration: f64 = 2.0 * self.dt;
+        for (j, l) in self.limits.iter().enumerate() {
+            let d = (q[j] - from.q[j]).abs();
+            duration = duration
+                .max(1.875 * d / (0.8 * l.max_velocity))
+                .max((5.78 * d / (0.8 * l.max_acceleration)).sqrt());
+        }
+        let segment = JointQuintic::with_duration(&from, &JointState::at_rest(*q), duration);
+        self.phase = Phase::Decelerate { segment, t: 0.0 };
+    }
+
     /// Commands the magnets as given, through the release guard. For an emergency
     /// stop, which keeps a magnet on exactly where the backend reports a latch.
     pub fn set_magnets(&mut self, on: [bool; 2], latched: [bool; 2]) {
