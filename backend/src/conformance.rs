@@ -878,19 +878,24 @@ pub fn brakes_hold_until_released_and_reset<B: Backend>(
     let mut driver = configured(make, arm.clone(), world.clone());
     let start = home(&world);
     let far = target_towards_far_limits(&arm, &world, 0.2);
-    let send = |driver: &mut Driver<B>, q: &JointVector, brakes: bool, reset: u16, from: u64, to: u64| {
-        let mut t = from;
-        while t < to {
-            let mut sp = still(t / PERIOD, q, [true, false]);
-            sp.brakes = brakes as u8;
-            sp.reset_seq = reset;
-            sp.daemon_incarnation = 0xB4A;
-            let verdict = driver.apply(&sp, t).expect("write while active succeeds");
-            assert_eq!(verdict, SetpointVerdict::Applied, "a brake command is applied");
-            t += PERIOD;
-        }
-        read_at(driver, to)
-    };
+    let send =
+        |driver: &mut Driver<B>, q: &JointVector, brakes: bool, reset: u16, from: u64, to: u64| {
+            let mut t = from;
+            while t < to {
+                let mut sp = still(t / PERIOD, q, [true, false]);
+                sp.brakes = brakes as u8;
+                sp.reset_seq = reset;
+                sp.daemon_incarnation = 0xB4A;
+                let verdict = driver.apply(&sp, t).expect("write while active succeeds");
+                assert_eq!(
+                    verdict,
+                    SetpointVerdict::Applied,
+                    "a brake command is applied"
+                );
+                t += PERIOD;
+            }
+            read_at(driver, to)
+        };
     let engaged = send(&mut driver, &start, true, 0, T0, T0 + 100 * MS);
     assert!(engaged.brakes_engaged, "the brakes are reported engaged");
     let held = send(&mut driver, &far, true, 0, T0 + 100 * MS, T0 + 600 * MS);
@@ -900,10 +905,17 @@ pub fn brakes_hold_until_released_and_reset<B: Backend>(
         "braked, the joints hold whatever the reference (moved {moved} rad towards it)"
     );
     assert!(held.brakes_engaged);
-    assert_eq!(held.end(ArmEnd::End0).latched_base, Some(0), "the support holds");
+    assert_eq!(
+        held.end(ArmEnd::End0).latched_base,
+        Some(0),
+        "the support holds"
+    );
     let here = held.q;
     let released = send(&mut driver, &here, false, 1, T0 + 600 * MS, T0 + 700 * MS);
-    assert!(!released.brakes_engaged, "released by the brake command and a reset");
+    assert!(
+        !released.brakes_engaged,
+        "released by the brake command and a reset"
+    );
     let after = send(&mut driver, &far, false, 1, T0 + 700 * MS, T0 + 1_700 * MS);
     let travelled = max_joint_difference(&after.q, &here);
     assert!(

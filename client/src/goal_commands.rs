@@ -141,11 +141,17 @@ pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
     } else if !r.is_accepted() {
         println!(
             "{} refused: {}",
-            if args.release { "release" } else { "emergency stop" },
+            if args.release {
+                "release"
+            } else {
+                "emergency stop"
+            },
             r.reason
         );
     } else if args.release {
-        println!("emergency stop released: `armctl reset` releases the brakes and takes goals again");
+        println!(
+            "emergency stop released: `armctl reset` releases the brakes and takes goals again"
+        );
     } else if braked == Some(true) {
         println!("emergency stop: the arm is at rest and braked; goals are refused until `armctl estop --release` and `armctl reset`");
     } else {

@@ -62,7 +62,9 @@ pub enum JogWhat {
 
 fn command(what: &JogWhat, sign: f64) -> Command {
     match what {
-        JogWhat::Joint { joint, speed, .. } => Command::jog_joint(*joint, *speed * sign, monotonic_ns()),
+        JogWhat::Joint { joint, speed, .. } => {
+            Command::jog_joint(*joint, *speed * sign, monotonic_ns())
+        }
         JogWhat::Cartesian {
             velocity, frame, ..
         } => {
@@ -174,7 +176,11 @@ fn latency(link: &mut DaemonLink, c: &Connection, samples: usize) -> Result<i32,
         let i = ((p * measured.len() as f64).ceil() as usize).clamp(1, measured.len()) - 1;
         measured[i] as f64 * 1e-6
     };
-    let period_ms = if rate_hz > 0.0 { 1e3 / rate_hz } else { f64::NAN };
+    let period_ms = if rate_hz > 0.0 {
+        1e3 / rate_hz
+    } else {
+        f64::NAN
+    };
     let (p50, p99, max) = (pick(0.5), pick(0.99), pick(1.0));
     if c.json {
         println!(

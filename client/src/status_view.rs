@@ -104,9 +104,7 @@ fn estop_text(s: &Status) -> Option<String> {
     let next = match state {
         Ok(EmergencyStopState::Clear) => None,
         Ok(EmergencyStopState::Stopping) => Some("decelerating; the brakes engage at rest"),
-        Ok(EmergencyStopState::Braked) => {
-            Some("`armctl estop --release`, then `armctl reset`")
-        }
+        Ok(EmergencyStopState::Braked) => Some("`armctl estop --release`, then `armctl reset`"),
         Ok(EmergencyStopState::Released) => Some("`armctl reset` releases the brakes"),
         Err(_) => Some("unknown state"),
     };

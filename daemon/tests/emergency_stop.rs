@@ -13,7 +13,9 @@ use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode, Setpoint};
+use inchworm_protocol::{
+    EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode, Setpoint,
+};
 use inchworm_sim::KinematicBackend;
 
 mod common;
@@ -161,7 +163,9 @@ fn stop_in(phase: PhaseCode) {
     let end = ended.expect("the goal ended");
     assert_eq!(end.outcome, OutcomeCode::Aborted, "{phase:?}");
     assert!(
-        end.reason.as_str().starts_with("emergency stop (armctl estop)"),
+        end.reason
+            .as_str()
+            .starts_with("emergency stop (armctl estop)"),
         "{phase:?}: {}",
         end.reason
     );
@@ -172,7 +176,10 @@ fn stop_in(phase: PhaseCode) {
         arm.worst_acceleration_share
     );
     let measured = arm.backend.read().unwrap();
-    assert!(measured.brakes_engaged, "{phase:?}: the backend's brakes are on");
+    assert!(
+        measured.brakes_engaged,
+        "{phase:?}: the backend's brakes are on"
+    );
     assert!(measured.qd.iter().all(|v| *v == 0.0), "{phase:?}: at rest");
 
     // Braked: the arm holds; a reset before the release is refused.
@@ -180,7 +187,11 @@ fn stop_in(phase: PhaseCode) {
     for _ in 0..200 {
         arm.tick();
     }
-    assert_eq!(arm.backend.read().unwrap().q, held, "{phase:?}: the brakes hold");
+    assert_eq!(
+        arm.backend.read().unwrap().q,
+        held,
+        "{phase:?}: the brakes hold"
+    );
     assert_eq!(arm.estop.reset(), Err(EstopRefusal::NotReleased));
     arm.estop.release(false).unwrap();
     assert_eq!(arm.estop.reset(), Ok(EstopReset::Cleared));
@@ -189,8 +200,12 @@ fn stop_in(phase: PhaseCode) {
         swing_base: measured.ends[arm.machine.stance().swing().index()].latched_base,
         ..arm.machine.stance()
     };
-    arm.machine
-        .hold_at(stance, measured.q, JointVector::zeros(), inchworm_protocol::Reason::empty());
+    arm.machine.hold_at(
+        stance,
+        measured.q,
+        JointVector::zeros(),
+        inchworm_protocol::Reason::empty(),
+    );
     arm.tick();
     assert!(!arm.backend.read().unwrap().brakes_engaged);
 

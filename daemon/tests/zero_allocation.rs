@@ -406,9 +406,13 @@ fn jogs_a_deadman_hold_and_an_emergency_stop_allocate_nothing() {
     call(Command::emergency_stop_release());
     std::thread::sleep(Duration::from_millis(50));
     call(Command::reset());
-    wait_for_status(&daemon.status, "clear", |s| s.estop == 0 && s.brakes_engaged == 0);
+    wait_for_status(&daemon.status, "clear", |s| {
+        s.estop == 0 && s.brakes_engaged == 0
+    });
     // The loop took every jog command (the two held jogs and the one cut short).
-    wait_for_status(&daemon.status, "41 jog commands taken", |s| s.jog_commands >= 41);
+    wait_for_status(&daemon.status, "41 jog commands taken", |s| {
+        s.jog_commands >= 41
+    });
     let report = daemon.finish();
     sim_stop.store(true, Ordering::SeqCst);
     sim.join().unwrap();

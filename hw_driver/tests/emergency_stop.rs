@@ -63,7 +63,12 @@ impl Stub {
     }
 
     fn states(&self) -> Vec<DriveState> {
-        self.driver.drives().unwrap().iter().map(|d| d.state).collect()
+        self.driver
+            .drives()
+            .unwrap()
+            .iter()
+            .map(|d| d.state)
+            .collect()
     }
 }
 
@@ -97,7 +102,11 @@ fn the_brake_command_quick_stops_then_brakes_then_disables_and_a_reset_lifts_it(
     away[0] += 0.3;
     stub.send(&away, true, 50);
     let state = stub.driver.read().unwrap();
-    assert!((state.q - home).amax() < 1e-6, "the arm stands: {:?}", state.q);
+    assert!(
+        (state.q - home).amax() < 1e-6,
+        "the arm stands: {:?}",
+        state.q
+    );
     // Brakes off without a reset: still stopped.
     stub.send(&home, false, 20);
     assert_eq!(stub.stage(), Some(EstopStage::Disabled));
@@ -112,7 +121,10 @@ fn the_brake_command_quick_stops_then_brakes_then_disables_and_a_reset_lifts_it(
     assert!(!stub.driver.read().unwrap().brakes_engaged);
     stub.send(&away, false, 400);
     let moved = stub.driver.read().unwrap().q[0] - home[0];
-    assert!(moved > 0.25, "the arm follows again: joint 1 moved {moved} rad");
+    assert!(
+        moved > 0.25,
+        "the arm follows again: joint 1 moved {moved} rad"
+    );
 }
 
 #[test]

@@ -21,5 +21,4 @@ impl Planner<'_> {
         };
         SphereCheck::new(&self.collision_model(), self.world, chain, &root, keep)
     }
-
 }

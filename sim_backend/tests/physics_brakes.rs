@@ -11,14 +11,7 @@ const MS: u64 = 1_000_000;
 const T0: u64 = 1_000 * MS;
 
 fn setpoint(seq: u64, q: &JointVector, brakes: bool) -> Setpoint {
-    let mut sp = Setpoint::new(
-        seq,
-        0,
-        (*q).into(),
-        [0.0; 7],
-        [0.0; 7],
-        [true, false],
-    );
+    let mut sp = Setpoint::new(seq, 0, (*q).into(), [0.0; 7], [0.0; 7], [true, false]);
     sp.brakes = brakes as u8;
     sp
 }
@@ -101,9 +94,18 @@ fn released_brakes_hand_over_to_the_motors_where_the_arm_stands() {
         .set_external_force(ArmEnd::End1, Vector3::zeros());
     // Let the slipping arm come to rest in the brakes.
     let rest = send(&mut driver, &q0, true, T0 + 520 * MS, T0 + 1_520 * MS);
-    assert!(largest_move(&q0, &rest.q) > 0.02, "precondition: it slipped");
+    assert!(
+        largest_move(&q0, &rest.q) > 0.02,
+        "precondition: it slipped"
+    );
     // Released, with the daemon's setpoint at the measured joints (as after a reset).
-    let released = send(&mut driver, &rest.q, false, T0 + 1_520 * MS, T0 + 2_020 * MS);
+    let released = send(
+        &mut driver,
+        &rest.q,
+        false,
+        T0 + 1_520 * MS,
+        T0 + 2_020 * MS,
+    );
     assert!(!released.brakes_engaged);
     let drift = largest_move(&rest.q, &released.q);
     assert!(

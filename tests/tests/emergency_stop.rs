@@ -113,8 +113,14 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
     let s = station.status();
     assert_eq!(s["estop"]["state"], "braked", "{s:#}");
     assert_eq!(s["estop"]["source"], "armctl estop");
-    assert_eq!(s["estop"]["brakes_engaged"], true, "the backend reports its brakes");
-    assert_eq!(s["magnet_on"], s["latched"], "a magnet on exactly where a latch is");
+    assert_eq!(
+        s["estop"]["brakes_engaged"], true,
+        "the backend reports its brakes"
+    );
+    assert_eq!(
+        s["magnet_on"], s["latched"],
+        "a magnet on exactly where a latch is"
+    );
     assert_eq!(s["latched"], serde_json::json!([false, true]));
     assert_eq!(s["last_goal"]["outcome"], "aborted");
     assert!(
@@ -125,12 +131,19 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
         "{s:#}"
     );
     let said = text(&station.armctl(&["status"], SHORT).stdout);
-    assert!(said.contains("EMERGENCY STOP braked (from armctl estop)"), "{said}");
+    assert!(
+        said.contains("EMERGENCY STOP braked (from armctl estop)"),
+        "{said}"
+    );
 
     // Goals are refused, and a reset before the release.
     let step = station.armctl(&["step", "ceiling"], LONG);
     assert!(!step.status.success());
-    assert!(text(&step.stderr).contains("emergency stop"), "{}", text(&step.stderr));
+    assert!(
+        text(&step.stderr).contains("emergency stop"),
+        "{}",
+        text(&step.stderr)
+    );
     let early = station.armctl(&["reset"], SHORT);
     assert!(!early.status.success());
     assert!(
@@ -165,7 +178,10 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
     assert_eq!(json(&step)["outcome"], "succeeded");
     let (exit, stderr) = station.terminate_daemon();
     assert!(exit.success(), "{stderr}");
-    assert!(stderr.contains("armd: emergency stop (armctl estop): braked"), "{stderr}");
+    assert!(
+        stderr.contains("armd: emergency stop (armctl estop): braked"),
+        "{stderr}"
+    );
     let phase = check_telemetry(out.path(), &model, &world);
     assert_eq!(phase, PhaseCode::Transfer as u8);
 }
@@ -182,7 +198,10 @@ fn the_stop_in_double_support_keeps_both_magnets_on() {
     let s = station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
     assert_eq!(s["latched"], serde_json::json!([true, true]), "{s:#}");
     assert_eq!(s["magnet_on"], serde_json::json!([true, true]));
-    assert!(station.armctl(&["estop", "--release"], SHORT).status.success());
+    assert!(station
+        .armctl(&["estop", "--release"], SHORT)
+        .status
+        .success());
     assert!(station.armctl(&["reset"], SHORT).status.success());
     let s = station.status();
     assert_eq!(s["estop"]["state"], "clear");
@@ -259,7 +278,11 @@ fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
             .is_some_and(|d| d.iter().all(|d| d["state"] == "operation enabled"))
     });
     assert_eq!(s["estop"]["brakes_engaged"], false);
-    let free = if s["latched"][1] == true { "ceiling" } else { "wall" };
+    let free = if s["latched"][1] == true {
+        "ceiling"
+    } else {
+        "wall"
+    };
     let step = station.armctl(&["step", free, "--json"], LONG);
     assert!(
         step.status.success(),
@@ -306,7 +329,10 @@ fn on_the_physics_backend_the_brakes_hold_the_stopped_arm() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(drift < 2e-3, "braked, the arm moved {drift} rad in 1 s");
-    assert!(station.armctl(&["estop", "--release"], SHORT).status.success());
+    assert!(station
+        .armctl(&["estop", "--release"], SHORT)
+        .status
+        .success());
     assert!(station.armctl(&["reset"], SHORT).status.success());
     let step = station.armctl(&["step", "wall", "--json"], LONG);
     assert!(

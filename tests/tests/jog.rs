@@ -70,7 +70,11 @@ fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
     let s = station.status();
     assert_eq!(s["phase"], "idle");
     assert_eq!(s["jog"]["active"], false);
-    assert_eq!(s["jog"]["stopped"], Value::Null, "the deadman ended it, no limit");
+    assert_eq!(
+        s["jog"]["stopped"],
+        Value::Null,
+        "the deadman ended it, no limit"
+    );
     let after = joints(&s, "q_commanded");
     let moved = after[0] - before[0];
     // At least 0.5 s of commands at up to 0.2 rad/s, with the ramps.
@@ -79,21 +83,46 @@ fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
         after.iter().zip(&before).skip(1).all(|(a, b)| a == b),
         "only joint 1 moved"
     );
-    assert_eq!(s["magnet_on"], serde_json::json!([true, false]), "no magnet touched");
+    assert_eq!(
+        s["magnet_on"],
+        serde_json::json!([true, false]),
+        "no magnet touched"
+    );
     std::thread::sleep(Duration::from_millis(300));
     assert_eq!(joints(&station.status(), "q_commanded"), after, "it holds");
 
     // armctl's own jog: a Cartesian one, in the end's frame.
     let jog = station.armctl(
-        &["jog", "cartesian", "0", "0", "-0.02", "--frame", "end", "--for", "0.4", "--json"],
+        &[
+            "jog",
+            "cartesian",
+            "0",
+            "0",
+            "-0.02",
+            "--frame",
+            "end",
+            "--for",
+            "0.4",
+            "--json",
+        ],
         SHORT,
     );
-    assert!(jog.status.success(), "{}{}", text(&jog.stdout), text(&jog.stderr));
+    assert!(
+        jog.status.success(),
+        "{}{}",
+        text(&jog.stdout),
+        text(&jog.stderr)
+    );
     assert_eq!(json(&jog)["accepted"], true);
 
     // The next step plans from where the jogs left the arm.
     let step = station.armctl(&["step", "wall", "--json"], LONG);
-    assert!(step.status.success(), "{}{}", text(&step.stdout), text(&step.stderr));
+    assert!(
+        step.status.success(),
+        "{}{}",
+        text(&step.stdout),
+        text(&step.stderr)
+    );
     assert_eq!(json(&step)["outcome"], "succeeded");
 
     // A jog while a goal runs is refused.
@@ -102,7 +131,11 @@ fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
     station.wait_status(LONG, |s| s["goal"]["active"] == true);
     let refused = station.armctl(&["jog", "joint", "3", "0.1"], SHORT);
     assert!(!refused.status.success());
-    assert!(text(&refused.stdout).contains("a goal is running"), "{}", text(&refused.stdout));
+    assert!(
+        text(&refused.stdout).contains("a goal is running"),
+        "{}",
+        text(&refused.stdout)
+    );
     station.wait_status(LONG, |s| s["goal"]["active"] == false);
 
     let (exit, stderr) = station.terminate_daemon();
@@ -143,7 +176,10 @@ fn a_jog_in_double_support_is_refused() {
         std::thread::sleep(Duration::from_micros(500));
     }
     station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
-    assert!(station.armctl(&["estop", "--release"], SHORT).status.success());
+    assert!(station
+        .armctl(&["estop", "--release"], SHORT)
+        .status
+        .success());
     assert!(station.armctl(&["reset"], SHORT).status.success());
     let s = station.status();
     assert_eq!(s["latched"], serde_json::json!([true, true]));
@@ -155,7 +191,11 @@ fn a_jog_in_double_support_is_refused() {
         text(&jog.stdout)
     );
     let s = station.status();
-    assert_eq!(s["magnet_on"], serde_json::json!([true, true]), "no magnet released");
+    assert_eq!(
+        s["magnet_on"],
+        serde_json::json!([true, true]),
+        "no magnet released"
+    );
     let _ = station.terminate_daemon();
 }
 
@@ -170,7 +210,12 @@ fn a_jog_towards_a_solid_stops_short_of_the_margin_naming_link_and_solid() {
     let mut stopped = None;
     for speed in ["0.25", "-0.25"] {
         let jog = station.armctl(&["jog", "joint", "2", speed, "--for", "30", "--json"], LONG);
-        assert!(jog.status.success(), "{}{}", text(&jog.stdout), text(&jog.stderr));
+        assert!(
+            jog.status.success(),
+            "{}{}",
+            text(&jog.stdout),
+            text(&jog.stderr)
+        );
         let said = json(&jog);
         if let Some(why) = said["stopped"].as_str() {
             if why.contains("solid") {
@@ -180,14 +225,25 @@ fn a_jog_towards_a_solid_stops_short_of_the_margin_naming_link_and_solid() {
         }
     }
     let (why, said) = stopped.expect("a jog of joint 2 meets a solid one way");
-    assert!(why.starts_with("link ") && why.contains("margin of solid `"), "{why}");
+    assert!(
+        why.starts_with("link ") && why.contains("margin of solid `"),
+        "{why}"
+    );
     // Short of the margin, measured with the exact capsules (parry3d), not the
     // planner's spheres.
     let q = JointVector::from_iterator(
-        said["q_commanded"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()),
+        said["q_commanded"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap()),
     );
     let s = station.status();
-    let support = if s["support_end"] == 0 { ArmEnd::End0 } else { ArmEnd::End1 };
+    let support = if s["support_end"] == 0 {
+        ArmEnd::End0
+    } else {
+        ArmEnd::End1
+    };
     assert_eq!(support, ArmEnd::End0);
     let root = world.bases[0].frame(world.start_roll) * ArmEnd::End0.latch_offset();
     let chain = Chain::new(&model, support);
@@ -210,7 +266,12 @@ fn jog_latency_prints_its_percentiles_against_the_loop_period() {
     let out = tempfile::tempdir().unwrap();
     let mut station = Station::start("joglatency", "default", "default", out.path());
     let run = station.armctl(&["jog", "latency", "--samples", "10", "--json"], LONG);
-    assert!(run.status.success(), "{}{}", text(&run.stdout), text(&run.stderr));
+    assert!(
+        run.status.success(),
+        "{}{}",
+        text(&run.stdout),
+        text(&run.stderr)
+    );
     let v = json(&run);
     assert_eq!(v["samples"], 10);
     let (p50, p99) = (v["p50_ms"].as_f64().unwrap(), v["p99_ms"].as_f64().unwrap());

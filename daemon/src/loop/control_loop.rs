@@ -9,8 +9,10 @@
 //! gone does not change its timing. After start-up it allocates nothing, takes
 //! no locks and writes nothing but shared memory.
 use crate::config::DaemonConfig;
+use crate::r#loop::emergency_stop::{EmergencyStop, EstopReset};
 use crate::r#loop::feedback_wait::{wait_ready_until, Woke};
 use crate::r#loop::goals_and_state::{Handoff, LoopEvent, LoopSnapshot};
+use crate::r#loop::jog::{JogStop, Jogger};
 use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
 use crate::r#loop::supervision::{
     Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor,
@@ -20,13 +22,11 @@ use crate::records::telemetry::{TelemetryRecord, TelemetrySender};
 use crate::rt::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
 use crate::rt::rt_allocator::{self, AllocationCounts};
 use crate::rt::rt_settings::{self, RtReport};
-use crate::r#loop::emergency_stop::{EmergencyStop, EstopReset};
-use crate::r#loop::jog::{JogStop, Jogger};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_planner::stance::{latched_bases_of, AdoptError, Stance};
 use inchworm_protocol::reason;
 use inchworm_protocol::{
-    EmergencyStopSource, Reason, Feedback, Node, OpenError, OutcomeCode, Setpoint, SetpointVerdict,
+    EmergencyStopSource, Feedback, Node, OpenError, OutcomeCode, Reason, Setpoint, SetpointVerdict,
     TopicPublisher, TopicSubscriber,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -218,7 +218,9 @@ pub fn run(
         let feedback_age_ns = state.supervisor.feedback_age_ns(monotonic_ns());
         let out = machine.tick_aged(&state.view, feedback_age_ns);
         state.jog(handoff, &mut machine, dt);
-        state.estop.after_tick(&mut machine, state.view.latched, &state.view.q);
+        state
+            .estop
+            .after_tick(&mut machine, state.view.latched, &state.view.q);
         state.report_estop(handoff);
         if out.ik_ns > 0 {
             state.histograms.record(Figure::Ik, out.ik_ns);
@@ -411,9 +413,13 @@ impl LoopState {
         let input = self.last_feedback.estop_input != 0;
         if input {
             self.jogger.cancel();
-            self.estop.engage(EmergencyStopSource::BackendInput, machine);
+            self.estop
+                .engage(EmergencyStopSource::BackendInput, machine);
         }
-        if handoff.estop_release_requested.swap(false, Ordering::AcqRel) {
+        if handoff
+            .estop_release_requested
+            .swap(false, Ordering::AcqRel)
+        {
             // Refused (still stopping, input pressed): the command thread has said so.
             let _ = self.estop.release(input);
         }
@@ -475,7 +481,10 @@ impl LoopState {
         if self.supervisor.fault().is_some() || !self.supervisor.alive() {
             self.jogger.halt();
         }
-        if let Some(s) = self.jogger.tick(now, machine.setpoint(), &machine.stance(), dt) {
+        if let Some(s) = self
+            .jogger
+            .tick(now, machine.setpoint(), &machine.stance(), dt)
+        {
             if !machine.jog_to(s) {
                 self.jogger.cancel();
             }
@@ -495,11 +504,9 @@ impl LoopState {
                     c.link,
                     self.world.solids.get(i).map_or("?", |s| s.name.as_str())
                 ),
-                inchworm_kinematics::Obstacle::Link(l) => reason!(
-                    "link {} would come within the margin of link {}",
-                    c.link,
-                    l
-                ),
+                inchworm_kinematics::Obstacle::Link(l) => {
+                    reason!("link {} would come within the margin of link {}", c.link, l)
+                }
             },
             Some(JogStop::StanceChanged) => reason!("the arm no longer stands as the jog began"),
             Some(JogStop::NoCheck) => reason!("no collision check for this stance yet"),

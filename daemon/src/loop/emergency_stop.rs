@@ -10,8 +10,8 @@
 //!
 //! The states and their order are [`EmergencyStopState`]'s; every change is one
 //! method here, called by the loop, and allocates nothing.
-use inchworm_protocol::reason;
 use crate::r#loop::step_machine::StepMachine;
+use inchworm_protocol::reason;
 use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, Reason};
 
 /// How close the setpoint at rest must be to the measured joints before the brakes
@@ -41,9 +41,7 @@ pub enum EstopRefusal {
     StillStopping,
     #[error("the backend's emergency-stop input is still pressed; let it go first")]
     InputPressed,
-    #[error(
-        "the emergency stop is engaged: `armctl estop --release` first, then `armctl reset`"
-    )]
+    #[error("the emergency stop is engaged: `armctl estop --release` first, then `armctl reset`")]
     NotReleased,
 }
 

@@ -1,17 +1,15 @@
 //! What crosses between the control loop and the other threads: bounded,
 //! lock-free crossbeam queues and atomics, filled before the loop starts. The
 //! loop only pushes and pops; it never blocks on them.
+use crate::r#loop::jog::JogOrder;
 use crate::r#loop::step_machine::GoalEnd;
 use crate::r#loop::supervision::ActiveFault;
 use crate::records::telemetry::OutputHealth;
-use crate::r#loop::jog::JogOrder;
 use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::WalkPlan;
-use inchworm_protocol::{
-    DriveReports, EmergencyStopSource, EmergencyStopState, PhaseCode, Reason,
-};
+use inchworm_protocol::{DriveReports, EmergencyStopSource, EmergencyStopState, PhaseCode, Reason};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// A planned goal on its way to the loop.

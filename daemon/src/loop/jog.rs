@@ -319,9 +319,8 @@ impl Jogger {
     /// (each joint at its jog acceleration): a joint limit or the margin of an obstacle.
     fn blocked(&self, q: &JointVector, v: &JointVector, dt: f64) -> Option<JogStop> {
         let next = q + v * dt;
-        let rest = JointVector::from_fn(|k, _| {
-            next[k] + v[k] * v[k].abs() / (2.0 * self.acceleration[k])
-        });
+        let rest =
+            JointVector::from_fn(|k, _| next[k] + v[k] * v[k].abs() / (2.0 * self.acceleration[k]));
         for k in 0..JOINTS {
             let l = self.limits[k];
             let (lo, hi) = (l.min + LIMIT_SLACK_RAD, l.max - LIMIT_SLACK_RAD);
@@ -419,7 +418,10 @@ mod tests {
         // The last command at 350 ms is good for 200 ms, then the deceleration: at most
         // cap / accel more.
         let longest = (0.35 + DEADMAN_NS as f64 * 1e-9 + cap / accel) * 1e3 + 2.0;
-        assert!((ticks as f64) >= 550.0, "{ticks} ticks: the deadman waits 200 ms");
+        assert!(
+            (ticks as f64) >= 550.0,
+            "{ticks} ticks: the deadman waits 200 ms"
+        );
         assert!((ticks as f64) <= longest, "{ticks} ticks");
         assert_eq!(jog.latency(), (7, 0));
     }
@@ -472,8 +474,17 @@ mod tests {
             assert!(now < 5_000_000_000);
         }
         assert_eq!(jog.stopped(), Some(JogStop::JointLimit { joint: 6 }));
-        assert!(s.q[6] <= model.limits[6].max, "{} past {}", s.q[6], model.limits[6].max);
-        assert!(s.q[6] > home[6] + 0.03, "it went most of the way: {}", s.q[6]);
+        assert!(
+            s.q[6] <= model.limits[6].max,
+            "{} past {}",
+            s.q[6],
+            model.limits[6].max
+        );
+        assert!(
+            s.q[6] > home[6] + 0.03,
+            "it went most of the way: {}",
+            s.q[6]
+        );
     }
 
     #[test]

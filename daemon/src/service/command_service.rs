@@ -6,18 +6,17 @@
 //! refused `busy` as while one runs. Everything here may allocate and block;
 //! the loop never waits for it.
 use crate::config::DaemonConfig;
+use crate::r#loop::emergency_stop;
 use crate::r#loop::goals_and_state::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
+use crate::r#loop::jog::{JogFrame, JogKind, JogOrder};
 use crate::r#loop::step_machine::GoalEnd;
 use crate::records::stance_record::{self, StanceRecord};
 use crate::service::planning_worker::{PlanRequest, PlanningWorker};
-use crate::r#loop::emergency_stop;
-use crate::r#loop::jog::{JogFrame, JogKind, JogOrder};
 use inchworm_planner::step_plan::{PlanError, Planner, WalkPlan};
 use inchworm_protocol::{
     goal_id, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
-    EmergencyStopState, EventNotifier, JogFrameCode, HeldRequest, Name, Node, OpenError, OutcomeCode, PhaseCode,
-    Reason, Status,
-    TopicPublisher, PROTOCOL_VERSION,
+    EmergencyStopState, EventNotifier, HeldRequest, JogFrameCode, Name, Node, OpenError,
+    OutcomeCode, PhaseCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -563,7 +562,9 @@ impl CommandService<'_> {
             );
         }
         if !s.latched[s.stance.support.index()] {
-            return CommandResponse::rejected("jog refused: the support end is not reported latched");
+            return CommandResponse::rejected(
+                "jog refused: the support end is not reported latched",
+            );
         }
         if let Some(f) = s.fault {
             return CommandResponse::rejected(&format!(
@@ -603,7 +604,9 @@ impl CommandService<'_> {
             check,
         };
         if self.handoff.jogs.push(order).is_err() {
-            return CommandResponse::rejected("busy: the loop has not taken the last jog commands yet");
+            return CommandResponse::rejected(
+                "busy: the loop has not taken the last jog commands yet",
+            );
         }
         if had_check {
             self.jog_check_stance = Some(stance);

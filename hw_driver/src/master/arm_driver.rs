@@ -768,14 +768,10 @@ impl<B: Fieldbus> ArmDriver<B> {
         };
         let elapsed = t_ns.saturating_sub(since_ns);
         let next = match stage {
-            EstopStage::QuickStop
-                if elapsed >= self.options.quick_stop_time.as_nanos() as u64 =>
-            {
+            EstopStage::QuickStop if elapsed >= self.options.quick_stop_time.as_nanos() as u64 => {
                 EstopStage::Braking
             }
-            EstopStage::Braking
-                if elapsed >= self.options.brake_engage_time.as_nanos() as u64 =>
-            {
+            EstopStage::Braking if elapsed >= self.options.brake_engage_time.as_nanos() as u64 => {
                 EstopStage::Disabled
             }
             _ => return,

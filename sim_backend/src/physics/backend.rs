@@ -12,8 +12,8 @@ use inchworm_backend::{
     SimulatorQueries,
 };
 use inchworm_kinematics::{
-    capturing_base, ArmEnd, ArmModel, Chain, Electromagnet, JointVector, LatchChange,
-    MagnetTiming, Pose, World, JOINTS,
+    capturing_base, ArmEnd, ArmModel, Chain, Electromagnet, JointVector, LatchChange, MagnetTiming,
+    Pose, World, JOINTS,
 };
 use inchworm_protocol::FaultCode;
 use nalgebra::Vector3;
@@ -342,14 +342,17 @@ impl PhysicsSimulation {
         if engage {
             self.brake_anchor = here;
             brakes::engage(&mut self.rapier, &self.arm, &here, options);
-            if matches!(
-                self.fault.map(|f| f.code),
-                Some(FaultCode::TrackingError)
-            ) {
+            if matches!(self.fault.map(|f| f.code), Some(FaultCode::TrackingError)) {
                 self.fault = None;
             }
         } else {
-            motors::set_reference(&mut self.rapier, &self.arm, &here, &JointVector::zeros(), options);
+            motors::set_reference(
+                &mut self.rapier,
+                &self.arm,
+                &here,
+                &JointVector::zeros(),
+                options,
+            );
         }
     }
 
