@@ -237,11 +237,12 @@ mod tests {
         let mut m = machine();
         let mut e = EmergencyStop::default();
         e.engage(EmergencyStopSource::BackendInput, &mut m);
+        let q = m.setpoint().q;
         // Both reported latched (a stop in the release phase): both stay on.
-        e.after_tick(&mut m, [true, true], &m.setpoint().q.clone());
+        e.after_tick(&mut m, [true, true], &q);
         assert_eq!(m.magnet_on(), [true, true]);
         // The free end's magnet goes off.
-        e.after_tick(&mut m, [true, false], &m.setpoint().q.clone());
+        e.after_tick(&mut m, [true, false], &q);
         assert_eq!(m.magnet_on(), [true, false]);
     }
 }
