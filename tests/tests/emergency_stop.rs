@@ -61,7 +61,8 @@ fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8
                 "row {i}: during the stop end {e}'s magnet is on exactly where it is latched"
             );
         }
-        if t.get(i, "brakes") > 0.5 {
+        // From the second braked row (the first follows the last tick of the stop).
+        if t.get(i, "brakes") > 0.5 && t.get(i - 1, "brakes") > 0.5 {
             braked_rows += 1;
             for j in 1..=7 {
                 let col = format!("q_set_{j}");
