@@ -98,6 +98,7 @@ fn wait_for_rest(link: &mut DaemonLink, limit: Duration) -> Result<Status, LinkE
 pub fn run(args: &JogArgs) -> Result<i32, LinkError> {
     let c = &Connection {
         instance: args.instance.clone(),
+        remote: None,
         json: args.json,
     };
     let mut link = DaemonLink::open(&c.instance)?;

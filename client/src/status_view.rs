@@ -1,7 +1,7 @@
 //! Status for people and for scripts.
 use inchworm_protocol::{
-    DaemonFault, DriveReport, DriveReportError, EmergencyStopSource, EmergencyStopState,
-    OutcomeCode, PhaseCode, Status,
+    AbortCause, DaemonFault, DriveReport, DriveReportError, EmergencyStopSource,
+    EmergencyStopState, OutcomeCode, PhaseCode, Status,
 };
 use serde_json::{json, Value};
 
@@ -77,6 +77,7 @@ pub fn to_json(s: &Status) -> Value {
         "last_goal": {
             "id": s.last_goal_id,
             "outcome": OutcomeCode::describe(s.last_outcome),
+            "cause": AbortCause::describe(s.last_cause),
             "reason": s.last_reason.as_str(),
         },
         "tick": s.tick,

@@ -17,13 +17,15 @@
 //! - [`service`]: the threads that serve clients: `command_service` (requests, status,
 //!   events) and `planning_worker` (plans goals below the loop).
 //! - [`records`]: what a run leaves behind: `telemetry`, `latency`, `histogram_files`,
-//!   `run_folder`, and `stance_record` (the stance kept for the next daemon).
+//!   `run_folder`, `stance_record` (the stance kept for the next daemon), and `mcap_sink`
+//!   (`run.mcap`, written from the telemetry records on the writer's thread).
 
 pub mod config;
 pub mod threads;
 
 /// The real-time loop thread and what it runs. (`loop` is a Rust keyword, hence `r#loop`.)
 pub mod r#loop {
+    pub mod abort;
     pub mod control_loop;
     pub mod emergency_stop;
     pub mod feedback_wait;
@@ -51,6 +53,7 @@ pub mod service {
 pub mod records {
     pub mod histogram_files;
     pub mod latency;
+    pub mod mcap_sink;
     pub mod run_folder;
     pub mod stance_record;
     pub mod telemetry;

@@ -126,11 +126,18 @@ impl Frame {
     /// Well conditioned at every angle, unlike `acos((trace - 1) / 2)`.
     #[inline]
     fn rotation_gap_parts(&self, other: &Frame) -> (f64, f64) {
+        let (cosine, sine_squared) = self.rotation_gap_squared(other);
+        (cosine, sine_squared.sqrt())
+    }
+
+    /// `rotation_gap_parts` with the sine squared (no square root).
+    #[inline]
+    fn rotation_gap_squared(&self, other: &Frame) -> (f64, f64) {
         let (a, b) = (&self.r, &other.r);
         let d = |i: usize, j: usize| a.column(i).dot(&b.column(j));
         let cosine = a.component_mul(b).sum() - 1.0;
-        let sine = Vector3::new(d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1)).norm();
-        (cosine, sine)
+        let vee = Vector3::new(d(2, 1) - d(1, 2), d(0, 2) - d(2, 0), d(1, 0) - d(0, 1));
+        (cosine, vee.norm_squared())
     }
 
     /// Position distance (m) and rotation angle (rad) between two frames.
@@ -140,16 +147,64 @@ impl Frame {
     }
 
     /// Whether `gap(other)` is below `tolerance` in both parts, without a
-    /// square root or an arc tangent: `atan2(s, c) < tol` holds exactly when
-    /// `c > 0` and `s < c tan(tol)`.
-    #[inline]
+    /// square root or an arc tangent (the tests' reference for `within_at`).
+    #[cfg(test)]
     pub fn within(&self, other: &Frame, tolerance: f64) -> bool {
-        if (self.t - other.t).norm_squared() >= tolerance * tolerance {
+        self.within_at(
+            &Vector3::zeros(),
+            &other.t,
+            &other.r,
+            &GapBound::new(tolerance),
+        )
+    }
+
+    /// `within` for a frame `self` is the middle of: whether the point
+    /// `lever` (in `self`'s end frame) lands within the bound of `point`,
+    /// and `self.r` within the bound (rad) of `rotation`. With `A self B = T`
+    /// wanted, `lever = B.t`, `point = A^-1 T.t` and
+    /// `rotation = A.r^T T.r B.r^T`, these are exactly the position and
+    /// rotation gaps of `A self B` against `T`.
+    #[inline]
+    pub fn within_at(
+        &self,
+        lever: &Vector3<f64>,
+        point: &Vector3<f64>,
+        rotation: &Matrix3<f64>,
+        bound: &GapBound,
+    ) -> bool {
+        if (self.r * lever + self.t - point).norm_squared() >= bound.squared {
             return false;
         }
-        let (cosine, sine) = self.rotation_gap_parts(other);
-        let bound = cosine * tolerance.tan();
-        cosine > 0.0 && sine < bound
+        let other = Frame {
+            r: *rotation,
+            t: *point,
+        };
+        // `sine < cosine tan` for a positive cosine, squared.
+        let (cosine, sine_squared) = self.rotation_gap_squared(&other);
+        let most = cosine * bound.tan;
+        cosine > 0.0 && sine_squared < most * most
+    }
+}
+
+/// One small tolerance (m for positions, rad for angles) as
+/// `Frame::within_at` compares against it, formed at compile time: its
+/// square, and its tangent, since `atan2(s, c) < tolerance` holds exactly
+/// when `c > 0` and `s < c tan(tolerance)`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct GapBound {
+    squared: f64,
+    tan: f64,
+}
+
+impl GapBound {
+    /// For `0 < tolerance <= 1e-4`, where `tan x = x + x^3 / 3` to within
+    /// `2 x^5 / 15`, below a tenth of a unit in the last place.
+    pub const fn new(tolerance: f64) -> GapBound {
+        assert!(tolerance > 0.0 && tolerance <= 1e-4);
+        GapBound {
+            squared: tolerance * tolerance,
+            tan: tolerance + tolerance * tolerance * tolerance / 3.0,
+        }
     }
 }
 
@@ -166,6 +221,18 @@ pub(crate) struct Link {
 impl Link {
     pub fn frame(&self) -> Frame {
         Frame::IDENTITY.turn_link(1.0, 0.0, self)
+    }
+
+    /// `Rz(theta) * self` for `c = cos theta`, `s = sin theta`: the
+    /// `turn_link` of the identity, without its products by 0 and 1.
+    #[inline]
+    pub fn turned(&self, c: f64, s: f64) -> Frame {
+        let (cb, sb) = (self.cos_beta, self.sin_beta);
+        let t = &self.t;
+        Frame {
+            r: Matrix3::new(c, -cb * s, sb * s, s, cb * c, -sb * c, 0.0, sb, cb),
+            t: Vector3::new(c * t.x - s * t.y, s * t.x + c * t.y, t.z),
+        }
     }
 }
 
@@ -229,6 +296,16 @@ mod tests {
                 .turn(c1, s1)
                 .gap(&frame);
             assert!(dp < 1e-15 && dr < 1e-15);
+        }
+    }
+
+    #[test]
+    fn a_gap_bound_holds_the_tangent_of_its_tolerance() {
+        for tolerance in [1e-12, 1e-9, 1.2e-9, 3e-7, 1e-6, 1e-5, 1e-4] {
+            let bound = GapBound::new(tolerance);
+            let ulp = f64::EPSILON * tolerance;
+            assert!((bound.tan - tolerance.tan()).abs() <= ulp, "{tolerance:e}");
+            assert_eq!(bound.squared, tolerance * tolerance);
         }
     }
 

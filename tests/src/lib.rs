@@ -2,7 +2,9 @@
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
 pub mod chromium;
+pub mod ground;
 pub mod live_view;
+pub mod python;
 pub mod scripted_backend;
 pub mod walk_invariants;
 
@@ -66,6 +68,10 @@ fn prebuilt(bin: &str) -> Option<PathBuf> {
 
 /// The binary `bin` of `package`: the one `cargo test --workspace` built if it
 /// is current, else built now (as when only this package's tests are run).
+pub(crate) fn build_bin(package: &str, bin: &str) -> PathBuf {
+    build(package, bin)
+}
+
 fn build(package: &str, bin: &str) -> PathBuf {
     if let Some(path) = prebuilt(bin) {
         return path;
@@ -430,6 +436,22 @@ impl Station {
         let mut all: Vec<&str> = args.to_vec();
         all.extend(["--instance", self.instance.as_str()]);
         run(armctl(), &all, limit)
+    }
+
+    /// `armctl step BASE --json`, which must be refused: its answer (`outcome`
+    /// `rejected`, the `cause`'s name and the `reason`).
+    pub fn refused_step(&self, base: &str) -> serde_json::Value {
+        let out = self.armctl(&["step", base, "--json"], Duration::from_secs(30));
+        assert!(!out.status.success(), "the step to {base} was not refused");
+        let answer: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+            panic!(
+                "refusal JSON ({e}): {}{}",
+                text(&out.stdout),
+                text(&out.stderr)
+            )
+        });
+        assert_eq!(answer["outcome"], "rejected", "{answer}");
+        answer
     }
 
     pub fn status(&self) -> serde_json::Value {

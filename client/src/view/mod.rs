@@ -23,6 +23,9 @@ pub struct ViewArgs {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
+    /// The global --connect: armgw on the arm's host (set by `main`).
+    #[arg(skip)]
+    pub remote: Option<crate::ground_link::RemoteTarget>,
     /// TCP port to serve on; 0 picks a free one (the URL is printed).
     #[arg(long, default_value_t = 8740)]
     port: u16,
@@ -44,7 +47,7 @@ pub struct ViewArgs {
     token: Option<String>,
     /// `--arm` and `--world`: the ones the daemon runs.
     #[command(flatten)]
-    setup: inchworm_backend::SetupArgs,
+    setup: inchworm_cli_args::SetupArgs,
 }
 
 pub fn run(args: &ViewArgs) -> Result<i32, String> {
@@ -56,7 +59,12 @@ pub fn run(args: &ViewArgs) -> Result<i32, String> {
         .map_err(|e| format!("cannot read the listening address: {e}"))?;
     let gate =
         request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
-    let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
+    let feed = status_feed::start(
+        &args.instance,
+        args.remote.clone(),
+        model.clone(),
+        world.clone(),
+    )?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     println!(
         "armctl view: instance {} on {} (Ctrl-C to stop)",

@@ -15,7 +15,7 @@ use crate::r#loop::goals_and_state::{Handoff, LoopEvent, LoopSnapshot};
 use crate::r#loop::jog::{JogStop, Jogger};
 use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
 use crate::r#loop::supervision::{
-    Action, ActiveFault, SetupFingerprints, SetupMismatch, Supervisor,
+    Action, ActiveFault, GoalActivity, SetupFingerprints, SetupMismatch, Supervisor,
 };
 use crate::records::latency::{Figure, LatencyHistograms};
 use crate::records::telemetry::{TelemetryRecord, TelemetrySender};
@@ -25,6 +25,8 @@ use crate::rt::rt_settings::{self, RtReport};
 use inchworm_kinematics::{ArmEnd, Chain, JointVector, Pose, World};
 use inchworm_planner::stance::{latched_bases_of, AdoptError, Stance};
 use inchworm_protocol::reason;
+
+use super::abort::Abort;
 use inchworm_protocol::{
     EmergencyStopSource, Feedback, Node, OpenError, OutcomeCode, Reason, Setpoint, SetpointVerdict,
     TopicPublisher, TopicSubscriber,
@@ -63,6 +65,13 @@ pub enum LoopError {
 /// for feedback but sleeps to the deadline on its clock (a tenth: feedback that comes
 /// later is taken at the start of the next tick).
 const FEEDBACK_WAIT_END_DIVISOR: u64 = 10;
+
+/// The setpoint whose feedback the loop waits for: its number and when it was sent.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct AwaitedFeedback {
+    seq: u64,
+    sent_ns: u64,
+}
 
 /// Ticks before the steady state begins (ports warmed, first samples exchanged).
 pub const WARMUP_TICKS: u64 = 500;
@@ -185,7 +194,7 @@ pub fn run(
 
         if shutdown.load(Ordering::Relaxed) && !stopping_for_shutdown {
             stopping_for_shutdown = true;
-            machine.abort(reason!("the daemon is shutting down"));
+            machine.abort(Abort::shutdown());
         }
         if handoff.stop_requested.swap(false, Ordering::AcqRel) {
             machine.request_stop();
@@ -373,29 +382,27 @@ impl LoopState {
         shutting_down: bool,
     ) {
         let refusal = if shutting_down {
-            Some(reason!("the daemon is shutting down"))
+            Some(Abort::shutdown())
         } else if let Some(why) = self.estop.goal_refusal() {
             Some(why)
         } else if self.jogger.active() {
-            Some(reason!("busy: a jog runs; wait for it to come to a hold"))
+            Some(Abort::busy_jogging())
         } else if let Some(why) = self.supervisor.refusal() {
             Some(why)
         } else {
             match machine.start(goal_id, plan) {
                 Ok(()) => None,
-                Err(StartRefusal::Busy) => Some(reason!("busy")),
-                Err(StartRefusal::StanceChanged) => Some(reason!(
-                    "the arm moved after the goal was planned; send it again"
-                )),
+                Err(StartRefusal::Busy) => Some(Abort::busy()),
+                Err(StartRefusal::StanceChanged) => Some(Abort::stance_changed()),
             }
         };
         match refusal {
             None => handoff.push_event(LoopEvent::GoalStarted { goal_id }),
-            Some(reason) => {
+            Some(abort) => {
                 handoff.push_event(LoopEvent::GoalFinished(GoalEnd {
                     goal_id,
                     outcome: OutcomeCode::Rejected,
-                    reason,
+                    abort,
                 }));
                 if !machine.is_busy() {
                     handoff.goal_busy.store(false, Ordering::Release);
@@ -537,18 +544,18 @@ impl LoopState {
         feedback: &TopicSubscriber<Feedback>,
         handoff: &Handoff,
         machine: &mut StepMachine,
-        awaited: Option<(u64, u64)>,
+        awaited: Option<AwaitedFeedback>,
     ) -> bool {
         let mut answered = false;
         while let Ok(Some(fb)) = feedback.try_recv() {
-            answered |= awaited.is_some_and(|(seq, _)| fb.seq == seq);
+            answered |= awaited.is_some_and(|a| fb.seq == a.seq);
             self.accept_feedback(fb, handoff, awaited);
             let action = self.supervisor.on_feedback(
                 &fb,
                 monotonic_ns(),
                 machine.stance(),
                 &machine.setpoint().q,
-                machine.is_busy(),
+                GoalActivity::of(machine.is_busy()),
             );
             self.act(action, machine, handoff);
         }
@@ -559,14 +566,14 @@ impl LoopState {
     fn act(&mut self, action: Action, machine: &mut StepMachine, handoff: &Handoff) {
         match action {
             Action::Nothing => {}
-            Action::Abort(reason) => machine.abort(reason),
+            Action::Abort(abort) => machine.abort(abort),
             Action::HoldAt {
                 stance,
                 q,
                 qd,
-                reason,
+                abort,
             } => {
-                if let Some(end) = machine.hold_at(stance, q, qd, reason) {
+                if let Some(end) = machine.hold_at(stance, q, qd, abort) {
                     self.finish_goal(handoff, end);
                 }
             }
@@ -582,7 +589,12 @@ impl LoopState {
         }
     }
 
-    fn accept_feedback(&mut self, fb: Feedback, handoff: &Handoff, awaited: Option<(u64, u64)>) {
+    fn accept_feedback(
+        &mut self,
+        fb: Feedback,
+        handoff: &Handoff,
+        awaited: Option<AwaitedFeedback>,
+    ) {
         let now = monotonic_ns();
         if fb.seq != 0 {
             self.histograms.record(
@@ -594,7 +606,7 @@ impl LoopState {
                     .record(Figure::BackendTick, fb.sent_ns - fb.received_ns);
             }
         }
-        if let Some((seq, sent_ns)) = awaited {
+        if let Some(AwaitedFeedback { seq, sent_ns }) = awaited {
             if fb.seq == seq {
                 self.histograms
                     .record(Figure::RoundTrip, now.saturating_sub(sent_ns));
@@ -645,7 +657,11 @@ impl LoopState {
         while self.supervisor.alive() {
             // Cleared before looking, so a notify that comes after the look wakes the wait.
             let _ = feedback.clear_ready();
-            if self.take_feedback(feedback, handoff, machine, Some((self.seq, sent_ns))) {
+            let awaited = AwaitedFeedback {
+                seq: self.seq,
+                sent_ns,
+            };
+            if self.take_feedback(feedback, handoff, machine, Some(awaited)) {
                 return;
             }
             match wait_ready_until(ready, until_ns) {
@@ -755,6 +771,8 @@ impl LoopState {
             support_end: stance.support.index() as u8,
             q_set: machine.setpoint().q.into(),
             q_measured: q_measured.into(),
+            qd_measured: self.last_feedback.qd,
+            effort: self.last_feedback.effort,
             end_position,
             end_axis,
             end_orientation,

@@ -10,9 +10,9 @@
 //!
 //! The states and their order are [`EmergencyStopState`]'s; every change is one
 //! method here, called by the loop, and allocates nothing.
+use crate::r#loop::abort::Abort;
 use crate::r#loop::step_machine::StepMachine;
-use inchworm_protocol::reason;
-use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, Reason};
+use inchworm_protocol::{EmergencyStopSource, EmergencyStopState};
 
 /// How close the setpoint at rest must be to the measured joints before the brakes
 /// engage (rad): well under one tick's motion at a joint's velocity limit.
@@ -74,14 +74,9 @@ impl EmergencyStop {
     }
 
     /// The refusal a goal gets while the stop is engaged (`None` when clear).
-    pub fn goal_refusal(&self) -> Option<Reason> {
-        self.engaged().then(|| {
-            reason!(
-                "emergency stop ({}, {}): `armctl estop --release`, then `armctl reset`",
-                self.source.name(),
-                self.state.name()
-            )
-        })
+    pub fn goal_refusal(&self) -> Option<Abort> {
+        self.engaged()
+            .then(|| Abort::emergency_stop_engaged(self.source.name(), self.state.name()))
     }
 
     /// A stop from `source`: the goal ends `aborted: emergency stop ...` and every joint
@@ -98,7 +93,7 @@ impl EmergencyStop {
         }
         self.state = EmergencyStopState::Stopping;
         self.source = source;
-        machine.emergency_stop(reason!("emergency stop ({})", source.name()));
+        machine.emergency_stop(Abort::emergency_stop(source.name()));
     }
 
     /// Once per tick after the machine's tick: while engaged, a magnet is on exactly

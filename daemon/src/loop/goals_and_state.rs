@@ -109,16 +109,34 @@ pub struct Handoff {
     pub loop_finished: AtomicBool,
     /// The telemetry writer's health (the loop never touches it).
     pub output: OutputHealth,
+    /// Goals accepted and ended, from the command thread to the telemetry writer for
+    /// `run.mcap` (the loop never touches it).
+    pub recorded_goals: ArrayQueue<inchworm_recording::GoalNote>,
 }
+
+/// Goals handed to the loop and not yet taken: one a goal at a time, and room for the next
+/// while the loop takes the first (a third is refused `busy`).
+pub const GOAL_QUEUE: usize = 2;
+/// Loop snapshots for the command thread, which keeps the newest: a few ticks' worth, so a
+/// command thread late by a tick or two still finds one.
+pub const SNAPSHOT_QUEUE: usize = 8;
+/// Loop events (goal ends, latches, faults) for the command thread, drained every 10 ms: at
+/// 1 kHz about a second of one event per tick before any is dropped (and counted).
+pub const EVENT_QUEUE: usize = 1024;
+/// Jog commands from the command thread, taken once per tick: a burst of a few (a held key
+/// repeating) waits, more are refused.
+pub const JOG_QUEUE: usize = 8;
+/// Collision checks the loop has replaced, handed back so the command thread frees them.
+pub const JOG_CHECKS_SPENT_QUEUE: usize = 16;
 
 impl Default for Handoff {
     fn default() -> Self {
         Handoff {
-            goals: ArrayQueue::new(2),
-            jogs: ArrayQueue::new(8),
-            jog_checks_spent: ArrayQueue::new(16),
-            snapshots: ArrayQueue::new(8),
-            events: ArrayQueue::new(1024),
+            goals: ArrayQueue::new(GOAL_QUEUE),
+            jogs: ArrayQueue::new(JOG_QUEUE),
+            jog_checks_spent: ArrayQueue::new(JOG_CHECKS_SPENT_QUEUE),
+            snapshots: ArrayQueue::new(SNAPSHOT_QUEUE),
+            events: ArrayQueue::new(EVENT_QUEUE),
             goal_busy: AtomicBool::new(false),
             stop_requested: AtomicBool::new(false),
             reset_requested: AtomicBool::new(false),
@@ -128,6 +146,7 @@ impl Default for Handoff {
             stance_record_unix_s: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
             output: OutputHealth::default(),
+            recorded_goals: ArrayQueue::new(64),
         }
     }
 }

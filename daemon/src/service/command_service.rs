@@ -6,6 +6,7 @@
 //! refused `busy` as while one runs. Everything here may allocate and block;
 //! the loop never waits for it.
 use crate::config::DaemonConfig;
+use crate::r#loop::abort::Abort;
 use crate::r#loop::emergency_stop;
 use crate::r#loop::goals_and_state::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
 use crate::r#loop::jog::{JogFrame, JogKind, JogOrder};
@@ -50,9 +51,6 @@ struct Planning {
     /// A stop came while it was planned: the goal ends `aborted: stopped by request`.
     stopped: bool,
 }
-
-/// The text every goal sent while another is planned or runs is refused with.
-const BUSY: &str = "busy: a goal is running; wait for it or send stop";
 
 /// Runs until the loop has finished. Errors opening ports are returned at once.
 pub fn run(
@@ -110,7 +108,7 @@ pub fn run(
     }
     // Last words: a plan under way is refused, then the final status and any events
     // still queued.
-    service.end_planning("the daemon is shutting down");
+    service.end_planning(Abort::shutdown());
     service.refresh();
     for event in service.drain_events() {
         let _ = notifier.notify(event);
@@ -229,16 +227,12 @@ impl CommandService<'_> {
     /// comes when the plan is done).
     fn handle(&mut self, cmd: &Command) -> Answer {
         if cmd.version != PROTOCOL_VERSION {
-            return Answer::Now(CommandResponse::rejected(&format!(
-                "protocol version {} not supported (daemon speaks {PROTOCOL_VERSION})",
-                cmd.version
-            )));
+            return Answer::Now(Abort::version_unsupported(cmd.version).response());
         }
         let Some(kind) = cmd.kind() else {
-            return Answer::Now(CommandResponse::rejected(&format!(
-                "malformed command: unknown kind {}",
-                cmd.kind
-            )));
+            return Answer::Now(
+                Abort::malformed(format_args!("unknown kind {}", cmd.kind)).response(),
+            );
         };
         if kind == CommandKind::Stop {
             self.handoff.stop_requested.store(true, Ordering::Release);
@@ -261,7 +255,7 @@ impl CommandService<'_> {
             return Answer::Now(self.jog(cmd, kind));
         }
         if self.shutdown.load(Ordering::Relaxed) {
-            return Answer::Now(CommandResponse::rejected("the daemon is shutting down"));
+            return Answer::Now(Abort::shutdown().response());
         }
         let names = cmd.base_names();
         let count_ok = match kind {
@@ -269,30 +263,33 @@ impl CommandService<'_> {
             _ => !names.is_empty(),
         };
         if !count_ok {
-            return Answer::Now(CommandResponse::rejected(&format!(
-                "malformed command: {} takes {} base name(s), got {}",
-                kind_name(kind),
-                if kind == CommandKind::Step {
-                    "1"
-                } else {
-                    "1 or more"
-                },
-                names.len()
-            )));
+            return Answer::Now(
+                Abort::malformed(format_args!(
+                    "{} takes {} base name(s), got {}",
+                    kind_name(kind),
+                    if kind == CommandKind::Step {
+                        "1"
+                    } else {
+                        "1 or more"
+                    },
+                    names.len()
+                ))
+                .response(),
+            );
         }
         if self.planning.is_some() {
-            return Answer::Now(CommandResponse::rejected(BUSY));
+            return Answer::Now(Abort::busy_with_goal().response());
         }
         let snapshot = match self.ready_for_goal() {
             Ok(s) => s,
-            Err(refusal) => return Answer::Now(CommandResponse::rejected(&refusal)),
+            Err(refusal) => return Answer::Now(refusal.response()),
         };
         let planner = self.planner();
         let mut targets = Vec::with_capacity(names.len());
         for name in names {
             match planner.resolve(name.as_str()) {
                 Ok(i) => targets.push(i),
-                Err(e) => return Answer::Now(CommandResponse::rejected(&e.to_string())),
+                Err(e) => return Answer::Now(Abort::bad_request(e).response()),
             }
         }
         let request = PlanRequest {
@@ -301,7 +298,7 @@ impl CommandService<'_> {
             targets,
         };
         if let Err(e) = self.worker.plan(request) {
-            return Answer::Now(CommandResponse::rejected(&e.to_string()));
+            return Answer::Now(Abort::plan_refused(e).response());
         }
         let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
         let names = list.join(" ");
@@ -319,40 +316,36 @@ impl CommandService<'_> {
     }
 
     /// The loop's newest state if a goal may start from it; else why not.
-    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, String> {
+    /// (The refusal is boxed: an [`Abort`] carries its text inline, and this is the
+    /// command thread, not the loop.)
+    fn ready_for_goal(&mut self) -> Result<LoopSnapshot, Box<Abort>> {
         if self.handoff.goal_busy.load(Ordering::Acquire) {
-            return Err(BUSY.to_string());
+            return Err(Box::new(Abort::busy_with_goal()));
         }
         self.refresh();
         let Some(snapshot) = self.latest else {
-            return Err(
-                "the daemon is waiting for its backend (armsim or armhw) to answer; try again when `armctl status` shows idle"
-                    .to_string(),
-            );
+            return Err(Box::new(Abort::waiting_for_backend()));
         };
         if snapshot.goal_id.is_some() {
-            return Err(BUSY.to_string());
+            return Err(Box::new(Abort::busy_with_goal()));
         }
         if snapshot.estop != EmergencyStopState::Clear {
-            return Err(format!(
-                "emergency stop ({}, {}): the arm is braked; `armctl estop --release`, then `armctl reset`",
+            return Err(Box::new(Abort::emergency_stop_braked(
                 snapshot.estop_source.name(),
-                snapshot.estop.name()
-            ));
+                snapshot.estop.name(),
+            )));
         }
         if let Some(f) = snapshot.fault {
-            return Err(format!(
-                "fault: {}: {}; the arm holds ({})",
+            return Err(Box::new(Abort::fault_holds(
                 f.kind.name(),
                 f.detail,
-                remedy(f.kind)
-            ));
+                remedy(f.kind),
+            )));
         }
         if !snapshot.backend_alive {
-            return Err(format!(
-                "no live feedback from the backend ({} ms since the last); the arm holds",
-                snapshot.feedback_age_ns / 1_000_000
-            ));
+            return Err(Box::new(Abort::no_live_feedback(
+                snapshot.feedback_age_ns / 1_000_000,
+            )));
         }
         Ok(snapshot)
     }
@@ -364,7 +357,7 @@ impl CommandService<'_> {
                 Some(p) if p.request.is_none() => p.request = Some(request),
                 // `take` holds one request at most, the one it gave the worker.
                 _ => {
-                    let _ = request.answer(CommandResponse::rejected(BUSY));
+                    let _ = request.answer(Abort::busy_with_goal().response());
                 }
             }
         }
@@ -384,9 +377,17 @@ impl CommandService<'_> {
             _ if planning.stopped => self.stopped_while_planned(&planning),
             Ok(Err(PlanError::Stopped)) => self.stopped_while_planned(&planning),
             Ok(Ok(plan)) => self.hand_to_loop(&planning, plan),
-            Ok(Err(e)) => CommandResponse::rejected(&e.to_string()),
-            Err(e) => CommandResponse::rejected(&e.to_string()),
+            Ok(Err(e)) => Abort::plan_refused(e).response(),
+            Err(e) => Abort::plan_refused(e).response(),
         };
+        if response.accepted == 0 {
+            let asked = format!("{} {}", kind_name(planning.kind), planning.names);
+            self.note_goal(
+                0,
+                OutcomeCode::Rejected.name(),
+                format!("{asked}: {}", response.reason),
+            );
+        }
         if let Some(request) = planning.request {
             let _ = request.answer(response);
         }
@@ -396,34 +397,52 @@ impl CommandService<'_> {
     fn stopped_while_planned(&mut self, planning: &Planning) -> CommandResponse {
         self.goals_issued += 1;
         let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
-        let reason = Reason::new(&PlanError::Stopped.to_string());
+        let abort = Abort::stopped();
         if self.config.log_events {
             eprintln!(
-                "armd: goal {goal_id} ({} {}) {}: {reason} while it was planned",
+                "armd: goal {goal_id} ({} {}) {}: {} while it was planned",
                 kind_name(planning.kind),
                 planning.names,
-                OutcomeCode::Aborted.name()
+                OutcomeCode::Aborted.name(),
+                abort.reason
             );
         }
         self.last_end = Some(GoalEnd {
             goal_id,
             outcome: OutcomeCode::Aborted,
-            reason,
+            abort,
         });
         self.own_events.push(DaemonEvent::GoalFinished);
+        self.note_goal(
+            goal_id,
+            OutcomeCode::Aborted.name(),
+            abort.reason.to_string(),
+        );
         CommandResponse::accepted(goal_id)
+    }
+
+    /// A goal's start or end for the run's recording (`run.mcap`'s goal channel),
+    /// queued for the telemetry writer; a full queue drops it.
+    fn note_goal(&self, goal_id: u64, state: &str, detail: String) {
+        let _ = self
+            .handoff
+            .recorded_goals
+            .push(inchworm_recording::GoalNote {
+                goal_id,
+                wall_ns: inchworm_protocol::monotonic_ns(),
+                state: state.to_string(),
+                detail,
+            });
     }
 
     /// A planned goal to the loop, if the arm is still ready for it.
     fn hand_to_loop(&mut self, planning: &Planning, plan: WalkPlan) -> CommandResponse {
         let snapshot = match self.ready_for_goal() {
             Ok(s) => s,
-            Err(refusal) => return CommandResponse::rejected(&refusal),
+            Err(refusal) => return refusal.response(),
         };
         if snapshot.stance != planning.stance {
-            return CommandResponse::rejected(
-                "the arm moved while the goal was planned; send it again",
-            );
+            return Abort::moved_while_planned().response();
         }
         self.goals_issued += 1;
         let goal_id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
@@ -435,7 +454,7 @@ impl CommandService<'_> {
             .is_err()
         {
             self.handoff.goal_busy.store(false, Ordering::Release);
-            return CommandResponse::rejected("busy: the loop has not taken the previous goal yet");
+            return Abort::busy_handing_over().response();
         }
         if self.config.log_events {
             eprintln!(
@@ -444,15 +463,20 @@ impl CommandService<'_> {
                 planning.names
             );
         }
+        self.note_goal(
+            goal_id,
+            "accepted",
+            format!("{} {}", kind_name(planning.kind), planning.names),
+        );
         CommandResponse::accepted(goal_id)
     }
 
     /// Ends a plan under way with a refusal (the daemon is leaving).
-    fn end_planning(&mut self, reason: &str) {
+    fn end_planning(&mut self, abort: Abort) {
         if let Some(planning) = self.planning.take() {
             self.worker.stop();
             if let Some(request) = planning.request {
-                let _ = request.answer(CommandResponse::rejected(reason));
+                let _ = request.answer(abort.response());
             }
         }
     }
@@ -471,7 +495,7 @@ impl CommandService<'_> {
                         ..CommandResponse::accepted(0)
                     }
                 }
-                Err(e) => CommandResponse::rejected(&e.to_string()),
+                Err(e) => Abort::emergency_stop_refused(e).response(),
             };
         }
         match self.latest.and_then(|s| s.fault) {
@@ -492,12 +516,9 @@ impl CommandService<'_> {
                 self.handoff.reset_requested.store(true, Ordering::Release);
                 CommandResponse::accepted(0)
             }
-            Some(f) => CommandResponse::rejected(&format!(
-                "fault: {}: {}; reset cannot clear it ({})",
-                f.kind.name(),
-                f.detail,
-                remedy(f.kind)
-            )),
+            Some(f) => {
+                Abort::reset_cannot_clear(f.kind.name(), f.detail, remedy(f.kind)).response()
+            }
         }
     }
 
@@ -518,7 +539,7 @@ impl CommandService<'_> {
         }
         self.refresh();
         let Some(s) = self.latest else {
-            return CommandResponse::rejected("the daemon's loop has not started");
+            return Abort::loop_not_started().response();
         };
         match emergency_stop::mirror(s.estop).release(s.estop_input) {
             Ok(()) => {
@@ -527,7 +548,7 @@ impl CommandService<'_> {
                     .store(true, Ordering::Release);
                 CommandResponse::accepted(0)
             }
-            Err(e) => CommandResponse::rejected(&e.to_string()),
+            Err(e) => Abort::emergency_stop_refused(e).response(),
         }
     }
 
@@ -539,43 +560,44 @@ impl CommandService<'_> {
             drop(spent);
         }
         if let Err(e) = cmd.validate() {
-            return CommandResponse::rejected(&format!("malformed jog: {e}"));
+            return Abort::malformed_jog(e).response();
         }
         if self.planning.is_some() {
-            return CommandResponse::rejected(BUSY);
+            return Abort::busy_with_goal().response();
         }
         self.refresh();
         let Some(s) = self.latest else {
-            return CommandResponse::rejected("the daemon's loop has not started");
+            return Abort::loop_not_started().response();
         };
         if s.goal_id.is_some() || self.handoff.goal_busy.load(Ordering::Acquire) {
-            return CommandResponse::rejected("jog refused: a goal is running; stop it first");
+            return Abort::jog_refused("a goal is running; stop it first").response();
         }
         if s.estop != EmergencyStopState::Clear {
-            return CommandResponse::rejected(
-                "jog refused: emergency stop; `armctl estop --release`, then `armctl reset`",
-            );
+            return Abort::jog_refused(
+                "emergency stop; `armctl estop --release`, then `armctl reset`",
+            )
+            .response();
         }
         if s.latched[0] && s.latched[1] {
-            return CommandResponse::rejected(
-                "jog refused: the arm stands in double support (both ends latched, the chain is closed); step first",
-            );
+            return Abort::jog_refused(
+                "the arm stands in double support (both ends latched, the chain is closed); step first",
+            )
+            .response();
         }
         if !s.latched[s.stance.support.index()] {
-            return CommandResponse::rejected(
-                "jog refused: the support end is not reported latched",
-            );
+            return Abort::jog_refused("the support end is not reported latched").response();
         }
         if let Some(f) = s.fault {
-            return CommandResponse::rejected(&format!(
-                "jog refused: fault: {}: {} ({})",
+            return Abort::jog_refused(format_args!(
+                "fault: {}: {} ({})",
                 f.kind.name(),
                 f.detail,
                 remedy(f.kind)
-            ));
+            ))
+            .response();
         }
         if !s.backend_alive {
-            return CommandResponse::rejected("jog refused: no live feedback from the backend");
+            return Abort::jog_refused("no live feedback from the backend").response();
         }
         let stance = s.stance;
         let check = (self.jog_check_stance != Some(stance))
@@ -604,9 +626,7 @@ impl CommandService<'_> {
             check,
         };
         if self.handoff.jogs.push(order).is_err() {
-            return CommandResponse::rejected(
-                "busy: the loop has not taken the last jog commands yet",
-            );
+            return Abort::busy_jog_queue().response();
         }
         if had_check {
             self.jog_check_stance = Some(stance);
@@ -630,11 +650,20 @@ impl CommandService<'_> {
                             "armd: goal {} {}{}{}",
                             end.goal_id,
                             end.outcome.name(),
-                            if end.reason.is_empty() { "" } else { ": " },
-                            end.reason
+                            if end.abort.reason.is_empty() {
+                                ""
+                            } else {
+                                ": "
+                            },
+                            end.abort.reason
                         );
                     }
                     self.last_end = Some(end);
+                    self.note_goal(
+                        end.goal_id,
+                        end.outcome.name(),
+                        end.abort.reason.to_string(),
+                    );
                     out.push(DaemonEvent::GoalFinished);
                 }
                 LoopEvent::Latched { end, base } => {
@@ -691,6 +720,7 @@ impl CommandService<'_> {
                 arm_fingerprint: fingerprints.arm,
                 world_fingerprint: fingerprints.world,
                 rate_hz: self.config.rate_hz,
+                published_ns: inchworm_protocol::monotonic_ns(),
                 ..Status::empty()
             });
         };
@@ -699,9 +729,9 @@ impl CommandService<'_> {
             .target_base
             .and_then(|i| self.config.world.bases.get(i))
             .map_or(Name::empty(), |b| Name::new(&b.name));
-        let (last_outcome, last_goal_id, last_reason) = match self.last_end {
-            Some(e) => (e.outcome, e.goal_id, e.reason),
-            None => (OutcomeCode::None, 0, Reason::empty()),
+        let (last_outcome, last_goal_id, last_abort) = match self.last_end {
+            Some(e) => (e.outcome, e.goal_id, e.abort),
+            None => (OutcomeCode::None, 0, Abort::none()),
         };
         let (fault_code, fault_detail) = match s.fault {
             Some(f) => (f.kind, f.detail),
@@ -731,7 +761,8 @@ impl CommandService<'_> {
                     .and_then(|i| self.config.world.bases.get(i))
                     .map_or(Name::empty(), |base| Name::new(&base.name))
             }),
-            last_reason,
+            last_reason: last_abort.reason,
+            last_cause: last_abort.cause as u8,
             daemon_incarnation: self.config.incarnation,
             backend_incarnation: s.backend_incarnation,
             q_measured: s.q_measured.into(),
@@ -757,6 +788,8 @@ impl CommandService<'_> {
             jog_sent_ns: s.jog_latency.0,
             jog_moved_ns: s.jog_latency.1,
             jog_stop: s.jog_stop,
+            // Stamped as it is built: `status()` is called right before the send.
+            published_ns: inchworm_protocol::monotonic_ns(),
         })
     }
 }
