@@ -308,6 +308,14 @@ impl Abort {
         )
     }
 
+    /// `armctl reset` after an emergency stop: the arm holds from the measured joints.
+    pub fn emergency_stop_reset() -> Abort {
+        Abort::new(
+            AbortCause::EmergencyStop,
+            Reason::new("emergency stop reset"),
+        )
+    }
+
     /// An emergency stop from `source` stands (in `state`) with the arm braked: the
     /// goal is refused before it is planned.
     pub fn emergency_stop_braked(source: impl Display, state: impl Display) -> Abort {

@@ -451,7 +451,7 @@ impl LoopState {
                     stance,
                     measured,
                     JointVector::zeros(),
-                    reason!("emergency stop reset"),
+                    Abort::emergency_stop_reset(),
                 ) {
                     self.finish_goal(handoff, end);
                 }
