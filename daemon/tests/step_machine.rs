@@ -6,7 +6,7 @@ use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
-use inchworm_planner::step_plan::Planner;
+use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{AbortCause, OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::KinematicBackend;
@@ -196,23 +196,29 @@ fn a_stop_in_double_support_completes_that_step() {
     );
 }
 
+/// The default station, its start and the plan of its first step for `model`.
+fn first_step(model: &ArmModel) -> (World, StepTuning, Stance, JointVector, WalkPlan) {
+    let world = World::preset("default").unwrap();
+    let tuning = StepTuning::default();
+    let stance = Stance::initial(&world);
+    let q0 = JointVector::from_column_slice(&world.home);
+    let planner = Planner {
+        model,
+        world: &world,
+        tuning: &tuning,
+        dt: DT,
+    };
+    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    (world, tuning, stance, q0, plan)
+}
+
 /// The backend stalls mid-transfer for `stall_ticks` (nothing is applied, its feedback
 /// ages): the machine's setpoint runs on for at most the late bound, then holds at rest
 /// where it is; once feedback is fresh the clock ramps up again and the step succeeds.
 #[test]
 fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
     let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
-    let tuning = StepTuning::default();
-    let stance = Stance::initial(&world);
-    let q0 = JointVector::from_column_slice(&world.home);
-    let planner = Planner {
-        model: &model,
-        world: &world,
-        tuning: &tuning,
-        dt: DT,
-    };
-    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    let (world, tuning, stance, q0, plan) = first_step(&model);
     let mut backend = Driver::new(KinematicBackend::new())
         .start(
             BackendSetup::at_world_start(model.clone(), world.clone()),
@@ -299,17 +305,7 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
 fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
     let mut model = ArmModel::preset("default").unwrap();
     model.payload_kg = 200.0;
-    let world = World::preset("default").unwrap();
-    let tuning = StepTuning::default();
-    let stance = Stance::initial(&world);
-    let q0 = JointVector::from_column_slice(&world.home);
-    let planner = Planner {
-        model: &model,
-        world: &world,
-        tuning: &tuning,
-        dt: DT,
-    };
-    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    let (world, tuning, stance, q0, plan) = first_step(&model);
     let slowed = plan.step(0).expect("one step").timing_fraction;
     assert!(
         slowed < 1.0,
@@ -433,17 +429,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
 #[test]
 fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration() {
     let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
-    let tuning = StepTuning::default();
-    let stance = Stance::initial(&world);
-    let q0 = JointVector::from_column_slice(&world.home);
-    let planner = Planner {
-        model: &model,
-        world: &world,
-        tuning: &tuning,
-        dt: DT,
-    };
-    let plan = planner.plan_walk(stance, q0, &[1]).expect("the step plans");
+    let (world, tuning, stance, q0, plan) = first_step(&model);
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
     let mut fb = inchworm_daemon::r#loop::step_machine::FeedbackView {
