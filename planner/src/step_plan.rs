@@ -195,6 +195,25 @@ pub struct Planner<'a> {
     pub dt: f64,
 }
 
+/// How many base names an unknown-base refusal lists before it says how many more.
+const KNOWN_BASES_LISTED: usize = 8;
+
+/// The base names a person reads in an unknown-base refusal: the first
+/// [`KNOWN_BASES_LISTED`], then a count, so a station of thousands of bases still
+/// gives a reason that fits the status reply.
+fn known_bases(bases: &[inchworm_kinematics::Base]) -> String {
+    let mut listed = bases
+        .iter()
+        .take(KNOWN_BASES_LISTED)
+        .map(|b| b.name.as_str())
+        .collect::<Vec<_>>()
+        .join(", ");
+    if bases.len() > KNOWN_BASES_LISTED {
+        listed.push_str(&format!(" and {} more", bases.len() - KNOWN_BASES_LISTED));
+    }
+    listed
+}
+
 impl Planner<'_> {
     pub(crate) fn base_name(&self, i: usize) -> String {
         self.world.bases[i].name.clone()
@@ -206,13 +225,7 @@ impl Planner<'_> {
             .base_index(name)
             .ok_or_else(|| PlanError::UnknownBase {
                 name: name.to_string(),
-                known: self
-                    .world
-                    .bases
-                    .iter()
-                    .map(|b| b.name.as_str())
-                    .collect::<Vec<_>>()
-                    .join(", "),
+                known: known_bases(&self.world.bases),
             })
     }
 

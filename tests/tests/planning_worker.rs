@@ -62,7 +62,10 @@ fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
             break;
         }
         assert_eq!(said["cause"], "bad-request", "{said}");
-        assert_eq!(said["reason"], "unknown base `nowhere`", "{said}");
+        // The probe may come before the walk is taken: then it is refused for its name.
+        let reason = said["reason"].as_str().unwrap_or_default();
+        assert!(reason.starts_with("unknown base `nowhere`"), "{said}");
+        assert!(reason.ends_with("and 9995 more)"), "{said}");
         let exited = walk.child.as_mut().unwrap().try_wait().unwrap();
         assert!(
             exited.is_none(),
