@@ -13,6 +13,7 @@ mod goal_commands;
 mod hosted_station;
 mod offline;
 mod plan_commands;
+mod record_convert;
 mod replay;
 mod status_view;
 mod tracking_report;
@@ -96,6 +97,10 @@ enum Command {
     /// Write (or rewrite) walk.html, the replay page, in a run's folder; give --arm and --world
     /// the ones the run used.
     Replay(replay::ReplayArgs),
+    /// Write (or rewrite) run.mcap, the MCAP recording, in a run's folder from its
+    /// telemetry.csv (for runs from before armd wrote one); give --arm and --world the
+    /// ones the run used.
+    RecordConvert(record_convert::RecordConvertArgs),
     /// Serve the live 3D view of a running daemon in the browser; give --arm and --world the
     /// daemon's.
     View(view::ViewArgs),
@@ -167,6 +172,7 @@ fn main() {
             report(goal_commands::reset(&c))
         }
         Command::Replay(args) => report(replay::run(&args)),
+        Command::RecordConvert(args) => report(record_convert::run(&args, &daemon())),
         Command::View(mut args) => {
             args.instance = daemon();
             report(view::run(&args))

@@ -15,7 +15,8 @@
 //! - [`service`]: the threads that serve clients: `command_service` (requests, status,
 //!   events) and `planning_worker` (plans goals below the loop).
 //! - [`records`]: what a run leaves behind: `telemetry`, `latency`, `histogram_files`,
-//!   `run_folder`, and `stance_record` (the stance kept for the next daemon).
+//!   `run_folder`, `stance_record` (the stance kept for the next daemon), and `mcap_sink`
+//!   (`run.mcap`, written from the telemetry records on the writer's thread).
 
 pub mod config;
 pub mod threads;
@@ -48,6 +49,7 @@ pub mod service {
 pub mod records {
     pub mod histogram_files;
     pub mod latency;
+    pub mod mcap_sink;
     pub mod run_folder;
     pub mod stance_record;
     pub mod telemetry;

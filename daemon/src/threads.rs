@@ -5,6 +5,7 @@ use crate::r#loop::control_loop::{self, LoopCounters, LoopError, LoopReport};
 use crate::r#loop::goals_and_state::Handoff;
 use crate::records::histogram_files;
 use crate::records::latency::{Figure, Summary};
+use crate::records::mcap_sink::McapSink;
 use crate::records::telemetry;
 use crate::service::command_service::{self, CommandError};
 use inchworm_protocol::{InstanceOwner, OwnerError, Role};
@@ -32,6 +33,8 @@ pub enum DaemonError {
         #[source]
         source: std::io::Error,
     },
+    #[error("run.mcap not written: {0}")]
+    Recording(#[from] inchworm_recording::RecordingError),
     #[error("{records} telemetry records not written: {reason}")]
     Unwritten { records: u64, reason: String },
     #[error("a daemon thread panicked: {which}")]
@@ -68,7 +71,7 @@ pub struct DaemonReport {
 }
 
 /// Runs the daemon until `shutdown` is set; then decelerates to a hold,
-/// writes telemetry and histograms into `out_dir`, and returns. The replay page
+/// writes telemetry, histograms and `run.mcap` into `out_dir`, and returns. The replay page
 /// `walk.html` is drawn from these files by a tool (`armctl replay`; `armctl demo` and
 /// `bench` write it for their hosted runs).
 ///
@@ -80,13 +83,24 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let handoff = Arc::new(Handoff::default());
     let (telemetry_tx, telemetry_rx) = telemetry::channel(1 << 16);
     let telemetry_path = out_dir.join("telemetry.csv");
+    let mut recording_faults = Vec::new();
+    let mut sink = McapSink {
+        recording: mcap_recording(&config, &out_dir)
+            .map_err(|e| recording_faults.push(DaemonError::Recording(e)))
+            .ok(),
+        handoff: handoff.clone(),
+    };
     let writer = {
         let path = telemetry_path.clone();
         let handoff = handoff.clone();
         let bound = config.telemetry_bound;
         std::thread::Builder::new()
             .name("armd-telemetry".into())
-            .spawn(move || telemetry::write_csv(&path, telemetry_rx, bound, &handoff.output))
+            .spawn(move || {
+                let rows =
+                    telemetry::write_csv(&path, telemetry_rx, bound, &handoff.output, &mut sink);
+                (rows, sink)
+            })
             .expect("spawn telemetry writer")
     };
 
@@ -125,14 +139,14 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let service_result = service.join().map_err(|_| DaemonError::Panicked {
         which: "command thread",
     })?;
-    let telemetry_rows = writer.join().map_err(|_| DaemonError::Panicked {
+    let (telemetry_rows, sink) = writer.join().map_err(|_| DaemonError::Panicked {
         which: "telemetry writer",
     })?;
     let loop_report = loop_result?;
     service_result?;
 
     let duration = started.elapsed();
-    let mut output_faults = Vec::new();
+    let mut output_faults = recording_faults;
     if let Some(reason) = handoff.output.first_error() {
         output_faults.push(DaemonError::Unwritten {
             records: handoff.output.unwritten(),
@@ -171,12 +185,38 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     if let Err(e) = inchworm_protocol::replace_file(&summary_path, json.as_bytes()) {
         output_faults.push(output_error(&summary_path, e));
     }
+    if let Some(recording) = sink.recording {
+        if let Err(e) = recording.finish(&out_dir) {
+            output_faults.push(DaemonError::Recording(e));
+        }
+    }
     Ok(DaemonReport {
         loop_report,
         summary,
         out_dir,
         output_faults,
     })
+}
+
+/// The run's `run.mcap`, bounded as the telemetry is (the same cap).
+fn mcap_recording(
+    config: &DaemonConfig,
+    out_dir: &Path,
+) -> Result<inchworm_recording::RunRecording, inchworm_recording::RecordingError> {
+    let setup = inchworm_recording::RecordingSetup {
+        instance: &config.instance,
+        model: &config.model,
+        world: &config.world,
+        rate_hz: config.rate_hz,
+    };
+    inchworm_recording::RunRecording::create(
+        &out_dir.join(inchworm_recording::RECORDING_FILE),
+        &setup,
+        inchworm_recording::Clock::live(),
+        config
+            .telemetry_bound
+            .map(|b| b.file_bytes * u64::from(b.files)),
+    )
 }
 
 fn output_error(path: &Path, source: std::io::Error) -> DaemonError {

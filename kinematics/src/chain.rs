@@ -85,7 +85,7 @@ pub struct Chain {
 }
 
 /// The constant part of a DH row: `Rz(offset) Tz(d) Tx(a) Rx(alpha)`.
-pub(crate) fn dh_constant(row: &crate::model::DhRow) -> Pose {
+pub fn dh_constant(row: &crate::model::DhRow) -> Pose {
     let rz = UnitQuaternion::from_axis_angle(&Vector3::z_axis(), row.offset);
     let rx = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), row.alpha);
     let translation = rz * Vector3::new(row.a, 0.0, row.d);

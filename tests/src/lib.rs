@@ -3,6 +3,7 @@
 //! reading telemetry.
 pub mod chromium;
 pub mod live_view;
+pub mod python;
 pub mod scripted_backend;
 pub mod walk_invariants;
 

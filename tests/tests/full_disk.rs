@@ -1,7 +1,7 @@
 //! armd writing its run onto a disk that fills (a 512 KiB tmpfs): what is on
 //! disk stays whole. Every telemetry row has every column, the rows on disk are
-//! the rows armd says it wrote, and summary.json, the histograms and the replay
-//! page are each whole or absent, never empty or cut.
+//! the rows armd says it wrote, and summary.json, the histograms, the replay
+//! page and run.mcap are each whole or absent, never empty or cut.
 use inchworm_tests::{latest_run, Station};
 use std::path::{Path, PathBuf};
 use std::process::Command;
@@ -118,6 +118,16 @@ fn on_a_full_disk_the_records_on_disk_stay_whole() {
         if name == "walk.html" {
             let text = std::fs::read_to_string(run.join(name)).unwrap();
             assert!(text.trim_end().ends_with("</html>"), "walk.html is cut");
+        }
+        if name == "run.mcap" {
+            // A finished MCAP file ends with the magic it starts with.
+            let bytes = std::fs::read(run.join(name)).unwrap();
+            let magic = b"\x89MCAP0\r\n";
+            assert!(
+                bytes.starts_with(magic) && bytes.ends_with(magic),
+                "run.mcap is cut ({} bytes)",
+                bytes.len()
+            );
         }
     }
     drop(disk);

@@ -8,12 +8,18 @@ use std::path::Path;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tick {
     pub tick: u64,
+    /// CLOCK_MONOTONIC ns when the loop woke for this tick (0 in files without the column).
+    pub wall_ns: u64,
     /// Trajectory clock (s).
     pub t_s: f64,
     pub phase: PhaseCode,
     pub support_end: u8,
     pub q_set: [f64; 7],
     pub q_measured: [f64; 7],
+    /// Measured joint velocities (rad/s), in files that have them (`q_vel_1`..).
+    pub qd_measured: Option<[f64; 7]>,
+    /// Joint efforts the backend reports (N m), in files that have them (`effort_1`..).
+    pub effort: Option<[f64; 7]>,
     /// World position of each end's frame.
     pub end_position: [[f64; 3]; 2],
     /// World orientation of end 0's frame (DH frame 0), (w, x, y, z).
@@ -58,6 +64,9 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
     let magnet = cols(&["magnet0", "magnet1"].map(String::from))?;
     let latched = cols(&["latched0", "latched1"].map(String::from))?;
     let fault = col("fault").ok();
+    let wall_ns = col("wall_ns").ok();
+    let q_vel = cols(&named("q_vel_", 7)).ok();
+    let effort = cols(&named("effort_", 7)).ok();
 
     let mut ticks = Vec::new();
     for (n, line) in lines.enumerate() {
@@ -100,11 +109,26 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
         };
         ticks.push(Tick {
             tick: number(tick)? as u64,
+            wall_ns: match wall_ns {
+                // Parsed whole: monotonic nanoseconds exceed what an f64 holds exactly.
+                Some(i) => {
+                    let raw = fields.get(i).copied().unwrap_or("");
+                    raw.parse::<u64>().map_err(|_| PageError::BadNumber {
+                        path: path.to_path_buf(),
+                        line: n + 2,
+                        column: header[i].to_string(),
+                        value: raw.to_string(),
+                    })?
+                }
+                None => 0,
+            },
             t_s: number(t_s)?,
             phase: code(number(phase)?).map_err(|r| bad_code(phase, r))?,
             support_end: number(support)? as u8,
             q_set: array7(&q_set)?,
             q_measured: array7(&q_meas)?,
+            qd_measured: q_vel.as_deref().map(array7).transpose()?,
+            effort: effort.as_deref().map(array7).transpose()?,
             end_position: [point(&pos[0])?, point(&pos[1])?],
             end0_orientation: [
                 number(orientation[0])?,

@@ -62,6 +62,46 @@ fn segments(ticks: &[Tick], key: impl Fn(&Tick) -> String) -> Vec<Segment> {
     out
 }
 
+/// The events between two successive ticks `a` and `b`, at `b`'s time: a magnet
+/// switched, an end latched on or unlatched from a base (named when within
+/// [`AT_BASE_M`]), a fault raised or cleared, a back-off or a stop begun. The
+/// timeline and the MCAP recording's event channel both take their events from here.
+pub fn events_between(a: &Tick, b: &Tick, world: &World) -> Vec<Event> {
+    let mut events = Vec::new();
+    for end in 0..2 {
+        if a.magnet_on[end] != b.magnet_on[end] {
+            let state = if b.magnet_on[end] { "on" } else { "off" };
+            events.push(Event {
+                t: b.t_s,
+                label: format!("end {end} magnet {state}"),
+            });
+        }
+        if a.latched[end] != b.latched[end] {
+            let base = base_at(world, &b.end_position[end]).unwrap_or("no base");
+            let label = if b.latched[end] {
+                format!("end {end} latched on {base}")
+            } else {
+                format!("end {end} unlatched from {base}")
+            };
+            events.push(Event { t: b.t_s, label });
+        }
+    }
+    if a.fault != b.fault {
+        let label = match b.fault {
+            DaemonFault::None => "fault cleared".to_string(),
+            kind => format!("fault: {}", kind.name()),
+        };
+        events.push(Event { t: b.t_s, label });
+    }
+    if a.phase != b.phase && matches!(b.phase, PhaseCode::BackOff | PhaseCode::Stopping) {
+        events.push(Event {
+            t: b.t_s,
+            label: b.phase.name().to_string(),
+        });
+    }
+    events
+}
+
 pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
     let phase_name = |t: &Tick| t.phase.name().to_string();
     let phases = segments(ticks, phase_name);
@@ -71,39 +111,14 @@ pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
     let mut goal_targets: Vec<String> = Vec::new();
     for pair in ticks.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
+        events.extend(events_between(a, b, world));
         for end in 0..2 {
-            if a.magnet_on[end] != b.magnet_on[end] {
-                let state = if b.magnet_on[end] { "on" } else { "off" };
-                events.push(Event {
-                    t: b.t_s,
-                    label: format!("end {end} magnet {state}"),
-                });
-            }
-            if a.latched[end] != b.latched[end] {
+            if !a.latched[end] && b.latched[end] {
                 let base = base_at(world, &b.end_position[end]).unwrap_or("no base");
-                let label = if b.latched[end] {
-                    goal_targets.push(base.to_string());
-                    format!("end {end} latched on {base}")
-                } else {
-                    format!("end {end} unlatched from {base}")
-                };
-                events.push(Event { t: b.t_s, label });
+                goal_targets.push(base.to_string());
             }
-        }
-        if a.fault != b.fault {
-            let label = match b.fault {
-                DaemonFault::None => "fault cleared".to_string(),
-                kind => format!("fault: {}", kind.name()),
-            };
-            events.push(Event { t: b.t_s, label });
         }
         let (pa, pb) = (a.phase, b.phase);
-        if pa != pb && matches!(pb, PhaseCode::BackOff | PhaseCode::Stopping) {
-            events.push(Event {
-                t: b.t_s,
-                label: pb.name().to_string(),
-            });
-        }
         if pa == PhaseCode::Idle && pb != PhaseCode::Idle {
             goal_targets.clear();
             goals.push(Segment {
@@ -138,11 +153,14 @@ mod tests {
     fn tick(t_s: f64, phase: PhaseCode, latched1: bool, end1: [f64; 3]) -> Tick {
         Tick {
             tick: (t_s * 1000.0) as u64,
+            wall_ns: (t_s * 1e9) as u64,
             t_s,
             phase,
             support_end: 0,
             q_set: [0.0; 7],
             q_measured: [0.0; 7],
+            qd_measured: None,
+            effort: None,
             end_position: [[0.0; 3], end1],
             end0_orientation: [1.0, 0.0, 0.0, 0.0],
             magnet_on: [true, latched1],

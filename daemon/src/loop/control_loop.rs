@@ -628,6 +628,8 @@ impl LoopState {
             support_end: stance.support.index() as u8,
             q_set: machine.setpoint().q.into(),
             q_measured: q_measured.into(),
+            qd_measured: self.last_feedback.qd,
+            effort: self.last_feedback.effort,
             end_position,
             end_axis,
             end_orientation,

@@ -84,6 +84,9 @@ pub struct Handoff {
     pub loop_finished: AtomicBool,
     /// The telemetry writer's health (the loop never touches it).
     pub output: OutputHealth,
+    /// Goals accepted and ended, from the command thread to the telemetry writer for
+    /// `run.mcap` (the loop never touches it).
+    pub recorded_goals: ArrayQueue<inchworm_recording::GoalNote>,
 }
 
 /// Goals handed to the loop and not yet taken: one a goal at a time, and room for the next
@@ -109,6 +112,7 @@ impl Default for Handoff {
             stance_record_unix_s: AtomicU64::new(0),
             loop_finished: AtomicBool::new(false),
             output: OutputHealth::default(),
+            recorded_goals: ArrayQueue::new(64),
         }
     }
 }

@@ -22,6 +22,10 @@ pub struct TelemetryRecord {
     pub support_end: u8,
     pub q_set: [f64; 7],
     pub q_measured: [f64; 7],
+    /// Measured joint velocities (rad/s), from the newest feedback.
+    pub qd_measured: [f64; 7],
+    /// Joint efforts the backend reports (N m); all 0 from a backend that has none.
+    pub effort: [f64; 7],
     pub end_position: [[f64; 3]; 2],
     pub end_axis: [[f64; 3]; 2],
     /// Orientation of each end's frame (DH frame 0 / 7) as a unit quaternion (w, x, y, z).
@@ -38,7 +42,9 @@ q_set_1,q_set_2,q_set_3,q_set_4,q_set_5,q_set_6,q_set_7,\
 q_meas_1,q_meas_2,q_meas_3,q_meas_4,q_meas_5,q_meas_6,q_meas_7,\
 end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,end0_qw,end0_qx,end0_qy,end0_qz,\
 end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,end1_qw,end1_qx,end1_qy,end1_qz,\
-magnet0,magnet1,latched0,latched1,wake_latency_ns,fault";
+magnet0,magnet1,latched0,latched1,wake_latency_ns,fault,\
+q_vel_1,q_vel_2,q_vel_3,q_vel_4,q_vel_5,q_vel_6,q_vel_7,\
+effort_1,effort_2,effort_3,effort_4,effort_5,effort_6,effort_7";
 
 /// The loop's end of the queue. Dropping it tells the writer to finish.
 pub struct TelemetrySender {
@@ -139,6 +145,19 @@ impl OutputHealth {
     }
 }
 
+/// Where the writer hands every record besides the CSV (armd: `run.mcap`,
+/// `mcap_sink.rs`), on the writer's thread.
+pub trait RecordSink {
+    fn record(&mut self, record: &TelemetryRecord);
+    /// Called after each pass over the queue.
+    fn drained(&mut self) {}
+}
+
+/// No sink: the CSV alone.
+impl RecordSink for () {
+    fn record(&mut self, _: &TelemetryRecord) {}
+}
+
 /// Writes every record until the sender is gone and the queue empty. A write
 /// failure (a full disk) is recorded in `health` at once; from then on the
 /// writer keeps draining the queue and counts each record as unwritten, so the
@@ -148,6 +167,7 @@ pub fn write_csv(
     rx: TelemetryReceiver,
     bound: Option<TelemetryBound>,
     health: &OutputHealth,
+    sink: &mut dyn RecordSink,
 ) -> u64 {
     let mut file = RotatingCsv::open(path, bound).map_err(|e| health.fail(path, &e, 0));
     let mut batch = Vec::with_capacity(64 * 1024);
@@ -157,8 +177,10 @@ pub fn write_csv(
         let mut rows = 0u64;
         while let Some(r) = rx.queue.pop() {
             write_row(&mut batch, &r).expect("writing to memory");
+            sink.record(&r);
             rows += 1;
         }
+        sink.drained();
         if rows > 0 {
             match &mut file {
                 Ok(f) => match f.append(&batch) {
@@ -269,7 +291,7 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
             write!(out, ",{v:.9}")?;
         }
     }
-    writeln!(
+    write!(
         out,
         ",{},{},{},{},{},{}",
         r.magnet_on[0] as u8,
@@ -278,7 +300,11 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
         r.latched[1] as u8,
         r.wake_latency_ns,
         r.fault
-    )
+    )?;
+    for v in r.qd_measured.iter().chain(r.effort.iter()) {
+        write!(out, ",{v:.9}")?;
+    }
+    writeln!(out)
 }
 
 #[cfg(test)]
@@ -294,6 +320,8 @@ mod tests {
             support_end: 0,
             q_set: [0.1; 7],
             q_measured: [0.2; 7],
+            qd_measured: [0.3; 7],
+            effort: [0.0; 7],
             end_position: [[1.0, 2.0, 3.0]; 2],
             end_axis: [[0.0, 0.0, 1.0]; 2],
             end_orientation: [[1.0, 0.0, 0.0, 0.0]; 2],
@@ -316,6 +344,8 @@ mod tests {
         r.support_end = 1;
         r.q_set = [0.1, 0.2, 0.3, 0.4, 0.5, 0.6, 0.7];
         r.q_measured = [-0.1, -0.2, -0.3, -0.4, -0.5, -0.6, -0.7];
+        r.qd_measured = [0.01, 0.02, 0.03, 0.04, 0.05, 0.06, 0.07];
+        r.effort = [1.5, -2.5, 3.0, 0.0, 0.25, -0.125, 4.0];
         r.end_position = [[1.5, -2.0, 0.25], [0.125, 0.5, -0.75]];
         r.end_orientation = [[0.5, 0.5, -0.5, 0.5], [1.0, 0.0, 0.0, 0.0]];
         r.magnet_on = [false, true];
@@ -333,6 +363,9 @@ mod tests {
         );
         assert_eq!(t.q_set, r.q_set);
         assert_eq!(t.q_measured, r.q_measured);
+        assert_eq!(t.qd_measured, Some(r.qd_measured));
+        assert_eq!(t.effort, Some(r.effort));
+        assert_eq!(t.wall_ns, r.wall_ns);
         assert_eq!(t.end_position, r.end_position);
         assert_eq!(t.end0_orientation, r.end_orientation[0]);
         assert_eq!(
@@ -385,7 +418,7 @@ mod tests {
     ) -> (u64, u64) {
         let (tx, rx) = channel(capacity);
         let path = path.to_path_buf();
-        let writer = std::thread::spawn(move || write_csv(&path, rx, bound, &health));
+        let writer = std::thread::spawn(move || write_csv(&path, rx, bound, &health, &mut ()));
         for tick in 0..n {
             tx.send(record(tick));
             if tick % 16 == 15 {

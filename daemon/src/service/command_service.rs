@@ -360,6 +360,14 @@ impl CommandService<'_> {
             Ok(Err(e)) => Abort::plan_refused(e).response(),
             Err(e) => Abort::plan_refused(e).response(),
         };
+        if response.accepted == 0 {
+            let asked = format!("{} {}", kind_name(planning.kind), planning.names);
+            self.note_goal(
+                0,
+                OutcomeCode::Rejected.name(),
+                format!("{asked}: {}", response.reason),
+            );
+        }
         if let Some(request) = planning.request {
             let _ = request.answer(response);
         }
@@ -385,7 +393,26 @@ impl CommandService<'_> {
             abort,
         });
         self.own_events.push(DaemonEvent::GoalFinished);
+        self.note_goal(
+            goal_id,
+            OutcomeCode::Aborted.name(),
+            abort.reason.to_string(),
+        );
         CommandResponse::accepted(goal_id)
+    }
+
+    /// A goal's start or end for the run's recording (`run.mcap`'s goal channel),
+    /// queued for the telemetry writer; a full queue drops it.
+    fn note_goal(&self, goal_id: u64, state: &str, detail: String) {
+        let _ = self
+            .handoff
+            .recorded_goals
+            .push(inchworm_recording::GoalNote {
+                goal_id,
+                wall_ns: inchworm_protocol::monotonic_ns(),
+                state: state.to_string(),
+                detail,
+            });
     }
 
     /// A planned goal to the loop, if the arm is still ready for it.
@@ -416,6 +443,11 @@ impl CommandService<'_> {
                 planning.names
             );
         }
+        self.note_goal(
+            goal_id,
+            "accepted",
+            format!("{} {}", kind_name(planning.kind), planning.names),
+        );
         CommandResponse::accepted(goal_id)
     }
 
@@ -483,6 +515,11 @@ impl CommandService<'_> {
                         );
                     }
                     self.last_end = Some(end);
+                    self.note_goal(
+                        end.goal_id,
+                        end.outcome.name(),
+                        end.abort.reason.to_string(),
+                    );
                     out.push(DaemonEvent::GoalFinished);
                 }
                 LoopEvent::Latched { end, base } => {

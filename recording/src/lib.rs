@@ -1,0 +1,24 @@
+//! `run.mcap`: a run of the daemon as an MCAP recording that opens in the tools
+//! robotics people use (Foxglove, Lichtblick, PlotJuggler, Rerun, ROS 2 bag
+//! tools): joint states and commands, the arm's tf tree and URDF, the station
+//! as tf frames and a scene, the daemon's status, events and goals, and the
+//! run's setup files and latency figures as attachments.
+//!
+//! - `recording`: [`RunRecording`], the writer (armd's telemetry thread runs it).
+//! - `convert`: a recording for an older run folder, from its `telemetry.csv`.
+//! - `ros2`: the ROS 2 message types, their `.msg` schemas and CDR encoding.
+//! - `frames`: the tf frames; `scene`: the `foxglove.SceneUpdate`;
+//!   `setup_files`: the arm and world as TOML files.
+pub mod convert;
+pub mod frames;
+pub mod recording;
+pub mod ros2;
+pub mod scene;
+pub mod setup_files;
+
+pub use convert::{convert_run_folder, ConvertError};
+pub use inchworm_walk_page::telemetry_file::Tick;
+pub use recording::{
+    Clock, FinishedRecording, GoalNote, RecordingError, RecordingSetup, RunRecording,
+    RECORDING_FILE,
+};

@@ -1,0 +1,764 @@
+//! `run.mcap`: a run's records as an MCAP file (chunked, zstd-compressed), in
+//! the encodings the field's viewers read. Written on the thread that writes
+//! the telemetry, from the same records ([`Tick`]s), never on the loop.
+//!
+//! | topic | encoding | type | rate |
+//! |---|---|---|---|
+//! | `/joint_states` | CDR | `sensor_msgs/msg/JointState` (measured) | every tick |
+//! | `/joint_commands` | CDR | `sensor_msgs/msg/JointState` (setpoints) | every tick |
+//! | `/tf` | CDR | `tf2_msgs/msg/TFMessage` (`frames::ArmFrames`) | every [`TF_PERIOD_NS`] |
+//! | `/tf_static` | CDR | `tf2_msgs/msg/TFMessage` (bases, plates) | once |
+//! | `/robot_description` | CDR | `std_msgs/msg/String` (the URDF) | once |
+//! | `/inchworm/status` | JSON | `inchworm.Status` | every [`TF_PERIOD_NS`] and on a change |
+//! | `/inchworm/events` | JSON | `inchworm.Event` (`timeline::events_between`) | as they happen |
+//! | `/inchworm/goals` | JSON | `inchworm.Goal` | a goal's start and end |
+//! | `/scene` | JSON | `foxglove.SceneUpdate` (plates, solids) | once |
+//!
+//! Attachments, at the end: the arm and world files, the latency histograms
+//! (`*.hgrm`, `*.hlog`) and `summary.json` of the run folder.
+use crate::frames::{self, ArmFrames};
+use crate::ros2::{self, Header, JointState, MessageType, StringMessage, Time, TransformStamped};
+use crate::{scene, setup_files};
+use inchworm_kinematics::urdf::{joint_name, to_urdf};
+use inchworm_kinematics::{ArmModel, World, JOINTS};
+use inchworm_walk_page::telemetry_file::Tick;
+use inchworm_walk_page::timeline::events_between;
+use mcap::records::MessageHeader;
+use serde::Serialize;
+use serde_json::json;
+use std::borrow::Cow;
+use std::collections::BTreeMap;
+use std::fs::File;
+use std::io::BufWriter;
+use std::path::{Path, PathBuf};
+use thiserror::Error;
+
+/// The recording's name in a run folder.
+pub const RECORDING_FILE: &str = "run.mcap";
+
+/// The topics a recording has, in the order their channels are made.
+pub const TOPICS: [&str; 9] = [
+    "/joint_states",
+    "/joint_commands",
+    "/tf",
+    "/tf_static",
+    "/robot_description",
+    "/inchworm/status",
+    "/inchworm/events",
+    "/inchworm/goals",
+    "/scene",
+];
+
+/// The fields of a `/inchworm/status` message.
+pub const STATUS_FIELDS: [&str; 8] = [
+    "tick",
+    "t_s",
+    "phase",
+    "support_end",
+    "magnet_on",
+    "latched",
+    "fault",
+    "tracking_error_rad",
+];
+
+/// `/tf` and the status are written once per this many ns of the run (100 Hz):
+/// enough for a viewer, a tenth of the joint states' size at 1 kHz.
+pub const TF_PERIOD_NS: u64 = 10_000_000;
+
+#[derive(Debug, Error)]
+pub enum RecordingError {
+    #[error("cannot create {path}: {source}")]
+    Create {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot write {path}: {source}")]
+    Write {
+        path: PathBuf,
+        #[source]
+        source: mcap::McapError,
+    },
+    #[error(transparent)]
+    Encode(#[from] ros2::EncodeError),
+    #[error("cannot read {path} to attach it: {source}")]
+    Attach {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// How a tick's CLOCK_MONOTONIC stamp becomes a log time (ns since the epoch).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Clock {
+    offset_ns: i128,
+}
+
+impl Clock {
+    /// For a recording made while the run goes: the offset between the
+    /// system clock and CLOCK_MONOTONIC now.
+    pub fn live() -> Clock {
+        let monotonic = inchworm_protocol::monotonic_ns() as i128;
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map(|d| d.as_nanos() as i128)
+            .unwrap_or(0);
+        Clock {
+            offset_ns: now - monotonic,
+        }
+    }
+
+    /// For a recording made afterwards: the tick stamped `first_wall_ns` was at
+    /// `start_epoch_ns`.
+    pub fn starting_at(start_epoch_ns: u64, first_wall_ns: u64) -> Clock {
+        Clock {
+            offset_ns: start_epoch_ns as i128 - first_wall_ns as i128,
+        }
+    }
+
+    pub fn log_time(&self, wall_ns: u64) -> u64 {
+        (wall_ns as i128 + self.offset_ns).clamp(0, u64::MAX as i128) as u64
+    }
+}
+
+/// A goal's start or end, as the command thread learns it.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct GoalNote {
+    pub goal_id: u64,
+    /// CLOCK_MONOTONIC ns when it happened.
+    #[serde(skip)]
+    pub wall_ns: u64,
+    /// `accepted`, `succeeded`, `aborted`, `rejected`.
+    pub state: String,
+    /// What was asked (for example `walk wall ceiling`), or why it ended so.
+    pub detail: String,
+}
+
+/// What the recording is of.
+pub struct RecordingSetup<'a> {
+    pub instance: &'a str,
+    pub model: &'a ArmModel,
+    pub world: &'a World,
+    pub rate_hz: f64,
+}
+
+struct Channels {
+    joint_states: u16,
+    joint_commands: u16,
+    tf: u16,
+    tf_static: u16,
+    robot_description: u16,
+    status: u16,
+    events: u16,
+    goals: u16,
+    scene: u16,
+}
+
+/// A recording being written. Every `record` after a failure is counted, not
+/// written; `finish` reports the first failure.
+pub struct RunRecording {
+    path: PathBuf,
+    writer: Option<mcap::Writer<BufWriter<File>>>,
+    file: File,
+    channels: Channels,
+    sequence: u32,
+    clock: Clock,
+    frames: ArmFrames,
+    joint_names: Vec<String>,
+    world: World,
+    urdf: String,
+    arm_file: String,
+    world_file: String,
+    previous: Option<Tick>,
+    next_tf_ns: u64,
+    buffer: Vec<u8>,
+    /// Ticks recorded, and not recorded (after a failure or past the bound).
+    pub recorded: u64,
+    pub skipped: u64,
+    max_bytes: Option<u64>,
+    failure: Option<RecordingError>,
+}
+
+fn json_schema(title: &str, properties: serde_json::Value) -> Vec<u8> {
+    serde_json::to_vec(&json!({"title": title, "type": "object", "properties": properties}))
+        .expect("a schema serialises")
+}
+
+impl RunRecording {
+    /// Creates `path` with its schemas and channels. `max_bytes` bounds the file:
+    /// past it, ticks are counted as skipped (the statics and attachments still go in).
+    pub fn create(
+        path: &Path,
+        setup: &RecordingSetup<'_>,
+        clock: Clock,
+        max_bytes: Option<u64>,
+    ) -> Result<RunRecording, RecordingError> {
+        let create_error = |source| RecordingError::Create {
+            path: path.to_path_buf(),
+            source,
+        };
+        let file = File::create(path).map_err(create_error)?;
+        let probe = file.try_clone().map_err(create_error)?;
+        let write_error = |source| RecordingError::Write {
+            path: path.to_path_buf(),
+            source,
+        };
+        let options = mcap::WriteOptions::new()
+            .compression(Some(mcap::Compression::Zstd))
+            // Compress on this thread: zstd's worker threads would compete with the loop.
+            .compression_threads(0)
+            .library(concat!("inchworm-recording ", env!("CARGO_PKG_VERSION")));
+        let mut writer = options.create(BufWriter::new(file)).map_err(write_error)?;
+        let ros = |writer: &mut mcap::Writer<_>, topic: &str, kind: &MessageType| {
+            let schema = writer.add_schema(
+                kind.name,
+                ros2::SCHEMA_ENCODING,
+                kind.schema_text().as_bytes(),
+            )?;
+            writer.add_channel(schema, topic, ros2::MESSAGE_ENCODING, &BTreeMap::new())
+        };
+        let joint_states = ros(&mut writer, TOPICS[0], &ros2::JOINT_STATE);
+        let joint_commands = ros(&mut writer, TOPICS[1], &ros2::JOINT_STATE);
+        let tf = ros(&mut writer, TOPICS[2], &ros2::TF_MESSAGE);
+        let tf_static = ros(&mut writer, TOPICS[3], &ros2::TF_MESSAGE);
+        let robot_description = ros(&mut writer, TOPICS[4], &ros2::STRING);
+        let json_channel =
+            |writer: &mut mcap::Writer<_>, topic: &str, name: &str, schema: &[u8]| {
+                let schema = writer.add_schema(name, "jsonschema", schema)?;
+                writer.add_channel(schema, topic, "json", &BTreeMap::new())
+            };
+        let string = json!({"type": "string"});
+        let number = json!({"type": "number"});
+        let integer = json!({"type": "integer"});
+        let pair = |t: &serde_json::Value| json!({"type": "array", "items": t, "minItems": 2, "maxItems": 2});
+        let boolean = json!({"type": "boolean"});
+        let status_schema = json_schema(
+            "inchworm.Status",
+            json!({
+                "tick": integer, "t_s": number, "phase": string, "support_end": integer,
+                "magnet_on": pair(&boolean), "latched": pair(&boolean), "fault": string,
+                "tracking_error_rad": number,
+            }),
+        );
+        let event_schema = json_schema(
+            "inchworm.Event",
+            json!({"tick": integer, "t_s": number, "label": string}),
+        );
+        let goal_schema = json_schema(
+            "inchworm.Goal",
+            json!({"goal_id": integer, "state": string, "detail": string}),
+        );
+        let scene_schema = serde_json::to_vec(&scene::schema()).expect("a schema serialises");
+        let status = json_channel(&mut writer, TOPICS[5], "inchworm.Status", &status_schema);
+        let events = json_channel(&mut writer, TOPICS[6], "inchworm.Event", &event_schema);
+        let goals = json_channel(&mut writer, TOPICS[7], "inchworm.Goal", &goal_schema);
+        let scene = json_channel(&mut writer, TOPICS[8], scene::SCHEMA_NAME, &scene_schema);
+        let channels = Channels {
+            joint_states: joint_states.map_err(write_error)?,
+            joint_commands: joint_commands.map_err(write_error)?,
+            tf: tf.map_err(write_error)?,
+            tf_static: tf_static.map_err(write_error)?,
+            robot_description: robot_description.map_err(write_error)?,
+            status: status.map_err(write_error)?,
+            events: events.map_err(write_error)?,
+            goals: goals.map_err(write_error)?,
+            scene: scene.map_err(write_error)?,
+        };
+        let metadata = BTreeMap::from([
+            ("instance".to_string(), setup.instance.to_string()),
+            ("arm".to_string(), setup.model.name.clone()),
+            ("world".to_string(), setup.world.name.clone()),
+            ("rate_hz".to_string(), setup.rate_hz.to_string()),
+        ]);
+        writer
+            .write_metadata(&mcap::records::Metadata {
+                name: "inchworm".to_string(),
+                metadata,
+            })
+            .map_err(write_error)?;
+        Ok(RunRecording {
+            path: path.to_path_buf(),
+            writer: Some(writer),
+            file: probe,
+            channels,
+            sequence: 0,
+            clock,
+            frames: ArmFrames::new(setup.model),
+            joint_names: (1..=JOINTS).map(joint_name).collect(),
+            world: setup.world.clone(),
+            urdf: to_urdf(setup.model),
+            arm_file: setup_files::arm_toml(setup.model),
+            world_file: setup_files::world_toml(setup.world),
+            previous: None,
+            next_tf_ns: 0,
+            buffer: Vec::with_capacity(4096),
+            recorded: 0,
+            skipped: 0,
+            max_bytes,
+            failure: None,
+        })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    /// The first failure, if any (the recording stopped there).
+    pub fn failure(&self) -> Option<&RecordingError> {
+        self.failure.as_ref()
+    }
+
+    fn fail(&mut self, error: RecordingError) {
+        if self.failure.is_none() {
+            self.failure = Some(error);
+        }
+        // Nothing more goes into a file that failed once.
+        self.writer = None;
+    }
+
+    fn write(&mut self, channel_id: u16, log_time: u64, data: &[u8]) -> Result<(), RecordingError> {
+        let Some(writer) = self.writer.as_mut() else {
+            return Ok(());
+        };
+        self.sequence = self.sequence.wrapping_add(1);
+        writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id,
+                    sequence: self.sequence,
+                    log_time,
+                    publish_time: log_time,
+                },
+                data,
+            )
+            .map_err(|source| RecordingError::Write {
+                path: self.path.clone(),
+                source,
+            })
+    }
+
+    fn write_cdr<T: Serialize>(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        kind: &MessageType,
+        message: &T,
+    ) -> Result<(), RecordingError> {
+        let mut buffer = std::mem::take(&mut self.buffer);
+        let result = ros2::encode_cdr(&mut buffer, kind.name, message)
+            .map_err(RecordingError::from)
+            .and_then(|()| self.write(channel_id, log_time, &buffer));
+        self.buffer = buffer;
+        result
+    }
+
+    fn write_json(
+        &mut self,
+        channel_id: u16,
+        log_time: u64,
+        value: &serde_json::Value,
+    ) -> Result<(), RecordingError> {
+        let data = serde_json::to_vec(value).expect("JSON serialises");
+        self.write(channel_id, log_time, &data)
+    }
+
+    /// The station, the URDF and the scene, once, at the first tick's time.
+    fn write_statics(&mut self, log_time: u64) -> Result<(), RecordingError> {
+        let stamp = Time::from_ns(log_time);
+        let station = frames::station_frames(&self.world);
+        let transforms: Vec<TransformStamped<'_>> = station
+            .iter()
+            .map(|f| TransformStamped {
+                header: Header {
+                    stamp,
+                    frame_id: &f.parent,
+                },
+                child_frame_id: &f.child,
+                transform: ros2::Transform::from_pose(&f.pose),
+            })
+            .collect();
+        let (tf_static, robot_description, scene) = (
+            self.channels.tf_static,
+            self.channels.robot_description,
+            self.channels.scene,
+        );
+        self.write_cdr(
+            tf_static,
+            log_time,
+            &ros2::TF_MESSAGE,
+            &ros2::TfMessage {
+                transforms: &transforms,
+            },
+        )?;
+        let urdf = std::mem::take(&mut self.urdf);
+        let written = self.write_cdr(
+            robot_description,
+            log_time,
+            &ros2::STRING,
+            &StringMessage { data: &urdf },
+        );
+        self.urdf = urdf;
+        written?;
+        let update = scene::station_update(&self.world, log_time);
+        self.write_json(scene, log_time, &update)
+    }
+
+    /// Writes one tick. Never fails: a failure is kept for `finish`, and later
+    /// ticks are counted as skipped.
+    pub fn record(&mut self, tick: &Tick) {
+        if self.writer.is_none() || self.over_bound() {
+            self.skipped += 1;
+            return;
+        }
+        match self.record_tick(tick) {
+            Ok(()) => self.recorded += 1,
+            Err(e) => {
+                self.skipped += 1;
+                self.fail(e);
+            }
+        }
+    }
+
+    /// True once the file has passed its bound (looked at every 1024 ticks).
+    fn over_bound(&mut self) -> bool {
+        let Some(max) = self.max_bytes else {
+            return false;
+        };
+        if self.skipped > 0 {
+            return true;
+        }
+        if !self.recorded.is_multiple_of(1024) {
+            return false;
+        }
+        self.file.metadata().map(|m| m.len() > max).unwrap_or(false)
+    }
+
+    fn record_tick(&mut self, tick: &Tick) -> Result<(), RecordingError> {
+        let log_time = self.clock.log_time(tick.wall_ns);
+        let stamp = Time::from_ns(log_time);
+        let previous = self.previous.replace(*tick);
+        if previous.is_none() {
+            self.write_statics(log_time)?;
+        }
+        let names = std::mem::take(&mut self.joint_names);
+        let none: &[f64] = &[];
+        // A backend without torques reports zeros: its joint states carry no efforts.
+        let effort = tick.effort.filter(|e| e.iter().any(|v| *v != 0.0));
+        let measured = JointState {
+            header: Header {
+                stamp,
+                frame_id: "",
+            },
+            name: &names,
+            position: &tick.q_measured,
+            velocity: tick.qd_measured.as_ref().map_or(none, |v| v.as_slice()),
+            effort: effort.as_ref().map_or(none, |v| v.as_slice()),
+        };
+        let commanded = JointState {
+            position: &tick.q_set,
+            velocity: none,
+            effort: none,
+            ..measured.clone()
+        };
+        let (states, commands) = (self.channels.joint_states, self.channels.joint_commands);
+        let written = self
+            .write_cdr(states, log_time, &ros2::JOINT_STATE, &measured)
+            .and_then(|()| self.write_cdr(commands, log_time, &ros2::JOINT_STATE, &commanded));
+        self.joint_names = names;
+        written?;
+
+        let changed = previous.is_none_or(|p| {
+            p.phase != tick.phase
+                || p.fault != tick.fault
+                || p.latched != tick.latched
+                || p.magnet_on != tick.magnet_on
+                || p.support_end != tick.support_end
+        });
+        let periodic = tick.wall_ns >= self.next_tf_ns;
+        if periodic {
+            self.next_tf_ns = tick.wall_ns.saturating_add(TF_PERIOD_NS);
+            let transforms = self.frames.transforms(tick, stamp);
+            let data = {
+                let mut buffer = std::mem::take(&mut self.buffer);
+                let r = ros2::encode_cdr(
+                    &mut buffer,
+                    ros2::TF_MESSAGE.name,
+                    &ros2::TfMessage {
+                        transforms: &transforms,
+                    },
+                );
+                drop(transforms);
+                r.map(|()| buffer)?
+            };
+            let tf = self.channels.tf;
+            let written = self.write(tf, log_time, &data);
+            self.buffer = data;
+            written?;
+        }
+        if periodic || changed {
+            let tracking = tick
+                .q_set
+                .iter()
+                .zip(&tick.q_measured)
+                .map(|(s, m)| (s - m).abs())
+                .fold(0.0, f64::max);
+            let status = json!({
+                "tick": tick.tick,
+                "t_s": tick.t_s,
+                "phase": tick.phase.name(),
+                "support_end": tick.support_end,
+                "magnet_on": tick.magnet_on,
+                "latched": tick.latched,
+                "fault": tick.fault.name(),
+                "tracking_error_rad": tracking,
+            });
+            self.write_json(self.channels.status, log_time, &status)?;
+        }
+        if let Some(previous) = previous {
+            for event in events_between(&previous, tick, &self.world) {
+                let event = json!({"tick": tick.tick, "t_s": event.t, "label": event.label});
+                self.write_json(self.channels.events, log_time, &event)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes a goal's start or end.
+    pub fn goal(&mut self, note: &GoalNote) {
+        let log_time = self.clock.log_time(note.wall_ns);
+        let value = serde_json::to_value(note).expect("a goal note serialises");
+        if let Err(e) = self.write_json(self.channels.goals, log_time, &value) {
+            self.fail(e);
+        }
+    }
+
+    /// Attaches the arm and world files and the run folder's histograms and
+    /// `summary.json` (those present), writes the summary and closes the file.
+    /// A recording that failed is removed (a file is whole or absent) and its
+    /// first failure returned.
+    pub fn finish(mut self, run_folder: &Path) -> Result<FinishedRecording, RecordingError> {
+        if self.previous.is_none() && self.writer.is_some() {
+            // A run without a tick still says what it was of.
+            let now = Clock::live().log_time(0);
+            if let Err(e) = self.write_statics(now) {
+                self.fail(e);
+            }
+        }
+        let log_time = self
+            .previous
+            .map(|t| self.clock.log_time(t.wall_ns))
+            .unwrap_or(0);
+        let mut attachments = vec![
+            (
+                "arm.toml".to_string(),
+                "application/toml",
+                self.arm_file.clone().into_bytes(),
+            ),
+            (
+                "world.toml".to_string(),
+                "application/toml",
+                self.world_file.clone().into_bytes(),
+            ),
+        ];
+        let mut names: Vec<PathBuf> = std::fs::read_dir(run_folder)
+            .map(|entries| entries.flatten().map(|e| e.path()).collect())
+            .unwrap_or_default();
+        names.sort();
+        for path in names {
+            let name = path
+                .file_name()
+                .and_then(|n| n.to_str())
+                .unwrap_or("")
+                .to_string();
+            let media = match path.extension().and_then(|e| e.to_str()) {
+                Some("hgrm" | "hlog") => "text/plain",
+                _ if name == "summary.json" => "application/json",
+                _ => continue,
+            };
+            match std::fs::read(&path) {
+                Ok(data) => attachments.push((name, media, data)),
+                Err(source) => {
+                    self.fail(RecordingError::Attach { path, source });
+                }
+            }
+        }
+        if let Some(writer) = self.writer.as_mut() {
+            let mut result = Ok(());
+            for (name, media_type, data) in attachments {
+                result = writer.attach(&mcap::Attachment {
+                    log_time,
+                    create_time: log_time,
+                    name,
+                    media_type: media_type.to_string(),
+                    data: Cow::Owned(data),
+                });
+                if result.is_err() {
+                    break;
+                }
+            }
+            let result = result.and_then(|()| writer.finish().map(|_| ()));
+            if let Err(source) = result {
+                let path = self.path.clone();
+                self.fail(RecordingError::Write { path, source });
+            }
+        }
+        self.writer = None;
+        match self.failure.take() {
+            None => Ok(FinishedRecording {
+                path: self.path.clone(),
+                recorded: self.recorded,
+                skipped: self.skipped,
+            }),
+            Some(error) => {
+                let _ = std::fs::remove_file(&self.path);
+                Err(error)
+            }
+        }
+    }
+}
+
+/// What a finished recording holds.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct FinishedRecording {
+    pub path: PathBuf,
+    pub recorded: u64,
+    /// Ticks past the bound (`RunRecording::create`'s `max_bytes`).
+    pub skipped: u64,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inchworm_protocol::{DaemonFault, PhaseCode};
+
+    fn tick(n: u64, phase: PhaseCode) -> Tick {
+        Tick {
+            tick: n,
+            wall_ns: 1_000_000 * n,
+            t_s: n as f64 * 1e-3,
+            phase,
+            support_end: 0,
+            q_set: [0.01 * n as f64; 7],
+            q_measured: [0.01 * n as f64 - 0.001; 7],
+            qd_measured: Some([0.5; 7]),
+            effort: Some([0.0; 7]),
+            end_position: [[0.0; 3], [0.3, 0.0, 0.4]],
+            end0_orientation: [1.0, 0.0, 0.0, 0.0],
+            magnet_on: [true, false],
+            latched: [true, false],
+            fault: DaemonFault::None,
+        }
+    }
+
+    /// Writes `n` ticks (idle, then a transfer from tick 10) and one goal into a
+    /// recording bounded by `max_bytes`; returns the file and the count per topic.
+    fn write(
+        n: u64,
+        max_bytes: Option<u64>,
+    ) -> (
+        tempfile::TempDir,
+        FinishedRecording,
+        BTreeMap<String, usize>,
+        Vec<u8>,
+    ) {
+        let dir = tempfile::tempdir().unwrap();
+        let model = ArmModel::preset("default").unwrap();
+        let world = World::preset("default").unwrap();
+        let setup = RecordingSetup {
+            instance: "test",
+            model: &model,
+            world: &world,
+            rate_hz: 1000.0,
+        };
+        std::fs::write(dir.path().join("summary.json"), "{}").unwrap();
+        let path = dir.path().join(RECORDING_FILE);
+        let mut recording =
+            RunRecording::create(&path, &setup, Clock::starting_at(0, 0), max_bytes).unwrap();
+        for k in 0..n {
+            let phase = if k >= 10 {
+                PhaseCode::Transfer
+            } else {
+                PhaseCode::Idle
+            };
+            recording.record(&tick(k, phase));
+        }
+        recording.goal(&GoalNote {
+            goal_id: 7,
+            wall_ns: 5_000_000,
+            state: "accepted".into(),
+            detail: "step wall".into(),
+        });
+        let done = recording.finish(dir.path()).unwrap();
+        let bytes = std::fs::read(&path).unwrap();
+        let mut counts = BTreeMap::new();
+        for message in mcap::MessageStream::new(&bytes).unwrap() {
+            let message = message.unwrap();
+            *counts.entry(message.channel.topic.clone()).or_insert(0) += 1;
+            if message.channel.topic == "/inchworm/status" {
+                let status: serde_json::Value = serde_json::from_slice(&message.data).unwrap();
+                let mut keys: Vec<&str> = status
+                    .as_object()
+                    .unwrap()
+                    .keys()
+                    .map(|k| k.as_str())
+                    .collect();
+                keys.sort();
+                let mut expected = STATUS_FIELDS.to_vec();
+                expected.sort();
+                assert_eq!(keys, expected);
+            }
+        }
+        (dir, done, counts, bytes)
+    }
+
+    #[test]
+    fn a_recording_has_every_topic_and_its_attachments() {
+        let (_dir, done, counts, bytes) = write(100, None);
+        assert_eq!((done.recorded, done.skipped), (100, 0));
+        assert_eq!(counts["/joint_states"], 100);
+        assert_eq!(counts["/joint_commands"], 100);
+        // Every 10 ms of 1 ms ticks.
+        assert_eq!(counts["/tf"], 10);
+        // Periodic, plus the change to transfer at tick 10 (itself on a period).
+        assert_eq!(counts["/inchworm/status"], 10);
+        assert_eq!(counts["/inchworm/goals"], 1);
+        for once in ["/tf_static", "/robot_description", "/scene"] {
+            assert_eq!(counts[once], 1, "{once}");
+        }
+        let summary = mcap::Summary::read(&bytes).unwrap().unwrap();
+        let names: Vec<String> = summary
+            .attachment_indexes
+            .iter()
+            .map(|a| a.name.clone())
+            .collect();
+        assert_eq!(names, ["arm.toml", "world.toml", "summary.json"]);
+        assert!(summary
+            .chunk_indexes
+            .iter()
+            .all(|c| c.compression == "zstd"));
+    }
+
+    #[test]
+    fn past_its_bound_a_recording_counts_ticks_and_still_finishes_whole() {
+        let (_dir, unbounded, _, whole) = write(5000, None);
+        let bound = whole.len() as u64 / 4;
+        let (_dir, done, counts, bytes) = write(5000, Some(bound));
+        assert_eq!(unbounded.skipped, 0);
+        assert!(done.skipped > 0 && done.recorded < 5000, "{done:?}");
+        assert_eq!(done.recorded + done.skipped, 5000);
+        assert_eq!(counts["/joint_states"] as u64, done.recorded);
+        // Checked every 1024 ticks: at most that many past the bound.
+        assert!(
+            bytes.len() < whole.len(),
+            "{} of {}",
+            bytes.len(),
+            whole.len()
+        );
+        assert_eq!(counts["/robot_description"], 1);
+        assert!(
+            mcap::Summary::read(&bytes).unwrap().is_some(),
+            "finished with its summary"
+        );
+    }
+}

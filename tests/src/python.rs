@@ -1,0 +1,44 @@
+//! The Python readers some tests check the project's files with (PyPI's
+//! `mcap`, `mcap-ros2-support`, `rosbags`, `websockets`): a virtual environment
+//! under `target/python-venv` that `tests/python/venv.sh` makes once (again only
+//! when `tests/python/requirements.txt` changes), and the scripts beside it.
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+use std::sync::OnceLock;
+
+fn python_dir() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("python")
+}
+
+/// The venv's python, made if needed. Panics saying what failed (python3 or
+/// pip missing, PyPI unreachable).
+pub fn venv_python() -> &'static Path {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON.get_or_init(|| {
+        let script = python_dir().join("venv.sh");
+        let venv = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("..")
+            .join("target")
+            .join("python-venv");
+        let out = Command::new("bash")
+            .arg(&script)
+            .env("INCHWORM_PYTHON_VENV", &venv)
+            .output()
+            .expect("bash runs tests/python/venv.sh");
+        assert!(
+            out.status.success(),
+            "tests/python/venv.sh failed (it needs python3 with venv and pip, and PyPI):\n{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        PathBuf::from(String::from_utf8_lossy(&out.stdout).trim())
+    })
+}
+
+/// Runs `tests/python/SCRIPT ARGS...` with the venv's python.
+pub fn run_script(script: &str, args: &[&str]) -> Output {
+    Command::new(venv_python())
+        .arg(python_dir().join(script))
+        .args(args)
+        .output()
+        .expect("the venv's python runs")
+}
