@@ -7,9 +7,8 @@
 use crate::recording::{
     Clock, FinishedRecording, RecordingError, RecordingSetup, RunRecording, RECORDING_FILE,
 };
+use crate::telemetry_file::{read_ticks, TelemetryFileError, Tick};
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_walk_page::telemetry_file::{read_ticks, Tick};
-use inchworm_walk_page::PageError;
 use std::path::{Path, PathBuf};
 use std::time::{SystemTime, UNIX_EPOCH};
 use thiserror::Error;
@@ -19,7 +18,7 @@ pub enum ConvertError {
     #[error("{0} has no telemetry.csv: nothing to convert")]
     NoTelemetry(PathBuf),
     #[error(transparent)]
-    Telemetry(#[from] PageError),
+    Telemetry(#[from] TelemetryFileError),
     #[error(transparent)]
     Recording(#[from] RecordingError),
 }

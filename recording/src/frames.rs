@@ -5,10 +5,9 @@
 //! station: `world` -> `base_<name>` (the base frame, z along its axis) ->
 //! `plate_<name>` (the centre of the plate under it).
 use crate::ros2::{Header, Time, Transform, TransformStamped};
+use crate::telemetry_file::Tick;
 use inchworm_kinematics::urdf::{link_name, link_transforms};
 use inchworm_kinematics::{ArmModel, Pose, Solid, World, JOINTS};
-use inchworm_walk_page::skeleton::frame0_from_telemetry;
-use inchworm_walk_page::telemetry_file::Tick;
 
 /// The root frame of every recording.
 pub const WORLD: &str = "world";
@@ -52,7 +51,7 @@ impl ArmFrames {
     /// from the record, the links at the measured joints.
     pub fn poses(&self, tick: &Tick) -> [Pose; JOINTS + 2] {
         let links = link_transforms(&self.model, &tick.q_measured);
-        let root = frame0_from_telemetry(&tick.end_position[0], &tick.end0_orientation);
+        let root = tick.frame0();
         std::array::from_fn(|k| if k == 0 { root } else { links[k - 1] })
     }
 

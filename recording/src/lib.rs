@@ -9,16 +9,20 @@
 //! - `ros2`: the ROS 2 message types, their `.msg` schemas and CDR encoding.
 //! - `frames`: the tf frames; `scene`: the `foxglove.SceneUpdate`;
 //!   `setup_files`: the arm and world as TOML files.
+//! - `telemetry_file`: a run's `telemetry.csv` as [`Tick`]s; `run_events`: the
+//!   events between two ticks. The replay page reads both from here.
 pub mod convert;
 pub mod frames;
 pub mod recording;
 pub mod ros2;
+pub mod run_events;
 pub mod scene;
 pub mod setup_files;
+pub mod telemetry_file;
 
 pub use convert::{convert_run_folder, ConvertError};
-pub use inchworm_walk_page::telemetry_file::Tick;
 pub use recording::{
     Clock, FinishedRecording, GoalNote, RecordingError, RecordingSetup, RunRecording,
     RECORDING_FILE,
 };
+pub use telemetry_file::{read_ticks, TelemetryFileError, Tick};

@@ -10,7 +10,7 @@
 //! | `/tf_static` | CDR | `tf2_msgs/msg/TFMessage` (bases, plates) | once |
 //! | `/robot_description` | CDR | `std_msgs/msg/String` (the URDF) | once |
 //! | `/inchworm/status` | JSON | `inchworm.Status` | every [`TF_PERIOD_NS`] and on a change |
-//! | `/inchworm/events` | JSON | `inchworm.Event` (`timeline::events_between`) | as they happen |
+//! | `/inchworm/events` | JSON | `inchworm.Event` (`run_events::events_between`) | as they happen |
 //! | `/inchworm/goals` | JSON | `inchworm.Goal` | a goal's start and end |
 //! | `/scene` | JSON | `foxglove.SceneUpdate` (plates, solids) | once |
 //!
@@ -18,11 +18,11 @@
 //! (`*.hgrm`, `*.hlog`) and `summary.json` of the run folder.
 use crate::frames::{self, ArmFrames};
 use crate::ros2::{self, Header, JointState, MessageType, StringMessage, Time, TransformStamped};
+use crate::run_events::events_between;
+use crate::telemetry_file::Tick;
 use crate::{scene, setup_files};
 use inchworm_kinematics::urdf::{joint_name, to_urdf};
 use inchworm_kinematics::{ArmModel, World, JOINTS};
-use inchworm_walk_page::telemetry_file::Tick;
-use inchworm_walk_page::timeline::events_between;
 use mcap::records::MessageHeader;
 use serde::Serialize;
 use serde_json::json;

@@ -4,7 +4,9 @@
 //! instead of a run, is what `armctl view` serves.
 //!
 //! Where things are:
-//! - `telemetry_file`: reading a run's `telemetry.csv` by column name.
+//! - the ticks of a run's `telemetry.csv` and the events between them come
+//!   from `inchworm-recording` (`telemetry_file`, `run_events`), as the MCAP
+//!   recording reads them.
 //! - `latency_curves`: the `.hgrm` percentile distributions as plot curves.
 //! - `skeleton`: the drawn arm (link polyline and joint axes) from the DH model.
 //! - `station`: bases (and solids) as the page draws them.
@@ -18,7 +20,6 @@ pub mod page;
 pub mod replay_data;
 pub mod skeleton;
 pub mod station;
-pub mod telemetry_file;
 pub mod timeline;
 
 pub use error::PageError;

@@ -2,11 +2,11 @@
 //! (`telemetry.csv`, `*.hgrm`, `summary.json`) and thinned to what a page can
 //! carry: plots at most [`MAX_PLOT_POINTS`] points, the animation at [`ANIMATION_HZ`].
 use crate::latency_curves::{read_curves, LatencyCurves};
-use crate::skeleton::{frame0_from_telemetry, magnet_state, skeleton};
-use crate::telemetry_file::{read_ticks, Tick};
+use crate::skeleton::{magnet_state, skeleton};
 use crate::timeline::{timeline, Timeline};
 use crate::PageError;
 use inchworm_kinematics::{ArmModel, World, JOINTS};
+use inchworm_recording::{read_ticks, Tick};
 use serde::Serialize;
 use std::path::Path;
 
@@ -151,7 +151,7 @@ fn animation(ticks: &[Tick], model: &ArmModel, period: f64) -> (Animation, f64) 
     };
     for &i in &picked {
         let t = &ticks[i];
-        let root = frame0_from_telemetry(&t.end_position[0], &t.end0_orientation);
+        let root = t.frame0();
         let pose = skeleton(model, &root, &t.q_measured);
         let tip = &pose[14 * 3..15 * 3];
         let d = (0..3)

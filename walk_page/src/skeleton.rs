@@ -3,7 +3,7 @@
 //! frame origin) and the z axis each joint turns about. Computed here with the
 //! kinematics crate's forward kinematics, so the page does no kinematics.
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, JointVector, Pose, World, JOINTS};
-use nalgebra::{Quaternion, Translation3, UnitQuaternion, Vector3};
+use nalgebra::Vector3;
 
 /// Numbers per drawn pose: 15 polyline points then 8 z axes, 3 each.
 pub const POSE_NUMBERS: usize = (2 * JOINTS + 1) * 3 + (JOINTS + 1) * 3;
@@ -29,15 +29,6 @@ pub fn skeleton(model: &ArmModel, world_frame0: &Pose, q: &[f64; JOINTS]) -> Vec
         push(z(k));
     }
     out
-}
-
-/// DH frame 0 in the world from telemetry's end-0 pose (position, (w, x, y, z)).
-pub fn frame0_from_telemetry(position: &[f64; 3], orientation: &[f64; 4]) -> Pose {
-    let [w, x, y, z] = *orientation;
-    Pose::from_parts(
-        Translation3::new(position[0], position[1], position[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(w, x, y, z)),
-    )
 }
 
 /// DH frame 0 in the world when `support` is latched on `base` with `roll`

@@ -2,13 +2,12 @@
 //! segments, support-end segments, goals (runs of non-idle phases) and events
 //! (magnet switched, latched, unlatched, latch retried, stopping, a fault raised
 //! or cleared).
-use crate::telemetry_file::Tick;
 use inchworm_kinematics::World;
-use inchworm_protocol::{DaemonFault, PhaseCode};
+use inchworm_protocol::PhaseCode;
+pub use inchworm_recording::run_events::Event;
+use inchworm_recording::run_events::{base_at, events_between};
+use inchworm_recording::Tick;
 use serde::Serialize;
-
-/// An end counts as at a base within this distance of it (m).
-const AT_BASE_M: f64 = 0.02;
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Segment {
@@ -18,31 +17,11 @@ pub struct Segment {
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Event {
-    pub t: f64,
-    pub label: String,
-}
-
-#[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Timeline {
     pub phases: Vec<Segment>,
     pub support: Vec<Segment>,
     pub goals: Vec<Segment>,
     pub events: Vec<Event>,
-}
-
-/// The base nearest to `p` within [`AT_BASE_M`], by name.
-fn base_at<'w>(world: &'w World, p: &[f64; 3]) -> Option<&'w str> {
-    world
-        .bases
-        .iter()
-        .map(|b| {
-            let d = (b.position.coords - nalgebra::Vector3::from(*p)).norm();
-            (d, b.name.as_str())
-        })
-        .filter(|(d, _)| *d <= AT_BASE_M)
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, name)| name)
 }
 
 /// Segments of equal `key` over the ticks.
@@ -60,46 +39,6 @@ fn segments(ticks: &[Tick], key: impl Fn(&Tick) -> String) -> Vec<Segment> {
         }
     }
     out
-}
-
-/// The events between two successive ticks `a` and `b`, at `b`'s time: a magnet
-/// switched, an end latched on or unlatched from a base (named when within
-/// [`AT_BASE_M`]), a fault raised or cleared, a back-off or a stop begun. The
-/// timeline and the MCAP recording's event channel both take their events from here.
-pub fn events_between(a: &Tick, b: &Tick, world: &World) -> Vec<Event> {
-    let mut events = Vec::new();
-    for end in 0..2 {
-        if a.magnet_on[end] != b.magnet_on[end] {
-            let state = if b.magnet_on[end] { "on" } else { "off" };
-            events.push(Event {
-                t: b.t_s,
-                label: format!("end {end} magnet {state}"),
-            });
-        }
-        if a.latched[end] != b.latched[end] {
-            let base = base_at(world, &b.end_position[end]).unwrap_or("no base");
-            let label = if b.latched[end] {
-                format!("end {end} latched on {base}")
-            } else {
-                format!("end {end} unlatched from {base}")
-            };
-            events.push(Event { t: b.t_s, label });
-        }
-    }
-    if a.fault != b.fault {
-        let label = match b.fault {
-            DaemonFault::None => "fault cleared".to_string(),
-            kind => format!("fault: {}", kind.name()),
-        };
-        events.push(Event { t: b.t_s, label });
-    }
-    if a.phase != b.phase && matches!(b.phase, PhaseCode::BackOff | PhaseCode::Stopping) {
-        events.push(Event {
-            t: b.t_s,
-            label: b.phase.name().to_string(),
-        });
-    }
-    events
 }
 
 pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
@@ -149,6 +88,7 @@ pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use inchworm_protocol::DaemonFault;
 
     fn tick(t_s: f64, phase: PhaseCode, latched1: bool, end1: [f64; 3]) -> Tick {
         Tick {

@@ -9,7 +9,7 @@ use inchworm_recording::{RunRecording, Tick};
 use std::sync::Arc;
 
 /// A telemetry record as the tick the recording (and the replay page) reads
-/// (`telemetry_file::read_ticks` makes the same from the CSV).
+/// (`inchworm_recording::read_ticks` makes the same from the CSV).
 /// The codes were the loop's own, so they decode; a byte that did not would
 /// read as idle / no fault.
 pub fn tick_of(r: &TelemetryRecord) -> Tick {

@@ -354,7 +354,7 @@ mod tests {
         let mut out = format!("{CSV_HEADER}\n").into_bytes();
         write_row(&mut out, &r).unwrap();
         std::fs::write(&path, out).unwrap();
-        let ticks = inchworm_walk_page::telemetry_file::read_ticks(&path).unwrap();
+        let ticks = inchworm_recording::read_ticks(&path).unwrap();
         assert_eq!(ticks.len(), 1);
         let t = ticks[0];
         assert_eq!(
@@ -400,7 +400,7 @@ mod tests {
             let mut out = format!("{CSV_HEADER}\n").into_bytes();
             write_row(&mut out, &r).unwrap();
             std::fs::write(&path, out).unwrap();
-            let refused = inchworm_walk_page::telemetry_file::read_ticks(&path).unwrap_err();
+            let refused = inchworm_recording::read_ticks(&path).unwrap_err();
             assert!(
                 refused.to_string().ends_with(&format!("line 2: {message}")),
                 "{refused}"

@@ -1,10 +1,40 @@
 //! A run's `telemetry.csv` (written by armd's `telemetry` module), read by
 //! column name from the file's own header so that added columns do no harm.
-use crate::PageError;
+//! The recording, `record-convert` and the replay page (`inchworm-walk-page`)
+//! all read ticks from here; armd makes the same [`Tick`] from its records.
+use inchworm_kinematics::Pose;
 use inchworm_protocol::{DaemonFault, PhaseCode, UnknownCode};
-use std::path::Path;
+use nalgebra::{Quaternion, Translation3, UnitQuaternion};
+use std::path::{Path, PathBuf};
+use thiserror::Error;
 
-/// The columns the page uses, one per tick.
+/// Why a telemetry file could not be read.
+#[derive(Debug, Error)]
+pub enum TelemetryFileError {
+    #[error("cannot read {path}: {reason}")]
+    Read { path: PathBuf, reason: String },
+    #[error("{path}: no column `{column}` in the header")]
+    MissingColumn { path: PathBuf, column: String },
+    #[error("{path} line {line}: `{value}` in column `{column}` is not a number")]
+    BadNumber {
+        path: PathBuf,
+        line: usize,
+        column: String,
+        value: String,
+    },
+    #[error("{path} line {line}: `{value}` in column `{column}` is not a known code ({reason})")]
+    BadCode {
+        path: PathBuf,
+        line: usize,
+        column: String,
+        value: String,
+        reason: String,
+    },
+    #[error("{path}: no telemetry rows (the run recorded no tick)")]
+    Empty { path: PathBuf },
+}
+
+/// The columns a run's readers use, one per tick.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Tick {
     pub tick: u64,
@@ -30,9 +60,21 @@ pub struct Tick {
     pub fault: DaemonFault,
 }
 
+impl Tick {
+    /// DH frame 0 in the world: the record's end-0 position and (w, x, y, z) orientation.
+    pub fn frame0(&self) -> Pose {
+        let [x, y, z] = self.end_position[0];
+        let [qw, qx, qy, qz] = self.end0_orientation;
+        Pose::from_parts(
+            Translation3::new(x, y, z),
+            UnitQuaternion::from_quaternion(Quaternion::new(qw, qx, qy, qz)),
+        )
+    }
+}
+
 /// Every tick of the file, in order.
-pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
-    let text = std::fs::read_to_string(path).map_err(|e| PageError::Read {
+pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, TelemetryFileError> {
+    let text = std::fs::read_to_string(path).map_err(|e| TelemetryFileError::Read {
         path: path.to_path_buf(),
         reason: e.to_string(),
     })?;
@@ -42,7 +84,7 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
         header
             .iter()
             .position(|h| *h == name)
-            .ok_or_else(|| PageError::MissingColumn {
+            .ok_or_else(|| TelemetryFileError::MissingColumn {
                 path: path.to_path_buf(),
                 column: name.to_string(),
             })
@@ -74,14 +116,15 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
             continue;
         }
         let fields: Vec<&str> = line.split(',').collect();
-        let number = |i: usize| -> Result<f64, PageError> {
+        let number = |i: usize| -> Result<f64, TelemetryFileError> {
             let raw = fields.get(i).copied().unwrap_or("");
-            raw.parse::<f64>().map_err(|_| PageError::BadNumber {
-                path: path.to_path_buf(),
-                line: n + 2,
-                column: header[i].to_string(),
-                value: raw.to_string(),
-            })
+            raw.parse::<f64>()
+                .map_err(|_| TelemetryFileError::BadNumber {
+                    path: path.to_path_buf(),
+                    line: n + 2,
+                    column: header[i].to_string(),
+                    value: raw.to_string(),
+                })
         };
         // A wire code: a whole number that decodes as one of `T`'s codes.
         fn code<T: TryFrom<u8, Error = UnknownCode>>(value: f64) -> Result<T, String> {
@@ -90,21 +133,21 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
             }
             T::try_from(value as u8).map_err(|e| e.to_string())
         }
-        let bad_code = |i: usize, reason: String| PageError::BadCode {
+        let bad_code = |i: usize, reason: String| TelemetryFileError::BadCode {
             path: path.to_path_buf(),
             line: n + 2,
             column: header[i].to_string(),
             value: fields.get(i).copied().unwrap_or("").to_string(),
             reason,
         };
-        let array7 = |c: &[usize]| -> Result<[f64; 7], PageError> {
+        let array7 = |c: &[usize]| -> Result<[f64; 7], TelemetryFileError> {
             let mut out = [0.0; 7];
             for (o, &i) in out.iter_mut().zip(c) {
                 *o = number(i)?;
             }
             Ok(out)
         };
-        let point = |c: &[usize]| -> Result<[f64; 3], PageError> {
+        let point = |c: &[usize]| -> Result<[f64; 3], TelemetryFileError> {
             Ok([number(c[0])?, number(c[1])?, number(c[2])?])
         };
         ticks.push(Tick {
@@ -113,12 +156,13 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
                 // Parsed whole: monotonic nanoseconds exceed what an f64 holds exactly.
                 Some(i) => {
                     let raw = fields.get(i).copied().unwrap_or("");
-                    raw.parse::<u64>().map_err(|_| PageError::BadNumber {
-                        path: path.to_path_buf(),
-                        line: n + 2,
-                        column: header[i].to_string(),
-                        value: raw.to_string(),
-                    })?
+                    raw.parse::<u64>()
+                        .map_err(|_| TelemetryFileError::BadNumber {
+                            path: path.to_path_buf(),
+                            line: n + 2,
+                            column: header[i].to_string(),
+                            value: raw.to_string(),
+                        })?
                 }
                 None => 0,
             },
@@ -145,7 +189,7 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, PageError> {
         });
     }
     if ticks.is_empty() {
-        return Err(PageError::Empty {
+        return Err(TelemetryFileError::Empty {
             path: path.to_path_buf(),
         });
     }
