@@ -8,9 +8,11 @@ pub mod scripted_backend;
 pub mod walk_invariants;
 
 use std::collections::HashMap;
+use std::io::Read;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, ExitStatus, Output, Stdio};
 use std::sync::OnceLock;
+use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 fn workspace_manifest() -> PathBuf {
@@ -65,16 +67,41 @@ fn prebuilt(bin: &str) -> Option<PathBuf> {
     (built >= newest_source(&workspace)).then_some(path)
 }
 
-/// The binary `bin` of `package`: the one `cargo test --workspace` built if it
-/// is current, else built now (as when only this package's tests are run).
-fn build(package: &str, bin: &str) -> PathBuf {
+/// The test target this process is (`mcap_recording` for
+/// `target/debug/deps/mcap_recording-<hash>`), when it is an integration test of
+/// this package.
+fn this_test_target() -> Option<String> {
+    let exe = std::env::current_exe().ok()?;
+    let stem = exe.file_stem()?.to_str()?;
+    let (name, _hash) = stem.rsplit_once('-')?;
+    let file = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("tests")
+        .join(format!("{name}.rs"));
+    file.exists().then(|| name.to_string())
+}
+
+/// The binary `bin`: the one `cargo test --workspace` built if it is current,
+/// else built now (as when one test file runs after a source changed).
+///
+/// It is built as the workspace's test run builds it: `--workspace` with a test
+/// target (this one), so that features resolve over every member with the
+/// dev-dependencies, as for the test itself. `cargo build -p PACKAGE` resolved
+/// them for that package alone and compiled a second copy of the whole
+/// dependency tree (iceoryx2, rapier, zstd ...): ten minutes and more on a
+/// loaded machine, which is why the recording test once never finished.
+fn build(bin: &str) -> PathBuf {
     if let Some(path) = prebuilt(bin) {
         return path;
     }
-    eprintln!("{bin}: no current build beside the tests, building it");
+    eprintln!("{bin}: no current build beside the tests, building it (cargo build --workspace)");
+    let dev_target = match this_test_target() {
+        Some(name) => vec!["--test".to_string(), name],
+        None => vec!["--tests".to_string()],
+    };
     let run = escargot::CargoBuild::new()
         .manifest_path(workspace_manifest())
-        .package(package)
+        .arg("--workspace")
+        .args(dev_target)
         .bin(bin)
         .current_release()
         .run()
@@ -85,25 +112,25 @@ fn build(package: &str, bin: &str) -> PathBuf {
 /// Path of `armd`, built on first use.
 pub fn armd() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
-    P.get_or_init(|| build("inchworm-daemon", "armd"))
+    P.get_or_init(|| build("armd"))
 }
 
 /// Path of `armsim`, built on first use.
 pub fn armsim() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
-    P.get_or_init(|| build("inchworm-sim", "armsim"))
+    P.get_or_init(|| build("armsim"))
 }
 
 /// Path of `armhw` (the hardware-driver stub), built on first use.
 pub fn armhw() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
-    P.get_or_init(|| build("inchworm-hw", "armhw"))
+    P.get_or_init(|| build("armhw"))
 }
 
 /// Path of `armctl`, built on first use.
 pub fn armctl() -> &'static Path {
     static P: OnceLock<PathBuf> = OnceLock::new();
-    P.get_or_init(|| build("inchworm-client", "armctl"))
+    P.get_or_init(|| build("armctl"))
 }
 
 /// An instance name no other test or run uses.
@@ -119,8 +146,14 @@ pub struct Running {
 
 impl Running {
     pub fn spawn(name: &str, program: &Path, args: &[&str]) -> Running {
-        let child = Command::new(program)
-            .args(args)
+        let mut command = Command::new(program);
+        command.args(args);
+        Running::spawn_command(name, &mut command)
+    }
+
+    /// Starts `command` (stdin closed, stdout and stderr piped).
+    pub fn spawn_command(name: &str, command: &mut Command) -> Running {
+        let child = command
             .stdin(Stdio::null())
             .stdout(Stdio::piped())
             .stderr(Stdio::piped())
@@ -142,30 +175,41 @@ impl Running {
         unsafe { libc::kill(self.pid(), signal) };
     }
 
-    /// Waits up to `limit` for the exit; kills on overrun and panics.
+    /// Waits up to `limit` for the exit; kills on overrun and panics. Both
+    /// pipes are read while the child runs, so a child that writes more than a
+    /// pipe holds (64 KiB) is not held up until the limit.
     pub fn wait_with_output(mut self, limit: Duration) -> (ExitStatus, String, String) {
         let mut child = self.child.take().expect("running");
+        fn drain(pipe: Option<impl Read + Send + 'static>) -> JoinHandle<String> {
+            std::thread::spawn(move || {
+                let mut bytes = Vec::new();
+                if let Some(mut pipe) = pipe {
+                    let _ = pipe.read_to_end(&mut bytes);
+                }
+                String::from_utf8_lossy(&bytes).into_owned()
+            })
+        }
+        let (stdout, stderr) = (drain(child.stdout.take()), drain(child.stderr.take()));
         let start = Instant::now();
-        loop {
-            if let Some(_status) = child.try_wait().expect("try_wait") {
-                let out = child.wait_with_output().expect("output");
-                return (
-                    out.status,
-                    String::from_utf8_lossy(&out.stdout).into(),
-                    String::from_utf8_lossy(&out.stderr).into(),
-                );
+        let status = loop {
+            if let Some(status) = child.try_wait().expect("try_wait") {
+                break Some(status);
             }
             if start.elapsed() > limit {
                 let _ = child.kill();
-                let out = child.wait_with_output().expect("output");
-                panic!(
-                    "{} did not exit within {limit:?}\nstdout:\n{}\nstderr:\n{}",
-                    self.name,
-                    String::from_utf8_lossy(&out.stdout),
-                    String::from_utf8_lossy(&out.stderr)
-                );
+                let _ = child.wait();
+                break None;
             }
             std::thread::sleep(Duration::from_millis(20));
+        };
+        let stdout = stdout.join().expect("stdout reader");
+        let stderr = stderr.join().expect("stderr reader");
+        match status {
+            Some(status) => (status, stdout, stderr),
+            None => panic!(
+                "{} did not exit within {limit:?}\nstdout:\n{stdout}\nstderr:\n{stderr}",
+                self.name
+            ),
         }
     }
 }
@@ -181,7 +225,14 @@ impl Drop for Running {
 
 /// Runs a command to completion within `limit`.
 pub fn run(program: &Path, args: &[&str], limit: Duration) -> Output {
-    let r = Running::spawn(&program.display().to_string(), program, args);
+    let mut command = Command::new(program);
+    command.args(args);
+    run_command(&mut command, &program.display().to_string(), limit)
+}
+
+/// Runs `command` (named `name` in a failure) to completion within `limit`.
+pub fn run_command(command: &mut Command, name: &str, limit: Duration) -> Output {
+    let r = Running::spawn_command(name, command);
     let (status, stdout, stderr) = r.wait_with_output(limit);
     Output {
         status,

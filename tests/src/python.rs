@@ -5,6 +5,12 @@
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::sync::OnceLock;
+use std::time::Duration;
+
+/// Making the venv: pip fetches three packages and their dependencies from PyPI
+/// (about 30 s on a quiet network); a stalled mirror fails the test here
+/// instead of holding it.
+const VENV_LIMIT: Duration = Duration::from_secs(600);
 
 fn python_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("python")
@@ -20,11 +26,13 @@ pub fn venv_python() -> &'static Path {
             .join("..")
             .join("target")
             .join("python-venv");
-        let out = Command::new("bash")
-            .arg(&script)
-            .env("INCHWORM_PYTHON_VENV", &venv)
-            .output()
-            .expect("bash runs tests/python/venv.sh");
+        let out = crate::run_command(
+            Command::new("bash")
+                .arg(&script)
+                .env("INCHWORM_PYTHON_VENV", &venv),
+            "tests/python/venv.sh",
+            VENV_LIMIT,
+        );
         assert!(
             out.status.success(),
             "tests/python/venv.sh failed (it needs python3 with venv and pip, and PyPI):\n{}",
@@ -34,11 +42,14 @@ pub fn venv_python() -> &'static Path {
     })
 }
 
-/// Runs `tests/python/SCRIPT ARGS...` with the venv's python.
-pub fn run_script(script: &str, args: &[&str]) -> Output {
-    Command::new(venv_python())
-        .arg(python_dir().join(script))
-        .args(args)
-        .output()
-        .expect("the venv's python runs")
+/// Runs `tests/python/SCRIPT ARGS...` with the venv's python; killed (and the
+/// test failed) past `limit`.
+pub fn run_script(script: &str, args: &[&str], limit: Duration) -> Output {
+    crate::run_command(
+        Command::new(venv_python())
+            .arg(python_dir().join(script))
+            .args(args),
+        script,
+        limit,
+    )
 }
