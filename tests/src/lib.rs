@@ -98,15 +98,23 @@ fn build(bin: &str) -> PathBuf {
         Some(name) => vec!["--test".to_string(), name],
         None => vec!["--tests".to_string()],
     };
-    let run = escargot::CargoBuild::new()
+    let messages = escargot::CargoBuild::new()
         .manifest_path(workspace_manifest())
         .arg("--workspace")
         .args(dev_target)
         .bin(bin)
         .current_release()
-        .run()
+        .exec()
         .unwrap_or_else(|e| panic!("building {bin}: {e}"));
-    run.path().to_path_buf()
+    // Read to the end: a failed build is an error after the last message. The
+    // binary is where the workspace build puts it (a test target of the same
+    // name in another package may build that package's binaries too).
+    for message in messages {
+        message.unwrap_or_else(|e| panic!("building {bin}: {e}"));
+    }
+    let path = profile_dir().expect("the test binary's folder").join(bin);
+    assert!(path.exists(), "cargo built no {}", path.display());
+    path
 }
 
 /// Path of `armd`, built on first use.
