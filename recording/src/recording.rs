@@ -87,6 +87,22 @@ pub enum RecordingError {
         #[source]
         source: std::io::Error,
     },
+    #[error("cannot rename the finished {from} to {to}: {source}")]
+    Rename {
+        from: PathBuf,
+        to: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// Where a recording is written until it is finished: `run.mcap.part` beside
+/// `run.mcap`, renamed into place by `finish`, so that `run.mcap` is whole or
+/// absent at every moment.
+pub fn partial_path(path: &Path) -> PathBuf {
+    let mut name = path.file_name().unwrap_or_default().to_os_string();
+    name.push(".part");
+    path.with_file_name(name)
 }
 
 /// How a tick's CLOCK_MONOTONIC stamp becomes a log time (ns since the epoch).
@@ -158,7 +174,9 @@ struct Channels {
 /// A recording being written. Every `record` after a failure is counted, not
 /// written; `finish` reports the first failure.
 pub struct RunRecording {
+    /// The finished file's name; written as [`partial_path`] until then.
     path: PathBuf,
+    partial: PathBuf,
     writer: Option<mcap::Writer<BufWriter<File>>>,
     file: File,
     channels: Channels,
@@ -186,22 +204,25 @@ fn json_schema(title: &str, properties: serde_json::Value) -> Vec<u8> {
 }
 
 impl RunRecording {
-    /// Creates `path` with its schemas and channels. `max_bytes` bounds the file:
-    /// past it, ticks are counted as skipped (the statics and attachments still go in).
+    /// Creates the recording that `finish` makes `path` (written as
+    /// [`partial_path`] until then), with its schemas and channels. `max_bytes`
+    /// bounds the file: past it, ticks are counted as skipped (the statics and
+    /// attachments still go in).
     pub fn create(
         path: &Path,
         setup: &RecordingSetup<'_>,
         clock: Clock,
         max_bytes: Option<u64>,
     ) -> Result<RunRecording, RecordingError> {
+        let partial = partial_path(path);
         let create_error = |source| RecordingError::Create {
-            path: path.to_path_buf(),
+            path: partial.clone(),
             source,
         };
-        let file = File::create(path).map_err(create_error)?;
+        let file = File::create(&partial).map_err(create_error)?;
         let probe = file.try_clone().map_err(create_error)?;
         let write_error = |source| RecordingError::Write {
-            path: path.to_path_buf(),
+            path: partial.clone(),
             source,
         };
         let options = mcap::WriteOptions::new()
@@ -279,6 +300,7 @@ impl RunRecording {
             .map_err(write_error)?;
         Ok(RunRecording {
             path: path.to_path_buf(),
+            partial: partial.clone(),
             writer: Some(writer),
             file: probe,
             channels,
@@ -333,7 +355,7 @@ impl RunRecording {
                 data,
             )
             .map_err(|source| RecordingError::Write {
-                path: self.path.clone(),
+                path: self.partial.clone(),
                 source,
             })
     }
@@ -534,9 +556,9 @@ impl RunRecording {
     }
 
     /// Attaches the arm and world files and the run folder's histograms and
-    /// `summary.json` (those present), writes the summary and closes the file.
-    /// A recording that failed is removed (a file is whole or absent) and its
-    /// first failure returned.
+    /// `summary.json` (those present), writes the summary, closes the file and
+    /// renames it into place (replacing a recording there). A recording that
+    /// failed is removed (a file is whole or absent) and its first failure returned.
     pub fn finish(mut self, run_folder: &Path) -> Result<FinishedRecording, RecordingError> {
         if self.previous.is_none() && self.writer.is_some() {
             // A run without a tick still says what it was of.
@@ -599,11 +621,21 @@ impl RunRecording {
             }
             let result = result.and_then(|()| writer.finish().map(|_| ()));
             if let Err(source) = result {
-                let path = self.path.clone();
+                let path = self.partial.clone();
                 self.fail(RecordingError::Write { path, source });
             }
         }
+        // Dropping the writer flushes its buffer: the file is complete after this.
         self.writer = None;
+        if self.failure.is_none() {
+            if let Err(source) = std::fs::rename(&self.partial, &self.path) {
+                self.fail(RecordingError::Rename {
+                    from: self.partial.clone(),
+                    to: self.path.clone(),
+                    source,
+                });
+            }
+        }
         match self.failure.take() {
             None => Ok(FinishedRecording {
                 path: self.path.clone(),
@@ -611,7 +643,7 @@ impl RunRecording {
                 skipped: self.skipped,
             }),
             Some(error) => {
-                let _ = std::fs::remove_file(&self.path);
+                let _ = std::fs::remove_file(&self.partial);
                 Err(error)
             }
         }
@@ -737,6 +769,35 @@ mod tests {
             .chunk_indexes
             .iter()
             .all(|c| c.compression == "zstd"));
+    }
+
+    #[test]
+    fn a_recording_is_written_beside_its_name_and_renamed_when_finished() {
+        let dir = tempfile::tempdir().unwrap();
+        let model = ArmModel::preset("default").unwrap();
+        let world = World::preset("default").unwrap();
+        let setup = RecordingSetup {
+            instance: "test",
+            model: &model,
+            world: &world,
+            rate_hz: 1000.0,
+        };
+        let path = dir.path().join(RECORDING_FILE);
+        std::fs::write(&path, b"an older recording").unwrap();
+        let mut recording =
+            RunRecording::create(&path, &setup, Clock::starting_at(0, 0), None).unwrap();
+        for k in 0..3000 {
+            recording.record(&tick(k, PhaseCode::Idle));
+        }
+        let partial = partial_path(&path);
+        assert_eq!(partial.file_name().unwrap(), "run.mcap.part");
+        assert!(partial.exists());
+        assert_eq!(std::fs::read(&path).unwrap(), b"an older recording");
+        recording.finish(dir.path()).unwrap();
+        assert!(!partial.exists());
+        let bytes = std::fs::read(&path).unwrap();
+        let magic = b"\x89MCAP0\r\n";
+        assert!(bytes.starts_with(magic) && bytes.ends_with(magic));
     }
 
     #[test]
