@@ -11,6 +11,7 @@ mod daemon_link;
 mod demo;
 mod goal_commands;
 mod hosted_station;
+mod metrics;
 mod offline;
 mod plan_commands;
 mod record_convert;
@@ -104,6 +105,9 @@ enum Command {
     /// Serve the live 3D view of a running daemon in the browser; give --arm and --world the
     /// daemon's.
     View(view::ViewArgs),
+    /// Serve a running daemon's figures for Prometheus (`GET /metrics`, OpenMetrics text) on
+    /// 127.0.0.1: loop ticks, missed deadlines, goals by outcome, faults, backend health.
+    Metrics(metrics::MetricsArgs),
 }
 
 fn main() {
@@ -115,7 +119,7 @@ fn main() {
     }
     if !matches!(
         cli.command,
-        Command::Demo(_) | Command::Bench(_) | Command::View(_)
+        Command::Demo(_) | Command::Bench(_) | Command::View(_) | Command::Metrics(_)
     ) {
         exit_quietly_on_a_closed_pipe();
     }
@@ -176,6 +180,10 @@ fn main() {
         Command::View(mut args) => {
             args.instance = daemon();
             report(view::run(&args))
+        }
+        Command::Metrics(mut args) => {
+            args.instance = daemon();
+            report(metrics::run(&args))
         }
     };
     std::process::exit(code);

@@ -6,7 +6,7 @@
 //! run's token in its path. The daemon has one subscriber (this process),
 //! however many pages watch; a page that goes away or stops reading ends its
 //! own thread only.
-mod bounded_server;
+pub(crate) mod bounded_server;
 mod event_stream;
 mod live_status;
 mod request_gate;
