@@ -359,9 +359,10 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         }
         if let Some(n) = stalled_for {
             // Ahead of the stalled arm by no more than the late bound's travel plus the
-            // distance to rest when the clock slows as fast as the hold share lets the most
-            // constrained joint (from the fastest speeds since the stall; a tenth more for
-            // the plan's own acceleration under it).
+            // fastest speed since the stall for the time the hold share takes to bring the
+            // most constrained joint to rest from it (not half that: the plan's own
+            // acceleration under the slowing clock is of the same share, so the speed need
+            // not fall linearly). Without the slowing it would run on for the whole stall.
             for j in 0..7 {
                 speeds_at_stall[j] = speeds_at_stall[j].abs().max(s.qd[j].abs());
             }
@@ -370,7 +371,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
                 .fold(0.0, f64::max);
             for j in 0..7 {
                 let v = speeds_at_stall[j];
-                let bound = (late_bound_ticks + 1) as f64 * DT * v + 1.1 * v * time_to_rest / 2.0;
+                let bound = (late_bound_ticks + 1) as f64 * DT * v + v * time_to_rest;
                 let ahead = (s.q[j] - measured.q[j]).abs();
                 assert!(
                     ahead <= bound + 1e-3,

@@ -13,6 +13,14 @@
 //! tells how slow the step must go. The links' own inertia is left to the
 //! margin (the default arm's 4 kg against the payload's tens to thousands).
 //!
+//! The motors are held to the same account: the torque each joint must give
+//! to accelerate the payload along the plan (`J^T m a`, from the same samples)
+//! stays within [`MOTOR_LOAD_MARGIN`] of [`MOTOR_TORQUE_RATING_NM`], so a motor
+//! always has torque left to catch up with a lagging arm or to stop it. A step
+//! the latch could carry but the motors could not follow (the motors saturate,
+//! the payload runs away from the setpoint, and the hold that follows tears
+//! the latch) is slowed by this term.
+//!
 //! A hold uses the same bound: the daemon's fault holds decelerate each joint
 //! within the acceleration the step was timed with ([`StepPlan::timing_fraction`]),
 //! from a speed the step never exceeds, so a hold's payload load is within
@@ -20,7 +28,7 @@
 //! never accepted.
 use crate::step_plan::{PlanError, Planner, StepPlan};
 use crate::tuning::StepTuning;
-use inchworm_kinematics::{ArmEnd, Chain, JointLimits, JointVector, JOINTS};
+use inchworm_kinematics::{jacobian, ArmEnd, Chain, JointLimits, JointVector, JOINTS};
 use nalgebra::Vector3;
 use thiserror::Error;
 
@@ -58,6 +66,47 @@ pub const LATCH_RATING: LatchLoad = LatchLoad {
 /// a tracking transient, a hold that starts from a lagging arm).
 pub const LATCH_LOAD_MARGIN: f64 = 0.5;
 
+/// The peak torque each joint motor gives (N m): a compact harmonic-drive
+/// joint's. The physics backend's motors saturate at exactly this.
+pub const MOTOR_TORQUE_RATING_NM: f64 = 30.0;
+
+/// Fraction of [`MOTOR_TORQUE_RATING_NM`] the payload's planned acceleration
+/// may take from any joint: the rest is for catching up with a lagging arm
+/// and for stopping it in a hold.
+pub const MOTOR_LOAD_MARGIN: f64 = 0.5;
+
+/// What a payload asks of the arm along a step: the load on the support
+/// latch and the largest torque any joint must give to carry it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PayloadLoad {
+    pub latch: LatchLoad,
+    pub motor_torque_nm: f64,
+}
+
+impl PayloadLoad {
+    const NONE: PayloadLoad = PayloadLoad {
+        latch: LatchLoad {
+            force_n: 0.0,
+            torque_nm: 0.0,
+        },
+        motor_torque_nm: 0.0,
+    };
+
+    /// How far beyond its margin the load goes on the latch or on a motor,
+    /// whichever is more: at most 1 when the step may go at this timing.
+    pub fn use_of_margins(&self) -> f64 {
+        (self.latch.fraction_of(&LATCH_RATING) / LATCH_LOAD_MARGIN)
+            .max(self.motor_torque_nm / MOTOR_TORQUE_RATING_NM / MOTOR_LOAD_MARGIN)
+    }
+
+    fn max(self, other: PayloadLoad) -> PayloadLoad {
+        PayloadLoad {
+            latch: self.latch.max(other.latch),
+            motor_torque_nm: self.motor_torque_nm.max(other.motor_torque_nm),
+        }
+    }
+}
+
 /// The slowest a step may be timed, as a fraction of the joint-limit fraction
 /// it is planned with at full speed (accelerations scale with it, speeds at
 /// least as much). Slower than this a 5 cm approach takes tens of seconds
@@ -67,46 +116,52 @@ pub const SLOWEST_TIMING_FRACTION: f64 = 0.01;
 
 /// A payload no admissible slowing keeps within the latch's rating.
 #[derive(Debug, Clone, Copy, PartialEq, Error)]
-#[error("a payload of {payload_kg:.0} kg loads the support latch with {force_n:.0} N and {torque_nm:.0} N m at full speed; within {margin:.0}% of its rating ({rated_force_n:.0} N, {rated_torque_nm:.0} N m) the step would have to go below {slowest:.2} of its timing")]
+#[error("a payload of {payload_kg:.0} kg loads the support latch with {force_n:.0} N and {torque_nm:.0} N m, and a joint motor with {motor_torque_nm:.0} N m, at full speed; within {margin:.0}% of the latch's rating ({rated_force_n:.0} N, {rated_torque_nm:.0} N m) and {motor_margin:.0}% of the motors' ({rated_motor_nm:.0} N m) the step would have to go below {slowest:.2} of its timing")]
 pub struct PayloadTooHeavy {
     pub payload_kg: f64,
     pub force_n: f64,
     pub torque_nm: f64,
+    pub motor_torque_nm: f64,
     pub margin: f64,
     pub rated_force_n: f64,
     pub rated_torque_nm: f64,
+    pub motor_margin: f64,
+    pub rated_motor_nm: f64,
     pub slowest: f64,
 }
 
 /// The peak load a `payload_kg` point mass at end 1 puts on the latch of
-/// `support` along `path` (joints every `dt`, in `chain`, rooted at the
-/// support). Zero when end 1 is the support (the payload sits on the latch).
+/// `support` and on the joint motors along `path` (joints every `dt`, in
+/// `chain`, rooted at the support). Zero when end 1 is the support (the
+/// payload sits on the latch).
 pub fn payload_load(
     chain: &Chain,
     support: ArmEnd,
     payload_kg: f64,
     path: impl IntoIterator<Item = JointVector>,
     dt: f64,
-) -> LatchLoad {
-    let mut peak = LatchLoad {
-        force_n: 0.0,
-        torque_nm: 0.0,
-    };
+) -> PayloadLoad {
+    let mut peak = PayloadLoad::NONE;
     if payload_kg <= 0.0 || support == ArmEnd::End1 {
         return peak;
     }
-    let mut window: [Option<Vector3<f64>>; 2] = [None, None];
+    let mut window: [Option<(JointVector, Vector3<f64>)>; 2] = [None, None];
     for q in path {
         let p = chain.fk(&q).translation.vector;
-        if let [Some(a), Some(b)] = window {
+        if let [Some((_, a)), Some((q_mid, b))] = window {
             let acceleration = (p - 2.0 * b + a) / (dt * dt);
             let force = acceleration * payload_kg;
-            peak = peak.max(LatchLoad {
-                force_n: force.norm(),
-                torque_nm: b.cross(&force).norm(),
+            // The torque each joint gives to push the payload with `force`.
+            let torques = jacobian(chain, &q_mid).fixed_rows::<3>(0).transpose() * force;
+            peak = peak.max(PayloadLoad {
+                latch: LatchLoad {
+                    force_n: force.norm(),
+                    torque_nm: b.cross(&force).norm(),
+                },
+                motor_torque_nm: torques.amax(),
             });
         }
-        window = [window[1], Some(p)];
+        window = [window[1], Some((q, p))];
     }
     peak
 }
@@ -118,7 +173,7 @@ pub fn step_load(
     payload_kg: f64,
     step: &StepPlan,
     dt: f64,
-) -> LatchLoad {
+) -> PayloadLoad {
     let support = step.before.support;
     let load = |path: Vec<JointVector>| payload_load(chain, support, payload_kg, path, dt);
     let retreat = step
@@ -166,24 +221,30 @@ pub fn timed_for_payload(
 /// How much slower than `tuning` a step whose payload load at full speed is
 /// `at_full_speed` must be timed: the factor on its joint-limit fraction and
 /// Cartesian accelerations (speeds get its square root), 1 when none is
-/// needed; refused below [`SLOWEST_TIMING_FRACTION`].
-pub fn timing_fraction(at_full_speed: LatchLoad, payload_kg: f64) -> Result<f64, PayloadTooHeavy> {
-    let allowed = LATCH_LOAD_MARGIN;
-    let used = at_full_speed.fraction_of(&LATCH_RATING);
-    if used <= allowed {
+/// needed; refused below [`SLOWEST_TIMING_FRACTION`]. The latch's and the
+/// motors' margins both bound it, and the tighter one sets it.
+pub fn timing_fraction(
+    at_full_speed: PayloadLoad,
+    payload_kg: f64,
+) -> Result<f64, PayloadTooHeavy> {
+    let used = at_full_speed.use_of_margins();
+    if used <= 1.0 {
         return Ok(1.0);
     }
     // 1% under the margin: a path timed exactly at it lands on it, give or
     // take the sampling.
-    let fraction = 0.99 * allowed / used;
+    let fraction = 0.99 / used;
     if fraction < SLOWEST_TIMING_FRACTION {
         return Err(PayloadTooHeavy {
             payload_kg,
-            force_n: at_full_speed.force_n,
-            torque_nm: at_full_speed.torque_nm,
-            margin: allowed * 100.0,
+            force_n: at_full_speed.latch.force_n,
+            torque_nm: at_full_speed.latch.torque_nm,
+            motor_torque_nm: at_full_speed.motor_torque_nm,
+            margin: LATCH_LOAD_MARGIN * 100.0,
             rated_force_n: LATCH_RATING.force_n,
             rated_torque_nm: LATCH_RATING.torque_nm,
+            motor_margin: MOTOR_LOAD_MARGIN * 100.0,
+            rated_motor_nm: MOTOR_TORQUE_RATING_NM,
             slowest: SLOWEST_TIMING_FRACTION,
         });
     }
@@ -227,7 +288,7 @@ mod tests {
         (model, step)
     }
 
-    fn load_of(model: &ArmModel, step: &StepPlan) -> LatchLoad {
+    fn load_of(model: &ArmModel, step: &StepPlan) -> PayloadLoad {
         let chain = Chain::new(model, step.before.support);
         step_load(&chain, &model.limits, model.payload_kg, step, 1e-3)
     }
@@ -237,7 +298,7 @@ mod tests {
         let (model, step) = plan(0.0);
         let step = step.unwrap();
         assert_eq!(step.timing_fraction, 1.0);
-        assert_eq!(load_of(&model, &step).force_n, 0.0);
+        assert_eq!(load_of(&model, &step), PayloadLoad::NONE);
     }
 
     #[test]
@@ -251,14 +312,18 @@ mod tests {
             at_full.payload_kg = kg;
             let full_load = load_of(&at_full, &light);
             assert!(
-                full_load.fraction_of(&LATCH_RATING) > LATCH_LOAD_MARGIN,
+                full_load.latch.fraction_of(&LATCH_RATING) > LATCH_LOAD_MARGIN,
                 "precondition: {kg} kg at full speed loads the latch beyond the margin: {full_load:?}"
             );
             assert!(heavy.timing_fraction < 1.0, "{kg} kg: slowed");
             let load = load_of(&model, &heavy);
             assert!(
-                load.fraction_of(&LATCH_RATING) <= LATCH_LOAD_MARGIN,
+                load.latch.fraction_of(&LATCH_RATING) <= LATCH_LOAD_MARGIN,
                 "{kg} kg: {load:?} within {LATCH_LOAD_MARGIN} of {LATCH_RATING:?}"
+            );
+            assert!(
+                load.motor_torque_nm <= MOTOR_LOAD_MARGIN * MOTOR_TORQUE_RATING_NM,
+                "{kg} kg: {load:?} within {MOTOR_LOAD_MARGIN} of {MOTOR_TORQUE_RATING_NM} N m"
             );
             assert!(heavy.motion_duration() > light.motion_duration());
             assert!(
@@ -270,6 +335,51 @@ mod tests {
                 "same latch pose"
             );
         }
+    }
+
+    /// The payload whose latch load at full speed is within the latch's margin but
+    /// whose joint torques are not: the motors' term alone slows its step.
+    #[test]
+    fn a_payload_the_latch_carries_but_the_motors_cannot_follow_is_slowed_for_the_motors() {
+        let (_, light) = plan(0.0);
+        let light = light.unwrap();
+        let unit = {
+            let mut model = ArmModel::preset("default").unwrap();
+            model.payload_kg = 1.0;
+            load_of(&model, &light)
+        };
+        // Loads scale with the mass: find one the latch takes and the motors do not.
+        let latch_kg = LATCH_LOAD_MARGIN / unit.latch.fraction_of(&LATCH_RATING);
+        let motor_kg = MOTOR_LOAD_MARGIN * MOTOR_TORQUE_RATING_NM / unit.motor_torque_nm;
+        assert!(
+            motor_kg < latch_kg,
+            "on the default step the motors bind first: {motor_kg:.1} kg against the latch's {latch_kg:.1} kg ({unit:?})"
+        );
+        let kg = 0.5 * (motor_kg + latch_kg);
+        let (model, heavy) = plan(kg);
+        let heavy = heavy.unwrap();
+        assert!(heavy.timing_fraction < 1.0, "{kg:.1} kg: slowed");
+        let load = load_of(&model, &heavy);
+        assert!(
+            load.motor_torque_nm <= MOTOR_LOAD_MARGIN * MOTOR_TORQUE_RATING_NM,
+            "{kg:.1} kg: {load:?}"
+        );
+        // And the motors' term is what slowed it: the latch alone would have let it go.
+        assert!(timing_fraction(
+            PayloadLoad {
+                motor_torque_nm: 0.0,
+                ..load_of(
+                    &{
+                        let mut m = model.clone();
+                        m.payload_kg = kg;
+                        m
+                    },
+                    &light
+                )
+            },
+            kg
+        )
+        .is_ok_and(|f| f == 1.0));
     }
 
     #[test]

@@ -2,9 +2,13 @@
 //! with the demo over the real binaries. Each step succeeds or aborts (never a torn
 //! latch), no telemetry row has both ends unlatched, and what the user is told matches
 //! the telemetry. 2000 kg is beyond what an arm file may carry (1000 kg): refused at
-//! start, naming `payload_kg`.
+//! start, naming `payload_kg`. The planner slows a heavy payload's step until both the
+//! support latch and the joint motors carry it within their margins
+//! (`planner/src/latch_load.rs`), so a payload up to 1000 kg walks, slowly; a step that
+//! still falls behind aborts as a tracking error with the arm on its support.
 //!
-//! CI runs the heaviest few (`cargo test -p inchworm-tests --test payload_sweep`); the
+//! CI runs 200 kg (the payload that tore the latch before the motors were counted) and
+//! the heaviest (`cargo test -p inchworm-tests --test payload_sweep`); the
 //! whole sweep is `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
 use inchworm_tests::{armctl, run, run_demo, text, unique_instance, Telemetry};
 use std::time::Duration;
@@ -12,10 +16,10 @@ use std::time::Duration;
 /// Every payload of the sweep (kg).
 const SWEEP_KG: [u32; 9] = [0, 50, 100, 200, 300, 500, 700, 1000, 2000];
 /// The ones CI runs.
-const CI_KG: [u32; 3] = [500, 1000, 2000];
+const CI_KG: [u32; 3] = [200, 1000, 2000];
 
 #[test]
-fn the_heaviest_payloads_succeed_or_abort_on_a_latch() {
+fn the_payload_that_tore_and_the_heaviest_succeed_or_abort_on_a_latch() {
     for kg in CI_KG {
         walk_with_payload(kg);
     }
@@ -138,7 +142,14 @@ fn walk_with_payload(kg: u32) {
     }
     let outcomes: Vec<String> = steps
         .iter()
-        .map(|s| format!("{} ({})", s["outcome"], s["reason"]))
+        .map(|s| {
+            format!(
+                "{} in {:.1} s ({})",
+                s["outcome"],
+                s["duration_s"].as_f64().unwrap_or(f64::NAN),
+                s["reason"]
+            )
+        })
         .collect();
     println!(
         "payload {kg} kg: {}; {} telemetry rows, every one on a latch",

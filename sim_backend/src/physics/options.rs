@@ -1,7 +1,7 @@
 //! How the physics model is tuned, with defaults and where they come from;
 //! the masses are the arm model's (`inchworm_kinematics::link_mass`).
 use inchworm_kinematics::{ArmModel, LinkMass, JOINTS};
-use inchworm_planner::latch_load::LATCH_RATING;
+use inchworm_planner::latch_load::{LATCH_RATING, MOTOR_TORQUE_RATING_NM};
 
 /// Tuning and physical constants of [`crate::PhysicsBackend`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -36,8 +36,9 @@ impl PhysicsOptions {
     pub const DEFAULT_STIFFNESS: f64 = 2000.0;
     /// Default damping: 100 N m s/rad (zeta about 1.4 about joint 1).
     pub const DEFAULT_DAMPING: f64 = 100.0;
-    /// Default torque limit: 30 N m, the peak of a compact harmonic-drive joint.
-    pub const DEFAULT_TORQUE_LIMIT: f64 = 30.0;
+    /// Default torque limit: the motors' rating the planner plans against
+    /// (30 N m, the peak of a compact harmonic-drive joint).
+    pub const DEFAULT_TORQUE_LIMIT: f64 = MOTOR_TORQUE_RATING_NM;
     /// Default holding force: the latch's rating (300 N, an electromagnet
     /// holding about 30 kg-force, a 40 mm holding magnet's), far above what
     /// 30 N m motors can pull on a 0.3 m lever (100 N), so motion never breaks
