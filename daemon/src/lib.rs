@@ -42,6 +42,7 @@ pub mod rt {
 pub mod service {
     pub mod command_service;
     pub mod planning_worker;
+    pub mod systemd_notify;
 }
 
 /// What a run writes: telemetry, latency histograms, the run folder, the stance record.

@@ -1,44 +1,11 @@
 //! Headless Chromium (Debian's `chromium` package) driven by its command line:
 //! `--dump-dom` for the page's DOM after it ran, `--screenshot` for a PNG,
 //! `--enable-logging=stderr` for the console. A missing browser is installed
-//! once with apt-get when this runs as root (as on the project's machines and
-//! in CI); otherwise the test that needs it fails, saying what to install.
+//! once with apt-get when this runs as root (`debian_tool`); otherwise the test
+//! that needs it fails, saying what to install.
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
-
-fn chromium_on_path() -> Option<PathBuf> {
-    std::env::var_os("PATH").and_then(|paths| {
-        std::env::split_paths(&paths)
-            .map(|d| d.join("chromium"))
-            .find(|p| p.is_file())
-    })
-}
-
-/// Installs Debian's `chromium` package, once per test process, if this runs as root.
-fn install_chromium() -> Option<PathBuf> {
-    static TRIED: std::sync::OnceLock<Option<PathBuf>> = std::sync::OnceLock::new();
-    TRIED
-        .get_or_init(|| {
-            // SAFETY: geteuid has no preconditions.
-            if unsafe { libc::geteuid() } != 0 {
-                return None;
-            }
-            eprintln!("chromium not found: installing Debian's `chromium` package with apt-get");
-            let apt = |args: &[&str]| {
-                Command::new("apt-get")
-                    .args(args)
-                    .env("DEBIAN_FRONTEND", "noninteractive")
-                    .stdin(Stdio::null())
-                    .status()
-                    .is_ok_and(|s| s.success())
-            };
-            let _ = apt(&["update", "-qq"]);
-            apt(&["install", "-y", "-qq", "chromium"]);
-            chromium_on_path()
-        })
-        .clone()
-}
 
 /// The browser: `$CHROMIUM`, else `chromium` on the PATH, else installed with
 /// apt-get when running as root. Panics with what to install.
@@ -46,8 +13,7 @@ pub fn chromium() -> PathBuf {
     if let Some(p) = std::env::var_os("CHROMIUM") {
         return PathBuf::from(p);
     }
-    let found = chromium_on_path().or_else(install_chromium);
-    found.unwrap_or_else(|| {
+    crate::debian_tool::find_or_install("chromium", "chromium").unwrap_or_else(|| {
         panic!(
             "headless Chromium is needed for this test and was not found: install Debian's \
              `chromium` package (apt-get install -y chromium; .ci/run does this), or set \

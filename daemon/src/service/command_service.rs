@@ -11,6 +11,7 @@ use crate::r#loop::goals_and_state::{GoalHandoff, Handoff, LoopEvent, LoopSnapsh
 use crate::r#loop::step_machine::GoalEnd;
 use crate::records::stance_record::{self, StanceRecord};
 use crate::service::planning_worker::{PlanRequest, PlanningWorker};
+use crate::service::systemd_notify::Notifier;
 use inchworm_planner::step_plan::{PlanError, Planner, WalkPlan};
 use inchworm_protocol::{
     goal_id, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
@@ -79,10 +80,19 @@ pub fn run(
         planning: None,
         own_events: Vec::new(),
     };
+    let mut systemd = Notifier::from_env();
+    let mut stopping_told = false;
     let mut last_status = Instant::now() - STATUS_PERIOD;
     while !handoff.loop_finished.load(Ordering::Acquire) {
         let _ = server.wait_for_requests(Duration::from_millis(2));
         service.refresh();
+        if let Some(s) = &service.latest {
+            systemd.observe(s);
+        }
+        if !stopping_told && shutdown.load(Ordering::Acquire) {
+            stopping_told = true;
+            systemd.stopping();
+        }
         if let Ok(held) = server.serve_pending_or_hold(|cmd| service.handle(cmd)) {
             service.hold(held);
         }
