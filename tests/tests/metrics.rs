@@ -1,8 +1,9 @@
 //! `armctl metrics` beside armsim and armd: the goals counted by outcome (one
 //! step that succeeds, one stopped midway), the loop's ticks, the backend's health,
 //! and the exposition accepted by a checker the project did not write,
-//! `promtool check metrics` (Debian's `prometheus` package; `.ci/run` installs it).
+//! `promtool check metrics` (Debian's `prometheus` package, installed by the test if missing).
 use inchworm_kinematics::World;
+use inchworm_tests::debian_tool::debian_tool;
 use inchworm_tests::{armctl, text, Running, Station};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
@@ -10,19 +11,9 @@ use std::path::PathBuf;
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
 
+/// `promtool`, from Debian's `prometheus` (installed with apt-get when missing and root).
 fn promtool() -> PathBuf {
-    std::env::var_os("PATH")
-        .and_then(|paths| {
-            std::env::split_paths(&paths)
-                .map(|d| d.join("promtool"))
-                .find(|p| p.is_file())
-        })
-        .unwrap_or_else(|| {
-            panic!(
-                "promtool is needed for this test: install Debian's `prometheus` package \
-                 (apt-get install -y --no-install-recommends prometheus; .ci/run does this)"
-            )
-        })
+    debian_tool("promtool", "prometheus")
 }
 
 /// `GET /metrics`: the status code, the content type and the body.
