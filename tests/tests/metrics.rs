@@ -1,6 +1,7 @@
 //! `armctl metrics` beside armsim and armd: the goals counted by outcome (one
 //! step that succeeds, one stopped midway), the loop's ticks, the backend's health,
-//! and the exposition accepted by a checker the project did not write,
+//! the daemon seen down once it stops (the totals kept), and the exposition
+//! accepted by a checker the project did not write,
 //! `promtool check metrics` (Debian's `prometheus` package, installed by the test if missing).
 use inchworm_kinematics::World;
 use inchworm_tests::debian_tool::debian_tool;
@@ -64,7 +65,7 @@ fn the_metrics_count_a_step_and_a_stopped_one_and_promtool_accepts_them() {
     let promtool = promtool();
     let out = tempfile::tempdir().unwrap();
     let world = World::preset("default").unwrap();
-    let station = Station::start("metrics", "default", "default", out.path());
+    let mut station = Station::start("metrics", "default", "default", out.path());
     let mut metrics = Running::spawn(
         "armctl metrics",
         armctl(),
@@ -161,5 +162,15 @@ fn the_metrics_count_a_step_and_a_stopped_one_and_promtool_accepts_them() {
         text(&checked.stderr).trim(),
         body.lines().count()
     );
+
+    // The daemon stops: still answered, the daemon down, the totals kept.
+    let (status, stderr) = station.terminate_daemon();
+    assert!(status.success(), "armd exit {status:?}: {stderr}");
+    let body = scrape_until(port, Duration::from_secs(10), |b| {
+        value(b, "inchworm_daemon_up") == Some(0.0)
+    });
+    assert_eq!(value(&body, succeeded), Some(1.0), "{body}");
+    assert_eq!(value(&body, aborted), Some(1.0), "{body}");
+    assert!(value(&body, "inchworm_loop_ticks_total").unwrap() >= ticks_after);
     drop(metrics);
 }
