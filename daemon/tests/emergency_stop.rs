@@ -6,7 +6,8 @@
 //! switched off, a free end's is); the brakes engage at rest and the backend holds
 //! there; a release then a reset clear it; and the next step plans from where the
 //! arm stands and is walked to its end.
-use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver, SimulatorQueries};
+use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::emergency_stop::{EmergencyStop, EstopRefusal, EstopReset};
 use inchworm_daemon::r#loop::step_machine::StepMachine;
 use inchworm_kinematics::{ArmModel, JointVector, World};
@@ -16,7 +17,7 @@ use inchworm_planner::tuning::StepTuning;
 use inchworm_protocol::{
     EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode, Setpoint,
 };
-use inchworm_sim::KinematicBackend;
+use inchworm_sim::{KinematicArm, KinematicBackend};
 
 mod common;
 use common::walker::{array, view, DT};
@@ -24,7 +25,7 @@ use common::walker::{array, view, DT};
 struct Arm {
     model: ArmModel,
     world: World,
-    backend: Driver<KinematicBackend>,
+    backend: ActiveDriver<KinematicArm>,
     machine: StepMachine,
     estop: EmergencyStop,
     tick: u64,
@@ -39,11 +40,9 @@ impl Arm {
         let model = ArmModel::preset("default").unwrap();
         let world = World::preset("default").unwrap();
         let q0 = JointVector::from_column_slice(&world.home);
-        let mut backend = Driver::new(KinematicBackend::new());
-        backend
-            .configure(BackendSetup::at_world_start(model.clone(), world.clone()))
-            .unwrap();
-        backend.activate(0).unwrap();
+        let backend = Driver::new(KinematicBackend::new())
+            .start(BackendSetup::at_world_start(model.clone(), world.clone()), 0)
+            .expect("configure and activate");
         let machine = StepMachine::new(
             &model,
             &world,
@@ -86,7 +85,7 @@ impl Arm {
     /// One tick as the loop runs it; the goal's end if it ended.
     fn tick(&mut self) -> Option<inchworm_daemon::r#loop::step_machine::GoalEnd> {
         self.tick += 1;
-        let measured = self.backend.read().unwrap();
+        let measured = self.backend.read();
         let fb = view(&measured);
         let out = self.machine.tick(&fb);
         self.estop.after_tick(&mut self.machine, fb.latched, &fb.q);
@@ -120,7 +119,7 @@ impl Arm {
         );
         sp.brakes = self.estop.brakes() as u8;
         self.backend.apply(&sp, now).unwrap();
-        let after = view(&self.backend.read().unwrap());
+        let after = view(&self.backend.read());
         assert!(
             after.latched[0] || after.latched[1],
             "tick {}: both ends unlatched",
@@ -163,11 +162,11 @@ fn stop_in(phase: PhaseCode) {
     let end = ended.expect("the goal ended");
     assert_eq!(end.outcome, OutcomeCode::Aborted, "{phase:?}");
     assert!(
-        end.reason
+        end.abort.reason
             .as_str()
             .starts_with("emergency stop (armctl estop)"),
         "{phase:?}: {}",
-        end.reason
+        end.abort.reason
     );
     assert_eq!(arm.estop.state(), EmergencyStopState::Braked, "{phase:?}");
     assert!(
@@ -175,7 +174,7 @@ fn stop_in(phase: PhaseCode) {
         "{phase:?}: the stop decelerated at {:.3} of a joint's acceleration limit",
         arm.worst_acceleration_share
     );
-    let measured = arm.backend.read().unwrap();
+    let measured = arm.backend.read();
     assert!(
         measured.brakes_engaged,
         "{phase:?}: the backend's brakes are on"
@@ -188,14 +187,14 @@ fn stop_in(phase: PhaseCode) {
         arm.tick();
     }
     assert_eq!(
-        arm.backend.read().unwrap().q,
+        arm.backend.read().q,
         held,
         "{phase:?}: the brakes hold"
     );
     assert_eq!(arm.estop.reset(), Err(EstopRefusal::NotReleased));
     arm.estop.release(false).unwrap();
     assert_eq!(arm.estop.reset(), Ok(EstopReset::Cleared));
-    let measured = arm.backend.read().unwrap();
+    let measured = arm.backend.read();
     let stance = Stance {
         swing_base: measured.ends[arm.machine.stance().swing().index()].latched_base,
         ..arm.machine.stance()
@@ -204,10 +203,10 @@ fn stop_in(phase: PhaseCode) {
         stance,
         measured.q,
         JointVector::zeros(),
-        inchworm_protocol::Reason::empty(),
+        Abort::emergency_stop_reset(),
     );
     arm.tick();
-    assert!(!arm.backend.read().unwrap().brakes_engaged);
+    assert!(!arm.backend.read().brakes_engaged);
 
     // The next step plans from where the arm stands, onto a base neither end holds.
     let latched = arm.machine.stance().latched_bases();
@@ -227,7 +226,7 @@ fn stop_in(phase: PhaseCode) {
         next.outcome,
         OutcomeCode::Succeeded,
         "{phase:?}: the step after the stop: {}",
-        next.reason
+        next.abort.reason
     );
 }
 

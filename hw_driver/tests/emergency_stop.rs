@@ -2,8 +2,8 @@
 //! of its process image, in order quick stop, brake outputs, drives disabled; latched
 //! until a reset (the setpoints' reset count) with the input let go, then a brake
 //! release enables the drives where the arm is and lifts the brakes.
-use inchworm_backend::{BackendSetup, Driver};
-use inchworm_hw::{EstopStage, HwBackend, Injection};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver};
+use inchworm_hw::{EstopStage, HwArm, HwBackend, Injection, SimulatedBus};
 use inchworm_kinematics::{ArmModel, JointVector, World, JOINTS};
 use inchworm_protocol::{DriveState, Setpoint};
 use std::time::Duration;
@@ -12,7 +12,7 @@ const MS: u64 = 1_000_000;
 const T0: u64 = 1_000 * MS;
 
 struct Stub {
-    driver: Driver<HwBackend>,
+    driver: ActiveDriver<HwArm<SimulatedBus>>,
     home: JointVector,
     t: u64,
     seq: u64,
@@ -21,14 +21,14 @@ struct Stub {
 
 impl Stub {
     fn new(injections: Vec<Injection>) -> Stub {
-        let mut driver = Driver::new(HwBackend::simulated(injections));
         let setup = BackendSetup::at_world_start(
             ArmModel::preset("default").unwrap(),
             World::preset("default").unwrap(),
         );
         let home = setup.initial.q;
-        driver.configure(setup).unwrap();
-        driver.activate(T0).unwrap();
+        let driver = Driver::new(HwBackend::simulated(injections))
+            .start(setup, T0)
+            .expect("configure and activate");
         Stub {
             driver,
             home,
@@ -84,10 +84,10 @@ fn the_brake_command_quick_stops_then_brakes_then_disables_and_a_reset_lifts_it(
         .states()
         .iter()
         .all(|s| *s == DriveState::QuickStopActive));
-    assert!(!stub.driver.read().unwrap().brakes_engaged);
+    assert!(!stub.driver.read().brakes_engaged);
     stub.send(&home, true, 11);
     assert_eq!(stub.stage(), Some(EstopStage::Braking));
-    assert!(stub.driver.read().unwrap().brakes_engaged);
+    assert!(stub.driver.read().brakes_engaged);
     stub.send(&home, true, 25);
     assert_eq!(stub.stage(), Some(EstopStage::Disabled));
     assert!(
@@ -101,7 +101,7 @@ fn the_brake_command_quick_stops_then_brakes_then_disables_and_a_reset_lifts_it(
     let mut away = home;
     away[0] += 0.3;
     stub.send(&away, true, 50);
-    let state = stub.driver.read().unwrap();
+    let state = stub.driver.read();
     assert!(
         (state.q - home).amax() < 1e-6,
         "the arm stands: {:?}",
@@ -118,9 +118,9 @@ fn the_brake_command_quick_stops_then_brakes_then_disables_and_a_reset_lifts_it(
         .states()
         .iter()
         .all(|s| *s == DriveState::OperationEnabled));
-    assert!(!stub.driver.read().unwrap().brakes_engaged);
+    assert!(!stub.driver.read().brakes_engaged);
     stub.send(&away, false, 400);
-    let moved = stub.driver.read().unwrap().q[0] - home[0];
+    let moved = stub.driver.read().q[0] - home[0];
     assert!(
         moved > 0.25,
         "the arm follows again: joint 1 moved {moved} rad"
@@ -135,7 +135,7 @@ fn the_estop_input_stops_the_stub_by_itself_and_holds_it_while_pressed() {
     }]);
     let home = stub.home;
     stub.send(&home, false, 100);
-    let state = stub.driver.read().unwrap();
+    let state = stub.driver.read();
     assert!(state.estop_input, "the input reads pressed");
     assert!(state.brakes_engaged);
     assert_eq!(stub.stage(), Some(EstopStage::Disabled));
@@ -147,7 +147,7 @@ fn the_estop_input_stops_the_stub_by_itself_and_holds_it_while_pressed() {
     // Let go (after 220 ms of bus time): the input reads released, the stop stands
     // until a reset.
     stub.send(&home, true, 150);
-    assert!(!stub.driver.read().unwrap().estop_input);
+    assert!(!stub.driver.read().estop_input);
     assert_eq!(stub.stage(), Some(EstopStage::Disabled));
     stub.reset_seq += 1;
     stub.send(&home, false, 2);

@@ -5,7 +5,6 @@ use crate::text::FixedText;
 use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
 use iceoryx2::prelude::*;
-use serde::{Deserialize, Serialize};
 
 pub const JOINTS: usize = 7;
 /// Longest base name on the wire (bytes).
@@ -266,7 +265,7 @@ crate::wire_enum! {
 }
 
 /// A jog's request, in a [`Command`] of kind `JogJoint` or `JogCartesian`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::JogRequest")]
 #[repr(C)]
 pub struct JogRequest {
@@ -310,7 +309,7 @@ pub enum GoalRequestError {
 }
 
 /// Client to daemon (request-response request).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Command")]
 #[repr(C)]
 pub struct Command {
@@ -415,7 +414,7 @@ impl Command {
 }
 
 /// Daemon to client (request-response response).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::CommandResponse")]
 #[repr(C)]
 pub struct CommandResponse {
@@ -578,7 +577,7 @@ crate::wire_enum! {
 }
 
 /// Daemon to clients, published continuously.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
 #[type_name("inchworm::Status")]
 #[repr(C)]
 pub struct Status {
@@ -669,9 +668,6 @@ pub struct Status {
     pub jog_moved_ns: u64,
     /// Why the newest jog stopped before its commands did (empty: it did not).
     pub jog_stop: Reason,
-    /// When the daemon published this status, CLOCK_MONOTONIC of its host (ns): a
-    /// reader on that host (armgw) tells its age from it.
-    pub published_ns: u64,
 }
 
 impl Status {
@@ -724,7 +720,6 @@ impl Status {
             jog_sent_ns: 0,
             jog_moved_ns: 0,
             jog_stop: Reason::empty(),
-            published_ns: 0,
         }
     }
     /// The emergency stop's state; an unknown byte is an error.

@@ -1,10 +1,10 @@
 //! The physics backend's joint brakes: engaged, they hold the arm against a torque
 //! below the arm file's brake torque, slip beyond it, and released, the motors hold
 //! from where the arm stands (no jump back to where the brakes were engaged).
-use inchworm_backend::{BackendSetup, Driver, MeasuredState};
+use inchworm_backend::{ActiveDriver, BackendSetup, Driver, MeasuredState};
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World};
 use inchworm_protocol::Setpoint;
-use inchworm_sim::PhysicsBackend;
+use inchworm_sim::{PhysicsArm, PhysicsBackend};
 use nalgebra::Vector3;
 
 const MS: u64 = 1_000_000;
@@ -18,7 +18,7 @@ fn setpoint(seq: u64, q: &JointVector, brakes: bool) -> Setpoint {
 
 /// Sends the still setpoint `q` (brakes as given) every millisecond over `[from, to)`.
 fn send(
-    driver: &mut Driver<PhysicsBackend>,
+    driver: &mut ActiveDriver<PhysicsArm>,
     q: &JointVector,
     brakes: bool,
     from: u64,
@@ -30,16 +30,14 @@ fn send(
         t += MS;
     }
     driver.advance_to(to).unwrap();
-    driver.read().unwrap()
+    driver.read()
 }
 
 fn braked_arm_pulled_with(force_n: f64, arm: ArmModel) -> (JointVector, MeasuredState) {
     let world = World::preset("default").unwrap();
-    let mut driver = Driver::new(PhysicsBackend::new());
-    driver
-        .configure(BackendSetup::at_world_start(arm, world.clone()))
-        .unwrap();
-    driver.activate(T0).unwrap();
+    let mut driver = Driver::new(PhysicsBackend::new())
+        .start(BackendSetup::at_world_start(arm, world.clone()), T0)
+        .expect("configure and activate");
     let q = JointVector::from(world.home);
     let engaged = send(&mut driver, &q, true, T0, T0 + 20 * MS);
     assert!(engaged.brakes_engaged, "the backend reports its brakes on");
@@ -78,11 +76,9 @@ fn released_brakes_hand_over_to_the_motors_where_the_arm_stands() {
     let mut weak = ArmModel::preset("default").unwrap();
     weak.brake_torques_nm = [0.2; 7];
     let world = World::preset("default").unwrap();
-    let mut driver = Driver::new(PhysicsBackend::new());
-    driver
-        .configure(BackendSetup::at_world_start(weak, world.clone()))
-        .unwrap();
-    driver.activate(T0).unwrap();
+    let mut driver = Driver::new(PhysicsBackend::new())
+        .start(BackendSetup::at_world_start(weak, world.clone()), T0)
+        .expect("configure and activate");
     let q0 = JointVector::from(world.home);
     send(&mut driver, &q0, true, T0, T0 + 20 * MS);
     driver

@@ -198,11 +198,9 @@ mod tests {
         e.engage(EmergencyStopSource::Command, &mut m);
         assert_eq!(e.state(), EmergencyStopState::Stopping);
         assert!(!e.brakes());
-        assert!(e
-            .goal_refusal()
-            .unwrap()
-            .as_str()
-            .starts_with("emergency stop"));
+        let refusal = e.goal_refusal().unwrap();
+        assert_eq!(refusal.cause, inchworm_protocol::AbortCause::EmergencyStop);
+        assert!(refusal.reason.as_str().starts_with("emergency stop"));
         assert_eq!(e.reset(), Err(EstopRefusal::NotReleased));
         assert_eq!(e.release(false), Err(EstopRefusal::StillStopping));
         let fb = crate::r#loop::step_machine::FeedbackView {
