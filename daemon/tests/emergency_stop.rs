@@ -41,7 +41,10 @@ impl Arm {
         let world = World::preset("default").unwrap();
         let q0 = JointVector::from_column_slice(&world.home);
         let backend = Driver::new(KinematicBackend::new())
-            .start(BackendSetup::at_world_start(model.clone(), world.clone()), 0)
+            .start(
+                BackendSetup::at_world_start(model.clone(), world.clone()),
+                0,
+            )
             .expect("configure and activate");
         let machine = StepMachine::new(
             &model,
@@ -162,7 +165,8 @@ fn stop_in(phase: PhaseCode) {
     let end = ended.expect("the goal ended");
     assert_eq!(end.outcome, OutcomeCode::Aborted, "{phase:?}");
     assert!(
-        end.abort.reason
+        end.abort
+            .reason
             .as_str()
             .starts_with("emergency stop (armctl estop)"),
         "{phase:?}: {}",
@@ -186,11 +190,7 @@ fn stop_in(phase: PhaseCode) {
     for _ in 0..200 {
         arm.tick();
     }
-    assert_eq!(
-        arm.backend.read().q,
-        held,
-        "{phase:?}: the brakes hold"
-    );
+    assert_eq!(arm.backend.read().q, held, "{phase:?}: the brakes hold");
     assert_eq!(arm.estop.reset(), Err(EstopRefusal::NotReleased));
     arm.estop.release(false).unwrap();
     assert_eq!(arm.estop.reset(), Ok(EstopReset::Cleared));
