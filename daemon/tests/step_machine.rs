@@ -436,6 +436,7 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
         latched: [true, true],
         latch_failed: [false, false],
         q: q0,
+        effort: JointVector::zeros(),
     };
     // Into the transfer, then well into it (the arm moving).
     let mut ticks = 0;

@@ -38,6 +38,17 @@ pub struct StepTuning {
     pub latch_attempts: u32,
     /// Time spent in double support before the support swap (s).
     pub double_support_dwell_s: f64,
+    /// The hold test of a new latch, before the old support may let go: the setpoint
+    /// pulls the new end this far back along its base axis (m; 0: no test) ...
+    pub hold_test_pull_m: f64,
+    /// ... over this ramp (s), and out of it again over the same ramp ...
+    pub hold_test_ramp_s: f64,
+    /// ... holding the pull this long (s), the latch sensor confirming throughout.
+    pub hold_test_hold_s: f64,
+    /// The share of the latch's rating (`latch_load::LATCH_RATING`) the pull may load
+    /// the new latch with, as the backend's measured joint efforts tell it: the pull
+    /// grows no further once it is reached.
+    pub hold_test_rating_share: f64,
     /// Time to decelerate to a hold on stop (s).
     pub stop_time_s: f64,
     /// Feedback older than this holds the trajectory (s): the clock of the
@@ -92,6 +103,10 @@ impl Default for StepTuning {
             latch_settle_timeout_s: 1.0,
             latch_attempts: 3,
             double_support_dwell_s: 0.1,
+            hold_test_pull_m: 0.004,
+            hold_test_ramp_s: 0.1,
+            hold_test_hold_s: 0.2,
+            hold_test_rating_share: 0.5,
             stop_time_s: 0.3,
             feedback_late_s: 0.010,
             roll_candidates: 12,

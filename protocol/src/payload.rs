@@ -573,6 +573,9 @@ crate::wire_enum! {
         /// A jog was refused or stopped short (a joint limit, a contact, the stance
         /// changed, no collision check, a fault).
         JogRefused = 24 => "jog-refused",
+        /// The new latch failed its hold test (the sensor let go, or the backend
+        /// reported it torn, under the test's pull): the old support was kept.
+        HoldTestFailed = 25 => "hold-test-failed",
     }
 }
 

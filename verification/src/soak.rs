@@ -176,6 +176,7 @@ fn view_of(fb: &Feedback) -> FeedbackView {
         latched: [fb.is_latched(0), fb.is_latched(1)],
         latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
         q: JointVector::from_column_slice(&fb.q),
+        effort: JointVector::from_column_slice(&fb.effort),
     }
 }
 

@@ -345,6 +345,24 @@ impl Abort {
         Abort::new(AbortCause::BadRequest, reason!("malformed jog: {detail}"))
     }
 
+    /// The new latch on `base` let go under the hold test's pull (`pulled_m` of the
+    /// setpoint, `force_n` and `torque_nm` on the latch as the efforts tell it): the
+    /// old support is kept.
+    pub fn hold_test_failed(
+        base: impl Display,
+        pulled_m: f64,
+        force_n: f64,
+        torque_nm: f64,
+    ) -> Abort {
+        Abort::new(
+            AbortCause::HoldTestFailed,
+            reason!(
+                "hold test failed on base {base}: the latch let go under a pull of {:.1} mm ({force_n:.0} N, {torque_nm:.1} N m); the old support still holds",
+                pulled_m * 1e3
+            ),
+        )
+    }
+
     /// A jog refused (`detail` says why).
     pub fn jog_refused(detail: impl Display) -> Abort {
         Abort::new(AbortCause::JogRefused, reason!("jog refused: {detail}"))

@@ -207,6 +207,7 @@ mod tests {
             latched: [true, false],
             latch_failed: [false; 2],
             q: m.setpoint().q,
+            effort: inchworm_kinematics::JointVector::zeros(),
         };
         for _ in 0..10 {
             m.tick(&fb);

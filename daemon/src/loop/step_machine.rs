@@ -4,10 +4,11 @@
 use super::abort::Abort;
 use inchworm_kinematics::quintic::{ACCELERATION_PEAK, VELOCITY_PEAK};
 use inchworm_kinematics::{
-    ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
+    jacobian, ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World,
+    JOINTS,
 };
 use inchworm_planner::cartesian_track::CartesianTrack;
-use inchworm_planner::latch_load::SLOWEST_TIMING_FRACTION;
+use inchworm_planner::latch_load::{LATCH_RATING, SLOWEST_TIMING_FRACTION};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
@@ -19,6 +20,8 @@ pub struct FeedbackView {
     pub latched: [bool; 2],
     pub latch_failed: [bool; 2],
     pub q: JointVector,
+    /// Measured joint efforts (N m); zero from a backend that models none.
+    pub effort: JointVector,
 }
 
 // Each phase of a step carries the step it belongs to (a copy of its plan, a
@@ -59,6 +62,11 @@ enum Phase {
         track: CartesianTrack,
         attempts: u32,
     },
+    /// The new latch's hold test ([`HoldTest`]), both ends latched.
+    HoldTest {
+        step: StepPlan,
+        test: HoldTest,
+    },
     DoubleSupport {
         step: StepPlan,
         waited: f64,
@@ -82,6 +90,7 @@ impl Phase {
             | Phase::Approach { step, .. }
             | Phase::Latch { step, .. }
             | Phase::BackOff { step, .. }
+            | Phase::HoldTest { step, .. }
             | Phase::DoubleSupport { step, .. }
             | Phase::SupportSwap { step } => Some(step),
             Phase::Idle | Phase::Decelerate { .. } => None,
@@ -93,6 +102,131 @@ impl Phase {
 /// waited this long (s): until the backend has seen the magnet on again, the flag may
 /// still stand from the attempt before.
 pub const LATCH_FAILED_GRACE_S: f64 = 0.05;
+
+/// The hold test of a new latch, run when its sensor confirms and before the old
+/// support may let go: the setpoint pulls the new end back along its base axis by up to
+/// `hold_test_pull_m` (the joints move by the chain's least-norm solution, a fixed
+/// direction taken at the latch), ramps in, holds, ramps out, while the latch sensor
+/// must confirm throughout. The pull stops growing once the load on the new latch, as
+/// the measured joint efforts tell it (`tau = J^T w`), reaches the share of the latch's
+/// rating the tuning allows. No allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldTest {
+    /// The joints at the latch (the setpoint the test starts and ends at).
+    pub q0: JointVector,
+    /// The joint motion of the full pull.
+    pull: JointVector,
+    /// Time into the test (s).
+    t: f64,
+    /// The share of the full pull the setpoint has (0 to 1).
+    applied: f64,
+    /// Once the load reached its bound: the share the pull stays at.
+    capped: Option<f64>,
+    /// Length of the full pull (m).
+    full_m: f64,
+    /// The largest load on the new latch seen (N, N m).
+    pub peak_load: (f64, f64),
+}
+
+impl HoldTest {
+    /// The test of the latch `step` made, the arm at `q0` on `chain` (the support's).
+    pub fn new(chain: &Chain, step: &StepPlan, q0: JointVector, pull_m: f64) -> HoldTest {
+        let line = step.approach.line;
+        let away = line.start.translation.vector - line.end.translation.vector;
+        let direction = away
+            .try_normalize(1e-9)
+            .unwrap_or_else(nalgebra::Vector3::zeros);
+        let j = jacobian(chain, &q0);
+        let twist = nalgebra::Vector6::new(
+            direction.x * pull_m,
+            direction.y * pull_m,
+            direction.z * pull_m,
+            0.0,
+            0.0,
+            0.0,
+        );
+        // Least-norm joint motion, damped a little against a near-singular pose.
+        let jjt = j * j.transpose() + nalgebra::Matrix6::identity() * 1e-6;
+        let pull = jjt
+            .try_inverse()
+            .map_or_else(JointVector::zeros, |inverse| {
+                j.transpose() * (inverse * twist)
+            });
+        HoldTest {
+            q0,
+            pull,
+            t: 0.0,
+            applied: 0.0,
+            capped: None,
+            full_m: pull_m,
+            peak_load: (0.0, 0.0),
+        }
+    }
+
+    fn duration(tuning: &StepTuning) -> f64 {
+        2.0 * tuning.hold_test_ramp_s.max(0.0) + tuning.hold_test_hold_s.max(0.0)
+    }
+
+    /// The share of the full pull at time `t`: a smooth ramp in, the hold, a ramp out.
+    fn profile(t: f64, tuning: &StepTuning) -> f64 {
+        let ramp = tuning.hold_test_ramp_s.max(1e-9);
+        let out_at = ramp + tuning.hold_test_hold_s.max(0.0);
+        let s = if t < ramp {
+            t / ramp
+        } else if t < out_at {
+            1.0
+        } else {
+            1.0 - (t - out_at) / ramp
+        }
+        .clamp(0.0, 1.0);
+        s * s * (3.0 - 2.0 * s)
+    }
+
+    /// The load on the new latch the measured efforts tell (N, N m): the wrench `w`
+    /// at the new end with `tau = J^T w`, by least squares; 0 when the backend
+    /// reports no efforts or the pose is singular.
+    pub fn latch_load(chain: &Chain, fb: &FeedbackView) -> (f64, f64) {
+        let j = jacobian(chain, &fb.q);
+        let Some(inverse) = (j * j.transpose()).try_inverse() else {
+            return (0.0, 0.0);
+        };
+        let w = inverse * (j * fb.effort);
+        let force = nalgebra::Vector3::new(w[0], w[1], w[2]).norm();
+        let torque = nalgebra::Vector3::new(w[3], w[4], w[5]).norm();
+        (force, torque)
+    }
+
+    /// One tick: the load read, the pull's share for the next setpoint, its joints.
+    fn advance(
+        &mut self,
+        chain: &Chain,
+        fb: &FeedbackView,
+        dt: f64,
+        tuning: &StepTuning,
+        rating_share: f64,
+    ) -> JointVector {
+        let (force, torque) = HoldTest::latch_load(chain, fb);
+        self.peak_load = (self.peak_load.0.max(force), self.peak_load.1.max(torque));
+        let over = force > rating_share * LATCH_RATING.force_n
+            || torque > rating_share * LATCH_RATING.torque_nm;
+        if over && self.capped.is_none() {
+            self.capped = Some(self.applied);
+        }
+        self.t += dt;
+        let wanted = HoldTest::profile(self.t, tuning);
+        self.applied = self.capped.map_or(wanted, |c| wanted.min(c));
+        self.q0 + self.pull * self.applied
+    }
+
+    fn finished(&self, tuning: &StepTuning) -> bool {
+        self.t >= HoldTest::duration(tuning)
+    }
+
+    /// How far the setpoint pulls now (m).
+    pub fn pulled_m(&self) -> f64 {
+        self.full_m * self.applied
+    }
+}
 
 /// How a goal ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -261,7 +395,8 @@ impl StepMachine {
             Phase::Approach { .. } => PhaseCode::Approach,
             Phase::Latch { .. } => PhaseCode::Latch,
             Phase::BackOff { .. } => PhaseCode::BackOff,
-            Phase::DoubleSupport { .. } => PhaseCode::DoubleSupport,
+            // The hold test is double support's first part: both ends are latched.
+            Phase::HoldTest { .. } | Phase::DoubleSupport { .. } => PhaseCode::DoubleSupport,
             Phase::SupportSwap { .. } => PhaseCode::SupportSwap,
             Phase::Decelerate { .. } => PhaseCode::Stopping,
         }
@@ -515,7 +650,19 @@ impl StepMachine {
                 self.hold();
                 let failed = fb.latch_failed[swing.index()] && waited > LATCH_FAILED_GRACE_S;
                 if fb.latched[swing.index()] {
-                    self.phase = Phase::DoubleSupport { step, waited: 0.0 };
+                    self.phase = if self.tuning.hold_test_pull_m > 0.0 {
+                        Phase::HoldTest {
+                            step,
+                            test: HoldTest::new(
+                                &self.chains[support.index()],
+                                &step,
+                                self.setpoint.q,
+                                self.tuning.hold_test_pull_m,
+                            ),
+                        }
+                    } else {
+                        Phase::DoubleSupport { step, waited: 0.0 }
+                    };
                 } else if failed || waited > self.tuning.latch_timeout_s {
                     self.magnet_on[swing.index()] = false;
                     if self.stop_requested {
@@ -531,6 +678,32 @@ impl StepMachine {
                         attempts,
                         energised: true,
                     };
+                }
+            }
+            Phase::HoldTest { step, mut test } => {
+                let chain = self.chains[support.index()];
+                if !fb.latched[swing.index()] {
+                    // The new latch let go under the pull: its magnet goes off, the old
+                    // support (still latched: its magnet was never commanded off) holds.
+                    self.magnet_on[swing.index()] = false;
+                    self.hold();
+                    self.phase = Phase::Idle;
+                    let name = self.base_names[step.target_base];
+                    let (force, torque) = test.peak_load;
+                    self.end_goal(
+                        OutcomeCode::Aborted,
+                        Abort::hold_test_failed(name, test.pulled_m(), force, torque),
+                    );
+                } else {
+                    let cap = self.tuning.hold_test_rating_share.clamp(0.0, 1.0);
+                    let q = test.advance(&chain, fb, dt, &self.tuning, cap);
+                    self.follow(q);
+                    if test.finished(&self.tuning) {
+                        self.setpoint = JointState::at_rest(test.q0);
+                        self.phase = Phase::DoubleSupport { step, waited: 0.0 };
+                    } else {
+                        self.phase = Phase::HoldTest { step, test };
+                    }
                 }
             }
             Phase::DoubleSupport { step, waited } => {

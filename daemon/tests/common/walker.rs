@@ -22,6 +22,7 @@ pub fn view(m: &MeasuredState) -> FeedbackView {
         ],
         latch_failed: [m.ends[0].latch_failed, m.ends[1].latch_failed],
         q: m.q,
+        effort: m.effort,
     }
 }
 
