@@ -8,6 +8,7 @@
 //!   joint motors and magnets that hold up to a force and a torque.
 //! - [`SIMULATORS`]: the simulators by name (`armsim --backend NAME`).
 
+pub mod inject;
 pub mod kinematic;
 pub mod physics;
 pub mod registry;
@@ -15,6 +16,7 @@ pub mod registry;
 /// How the runner waits for setpoints (the boundary's; re-exported for the
 /// callers that pick it beside a simulator).
 pub use inchworm_backend::WaitMode;
+pub use inject::{SimInjection, SimInjectionError};
 pub use kinematic::{KinematicArm, KinematicBackend, KinematicOptions};
 pub use physics::{PhysicsArm, PhysicsBackend, PhysicsOptions};
 pub use registry::{SimulatorArg, SIMULATORS};

@@ -4,7 +4,10 @@
 use clap::Parser;
 use inchworm_backend::{run_until_signal, RunConfig};
 use inchworm_cli_args::BackendProcessArgs;
-use inchworm_sim::{SimulatorArg, SIMULATORS};
+use inchworm_sim::{
+    PhysicsArm, PhysicsBackend, PhysicsOptions, SimInjection, SimInjectionError, SimulatorArg,
+    SIMULATORS,
+};
 use std::process::ExitCode;
 
 /// The Inchworm simulated arm: takes armd's setpoints over iceoryx2, applies
@@ -21,6 +24,10 @@ struct Args {
     /// Print the simulators and what each models, then exit.
     #[arg(long)]
     list_backends: bool,
+    /// A fault to start with (repeatable): `weak-magnet:end=E` (physics only), that
+    /// end's magnet holding a twentieth of the rating.
+    #[arg(long = "inject", value_name = "SPEC")]
+    inject: Vec<SimInjection>,
 }
 
 fn main() -> ExitCode {
@@ -35,12 +42,27 @@ fn main() -> ExitCode {
         Ok(loaded) => loaded,
         Err(code) => return code,
     };
-    let backend = match SIMULATORS.make(&args.backend.name) {
-        Ok(backend) => backend,
-        Err(e) => {
-            eprintln!("armsim: --backend: {e}");
-            return ExitCode::from(2);
+    let backend = if args.inject.is_empty() {
+        match SIMULATORS.make(&args.backend.name) {
+            Ok(backend) => backend,
+            Err(e) => {
+                eprintln!("armsim: --backend: {e}");
+                return ExitCode::from(2);
+            }
         }
+    } else if args.backend.name == PhysicsArm::NAME {
+        let mut options = PhysicsOptions::default();
+        for injection in &args.inject {
+            injection.apply(&mut options);
+        }
+        Box::new(PhysicsBackend::with_options(options))
+    } else {
+        let e = SimInjectionError::NotModelled {
+            spec: format!("{:?}", args.inject),
+            backend: args.backend.name.clone(),
+        };
+        eprintln!("armsim: {e}");
+        return ExitCode::from(2);
     };
     let config = RunConfig {
         instance: args.process.instance.instance.clone(),

@@ -12,7 +12,7 @@ use inchworm_planner::latch_load::{LATCH_RATING, SLOWEST_TIMING_FRACTION};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{Name, OutcomeCode, PhaseCode};
+use inchworm_protocol::{AbortCause, Name, OutcomeCode, PhaseCode};
 
 /// The backend's latest word, as the machine reads it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -470,6 +470,19 @@ impl StepMachine {
         qd: JointVector,
         abort: Abort,
     ) -> Option<GoalEnd> {
+        // A latch the backend reports torn during its hold test failed the test.
+        let abort = match self.phase {
+            Phase::HoldTest { step, test } if abort.cause == AbortCause::LatchDropped => {
+                let (force, torque) = test.peak_load;
+                Abort::hold_test_failed(
+                    self.base_names[step.target_base],
+                    test.pulled_m(),
+                    force,
+                    torque,
+                )
+            }
+            _ => abort,
+        };
         self.end_goal(OutcomeCode::Aborted, abort);
         let latched = stance.latched_bases();
         self.stance = stance;

@@ -388,7 +388,12 @@ impl PhysicsArm {
                 continue;
             };
             let (force, torque) = latch::load(&self.rapier, handle);
-            if force <= options.holding_force_n && torque <= options.holding_torque_nm {
+            let share = options.holding_share[end.index()];
+            let (holding_force, holding_torque) = (
+                options.holding_force_n * share,
+                options.holding_torque_nm * share,
+            );
+            if force <= holding_force && torque <= holding_torque {
                 continue;
             }
             latch::release(&mut self.rapier, handle);
@@ -401,8 +406,8 @@ impl PhysicsArm {
                     "end {} tore off base {}: {force:.0} N, {torque:.1} N m beyond the holding {:.0} N, {:.0} N m",
                     end.index(),
                     base.map_or(-1, |b| b as i64),
-                    options.holding_force_n,
-                    options.holding_torque_nm
+                    holding_force,
+                    holding_torque
                 ),
             ));
         }

@@ -20,6 +20,9 @@ pub struct PhysicsOptions {
     pub holding_force_n: f64,
     /// Largest torque a latched magnet holds before it lets go (N m).
     pub holding_torque_nm: f64,
+    /// Per end, the share of those holding limits its magnet has (1: all of it; less:
+    /// a weak magnet, `armsim --inject weak-magnet:end=E`).
+    pub holding_share: [f64; 2],
     /// A joint further than this from its reference is a tracking fault (rad).
     pub tracking_fault_rad: f64,
     /// Solver iterations per step (rapier's substeps).
@@ -48,6 +51,10 @@ impl PhysicsOptions {
     /// joints were measured at 60 N m), so motion alone never twists a latch
     /// off; a load from outside can.
     pub const DEFAULT_HOLDING_TORQUE: f64 = LATCH_RATING.torque_nm;
+    /// The share of the holding limits `--inject weak-magnet` leaves a magnet: 0.05
+    /// (15 N, 6 N m), above what the arm at rest loads a fresh latch with and below
+    /// the daemon's hold-test pull.
+    pub const WEAK_MAGNET_SHARE: f64 = 0.05;
     /// Default tracking fault bound: 0.2 rad.
     pub const DEFAULT_TRACKING_FAULT: f64 = 0.2;
 }
@@ -62,6 +69,7 @@ impl Default for PhysicsOptions {
             torque_limit: [Self::DEFAULT_TORQUE_LIMIT; JOINTS],
             holding_force_n: Self::DEFAULT_HOLDING_FORCE,
             holding_torque_nm: Self::DEFAULT_HOLDING_TORQUE,
+            holding_share: [1.0; 2],
             tracking_fault_rad: Self::DEFAULT_TRACKING_FAULT,
             // Seven joints in a chain, maximal coordinates. Measured on a
             // 3.6 s quintic over every joint (README, "The physics backend"):
