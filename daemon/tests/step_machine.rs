@@ -4,7 +4,7 @@
 use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
 use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
-use inchworm_kinematics::{ArmModel, JointVector, World};
+use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
@@ -488,4 +488,146 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     );
     assert_eq!(ends[0].abort.cause, AbortCause::TrackingError);
     assert_eq!(machine.setpoint().qd, JointVector::zeros(), "at rest");
+}
+
+/// What one step did in its hold test, driven against the kinematic backend with
+/// `tamper` changing the feedback view on the `n`th tick of double support.
+struct HoldRun {
+    end: GoalEnd,
+    /// The joints at the latch, and the largest end displacement of the setpoint from
+    /// there during double support (m, forward kinematics from the support).
+    q_latch: JointVector,
+    largest_pull_m: f64,
+    double_support_ticks: u64,
+    last_setpoint: JointVector,
+    magnets_at_end: [bool; 2],
+    stance_at_end: Stance,
+}
+
+fn hold_run(
+    tamper: impl Fn(u64, &mut inchworm_daemon::r#loop::step_machine::FeedbackView),
+) -> HoldRun {
+    let model = ArmModel::preset("default").unwrap();
+    let (world, tuning, stance, q0, plan) = first_step(&model);
+    let support = Chain::new(&model, ArmEnd::End0);
+    let mut backend = Driver::new(KinematicBackend::new())
+        .start(
+            BackendSetup::at_world_start(model.clone(), world.clone()),
+            0,
+        )
+        .expect("configure and activate");
+    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
+    machine.start(7, plan).unwrap();
+    let mut measured = backend.read();
+    let mut q_latch = None;
+    let mut largest_pull_m = 0.0f64;
+    let mut double_support_ticks = 0u64;
+    for tick in 1..200_000u64 {
+        let mut fb = view(&measured);
+        let before = machine.setpoint().q;
+        if machine.phase_code() == PhaseCode::DoubleSupport {
+            double_support_ticks += 1;
+            let q_latch = *q_latch.get_or_insert(before);
+            tamper(double_support_ticks, &mut fb);
+            let moved =
+                support.fk(&before).translation.vector - support.fk(&q_latch).translation.vector;
+            largest_pull_m = largest_pull_m.max(moved.norm());
+        }
+        let out = machine.tick(&fb);
+        let s = *machine.setpoint();
+        let now = tick * 1_000_000;
+        let sp = Setpoint::new(
+            tick,
+            now,
+            array(&s.q),
+            array(&s.qd),
+            array(&s.qdd),
+            machine.magnet_on(),
+        );
+        backend.apply(&sp, now).unwrap();
+        measured = backend.read();
+        if let Some(end) = out.finished {
+            return HoldRun {
+                end,
+                q_latch: q_latch.expect("the step reached double support"),
+                largest_pull_m,
+                double_support_ticks,
+                last_setpoint: s.q,
+                magnets_at_end: machine.magnet_on(),
+                stance_at_end: machine.stance(),
+            };
+        }
+    }
+    panic!("the step never ended");
+}
+
+/// A new latch is pulled on before the support swap: the setpoint moves the new end
+/// back along its base axis by the tuning's pull (4 mm) and returns to the joints it
+/// latched at; the step then succeeds.
+#[test]
+fn a_new_latch_is_pulled_on_before_the_support_swap() {
+    let tuning = StepTuning::default();
+    let run = hold_run(|_, _| {});
+    assert_eq!(run.end.outcome, OutcomeCode::Succeeded, "{:?}", run.end);
+    println!(
+        "hold test: the setpoint pulled the new end {:.2} mm over {} ticks of double support",
+        run.largest_pull_m * 1e3,
+        run.double_support_ticks
+    );
+    assert!(
+        (run.largest_pull_m - tuning.hold_test_pull_m).abs() < 0.1 * tuning.hold_test_pull_m,
+        "pulled {} m, the tuning says {} m",
+        run.largest_pull_m,
+        tuning.hold_test_pull_m
+    );
+    let test_ticks =
+        ((2.0 * tuning.hold_test_ramp_s + tuning.hold_test_hold_s) / DT).floor() as u64;
+    assert!(run.double_support_ticks >= test_ticks);
+    assert!((run.last_setpoint - run.q_latch).amax() < 1e-9);
+}
+
+/// The new latch lets go during its hold test: the goal ends `hold-test-failed`, the new
+/// end's magnet goes off, the old support keeps its magnet and stays the support.
+#[test]
+fn a_latch_that_lets_go_under_the_pull_aborts_and_the_support_stays() {
+    let run = hold_run(|n, fb| {
+        if n >= 150 {
+            fb.latched[1] = false;
+        }
+    });
+    assert_eq!(run.end.outcome, OutcomeCode::Aborted);
+    assert_eq!(run.end.abort.cause, AbortCause::HoldTestFailed);
+    assert!(
+        run.end
+            .abort
+            .reason
+            .as_str()
+            .starts_with("hold test failed on base"),
+        "{}",
+        run.end.abort.reason
+    );
+    assert_eq!(run.magnets_at_end, [true, false]);
+    assert_eq!(run.stance_at_end.support, ArmEnd::End0);
+    assert!(run.largest_pull_m > 0.0, "the pull had begun");
+}
+
+/// Efforts that say the latch already carries more than half its rating stop the pull
+/// from growing: the setpoint stays within a hair of the latch joints.
+#[test]
+fn the_pull_grows_no_further_once_the_efforts_reach_the_rating_share() {
+    let model = ArmModel::preset("default").unwrap();
+    let support = Chain::new(&model, ArmEnd::End0);
+    let rating = inchworm_planner::latch_load::LATCH_RATING.force_n;
+    let run = hold_run(|_, fb| {
+        let j = jacobian(&support, &fb.q);
+        let wrench = nalgebra::Vector6::new(0.0, 0.0, 0.6 * rating, 0.0, 0.0, 0.0);
+        fb.effort = j.transpose() * wrench;
+    });
+    assert_eq!(run.end.outcome, OutcomeCode::Succeeded, "{:?}", run.end);
+    let tuning = StepTuning::default();
+    assert!(
+        run.largest_pull_m < 0.01 * tuning.hold_test_pull_m,
+        "pulled {} m against a loaded latch",
+        run.largest_pull_m
+    );
 }

@@ -124,13 +124,24 @@ pub struct HoldTest {
     capped: Option<f64>,
     /// Length of the full pull (m).
     full_m: f64,
+    /// The ramp in and out (s): the tuning's, longer where a joint's pull would
+    /// accelerate beyond the hold's acceleration.
+    ramp_s: f64,
     /// The largest load on the new latch seen (N, N m).
     pub peak_load: (f64, f64),
 }
 
 impl HoldTest {
-    /// The test of the latch `step` made, the arm at `q0` on `chain` (the support's).
-    pub fn new(chain: &Chain, step: &StepPlan, q0: JointVector, pull_m: f64) -> HoldTest {
+    /// The test of the latch `step` made, the arm at `q0` on `chain` (the support's),
+    /// no joint accelerating beyond `acceleration` (the hold's, per joint).
+    pub fn new(
+        chain: &Chain,
+        step: &StepPlan,
+        q0: JointVector,
+        tuning: &StepTuning,
+        acceleration: &[f64; JOINTS],
+    ) -> HoldTest {
+        let pull_m = tuning.hold_test_pull_m;
         let line = step.approach.line;
         let away = line.start.translation.vector - line.end.translation.vector;
         let direction = away
@@ -152,6 +163,11 @@ impl HoldTest {
             .map_or_else(JointVector::zeros, |inverse| {
                 j.transpose() * (inverse * twist)
             });
+        // The smooth ramp's peak acceleration is 6 d / T^2 for a joint moving d.
+        let ramp_s = (0..JOINTS)
+            .filter(|&j| acceleration[j] > 0.0)
+            .map(|j| (6.0 * pull[j].abs() / acceleration[j]).sqrt())
+            .fold(tuning.hold_test_ramp_s.max(0.0), f64::max);
         HoldTest {
             q0,
             pull,
@@ -159,17 +175,18 @@ impl HoldTest {
             applied: 0.0,
             capped: None,
             full_m: pull_m,
+            ramp_s,
             peak_load: (0.0, 0.0),
         }
     }
 
-    fn duration(tuning: &StepTuning) -> f64 {
-        2.0 * tuning.hold_test_ramp_s.max(0.0) + tuning.hold_test_hold_s.max(0.0)
+    fn duration(&self, tuning: &StepTuning) -> f64 {
+        2.0 * self.ramp_s + tuning.hold_test_hold_s.max(0.0)
     }
 
     /// The share of the full pull at time `t`: a smooth ramp in, the hold, a ramp out.
-    fn profile(t: f64, tuning: &StepTuning) -> f64 {
-        let ramp = tuning.hold_test_ramp_s.max(1e-9);
+    fn profile(&self, t: f64, tuning: &StepTuning) -> f64 {
+        let ramp = self.ramp_s.max(1e-9);
         let out_at = ramp + tuning.hold_test_hold_s.max(0.0);
         let s = if t < ramp {
             t / ramp
@@ -213,13 +230,13 @@ impl HoldTest {
             self.capped = Some(self.applied);
         }
         self.t += dt;
-        let wanted = HoldTest::profile(self.t, tuning);
+        let wanted = self.profile(self.t, tuning);
         self.applied = self.capped.map_or(wanted, |c| wanted.min(c));
         self.q0 + self.pull * self.applied
     }
 
     fn finished(&self, tuning: &StepTuning) -> bool {
-        self.t >= HoldTest::duration(tuning)
+        self.t >= self.duration(tuning)
     }
 
     /// How far the setpoint pulls now (m).
@@ -670,7 +687,8 @@ impl StepMachine {
                                 &self.chains[support.index()],
                                 &step,
                                 self.setpoint.q,
-                                self.tuning.hold_test_pull_m,
+                                &self.tuning,
+                                &self.hold_acceleration(),
                             ),
                         }
                     } else {
