@@ -1,7 +1,7 @@
 //! Status for people and for scripts.
 use inchworm_protocol::{
     AbortCause, DaemonFault, DriveReport, DriveReportError, EmergencyStopSource,
-    EmergencyStopState, OutcomeCode, PhaseCode, Status,
+    EmergencyStopState, HoldTestResult, LatchHealth, OutcomeCode, PhaseCode, Status,
 };
 use serde_json::{json, Value};
 
@@ -65,6 +65,7 @@ pub fn to_json(s: &Status) -> Value {
         "stance_adopted": (s.stance_record_unix_s != 0)
             .then(|| inchworm_daemon::records::stance_record::adopted_from(s.stance_record_unix_s)),
         "drives": drives_json(s),
+        "latch_health": s.latch_health.iter().map(latch_health_json).collect::<Vec<_>>(),
         "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
             "active": s.goal_active != 0,
@@ -84,6 +85,48 @@ pub fn to_json(s: &Status) -> Value {
         "missed_deadlines": s.missed_deadlines,
         "records_unwritten": s.records_unwritten,
         "output_fault": (!s.output_fault.is_empty()).then(|| s.output_fault.as_str()),
+    })
+}
+
+/// One end's newest latch: `null` before its first.
+fn latch_health_json(h: &LatchHealth) -> Value {
+    if h.latches == 0 {
+        return Value::Null;
+    }
+    json!({
+        "base": h.base_name.as_str(),
+        "latches": h.latches,
+        "time_to_latch_s": h.time_to_latch_s,
+        "hold_test": {
+            "result": HoldTestResult::describe(h.hold_result),
+            "pull_m": h.hold_pull_m,
+            "force_n": h.hold_force_n,
+            "torque_nm": h.hold_torque_nm,
+        },
+    })
+}
+
+/// The status text's line on end `end`'s newest latch, if it made one.
+fn latch_health_text(end: usize, h: &LatchHealth) -> Option<String> {
+    (h.latches > 0).then(|| {
+        let test = match h.hold_result() {
+            Ok(HoldTestResult::None) => "no hold test".to_string(),
+            Ok(result) => format!(
+                "hold test {} (pull {:.1} mm, {:.0} N, {:.1} N m)",
+                result.name(),
+                h.hold_pull_m * 1e3,
+                h.hold_force_n,
+                h.hold_torque_nm
+            ),
+            Err(e) => format!("hold test unreadable ({e})"),
+        };
+        format!(
+            "  end {end} latch: {} in {:.2} s, {test}; {} latch{} since start\n",
+            h.base_name,
+            h.time_to_latch_s,
+            h.latches,
+            if h.latches == 1 { "" } else { "es" }
+        )
     })
 }
 
@@ -269,6 +312,11 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         );
     }
     out += &format!("  {}\n", drives_text(s.drives.reports()));
+    for (end, h) in s.latch_health.iter().enumerate() {
+        if let Some(line) = latch_health_text(end, h) {
+            out += &line;
+        }
+    }
     out += &format!(
         "  q commanded [rad]: {}\n  q measured  [rad]: {}\n  ticks {}, missed deadlines {}",
         joints(&s.q),

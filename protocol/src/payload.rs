@@ -1,6 +1,7 @@
 //! Zero-copy payloads. `#[repr(C)]`, fixed size, `Copy`, explicit type names.
 //! Booleans travel as `u8` (0 or 1) so that every bit pattern is valid.
 use crate::drives::DriveReports;
+use crate::latch_health::LatchHealth;
 use crate::text::FixedText;
 use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
@@ -671,6 +672,8 @@ pub struct Status {
     pub jog_moved_ns: u64,
     /// Why the newest jog stopped before its commands did (empty: it did not).
     pub jog_stop: Reason,
+    /// Each end's newest latch: its time to latch and its hold test.
+    pub latch_health: [LatchHealth; 2],
 }
 
 impl Status {
@@ -723,6 +726,7 @@ impl Status {
             jog_sent_ns: 0,
             jog_moved_ns: 0,
             jog_stop: Reason::empty(),
+            latch_health: [LatchHealth::none(); 2],
         }
     }
     /// The emergency stop's state; an unknown byte is an error.

@@ -379,6 +379,12 @@ impl Status {
             payload: "status",
             source,
         })?;
+        for health in &self.latch_health {
+            health.hold_result().map_err(|source| ReportError::Code {
+                payload: "status",
+                source,
+            })?;
+        }
         for q in [&self.q, &self.q_measured] {
             if let Some((joint, value)) = first_non_finite(q) {
                 return Err(ReportError::NotFinite { joint, value });

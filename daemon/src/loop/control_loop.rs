@@ -815,6 +815,7 @@ impl LoopState {
             jog_stop: self.jog_stop_text(),
             jog_commands: self.jogger.commands(),
             jog_latency: self.jogger.latency(),
+            latch_health: machine.latch_health(),
         }
     }
 }

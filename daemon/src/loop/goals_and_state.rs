@@ -9,7 +9,9 @@ use crossbeam::queue::ArrayQueue;
 use inchworm_kinematics::JointVector;
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::WalkPlan;
-use inchworm_protocol::{DriveReports, EmergencyStopSource, EmergencyStopState, PhaseCode, Reason};
+use inchworm_protocol::{
+    DriveReports, EmergencyStopSource, EmergencyStopState, LatchHealth, PhaseCode, Reason,
+};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 
 /// A planned goal on its way to the loop.
@@ -57,6 +59,8 @@ pub struct LoopSnapshot {
     pub jog_stop: Reason,
     pub jog_commands: u64,
     pub jog_latency: (u64, u64),
+    /// Each end's newest latch and its hold test (the step machine's).
+    pub latch_health: [LatchHealth; 2],
 }
 
 /// Things that happened on the loop, in order.

@@ -12,7 +12,7 @@ use inchworm_planner::latch_load::{LATCH_RATING, SLOWEST_TIMING_FRACTION};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{AbortCause, Name, OutcomeCode, PhaseCode};
+use inchworm_protocol::{AbortCause, HoldTestResult, LatchHealth, Name, OutcomeCode, PhaseCode};
 
 /// The backend's latest word, as the machine reads it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -118,8 +118,9 @@ pub struct HoldTest {
     pull: JointVector,
     /// Time into the test (s).
     t: f64,
-    /// The share of the full pull the setpoint has (0 to 1).
+    /// The share of the full pull the setpoint has (0 to 1), and the largest it had.
     applied: f64,
+    peak_applied: f64,
     /// Once the load reached its bound: the share the pull stays at.
     capped: Option<f64>,
     /// Length of the full pull (m).
@@ -173,6 +174,7 @@ impl HoldTest {
             pull,
             t: 0.0,
             applied: 0.0,
+            peak_applied: 0.0,
             capped: None,
             full_m: pull_m,
             ramp_s,
@@ -232,6 +234,7 @@ impl HoldTest {
         self.t += dt;
         let wanted = self.profile(self.t, tuning);
         self.applied = self.capped.map_or(wanted, |c| wanted.min(c));
+        self.peak_applied = self.peak_applied.max(self.applied);
         self.q0 + self.pull * self.applied
     }
 
@@ -239,9 +242,9 @@ impl HoldTest {
         self.t >= self.duration(tuning)
     }
 
-    /// How far the setpoint pulls now (m).
+    /// How far the setpoint pulled at most (m).
     pub fn pulled_m(&self) -> f64 {
-        self.full_m * self.applied
+        self.full_m * self.peak_applied
     }
 }
 
@@ -303,6 +306,8 @@ pub struct StepMachine {
     /// Share of each acceleration limit a hold decelerates with ([`hold_share`]).
     hold_share: f64,
     base_names: Vec<Name>,
+    /// Each end's newest latch and its hold test.
+    latch_health: [LatchHealth; 2],
 }
 
 /// The time over which a stop slows the trajectory clock from full speed to
@@ -373,6 +378,7 @@ impl StepMachine {
             late_hold_ramps: false,
             hold_share: hold_share(&tuning, 1.0),
             base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
+            latch_health: [LatchHealth::none(); 2],
         }
     }
 
@@ -474,6 +480,31 @@ impl StepMachine {
         self.request_stop();
     }
 
+    /// Each end's newest latch: its time to latch and its hold test.
+    pub fn latch_health(&self) -> [LatchHealth; 2] {
+        self.latch_health
+    }
+
+    /// End `end` latched on `base` after `waited` s with its magnet on.
+    fn latched_now(&mut self, end: usize, base: usize, waited: f64) {
+        let h = &mut self.latch_health[end];
+        *h = LatchHealth {
+            time_to_latch_s: waited,
+            latches: h.latches.saturating_add(1),
+            base: base as i32,
+            base_name: self.base_names[base],
+            ..LatchHealth::none()
+        };
+    }
+
+    /// End `end`'s newest latch ended its hold test `test` with `result`.
+    fn hold_tested(&mut self, end: usize, test: &HoldTest, result: HoldTestResult) {
+        let h = &mut self.latch_health[end];
+        h.hold_pull_m = test.pulled_m();
+        (h.hold_force_n, h.hold_torque_nm) = test.peak_load;
+        h.hold_result = result as u8;
+    }
+
     /// Holds the arm from where the backend measured it: joints `q` moving at `qd`,
     /// decelerated to rest within the hold's acceleration (the latch-load rule's, see
     /// [`hold_acceleration`](Self::hold_acceleration)), or taken at rest when still; in
@@ -491,6 +522,7 @@ impl StepMachine {
         let abort = match self.phase {
             Phase::HoldTest { step, test } if abort.cause == AbortCause::LatchDropped => {
                 let (force, torque) = test.peak_load;
+                self.hold_tested(self.stance.swing().index(), &test, HoldTestResult::Failed);
                 Abort::hold_test_failed(
                     self.base_names[step.target_base],
                     test.pulled_m(),
@@ -680,6 +712,7 @@ impl StepMachine {
                 self.hold();
                 let failed = fb.latch_failed[swing.index()] && waited > LATCH_FAILED_GRACE_S;
                 if fb.latched[swing.index()] {
+                    self.latched_now(swing.index(), step.target_base, waited);
                     self.phase = if self.tuning.hold_test_pull_m > 0.0 {
                         Phase::HoldTest {
                             step,
@@ -721,6 +754,7 @@ impl StepMachine {
                     self.phase = Phase::Idle;
                     let name = self.base_names[step.target_base];
                     let (force, torque) = test.peak_load;
+                    self.hold_tested(swing.index(), &test, HoldTestResult::Failed);
                     self.end_goal(
                         OutcomeCode::Aborted,
                         Abort::hold_test_failed(name, test.pulled_m(), force, torque),
@@ -730,6 +764,7 @@ impl StepMachine {
                     let q = test.advance(&chain, fb, dt, &self.tuning, cap);
                     self.follow(q);
                     if test.finished(&self.tuning) {
+                        self.hold_tested(swing.index(), &test, HoldTestResult::Passed);
                         self.setpoint = JointState::at_rest(test.q0);
                         self.phase = Phase::DoubleSupport { step, waited: 0.0 };
                     } else {

@@ -750,6 +750,7 @@ impl CommandService<'_> {
             jog_sent_ns: s.jog_latency.0,
             jog_moved_ns: s.jog_latency.1,
             jog_stop: s.jog_stop,
+            latch_health: s.latch_health,
         })
     }
 }
