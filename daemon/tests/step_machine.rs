@@ -8,7 +8,7 @@ use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointVector, World}
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{AbortCause, OutcomeCode, PhaseCode, Setpoint};
+use inchworm_protocol::{AbortCause, HoldTestResult, OutcomeCode, PhaseCode, Setpoint};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
@@ -502,6 +502,7 @@ struct HoldRun {
     last_setpoint: JointVector,
     magnets_at_end: [bool; 2],
     stance_at_end: Stance,
+    health: [inchworm_protocol::LatchHealth; 2],
 }
 
 fn hold_run(
@@ -555,6 +556,7 @@ fn hold_run(
                 last_setpoint: s.q,
                 magnets_at_end: machine.magnet_on(),
                 stance_at_end: machine.stance(),
+                health: machine.latch_health(),
             };
         }
     }
@@ -584,6 +586,13 @@ fn a_new_latch_is_pulled_on_before_the_support_swap() {
         ((2.0 * tuning.hold_test_ramp_s + tuning.hold_test_hold_s) / DT).floor() as u64;
     assert!(run.double_support_ticks >= test_ticks);
     assert!((run.last_setpoint - run.q_latch).amax() < 1e-9);
+    let health = run.health[1];
+    assert_eq!(health.latches, 1);
+    assert_eq!(health.base, 1);
+    assert_eq!(health.hold_result(), Ok(HoldTestResult::Passed));
+    assert!((health.hold_pull_m - tuning.hold_test_pull_m).abs() < 1e-9);
+    assert!(health.time_to_latch_s > 0.0);
+    assert_eq!(run.health[0].latches, 0, "end 0 made no latch");
 }
 
 /// The new latch lets go during its hold test: the goal ends `hold-test-failed`, the new
@@ -607,6 +616,7 @@ fn a_latch_that_lets_go_under_the_pull_aborts_and_the_support_stays() {
         run.end.abort.reason
     );
     assert_eq!(run.magnets_at_end, [true, false]);
+    assert_eq!(run.health[1].hold_result(), Ok(HoldTestResult::Failed));
     assert_eq!(run.stance_at_end.support, ArmEnd::End0);
     assert!(run.largest_pull_m > 0.0, "the pull had begun");
 }

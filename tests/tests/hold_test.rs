@@ -67,6 +67,17 @@ fn a_weak_magnet_fails_its_hold_test_and_the_support_is_never_released() {
     );
     assert_eq!(status["support_end"], 0, "{status}");
     assert_eq!(status["support_base"], "floor", "{status}");
+    let health = &status["latch_health"][1];
+    assert_eq!(health["base"], "wall", "{health}");
+    assert_eq!(health["hold_test"]["result"], "failed", "{health}");
+    assert!(
+        health["time_to_latch_s"].as_f64().unwrap() > 0.0,
+        "{health}"
+    );
+    assert!(
+        health["hold_test"]["force_n"].as_f64().unwrap() > 0.0,
+        "{health}"
+    );
     assert_support_kept(&t);
     // End 1 did latch (the sensor confirmed) before the test tore it.
     assert!(
@@ -77,6 +88,16 @@ fn a_weak_magnet_fails_its_hold_test_and_the_support_is_never_released() {
     let (strong, t) = step_wall("holdstrong", &["--backend", "physics"]);
     println!("full-strength magnet: {}", strong["reason"]);
     assert_eq!(strong["outcome"], "succeeded", "{strong}");
+    let health = &strong["status"]["latch_health"][1];
+    println!("full-strength magnet, latch health: {health}");
+    assert_eq!(health["hold_test"]["result"], "passed", "{health}");
+    let pull = health["hold_test"]["pull_m"].as_f64().unwrap();
+    let force = health["hold_test"]["force_n"].as_f64().unwrap();
+    assert!(pull > 0.0 && force > 0.0, "{health}");
+    assert!(
+        force <= 0.5 * 300.0 + 50.0,
+        "the pull stays near half the rating: {health}"
+    );
     let last = t.len() - 1;
     assert!(t.get(last, "latched0") > 0.5 && t.get(last, "latched1") > 0.5);
     assert!((0..t.len()).all(|i| t.get(i, "latched0") > 0.5 || t.get(i, "latched1") > 0.5));
