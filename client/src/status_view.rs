@@ -338,6 +338,32 @@ mod tests {
     use super::*;
     use inchworm_protocol::{DriveReports, DriveState};
 
+    #[test]
+    fn latch_health_shows_the_newest_latch_of_each_end_that_made_one() {
+        let mut s = Status::empty();
+        s.latch_health[1] = LatchHealth {
+            time_to_latch_s: 0.031,
+            hold_pull_m: 0.0019,
+            hold_force_n: 150.3,
+            hold_torque_nm: 10.16,
+            latches: 2,
+            base: 1,
+            base_name: inchworm_protocol::Name::new("wall"),
+            hold_result: HoldTestResult::Passed as u8,
+            ..LatchHealth::none()
+        };
+        let text = to_text("i", &s);
+        assert!(
+            text.contains("end 1 latch: wall in 0.03 s, hold test passed (pull 1.9 mm, 150 N, 10.2 N m); 2 latches since start"),
+            "{text}"
+        );
+        assert!(!text.contains("end 0 latch"), "{text}");
+        let json = to_json(&s);
+        assert_eq!(json["latch_health"][0], Value::Null);
+        assert_eq!(json["latch_health"][1]["hold_test"]["result"], "passed");
+        assert_eq!(json["latch_health"][1]["base"], "wall");
+    }
+
     fn with_drives(drives: DriveReports) -> Status {
         Status {
             drives,
