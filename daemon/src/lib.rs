@@ -52,6 +52,7 @@ pub mod service {
 /// What a run writes: telemetry, latency histograms, the run folder, the stance record.
 pub mod records {
     pub mod histogram_files;
+    pub mod latch_trend;
     pub mod latency;
     pub mod run_folder;
     pub mod stance_record;

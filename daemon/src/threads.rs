@@ -56,6 +56,8 @@ pub struct DaemonSummary {
     pub realtime: String,
     /// Loop-thread allocations in steady state (`None` without the pooling allocator).
     pub steady_state_allocations: Option<crate::r#loop::control_loop::SteadyStateAllocations>,
+    /// Every end's latches per base: times to latch and hold tests.
+    pub latch_trend: Vec<crate::records::latch_trend::LatchTrendEntry>,
 }
 
 pub struct DaemonReport {
@@ -164,6 +166,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
             .collect(),
         realtime: loop_report.rt.line(),
         steady_state_allocations: loop_report.steady_state_allocations,
+        latch_trend: loop_report.latch_trend.entries(),
     };
     let summary_path = out_dir.join("summary.json");
     let json = serde_json::to_string_pretty(&summary).expect("summary serialises");

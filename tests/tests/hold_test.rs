@@ -11,7 +11,7 @@ use std::time::Duration;
 
 const LONG: Duration = Duration::from_secs(180);
 
-fn step_wall(test: &str, backend_args: &[&str]) -> (Value, Telemetry) {
+fn step_wall(test: &str, backend_args: &[&str]) -> (Value, Telemetry, Value) {
     let out = tempfile::tempdir().unwrap();
     let mut station = Station::with_backend(test, armsim(), backend_args, "default", out.path());
     let step = station.armctl(&["step", "wall", "--json"], LONG);
@@ -24,8 +24,25 @@ fn step_wall(test: &str, backend_args: &[&str]) -> (Value, Telemetry) {
         .unwrap_or_else(|e| panic!("armctl step printed no JSON ({e}): {said}"));
     let (exit, stderr) = station.terminate_daemon();
     assert!(exit.success(), "{stderr}");
-    let t = Telemetry::read(&latest_run(out.path()).join("telemetry.csv"));
-    (answer, t)
+    let run = latest_run(out.path());
+    let t = Telemetry::read(&run.join("telemetry.csv"));
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    (answer, t, summary)
+}
+
+/// The summary's trend row of end 1 on the wall: one latch, its hold test as `result`.
+fn assert_trend(summary: &Value, result: &str) {
+    let trend = summary["latch_trend"].as_array().expect("latch_trend");
+    let row = trend
+        .iter()
+        .find(|r| r["end"] == 1 && r["base"] == "wall")
+        .unwrap_or_else(|| panic!("no row of end 1 on the wall: {trend:?}"));
+    assert_eq!(row["latches"], 1, "{row}");
+    let (passed, failed) = if result == "passed" { (1, 0) } else { (0, 1) };
+    assert_eq!(row["hold_tests_passed"], passed, "{row}");
+    assert_eq!(row["hold_tests_failed"], failed, "{row}");
+    assert!(row["time_to_latch_s_mean"].as_f64().unwrap() > 0.0, "{row}");
 }
 
 /// Every row: at least one end latched, and end 0 (the support) latched with its magnet on.
@@ -46,7 +63,7 @@ fn assert_support_kept(t: &Telemetry) {
 
 #[test]
 fn a_weak_magnet_fails_its_hold_test_and_the_support_is_never_released() {
-    let (weak, t) = step_wall(
+    let (weak, t, summary) = step_wall(
         "holdweak",
         &["--backend", "physics", "--inject", "weak-magnet:end=1"],
     );
@@ -79,13 +96,15 @@ fn a_weak_magnet_fails_its_hold_test_and_the_support_is_never_released() {
         "{health}"
     );
     assert_support_kept(&t);
+    assert_trend(&summary, "failed");
     // End 1 did latch (the sensor confirmed) before the test tore it.
     assert!(
         (0..t.len()).any(|i| t.get(i, "latched1") > 0.5),
         "end 1 never latched: the test proved nothing"
     );
 
-    let (strong, t) = step_wall("holdstrong", &["--backend", "physics"]);
+    let (strong, t, summary) = step_wall("holdstrong", &["--backend", "physics"]);
+    assert_trend(&summary, "passed");
     println!("full-strength magnet: {}", strong["reason"]);
     assert_eq!(strong["outcome"], "succeeded", "{strong}");
     let health = &strong["status"]["latch_health"][1];

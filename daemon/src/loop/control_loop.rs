@@ -17,6 +17,7 @@ use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachi
 use crate::r#loop::supervision::{
     Action, ActiveFault, GoalActivity, SetupFingerprints, SetupMismatch, Supervisor,
 };
+use crate::records::latch_trend::LatchTrend;
 use crate::records::latency::{Figure, LatencyHistograms};
 use crate::records::telemetry::{TelemetryRecord, TelemetrySender};
 use crate::rt::deadline_clock::{monotonic_ns, DeadlineClock, Wake};
@@ -109,6 +110,8 @@ pub struct LoopReport {
     pub rt: RtReport,
     pub final_stance: Stance,
     pub final_q: JointVector,
+    /// Every end's latches on every base, for `summary.json`.
+    pub latch_trend: LatchTrend,
 }
 
 /// Opens the loop's ports, waits for the backend, then runs until `shutdown`
@@ -288,6 +291,7 @@ pub fn run(
         rt,
         final_stance: machine.stance(),
         final_q: machine.setpoint().q,
+        latch_trend: state.latch_trend,
     })
 }
 
@@ -324,6 +328,7 @@ struct LoopState {
     estop: EmergencyStop,
     reported_estop: EmergencyStop,
     jogger: Jogger,
+    latch_trend: LatchTrend,
     incarnation: u64,
     fingerprints: SetupFingerprints,
     chains: [Chain; 2],
@@ -356,6 +361,7 @@ impl LoopState {
             estop: EmergencyStop::default(),
             reported_estop: EmergencyStop::default(),
             jogger: Jogger::new(&config.model),
+            latch_trend: LatchTrend::new(&config.world),
             incarnation: config.incarnation,
             fingerprints: config.fingerprints(),
             chains: [
@@ -723,6 +729,7 @@ impl LoopState {
         missed_deadlines: u64,
     ) {
         let start = monotonic_ns();
+        self.latch_trend.observe(&machine.latch_health());
         self.record_telemetry(telemetry, machine, wake, dt);
         let _ = handoff
             .snapshots
