@@ -1,6 +1,7 @@
 //! Status for people and for scripts.
 use inchworm_protocol::{
-    AbortCause, DaemonFault, DriveReport, DriveReportError, OutcomeCode, PhaseCode, Status,
+    AbortCause, DaemonFault, DriveReport, DriveReportError, EmergencyStopSource,
+    EmergencyStopState, HoldTestResult, LatchHealth, OutcomeCode, PhaseCode, Status,
 };
 use serde_json::{json, Value};
 
@@ -55,9 +56,16 @@ pub fn to_json(s: &Status) -> Value {
             "incarnation": format!("{:016x}", s.backend_incarnation),
         },
         "fault": fault_json(s),
+        "estop": estop_json(s),
+        "jog": {
+            "active": s.jog_active != 0,
+            "stopped": (!s.jog_stop.is_empty()).then(|| s.jog_stop.as_str()),
+            "commands": s.jog_commands,
+        },
         "stance_adopted": (s.stance_record_unix_s != 0)
             .then(|| inchworm_daemon::records::stance_record::adopted_from(s.stance_record_unix_s)),
         "drives": drives_json(s),
+        "latch_health": s.latch_health.iter().map(latch_health_json).collect::<Vec<_>>(),
         "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
             "active": s.goal_active != 0,
@@ -78,6 +86,91 @@ pub fn to_json(s: &Status) -> Value {
         "records_unwritten": s.records_unwritten,
         "output_fault": (!s.output_fault.is_empty()).then(|| s.output_fault.as_str()),
     })
+}
+
+/// One end's newest latch: `null` before its first.
+fn latch_health_json(h: &LatchHealth) -> Value {
+    if h.latches == 0 {
+        return Value::Null;
+    }
+    json!({
+        "base": h.base_name.as_str(),
+        "latches": h.latches,
+        "time_to_latch_s": h.time_to_latch_s,
+        "hold_test": {
+            "result": HoldTestResult::describe(h.hold_result),
+            "pull_m": h.hold_pull_m,
+            "force_n": h.hold_force_n,
+            "torque_nm": h.hold_torque_nm,
+        },
+    })
+}
+
+/// The status text's line on end `end`'s newest latch, if it made one.
+fn latch_health_text(end: usize, h: &LatchHealth) -> Option<String> {
+    (h.latches > 0).then(|| {
+        let test = match h.hold_result() {
+            Ok(HoldTestResult::None) => "no hold test".to_string(),
+            Ok(result) => format!(
+                "hold test {} (pull {:.1} mm, {:.0} N, {:.1} N m)",
+                result.name(),
+                h.hold_pull_m * 1e3,
+                h.hold_force_n,
+                h.hold_torque_nm
+            ),
+            Err(e) => format!("hold test unreadable ({e})"),
+        };
+        format!(
+            "  end {end} latch: {} in {:.2} s, {test}; {} latch{} since start\n",
+            h.base_name,
+            h.time_to_latch_s,
+            h.latches,
+            if h.latches == 1 { "" } else { "es" }
+        )
+    })
+}
+
+/// The emergency stop: `null` when clear, else its state and source; the brakes and
+/// the backend's input always.
+fn estop_json(s: &Status) -> Value {
+    json!({
+        "state": EmergencyStopState::describe(s.estop),
+        "source": (s.estop != EmergencyStopState::Clear as u8)
+            .then(|| EmergencyStopSource::describe(s.estop_source)),
+        "brakes_engaged": s.brakes_engaged != 0,
+        "input_pressed": s.estop_input != 0,
+    })
+}
+
+/// The status text's emergency-stop line, when there is anything to say.
+fn estop_text(s: &Status) -> Option<String> {
+    let state = s.estop();
+    let next = match state {
+        Ok(EmergencyStopState::Clear) => None,
+        Ok(EmergencyStopState::Stopping) => Some("decelerating; the brakes engage at rest"),
+        Ok(EmergencyStopState::Braked) => Some("`armctl estop --release`, then `armctl reset`"),
+        Ok(EmergencyStopState::Released) => Some("`armctl reset` releases the brakes"),
+        Err(_) => Some("unknown state"),
+    };
+    let brakes = if s.brakes_engaged != 0 {
+        "brakes engaged"
+    } else {
+        "brakes off"
+    };
+    let input = if s.estop_input != 0 {
+        ", the backend's emergency-stop input is PRESSED"
+    } else {
+        ""
+    };
+    match next {
+        None if s.brakes_engaged == 0 && s.estop_input == 0 => None,
+        None => Some(format!("  {brakes}{input}\n")),
+        Some(next) => Some(format!(
+            "  EMERGENCY STOP {} (from {}); {brakes}{input}; {next}\n",
+            EmergencyStopState::describe(s.estop),
+            EmergencyStopSource::describe(s.estop_source)
+        )),
+    }
 }
 
 fn fault_json(s: &Status) -> Value {
@@ -202,6 +295,15 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         Ok(kind) => out += &format!("  FAULT {}: {}\n", kind.name(), s.fault_detail),
         Err(unknown) => out += &format!("  FAULT {unknown}: {}\n", s.fault_detail),
     }
+    if let Some(line) = estop_text(s) {
+        out += &line;
+    }
+    if s.jog_active != 0 {
+        out += "  jogging\n";
+    }
+    if !s.jog_stop.is_empty() {
+        out += &format!("  last jog stopped: {}\n", s.jog_stop);
+    }
     out += &backend_line(s);
     if s.stance_record_unix_s != 0 {
         out += &format!(
@@ -210,6 +312,11 @@ pub fn to_text(instance: &str, s: &Status) -> String {
         );
     }
     out += &format!("  {}\n", drives_text(s.drives.reports()));
+    for (end, h) in s.latch_health.iter().enumerate() {
+        if let Some(line) = latch_health_text(end, h) {
+            out += &line;
+        }
+    }
     out += &format!(
         "  q commanded [rad]: {}\n  q measured  [rad]: {}\n  ticks {}, missed deadlines {}",
         joints(&s.q),
@@ -231,11 +338,56 @@ mod tests {
     use super::*;
     use inchworm_protocol::{DriveReports, DriveState};
 
+    #[test]
+    fn latch_health_shows_the_newest_latch_of_each_end_that_made_one() {
+        let mut s = Status::empty();
+        s.latch_health[1] = LatchHealth {
+            time_to_latch_s: 0.031,
+            hold_pull_m: 0.0019,
+            hold_force_n: 150.3,
+            hold_torque_nm: 10.16,
+            latches: 2,
+            base: 1,
+            base_name: inchworm_protocol::Name::new("wall"),
+            hold_result: HoldTestResult::Passed as u8,
+            ..LatchHealth::none()
+        };
+        let text = to_text("i", &s);
+        assert!(
+            text.contains("end 1 latch: wall in 0.03 s, hold test passed (pull 1.9 mm, 150 N, 10.2 N m); 2 latches since start"),
+            "{text}"
+        );
+        assert!(!text.contains("end 0 latch"), "{text}");
+        let json = to_json(&s);
+        assert_eq!(json["latch_health"][0], Value::Null);
+        assert_eq!(json["latch_health"][1]["hold_test"]["result"], "passed");
+        assert_eq!(json["latch_health"][1]["base"], "wall");
+    }
+
     fn with_drives(drives: DriveReports) -> Status {
         Status {
             drives,
             ..Status::empty()
         }
+    }
+
+    #[test]
+    fn an_emergency_stop_is_said_with_what_comes_next() {
+        let mut s = Status::empty();
+        assert!(!to_text("i", &s).contains("EMERGENCY"));
+        assert_eq!(to_json(&s)["estop"]["state"], "clear");
+        assert_eq!(to_json(&s)["estop"]["source"], Value::Null);
+        s.estop = EmergencyStopState::Braked as u8;
+        s.estop_source = EmergencyStopSource::BackendInput as u8;
+        s.brakes_engaged = 1;
+        let text = to_text("i", &s);
+        assert!(
+            text.contains("EMERGENCY STOP braked (from the backend's emergency-stop input); brakes engaged; `armctl estop --release`, then `armctl reset`"),
+            "{text}"
+        );
+        let j = to_json(&s);
+        assert_eq!(j["estop"]["state"], "braked");
+        assert_eq!(j["estop"]["brakes_engaged"], true);
     }
 
     #[test]

@@ -9,7 +9,9 @@
 //!   `step_machine` (the step state machine), `supervision` (is the backend alive, restarted,
 //!   faulted, following), `feedback_wait` (the wait for a setpoint's feedback), and
 //!   `goals_and_state` (what crosses between the loop and the other threads: goals in,
-//!   snapshots and events out, over lock-free queues and atomics).
+//!   snapshots and events out, over lock-free queues and atomics), `emergency_stop`
+//!   (`armctl estop`: decelerate at the limits, brake, release, reset) and `jog` (a joint
+//!   or the free end with a deadman, checked against the limits and the solids).
 //! - [`rt`]: real-time plumbing: `deadline_clock`, `rt_allocator` with its `block_pool`, and
 //!   `rt_settings` (scheduling, CPU pinning, memory locking).
 //! - [`service`]: the threads that serve clients: `command_service` (requests, status,
@@ -25,8 +27,10 @@ pub mod threads;
 pub mod r#loop {
     pub mod abort;
     pub mod control_loop;
+    pub mod emergency_stop;
     pub mod feedback_wait;
     pub mod goals_and_state;
+    pub mod jog;
     pub mod step_machine;
     pub mod supervision;
 }
@@ -49,6 +53,7 @@ pub mod service {
 /// What a run writes: telemetry, latency histograms, the run folder, the stance record.
 pub mod records {
     pub mod histogram_files;
+    pub mod latch_trend;
     pub mod latency;
     pub mod mcap_sink;
     pub mod run_folder;

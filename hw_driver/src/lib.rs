@@ -61,7 +61,9 @@ pub use bus::cycle_time::CycleTime;
 pub use bus::fieldbus::{Fieldbus, WorkingCounter};
 pub use error::{BusError, CycleTimeError, DriverError, InjectSpecError};
 pub use hw_backend::{HwArm, HwBackend, HW_STUB_NAME};
-pub use master::arm_driver::{ArmDriver, DriveStatus, DriverFault, DriverOptions, MagnetStatus};
+pub use master::arm_driver::{
+    ArmDriver, DriveStatus, DriverFault, DriverOptions, EstopStage, MagnetStatus,
+};
 pub use master::frame_loss::{FrameLossMonitor, FRAME_LOSS_LIMIT};
 pub use registry::HW_BACKENDS;
 pub use simulated::fault_injection::Injection;
