@@ -112,7 +112,7 @@ enum Command {
     /// Serve the live 3D view of a running daemon in the browser; give --arm and --world the
     /// daemon's.
     View(view::ViewArgs),
-    /// Serve a running daemon's figures for Prometheus (`GET /metrics`, OpenMetrics text) on
+    /// Serve a running daemon's figures for Prometheus (`GET /metrics`, Prometheus text format) on
     /// 127.0.0.1: loop ticks, missed deadlines, goals by outcome, faults, backend health.
     Metrics(metrics::MetricsArgs),
 }
