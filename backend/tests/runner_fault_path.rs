@@ -139,6 +139,10 @@ fn a_fault_travels_in_the_feedback_and_the_backend_keeps_answering() {
         next_feedback(&feedback, seq)
     };
 
+    // The runner is up and its ports are connected once its idle feedback (seq 0)
+    // arrives: a setpoint sent before that may find no subscriber (a loaded machine
+    // starts the runner's thread late).
+    next_feedback(&feedback, 0);
     let healthy = send(1, 0.1);
     assert_eq!(healthy.fault(), Ok(FaultCode::None));
     assert!(healthy.fault_detail.is_empty());
