@@ -1,8 +1,11 @@
 //! Errors of the kinematics crate, one enum per area, named fields.
 use thiserror::Error;
 
+/// What is wrong with a TOML source file, arm or world: it cannot be read, it
+/// does not parse, a field has a value that is refused, or a value is outside
+/// the physical bounds. Every variant names the file (`source_name`).
 #[derive(Debug, Error, Clone, PartialEq)]
-pub enum ModelError {
+pub enum FileError {
     #[error("{source_name}: cannot read: {reason}")]
     Read { source_name: String, reason: String },
     #[error("{source_name}: {reason}")]
@@ -19,28 +22,67 @@ pub enum ModelError {
         source_name: String,
         bound: crate::bounds::OutOfBounds,
     },
+}
+
+impl FileError {
+    /// `field` of the file `source_name` has the refused `value`, for `reason`.
+    pub fn invalid(source_name: &str, field: String, value: String, reason: &str) -> FileError {
+        FileError::InvalidField {
+            source_name: source_name.to_string(),
+            field,
+            value,
+            reason: reason.to_string(),
+        }
+    }
+
+    /// The TOML parser's refusal, on one line.
+    pub(crate) fn parse(source_name: &str, error: &toml::de::Error) -> FileError {
+        FileError::Parse {
+            source_name: source_name.to_string(),
+            reason: error.to_string().trim_end().replace('\n', " "),
+        }
+    }
+
+    pub(crate) fn out_of_bounds(source_name: &str, bound: crate::bounds::OutOfBounds) -> FileError {
+        FileError::OutOfBounds {
+            source_name: source_name.to_string(),
+            bound,
+        }
+    }
+}
+
+/// The text of the file at `path`, named `path` in the error.
+pub(crate) fn read_source(path: &str) -> Result<String, FileError> {
+    std::fs::read_to_string(path).map_err(|e| FileError::Read {
+        source_name: path.to_string(),
+        reason: e.to_string(),
+    })
+}
+
+/// The name a file gives itself, or else its file stem.
+pub(crate) fn name_or_stem(name: Option<String>, source_name: &str) -> String {
+    name.unwrap_or_else(|| {
+        std::path::Path::new(source_name)
+            .file_stem()
+            .map(|s| s.to_string_lossy().into_owned())
+            .unwrap_or_else(|| source_name.to_string())
+    })
+}
+
+/// Why an arm model cannot be loaded.
+#[derive(Debug, Error, Clone, PartialEq)]
+pub enum ModelError {
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("unknown arm `{name}`: not a preset (default, seed) and not a readable file")]
     UnknownArm { name: String },
 }
 
+/// Why a world of docking bases cannot be loaded.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum WorldError {
-    #[error("{source_name}: cannot read: {reason}")]
-    Read { source_name: String, reason: String },
-    #[error("{source_name}: {reason}")]
-    Parse { source_name: String, reason: String },
-    #[error("{source_name}: field `{field}` has invalid value {value}: {reason}")]
-    InvalidField {
-        source_name: String,
-        field: String,
-        value: String,
-        reason: String,
-    },
-    #[error("{source_name}: {bound}")]
-    OutOfBounds {
-        source_name: String,
-        bound: crate::bounds::OutOfBounds,
-    },
+    #[error(transparent)]
+    File(#[from] FileError),
     #[error("unknown world `{name}`: not a preset (default, module) and not a readable file")]
     UnknownWorld { name: String },
 }

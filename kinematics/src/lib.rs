@@ -35,7 +35,7 @@ pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
 pub use collision::{Clearance, CollisionModel, LinkSegment, Obstacle};
 pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
-pub use error::{IkError, ModelError, WorldError};
+pub use error::{FileError, IkError, ModelError, WorldError};
 pub use fingerprint::{arm_fingerprint, setup_fingerprint, world_fingerprint};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};
 pub use ik_numeric::{jacobian, solve_numeric, NumericIkOptions};

@@ -17,7 +17,7 @@
 //! DH segment; the inertia is that of a rod of the segment's length and
 //! [`BOOM_RADIUS_M`], the same about every axis (a conservative bound, since
 //! the joint unit's own inertia is not modelled apart).
-use crate::error::ModelError;
+use crate::error::FileError;
 use crate::model::DhRow;
 use crate::JOINTS;
 
@@ -61,15 +61,6 @@ pub struct MassEntry {
     pub inertia: Option<[f64; 3]>,
 }
 
-fn invalid(source_name: &str, field: String, value: String, reason: &str) -> ModelError {
-    ModelError::InvalidField {
-        source_name: source_name.to_string(),
-        field,
-        value,
-        reason: reason.to_string(),
-    }
-}
-
 /// Every link's mass and inertia: the file's where it gives them (checked),
 /// the default otherwise. A given mass without an inertia scales the
 /// default inertia with it.
@@ -77,7 +68,7 @@ pub fn link_masses(
     entries: &[MassEntry; JOINTS],
     rows: &[DhRow; JOINTS],
     source_name: &str,
-) -> Result<[LinkMass; JOINTS], ModelError> {
+) -> Result<[LinkMass; JOINTS], FileError> {
     let mut out = [LinkMass::default_for(&rows[0]); JOINTS];
     for (i, (entry, row)) in entries.iter().zip(rows).enumerate() {
         let default = LinkMass::default_for(row);
@@ -85,7 +76,7 @@ pub fn link_masses(
             None => default.mass_kg,
             Some(m) if m.is_finite() && m > 0.0 && m <= MAX_MASS_KG => m,
             Some(m) => {
-                return Err(invalid(
+                return Err(FileError::invalid(
                     source_name,
                     format!("joint[{}].mass", i + 1),
                     m.to_string(),
@@ -99,7 +90,7 @@ pub fn link_masses(
                 .map(|moment| moment * mass_kg / default.mass_kg),
             Some(moments) => {
                 check_inertia(&moments).map_err(|reason| {
-                    invalid(
+                    FileError::invalid(
                         source_name,
                         format!("joint[{}].inertia", i + 1),
                         format!("{moments:?}"),
@@ -133,11 +124,11 @@ fn check_inertia(m: &[f64; 3]) -> Result<(), &'static str> {
 }
 
 /// The payload carried at end 1 (kg): 0 when the file gives none.
-pub fn payload(value: Option<f64>, source_name: &str) -> Result<f64, ModelError> {
+pub fn payload(value: Option<f64>, source_name: &str) -> Result<f64, FileError> {
     match value {
         None => Ok(0.0),
         Some(m) if m.is_finite() && (0.0..=MAX_MASS_KG).contains(&m) => Ok(m),
-        Some(m) => Err(invalid(
+        Some(m) => Err(FileError::invalid(
             source_name,
             "payload_kg".to_string(),
             m.to_string(),

@@ -18,7 +18,10 @@
 //! ```
 use crate::bounds;
 use crate::link_mass::{self, LinkMass, MassEntry};
-use crate::{error::ModelError, JOINTS};
+use crate::{
+    error::{name_or_stem, read_source, FileError, ModelError},
+    JOINTS,
+};
 use serde::{Deserialize, Serialize};
 
 /// The presets' TOML, embedded: the files under `config/arms/` are the one source.
@@ -105,15 +108,9 @@ impl ArmModel {
 
     /// Parse a TOML text; `source_name` names the file in errors.
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<ArmModel, ModelError> {
-        let file: ArmFile = toml::from_str(text).map_err(|e| ModelError::Parse {
-            source_name: source_name.to_string(),
-            reason: e.to_string().trim_end().replace('\n', " "),
-        })?;
-        let invalid = |field: String, value: String, reason: &str| ModelError::InvalidField {
-            source_name: source_name.to_string(),
-            field,
-            value,
-            reason: reason.to_string(),
+        let file: ArmFile = toml::from_str(text).map_err(|e| FileError::parse(source_name, &e))?;
+        let invalid = |field: String, value: String, reason: &str| {
+            ModelError::from(FileError::invalid(source_name, field, value, reason))
         };
         if file.joint.len() != JOINTS {
             return Err(invalid(
@@ -170,10 +167,7 @@ impl ArmModel {
                 }
             }
         }
-        check_model_bounds(&file).map_err(|bound| ModelError::OutOfBounds {
-            source_name: source_name.to_string(),
-            bound,
-        })?;
+        check_model_bounds(&file).map_err(|bound| FileError::out_of_bounds(source_name, bound))?;
         let link_radii = link_radii(&file.joint, source_name)?;
         let rows: [DhRow; JOINTS] = std::array::from_fn(|i| {
             let j = &file.joint[i];
@@ -191,12 +185,7 @@ impl ArmModel {
         });
         let link_masses = link_mass::link_masses(&mass_entries, &rows, source_name)?;
         let payload_kg = link_mass::payload(file.payload_kg, source_name)?;
-        let name = file.name.unwrap_or_else(|| {
-            std::path::Path::new(source_name)
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| source_name.to_string())
-        });
+        let name = name_or_stem(file.name, source_name);
         Ok(ArmModel {
             name,
             rows,
@@ -226,10 +215,7 @@ impl ArmModel {
                 name: name_or_path.to_string(),
             });
         }
-        let text = std::fs::read_to_string(path).map_err(|e| ModelError::Read {
-            source_name: name_or_path.to_string(),
-            reason: e.to_string(),
-        })?;
+        let text = read_source(name_or_path)?;
         ArmModel::from_toml_str(&text, name_or_path)
     }
 
@@ -254,17 +240,17 @@ fn check_model_bounds(file: &ArmFile) -> Result<(), bounds::OutOfBounds> {
 }
 
 /// The optional `radius` of every `[[joint]]`: positive and finite, or the default.
-fn link_radii(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS], ModelError> {
+fn link_radii(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS], FileError> {
     let mut radii = [DEFAULT_LINK_RADIUS; JOINTS];
     for (i, (j, r)) in joints.iter().zip(radii.iter_mut()).enumerate() {
         if let Some(radius) = j.radius {
             if !(radius.is_finite() && radius > 0.0) {
-                return Err(ModelError::InvalidField {
-                    source_name: source_name.to_string(),
-                    field: format!("joint[{}].radius", i + 1),
-                    value: radius.to_string(),
-                    reason: "must be a positive number".to_string(),
-                });
+                return Err(FileError::invalid(
+                    source_name,
+                    format!("joint[{}].radius", i + 1),
+                    radius.to_string(),
+                    "must be a positive number",
+                ));
             }
             *r = radius;
         }

@@ -8,7 +8,7 @@
 //! half_extents = [0.05, 0.3, 0.3]  # m, along the box's own x, y, z
 //! axis = [1.0, 0.0, 0.0]           # the box's z axis; optional, default +z
 //! ```
-use crate::{error::WorldError, world::Base, Pose};
+use crate::{error::FileError, world::Base, Pose};
 use nalgebra::{Translation3, Unit, Vector3};
 use serde::Deserialize;
 
@@ -56,12 +56,9 @@ pub(crate) fn solids_of(
     bases: &[Base],
     entries: &[SolidEntry],
     source_name: &str,
-) -> Result<Vec<Solid>, WorldError> {
-    let invalid = |field: String, value: String, reason: &str| WorldError::InvalidField {
-        source_name: source_name.to_string(),
-        field,
-        value,
-        reason: reason.to_string(),
+) -> Result<Vec<Solid>, FileError> {
+    let invalid = |field: String, value: String, reason: &str| {
+        FileError::invalid(source_name, field, value, reason)
     };
     let mut solids: Vec<Solid> = bases.iter().map(Solid::plate_under).collect();
     for (i, e) in entries.iter().enumerate() {

@@ -16,7 +16,7 @@
 //! ```
 use crate::bounds;
 use crate::{
-    error::WorldError,
+    error::{name_or_stem, read_source, FileError, WorldError},
     solids::{solids_of, Solid, SolidEntry},
     Pose,
 };
@@ -121,15 +121,10 @@ impl World {
         )
     }
     pub fn from_toml_str(text: &str, source_name: &str) -> Result<World, WorldError> {
-        let file: WorldFile = toml::from_str(text).map_err(|e| WorldError::Parse {
-            source_name: source_name.to_string(),
-            reason: e.to_string().trim_end().replace('\n', " "),
-        })?;
-        let invalid = |field: String, value: String, reason: &str| WorldError::InvalidField {
-            source_name: source_name.to_string(),
-            field,
-            value,
-            reason: reason.to_string(),
+        let file: WorldFile =
+            toml::from_str(text).map_err(|e| FileError::parse(source_name, &e))?;
+        let invalid = |field: String, value: String, reason: &str| {
+            WorldError::from(FileError::invalid(source_name, field, value, reason))
         };
         if file.home.len() != 7 {
             return Err(invalid(
@@ -201,16 +196,8 @@ impl World {
                 axis: Unit::new_normalize(axis),
             });
         }
-        check_world_bounds(&file).map_err(|bound| WorldError::OutOfBounds {
-            source_name: source_name.to_string(),
-            bound,
-        })?;
-        let name = file.name.unwrap_or_else(|| {
-            std::path::Path::new(source_name)
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-                .unwrap_or_else(|| source_name.to_string())
-        });
+        check_world_bounds(&file).map_err(|bound| FileError::out_of_bounds(source_name, bound))?;
+        let name = name_or_stem(file.name, source_name);
         let solids = solids_of(&bases, &file.solid, source_name)?;
         Ok(World {
             name,
@@ -234,10 +221,7 @@ impl World {
                 name: name_or_path.to_string(),
             });
         }
-        let text = std::fs::read_to_string(path).map_err(|e| WorldError::Read {
-            source_name: name_or_path.to_string(),
-            reason: e.to_string(),
-        })?;
+        let text = read_source(name_or_path)?;
         World::from_toml_str(&text, name_or_path)
     }
     pub fn base_index(&self, name: &str) -> Option<usize> {

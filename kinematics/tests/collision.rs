@@ -1,7 +1,8 @@
 //! Solids, link radii and the clearance queries.
 use inchworm_kinematics::solids::{PLATE_HALF_SIDE, PLATE_THICKNESS};
 use inchworm_kinematics::{
-    ArmEnd, ArmModel, Chain, CollisionModel, JointVector, ModelError, Obstacle, World, WorldError,
+    ArmEnd, ArmModel, Chain, CollisionModel, FileError, JointVector, ModelError, Obstacle, World,
+    WorldError,
 };
 
 const DEFAULT_WORLD: &str = include_str!("../../config/worlds/default.toml");
@@ -38,7 +39,13 @@ fn a_malformed_solid_is_refused_naming_the_field() {
         with_solid("name = \"box\"\ncenter = [0.0, 0.0, 0.0]\nhalf_extents = [0.1, -0.2, 0.3]")
             .unwrap_err();
     match err {
-        WorldError::InvalidField { field, value, .. } => {
+        WorldError::File(FileError::InvalidField {
+            source_name,
+            field,
+            value,
+            ..
+        }) => {
+            assert_eq!(source_name, "test.toml");
             assert_eq!(field, "solid[1].half_extents");
             assert_eq!(value, "-0.2");
         }
@@ -51,7 +58,12 @@ fn a_link_radius_must_be_positive() {
     let text =
         include_str!("../../config/arms/default.toml").replacen("radius = 0.02", "radius = 0.0", 1);
     match ArmModel::from_toml_str(&text, "arm.toml").unwrap_err() {
-        ModelError::InvalidField { field, .. } => assert_eq!(field, "joint[1].radius"),
+        ModelError::File(FileError::InvalidField {
+            source_name, field, ..
+        }) => {
+            assert_eq!(source_name, "arm.toml");
+            assert_eq!(field, "joint[1].radius");
+        }
         other => panic!("{other:?}"),
     }
     let model = ArmModel::preset("seed").unwrap();
