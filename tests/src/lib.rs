@@ -4,6 +4,7 @@
 pub mod chromium;
 pub mod live_view;
 pub mod scripted_backend;
+pub mod walk;
 pub mod walk_invariants;
 
 use std::collections::HashMap;

@@ -1,37 +1,19 @@
 //! The walk over the hardware-driver stub: armhw (seven CiA 402 drives and
 //! two magnet controllers on the simulated bus) in place of armsim, armd,
 //! armctl, as three processes over iceoryx2.
-use inchworm_kinematics::World;
-use inchworm_tests::{armhw, run, text, Station};
+use inchworm_tests::walk::{walks_two_steps_under_armd, Backend};
+use inchworm_tests::{armhw, run, text};
 use std::time::Duration;
 
 #[test]
 fn the_stub_walks_two_steps_under_armd() {
-    let out = tempfile::tempdir().unwrap();
-    let world = World::preset("default").unwrap();
-    let mut station = Station::with_backend("hwwalk", armhw(), &[], "default", out.path());
-    let before = station.status();
-    assert_eq!(before["latched"], serde_json::json!([true, false]));
-
-    let walk = station.armctl(
-        &["walk", &world.bases[1].name, &world.bases[2].name, "--json"],
-        Duration::from_secs(180),
+    walks_two_steps_under_armd(
+        "hwwalk",
+        Backend {
+            binary: armhw(),
+            args: &[],
+        },
     );
-    assert!(
-        walk.status.success(),
-        "walk on the stub failed\nstdout:\n{}\nstderr:\n{}",
-        text(&walk.stdout),
-        text(&walk.stderr)
-    );
-    let result: serde_json::Value = serde_json::from_slice(&walk.stdout).unwrap();
-    assert_eq!(result["outcome"], "succeeded");
-
-    let after = station.status();
-    assert_eq!(after["support_base"], world.bases[2].name.as_str());
-    assert_eq!(after["latched_base"][1], world.bases[1].name.as_str());
-
-    let (exit, stderr) = station.terminate_daemon();
-    assert!(exit.success(), "armd exit {exit:?}: {stderr}");
 }
 
 #[test]
