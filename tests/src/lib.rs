@@ -2,6 +2,7 @@
 //! binaries, unique instance names, running processes with deadlines, and
 //! reading telemetry.
 pub mod chromium;
+pub mod fault_checks;
 pub mod live_view;
 pub mod scripted_backend;
 pub mod walk;

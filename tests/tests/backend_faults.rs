@@ -3,6 +3,7 @@
 //! here is played by the test (`scripted_backend`), so that the fault can be made at will.
 use inchworm_kinematics::World;
 use inchworm_protocol::FaultCode;
+use inchworm_tests::fault_checks::assert_refused_for_fault;
 use inchworm_tests::scripted_backend::ScriptedBackend;
 use inchworm_tests::{text, wait_for_daemon, Station};
 use std::sync::atomic::Ordering;
@@ -31,15 +32,7 @@ fn a_backend_fault_stops_the_goal_and_is_published() {
     let reason = after["last_goal"]["reason"].as_str().unwrap();
     assert_eq!(reason, "backend fault: drive fault: scripted by the test");
     assert_eq!(after["fault"]["kind"], "backend fault", "{after}");
-    let refused = station.refused_step("wall");
-    assert_eq!(refused["cause"], "fault-active", "{refused}");
-    assert!(
-        refused["reason"]
-            .as_str()
-            .unwrap()
-            .starts_with("fault: backend fault: drive fault"),
-        "the refusal names the fault: {refused}"
-    );
+    assert_refused_for_fault(&station, "wall", "backend fault: drive fault");
 
     // Healthy again: the fault clears by itself.
     backend.set_fault(FaultCode::None);

@@ -1,18 +1,13 @@
 //! Issue 8, part 2: a backend killed mid-step. The goal ends `aborted` with the cause, the
 //! status says the backend is lost and shows the measured joints apart from the commanded
 //! ones, and no goal is accepted until feedback is live again.
-use inchworm_tests::{text, Station};
+use inchworm_tests::fault_checks::{assert_refused_for_fault, default_station};
+use inchworm_tests::text;
 use std::time::Duration;
 
 #[test]
 fn a_goal_cut_short_by_a_lost_backend_ends_aborted_with_that_cause() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut station = Station::start(
-        "backend_loss",
-        "default",
-        "default",
-        &dir.path().join("out"),
-    );
+    let (_dir, mut station) = default_station("backend_loss");
     let healthy = station.status();
     assert_eq!(healthy["backend"]["alive"], true, "{healthy}");
     assert!(healthy["fault"].is_null(), "{healthy}");
@@ -42,15 +37,7 @@ fn a_goal_cut_short_by_a_lost_backend_ends_aborted_with_that_cause() {
     assert_eq!(after["fault"]["kind"], "backend lost", "{after}");
     assert!(after["q_measured"].is_array() && after["q_commanded"].is_array());
 
-    let refused = station.refused_step("wall");
-    assert_eq!(refused["cause"], "fault-active", "{refused}");
-    assert!(
-        refused["reason"]
-            .as_str()
-            .unwrap()
-            .starts_with("fault: backend lost"),
-        "the refusal names the fault: {refused}"
-    );
+    assert_refused_for_fault(&station, "wall", "backend lost");
 
     let shown = station.armctl(&["status"], Duration::from_secs(20));
     let shown = text(&shown.stdout);
@@ -66,8 +53,7 @@ fn a_goal_cut_short_by_a_lost_backend_ends_aborted_with_that_cause() {
 
 #[test]
 fn a_stop_by_request_and_a_shutdown_each_say_so() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut station = Station::start("stop_words", "default", "default", &dir.path().join("out"));
+    let (_dir, mut station) = default_station("stop_words");
     let accepted = station.armctl(&["step", "wall", "--no-wait"], Duration::from_secs(30));
     assert!(accepted.status.success(), "{}", text(&accepted.stderr));
     station.wait_status(Duration::from_secs(30), |s| s["phase"] == "transfer");

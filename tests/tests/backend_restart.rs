@@ -1,5 +1,6 @@
 //! Issue 8, part 3: after a restart of either side, the daemon holds where the arm is and
 //! takes the arm's state from the backend; it never commands a jump.
+use inchworm_tests::fault_checks::{assert_refused_for_fault, default_station};
 use inchworm_tests::{text, tracking_gap, wait_for_daemon, Station};
 use std::time::Duration;
 
@@ -15,8 +16,7 @@ fn step(station: &Station, base: &str) {
 
 #[test]
 fn a_restarted_backend_is_held_at_its_measured_state_and_a_latch_mismatch_waits_for_reset() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut station = Station::start("sim_restart", "default", "default", &dir.path().join("out"));
+    let (_dir, mut station) = default_station("sim_restart");
     step(&station, "wall");
     let before = station.status();
     let incarnation = before["backend"]["incarnation"].clone();
@@ -38,15 +38,7 @@ fn a_restarted_backend_is_held_at_its_measured_state_and_a_latch_mismatch_waits_
     // The backend's latches are adopted: end 0 on the floor, end 1 free.
     assert_eq!(settled["latched_base"], serde_json::json!(["floor", null]));
 
-    let refused = station.refused_step("wall");
-    assert_eq!(refused["cause"], "fault-active", "{refused}");
-    assert!(
-        refused["reason"]
-            .as_str()
-            .unwrap()
-            .starts_with("fault: latch mismatch"),
-        "the refusal names the fault: {refused}"
-    );
+    assert_refused_for_fault(&station, "wall", "latch mismatch");
     let reset = station.armctl(&["reset"], Duration::from_secs(20));
     assert!(reset.status.success(), "{}", text(&reset.stdout));
     station.wait_status(Duration::from_secs(10), |s| s["fault"].is_null());
@@ -55,13 +47,7 @@ fn a_restarted_backend_is_held_at_its_measured_state_and_a_latch_mismatch_waits_
 
 #[test]
 fn a_restarted_daemon_adopts_the_arm_from_the_backend() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut station = Station::start(
-        "armd_restart",
-        "default",
-        "default",
-        &dir.path().join("out"),
-    );
+    let (dir, mut station) = default_station("armd_restart");
     step(&station, "wall");
     let before = station.status();
 
@@ -93,8 +79,7 @@ fn a_restarted_daemon_adopts_the_arm_from_the_backend() {
 /// refuses to start, saying so.
 #[test]
 fn a_restarted_daemon_takes_back_an_arm_standing_on_one_end() {
-    let dir = tempfile::tempdir().unwrap();
-    let mut station = Station::start("one_end", "default", "default", &dir.path().join("out"));
+    let (dir, mut station) = default_station("one_end");
     step(&station, "wall");
     // Towards the ceiling, stopped while it swings on end 1 alone.
     let goal = inchworm_tests::Running::spawn(

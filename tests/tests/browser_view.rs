@@ -79,6 +79,53 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
+/// What a drawn frame is held to: its joints against the telemetry columns
+/// `<q_column>_1..7`, each within `q_tolerance` rad; its end 1 (`tip`) against
+/// `end1_x/y/z`, within `tip_tolerance` m.
+struct Drawn {
+    q_column: &'static str,
+    q_tolerance: f64,
+    tip_tolerance: f64,
+}
+
+/// The page's frame `p` (`q`, `tip`) drew telemetry row `row` as `drawn` says.
+fn assert_drawn_as_recorded(
+    what: &str,
+    p: &serde_json::Value,
+    t: &Telemetry,
+    row: usize,
+    drawn: Drawn,
+) {
+    let q = floats(&p["q"]);
+    assert_eq!(q.len(), 7, "{what}: the frame draws seven joints: {p}");
+    for (j, v) in q.iter().enumerate() {
+        let column = format!("{}_{}", drawn.q_column, j + 1);
+        let recorded = t.get(row, &column);
+        assert!(
+            (v - recorded).abs() < drawn.q_tolerance,
+            "{what}: q{} drawn {v}, {column} {recorded}",
+            j + 1
+        );
+    }
+    let tip = floats(&p["tip"]);
+    let end1: Vec<f64> = ["end1_x", "end1_y", "end1_z"]
+        .iter()
+        .map(|c| t.get(row, c))
+        .collect();
+    let gap = (0..3)
+        .map(|k| (tip[k] - end1[k]).powi(2))
+        .sum::<f64>()
+        .sqrt();
+    println!(
+        "{what}: drawn end 1 {tip:?}, recorded {end1:?}, {:.2} mm apart",
+        gap * 1e3
+    );
+    assert!(
+        gap < drawn.tip_tolerance,
+        "{what}: the drawn end 1 is {gap} m from the recorded one"
+    );
+}
+
 /// One headless Chromium at a time: two at once on a 2-core machine starve
 /// each other's virtual-time runs past their limit.
 static ONE_BROWSER: std::sync::Mutex<()> = std::sync::Mutex::new(());
@@ -148,31 +195,16 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
                 .total_cmp(&(t.get(b, "t_s") - frame_t).abs())
         })
         .unwrap();
-    let q = floats(&p["q"]);
-    for (j, v) in q.iter().enumerate() {
-        let recorded = t.get(row, &format!("q_meas_{}", j + 1));
-        assert!(
-            (v - recorded).abs() < 1e-4,
-            "q{} drawn {v}, recorded {recorded}",
-            j + 1
-        );
-    }
-    let tip = floats(&p["tip"]);
-    let end1: Vec<f64> = ["end1_x", "end1_y", "end1_z"]
-        .iter()
-        .map(|c| t.get(row, c))
-        .collect();
-    let gap = (0..3)
-        .map(|k| (tip[k] - end1[k]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    println!(
-        "replay: drawn end 1 {tip:?}, recorded {end1:?}, {:.2} mm apart",
-        gap * 1e3
-    );
-    assert!(
-        gap < 1e-3,
-        "the drawn end 1 is {gap} m from the recorded one"
+    assert_drawn_as_recorded(
+        "replay",
+        &p,
+        &t,
+        row,
+        Drawn {
+            q_column: "q_meas",
+            q_tolerance: 1e-4,
+            tip_tolerance: 1e-3,
+        },
     );
 
     let png = shots_dir().join("walk_replay.png");
@@ -309,29 +341,18 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     let row = (0..t.len())
         .find(|&i| t.get(i, "tick") == tick)
         .unwrap_or_else(|| panic!("tick {tick} not in the telemetry"));
-    let q = floats(&p["q"]);
-    for (j, v) in q.iter().enumerate() {
-        let daemon = t.get(row, &format!("q_set_{}", j + 1));
-        assert!(
-            (v - daemon).abs() < 1e-8,
-            "q{} drawn {v}, daemon {daemon}",
-            j + 1
-        );
-    }
-    let tip = floats(&p["tip"]);
-    let end1: Vec<f64> = ["end1_x", "end1_y", "end1_z"]
-        .iter()
-        .map(|c| t.get(row, c))
-        .collect();
-    let gap = (0..3)
-        .map(|k| (tip[k] - end1[k]).powi(2))
-        .sum::<f64>()
-        .sqrt();
-    println!(
-        "live: tick {tick}, drawn q {q:?}, daemon q_set matches; drawn end 1 {:.2} mm from the measured one",
-        gap * 1e3
+    println!("live: tick {tick}, drawn q {:?}", floats(&p["q"]));
+    assert_drawn_as_recorded(
+        "live",
+        &p,
+        &t,
+        row,
+        Drawn {
+            q_column: "q_set",
+            q_tolerance: 1e-8,
+            tip_tolerance: 5e-3,
+        },
     );
-    assert!(gap < 5e-3, "the drawn end 1 is {gap} m from the daemon's");
 
     assert_shows_the_arm("live", &shot.console, &png, canvas_rect(&p));
 }

@@ -4,6 +4,7 @@
 //! names the drive), `armctl reset` goes through armd's setpoints to the
 //! stub's fault-reset and enable sequence, and a step then succeeds.
 use inchworm_kinematics::World;
+use inchworm_tests::fault_checks::assert_refused_for_fault;
 use inchworm_tests::{armhw, armsim, text, tracking_gap, Station};
 use serde_json::Value;
 use std::time::Duration;
@@ -37,15 +38,7 @@ fn a_drive_fault_is_cleared_by_armctl_reset_and_a_step_then_succeeds() {
     assert_eq!(drives[0]["state"], "quick stop active");
 
     // Goals are refused while the drive is faulted, naming the fault.
-    let refused = station.refused_step(&world.bases[1].name);
-    assert_eq!(refused["cause"], "fault-active", "{refused}");
-    assert!(
-        refused["reason"]
-            .as_str()
-            .unwrap()
-            .starts_with("fault: backend fault"),
-        "the refusal names the fault: {refused}"
-    );
+    assert_refused_for_fault(&station, &world.bases[1].name, "backend fault");
 
     let reset = station.armctl(&["reset"], Duration::from_secs(30));
     let said = text(&reset.stdout);

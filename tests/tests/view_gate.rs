@@ -17,65 +17,48 @@ fn forged_host_foreign_origin_and_tokenless_commands_are_refused_and_the_arm_sta
     let view = LiveView::start(&station.instance, &[]);
     let wall = r#"{"base": "wall"}"#;
     let port = view.port;
+    let own = || Some(view.host());
+    let evil_host = || Some(format!("evil.example:{port}"));
     let cases = [
         (
             "forged Host and foreign Origin, text/plain (the DNS-rebinding attack)",
-            LiveViewAsk {
-                host: Some(format!("evil.example:{port}")),
-                origin: Some("http://evil.example".to_string()),
-                content_type: "text/plain",
-                path: "~/step",
-            },
+            ask(
+                evil_host(),
+                Some("http://evil.example"),
+                "text/plain",
+                "~/step",
+            ),
             403,
         ),
         (
             "own Host, foreign Origin",
-            LiveViewAsk {
-                host: Some(view.host()),
-                origin: Some(format!("http://evil.example:{port}")),
-                content_type: "application/json",
-                path: "~/step",
-            },
+            ask(
+                own(),
+                Some(&format!("http://evil.example:{port}")),
+                JSON,
+                "~/step",
+            ),
             403,
         ),
-        (
-            "no Host",
-            LiveViewAsk {
-                host: None,
-                origin: None,
-                content_type: "application/json",
-                path: "~/step",
-            },
-            403,
-        ),
+        ("no Host", ask(None, None, JSON, "~/step"), 403),
         (
             "text/plain without the token (a local user with curl)",
-            LiveViewAsk {
-                host: Some(view.host()),
-                origin: None,
-                content_type: "text/plain",
-                path: "/step",
-            },
+            ask(own(), None, "text/plain", "/step"),
             403,
         ),
         (
             "the page's own request with a wrong token",
-            LiveViewAsk {
-                host: Some(view.host()),
-                origin: Some(format!("http://127.0.0.1:{port}")),
-                content_type: "application/json",
-                path: "/0000000000000000000000000000000/step",
-            },
+            ask(
+                own(),
+                Some(&format!("http://127.0.0.1:{port}")),
+                JSON,
+                "/0000000000000000000000000000000/step",
+            ),
             403,
         ),
         (
             "text/plain with the token (no preflight: still refused)",
-            LiveViewAsk {
-                host: Some(view.host()),
-                origin: None,
-                content_type: "text/plain",
-                path: "~/step",
-            },
+            ask(own(), None, "text/plain", "~/step"),
             415,
         ),
     ];
@@ -130,6 +113,23 @@ struct LiveViewAsk<'a> {
     origin: Option<String>,
     content_type: &'a str,
     path: &'a str,
+}
+
+const JSON: &str = "application/json";
+
+/// One row of the gate's table: the request's Host, Origin, content type and path.
+fn ask<'a>(
+    host: Option<String>,
+    origin: Option<&str>,
+    content_type: &'a str,
+    path: &'a str,
+) -> LiveViewAsk<'a> {
+    LiveViewAsk {
+        host,
+        origin: origin.map(str::to_string),
+        content_type,
+        path,
+    }
 }
 
 /// Sets the kernel's receive buffer of a test socket small, so that a client
