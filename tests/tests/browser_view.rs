@@ -79,6 +79,32 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
         .collect()
 }
 
+/// `url` in headless Chromium for `virtual_ms`: the page's probe, once the
+/// page has started, with no script error and no console error.
+fn loaded_clean(what: &str, url: &str, virtual_ms: u64) -> serde_json::Value {
+    let dom = dump_dom(url, virtual_ms, WINDOW);
+    let p = probe(&dom.dom);
+    println!("{what} probe: {}", serde_json::to_string(&p).unwrap());
+    for line in &dom.console {
+        println!("{what} console: {line}");
+    }
+    assert_eq!(
+        p["ready"], true,
+        "{what}: the page did not finish starting: {p}"
+    );
+    assert_eq!(
+        p["errors"],
+        serde_json::json!([]),
+        "{what}: script errors: {p}"
+    );
+    assert!(
+        console_errors(&dom.console).is_empty(),
+        "{what}: console errors: {:?}",
+        dom.console
+    );
+    p
+}
+
 /// What a drawn frame is held to: its joints against the telemetry columns
 /// `<q_column>_1..7`, each within `q_tolerance` rad; its end 1 (`tip`) against
 /// `end1_x/y/z`, within `tip_tolerance` m.
@@ -165,19 +191,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
     // Opened at 6 s into the walk (the first step's transfer), paused there.
     let at_s = 6.0;
     let url = format!("file://{}#t={at_s}", page.display());
-    let dom = dump_dom(&url, 5000, WINDOW);
-    let p = probe(&dom.dom);
-    println!("replay probe: {}", serde_json::to_string(&p).unwrap());
-    for line in &dom.console {
-        println!("replay console: {line}");
-    }
-    assert_eq!(p["ready"], true, "the page did not finish starting: {p}");
-    assert_eq!(p["errors"], serde_json::json!([]), "script errors: {p}");
-    assert!(
-        console_errors(&dom.console).is_empty(),
-        "console errors: {:?}",
-        dom.console
-    );
+    let p = loaded_clean("replay", &url, 5000);
     assert!(p["drawn_frames"].as_u64().unwrap() >= 1);
 
     // The drawn joints are the recorded (measured) joints at the frame's time.
@@ -295,19 +309,7 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
     // The page in the browser, during the walk.
     // The page stops following after 60 messages, so the headless run can end.
     let page_url = format!("{url}?messages=60");
-    let dom = dump_dom(&page_url, 3000, WINDOW);
-    let p = probe(&dom.dom);
-    println!("live probe: {}", serde_json::to_string(&p).unwrap());
-    for line in &dom.console {
-        println!("live console: {line}");
-    }
-    assert_eq!(p["ready"], true, "the page did not finish starting: {p}");
-    assert_eq!(p["errors"], serde_json::json!([]), "script errors: {p}");
-    assert!(
-        console_errors(&dom.console).is_empty(),
-        "console errors: {:?}",
-        dom.console
-    );
+    let p = loaded_clean("live", &page_url, 3000);
     assert_eq!(
         p["messages"], 60,
         "the page drew {} status messages",

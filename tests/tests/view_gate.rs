@@ -251,43 +251,24 @@ fn two_hundred_half_open_connections_cost_a_bounded_pool_not_two_hundred_threads
     );
 }
 
+/// `armctl view --instance INSTANCE --port 0 EXTRA...`, which must refuse to
+/// start: its stderr.
+fn view_refused(instance: &str, extra: &[&str]) -> String {
+    let mut args = vec!["view", "--instance", instance, "--port", "0"];
+    args.extend_from_slice(extra);
+    let out = run(armctl(), &args, Duration::from_secs(30));
+    let err = text(&out.stderr);
+    assert!(!out.status.success(), "armctl {args:?} started: {err}");
+    err
+}
+
 #[test]
 fn listening_off_loopback_needs_a_token_of_the_users() {
     let instance = unique_instance("view-bind");
-    let out = run(
-        armctl(),
-        &[
-            "view",
-            "--instance",
-            &instance,
-            "--port",
-            "0",
-            "--bind",
-            "0.0.0.0",
-        ],
-        Duration::from_secs(30),
-    );
-    let err = text(&out.stderr);
-    assert!(!out.status.success());
+    let err = view_refused(&instance, &["--bind", "0.0.0.0"]);
     assert!(err.contains("needs --token"), "{err}");
-    let out = run(
-        armctl(),
-        &[
-            "view",
-            "--instance",
-            &instance,
-            "--port",
-            "0",
-            "--token",
-            "short",
-        ],
-        Duration::from_secs(30),
-    );
-    assert!(
-        text(&out.stderr).contains("at least 16 characters"),
-        "{}",
-        text(&out.stderr)
-    );
+    let err = view_refused(&instance, &["--token", "short"]);
+    assert!(err.contains("at least 16 characters"), "{err}");
     let view = LiveView::start(
         &instance,
         &["--bind", "0.0.0.0", "--token", "a-token-the-user-chose"],
