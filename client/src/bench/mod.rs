@@ -19,15 +19,19 @@ mod report_table;
 mod sweep;
 mod workload;
 
+use bare_pubsub::BarePubSubRun;
+use baseline_loop::BareLoopRun;
 use clap::Args;
 use figures::{Against, FigureSet};
 use inchworm_daemon::records::histogram_files::write_histogram;
 use inchworm_daemon::records::latency::Figure;
 use inchworm_daemon::rt::rt_settings::RtRequest;
+use inchworm_kinematics::{ArmModel, World};
 use inchworm_sim::WaitMode;
 use report::{BenchReport, WorkloadInfo};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
+use sweep::SweepPoint;
 use workload::{WorkloadRun, WorkloadSpec};
 
 /// The rate the "10 kHz sustained" aim is judged at (it must be one of --rates).
@@ -140,22 +144,75 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         .instance
         .clone()
         .unwrap_or_else(|| format!("bench-{}", std::process::id()));
-    let rt = args.rt();
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
-    let runs_dir = args.out.join("runs");
-    let spec = |label: &str, rate_hz: f64, wait: WaitMode, seconds: f64| WorkloadSpec {
-        instance: &instance,
+    let setup = RunSetup {
         model: &model,
         world: &world,
         backend: &args.backend.name,
-        rate_hz,
-        wait,
-        duration: secs(seconds),
-        rt,
-        out_dir: runs_dir.join(label),
+        rt: args.rt(),
+        runs_dir: args.out.join("runs"),
     };
+    let measured = measure(args, &instance, &setup)?;
+    let figures = figure_set(args.rate, &measured);
+    let files = write_files(&args.out, &figures, Duration::from_secs_f64(args.duration))?;
+    let report = bench_report(args, instance, measured, figures, files);
+    if args.json {
+        println!("{}", report_json::render(&report));
+    } else {
+        print!("{}", report_table::render(&report));
+    }
+    Ok(0)
+}
+
+/// What every daemon run of the bench shares: the arm, the world, the
+/// backend, the real-time request, and the folder the runs write into.
+struct RunSetup<'a> {
+    model: &'a ArmModel,
+    world: &'a World,
+    backend: &'a str,
+    rt: RtRequest,
+    runs_dir: PathBuf,
+}
+
+impl RunSetup<'_> {
+    /// The daemon run `label` on `instance` at `rate_hz` for `seconds`.
+    fn spec<'s>(
+        &'s self,
+        instance: &'s str,
+        label: &str,
+        rate_hz: f64,
+        wait: WaitMode,
+        seconds: f64,
+    ) -> WorkloadSpec<'s> {
+        WorkloadSpec {
+            instance,
+            model: self.model,
+            world: self.world,
+            backend: self.backend,
+            rate_hz,
+            wait,
+            duration: secs(seconds),
+            rt: self.rt,
+            out_dir: self.runs_dir.join(label),
+        }
+    }
+}
+
+/// What the four phases measured; a daemon run with its length in seconds.
+struct Measured {
+    bare: BareLoopRun,
+    event: (WorkloadRun, f64),
+    bare_event: BarePubSubRun,
+    bare_poll: BarePubSubRun,
+    poll: (WorkloadRun, f64),
+    points: Vec<SweepPoint>,
+}
+
+/// The four phases, one after another, each announced on stderr.
+fn measure(args: &BenchArgs, instance: &str, setup: &RunSetup) -> Result<Measured, String> {
     let d = args.duration;
+    let rt = setup.rt;
     let started = Instant::now();
 
     progress(&format!("1/4 bare loop at {} Hz for {d} s", args.rate));
@@ -164,10 +221,9 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
     progress(&format!(
         "2/4 control loop under the walk (backend waits by event) for {d} s"
     ));
-    let mut s = spec("event", args.rate, WaitMode::Event, d);
     let event_instance = format!("{instance}-event");
-    s.instance = &event_instance;
-    let event_run = timed(|| workload::run(&s))?;
+    let s = setup.spec(&event_instance, "event", args.rate, WaitMode::Event, d);
+    let event = timed(|| workload::run(&s))?;
 
     progress(&format!(
         "3/4 bare iceoryx2 ping-pong (event, poll) and the loop with a polling backend, {} s each",
@@ -188,10 +244,28 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         rt,
     )?;
     let poll_instance = format!("{instance}-poll");
-    let mut s = spec("poll", args.rate, WaitMode::Poll, d / 2.0);
-    s.instance = &poll_instance;
-    let poll_run = timed(|| workload::run(&s))?;
+    let s = setup.spec(&poll_instance, "poll", args.rate, WaitMode::Poll, d / 2.0);
+    let poll = timed(|| workload::run(&s))?;
 
+    let points = rate_sweep(args, instance, setup)?;
+    progress(&format!("done in {:.1} s", started.elapsed().as_secs_f64()));
+    Ok(Measured {
+        bare,
+        event,
+        bare_event,
+        bare_poll,
+        poll,
+        points,
+    })
+}
+
+/// Phase 4: loop and bare loop at each of --rates, a quarter of --duration each.
+fn rate_sweep(
+    args: &BenchArgs,
+    instance: &str,
+    setup: &RunSetup,
+) -> Result<Vec<SweepPoint>, String> {
+    let d = args.duration;
     progress(&format!(
         "4/4 rate sweep over {:?} Hz, {} s per side and rate",
         args.rates,
@@ -203,14 +277,18 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         .enumerate()
         .map(|(n, _)| format!("{instance}-sweep{n}"))
         .collect();
-    let points = sweep::run(
+    sweep::run(
         &args.rates,
         secs(d / 4.0),
-        rt,
+        setup.rt,
         |rate, n| {
-            let mut s = spec(&format!("sweep-{rate:.0}"), rate, WaitMode::Event, d / 4.0);
-            s.instance = &sweep_instances[n];
-            s
+            setup.spec(
+                &sweep_instances[n],
+                &format!("sweep-{rate:.0}"),
+                rate,
+                WaitMode::Event,
+                d / 4.0,
+            )
         },
         |p| {
             progress(&format!(
@@ -222,17 +300,38 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
                 p.baseline_ticks + p.baseline_missed
             ))
         },
-    )?;
-    progress(&format!("done in {:.1} s", started.elapsed().as_secs_f64()));
+    )
+}
 
-    let period_us = 1e6 / args.rate;
-    let (event, event_s) = &event_run;
-    let (poll, poll_s) = &poll_run;
+/// Every figure row: the loop's against the bare loop or the period, the
+/// backend's against the period, the transport's against bare iceoryx2.
+fn figure_set(rate_hz: f64, m: &Measured) -> FigureSet {
+    let period_us = 1e6 / rate_hz;
     let mut figures = FigureSet::default();
+    loop_figures(&mut figures, period_us, m);
+    for (name, daemon) in [
+        ("backend_tick_event", &m.event.0),
+        ("backend_tick_poll", &m.poll.0),
+    ] {
+        figures.measured(
+            name,
+            "backend: setpoint taken to feedback published",
+            daemon.histograms.get(Figure::BackendTick),
+            Against::Period { period_us },
+        );
+    }
+    transport_figures(&mut figures, m);
+    figures
+}
+
+/// The control loop's rows (wake latency against the bare loop; tick
+/// compute, publish, notify, telemetry hand-off and IK against the period).
+fn loop_figures(figures: &mut FigureSet, period_us: f64, m: &Measured) {
+    let event = &m.event.0;
     figures.baseline(
         "bare_wake_latency",
         "bare sleep loop: wake minus deadline",
-        &bare.wake_latency,
+        &m.bare.wake_latency,
     );
     figures.measured(
         "wake_latency",
@@ -271,15 +370,14 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         event.histograms.get(Figure::Ik),
         Against::Period { period_us },
     );
-    for (name, daemon) in [("backend_tick_event", event), ("backend_tick_poll", poll)] {
-        figures.measured(
-            name,
-            "backend: setpoint taken to feedback published",
-            daemon.histograms.get(Figure::BackendTick),
-            Against::Period { period_us },
-        );
-    }
-    for (mode, bare_run, daemon) in [("event", &bare_event, event), ("poll", &bare_poll, poll)] {
+}
+
+/// Setpoint one-way and round trip, for each wait mode, against bare iceoryx2.
+fn transport_figures(figures: &mut FigureSet, m: &Measured) {
+    for (mode, bare_run, daemon) in [
+        ("event", &m.bare_event, &m.event.0),
+        ("poll", &m.bare_poll, &m.poll.0),
+    ] {
         let bare_one_way = format!("bare_one_way_{mode}");
         let bare_round_trip = format!("bare_round_trip_{mode}");
         figures.baseline(
@@ -305,9 +403,19 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
             Against::Row(bare_round_trip),
         );
     }
+}
 
-    let files = write_files(&args.out, &figures, Duration::from_secs_f64(d))?;
-    let aims = aims::judge(&figures, &points, TOP_RATE_HZ);
+/// The report: the figures, the aims judged on them, the runs and the files.
+fn bench_report(
+    args: &BenchArgs,
+    instance: String,
+    m: Measured,
+    figures: FigureSet,
+    files: Vec<PathBuf>,
+) -> BenchReport {
+    let aims = aims::judge(&figures, &m.points, TOP_RATE_HZ);
+    let (event, event_s) = &m.event;
+    let (poll, poll_s) = &m.poll;
     let info = |mode: &'static str, w: &WorkloadRun, seconds: f64| WorkloadInfo {
         wait_mode: mode,
         walk: w.walk.name(),
@@ -316,31 +424,25 @@ pub fn run(args: &BenchArgs) -> Result<i32, String> {
         duration_s: seconds,
         deadlines: w.deadlines,
     };
-    let report = BenchReport {
+    BenchReport {
         instance,
         backend: args.backend.name.clone(),
         rate_hz: args.rate,
-        duration_s: d,
+        duration_s: args.duration,
         realtime: format!(
             "loop threads: {}; bare loop: {}",
-            event.realtime, bare.realtime
+            event.realtime, m.bare.realtime
         ),
         figures,
-        baseline_deadlines: bare.deadlines,
+        baseline_deadlines: m.bare.deadlines,
         workloads: vec![info("event", event, *event_s), info("poll", poll, *poll_s)],
-        sweep_duration_s: d / 4.0,
-        highest_rate_within: sweep::highest_rate_within(&points),
-        sweep: points,
+        sweep_duration_s: args.duration / 4.0,
+        highest_rate_within: sweep::highest_rate_within(&m.points),
+        sweep: m.points,
         aims,
         out_dir: args.out.clone(),
         files,
-    };
-    if args.json {
-        println!("{}", report_json::render(&report));
-    } else {
-        print!("{}", report_table::render(&report));
     }
-    Ok(0)
 }
 
 fn timed(f: impl FnOnce() -> Result<WorkloadRun, String>) -> Result<(WorkloadRun, f64), String> {
