@@ -20,6 +20,7 @@
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
+use inchworm_planner::testing;
 use inchworm_planner::tuning::StepTuning;
 use std::time::Instant;
 
@@ -99,13 +100,7 @@ fn main() {
         .collect();
     report("rooms", seed, &walk_all(&model, &rooms, verbose, oracle));
     let world = World::preset("default").unwrap();
-    let tuning = StepTuning::default();
-    let planner = Planner {
-        model: &model,
-        world: &world,
-        tuning: &tuning,
-        dt: 1e-3,
-    };
+    let planner = testing::planner(&model, &world);
     let targets = [1, 2];
     let walk = planner
         .plan_walk(
@@ -152,7 +147,6 @@ struct Tally {
 }
 
 fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool, oracle: bool) -> Tally {
-    let tuning = StepTuning::default();
     let oracle = oracle.then(oracle_tuning).flatten();
     let mut tally = Tally {
         stations: worlds.len(),
@@ -165,12 +159,7 @@ fn walk_all(model: &ArmModel, worlds: &[World], verbose: bool, oracle: bool) -> 
         oracle_possible: 0,
     };
     for world in worlds {
-        let planner = Planner {
-            model,
-            world,
-            tuning: &tuning,
-            dt: 1e-3,
-        };
+        let planner = testing::planner(model, world);
         let mut stance = Stance::initial(world);
         let mut q = JointVector::from_column_slice(&world.home);
         let mut steps = 0;

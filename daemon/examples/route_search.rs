@@ -9,8 +9,7 @@
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::route::Route;
 use inchworm_planner::stance::Stance;
-use inchworm_planner::step_plan::Planner;
-use inchworm_planner::tuning::StepTuning;
+use inchworm_planner::testing;
 
 fn main() {
     let mut args = std::env::args().skip(1);
@@ -20,13 +19,7 @@ fn main() {
         .map_or(3, |r| r.parse().expect("ROUNDS is a count"));
     let model = ArmModel::preset("default").expect("default arm");
     let world = World::preset("module").expect("module world");
-    let tuning = StepTuning::default();
-    let planner = Planner {
-        model: &model,
-        world: &world,
-        tuning: &tuning,
-        dt: 1e-3,
-    };
+    let planner = testing::planner(&model, &world);
     let name = |b: usize| world.bases[b].name.as_str();
     let there = world
         .base_index(&there)

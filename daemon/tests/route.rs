@@ -3,18 +3,9 @@
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::route::RouteError;
 use inchworm_planner::stance::Stance;
-use inchworm_planner::step_plan::{PlanError, Planner};
-use inchworm_planner::tuning::StepTuning;
+use inchworm_planner::step_plan::PlanError;
+use inchworm_planner::testing;
 use std::cell::Cell;
-
-fn planner<'a>(model: &'a ArmModel, world: &'a World, tuning: &'a StepTuning) -> Planner<'a> {
-    Planner {
-        model,
-        world,
-        tuning,
-        dt: 1e-3,
-    }
-}
 
 #[test]
 fn a_route_chains_its_steps_and_a_far_base_names_the_nearest_reachable_one() {
@@ -24,8 +15,7 @@ fn a_route_chains_its_steps_and_a_far_base_names_the_nearest_reachable_one() {
         include_str!("../../config/worlds/default.toml")
     );
     let world = World::from_toml_str(&text, "far.toml").unwrap();
-    let tuning = StepTuning::default();
-    let p = planner(&model, &world, &tuning);
+    let p = testing::planner(&model, &world);
     let start = Stance::initial(&world);
     let q = JointVector::from_column_slice(&world.home);
 
@@ -76,8 +66,7 @@ fn a_route_chains_its_steps_and_a_far_base_names_the_nearest_reachable_one() {
 fn a_stop_check_ends_a_route_search_and_a_walk_plan_between_two_steps() {
     let model = ArmModel::preset("default").unwrap();
     let world = World::preset("default").unwrap();
-    let tuning = StepTuning::default();
-    let p = planner(&model, &world, &tuning);
+    let p = testing::planner(&model, &world);
     let start = Stance::initial(&world);
     let q = JointVector::from_column_slice(&world.home);
     let ceiling = world.base_index("ceiling").unwrap();

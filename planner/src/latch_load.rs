@@ -277,14 +277,11 @@ mod tests {
         let mut model = ArmModel::preset("default").unwrap();
         model.payload_kg = payload_kg;
         let world = World::preset("default").unwrap();
-        let tuning = StepTuning::default();
-        let planner = Planner {
-            model: &model,
-            world: &world,
-            tuning: &tuning,
-            dt: 1e-3,
-        };
-        let step = planner.plan_step(Stance::initial(&world), JointVector::from(world.home), 1);
+        let step = crate::testing::planner(&model, &world).plan_step(
+            Stance::initial(&world),
+            JointVector::from(world.home),
+            1,
+        );
         (model, step)
     }
 

@@ -7,6 +7,7 @@
 //! - `stance`: which end holds which base; `latch_drop`: the stance after a torn latch.
 //! - `latch_load`: a payload's step slowed to keep the support latch within its rating.
 //! - `route`: the search for a sequence of steps to a base; `tuning`: the planner's numbers.
+//! - `testing` (hidden): planners for tests, examples and benchmarks.
 
 pub mod cartesian_track;
 pub mod clearance;
@@ -15,6 +16,8 @@ pub mod latch_load;
 pub mod route;
 pub mod stance;
 pub mod step_plan;
+#[doc(hidden)]
+pub mod testing;
 pub mod transfer;
 pub mod transfer_path;
 pub mod tuning;

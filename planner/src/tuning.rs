@@ -73,35 +73,40 @@ pub struct StepTuning {
     pub goal_tries: usize,
 }
 
+impl StepTuning {
+    /// The tuning armd runs with unless told otherwise.
+    pub const DEFAULT: StepTuning = StepTuning {
+        retreat_distance: 0.05,
+        approach_distance: 0.05,
+        cartesian_speed: 0.08,
+        cartesian_acceleration: 0.3,
+        angular_speed: 0.5,
+        angular_acceleration: 1.0,
+        clearance_margin: 0.01,
+        face_standoff: 0.02,
+        max_cartesian_duration_s: 20.0,
+        joint_limit_fraction: 0.8,
+        release_timeout_s: 1.0,
+        latch_timeout_s: 0.5,
+        latch_settle_rad: 1e-3,
+        latch_settle_timeout_s: 1.0,
+        latch_attempts: 3,
+        double_support_dwell_s: 0.1,
+        stop_time_s: 0.3,
+        feedback_late_s: 0.010,
+        roll_candidates: 12,
+        lock_candidates: 12,
+        transfer_iterations: 1500,
+        transfer_extend_rad: 0.5,
+        transfer_check_step_m: 0.01,
+        direct_goals: 24,
+        shortcut_tries: 40,
+        goal_tries: 48,
+    };
+}
+
 impl Default for StepTuning {
     fn default() -> Self {
-        StepTuning {
-            retreat_distance: 0.05,
-            approach_distance: 0.05,
-            cartesian_speed: 0.08,
-            cartesian_acceleration: 0.3,
-            angular_speed: 0.5,
-            angular_acceleration: 1.0,
-            clearance_margin: 0.01,
-            face_standoff: 0.02,
-            max_cartesian_duration_s: 20.0,
-            joint_limit_fraction: 0.8,
-            release_timeout_s: 1.0,
-            latch_timeout_s: 0.5,
-            latch_settle_rad: 1e-3,
-            latch_settle_timeout_s: 1.0,
-            latch_attempts: 3,
-            double_support_dwell_s: 0.1,
-            stop_time_s: 0.3,
-            feedback_late_s: 0.010,
-            roll_candidates: 12,
-            lock_candidates: 12,
-            transfer_iterations: 1500,
-            transfer_extend_rad: 0.5,
-            transfer_check_step_m: 0.01,
-            direct_goals: 24,
-            shortcut_tries: 40,
-            goal_tries: 48,
-        }
+        StepTuning::DEFAULT
     }
 }

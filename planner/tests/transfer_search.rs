@@ -2,7 +2,8 @@
 //! repeatability, and each refusal's cause.
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
-use inchworm_planner::step_plan::{PlanError, Planner};
+use inchworm_planner::step_plan::PlanError;
+use inchworm_planner::testing;
 use inchworm_planner::tuning::StepTuning;
 
 const HOME: &str = "home = [0.0, 0.3, 0.6, -1.2, 0.6, 0.3, 0.0]";
@@ -22,15 +23,6 @@ fn row(count: usize, spacing: f64, extra: &str) -> World {
     World::from_toml_str(&(text + extra), "row.toml").unwrap()
 }
 
-fn planner<'a>(model: &'a ArmModel, world: &'a World, tuning: &'a StepTuning) -> Planner<'a> {
-    Planner {
-        model,
-        world,
-        tuning,
-        dt: 1e-3,
-    }
-}
-
 fn start(world: &World) -> (Stance, JointVector) {
     (
         Stance::initial(world),
@@ -43,7 +35,7 @@ fn the_row_of_floor_bases_is_planned_to_its_end_each_step_swinging_over_the_supp
     let model = ArmModel::preset("default").unwrap();
     let world = row(5, 0.40, "");
     let tuning = StepTuning::default();
-    let p = planner(&model, &world, &tuning);
+    let p = testing::tuned(&model, &world, &tuning);
     let (stance, q) = start(&world);
     let walk = p.plan_walk(stance, q, &[1, 2, 3, 4]).unwrap();
     assert_eq!(walk.len(), 4);
@@ -62,7 +54,7 @@ fn the_same_request_from_the_same_state_gives_the_same_plan() {
     let model = ArmModel::preset("default").unwrap();
     let world = row(3, 0.40, "");
     let tuning = StepTuning::default();
-    let p = planner(&model, &world, &tuning);
+    let p = testing::tuned(&model, &world, &tuning);
     let (stance, q) = start(&world);
     let first = p.plan_step(stance, q, 1).unwrap();
     let second_step =
@@ -77,7 +69,7 @@ fn a_lid_over_the_target_refuses_every_goal_naming_the_lid() {
     let lid = "[[solid]]\nname = \"lid\"\ncenter = [0.4, 0.0, 0.075]\nhalf_extents = [0.12, 0.12, 0.01]\n";
     let world = row(2, 0.40, lid);
     let tuning = StepTuning::default();
-    let p = planner(&model, &world, &tuning);
+    let p = testing::tuned(&model, &world, &tuning);
     let (stance, q) = start(&world);
     match p.plan_step(stance, q, 1) {
         Err(PlanError::GoalsBlocked {
@@ -103,7 +95,7 @@ fn a_search_without_budget_names_its_budget() {
         direct_goals: 0,
         ..StepTuning::default()
     };
-    let p = planner(&model, &world, &tuning);
+    let p = testing::tuned(&model, &world, &tuning);
     let (stance, q) = start(&world);
     let e = p.plan_step(stance, q, 1).unwrap_err();
     assert!(

@@ -119,13 +119,7 @@ mod tests {
             ));
         }
         let world = World::from_toml_str(&text, "row.toml").unwrap();
-        let tuning = crate::tuning::StepTuning::default();
-        let planner = Planner {
-            model: &model,
-            world: &world,
-            tuning: &tuning,
-            dt: 1e-3,
-        };
+        let planner = crate::testing::planner(&model, &world);
         let hops = SpanHops::toward(&planner, 3);
         assert!(hops.reach > 0.6 && hops.reach < 1.2, "{}", hops.reach);
         assert_eq!(
