@@ -42,6 +42,35 @@ fn targets(
     (latch, pre)
 }
 
+/// The step from `from` to `to` of the default walk: the support end, its
+/// chain, and the support's roll (the world's start roll on the first base,
+/// 0 after).
+struct Hop<'w> {
+    from: &'w Base,
+    to: &'w Base,
+    chain: Chain,
+    support_roll: f64,
+}
+
+/// Every step of the walk over the world's bases in order.
+fn hops<'w>(model: &ArmModel, world: &'w World) -> Vec<Hop<'w>> {
+    (0..world.bases.len() - 1)
+        .map(|i| Hop {
+            from: &world.bases[i],
+            to: &world.bases[i + 1],
+            chain: Chain::new(model, support_end(i)),
+            support_roll: if i == 0 { world.start_roll } else { 0.0 },
+        })
+        .collect()
+}
+
+impl Hop<'_> {
+    /// The latch and pre-approach poses on `to` at `roll`, in the support's frame.
+    fn targets(&self, roll: f64) -> (Pose, Pose) {
+        targets(self.from, self.chain.base, self.support_roll, self.to, roll)
+    }
+}
+
 fn grid(n: usize) -> impl Iterator<Item = f64> {
     (0..n).map(move |i| -PI + 2.0 * PI * i as f64 / n as f64)
 }
@@ -88,23 +117,15 @@ fn home_is_within_limits_and_keeps_end1_away_from_every_base() {
 #[test]
 fn latch_and_pre_approach_poses_of_each_next_base_are_reachable_from_the_support() {
     let (model, world) = setup();
-    for i in 0..world.bases.len() - 1 {
-        let end = support_end(i);
-        let chain = Chain::new(&model, end);
-        let support_roll = if i == 0 { world.start_roll } else { 0.0 };
+    for hop in hops(&model, &world) {
+        let chain = &hop.chain;
         let mut found = 0;
         for roll in grid(8) {
-            let (latch, pre) = targets(
-                &world.bases[i],
-                end,
-                support_roll,
-                &world.bases[i + 1],
-                roll,
-            );
+            let (latch, pre) = hop.targets(roll);
             for lock in grid(8) {
                 let lock = LockedJoint::Base(lock);
-                if solve_closed_form(&chain, &model.limits, &latch, lock).is_ok()
-                    && solve_closed_form(&chain, &model.limits, &pre, lock).is_ok()
+                if solve_closed_form(chain, &model.limits, &latch, lock).is_ok()
+                    && solve_closed_form(chain, &model.limits, &pre, lock).is_ok()
                 {
                     found += 1;
                 }
@@ -113,8 +134,8 @@ fn latch_and_pre_approach_poses_of_each_next_base_are_reachable_from_the_support
         assert!(
             found > 0,
             "{} -> {} unreachable",
-            world.bases[i].name,
-            world.bases[i + 1].name
+            hop.from.name,
+            hop.to.name
         );
     }
 }
@@ -122,16 +143,12 @@ fn latch_and_pre_approach_poses_of_each_next_base_are_reachable_from_the_support
 #[test]
 fn latch_pose_is_reachable_from_the_first_base_at_the_start_roll() {
     let (model, world) = setup();
-    let chain = Chain::new(&model, ArmEnd::End0);
-    let (latch, _) = targets(
-        &world.bases[0],
-        ArmEnd::End0,
-        world.start_roll,
-        &world.bases[1],
-        0.0,
-    );
+    let first = &hops(&model, &world)[0];
+    assert_eq!(first.chain.base, ArmEnd::End0);
+    assert_eq!(first.support_roll, world.start_roll);
+    let (latch, _) = first.targets(0.0);
     assert!(solve_closed_form(
-        &chain,
+        &first.chain,
         &model.limits,
         &latch,
         LockedJoint::Base(world.home[0])
@@ -143,22 +160,14 @@ fn latch_pose_is_reachable_from_the_first_base_at_the_start_roll() {
 fn per_tick_ik_tracks_every_approach_line_at_one_kilohertz() {
     let (model, world) = setup();
     let dt = 0.001;
-    for i in 0..world.bases.len() - 1 {
-        let end = support_end(i);
-        let chain = Chain::new(&model, end);
-        let support_roll = if i == 0 { world.start_roll } else { 0.0 };
+    for hop in hops(&model, &world) {
+        let chain = &hop.chain;
         let mut tracked = false;
         'search: for roll in grid(8) {
-            let (latch, pre) = targets(
-                &world.bases[i],
-                end,
-                support_roll,
-                &world.bases[i + 1],
-                roll,
-            );
+            let (latch, pre) = hop.targets(roll);
             for lock_value in grid(8) {
                 let lock = LockedJoint::Base(lock_value);
-                let Ok(start) = solve_closed_form(&chain, &model.limits, &pre, lock) else {
+                let Ok(start) = solve_closed_form(chain, &model.limits, &pre, lock) else {
                     continue;
                 };
                 let line = CartesianQuintic::new(pre, latch, 1.0);
@@ -166,7 +175,7 @@ fn per_tick_ik_tracks_every_approach_line_at_one_kilohertz() {
                     let mut q: JointVector = *branch;
                     let ok = (1..=1000).all(|tick| {
                         match solve_nearest(
-                            &chain,
+                            chain,
                             &model.limits,
                             &line.eval(tick as f64 * dt),
                             lock,
@@ -190,8 +199,7 @@ fn per_tick_ik_tracks_every_approach_line_at_one_kilohertz() {
         assert!(
             tracked,
             "no smooth approach {} -> {}",
-            world.bases[i].name,
-            world.bases[i + 1].name
+            hop.from.name, hop.to.name
         );
     }
 }
