@@ -57,24 +57,34 @@ fn allocations_during(work: impl FnOnce()) -> usize {
     ALLOCATIONS.with(|a| a.get()) - before
 }
 
-#[test]
-fn the_real_time_calls_allocate_nothing_in_a_steady_state() {
-    inchworm_protocol::set_log_level_quiet();
-    let node = Node::open(&format!("inchworm-test-{}-allocation", std::process::id())).unwrap();
-    let setpoints_out = TopicPublisher::<Setpoint>::open(&node).unwrap();
-    let setpoints_in = TopicSubscriber::<Setpoint>::open(&node).unwrap();
-    let feedback_out = TopicPublisher::<Feedback>::open(&node).unwrap();
-    let feedback_in = TopicSubscriber::<Feedback>::open(&node).unwrap();
-    let events_out = EventNotifier::open(&node).unwrap();
-    let events_in = EventListener::open(&node).unwrap();
-    let setpoint = Setpoint::new(
+/// A node of this test process, named after `test`.
+fn test_node(test: &str) -> Node {
+    Node::open(&format!("inchworm-test-{}-{test}", std::process::id())).unwrap()
+}
+
+/// A setpoint holding the joints at 0.1 rad, end 0's magnet on.
+fn held_setpoint() -> Setpoint {
+    Setpoint::new(
         1,
         0,
         [0.1; JOINTS],
         [0.0; JOINTS],
         [0.0; JOINTS],
         [true, false],
-    );
+    )
+}
+
+#[test]
+fn the_real_time_calls_allocate_nothing_in_a_steady_state() {
+    inchworm_protocol::set_log_level_quiet();
+    let node = test_node("allocation");
+    let setpoints_out = TopicPublisher::<Setpoint>::open(&node).unwrap();
+    let setpoints_in = TopicSubscriber::<Setpoint>::open(&node).unwrap();
+    let feedback_out = TopicPublisher::<Feedback>::open(&node).unwrap();
+    let feedback_in = TopicSubscriber::<Feedback>::open(&node).unwrap();
+    let events_out = EventNotifier::open(&node).unwrap();
+    let events_in = EventListener::open(&node).unwrap();
+    let setpoint = held_setpoint();
 
     let tick = |seq: u64| {
         let mut sp = setpoint;
@@ -127,23 +137,12 @@ fn the_real_time_calls_allocate_nothing_in_a_steady_state() {
 
 #[test]
 fn receiving_notifying_and_waiting_allocate_nothing() {
-    let node = Node::open(&format!(
-        "inchworm-test-{}-allocation-receive",
-        std::process::id()
-    ))
-    .unwrap();
+    let node = test_node("allocation-receive");
     let setpoints_out = TopicPublisher::<Setpoint>::open(&node).unwrap();
     let setpoints_in = TopicSubscriber::<Setpoint>::open(&node).unwrap();
     let events_out = EventNotifier::open(&node).unwrap();
     let events_in = EventListener::open(&node).unwrap();
-    let setpoint = Setpoint::new(
-        1,
-        0,
-        [0.1; JOINTS],
-        [0.0; JOINTS],
-        [0.0; JOINTS],
-        [true, false],
-    );
+    let setpoint = held_setpoint();
 
     for round in 0..200 {
         setpoints_out.send(&setpoint).unwrap();
