@@ -26,6 +26,35 @@ fn random_q(rng: &mut ChaCha8Rng, model: &ArmModel) -> JointVector {
     JointVector::from_fn(|j, _| rng.random_range(model.limits[j].min..model.limits[j].max))
 }
 
+/// The arm standing by end 0 on `world`'s first base at roll 0: parry's
+/// exact model (queries bounded at 2 cm), the chain, its root pose, and the
+/// sphere check of that chain keeping `keep`.
+struct Standing {
+    exact: CollisionModel,
+    chain: Chain,
+    root: Pose,
+    fast: SphereCheck,
+}
+
+fn standing(model: &ArmModel, world: &World, keep: Keep) -> Standing {
+    let exact = CollisionModel::new(model, world, 0.02);
+    let chain = Chain::new(model, ArmEnd::End0);
+    let root = world.bases[0].frame(0.0);
+    let fast = SphereCheck::new(&exact, world, chain, &root, keep);
+    Standing {
+        exact,
+        chain,
+        root,
+        fast,
+    }
+}
+
+/// 1 cm from solids and from the arm's other links.
+const KEEP_1_CM: Keep = Keep {
+    solid: 0.01,
+    link: 0.01,
+};
+
 #[test]
 fn the_sphere_check_never_clears_what_parry_puts_inside_the_margin() {
     let model = ArmModel::preset("default").unwrap();
@@ -84,14 +113,12 @@ fn the_sphere_check_is_not_far_more_cautious_than_parry() {
     let (mut compared, mut agreed) = (0, 0);
     for _ in 0..20 {
         let world = random_world(&mut rng, 2);
-        let exact = CollisionModel::new(&model, &world, 0.02);
-        let chain = Chain::new(&model, ArmEnd::End0);
-        let root = world.bases[0].frame(0.0);
-        let keep = Keep {
-            solid: 0.01,
-            link: 0.01,
-        };
-        let fast = SphereCheck::new(&exact, &world, chain, &root, keep);
+        let Standing {
+            exact,
+            chain,
+            root,
+            fast,
+        } = standing(&model, &world, KEEP_1_CM);
         for _ in 0..100 {
             let q = random_q(&mut rng, &model);
             if exact.clearance(&chain, &root, &q).distance >= 0.02 {
@@ -112,14 +139,7 @@ fn a_batch_reports_its_first_blocked_configuration() {
     let model = ArmModel::preset("default").unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(17);
     let world = random_world(&mut rng, 3);
-    let exact = CollisionModel::new(&model, &world, 0.02);
-    let chain = Chain::new(&model, ArmEnd::End0);
-    let root = world.bases[0].frame(0.0);
-    let keep = Keep {
-        solid: 0.01,
-        link: 0.01,
-    };
-    let fast = SphereCheck::new(&exact, &world, chain, &root, keep);
+    let fast = standing(&model, &world, KEEP_1_CM).fast;
     let mut seen_blocked = 0;
     for _ in 0..200 {
         let qs: [JointVector; BATCH] = std::array::from_fn(|_| random_q(&mut rng, &model));
@@ -140,16 +160,12 @@ fn a_validated_edge_keeps_the_margin_between_its_samples() {
     let (mut accepted, mut ends_clear) = (0, 0);
     for _ in 0..30 {
         let world = random_world(&mut rng, 2);
-        let exact = CollisionModel::new(&model, &world, 0.02);
-        let chain = Chain::new(&model, ArmEnd::End0);
-        let root = world.bases[0].frame(0.0);
-        let fast = SphereCheck::new(
-            &exact,
-            &world,
+        let Standing {
+            exact,
             chain,
-            &root,
-            edge::sample_keep(margin, step),
-        );
+            root,
+            fast,
+        } = standing(&model, &world, edge::sample_keep(margin, step));
         for _ in 0..40 {
             let a = random_q(&mut rng, &model);
             let b = a + (random_q(&mut rng, &model) - a) * 0.15;
