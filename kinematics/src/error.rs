@@ -51,12 +51,25 @@ impl FileError {
     }
 }
 
-/// The text of the file at `path`, named `path` in the error.
-pub(crate) fn read_source(path: &str) -> Result<String, FileError> {
-    std::fs::read_to_string(path).map_err(|e| FileError::Read {
-        source_name: path.to_string(),
+/// The preset `name_or_path` names, else the TOML file at that path read
+/// and parsed by `parse`; `unknown(name_or_path)` when it is neither.
+pub(crate) fn load_named<T, E: From<FileError>>(
+    name_or_path: &str,
+    preset: impl FnOnce(&str) -> Option<T>,
+    parse: impl FnOnce(&str, &str) -> Result<T, E>,
+    unknown: impl FnOnce(String) -> E,
+) -> Result<T, E> {
+    if let Some(found) = preset(name_or_path) {
+        return Ok(found);
+    }
+    if !std::path::Path::new(name_or_path).exists() {
+        return Err(unknown(name_or_path.to_string()));
+    }
+    let text = std::fs::read_to_string(name_or_path).map_err(|e| FileError::Read {
+        source_name: name_or_path.to_string(),
         reason: e.to_string(),
-    })
+    })?;
+    parse(&text, name_or_path)
 }
 
 /// The name a file gives itself, or else its file stem.

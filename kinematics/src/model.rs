@@ -19,7 +19,7 @@
 use crate::bounds;
 use crate::link_mass::{self, LinkMass, MassEntry};
 use crate::{
-    error::{name_or_stem, read_source, FileError, ModelError},
+    error::{load_named, name_or_stem, FileError, ModelError},
     JOINTS,
 };
 use serde::{Deserialize, Serialize};
@@ -206,17 +206,12 @@ impl ArmModel {
 
     /// A preset name or a path to a TOML file.
     pub fn load(name_or_path: &str) -> Result<ArmModel, ModelError> {
-        if let Some(model) = ArmModel::preset(name_or_path) {
-            return Ok(model);
-        }
-        let path = std::path::Path::new(name_or_path);
-        if !path.exists() {
-            return Err(ModelError::UnknownArm {
-                name: name_or_path.to_string(),
-            });
-        }
-        let text = read_source(name_or_path)?;
-        ArmModel::from_toml_str(&text, name_or_path)
+        load_named(
+            name_or_path,
+            ArmModel::preset,
+            ArmModel::from_toml_str,
+            |name| ModelError::UnknownArm { name },
+        )
     }
 
     /// Largest distance between the two end frames over the joint range (m).

@@ -16,7 +16,7 @@
 //! ```
 use crate::bounds;
 use crate::{
-    error::{name_or_stem, read_source, FileError, WorldError},
+    error::{load_named, name_or_stem, FileError, WorldError},
     solids::{solids_of, Solid, SolidEntry},
     Pose,
 };
@@ -212,17 +212,9 @@ impl World {
         })
     }
     pub fn load(name_or_path: &str) -> Result<World, WorldError> {
-        if let Some(world) = World::preset(name_or_path) {
-            return Ok(world);
-        }
-        let path = std::path::Path::new(name_or_path);
-        if !path.exists() {
-            return Err(WorldError::UnknownWorld {
-                name: name_or_path.to_string(),
-            });
-        }
-        let text = read_source(name_or_path)?;
-        World::from_toml_str(&text, name_or_path)
+        load_named(name_or_path, World::preset, World::from_toml_str, |name| {
+            WorldError::UnknownWorld { name }
+        })
     }
     pub fn base_index(&self, name: &str) -> Option<usize> {
         self.bases.iter().position(|b| b.name == name)

@@ -1,7 +1,7 @@
 //! Model loading, the span, and quintic segments.
 use inchworm_kinematics::{
-    ArmModel, CartesianQuintic, JointQuintic, JointState, JointVector, ModelError, Pose,
-    ScalarQuintic,
+    ArmModel, CartesianQuintic, FileError, JointQuintic, JointState, JointVector, ModelError, Pose,
+    ScalarQuintic, World, WorldError,
 };
 use proptest::prelude::*;
 
@@ -29,6 +29,36 @@ fn load_takes_a_preset_name_or_a_file_and_refuses_an_unknown_arm() {
         ArmModel::load("nonesuch"),
         Err(ModelError::UnknownArm { .. })
     ));
+}
+
+#[test]
+fn a_path_that_exists_but_cannot_be_read_is_a_read_error_naming_it_for_arm_and_world() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().to_str().unwrap();
+    match ArmModel::load(path) {
+        Err(ModelError::File(FileError::Read { source_name, .. })) => {
+            assert_eq!(source_name, path)
+        }
+        other => panic!("{other:?}"),
+    }
+    match World::load(path) {
+        Err(WorldError::File(FileError::Read { source_name, .. })) => {
+            assert_eq!(source_name, path)
+        }
+        other => panic!("{other:?}"),
+    }
+    let missing = dir.path().join("nonesuch.toml");
+    assert!(matches!(
+        World::load(missing.to_str().unwrap()),
+        Err(WorldError::UnknownWorld { name }) if name == missing.to_str().unwrap()
+    ));
+    let world = dir.path().join("mine.toml");
+    std::fs::write(&world, include_str!("../../config/worlds/default.toml")).unwrap();
+    let names = |w: World| w.bases.into_iter().map(|b| b.name).collect::<Vec<_>>();
+    assert_eq!(
+        names(World::load(world.to_str().unwrap()).unwrap()),
+        names(World::preset("default").unwrap())
+    );
 }
 
 fn refused(text: &str) -> String {
