@@ -25,33 +25,59 @@ fn locks(chain: &Chain, q: &JointVector) -> [LockedJoint; 2] {
     [LockedJoint::Base(q[first]), LockedJoint::Tip(q[last])]
 }
 
+/// One closed-form case for a joint vector: a preset arm, the chain from one
+/// of its ends, the pose the vector reaches, and a lock at the base or the tip.
+struct Case {
+    name: &'static str,
+    model: ArmModel,
+    chain: Chain,
+    target: Pose,
+    lock: LockedJoint,
+}
+
+/// Every case for `q`: both presets, both ends, both locks.
+fn cases(q: &JointVector) -> Vec<Case> {
+    let mut out = Vec::new();
+    for name in ["default", "seed"] {
+        let model = ArmModel::preset(name).unwrap();
+        for end in [ArmEnd::End0, ArmEnd::End1] {
+            let chain = Chain::new(&model, end);
+            let target = chain.fk(q);
+            for lock in locks(&chain, q) {
+                out.push(Case {
+                    name,
+                    model: model.clone(),
+                    chain,
+                    target,
+                    lock,
+                });
+            }
+        }
+    }
+    out
+}
+
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(96))]
 
     #[test]
     fn every_branch_maps_back_and_the_generating_vector_is_among_them(q in joint_vector()) {
-        for name in ["default", "seed"] {
-            let model = ArmModel::preset(name).unwrap();
-            for end in [ArmEnd::End0, ArmEnd::End1] {
-                let chain = Chain::new(&model, end);
-                let target = chain.fk(&q);
-                for lock in locks(&chain, &q) {
-                    let wrist = wrist_sine(&chain, &q, lock);
-                    match solve_closed_form(&chain, &model.limits, &target, lock) {
-                        Ok(all) => {
-                            for branch in all.as_slice() {
-                                let (dp, dr) = residuals(&chain, branch, &target);
-                                prop_assert!(dp < 1e-9 && dr < 1e-9);
-                                prop_assert!(branch.iter().zip(model.limits.iter()).all(|(v, l)| *v >= l.min && *v <= l.max));
-                            }
-                            if wrist > 1e-3 {
-                                prop_assert!(all.as_slice().iter().any(|b| same_angles(b, &q, 1e-6)),
-                                    "{name} {end:?} {lock:?}: {q} not among {:?}", all.as_slice());
-                            }
-                        }
-                        Err(e) => prop_assert!(wrist < 1e-3, "{name} {end:?} {lock:?} {q}: {e}"),
+        for Case { name, model, chain, target, lock } in cases(&q) {
+            let end = chain.base;
+            let wrist = wrist_sine(&chain, &q, lock);
+            match solve_closed_form(&chain, &model.limits, &target, lock) {
+                Ok(all) => {
+                    for branch in all.as_slice() {
+                        let (dp, dr) = residuals(&chain, branch, &target);
+                        prop_assert!(dp < 1e-9 && dr < 1e-9);
+                        prop_assert!(branch.iter().zip(model.limits.iter()).all(|(v, l)| *v >= l.min && *v <= l.max));
+                    }
+                    if wrist > 1e-3 {
+                        prop_assert!(all.as_slice().iter().any(|b| same_angles(b, &q, 1e-6)),
+                            "{name} {end:?} {lock:?}: {q} not among {:?}", all.as_slice());
                     }
                 }
+                Err(e) => prop_assert!(wrist < 1e-3, "{name} {end:?} {lock:?} {q}: {e}"),
             }
         }
     }
@@ -266,35 +292,29 @@ proptest! {
     /// `solve_closed_form` returns, from any start, not only a nearby one.
     #[test]
     fn nearest_is_the_closest_of_all_branches_from_any_previous(q in joint_vector(), previous in joint_vector()) {
-        for name in ["default", "seed"] {
-            let model = ArmModel::preset(name).unwrap();
-            for end in [ArmEnd::End0, ArmEnd::End1] {
-                let chain = Chain::new(&model, end);
-                let target = chain.fk(&q);
-                for lock in locks(&chain, &q) {
-                    let Ok(all) = solve_closed_form(&chain, &model.limits, &target, lock) else {
-                        continue;
-                    };
-                    let wrap = |b: &JointVector| JointVector::from_fn(|j, _| {
-                        let (lo, hi) = (model.limits[j].min, model.limits[j].max);
-                        (-2..=2)
-                            .map(|k| b[j] + 2.0 * PI * f64::from(k))
-                            .filter(|v| *v >= lo && *v <= hi)
-                            .min_by(|x, y| (x - previous[j]).abs().total_cmp(&(y - previous[j]).abs()))
-                            .unwrap_or(b[j])
-                    });
-                    let best = all
-                        .as_slice()
-                        .iter()
-                        .map(wrap)
-                        .map(|w| (w - previous).norm_squared())
-                        .fold(f64::INFINITY, f64::min);
-                    let found = solve_nearest(&chain, &model.limits, &target, lock, &previous, 1e3).unwrap();
-                    prop_assert!((found - previous).norm_squared() <= best + 1e-12, "{name} {end:?} {lock:?}");
-                    let (dp, dr) = residuals(&chain, &found, &target);
-                    prop_assert!(dp < 1e-9 && dr < 1e-9);
-                }
-            }
+        for Case { name, model, chain, target, lock } in cases(&q) {
+            let end = chain.base;
+            let Ok(all) = solve_closed_form(&chain, &model.limits, &target, lock) else {
+                continue;
+            };
+            let wrap = |b: &JointVector| JointVector::from_fn(|j, _| {
+                let (lo, hi) = (model.limits[j].min, model.limits[j].max);
+                (-2..=2)
+                    .map(|k| b[j] + 2.0 * PI * f64::from(k))
+                    .filter(|v| *v >= lo && *v <= hi)
+                    .min_by(|x, y| (x - previous[j]).abs().total_cmp(&(y - previous[j]).abs()))
+                    .unwrap_or(b[j])
+            });
+            let best = all
+                .as_slice()
+                .iter()
+                .map(wrap)
+                .map(|w| (w - previous).norm_squared())
+                .fold(f64::INFINITY, f64::min);
+            let found = solve_nearest(&chain, &model.limits, &target, lock, &previous, 1e3).unwrap();
+            prop_assert!((found - previous).norm_squared() <= best + 1e-12, "{name} {end:?} {lock:?}");
+            let (dp, dr) = residuals(&chain, &found, &target);
+            prop_assert!(dp < 1e-9 && dr < 1e-9);
         }
     }
 }
