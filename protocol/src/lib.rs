@@ -14,6 +14,7 @@ pub mod error;
 pub mod events;
 pub mod goal_id;
 pub mod incarnation;
+pub mod latch_health;
 pub mod logging;
 pub mod payload;
 pub mod ports;
@@ -31,6 +32,7 @@ pub use error::*;
 pub use events::DaemonEvent;
 pub use iceoryx2::prelude::LogLevel;
 pub use incarnation::new_incarnation_id;
+pub use latch_health::{HoldTestResult, LatchHealth};
 pub use logging::{set_log_level_exactly, set_log_level_quiet};
 pub use payload::*;
 pub use ports::*;
@@ -42,7 +44,7 @@ pub use wait_mode::WaitMode;
 pub use wire_enum::UnknownCode;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
-pub const PROTOCOL_VERSION: u32 = 5;
+pub const PROTOCOL_VERSION: u32 = 6;
 
 /// Default instance name (service prefix).
 pub const DEFAULT_INSTANCE: &str = "inchworm";

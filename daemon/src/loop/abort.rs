@@ -282,6 +282,100 @@ impl Abort {
         )
     }
 
+    /// An emergency stop from `source` ended the goal.
+    pub fn emergency_stop(source: impl Display) -> Abort {
+        Abort::new(
+            AbortCause::EmergencyStop,
+            reason!("emergency stop ({source})"),
+        )
+    }
+
+    /// An emergency stop from `source` stands (in `state`): the goal is refused.
+    pub fn emergency_stop_engaged(source: impl Display, state: impl Display) -> Abort {
+        Abort::new(
+            AbortCause::EmergencyStop,
+            reason!(
+                "emergency stop ({source}, {state}): `armctl estop --release`, then `armctl reset`"
+            ),
+        )
+    }
+
+    /// A jog runs: the goal is refused until it comes to a hold.
+    pub fn busy_jogging() -> Abort {
+        Abort::new(
+            AbortCause::Busy,
+            Reason::new("busy: a jog runs; wait for it to come to a hold"),
+        )
+    }
+
+    /// `armctl reset` after an emergency stop: the arm holds from the measured joints.
+    pub fn emergency_stop_reset() -> Abort {
+        Abort::new(
+            AbortCause::EmergencyStop,
+            Reason::new("emergency stop reset"),
+        )
+    }
+
+    /// An emergency stop from `source` stands (in `state`) with the arm braked: the
+    /// goal is refused before it is planned.
+    pub fn emergency_stop_braked(source: impl Display, state: impl Display) -> Abort {
+        Abort::new(
+            AbortCause::EmergencyStop,
+            reason!(
+                "emergency stop ({source}, {state}): the arm is braked; `armctl estop --release`, then `armctl reset`"
+            ),
+        )
+    }
+
+    /// `estop --release` or `reset` refused by the emergency stop (`why`, its error).
+    pub fn emergency_stop_refused(why: impl Display) -> Abort {
+        Abort::new(AbortCause::EmergencyStop, reason!("{why}"))
+    }
+
+    /// The loop has published no snapshot yet.
+    pub fn loop_not_started() -> Abort {
+        Abort::new(
+            AbortCause::BackendNotRunning,
+            Reason::new("the daemon's loop has not started"),
+        )
+    }
+
+    /// A jog command that cannot be read (`detail` says how).
+    pub fn malformed_jog(detail: impl Display) -> Abort {
+        Abort::new(AbortCause::BadRequest, reason!("malformed jog: {detail}"))
+    }
+
+    /// The new latch on `base` let go under the hold test's pull (`pulled_m` of the
+    /// setpoint, `force_n` and `torque_nm` on the latch as the efforts tell it): the
+    /// old support is kept.
+    pub fn hold_test_failed(
+        base: impl Display,
+        pulled_m: f64,
+        force_n: f64,
+        torque_nm: f64,
+    ) -> Abort {
+        Abort::new(
+            AbortCause::HoldTestFailed,
+            reason!(
+                "hold test failed on base {base}: the latch let go under a pull of {:.1} mm ({force_n:.0} N, {torque_nm:.1} N m); the old support still holds",
+                pulled_m * 1e3
+            ),
+        )
+    }
+
+    /// A jog refused (`detail` says why).
+    pub fn jog_refused(detail: impl Display) -> Abort {
+        Abort::new(AbortCause::JogRefused, reason!("jog refused: {detail}"))
+    }
+
+    /// The loop has not taken the previous jog commands yet.
+    pub fn busy_jog_queue() -> Abort {
+        Abort::new(
+            AbortCause::Busy,
+            Reason::new("busy: the loop has not taken the last jog commands yet"),
+        )
+    }
+
     /// The answer refusing a command for this cause.
     pub fn response(self) -> CommandResponse {
         CommandResponse::rejected(self.cause, self.reason.as_str())

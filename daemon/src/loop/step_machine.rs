@@ -2,16 +2,17 @@
 //! bounded retries), double support, support swap. It advances once per tick,
 //! driven by the backend's latch and unlatch confirmations. No allocation.
 use super::abort::Abort;
-use inchworm_kinematics::quintic::VELOCITY_PEAK;
+use inchworm_kinematics::quintic::{ACCELERATION_PEAK, VELOCITY_PEAK};
 use inchworm_kinematics::{
-    ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World, JOINTS,
+    jacobian, ArmEnd, ArmModel, Chain, JointLimits, JointQuintic, JointState, JointVector, World,
+    JOINTS,
 };
 use inchworm_planner::cartesian_track::CartesianTrack;
-use inchworm_planner::latch_load::SLOWEST_TIMING_FRACTION;
+use inchworm_planner::latch_load::{LATCH_RATING, SLOWEST_TIMING_FRACTION};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{StepPlan, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{Name, OutcomeCode, PhaseCode};
+use inchworm_protocol::{AbortCause, HoldTestResult, LatchHealth, Name, OutcomeCode, PhaseCode};
 
 /// The backend's latest word, as the machine reads it.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -19,6 +20,8 @@ pub struct FeedbackView {
     pub latched: [bool; 2],
     pub latch_failed: [bool; 2],
     pub q: JointVector,
+    /// Measured joint efforts (N m); zero from a backend that models none.
+    pub effort: JointVector,
 }
 
 // Each phase of a step carries the step it belongs to (a copy of its plan, a
@@ -59,6 +62,11 @@ enum Phase {
         track: CartesianTrack,
         attempts: u32,
     },
+    /// The new latch's hold test ([`HoldTest`]), both ends latched.
+    HoldTest {
+        step: StepPlan,
+        test: HoldTest,
+    },
     DoubleSupport {
         step: StepPlan,
         waited: f64,
@@ -82,6 +90,7 @@ impl Phase {
             | Phase::Approach { step, .. }
             | Phase::Latch { step, .. }
             | Phase::BackOff { step, .. }
+            | Phase::HoldTest { step, .. }
             | Phase::DoubleSupport { step, .. }
             | Phase::SupportSwap { step } => Some(step),
             Phase::Idle | Phase::Decelerate { .. } => None,
@@ -93,6 +102,151 @@ impl Phase {
 /// waited this long (s): until the backend has seen the magnet on again, the flag may
 /// still stand from the attempt before.
 pub const LATCH_FAILED_GRACE_S: f64 = 0.05;
+
+/// The hold test of a new latch, run when its sensor confirms and before the old
+/// support may let go: the setpoint pulls the new end back along its base axis by up to
+/// `hold_test_pull_m` (the joints move by the chain's least-norm solution, a fixed
+/// direction taken at the latch), ramps in, holds, ramps out, while the latch sensor
+/// must confirm throughout. The pull stops growing once the load on the new latch, as
+/// the measured joint efforts tell it (`tau = J^T w`), reaches the share of the latch's
+/// rating the tuning allows. No allocation.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HoldTest {
+    /// The joints at the latch (the setpoint the test starts and ends at).
+    pub q0: JointVector,
+    /// The joint motion of the full pull.
+    pull: JointVector,
+    /// Time into the test (s).
+    t: f64,
+    /// The share of the full pull the setpoint has (0 to 1), and the largest it had.
+    applied: f64,
+    peak_applied: f64,
+    /// Once the load reached its bound: the share the pull stays at.
+    capped: Option<f64>,
+    /// Length of the full pull (m).
+    full_m: f64,
+    /// The ramp in and out (s): the tuning's, longer where a joint's pull would
+    /// accelerate beyond the hold's acceleration.
+    ramp_s: f64,
+    /// The largest load on the new latch seen (N, N m).
+    pub peak_load: (f64, f64),
+}
+
+impl HoldTest {
+    /// The test of the latch `step` made, the arm at `q0` on `chain` (the support's),
+    /// no joint accelerating beyond `acceleration` (the hold's, per joint).
+    pub fn new(
+        chain: &Chain,
+        step: &StepPlan,
+        q0: JointVector,
+        tuning: &StepTuning,
+        acceleration: &[f64; JOINTS],
+    ) -> HoldTest {
+        let pull_m = tuning.hold_test_pull_m;
+        let line = step.approach.line;
+        let away = line.start.translation.vector - line.end.translation.vector;
+        let direction = away
+            .try_normalize(1e-9)
+            .unwrap_or_else(nalgebra::Vector3::zeros);
+        let j = jacobian(chain, &q0);
+        let twist = nalgebra::Vector6::new(
+            direction.x * pull_m,
+            direction.y * pull_m,
+            direction.z * pull_m,
+            0.0,
+            0.0,
+            0.0,
+        );
+        // Least-norm joint motion, damped a little against a near-singular pose.
+        let jjt = j * j.transpose() + nalgebra::Matrix6::identity() * 1e-6;
+        let pull = jjt
+            .try_inverse()
+            .map_or_else(JointVector::zeros, |inverse| {
+                j.transpose() * (inverse * twist)
+            });
+        // The smooth ramp's peak acceleration is 6 d / T^2 for a joint moving d.
+        let ramp_s = (0..JOINTS)
+            .filter(|&j| acceleration[j] > 0.0)
+            .map(|j| (6.0 * pull[j].abs() / acceleration[j]).sqrt())
+            .fold(tuning.hold_test_ramp_s.max(0.0), f64::max);
+        HoldTest {
+            q0,
+            pull,
+            t: 0.0,
+            applied: 0.0,
+            peak_applied: 0.0,
+            capped: None,
+            full_m: pull_m,
+            ramp_s,
+            peak_load: (0.0, 0.0),
+        }
+    }
+
+    fn duration(&self, tuning: &StepTuning) -> f64 {
+        2.0 * self.ramp_s + tuning.hold_test_hold_s.max(0.0)
+    }
+
+    /// The share of the full pull at time `t`: a smooth ramp in, the hold, a ramp out.
+    fn profile(&self, t: f64, tuning: &StepTuning) -> f64 {
+        let ramp = self.ramp_s.max(1e-9);
+        let out_at = ramp + tuning.hold_test_hold_s.max(0.0);
+        let s = if t < ramp {
+            t / ramp
+        } else if t < out_at {
+            1.0
+        } else {
+            1.0 - (t - out_at) / ramp
+        }
+        .clamp(0.0, 1.0);
+        s * s * (3.0 - 2.0 * s)
+    }
+
+    /// The load on the new latch the measured efforts tell (N, N m): the wrench `w`
+    /// at the new end with `tau = J^T w`, by least squares; 0 when the backend
+    /// reports no efforts or the pose is singular.
+    pub fn latch_load(chain: &Chain, fb: &FeedbackView) -> (f64, f64) {
+        let j = jacobian(chain, &fb.q);
+        let Some(inverse) = (j * j.transpose()).try_inverse() else {
+            return (0.0, 0.0);
+        };
+        let w = inverse * (j * fb.effort);
+        let force = nalgebra::Vector3::new(w[0], w[1], w[2]).norm();
+        let torque = nalgebra::Vector3::new(w[3], w[4], w[5]).norm();
+        (force, torque)
+    }
+
+    /// One tick: the load read, the pull's share for the next setpoint, its joints.
+    fn advance(
+        &mut self,
+        chain: &Chain,
+        fb: &FeedbackView,
+        dt: f64,
+        tuning: &StepTuning,
+        rating_share: f64,
+    ) -> JointVector {
+        let (force, torque) = HoldTest::latch_load(chain, fb);
+        self.peak_load = (self.peak_load.0.max(force), self.peak_load.1.max(torque));
+        let over = force > rating_share * LATCH_RATING.force_n
+            || torque > rating_share * LATCH_RATING.torque_nm;
+        if over && self.capped.is_none() {
+            self.capped = Some(self.applied);
+        }
+        self.t += dt;
+        let wanted = self.profile(self.t, tuning);
+        self.applied = self.capped.map_or(wanted, |c| wanted.min(c));
+        self.peak_applied = self.peak_applied.max(self.applied);
+        self.q0 + self.pull * self.applied
+    }
+
+    fn finished(&self, tuning: &StepTuning) -> bool {
+        self.t >= self.duration(tuning)
+    }
+
+    /// How far the setpoint pulled at most (m).
+    pub fn pulled_m(&self) -> f64 {
+        self.full_m * self.peak_applied
+    }
+}
 
 /// How a goal ended.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -152,6 +306,8 @@ pub struct StepMachine {
     /// Share of each acceleration limit a hold decelerates with ([`hold_share`]).
     hold_share: f64,
     base_names: Vec<Name>,
+    /// Each end's newest latch and its hold test.
+    latch_health: [LatchHealth; 2],
 }
 
 /// The time over which a stop slows the trajectory clock from full speed to
@@ -222,6 +378,7 @@ impl StepMachine {
             late_hold_ramps: false,
             hold_share: hold_share(&tuning, 1.0),
             base_names: world.bases.iter().map(|b| Name::new(&b.name)).collect(),
+            latch_health: [LatchHealth::none(); 2],
         }
     }
 
@@ -261,7 +418,8 @@ impl StepMachine {
             Phase::Approach { .. } => PhaseCode::Approach,
             Phase::Latch { .. } => PhaseCode::Latch,
             Phase::BackOff { .. } => PhaseCode::BackOff,
-            Phase::DoubleSupport { .. } => PhaseCode::DoubleSupport,
+            // The hold test is double support's first part: both ends are latched.
+            Phase::HoldTest { .. } | Phase::DoubleSupport { .. } => PhaseCode::DoubleSupport,
             Phase::SupportSwap { .. } => PhaseCode::SupportSwap,
             Phase::Decelerate { .. } => PhaseCode::Stopping,
         }
@@ -322,6 +480,31 @@ impl StepMachine {
         self.request_stop();
     }
 
+    /// Each end's newest latch: its time to latch and its hold test.
+    pub fn latch_health(&self) -> [LatchHealth; 2] {
+        self.latch_health
+    }
+
+    /// End `end` latched on `base` after `waited` s with its magnet on.
+    fn latched_now(&mut self, end: usize, base: usize, waited: f64) {
+        let h = &mut self.latch_health[end];
+        *h = LatchHealth {
+            time_to_latch_s: waited,
+            latches: h.latches.saturating_add(1),
+            base: base as i32,
+            base_name: self.base_names[base],
+            ..LatchHealth::none()
+        };
+    }
+
+    /// End `end`'s newest latch ended its hold test `test` with `result`.
+    fn hold_tested(&mut self, end: usize, test: &HoldTest, result: HoldTestResult) {
+        let h = &mut self.latch_health[end];
+        h.hold_pull_m = test.pulled_m();
+        (h.hold_force_n, h.hold_torque_nm) = test.peak_load;
+        h.hold_result = result as u8;
+    }
+
     /// Holds the arm from where the backend measured it: joints `q` moving at `qd`,
     /// decelerated to rest within the hold's acceleration (the latch-load rule's, see
     /// [`hold_acceleration`](Self::hold_acceleration)), or taken at rest when still; in
@@ -335,6 +518,20 @@ impl StepMachine {
         qd: JointVector,
         abort: Abort,
     ) -> Option<GoalEnd> {
+        // A latch the backend reports torn during its hold test failed the test.
+        let abort = match self.phase {
+            Phase::HoldTest { step, test } if abort.cause == AbortCause::LatchDropped => {
+                let (force, torque) = test.peak_load;
+                self.hold_tested(self.stance.swing().index(), &test, HoldTestResult::Failed);
+                Abort::hold_test_failed(
+                    self.base_names[step.target_base],
+                    test.pulled_m(),
+                    force,
+                    torque,
+                )
+            }
+            _ => abort,
+        };
         self.end_goal(OutcomeCode::Aborted, abort);
         let latched = stance.latched_bases();
         self.stance = stance;
@@ -515,7 +712,21 @@ impl StepMachine {
                 self.hold();
                 let failed = fb.latch_failed[swing.index()] && waited > LATCH_FAILED_GRACE_S;
                 if fb.latched[swing.index()] {
-                    self.phase = Phase::DoubleSupport { step, waited: 0.0 };
+                    self.latched_now(swing.index(), step.target_base, waited);
+                    self.phase = if self.tuning.hold_test_pull_m > 0.0 {
+                        Phase::HoldTest {
+                            step,
+                            test: HoldTest::new(
+                                &self.chains[support.index()],
+                                &step,
+                                self.setpoint.q,
+                                &self.tuning,
+                                &self.hold_acceleration(),
+                            ),
+                        }
+                    } else {
+                        Phase::DoubleSupport { step, waited: 0.0 }
+                    };
                 } else if failed || waited > self.tuning.latch_timeout_s {
                     self.magnet_on[swing.index()] = false;
                     if self.stop_requested {
@@ -531,6 +742,34 @@ impl StepMachine {
                         attempts,
                         energised: true,
                     };
+                }
+            }
+            Phase::HoldTest { step, mut test } => {
+                let chain = self.chains[support.index()];
+                if !fb.latched[swing.index()] {
+                    // The new latch let go under the pull: its magnet goes off, the old
+                    // support (still latched: its magnet was never commanded off) holds.
+                    self.magnet_on[swing.index()] = false;
+                    self.hold();
+                    self.phase = Phase::Idle;
+                    let name = self.base_names[step.target_base];
+                    let (force, torque) = test.peak_load;
+                    self.hold_tested(swing.index(), &test, HoldTestResult::Failed);
+                    self.end_goal(
+                        OutcomeCode::Aborted,
+                        Abort::hold_test_failed(name, test.pulled_m(), force, torque),
+                    );
+                } else {
+                    let cap = self.tuning.hold_test_rating_share.clamp(0.0, 1.0);
+                    let q = test.advance(&chain, fb, dt, &self.tuning, cap);
+                    self.follow(q);
+                    if test.finished(&self.tuning) {
+                        self.hold_tested(swing.index(), &test, HoldTestResult::Passed);
+                        self.setpoint = JointState::at_rest(test.q0);
+                        self.phase = Phase::DoubleSupport { step, waited: 0.0 };
+                    } else {
+                        self.phase = Phase::HoldTest { step, test };
+                    }
                 }
             }
             Phase::DoubleSupport { step, waited } => {
@@ -714,14 +953,64 @@ impl StepMachine {
         self.end_goal(OutcomeCode::Aborted, abort);
     }
 
+    /// An emergency stop (category 1), whatever the phase: the goal ends `aborted` with
+    /// `abort`, and every joint decelerates from the present setpoint at its full
+    /// acceleration limit (not the hold's share) to rest; the machine is then idle.
+    /// The magnets are the caller's ([`set_magnets`](Self::set_magnets)).
+    pub fn emergency_stop(&mut self, abort: Abort) {
+        self.end_goal(OutcomeCode::Aborted, abort);
+        let full = self.limits.map(|l| l.max_acceleration);
+        self.decelerate_within(full);
+    }
+
+    /// A jog's setpoint, taken only while no goal runs and the machine is idle (the
+    /// jog never touches a magnet). `false` when refused.
+    pub fn jog_to(&mut self, setpoint: JointState) -> bool {
+        if self.goal.is_some() || !matches!(self.phase, Phase::Idle) {
+            return false;
+        }
+        self.setpoint = setpoint;
+        true
+    }
+
+    /// From the setpoint at rest to rest at `q`, within 80 % of each joint's velocity and
+    /// acceleration limits (a quintic), with no goal running: the emergency stop's
+    /// settling onto joints a backend stopped by itself.
+    pub fn glide_to(&mut self, q: &JointVector) {
+        if self.goal.is_some() {
+            return;
+        }
+        let from = JointState::at_rest(self.setpoint.q);
+        let mut duration: f64 = 2.0 * self.dt;
+        for (j, l) in self.limits.iter().enumerate() {
+            let d = (q[j] - from.q[j]).abs();
+            duration = duration
+                .max(VELOCITY_PEAK * d / (0.8 * l.max_velocity))
+                .max((ACCELERATION_PEAK * d / (0.8 * l.max_acceleration)).sqrt());
+        }
+        let segment = JointQuintic::with_duration(&from, &JointState::at_rest(*q), duration);
+        self.phase = Phase::Decelerate { segment, t: 0.0 };
+    }
+
+    /// Commands the magnets as given, through the release guard. For an emergency
+    /// stop, which keeps a magnet on exactly where the backend reports a latch.
+    pub fn set_magnets(&mut self, on: [bool; 2], latched: [bool; 2]) {
+        self.magnet_on = guard_last_hold(latched, on).0;
+    }
+
     /// From the present setpoint to rest within the hold's acceleration.
     fn decelerate(&mut self) {
+        self.decelerate_within(self.hold_acceleration());
+    }
+
+    /// From the present setpoint to rest within `acceleration` per joint.
+    fn decelerate_within(&mut self, acceleration: [f64; JOINTS]) {
         let s = self.setpoint;
         let mut duration: f64 = 2.0 * self.dt;
         let mut end = s.q;
         // The velocity falls along the quintic's smoothstep, whose steepest slope is
         // VELOCITY_PEAK times the mean: the deceleration peaks at VELOCITY_PEAK * |qd| / T.
-        for (qd, a) in s.qd.iter().zip(self.hold_acceleration()) {
+        for (qd, a) in s.qd.iter().zip(acceleration) {
             duration = duration.max(VELOCITY_PEAK * qd.abs() / a.max(1e-9));
         }
         for i in 0..JOINTS {
