@@ -267,17 +267,17 @@ fn link_radii(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS],
 
 /// The optional `brake_torque` of every `[[joint]]`: positive, finite and at most
 /// [`MAX_BRAKE_TORQUE_NM`], or [`DEFAULT_BRAKE_TORQUE_NM`].
-fn brake_torques(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS], ModelError> {
+fn brake_torques(joints: &[JointEntry], source_name: &str) -> Result<[f64; JOINTS], FileError> {
     let mut torques = [DEFAULT_BRAKE_TORQUE_NM; JOINTS];
     for (i, (j, t)) in joints.iter().zip(torques.iter_mut()).enumerate() {
         if let Some(torque) = j.brake_torque {
             if !(torque.is_finite() && torque > 0.0 && torque <= MAX_BRAKE_TORQUE_NM) {
-                return Err(ModelError::InvalidField {
-                    source_name: source_name.to_string(),
-                    field: format!("joint[{}].brake_torque", i + 1),
-                    value: torque.to_string(),
-                    reason: format!("must be a torque in (0, {MAX_BRAKE_TORQUE_NM}] N m"),
-                });
+                return Err(FileError::invalid(
+                    source_name,
+                    format!("joint[{}].brake_torque", i + 1),
+                    torque.to_string(),
+                    &format!("must be a torque in (0, {MAX_BRAKE_TORQUE_NM}] N m"),
+                ));
             }
             *t = torque;
         }

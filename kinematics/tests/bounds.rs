@@ -122,7 +122,7 @@ fn an_ik_target_of_1e300_m_is_out_of_reach_not_singular() {
 
 #[test]
 fn a_brake_torque_is_optional_positive_and_bounded() {
-    use inchworm_kinematics::{ArmModel, ModelError};
+    use inchworm_kinematics::{ArmModel, FileError, ModelError};
     let model = ArmModel::preset("default").unwrap();
     assert!(model
         .brake_torques_nm
@@ -140,7 +140,12 @@ fn a_brake_torque_is_optional_positive_and_bounded() {
             1,
         );
         match ArmModel::from_toml_str(&text, "arm.toml").unwrap_err() {
-            ModelError::InvalidField { field, .. } => assert_eq!(field, "joint[1].brake_torque"),
+            ModelError::File(FileError::InvalidField {
+                source_name, field, ..
+            }) => {
+                assert_eq!(source_name, "arm.toml");
+                assert_eq!(field, "joint[1].brake_torque");
+            }
             other => panic!("{bad}: {other:?}"),
         }
     }
