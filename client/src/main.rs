@@ -12,8 +12,10 @@ mod demo;
 mod goal_commands;
 mod hosted_station;
 mod jog_commands;
+mod metrics;
 mod offline;
 mod plan_commands;
+mod record_convert;
 mod replay;
 mod status_view;
 mod tracking_report;
@@ -103,9 +105,16 @@ enum Command {
     /// Write (or rewrite) walk.html, the replay page, in a run's folder; give --arm and --world
     /// the ones the run used.
     Replay(replay::ReplayArgs),
+    /// Write (or rewrite) run.mcap, the MCAP recording, in a run's folder from its
+    /// telemetry.csv (for runs from before armd wrote one); give --arm and --world the
+    /// ones the run used.
+    RecordConvert(record_convert::RecordConvertArgs),
     /// Serve the live 3D view of a running daemon in the browser; give --arm and --world the
     /// daemon's.
     View(view::ViewArgs),
+    /// Serve a running daemon's figures for Prometheus (`GET /metrics`, OpenMetrics text) on
+    /// 127.0.0.1: loop ticks, missed deadlines, goals by outcome, faults, backend health.
+    Metrics(metrics::MetricsArgs),
 }
 
 fn main() {
@@ -117,7 +126,7 @@ fn main() {
     }
     if !matches!(
         cli.command,
-        Command::Demo(_) | Command::Bench(_) | Command::View(_)
+        Command::Demo(_) | Command::Bench(_) | Command::View(_) | Command::Metrics(_)
     ) {
         exit_quietly_on_a_closed_pipe();
     }
@@ -182,9 +191,14 @@ fn main() {
             report(goal_commands::reset(&c))
         }
         Command::Replay(args) => report(replay::run(&args)),
+        Command::RecordConvert(args) => report(record_convert::run(&args, &daemon())),
         Command::View(mut args) => {
             args.instance = daemon();
             report(view::run(&args))
+        }
+        Command::Metrics(mut args) => {
+            args.instance = daemon();
+            report(metrics::run(&args))
         }
     };
     std::process::exit(code);

@@ -2,13 +2,12 @@
 //! segments, support-end segments, goals (runs of non-idle phases) and events
 //! (magnet switched, latched, unlatched, latch retried, stopping, a fault raised
 //! or cleared).
-use crate::telemetry_file::Tick;
 use inchworm_kinematics::World;
-use inchworm_protocol::{DaemonFault, PhaseCode};
+use inchworm_protocol::PhaseCode;
+pub use inchworm_recording::run_events::Event;
+use inchworm_recording::run_events::{base_at, events_between};
+use inchworm_recording::Tick;
 use serde::Serialize;
-
-/// An end counts as at a base within this distance of it (m).
-const AT_BASE_M: f64 = 0.02;
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Segment {
@@ -18,31 +17,11 @@ pub struct Segment {
 }
 
 #[derive(Debug, Clone, Serialize, PartialEq)]
-pub struct Event {
-    pub t: f64,
-    pub label: String,
-}
-
-#[derive(Debug, Clone, Serialize, PartialEq)]
 pub struct Timeline {
     pub phases: Vec<Segment>,
     pub support: Vec<Segment>,
     pub goals: Vec<Segment>,
     pub events: Vec<Event>,
-}
-
-/// The base nearest to `p` within [`AT_BASE_M`], by name.
-fn base_at<'w>(world: &'w World, p: &[f64; 3]) -> Option<&'w str> {
-    world
-        .bases
-        .iter()
-        .map(|b| {
-            let d = (b.position.coords - nalgebra::Vector3::from(*p)).norm();
-            (d, b.name.as_str())
-        })
-        .filter(|(d, _)| *d <= AT_BASE_M)
-        .min_by(|a, b| a.0.total_cmp(&b.0))
-        .map(|(_, name)| name)
 }
 
 /// Segments of equal `key` over the ticks.
@@ -71,39 +50,14 @@ pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
     let mut goal_targets: Vec<String> = Vec::new();
     for pair in ticks.windows(2) {
         let (a, b) = (&pair[0], &pair[1]);
+        events.extend(events_between(a, b, world));
         for end in 0..2 {
-            if a.magnet_on[end] != b.magnet_on[end] {
-                let state = if b.magnet_on[end] { "on" } else { "off" };
-                events.push(Event {
-                    t: b.t_s,
-                    label: format!("end {end} magnet {state}"),
-                });
-            }
-            if a.latched[end] != b.latched[end] {
+            if !a.latched[end] && b.latched[end] {
                 let base = base_at(world, &b.end_position[end]).unwrap_or("no base");
-                let label = if b.latched[end] {
-                    goal_targets.push(base.to_string());
-                    format!("end {end} latched on {base}")
-                } else {
-                    format!("end {end} unlatched from {base}")
-                };
-                events.push(Event { t: b.t_s, label });
+                goal_targets.push(base.to_string());
             }
-        }
-        if a.fault != b.fault {
-            let label = match b.fault {
-                DaemonFault::None => "fault cleared".to_string(),
-                kind => format!("fault: {}", kind.name()),
-            };
-            events.push(Event { t: b.t_s, label });
         }
         let (pa, pb) = (a.phase, b.phase);
-        if pa != pb && matches!(pb, PhaseCode::BackOff | PhaseCode::Stopping) {
-            events.push(Event {
-                t: b.t_s,
-                label: pb.name().to_string(),
-            });
-        }
         if pa == PhaseCode::Idle && pb != PhaseCode::Idle {
             goal_targets.clear();
             goals.push(Segment {
@@ -134,15 +88,19 @@ pub fn timeline(ticks: &[Tick], world: &World) -> Timeline {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use inchworm_protocol::DaemonFault;
 
     fn tick(t_s: f64, phase: PhaseCode, latched1: bool, end1: [f64; 3]) -> Tick {
         Tick {
             tick: (t_s * 1000.0) as u64,
+            wall_ns: (t_s * 1e9) as u64,
             t_s,
             phase,
             support_end: 0,
             q_set: [0.0; 7],
             q_measured: [0.0; 7],
+            qd_measured: None,
+            effort: None,
             end_position: [[0.0; 3], end1],
             end0_orientation: [1.0, 0.0, 0.0, 0.0],
             magnet_on: [true, latched1],
