@@ -3,9 +3,11 @@
 //! reading telemetry.
 pub mod chromium;
 pub mod debian_tool;
+pub mod fault_checks;
 pub mod live_view;
 pub mod python;
 pub mod scripted_backend;
+pub mod walk;
 pub mod walk_invariants;
 
 use std::collections::HashMap;
