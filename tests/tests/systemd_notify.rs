@@ -106,6 +106,27 @@ fn armd_says_ready_with_a_live_backend_and_pings_only_while_it_keeps_its_deadlin
 
     // The whole process stalls: the loop misses its deadlines for 1.5 s.
     daemon.signal(libc::SIGSTOP);
+    let stat = format!("/proc/{}/stat", daemon.pid());
+    let stopped = || {
+        std::fs::read_to_string(&stat)
+            .ok()
+            .and_then(|s| {
+                s.rsplit(')')
+                    .next()
+                    .map(|rest| rest.trim_start().starts_with('T'))
+            })
+            .unwrap_or(false)
+    };
+    let began = Instant::now();
+    while !stopped() {
+        assert!(
+            began.elapsed() < Duration::from_secs(10),
+            "armd never stopped"
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    // What armd sent before it stopped is not an answer to the stall: drop it.
+    let (_, _) = read_until(&socket, Duration::from_millis(200), |_| false);
     std::thread::sleep(Duration::from_millis(1500));
     daemon.signal(libc::SIGCONT);
     let mut first_after = None;
