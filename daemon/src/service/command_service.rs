@@ -83,7 +83,7 @@ pub fn run(
         jog_check_stance: None,
         own_events: Vec::new(),
     };
-    let mut systemd = Notifier::from_env();
+    let mut systemd = Notifier::from_env(config.rate_hz);
     let mut stopping_told = false;
     let mut last_status = Instant::now() - STATUS_PERIOD;
     while !handoff.loop_finished.load(Ordering::Acquire) {

@@ -13,8 +13,10 @@ use std::time::{Duration, Instant};
 
 /// The share of the loop's ticks since the last ping that may have missed their
 /// deadline for the watchdog to be pinged again: a loop that misses more than one
-/// tick in ten is not keeping its rate, and systemd should know (and, with
-/// `WatchdogSec=`, restart it). A loop that stops ticking is never pinged.
+/// tick in ten, or ticks fewer than nine in ten of the periods the wall clock says
+/// have passed (a stalled loop whose snapshot is stale has counted no misses yet),
+/// is not keeping its rate, and systemd should know (and, with `WatchdogSec=`,
+/// restart it). A loop that stops ticking is never pinged.
 pub const WATCHDOG_MISSED_SHARE: f64 = 0.1;
 
 /// What armd tells systemd next.
@@ -52,16 +54,19 @@ pub struct Watch {
     ready: bool,
     /// Half the watchdog's timeout, when systemd set one.
     ping_every: Option<Duration>,
+    /// The loop's rate (Hz): how many ticks a span of wall time should hold.
+    rate_hz: f64,
     /// When and at which (tick, missed deadlines) the last ping was decided.
     last: Option<(Instant, u64, u64)>,
 }
 
 impl Watch {
-    /// `watchdog`: the timeout systemd gave (`WATCHDOG_USEC`), if any.
-    pub fn new(watchdog: Option<Duration>) -> Watch {
+    /// `watchdog`: the timeout systemd gave (`WATCHDOG_USEC`), if any; `rate_hz`: the loop's.
+    pub fn new(watchdog: Option<Duration>, rate_hz: f64) -> Watch {
         Watch {
             ready: false,
             ping_every: watchdog.map(|w| w / 2),
+            rate_hz,
             last: None,
         }
     }
@@ -78,13 +83,17 @@ impl Watch {
         }
         let every = self.ping_every?;
         let (at, tick, missed) = self.last?;
-        if now.duration_since(at) < every {
+        let elapsed = now.duration_since(at);
+        if elapsed < every {
             return None;
         }
+        let expected = elapsed.as_secs_f64() * self.rate_hz;
         let ticks = s.tick.saturating_sub(tick);
         let missed = s.missed_deadlines.saturating_sub(missed);
         self.last = Some((now, s.tick, s.missed_deadlines));
-        if ticks > 0 && (missed as f64) <= WATCHDOG_MISSED_SHARE * ticks as f64 {
+        let kept = (missed as f64) <= WATCHDOG_MISSED_SHARE * ticks as f64
+            && ticks as f64 >= (1.0 - WATCHDOG_MISSED_SHARE) * expected;
+        if ticks > 0 && kept {
             Some(Notice::Alive)
         } else {
             Some(Notice::Late { ticks, missed })
@@ -102,10 +111,10 @@ pub struct Notifier {
 
 impl Notifier {
     /// From armd's environment (`NOTIFY_SOCKET`, `WATCHDOG_USEC`, `WATCHDOG_PID`).
-    pub fn from_env() -> Notifier {
+    pub fn from_env(rate_hz: f64) -> Notifier {
         let enabled = std::env::var_os("NOTIFY_SOCKET").is_some();
         let notifier = Notifier {
-            watch: Watch::new(sd_notify::watchdog_enabled()),
+            watch: Watch::new(sd_notify::watchdog_enabled(), rate_hz),
             enabled,
             late_told: false,
         };
@@ -171,7 +180,7 @@ mod tests {
 
     #[test]
     fn ready_only_once_the_backend_answers_and_only_once() {
-        let mut w = Watch::new(None);
+        let mut w = Watch::new(None, 1000.0);
         let t = Instant::now();
         assert_eq!(w.observe(snapshot(10, 0, false), t), None);
         assert_eq!(w.observe(snapshot(20, 0, true), t), Some(Notice::Ready));
@@ -183,7 +192,7 @@ mod tests {
 
     #[test]
     fn the_watchdog_is_pinged_every_half_timeout_only_while_deadlines_are_kept() {
-        let mut w = Watch::new(Some(Duration::from_millis(200)));
+        let mut w = Watch::new(Some(Duration::from_millis(200)), 1000.0);
         let t = Instant::now();
         let at = |ms: u64| t + Duration::from_millis(ms);
         assert_eq!(w.observe(snapshot(0, 0, true), at(0)), Some(Notice::Ready));
@@ -217,6 +226,14 @@ mod tests {
         assert_eq!(
             w.observe(snapshot(300, 21, true), at(400)),
             Some(Notice::Alive)
+        );
+        // A snapshot from before a stall: 50 ticks in 500 ms and no miss counted yet.
+        assert_eq!(
+            w.observe(snapshot(350, 21, true), at(900)),
+            Some(Notice::Late {
+                ticks: 50,
+                missed: 0
+            })
         );
     }
 }
