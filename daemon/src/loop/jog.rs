@@ -345,7 +345,6 @@ impl Jogger {
 mod tests {
     use super::*;
     use inchworm_kinematics::ArmModel;
-    use inchworm_planner::step_plan::Planner;
     use inchworm_planner::tuning::StepTuning;
 
     fn setup() -> (ArmModel, World, StepTuning) {
@@ -368,12 +367,7 @@ mod tests {
     #[test]
     fn a_joint_jog_is_capped_accelerates_within_its_share_and_the_deadman_stops_it() {
         let (model, world, tuning) = setup();
-        let planner = Planner {
-            model: &model,
-            world: &world,
-            tuning: &tuning,
-            dt: 1e-3,
-        };
+        let planner = inchworm_planner::testing::tuned(&model, &world, &tuning);
         let stance = Stance::initial(&world);
         let mut jog = Jogger::new(&model);
         let mut s = JointState::at_rest(JointVector::from(world.home));
@@ -431,12 +425,7 @@ mod tests {
         let (mut model, world, tuning) = setup();
         let home = JointVector::from(world.home);
         model.limits[6].max = home[6] + 0.05;
-        let planner = Planner {
-            model: &model,
-            world: &world,
-            tuning: &tuning,
-            dt: 1e-3,
-        };
+        let planner = inchworm_planner::testing::tuned(&model, &world, &tuning);
         let stance = Stance::initial(&world);
         let mut jog = Jogger::new(&model);
         let mut s = JointState::at_rest(home);
@@ -490,12 +479,7 @@ mod tests {
     #[test]
     fn a_cartesian_jog_moves_the_free_end_along_the_asked_direction() {
         let (model, world, tuning) = setup();
-        let planner = Planner {
-            model: &model,
-            world: &world,
-            tuning: &tuning,
-            dt: 1e-3,
-        };
+        let planner = inchworm_planner::testing::tuned(&model, &world, &tuning);
         let stance = Stance::initial(&world);
         let chain = Chain::new(&model, stance.support);
         let root = stance.root_in_world(&world);
