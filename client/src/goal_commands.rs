@@ -3,7 +3,8 @@ use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
 use inchworm_protocol::{
-    AbortCause, Command, DaemonFault, EmergencyStopState, OutcomeCode, PhaseCode,
+    goal_call_timeout, AbortCause, Command, DaemonFault, EmergencyStopState, OutcomeCode,
+    PhaseCode, CALL_TIMEOUT,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
@@ -44,19 +45,6 @@ fn timeout_seconds(text: &str) -> Result<f64, String> {
         ));
     }
     Ok(s)
-}
-
-const CALL_TIMEOUT: Duration = Duration::from_secs(5);
-/// What a goal's answer may take beyond [`CALL_TIMEOUT`] per base: armd plans
-/// every step of a goal before it answers (a debug build takes up to a few
-/// seconds a step).
-const PLAN_ALLOWANCE_PER_STEP: Duration = Duration::from_secs(5);
-
-/// How long to wait for the answer to a goal of `steps` steps, of which
-/// armctl itself planned the same steps in `planned_s` (0 when it did not).
-pub fn goal_call_timeout(steps: usize, planned_s: f64) -> Duration {
-    let allowance = PLAN_ALLOWANCE_PER_STEP * steps as u32;
-    CALL_TIMEOUT + allowance.max(Duration::from_secs_f64(3.0 * planned_s))
 }
 
 pub fn status(c: &Connection) -> Result<i32, LinkError> {

@@ -26,7 +26,9 @@ mod state_dir;
 mod topic;
 mod wait_timeout;
 
-pub use command_port::{Answer, CommandClient, CommandServer, HeldRequest};
+pub use command_port::{
+    goal_call_timeout, Answer, CommandClient, CommandServer, HeldRequest, CALL_TIMEOUT,
+};
 pub use event_port::{EventListener, EventNotifier};
 pub use event_service::EVENT_ID_MAX;
 pub use instance_owner::{InstanceOwner, OwnerError, Role};

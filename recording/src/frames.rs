@@ -50,14 +50,30 @@ impl ArmFrames {
     /// The poses of the tick's frames, each in its parent: `end0` in the world
     /// from the record, the links at the measured joints.
     pub fn poses(&self, tick: &Tick) -> [Pose; JOINTS + 2] {
-        let links = link_transforms(&self.model, &tick.q_measured);
-        let root = tick.frame0();
-        std::array::from_fn(|k| if k == 0 { root } else { links[k - 1] })
+        self.poses_at(&tick.frame0(), &tick.q_measured)
+    }
+
+    /// The frames' poses, each in its parent, with DH frame 0 at `root` in the
+    /// world and the links at joints `q`.
+    pub fn poses_at(&self, root: &Pose, q: &[f64; JOINTS]) -> [Pose; JOINTS + 2] {
+        let links = link_transforms(&self.model, q);
+        std::array::from_fn(|k| if k == 0 { *root } else { links[k - 1] })
     }
 
     /// The tick's `/tf` transforms, stamped `stamp`.
     pub fn transforms(&self, tick: &Tick, stamp: Time) -> Vec<TransformStamped<'_>> {
-        self.poses(tick)
+        self.transforms_at(&tick.frame0(), &tick.q_measured, stamp)
+    }
+
+    /// The `/tf` transforms with DH frame 0 at `root` and the links at `q`
+    /// (the ROS 2 bridge's live arm), stamped `stamp`.
+    pub fn transforms_at(
+        &self,
+        root: &Pose,
+        q: &[f64; JOINTS],
+        stamp: Time,
+    ) -> Vec<TransformStamped<'_>> {
+        self.poses_at(root, q)
             .iter()
             .enumerate()
             .map(|(k, pose)| TransformStamped {
@@ -96,6 +112,21 @@ pub fn station_frames(world: &World) -> Vec<StaticFrame> {
         });
     }
     out
+}
+
+/// The static frames as `/tf_static` transforms, stamped `stamp`.
+pub fn stamped(frames: &[StaticFrame], stamp: Time) -> Vec<TransformStamped<'_>> {
+    frames
+        .iter()
+        .map(|f| TransformStamped {
+            header: Header {
+                stamp,
+                frame_id: &f.parent,
+            },
+            child_frame_id: &f.child,
+            transform: Transform::from_pose(&f.pose),
+        })
+        .collect()
 }
 
 #[cfg(test)]

@@ -17,7 +17,7 @@
 //! Attachments, at the end: the arm and world files, the latency histograms
 //! (`*.hgrm`, `*.hlog`) and `summary.json` of the run folder.
 use crate::frames::{self, ArmFrames};
-use crate::ros2::{self, Header, JointState, MessageType, StringMessage, Time, TransformStamped};
+use crate::ros2::{self, Header, JointState, MessageType, StringMessage, Time};
 use crate::run_events::events_between;
 use crate::telemetry_file::Tick;
 use crate::{scene, setup_files};
@@ -389,17 +389,7 @@ impl RunRecording {
     fn write_statics(&mut self, log_time: u64) -> Result<(), RecordingError> {
         let stamp = Time::from_ns(log_time);
         let station = frames::station_frames(&self.world);
-        let transforms: Vec<TransformStamped<'_>> = station
-            .iter()
-            .map(|f| TransformStamped {
-                header: Header {
-                    stamp,
-                    frame_id: &f.parent,
-                },
-                child_frame_id: &f.child,
-                transform: ros2::Transform::from_pose(&f.pose),
-            })
-            .collect();
+        let transforms = frames::stamped(&station, stamp);
         let (tf_static, robot_description, scene) = (
             self.channels.tf_static,
             self.channels.robot_description,

@@ -144,6 +144,12 @@ pub fn armctl() -> &'static Path {
     P.get_or_init(|| build("armctl"))
 }
 
+/// Path of `armros2` (the ROS 2 bridge), built on first use.
+pub fn armros2() -> &'static Path {
+    static P: OnceLock<PathBuf> = OnceLock::new();
+    P.get_or_init(|| build("armros2"))
+}
+
 /// An instance name no other test or run uses.
 pub fn unique_instance(test: &str) -> String {
     format!("t{}-{test}", std::process::id())

@@ -20,26 +20,40 @@ fn python_dir() -> PathBuf {
 /// pip missing, PyPI unreachable).
 pub fn venv_python() -> &'static Path {
     static PYTHON: OnceLock<PathBuf> = OnceLock::new();
-    PYTHON.get_or_init(|| {
-        let script = python_dir().join("venv.sh");
-        let venv = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("..")
-            .join("target")
-            .join("python-venv");
-        let out = crate::run_command(
-            Command::new("bash")
-                .arg(&script)
-                .env("INCHWORM_PYTHON_VENV", &venv),
-            "tests/python/venv.sh",
-            VENV_LIMIT,
-        );
-        assert!(
-            out.status.success(),
-            "tests/python/venv.sh failed (it needs python3 with venv and pip, and PyPI):\n{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
-        PathBuf::from(String::from_utf8_lossy(&out.stdout).trim())
-    })
+    PYTHON.get_or_init(|| make_venv("requirements.txt", "python-venv"))
+}
+
+/// The DDS peer's venv (PyPI's `cyclonedds`, `requirements-dds.txt`), made
+/// if needed into `target/python-venv-dds`, apart from the readers' venv.
+pub fn dds_python() -> &'static Path {
+    static PYTHON: OnceLock<PathBuf> = OnceLock::new();
+    PYTHON.get_or_init(|| make_venv("requirements-dds.txt", "python-venv-dds"))
+}
+
+/// `tests/python/venv.sh` for `requirements` (a file beside it) into `target/<dir>`.
+fn make_venv(requirements: &str, dir: &str) -> PathBuf {
+    let script = python_dir().join("venv.sh");
+    let venv = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("..")
+        .join("target")
+        .join(dir);
+    let out = crate::run_command(
+        Command::new("bash")
+            .arg(&script)
+            .env("INCHWORM_PYTHON_VENV", &venv)
+            .env(
+                "INCHWORM_PYTHON_REQUIREMENTS",
+                python_dir().join(requirements),
+            ),
+        "tests/python/venv.sh",
+        VENV_LIMIT,
+    );
+    assert!(
+        out.status.success(),
+        "tests/python/venv.sh failed (it needs python3 with venv and pip, and PyPI):\n{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    PathBuf::from(String::from_utf8_lossy(&out.stdout).trim())
 }
 
 /// Runs `tests/python/SCRIPT ARGS...` with the venv's python; killed (and the
@@ -47,6 +61,17 @@ pub fn venv_python() -> &'static Path {
 pub fn run_script(script: &str, args: &[&str], limit: Duration) -> Output {
     crate::run_command(
         Command::new(venv_python())
+            .arg(python_dir().join(script))
+            .args(args),
+        script,
+        limit,
+    )
+}
+
+/// Runs `tests/python/SCRIPT ARGS...` with the DDS peer's python ([`dds_python`]).
+pub fn run_dds_script(script: &str, args: &[&str], limit: Duration) -> Output {
+    crate::run_command(
+        Command::new(dds_python())
             .arg(python_dir().join(script))
             .args(args),
         script,

@@ -231,6 +231,20 @@ impl HeldRequest {
     }
 }
 
+/// How long a client waits for the daemon's answer to a command that is not a goal.
+pub const CALL_TIMEOUT: Duration = Duration::from_secs(5);
+/// What a goal's answer may take beyond [`CALL_TIMEOUT`] per base: armd plans
+/// every step of a goal before it answers (a debug build takes up to a few
+/// seconds a step).
+const PLAN_ALLOWANCE_PER_STEP: Duration = Duration::from_secs(5);
+
+/// How long to wait for the answer to a goal of `steps` steps, of which the
+/// client itself planned the same steps in `planned_s` (0 when it did not).
+pub fn goal_call_timeout(steps: usize, planned_s: f64) -> Duration {
+    let allowance = PLAN_ALLOWANCE_PER_STEP * steps as u32;
+    CALL_TIMEOUT + allowance.max(Duration::from_secs_f64(3.0 * planned_s))
+}
+
 /// The client's side of the command service: one [`Command`] in, one
 /// [`CommandResponse`] out.
 ///
