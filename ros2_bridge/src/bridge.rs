@@ -123,8 +123,13 @@ impl Dds {
         })
     }
 
+    /// `a/b/c` as namespace `/a/b` and base name `c`.
     fn name(name: &str) -> Result<Name, BridgeError> {
-        Name::new("/", name).map_err(|e| BridgeError::Entity {
+        let (namespace, base) = match name.rsplit_once('/') {
+            Some((namespace, base)) => (format!("/{namespace}"), base),
+            None => ("/".to_string(), name),
+        };
+        Name::new(&namespace, base).map_err(|e| BridgeError::Entity {
             what: "name",
             name: name.to_string(),
             reason: e.to_string(),
