@@ -179,12 +179,17 @@ def expect_gone(dp, limit):
     diagnostics = DataReader(dp, Topic(dp, "rt/diagnostics", DiagnosticArray), qos=qos)
     start = time.monotonic()
     seen = []
+    live = False
     while time.monotonic() - start < limit:
         for m in diagnostics.take(N=10):
             for st in m.status:
                 entry = {"level": int(st.level), "name": st.name, "message": st.message}
                 seen.append(entry)
-                if st.level == 2 and "is gone" in st.message:
+                if st.level == 0 and not live:
+                    # The bridge sees the daemon: the test may stop it now.
+                    live = True
+                    print("live", flush=True)
+                if live and st.level == 2 and "is gone" in st.message:
                     print(json.dumps({"gone": entry}))
                     return
         time.sleep(0.01)
@@ -230,7 +235,7 @@ def main():
     parser.add_argument("--step", help="the base of the step goal to send and stop")
     parser.add_argument("--send-step", help="only send a step to this base and wait for its acceptance")
     parser.add_argument("--listen", type=float, help="only count /joint_states and /tf for this many seconds")
-    parser.add_argument("--expect-gone", action="store_true", help="only wait for /diagnostics to say the daemon is gone")
+    parser.add_argument("--expect-gone", action="store_true", help="only wait for /diagnostics to say the daemon is live (prints `live`), then gone")
     parser.add_argument("--move", type=float, default=0.05, help="rad the joints must move before the stop")
     parser.add_argument("--limit", type=float, default=120.0)
     args = parser.parse_args()

@@ -16,6 +16,11 @@ fn python_dir() -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("python")
 }
 
+/// `tests/python/SCRIPT`, for a test that runs a script as a child of its own.
+pub fn script_path(script: &str) -> PathBuf {
+    python_dir().join(script)
+}
+
 /// The venv's python, made if needed. Panics saying what failed (python3 or
 /// pip missing, PyPI unreachable).
 pub fn venv_python() -> &'static Path {

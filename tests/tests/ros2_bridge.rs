@@ -162,6 +162,22 @@ fn a_cyclone_dds_peer_sees_a_step_move_and_stops_it_over_ros_2() {
             "--loopback-only",
         ],
     );
+    // A peer that waits for /diagnostics to say the daemon is gone, once it has said it lives.
+    let mut watcher = Running::spawn_command(
+        "ros2_peer.py --expect-gone",
+        std::process::Command::new(python::dds_python())
+            .arg(python::script_path("ros2_peer.py"))
+            .args(["--domain", &domain, "--expect-gone"]),
+    );
+    let mut watcher_out =
+        std::io::BufReader::new(watcher.child.as_mut().unwrap().stdout.take().unwrap());
+    let mut line = String::new();
+    std::io::BufRead::read_line(&mut watcher_out, &mut line).unwrap();
+    assert_eq!(
+        line.trim(),
+        "live",
+        "the peer never saw the daemon live: {line}"
+    );
     let (exit, err) = station.terminate_daemon();
     assert!(exit.success(), "armd: {err}");
     let telemetry = Telemetry::read(&latest_run(out.path()).join("telemetry.csv"));
@@ -182,7 +198,11 @@ fn a_cyclone_dds_peer_sees_a_step_move_and_stops_it_over_ros_2() {
     }
 
     // armd is gone: the bridge says so on /diagnostics.
-    let gone = peer(&["--domain", &domain, "--expect-gone"]);
+    let mut rest = String::new();
+    std::io::Read::read_to_string(&mut watcher_out, &mut rest).unwrap();
+    let (exit, _, err) = watcher.wait_with_output(PEER_LIMIT);
+    assert!(exit.success(), "ros2_peer.py --expect-gone: {rest}\n{err}");
+    let gone: serde_json::Value = serde_json::from_str(rest.trim()).expect("peer JSON");
     let message = gone["gone"]["message"].as_str().unwrap();
     assert_eq!(gone["gone"]["level"], 2, "{gone}");
     assert!(message.contains("is gone"), "{message}");
