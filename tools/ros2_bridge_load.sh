@@ -4,7 +4,9 @@
 # own; the loop's ticks and missed deadlines from `armctl status --json` over
 # PERIOD seconds without the bridge, then over PERIOD seconds with armros2 and
 # the Cyclone DDS peer subscribed to /joint_states and /tf, then without again.
-# Prints one line per period and the machine's load; asserts nothing.
+# Prints one line per period, the CPU the bridge and the peer took, and the
+# machine's load; asserts nothing. With RT=1 armd runs with its own defaults
+# (SCHED_FIFO and mlock: root or CAP_SYS_NICE) instead.
 #   tools/ros2_bridge_load.sh [PERIOD_S] [PROFILE_DIR]   (default 30, target/debug)
 set -euo pipefail
 here="$(cd "$(dirname "$0")/.." && pwd)"
@@ -18,7 +20,8 @@ pids=()
 cleanup() { for p in "${pids[@]}"; do kill "$p" 2>/dev/null || true; done; wait 2>/dev/null || true; rm -rf "$out"; }
 trap cleanup EXIT
 "$bin/armsim" --instance "$instance" >/dev/null 2>&1 & pids+=($!)
-"$bin/armd" --instance "$instance" --out "$out" --rt-priority 0 --no-mlock >/dev/null 2>&1 & pids+=($!)
+if [ "${RT:-0}" = 1 ]; then rt=(); else rt=(--rt-priority 0 --no-mlock); fi
+"$bin/armd" --instance "$instance" --out "$out" "${rt[@]}" >/dev/null 2>&1 & pids+=($!)
 for _ in $(seq 100); do
   "$bin/armctl" --instance "$instance" status --json >/dev/null 2>&1 && break
   sleep 0.2
@@ -37,8 +40,10 @@ measure "without bridge"
 "$python" "$here/tests/python/ros2_peer.py" --domain "$domain" --listen "$((period + 10))" >"$out/peer.json" 2>&1 & peer=$!; pids+=($peer)
 sleep 5
 measure "with bridge"
+cpu() { awk '{ printf "%.1f", ($14 + $15) / '"$(getconf CLK_TCK)"' }' "/proc/$1/stat"; }
+echo "cpu seconds: armros2 $(cpu "$bridge"), peer $(cpu "$peer"), armd $(cpu "${pids[1]}")"
 wait "$peer" || true
 kill "$bridge"
-echo "peer: $(cat "$out/peer.json")"
+echo "peer received: $(cat "$out/peer.json")"
 measure "without again"
 echo "load after: $(uptime)"
