@@ -25,6 +25,7 @@ import sys
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from tf_chain import compose
 
 
 def fail(message):
@@ -42,24 +43,6 @@ def rows_of(folder):
         with open(path, newline="") as f:
             rows.extend(csv.DictReader(f))
     return rows
-
-
-def quat_mul(a, b):
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
-def rotate(q, v):
-    x, y, z, w = q
-    conj = (-x, -y, -z, w)
-    r = quat_mul(quat_mul(q, (v[0], v[1], v[2], 0.0)), conj)
-    return r[:3]
 
 
 def register_schema(typestore, name, text):
@@ -166,14 +149,7 @@ def main():
         row = stamp_to_row.get(stamp)
         if row is None:
             fail(f"/tf stamped {stamp}: no joint state has that stamp")
-        q = (0.0, 0.0, 0.0, 1.0)
-        p = (0.0, 0.0, 0.0)
-        for t in msg.transforms:
-            tr = t.transform.translation
-            r = t.transform.rotation
-            moved = rotate(q, (tr.x, tr.y, tr.z))
-            p = (p[0] + moved[0], p[1] + moved[1], p[2] + moved[2])
-            q = quat_mul(q, (r.x, r.y, r.z, r.w))
+        p = compose(msg.transforms)
         recorded = [float(row[f"end1_{a}"]) for a in "xyz"]
         gap = math.dist(p, recorded)
         worst = max(worst, gap)

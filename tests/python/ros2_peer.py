@@ -17,7 +17,6 @@ unicast peer 127.0.0.1).
 """
 import argparse
 import json
-import math
 import os
 import sys
 import time
@@ -40,6 +39,7 @@ from cyclonedds.pub import DataWriter  # noqa: E402
 from cyclonedds.sub import DataReader  # noqa: E402
 from cyclonedds.topic import Topic  # noqa: E402
 from cyclonedds.util import duration  # noqa: E402
+from tf_chain import compose  # noqa: E402
 
 
 @dataclass
@@ -138,22 +138,6 @@ def fail(what, seen):
     sys.exit(1)
 
 
-def qmul(a, b):
-    ax, ay, az, aw = a
-    bx, by, bz, bw = b
-    return (
-        aw * bx + ax * bw + ay * bz - az * by,
-        aw * by - ax * bz + ay * bw + az * bx,
-        aw * bz + ax * by - ay * bx + az * bw,
-        aw * bw - ax * bx - ay * by - az * bz,
-    )
-
-
-def rotate(q, v):
-    x, y, z, _ = qmul(qmul(q, (v[0], v[1], v[2], 0.0)), (-q[0], -q[1], -q[2], q[3]))
-    return (x, y, z)
-
-
 def chain_to(message, target):
     """The target frame's position in `world`, composing the message's
     transforms parent to child (each must name the previous child as parent)."""
@@ -165,13 +149,7 @@ def chain_to(message, target):
             return None
         path.append(by_child[frame])
         frame = by_child[frame].header.frame_id
-    p, q = (0.0, 0.0, 0.0), (0.0, 0.0, 0.0, 1.0)
-    for t in reversed(path):
-        tr, ro = t.transform.translation, t.transform.rotation
-        moved = rotate(q, (tr.x, tr.y, tr.z))
-        p = (p[0] + moved[0], p[1] + moved[1], p[2] + moved[2])
-        q = qmul(q, (ro.x, ro.y, ro.z, ro.w))
-    return p
+    return compose(reversed(path))
 
 
 def expect_gone(dp, limit):

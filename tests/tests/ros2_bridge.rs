@@ -34,6 +34,21 @@ fn peer(args: &[&str]) -> serde_json::Value {
     serde_json::from_str(stdout.trim()).unwrap_or_else(|e| panic!("peer JSON ({e}): {stdout}"))
 }
 
+/// armros2 for `instance` on `domain`, DDS on loopback only.
+fn spawn_bridge(instance: &str, domain: &str) -> Running {
+    Running::spawn(
+        "armros2",
+        armros2(),
+        &[
+            "--instance",
+            instance,
+            "--domain-id",
+            domain,
+            "--loopback-only",
+        ],
+    )
+}
+
 fn numbers(v: &serde_json::Value) -> Vec<f64> {
     v.as_array()
         .unwrap_or_else(|| panic!("not an array: {v}"))
@@ -50,17 +65,7 @@ fn a_cyclone_dds_peer_sees_a_step_move_and_stops_it_over_ros_2() {
     let out = tempfile::tempdir().unwrap();
     let mut station = Station::start("ros2", "default", "default", out.path());
     let domain = domain_id();
-    let bridge = Running::spawn(
-        "armros2",
-        armros2(),
-        &[
-            "--instance",
-            &station.instance,
-            "--domain-id",
-            &domain,
-            "--loopback-only",
-        ],
-    );
+    let bridge = spawn_bridge(&station.instance, &domain);
 
     let started = Instant::now();
     let seen = peer(&["--domain", &domain, "--step", "wall"]);
@@ -151,17 +156,7 @@ fn a_cyclone_dds_peer_sees_a_step_move_and_stops_it_over_ros_2() {
 
     // The far end from the /tf chain is where the daemon's telemetry puts it
     // while the arm held after the stop (the rows whose joints the peer saw last).
-    let bridge = Running::spawn(
-        "armros2",
-        armros2(),
-        &[
-            "--instance",
-            &station.instance,
-            "--domain-id",
-            &domain,
-            "--loopback-only",
-        ],
-    );
+    let bridge = spawn_bridge(&station.instance, &domain);
     // A peer that waits for /diagnostics to say the daemon is gone, once it has said it lives.
     let mut watcher = Running::spawn_command(
         "ros2_peer.py --expect-gone",
