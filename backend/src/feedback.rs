@@ -52,6 +52,7 @@ pub fn feedback_from(
     fb.q = state.q.into();
     fb.qd = state.qd.into();
     fb.effort = state.effort.into();
+    fb.coil_current_ma = [end0.coil_current_ma.into(), end1.coil_current_ma.into()];
     fb
 }
 

@@ -26,6 +26,8 @@ pub struct EndState {
     /// settle time with the end outside every capture envelope. Cleared by a
     /// new attempt (magnet switched on again) or a confirmed latch.
     pub latch_failed: bool,
+    /// The measured coil current (mA); 0 where the backend senses none.
+    pub coil_current_ma: u16,
 }
 
 impl EndState {

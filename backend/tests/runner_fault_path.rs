@@ -39,6 +39,7 @@ impl Backend for FaultOnFarReference {
             magnet_on: true,
             latched_base: Some(setup.initial.support_base),
             latch_failed: false,
+            coil_current_ma: 0,
         };
         Ok(FaultOnFarReferenceArm {
             state: MeasuredState {

@@ -97,7 +97,9 @@ fn latch_health_json(h: &LatchHealth) -> Value {
         "base": h.base_name.as_str(),
         "latches": h.latches,
         "time_to_latch_s": h.time_to_latch_s,
+        "coil_current_ma": h.coil_current_ma,
         "hold_test": {
+            "coil_min_ma": h.hold_coil_min_ma,
             "result": HoldTestResult::describe(h.hold_result),
             "pull_m": h.hold_pull_m,
             "force_n": h.hold_force_n,
@@ -120,8 +122,16 @@ fn latch_health_text(end: usize, h: &LatchHealth) -> Option<String> {
             ),
             Err(e) => format!("hold test unreadable ({e})"),
         };
+        let coil = if h.coil_current_ma > 0.0 {
+            format!(
+                ", coil {:.0} mA (lowest in test {:.0} mA)",
+                h.coil_current_ma, h.hold_coil_min_ma
+            )
+        } else {
+            String::new()
+        };
         format!(
-            "  end {end} latch: {} in {:.2} s, {test}; {} latch{} since start\n",
+            "  end {end} latch: {} in {:.2} s{coil}, {test}; {} latch{} since start\n",
             h.base_name,
             h.time_to_latch_s,
             h.latches,

@@ -433,12 +433,7 @@ fn a_fault_hold_decelerates_from_the_measured_arm_within_the_hold_acceleration()
     let (world, tuning, stance, q0, plan) = first_step(&model);
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
-    let mut fb = inchworm_daemon::r#loop::step_machine::FeedbackView {
-        latched: [true, true],
-        latch_failed: [false, false],
-        q: q0,
-        effort: JointVector::zeros(),
-    };
+    let mut fb = inchworm_daemon::r#loop::step_machine::FeedbackView::at_rest([true, true], q0);
     // Into the transfer, then well into it (the arm moving).
     let mut ticks = 0;
     let mut in_transfer = 0;

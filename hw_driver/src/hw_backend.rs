@@ -133,6 +133,7 @@ impl<B: Fieldbus + Send> ConfiguredBackend for HwArm<B> {
             magnet_on: reading.ends[e].magnet_on,
             latched_base: reading.ends[e].latched_base,
             latch_failed: reading.ends[e].latch_failed,
+            coil_current_ma: reading.ends[e].coil_current_ma,
         };
         MeasuredState {
             time_ns: self.driver.now_ns().unwrap_or(0),

@@ -12,6 +12,43 @@
 //! The model is fed the time and which base (if any) currently captures the
 //! end ([`crate::capture::capturing_base`]); it has no clock and no geometry.
 
+/// A force and a torque on a latch.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LatchLoad {
+    pub force_n: f64,
+    pub torque_nm: f64,
+}
+
+impl LatchLoad {
+    /// The larger of the two as a fraction of `rating`'s.
+    pub fn fraction_of(&self, rating: &LatchLoad) -> f64 {
+        (self.force_n / rating.force_n).max(self.torque_nm / rating.torque_nm)
+    }
+
+    /// The larger of each component.
+    pub fn max(self, other: LatchLoad) -> LatchLoad {
+        LatchLoad {
+            force_n: self.force_n.max(other.force_n),
+            torque_nm: self.torque_nm.max(other.torque_nm),
+        }
+    }
+}
+
+/// What a latch is rated to hold: an electromagnet of about 30 kg-force
+/// (a 40 mm holding magnet's rating) and the torque of four joint motors.
+/// The physics backend tears a weld beyond exactly these, the hardware stub's
+/// magnet holds exactly these at its holding current, and the planner's latch-load
+/// rule keeps a margin of them.
+pub const LATCH_RATING: LatchLoad = LatchLoad {
+    force_n: 300.0,
+    torque_nm: 120.0,
+};
+
+/// The share of its holding force a worn magnet keeps (the backends' `--inject
+/// weak-magnet:end=E`): 0.05, 15 N and 6 N m of [`LATCH_RATING`], above what the arm
+/// at rest loads a fresh latch with and below the daemon's hold-test pull.
+pub const WEAK_MAGNET_SHARE: f64 = 0.05;
+
 /// Settle and release times of a magnet.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct MagnetTiming {

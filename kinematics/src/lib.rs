@@ -34,7 +34,9 @@ pub use capture::{capture_offset, capturing_base, CaptureOffset};
 pub use cartesian::{CartesianLine, CartesianQuintic};
 pub use chain::{ArmEnd, Chain};
 pub use collision::{Clearance, CollisionModel, LinkSegment, Obstacle};
-pub use electromagnet::{Electromagnet, LatchChange, MagnetTiming};
+pub use electromagnet::{
+    Electromagnet, LatchChange, LatchLoad, MagnetTiming, LATCH_RATING, WEAK_MAGNET_SHARE,
+};
 pub use error::{FileError, IkError, ModelError, WorldError};
 pub use fingerprint::{arm_fingerprint, setup_fingerprint, world_fingerprint};
 pub use ik_closed_form::{residuals, solve_closed_form, solve_nearest, IkSolutions, LockedJoint};

@@ -32,34 +32,7 @@ use inchworm_kinematics::{jacobian, ArmEnd, Chain, JointLimits, JointVector, JOI
 use nalgebra::Vector3;
 use thiserror::Error;
 
-/// A force and a torque on a latch.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct LatchLoad {
-    pub force_n: f64,
-    pub torque_nm: f64,
-}
-
-impl LatchLoad {
-    /// The larger of the two as a fraction of `rating`'s.
-    pub fn fraction_of(&self, rating: &LatchLoad) -> f64 {
-        (self.force_n / rating.force_n).max(self.torque_nm / rating.torque_nm)
-    }
-
-    fn max(self, other: LatchLoad) -> LatchLoad {
-        LatchLoad {
-            force_n: self.force_n.max(other.force_n),
-            torque_nm: self.torque_nm.max(other.torque_nm),
-        }
-    }
-}
-
-/// What a latch is rated to hold: an electromagnet of about 30 kg-force
-/// (a 40 mm holding magnet's rating) and the torque of four joint motors.
-/// The physics backend tears a weld beyond exactly these.
-pub const LATCH_RATING: LatchLoad = LatchLoad {
-    force_n: 300.0,
-    torque_nm: 120.0,
-};
+pub use inchworm_kinematics::electromagnet::{LatchLoad, LATCH_RATING};
 
 /// Fraction of [`LATCH_RATING`] a planned step's payload may load the
 /// latch with: the rest is for what the rule leaves out (the links' inertia,

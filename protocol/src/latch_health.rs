@@ -13,6 +13,9 @@ crate::wire_enum! {
         Passed = 1 => "passed",
         /// The latch let go under the pull: the goal ended, the old support kept.
         Failed = 2 => "failed",
+        /// The coil current fell below its holding threshold (the backend's
+        /// `magnet_on` went off) during the test: the goal ended, the old support kept.
+        CoilLow = 3 => "coil-low",
     }
 }
 
@@ -27,6 +30,10 @@ pub struct LatchHealth {
     pub hold_pull_m: f64,
     pub hold_force_n: f64,
     pub hold_torque_nm: f64,
+    /// The coil current when the sensor confirmed, and the lowest during the hold test
+    /// (mA; 0 from a backend that senses no current).
+    pub coil_current_ma: f64,
+    pub hold_coil_min_ma: f64,
     /// Latches this end made since the daemon started.
     pub latches: u32,
     /// The base of the newest latch (-1: none yet), and its name.
@@ -45,6 +52,8 @@ impl LatchHealth {
             hold_pull_m: 0.0,
             hold_force_n: 0.0,
             hold_torque_nm: 0.0,
+            coil_current_ma: 0.0,
+            hold_coil_min_ma: 0.0,
             latches: 0,
             base: -1,
             base_name: Name::empty(),

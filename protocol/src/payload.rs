@@ -187,6 +187,9 @@ pub struct Feedback {
     pub qd: [f64; JOINTS],
     /// Measured joint efforts (N m); 0 where the backend has none.
     pub effort: [f64; JOINTS],
+    /// Each end's measured coil current (mA); 0 where the backend senses none. Whether
+    /// it is up to holding is the backend's word, `magnet_on`.
+    pub coil_current_ma: [f64; 2],
     /// What the fault is, for a person (empty when healthy).
     pub fault_detail: Reason,
     /// The joint drives, when the backend has them (`count` 0 when not).
@@ -219,6 +222,7 @@ impl Feedback {
             q: [0.0; JOINTS],
             qd: [0.0; JOINTS],
             effort: [0.0; JOINTS],
+            coil_current_ma: [0.0; 2],
             fault_detail: Reason::empty(),
             drives: DriveReports::none(),
         }

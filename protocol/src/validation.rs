@@ -63,6 +63,14 @@ pub enum FeedbackError {
         /// The offending value.
         value: f64,
     },
+    /// A coil current is negative, NaN or infinite.
+    #[error("feedback coil current of end {end} is {value} mA, expected a finite value >= 0")]
+    CoilCurrent {
+        /// The arm end (0 or 1).
+        end: usize,
+        /// The offending value (mA).
+        value: f64,
+    },
     /// A per-end flag is neither 0 nor 1.
     #[error("feedback flag `{flag}` of end {end} is {value}, expected 0 or 1")]
     Flag {
@@ -268,6 +276,14 @@ impl Feedback {
                 joint,
                 value,
             });
+        }
+        if let Some((end, &value)) = self
+            .coil_current_ma
+            .iter()
+            .enumerate()
+            .find(|(_, c)| !(c.is_finite() && **c >= 0.0))
+        {
+            return Err(FeedbackError::CoilCurrent { end, value });
         }
         self.drives.reports()?;
         Ok(())

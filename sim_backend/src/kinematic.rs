@@ -296,6 +296,8 @@ impl KinematicArm {
                 magnet_on: magnet.is_on(),
                 latched_base: magnet.latched_base(),
                 latch_failed: magnet.latch_failed(),
+                // A simulated magnet has no current sense.
+                coil_current_ma: 0,
             }
         };
         MeasuredState {

@@ -6,7 +6,8 @@
 //! file). Nothing here allocates: the loop thread builds them.
 use core::fmt::Display;
 use inchworm_protocol::{
-    reason, AbortCause, CommandResponse, FaultCode, Reason, UnknownCode, PROTOCOL_VERSION,
+    reason, AbortCause, CommandResponse, FaultCode, HoldTestResult, Reason, UnknownCode,
+    PROTOCOL_VERSION,
 };
 
 /// The words of a shutdown, the only place they are written.
@@ -345,22 +346,26 @@ impl Abort {
         Abort::new(AbortCause::BadRequest, reason!("malformed jog: {detail}"))
     }
 
-    /// The new latch on `base` let go under the hold test's pull (`pulled_m` of the
-    /// setpoint, `force_n` and `torque_nm` on the latch as the efforts tell it): the
-    /// old support is kept.
+    /// The new latch on `base` failed its hold test `test` as `result` says (it let
+    /// go under the pull, or its coil current fell below holding): the old support is
+    /// kept.
     pub fn hold_test_failed(
         base: impl Display,
-        pulled_m: f64,
-        force_n: f64,
-        torque_nm: f64,
+        test: &crate::r#loop::step_machine::HoldTest,
+        result: HoldTestResult,
     ) -> Abort {
-        Abort::new(
-            AbortCause::HoldTestFailed,
-            reason!(
-                "hold test failed on base {base}: the latch let go under a pull of {:.1} mm ({force_n:.0} N, {torque_nm:.1} N m); the old support still holds",
-                pulled_m * 1e3
+        let pulled_mm = test.pulled_m() * 1e3;
+        let (force_n, torque_nm) = test.peak_load;
+        let reason = match result {
+            HoldTestResult::CoilLow => reason!(
+                "hold test failed on base {base}: the coil current was {:.0} mA, below holding, at a pull of {pulled_mm:.1} mm; the old support still holds",
+                test.coil_min_ma
             ),
-        )
+            _ => reason!(
+                "hold test failed on base {base}: the latch let go under a pull of {pulled_mm:.1} mm ({force_n:.0} N, {torque_nm:.1} N m); the old support still holds"
+            ),
+        };
+        Abort::new(AbortCause::HoldTestFailed, reason)
     }
 
     /// A jog refused (`detail` says why).

@@ -203,12 +203,7 @@ mod tests {
         assert!(refusal.reason.as_str().starts_with("emergency stop"));
         assert_eq!(e.reset(), Err(EstopRefusal::NotReleased));
         assert_eq!(e.release(false), Err(EstopRefusal::StillStopping));
-        let fb = crate::r#loop::step_machine::FeedbackView {
-            latched: [true, false],
-            latch_failed: [false; 2],
-            q: m.setpoint().q,
-            effort: inchworm_kinematics::JointVector::zeros(),
-        };
+        let fb = crate::r#loop::step_machine::FeedbackView::at_rest([true, false], m.setpoint().q);
         for _ in 0..10 {
             m.tick(&fb);
             e.after_tick(&mut m, fb.latched, &fb.q);

@@ -19,9 +19,41 @@ use inchworm_protocol::{AbortCause, HoldTestResult, LatchHealth, Name, OutcomeCo
 pub struct FeedbackView {
     pub latched: [bool; 2],
     pub latch_failed: [bool; 2],
+    /// Each magnet is on: on a backend with a current sense, its coil current is up
+    /// to holding (the backend's own threshold).
+    pub magnet_on: [bool; 2],
+    /// Each end's coil current (mA); 0 from a backend that senses none.
+    pub coil_current_ma: [f64; 2],
     pub q: JointVector,
     /// Measured joint efforts (N m); zero from a backend that models none.
     pub effort: JointVector,
+}
+
+impl FeedbackView {
+    /// The machine's view of a feedback.
+    pub fn of(fb: &inchworm_protocol::Feedback) -> FeedbackView {
+        FeedbackView {
+            latched: [fb.is_latched(0), fb.is_latched(1)],
+            latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
+            magnet_on: [fb.magnet_on[0] != 0, fb.magnet_on[1] != 0],
+            coil_current_ma: fb.coil_current_ma,
+            q: JointVector::from_column_slice(&fb.q),
+            effort: JointVector::from_column_slice(&fb.effort),
+        }
+    }
+
+    /// An arm at `q` with the `latched` ends latched and their magnets on, no
+    /// efforts or currents sensed.
+    pub fn at_rest(latched: [bool; 2], q: JointVector) -> FeedbackView {
+        FeedbackView {
+            latched,
+            latch_failed: [false; 2],
+            magnet_on: latched,
+            coil_current_ma: [0.0; 2],
+            q,
+            effort: JointVector::zeros(),
+        }
+    }
 }
 
 // Each phase of a step carries the step it belongs to (a copy of its plan, a
@@ -109,7 +141,10 @@ pub const LATCH_FAILED_GRACE_S: f64 = 0.05;
 /// direction taken at the latch), ramps in, holds, ramps out, while the latch sensor
 /// must confirm throughout. The pull stops growing once the load on the new latch, as
 /// the measured joint efforts tell it (`tau = J^T w`), reaches the share of the latch's
-/// rating the tuning allows. No allocation.
+/// rating the tuning allows. The magnet must stay on throughout: on a backend with a
+/// current sense its coil current must stay up to holding, the backend's word for it
+/// (a coil that grips with too little current fails the test before the pull tears
+/// it). No allocation.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct HoldTest {
     /// The joints at the latch (the setpoint the test starts and ends at).
@@ -130,6 +165,8 @@ pub struct HoldTest {
     ramp_s: f64,
     /// The largest load on the new latch seen (N, N m).
     pub peak_load: (f64, f64),
+    /// The lowest coil current of the new latch seen (mA).
+    pub coil_min_ma: f64,
 }
 
 impl HoldTest {
@@ -139,6 +176,7 @@ impl HoldTest {
         chain: &Chain,
         step: &StepPlan,
         q0: JointVector,
+        coil_ma: f64,
         tuning: &StepTuning,
         acceleration: &[f64; JOINTS],
     ) -> HoldTest {
@@ -179,6 +217,7 @@ impl HoldTest {
             full_m: pull_m,
             ramp_s,
             peak_load: (0.0, 0.0),
+            coil_min_ma: coil_ma,
         }
     }
 
@@ -219,6 +258,7 @@ impl HoldTest {
     fn advance(
         &mut self,
         chain: &Chain,
+        end: usize,
         fb: &FeedbackView,
         dt: f64,
         tuning: &StepTuning,
@@ -226,6 +266,7 @@ impl HoldTest {
     ) -> JointVector {
         let (force, torque) = HoldTest::latch_load(chain, fb);
         self.peak_load = (self.peak_load.0.max(force), self.peak_load.1.max(torque));
+        self.note_coil(fb.coil_current_ma[end]);
         let over = force > rating_share * LATCH_RATING.force_n
             || torque > rating_share * LATCH_RATING.torque_nm;
         if over && self.capped.is_none() {
@@ -236,6 +277,11 @@ impl HoldTest {
         self.applied = self.capped.map_or(wanted, |c| wanted.min(c));
         self.peak_applied = self.peak_applied.max(self.applied);
         self.q0 + self.pull * self.applied
+    }
+
+    /// A coil current measured during the test.
+    fn note_coil(&mut self, ma: f64) {
+        self.coil_min_ma = self.coil_min_ma.min(ma);
     }
 
     fn finished(&self, tuning: &StepTuning) -> bool {
@@ -485,11 +531,13 @@ impl StepMachine {
         self.latch_health
     }
 
-    /// End `end` latched on `base` after `waited` s with its magnet on.
-    fn latched_now(&mut self, end: usize, base: usize, waited: f64) {
+    /// End `end` latched on `base` after `waited` s with its magnet on, its coil
+    /// carrying `coil_ma`.
+    fn latched_now(&mut self, end: usize, base: usize, waited: f64, coil_ma: f64) {
         let h = &mut self.latch_health[end];
         *h = LatchHealth {
             time_to_latch_s: waited,
+            coil_current_ma: coil_ma,
             latches: h.latches.saturating_add(1),
             base: base as i32,
             base_name: self.base_names[base],
@@ -502,6 +550,7 @@ impl StepMachine {
         let h = &mut self.latch_health[end];
         h.hold_pull_m = test.pulled_m();
         (h.hold_force_n, h.hold_torque_nm) = test.peak_load;
+        h.hold_coil_min_ma = test.coil_min_ma;
         h.hold_result = result as u8;
     }
 
@@ -521,13 +570,11 @@ impl StepMachine {
         // A latch the backend reports torn during its hold test failed the test.
         let abort = match self.phase {
             Phase::HoldTest { step, test } if abort.cause == AbortCause::LatchDropped => {
-                let (force, torque) = test.peak_load;
                 self.hold_tested(self.stance.swing().index(), &test, HoldTestResult::Failed);
                 Abort::hold_test_failed(
                     self.base_names[step.target_base],
-                    test.pulled_m(),
-                    force,
-                    torque,
+                    &test,
+                    HoldTestResult::Failed,
                 )
             }
             _ => abort,
@@ -712,7 +759,8 @@ impl StepMachine {
                 self.hold();
                 let failed = fb.latch_failed[swing.index()] && waited > LATCH_FAILED_GRACE_S;
                 if fb.latched[swing.index()] {
-                    self.latched_now(swing.index(), step.target_base, waited);
+                    let coil_ma = fb.coil_current_ma[swing.index()];
+                    self.latched_now(swing.index(), step.target_base, waited, coil_ma);
                     self.phase = if self.tuning.hold_test_pull_m > 0.0 {
                         Phase::HoldTest {
                             step,
@@ -720,6 +768,7 @@ impl StepMachine {
                                 &self.chains[support.index()],
                                 &step,
                                 self.setpoint.q,
+                                coil_ma,
                                 &self.tuning,
                                 &self.hold_acceleration(),
                             ),
@@ -746,22 +795,31 @@ impl StepMachine {
             }
             Phase::HoldTest { step, mut test } => {
                 let chain = self.chains[support.index()];
-                if !fb.latched[swing.index()] {
-                    // The new latch let go under the pull: its magnet goes off, the old
-                    // support (still latched: its magnet was never commanded off) holds.
-                    self.magnet_on[swing.index()] = false;
+                let s = swing.index();
+                let failure = if !fb.latched[s] {
+                    Some(HoldTestResult::Failed)
+                } else if !fb.magnet_on[s] {
+                    Some(HoldTestResult::CoilLow)
+                } else {
+                    None
+                };
+                if let Some(result) = failure {
+                    // The new latch let go under the pull, or its coil cannot hold: its
+                    // magnet goes off, the old support (still latched: its magnet was
+                    // never commanded off) holds.
+                    test.note_coil(fb.coil_current_ma[s]);
+                    self.magnet_on[s] = false;
                     self.hold();
                     self.phase = Phase::Idle;
                     let name = self.base_names[step.target_base];
-                    let (force, torque) = test.peak_load;
-                    self.hold_tested(swing.index(), &test, HoldTestResult::Failed);
+                    self.hold_tested(s, &test, result);
                     self.end_goal(
                         OutcomeCode::Aborted,
-                        Abort::hold_test_failed(name, test.pulled_m(), force, torque),
+                        Abort::hold_test_failed(name, &test, result),
                     );
                 } else {
                     let cap = self.tuning.hold_test_rating_share.clamp(0.0, 1.0);
-                    let q = test.advance(&chain, fb, dt, &self.tuning, cap);
+                    let q = test.advance(&chain, s, fb, dt, &self.tuning, cap);
                     self.follow(q);
                     if test.finished(&self.tuning) {
                         self.hold_tested(swing.index(), &test, HoldTestResult::Passed);

@@ -7,7 +7,7 @@ use inchworm_protocol::{HoldTestResult, LatchHealth};
 use serde::Serialize;
 
 /// The sums of one end on one base.
-#[derive(Debug, Clone, Copy, Default, PartialEq)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 struct Row {
     latches: u32,
     time_to_latch_sum_s: f64,
@@ -17,6 +17,26 @@ struct Row {
     force_sum_n: f64,
     force_max_n: f64,
     pull_sum_m: f64,
+    coil_sum_ma: f64,
+    /// The lowest coil current at a latch or in a hold test (mA; +inf before any).
+    coil_min_ma: f64,
+}
+
+impl Default for Row {
+    fn default() -> Row {
+        Row {
+            latches: 0,
+            time_to_latch_sum_s: 0.0,
+            time_to_latch_max_s: 0.0,
+            passed: 0,
+            failed: 0,
+            force_sum_n: 0.0,
+            force_max_n: 0.0,
+            pull_sum_m: 0.0,
+            coil_sum_ma: 0.0,
+            coil_min_ma: f64::INFINITY,
+        }
+    }
 }
 
 /// Every end's latches on every base over a run.
@@ -43,6 +63,10 @@ pub struct LatchTrendEntry {
     pub hold_force_n_mean: f64,
     pub hold_force_n_max: f64,
     pub hold_pull_m_mean: f64,
+    /// The coil current at the latches (mA; 0 from a backend with no current sense),
+    /// and the lowest seen at a latch or during a hold test.
+    pub coil_current_ma_mean: f64,
+    pub coil_current_ma_min: f64,
 }
 
 impl LatchTrend {
@@ -72,6 +96,8 @@ impl LatchTrend {
                 row.latches += 1;
                 row.time_to_latch_sum_s += now.time_to_latch_s;
                 row.time_to_latch_max_s = row.time_to_latch_max_s.max(now.time_to_latch_s);
+                row.coil_sum_ma += now.coil_current_ma;
+                row.coil_min_ma = row.coil_min_ma.min(now.coil_current_ma);
             }
             let tested = now.hold_result != HoldTestResult::None as u8
                 && (new_latch || before.hold_result == HoldTestResult::None as u8);
@@ -84,6 +110,7 @@ impl LatchTrend {
                 row.force_sum_n += now.hold_force_n;
                 row.force_max_n = row.force_max_n.max(now.hold_force_n);
                 row.pull_sum_m += now.hold_pull_m;
+                row.coil_min_ma = row.coil_min_ma.min(now.hold_coil_min_ma);
             }
         }
         self.seen = *health;
@@ -110,6 +137,8 @@ impl LatchTrend {
                     hold_force_n_mean: mean(r.force_sum_n, tests),
                     hold_force_n_max: r.force_max_n,
                     hold_pull_m_mean: mean(r.pull_sum_m, tests),
+                    coil_current_ma_mean: mean(r.coil_sum_ma, r.latches),
+                    coil_current_ma_min: r.coil_min_ma,
                 }
             })
             .collect()
@@ -142,7 +171,11 @@ mod tests {
         let mut trend = LatchTrend::new(&world);
         let none = LatchHealth::none();
         // End 1 latches on base 1 and passes; the same values seen again count nothing.
-        let first = latch(1, 1, 0.02);
+        let first = LatchHealth {
+            coil_current_ma: 1_500.0,
+            hold_coil_min_ma: 1_480.0,
+            ..latch(1, 1, 0.02)
+        };
         for _ in 0..3 {
             trend.observe(&[none, first]);
         }
@@ -151,7 +184,11 @@ mod tests {
             trend.observe(&[none, passed]);
         }
         // Then on base 1 again, slower, and the test fails.
-        let second = tested(latch(2, 1, 0.06), HoldTestResult::Failed, 20.0);
+        let second = LatchHealth {
+            coil_current_ma: 600.0,
+            hold_coil_min_ma: 590.0,
+            ..tested(latch(2, 1, 0.06), HoldTestResult::Failed, 20.0)
+        };
         trend.observe(&[none, second]);
         let entries = trend.entries();
         assert_eq!(entries.len(), 1, "{entries:?}");
@@ -163,5 +200,7 @@ mod tests {
         assert_eq!((e.hold_tests_passed, e.hold_tests_failed), (1, 1));
         assert!((e.hold_force_n_mean - 60.0).abs() < 1e-12);
         assert_eq!(e.hold_force_n_max, 100.0);
+        assert!((e.coil_current_ma_mean - 1_050.0).abs() < 1e-9);
+        assert_eq!(e.coil_current_ma_min, 590.0);
     }
 }

@@ -21,6 +21,11 @@ pub fn view(m: &MeasuredState) -> FeedbackView {
             m.ends[1].latched_base.is_some(),
         ],
         latch_failed: [m.ends[0].latch_failed, m.ends[1].latch_failed],
+        magnet_on: [m.ends[0].magnet_on, m.ends[1].magnet_on],
+        coil_current_ma: [
+            m.ends[0].coil_current_ma.into(),
+            m.ends[1].coil_current_ma.into(),
+        ],
         q: m.q,
         effort: m.effort,
     }

@@ -29,7 +29,7 @@
 //!   the drives again where the arm is, then lifts the brakes;
 //! - **faults**: a drive leaving operation enabled, [`FrameLossMonitor`]'s
 //!   limit of frames lost in a row, or a latch sensor dropping while its
-//!   coil is on, puts every drive into quick stop and records a
+//!   coil is on and no other end is latched, puts every drive into quick stop and records a
 //!   [`DriverFault`]; setpoints are then ignored (the coils keep their last
 //!   command: a fault never drops the arm) until [`ArmDriver::reset`] runs
 //!   the enable sequence again where the arm is.
@@ -193,8 +193,10 @@ pub struct MagnetStatus {
 /// One arm end as the driver measured it.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub struct EndReading {
-    /// The coil current is up.
+    /// The coil current is up (at least [`DriverOptions::coil_on_ma`]).
     pub magnet_on: bool,
+    /// The coil current (mA).
+    pub coil_current_ma: u16,
     /// The base the debounced sensor confirms this end latched to.
     pub latched_base: Option<usize>,
     /// The coil was on for the latch timeout without a confirmation.
@@ -664,6 +666,7 @@ impl<B: Fieldbus> ArmDriver<B> {
             let tracker = &arm.ends[e];
             EndReading {
                 magnet_on: tracker.current_ma >= self.options.coil_on_ma,
+                coil_current_ma: tracker.current_ma,
                 latched_base: tracker.latched_base,
                 latch_failed: tracker.latch_failed,
             }
@@ -868,7 +871,10 @@ impl<B: Fieldbus> ArmDriver<B> {
             } else if was && !now {
                 arm.ends[e].latched_base = None;
                 arm.poses.release(end);
-                if arm.coil[e] && new_fault.is_none() && self.mode == Mode::Operating {
+                // A latch lost with the other end still latched (a second latch torn
+                // by the daemon's hold test) leaves the arm held: the daemon decides.
+                let held = arm.ends[end.other().index()].latched_base.is_some();
+                if arm.coil[e] && !held && new_fault.is_none() && self.mode == Mode::Operating {
                     new_fault = Some(DriverFault::LatchDropped { end });
                 }
             }

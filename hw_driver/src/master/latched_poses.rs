@@ -41,6 +41,18 @@ impl LatchedPoses {
         self.root_pose * self.chains[self.root.index()].fk(q)
     }
 
+    /// How far the joints `q` would carry latched `end` from where it latched (m): the
+    /// stretch of a closed chain the latch takes up; 0 for the root or a free end.
+    pub fn strain_m(&self, end: ArmEnd, q: &JointVector) -> f64 {
+        match self.latched_pose[end.index()] {
+            Some(pose) if end != self.root => {
+                let reached = self.root_pose * self.chains[self.root.index()].fk(q);
+                (reached.translation.vector - pose.translation.vector).norm()
+            }
+            _ => 0.0,
+        }
+    }
+
     /// `end` latched where it is now (joints at `q`).
     pub fn latch(&mut self, end: ArmEnd, q: &JointVector) {
         let pose = self.end_pose(end, q);

@@ -11,6 +11,11 @@
 //!   then on; the drive's position loop pushes on until the following error
 //!   faults it;
 //! - `latch-sensor-dead:end=E`: the latch sensor of end E reads false;
+//! - `weak-magnet:end=E`: the magnet of end E holds [`WEAK_MAGNET_SHARE`] of its
+//!   force (worn pole faces), its current normal: the hold test's pull tears it;
+//! - `weak-coil:end=E`: the coil of end E settles at [`WEAK_COIL_SHARE`] of its
+//!   nominal current, below the holding current: it grips, but the hold test's
+//!   current check fails it;
 //! - `drive-stuck:joint=J`: the drive never finishes its self-test, so
 //!   enabling times out naming it;
 //! - `estop:at=SECONDS[,for=SECONDS]`: the emergency-stop button is pressed at
@@ -19,6 +24,11 @@ use crate::error::InjectSpecError;
 use inchworm_kinematics::{ArmEnd, JOINTS};
 use std::str::FromStr;
 use std::time::Duration;
+
+pub use inchworm_kinematics::WEAK_MAGNET_SHARE;
+/// The share of its nominal current a `weak-coil` gives: 600 of 1500 mA, below the
+/// 750 mA holding current (and above the grip current).
+pub const WEAK_COIL_SHARE: f64 = 0.4;
 
 /// One fault to inject.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -44,6 +54,16 @@ pub enum Injection {
     },
     /// The latch sensor of `end` reads false.
     LatchSensorDead {
+        /// The end.
+        end: ArmEnd,
+    },
+    /// The magnet of `end` holds [`WEAK_MAGNET_SHARE`] of its force.
+    WeakMagnet {
+        /// The end.
+        end: ArmEnd,
+    },
+    /// The coil of `end` gives [`WEAK_COIL_SHARE`] of its nominal current.
+    WeakCoil {
         /// The end.
         end: ArmEnd,
     },
@@ -122,6 +142,14 @@ impl<'a> Params<'a> {
         }
     }
 
+    fn end(&self) -> Result<ArmEnd, InjectSpecError> {
+        match self.get("end")? {
+            "0" => Ok(ArmEnd::End0),
+            "1" => Ok(ArmEnd::End1),
+            value => Err(bad(self.spec, format!("end={value}: ends are 0 and 1"))),
+        }
+    }
+
     fn has(&self, key: &str) -> bool {
         self.pairs.iter().any(|(k, _)| *k == key)
     }
@@ -162,14 +190,15 @@ impl FromStr for Injection {
                     _ => Err(bad(spec, format!("rate={value}: a probability, 0 to 1"))),
                 }
             }
-            "latch-sensor-dead" => {
-                let p = Params::parse(spec, rest, &["end"])?;
-                match p.get("end")? {
-                    "0" => Ok(Injection::LatchSensorDead { end: ArmEnd::End0 }),
-                    "1" => Ok(Injection::LatchSensorDead { end: ArmEnd::End1 }),
-                    value => Err(bad(spec, format!("end={value}: ends are 0 and 1"))),
-                }
-            }
+            "latch-sensor-dead" => Ok(Injection::LatchSensorDead {
+                end: Params::parse(spec, rest, &["end"])?.end()?,
+            }),
+            "weak-magnet" => Ok(Injection::WeakMagnet {
+                end: Params::parse(spec, rest, &["end"])?.end()?,
+            }),
+            "weak-coil" => Ok(Injection::WeakCoil {
+                end: Params::parse(spec, rest, &["end"])?.end()?,
+            }),
             "drive-stuck" => {
                 let p = Params::parse(spec, rest, &["joint"])?;
                 Ok(Injection::DriveStuck { joint: p.joint()? })
@@ -222,6 +251,14 @@ mod tests {
             Ok(Injection::LatchSensorDead { end: ArmEnd::End1 })
         );
         assert_eq!(
+            "weak-magnet:end=0".parse(),
+            Ok(Injection::WeakMagnet { end: ArmEnd::End0 })
+        );
+        assert_eq!(
+            "weak-coil:end=1".parse(),
+            Ok(Injection::WeakCoil { end: ArmEnd::End1 })
+        );
+        assert_eq!(
             "drive-stuck:joint=1".parse(),
             Ok(Injection::DriveStuck { joint: 0 })
         );
@@ -250,6 +287,8 @@ mod tests {
             ("frame-loss:rate=1.5", "rate=1.5"),
             ("frame-loss:rate=0.1,joint=2", "unknown key `joint`"),
             ("latch-sensor-dead:end=2", "end=2"),
+            ("weak-magnet:end=3", "end=3"),
+            ("weak-coil:joint=1", "unknown key `joint`"),
             ("encoder-stuck:joint=2,at=-1", "at=-1"),
             ("encoder-stuck:joint", "not KEY=VALUE"),
             ("estop:at=1,for=-2", "for=-2"),

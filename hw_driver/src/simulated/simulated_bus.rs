@@ -21,7 +21,7 @@ use crate::bus::process_image::{ProcessImage, ENDS};
 use crate::error::BusError;
 use crate::master::arm_driver::BusOpener;
 use crate::simulated::arm_plant::ArmPlant;
-use crate::simulated::fault_injection::Injection;
+use crate::simulated::fault_injection::{Injection, WEAK_COIL_SHARE, WEAK_MAGNET_SHARE};
 use crate::simulated::magnet_controller::{CoilModel, MagnetController};
 use crate::simulated::servo_drive::{DriveModel, ServoDrive};
 use inchworm_backend::InitialState;
@@ -179,6 +179,10 @@ impl SimulatedBus {
                 }
                 Injection::FrameLoss { rate } => self.frame_loss_rate = rate,
                 Injection::LatchSensorDead { end } => self.magnets[end.index()].kill_sensor(),
+                Injection::WeakMagnet { end } => {
+                    self.magnets[end.index()].weaken(WEAK_MAGNET_SHARE);
+                }
+                Injection::WeakCoil { end } => self.magnets[end.index()].sag(WEAK_COIL_SHARE),
                 Injection::DriveStuck { joint } => self.drives[joint].never_become_ready(),
                 Injection::EmergencyStop { at, held } if at <= now => {
                     let released = held.is_some_and(|h| at + h <= now);
@@ -246,14 +250,14 @@ impl Fieldbus for SimulatedBus {
             let outputs = (!lost).then_some(&image.drive_outputs[joint]);
             drive_inputs[joint] = drive.cycle(outputs, self.cycle);
         }
-        let mut energised = [false; ENDS];
+        let mut holding_n = [0.0; ENDS];
         for (end, magnet) in self.magnets.iter_mut().enumerate() {
             magnet.drive_coil((!lost).then_some(&image.magnet_outputs[end]), self.cycle);
-            energised[end] = magnet.energised();
+            holding_n[end] = magnet.holding_force_n();
         }
         let q = self.true_joints();
         let now_ns = self.cycles * self.cycle.nanos();
-        self.plant.update(now_ns, q, energised);
+        self.plant.update(now_ns, q, holding_n);
         if lost {
             self.frames_lost += 1;
             return WorkingCounter(0);

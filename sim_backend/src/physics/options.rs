@@ -52,10 +52,8 @@ impl PhysicsOptions {
     /// joints were measured at 60 N m), so motion alone never twists a latch
     /// off; a load from outside can.
     pub const DEFAULT_HOLDING_TORQUE: f64 = LATCH_RATING.torque_nm;
-    /// The share of the holding limits `--inject weak-magnet` leaves a magnet: 0.05
-    /// (15 N, 6 N m), above what the arm at rest loads a fresh latch with and below
-    /// the daemon's hold-test pull.
-    pub const WEAK_MAGNET_SHARE: f64 = 0.05;
+    /// The share of the holding limits `--inject weak-magnet` leaves a magnet.
+    pub const WEAK_MAGNET_SHARE: f64 = inchworm_kinematics::WEAK_MAGNET_SHARE;
     /// Default tracking fault bound: 0.2 rad.
     pub const DEFAULT_TRACKING_FAULT: f64 = 0.2;
 }
