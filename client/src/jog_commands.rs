@@ -13,8 +13,13 @@ const CALL_TIMEOUT: Duration = Duration::from_secs(5);
 
 #[derive(Debug, Args)]
 pub struct JogArgs {
+    /// Without a subcommand: jog from the terminal's keys (held keys move, space stops;
+    /// the screen shows the joints, the nearest obstacle and the key map).
     #[command(subcommand)]
-    pub what: JogWhat,
+    pub what: Option<JogWhat>,
+    /// The arm and world armd runs, for the interactive mode's nearest obstacle.
+    #[command(flatten)]
+    pub setup: crate::plan_commands::Setup,
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
@@ -95,13 +100,29 @@ fn wait_for_rest(link: &mut DaemonLink, limit: Duration) -> Result<Status, LinkE
     }
 }
 
-pub fn run(args: &JogArgs) -> Result<i32, LinkError> {
+pub fn run(args: &JogArgs) -> Result<i32, JogError> {
+    let Some(what) = &args.what else {
+        return Ok(crate::jog_interactive::run(&args.instance, &args.setup)?);
+    };
+    Ok(run_timed(args, what)?)
+}
+
+/// What `armctl jog` failed on.
+#[derive(Debug, thiserror::Error)]
+pub enum JogError {
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    #[error(transparent)]
+    Interactive(#[from] crate::jog_interactive::InteractiveJogError),
+}
+
+fn run_timed(args: &JogArgs, what: &JogWhat) -> Result<i32, LinkError> {
     let c = &Connection {
         instance: args.instance.clone(),
         json: args.json,
     };
     let mut link = DaemonLink::open(&c.instance)?;
-    let seconds = match &args.what {
+    let seconds = match what {
         JogWhat::Latency { samples } => return latency(&mut link, c, *samples),
         JogWhat::Joint { seconds, .. } | JogWhat::Cartesian { seconds, .. } => *seconds,
     };
@@ -112,7 +133,7 @@ pub fn run(args: &JogArgs) -> Result<i32, LinkError> {
     let start = Instant::now();
     let mut refused = None;
     while start.elapsed().as_secs_f64() < seconds {
-        let r = link.call(&command(&args.what, 1.0), CALL_TIMEOUT)?;
+        let r = link.call(&command(what, 1.0), CALL_TIMEOUT)?;
         if !r.is_accepted() {
             refused = Some(r.reason);
             break;

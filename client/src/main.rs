@@ -12,6 +12,7 @@ mod demo;
 mod goal_commands;
 mod hosted_station;
 mod jog_commands;
+mod jog_interactive;
 mod metrics;
 mod offline;
 mod plan_commands;
@@ -91,7 +92,8 @@ enum Command {
     /// brakes engage, in any phase; goals are refused until `--release` and `reset`.
     Estop(goal_commands::EstopArgs),
     /// Jog one joint or the free end while commands keep coming (a 200 ms deadman);
-    /// `jog latency` measures key-to-motion.
+    /// without a subcommand, from the terminal's keys; `jog latency` measures
+    /// key-to-motion.
     Jog(jog_commands::JogArgs),
     /// Acknowledge a latch-mismatch or tracking-error fault once the arm has been checked
     /// (refused while the fault's cause is still there), or ask the backend to clear its

@@ -489,7 +489,8 @@ impl Planner<'_> {
         )
     }
 
-    pub(crate) fn collision_model(&self) -> CollisionModel {
+    /// The collision model the planner measures clearances with (its face standoff).
+    pub fn collision_model(&self) -> CollisionModel {
         CollisionModel::new(self.model, self.world, self.tuning.face_standoff)
     }
 

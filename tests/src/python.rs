@@ -53,3 +53,15 @@ pub fn run_script(script: &str, args: &[&str], limit: Duration) -> Output {
         limit,
     )
 }
+
+/// Runs `tests/python/SCRIPT ARGS...` with the system's python3 (scripts that use the
+/// standard library only, no venv); killed (and the test failed) past `limit`.
+pub fn run_stdlib_script(script: &str, args: &[&str], limit: Duration) -> Output {
+    crate::run_command(
+        Command::new("python3")
+            .arg(python_dir().join(script))
+            .args(args),
+        script,
+        limit,
+    )
+}
