@@ -64,19 +64,23 @@ fn make_venv(requirements: &str, dir: &str) -> PathBuf {
 /// Runs `tests/python/SCRIPT ARGS...` with the venv's python; killed (and the
 /// test failed) past `limit`.
 pub fn run_script(script: &str, args: &[&str], limit: Duration) -> Output {
-    crate::run_command(
-        Command::new(venv_python())
-            .arg(python_dir().join(script))
-            .args(args),
-        script,
-        limit,
-    )
+    run_with(venv_python(), script, args, limit)
 }
 
 /// Runs `tests/python/SCRIPT ARGS...` with the DDS peer's python ([`dds_python`]).
 pub fn run_dds_script(script: &str, args: &[&str], limit: Duration) -> Output {
+    run_with(dds_python(), script, args, limit)
+}
+
+/// Runs `tests/python/SCRIPT ARGS...` with the system's python3 (scripts that use the
+/// standard library only, no venv); killed (and the test failed) past `limit`.
+pub fn run_stdlib_script(script: &str, args: &[&str], limit: Duration) -> Output {
+    run_with(Path::new("python3"), script, args, limit)
+}
+
+fn run_with(python: &Path, script: &str, args: &[&str], limit: Duration) -> Output {
     crate::run_command(
-        Command::new(dds_python())
+        Command::new(python)
             .arg(python_dir().join(script))
             .args(args),
         script,
