@@ -286,14 +286,20 @@ pub fn run(options: &Options, stop: &AtomicBool) -> Result<(), BridgeError> {
     let arm_frames = ArmFrames::new(&options.model);
     let names: Vec<String> = (1..=JOINTS).map(joint_name).collect();
     let started = Instant::now();
+    // The newest status with the time its tick last advanced, and when any status last came.
     let mut newest: Option<(Status, Instant)> = None;
+    let mut received = Instant::now();
     let mut mismatch: Option<String> = None;
     let mut last_outcome = None;
     let mut last_diagnostics: Option<(Instant, u8)> = None;
 
     while !stop.load(Ordering::Relaxed) {
         if let Ok(Some(s)) = statuses.latest() {
-            if s.validate().is_ok() && newest.map(|(n, _)| n.tick) != Some(s.tick) {
+            let valid = s.validate().is_ok();
+            if valid {
+                received = Instant::now();
+            }
+            if valid && newest.map(|(n, _)| n.tick) != Some(s.tick) {
                 newest = Some((s, Instant::now()));
                 mismatch = setup_mismatch(&s, &options.model, &options.world);
                 let stamp = now();
@@ -340,9 +346,13 @@ pub fn run(options: &Options, stop: &AtomicBool) -> Result<(), BridgeError> {
             None => Seen::Never {
                 waited_s: started.elapsed().as_secs_f64(),
             },
-            Some((s, at)) if at.elapsed() > SILENCE => Seen::Silent {
+            Some((s, _)) if received.elapsed() > SILENCE => Seen::Silent {
                 last: s,
-                silent_s: at.elapsed().as_secs_f64(),
+                silent_s: received.elapsed().as_secs_f64(),
+            },
+            Some((s, at)) if at.elapsed() > SILENCE => Seen::Stalled {
+                last: s,
+                stalled_s: at.elapsed().as_secs_f64(),
             },
             Some((s, _)) => Seen::Live(s),
         };

@@ -18,6 +18,9 @@ pub enum Seen<'a> {
     Never { waited_s: f64 },
     /// The newest status is `silent_s` old: the daemon is gone or stalled.
     Silent { last: &'a Status, silent_s: f64 },
+    /// Statuses come but their tick has not advanced for `stalled_s`: the
+    /// daemon's loop is stalled.
+    Stalled { last: &'a Status, stalled_s: f64 },
     /// A fresh status.
     Live(&'a Status),
 }
@@ -42,6 +45,14 @@ pub fn daemon_status(
             format!(
                 "the daemon on instance `{instance}` is gone: no status for {silent_s:.1} s (its last said {})",
                 PhaseCode::describe(last.phase)
+            ),
+            Some(last),
+        ),
+        Seen::Stalled { last, stalled_s } => (
+            Level::Error,
+            format!(
+                "the daemon on instance `{instance}` publishes, but its loop has not ticked for {stalled_s:.1} s (tick {})",
+                last.tick
             ),
             Some(last),
         ),
@@ -220,6 +231,20 @@ mod tests {
             d.message
         );
         assert!(!d.values.is_empty());
+        let d = daemon_status(
+            "arm7",
+            Seen::Stalled {
+                last: &s,
+                stalled_s: 1.5,
+            },
+            None,
+        );
+        assert_eq!(d.level, Level::Error as u8);
+        assert!(
+            d.message.contains("loop has not ticked for 1.5 s"),
+            "{}",
+            d.message
+        );
         let d = daemon_status("arm7", Seen::Never { waited_s: 1.0 }, None);
         assert_eq!(d.level, Level::Error as u8);
         assert!(d.message.contains("--instance arm7"), "{}", d.message);
