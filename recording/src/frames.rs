@@ -130,6 +130,8 @@ mod tests {
             magnet_on: [true, false],
             latched: [true, false],
             fault: DaemonFault::None,
+            coil_current_ma: None,
+            hold_pull_m: None,
         };
         let frames = ArmFrames::new(&model);
         let stamped = frames.transforms(&tick, Time { sec: 0, nanosec: 0 });

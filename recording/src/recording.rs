@@ -680,6 +680,8 @@ mod tests {
             magnet_on: [true, false],
             latched: [true, false],
             fault: DaemonFault::None,
+            coil_current_ma: None,
+            hold_pull_m: None,
         }
     }
 

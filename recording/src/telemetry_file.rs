@@ -58,6 +58,12 @@ pub struct Tick {
     pub latched: [bool; 2],
     /// The daemon's active fault (runs recorded before the column existed read none).
     pub fault: DaemonFault,
+    /// Each end's coil current (mA; 0 from a backend without a current sense), in files
+    /// that have it (`coil_ma0`, `coil_ma1`).
+    pub coil_current_ma: Option<[f64; 2]>,
+    /// The hold test's pull of the setpoint this tick (m; 0 outside a test), in files
+    /// that have it (`hold_pull_m`).
+    pub hold_pull_m: Option<f64>,
 }
 
 impl Tick {
@@ -109,6 +115,8 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, TelemetryFileError> {
     let wall_ns = col("wall_ns").ok();
     let q_vel = cols(&named("q_vel_", 7)).ok();
     let effort = cols(&named("effort_", 7)).ok();
+    let coil = cols(&["coil_ma0", "coil_ma1"].map(String::from)).ok();
+    let hold_pull = col("hold_pull_m").ok();
 
     let mut ticks = Vec::new();
     for (n, line) in lines.enumerate() {
@@ -186,6 +194,11 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, TelemetryFileError> {
                 Some(i) => code(number(i)?).map_err(|r| bad_code(i, r))?,
                 None => DaemonFault::None,
             },
+            coil_current_ma: match &coil {
+                Some(c) => Some([number(c[0])?, number(c[1])?]),
+                None => None,
+            },
+            hold_pull_m: hold_pull.map(number).transpose()?,
         });
     }
     if ticks.is_empty() {

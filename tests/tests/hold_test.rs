@@ -142,6 +142,17 @@ fn on_the_hardware_stub_a_worn_magnet_tears_and_a_weak_coil_fails_the_current_ch
         weak["reason"].as_str().unwrap().contains("below holding"),
         "{weak}"
     );
+    let gripping: Vec<usize> = (0..t.len())
+        .filter(|&i| t.get(i, "latched1") > 0.5)
+        .collect();
+    assert!(
+        gripping.iter().all(|&i| t.get(i, "coil_ma1") < 750.0),
+        "the weak coil's rows show its current below holding"
+    );
+    assert!(
+        (0..t.len()).all(|i| t.get(i, "hold_pull_m") == 0.0),
+        "the weak coil failed before any pull"
+    );
     assert_support_kept(&t);
     assert_end1_latched_once(&t);
     assert_trend(&summary, "failed");
@@ -171,6 +182,27 @@ fn on_the_hardware_stub_a_worn_magnet_tears_and_a_weak_coil_fails_the_current_ch
         row["coil_current_ma_min"].as_f64().unwrap() >= 750.0,
         "{row}"
     );
+    // The telemetry rows carry the test's pull and the coil current tick by tick.
+    let testing: Vec<usize> = (0..t.len())
+        .filter(|&i| t.get(i, "hold_pull_m") > 0.0)
+        .collect();
+    assert!(!testing.is_empty(), "no row shows the hold test's pull");
+    let peak = testing
+        .iter()
+        .map(|&i| t.get(i, "hold_pull_m"))
+        .fold(0.0, f64::max);
+    assert!((peak - 0.004).abs() < 1e-4, "peak pull {peak} m");
+    for &i in &testing {
+        assert!(
+            t.get(i, "coil_ma1") >= 750.0,
+            "row {i}: coil {}",
+            t.get(i, "coil_ma1")
+        );
+        assert!(
+            t.get(i, "latched0") > 0.5 && t.get(i, "latched1") > 0.5,
+            "row {i}"
+        );
+    }
     let last = t.len() - 1;
     assert!(t.get(last, "latched0") > 0.5 && t.get(last, "latched1") > 0.5);
 }

@@ -106,6 +106,8 @@ mod tests {
             magnet_on: [true, latched1],
             latched: [true, latched1],
             fault: DaemonFault::None,
+            coil_current_ma: None,
+            hold_pull_m: None,
         }
     }
 

@@ -791,6 +791,8 @@ impl LoopState {
             brakes: self.estop.brakes(),
             brakes_engaged: self.last_feedback.brakes_engaged != 0,
             jog: self.jogger.active(),
+            coil_current_ma: self.view.coil_current_ma,
+            hold_pull_m: machine.hold_pull_m(),
         });
     }
 

@@ -288,6 +288,11 @@ impl HoldTest {
         self.t >= self.duration(tuning)
     }
 
+    /// How far the setpoint pulls now (m).
+    pub fn pulling_m(&self) -> f64 {
+        self.full_m * self.applied
+    }
+
     /// How far the setpoint pulled at most (m).
     pub fn pulled_m(&self) -> f64 {
         self.full_m * self.peak_applied
@@ -524,6 +529,14 @@ impl StepMachine {
     pub fn abort(&mut self, abort: Abort) {
         self.end_goal(OutcomeCode::Aborted, abort);
         self.request_stop();
+    }
+
+    /// The hold test's pull of the setpoint now (m); 0 outside a test.
+    pub fn hold_pull_m(&self) -> f64 {
+        match &self.phase {
+            Phase::HoldTest { test, .. } => test.pulling_m(),
+            _ => 0.0,
+        }
     }
 
     /// Each end's newest latch: its time to latch and its hold test.

@@ -28,6 +28,8 @@ pub fn tick_of(r: &TelemetryRecord) -> Tick {
         magnet_on: r.magnet_on,
         latched: r.latched,
         fault: DaemonFault::try_from(r.fault).unwrap_or(DaemonFault::None),
+        coil_current_ma: Some(r.coil_current_ma),
+        hold_pull_m: Some(r.hold_pull_m),
     }
 }
 

@@ -42,6 +42,10 @@ pub struct TelemetryRecord {
     pub brakes_engaged: bool,
     /// A jog runs this tick (the setpoint is the jog's).
     pub jog: bool,
+    /// Each end's coil current (mA) the backend measures; 0 without a current sense.
+    pub coil_current_ma: [f64; 2],
+    /// The hold test's pull of the setpoint (m); 0 outside a test.
+    pub hold_pull_m: f64,
 }
 
 pub const CSV_HEADER: &str = "tick,wall_ns,t_s,phase,support_end,\
@@ -51,7 +55,8 @@ end0_x,end0_y,end0_z,end0_ax,end0_ay,end0_az,end0_qw,end0_qx,end0_qy,end0_qz,\
 end1_x,end1_y,end1_z,end1_ax,end1_ay,end1_az,end1_qw,end1_qx,end1_qy,end1_qz,\
 magnet0,magnet1,latched0,latched1,wake_latency_ns,fault,estop,brakes,brakes_engaged,jog,\
 q_vel_1,q_vel_2,q_vel_3,q_vel_4,q_vel_5,q_vel_6,q_vel_7,\
-effort_1,effort_2,effort_3,effort_4,effort_5,effort_6,effort_7";
+effort_1,effort_2,effort_3,effort_4,effort_5,effort_6,effort_7,\
+coil_ma0,coil_ma1,hold_pull_m";
 
 /// The loop's end of the queue. Dropping it tells the writer to finish.
 pub struct TelemetrySender {
@@ -315,6 +320,11 @@ fn write_row(out: &mut impl Write, r: &TelemetryRecord) -> std::io::Result<()> {
     for v in r.qd_measured.iter().chain(r.effort.iter()) {
         write!(out, ",{v:.9}")?;
     }
+    write!(
+        out,
+        ",{:.1},{:.1},{:.9}",
+        r.coil_current_ma[0], r.coil_current_ma[1], r.hold_pull_m
+    )?;
     writeln!(out)
 }
 
@@ -344,6 +354,8 @@ mod tests {
             brakes: false,
             brakes_engaged: false,
             jog: false,
+            coil_current_ma: [0.0; 2],
+            hold_pull_m: 0.0,
         }
     }
 
@@ -366,6 +378,8 @@ mod tests {
         r.magnet_on = [false, true];
         r.latched = [true, false];
         r.fault = 3;
+        r.coil_current_ma = [1_500.0, 612.5];
+        r.hold_pull_m = 0.003_25;
         let mut out = format!("{CSV_HEADER}\n").into_bytes();
         write_row(&mut out, &r).unwrap();
         std::fs::write(&path, out).unwrap();
@@ -380,6 +394,8 @@ mod tests {
         assert_eq!(t.q_measured, r.q_measured);
         assert_eq!(t.qd_measured, Some(r.qd_measured));
         assert_eq!(t.effort, Some(r.effort));
+        assert_eq!(t.coil_current_ma, Some(r.coil_current_ma));
+        assert_eq!(t.hold_pull_m, Some(r.hold_pull_m));
         assert_eq!(t.wall_ns, r.wall_ns);
         assert_eq!(t.end_position, r.end_position);
         assert_eq!(t.end0_orientation, r.end_orientation[0]);
