@@ -30,10 +30,34 @@ pub struct PageRun {
     pub console: Vec<String>,
 }
 
+/// What the browser offers the page for 3D.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Graphics {
+    /// WebGL through the software renderer (SwiftShader): no GPU needed.
+    SoftwareWebGl,
+    /// No WebGL at all (`--disable-3d-apis`), as in a browser with it turned off.
+    NoWebGl,
+}
+
+impl Graphics {
+    fn flags(self) -> &'static [&'static str] {
+        match self {
+            Graphics::SoftwareWebGl => &["--use-angle=swiftshader", "--enable-unsafe-swiftshader"],
+            Graphics::NoWebGl => &["--disable-3d-apis"],
+        }
+    }
+}
+
 /// Runs `url` for `virtual_ms` of virtual time, then does `action`. Virtual
 /// time stands still while a request is open, so a page that streams must end
 /// its stream (the live view's `?messages=N`) for the run to finish.
-fn run(url: &str, virtual_ms: u64, window: (u32, u32), action: &[String]) -> PageRun {
+fn run(
+    url: &str,
+    virtual_ms: u64,
+    window: (u32, u32),
+    graphics: Graphics,
+    action: &[String],
+) -> PageRun {
     let profile = tempfile::tempdir().expect("profile folder");
     let mut cmd = Command::new(chromium());
     cmd.args([
@@ -42,12 +66,11 @@ fn run(url: &str, virtual_ms: u64, window: (u32, u32), action: &[String]) -> Pag
         "--no-first-run",
         "--disable-extensions",
         "--disable-background-networking",
-        "--use-angle=swiftshader",
-        "--enable-unsafe-swiftshader",
         "--hide-scrollbars",
         "--enable-logging=stderr",
         "--v=0",
     ])
+    .args(graphics.flags())
     .arg(format!("--user-data-dir={}", profile.path().display()))
     .arg(format!("--window-size={},{}", window.0, window.1));
     cmd.arg(format!("--virtual-time-budget={virtual_ms}"));
@@ -92,17 +115,45 @@ fn run(url: &str, virtual_ms: u64, window: (u32, u32), action: &[String]) -> Pag
     }
 }
 
-/// The DOM of `url` after `virtual_ms`, and its console.
+/// The DOM of `url` after `virtual_ms`, and its console (WebGL by software).
 pub fn dump_dom(url: &str, virtual_ms: u64, window: (u32, u32)) -> PageRun {
-    run(url, virtual_ms, window, &["--dump-dom".to_string()])
+    dump_dom_with(url, virtual_ms, window, Graphics::SoftwareWebGl)
 }
 
-/// A PNG of `url` after `virtual_ms`, written to `png`, and the console.
+/// The DOM of `url` after `virtual_ms` with `graphics`, and its console.
+pub fn dump_dom_with(
+    url: &str,
+    virtual_ms: u64,
+    window: (u32, u32),
+    graphics: Graphics,
+) -> PageRun {
+    run(
+        url,
+        virtual_ms,
+        window,
+        graphics,
+        &["--dump-dom".to_string()],
+    )
+}
+
+/// A PNG of `url` after `virtual_ms`, written to `png`, and the console (WebGL by software).
 pub fn screenshot(url: &str, virtual_ms: u64, window: (u32, u32), png: &Path) -> PageRun {
+    screenshot_with(url, virtual_ms, window, Graphics::SoftwareWebGl, png)
+}
+
+/// A PNG of `url` after `virtual_ms` with `graphics`, written to `png`, and the console.
+pub fn screenshot_with(
+    url: &str,
+    virtual_ms: u64,
+    window: (u32, u32),
+    graphics: Graphics,
+    png: &Path,
+) -> PageRun {
     let run = run(
         url,
         virtual_ms,
         window,
+        graphics,
         &[format!("--screenshot={}", png.display())],
     );
     assert!(png.exists(), "chromium wrote no screenshot of {url}");

@@ -2,8 +2,12 @@
 //! demo run, and the live view during a walk. Each loads without a script
 //! error, draws the arm (pixels of the link colour in the 3D view), and shows
 //! the pose of the run: the replay page the recorded joints at the time it was
-//! opened at, the live view the joints the daemon published.
-use inchworm_tests::chromium::{dump_dom, is_link_orange, probe, screenshot, Picture};
+//! opened at, the live view the joints the daemon published. Without WebGL
+//! (`--disable-3d-apis`) the replay page still draws its plots, timeline and
+//! events and says in one line that the 3D view needs WebGL.
+use inchworm_tests::chromium::{
+    dump_dom_with, is_link_orange, probe, screenshot_with, Graphics, Picture,
+};
 use inchworm_tests::live_view::LiveView;
 use inchworm_tests::{armctl, latest_run, run, text, unique_instance, Station, Telemetry};
 use std::io::{BufRead, BufReader, Write};
@@ -82,7 +86,17 @@ fn floats(v: &serde_json::Value) -> Vec<f64> {
 /// `url` in headless Chromium for `virtual_ms`: the page's probe, once the
 /// page has started, with no script error and no console error.
 fn loaded_clean(what: &str, url: &str, virtual_ms: u64) -> serde_json::Value {
-    let dom = dump_dom(url, virtual_ms, WINDOW);
+    loaded_clean_with(what, url, virtual_ms, Graphics::SoftwareWebGl).0
+}
+
+/// [`loaded_clean`] with `graphics`; also the dumped DOM.
+fn loaded_clean_with(
+    what: &str,
+    url: &str,
+    virtual_ms: u64,
+    graphics: Graphics,
+) -> (serde_json::Value, String) {
+    let dom = dump_dom_with(url, virtual_ms, WINDOW, graphics);
     let p = probe(&dom.dom);
     println!("{what} probe: {}", serde_json::to_string(&p).unwrap());
     for line in &dom.console {
@@ -102,7 +116,59 @@ fn loaded_clean(what: &str, url: &str, virtual_ms: u64) -> serde_json::Value {
         "{what}: console errors: {:?}",
         dom.console
     );
-    p
+    (p, dom.dom)
+}
+
+/// The timeline's phase colours (walk.js `PHASE_COLOURS`), drawn as flat bars.
+const PHASE_COLOURS: [[u8; 3]; 6] = [
+    [0x9b, 0x59, 0xb6], // release
+    [0x34, 0x98, 0xdb], // retreat
+    [0x1a, 0xbc, 0x9c], // transfer
+    [0x2e, 0x86, 0xc1], // approach
+    [0x27, 0xae, 0x60], // latch
+    [0x34, 0x49, 0x5e], // support-swap
+];
+/// The plots' joint colours (walk.js `JOINT_COLOURS`, the first four).
+const JOINT_COLOURS: [[u8; 3]; 4] = [
+    [0x1f, 0x77, 0xb4],
+    [0x2c, 0xa0, 0x2c],
+    [0xd6, 0x27, 0x28],
+    [0x94, 0x67, 0xbd],
+];
+
+fn near(a: [u8; 3], b: [u8; 3], by: i32) -> bool {
+    (0..3).all(|k| (a[k] as i32 - b[k] as i32).abs() <= by)
+}
+
+/// A screenshot of the replay page shows its timeline (phase bars) and its
+/// plots (joint-coloured lines right of the 3D view's column).
+fn assert_shows_timeline_and_plots(which: &str, png: &Path) {
+    let picture = Picture::read(png);
+    let whole = [0, 0, picture.width, picture.height];
+    let bars = picture.count(whole, |c| PHASE_COLOURS.contains(&c));
+    let plots_left = picture.width * 58 / 100 + 8;
+    let plots = [plots_left, 0, picture.width - plots_left, picture.height];
+    let lines = picture.count(plots, |c| JOINT_COLOURS.iter().any(|j| near(c, *j, 12)));
+    println!(
+        "{which} screenshot {}: {bars} timeline phase pixels, {lines} plot-line pixels",
+        png.display()
+    );
+    assert!(
+        bars > 1000,
+        "the {which} page draws no timeline ({bars} phase pixels)"
+    );
+    assert!(
+        lines > 300,
+        "the {which} page draws no plots ({lines} line pixels)"
+    );
+}
+
+/// The rows of the page's event list (`<div id="events">`), from a dumped DOM.
+fn event_rows(dom: &str) -> usize {
+    let start = dom.find("id=\"events\"").expect("an event list in the DOM");
+    let list = &dom[start..];
+    let end = list.find("</div></div>").unwrap_or(list.len());
+    list[..end].matches("<div>").count()
 }
 
 /// What a drawn frame is held to: its joints against the telemetry columns
@@ -221,9 +287,47 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
         },
     );
 
+    assert_eq!(p["webgl"], true, "the software renderer gives WebGL: {p}");
     let png = shots_dir().join("walk_replay.png");
-    let shot = screenshot(&url, 5000, WINDOW, &png);
+    let shot = screenshot_with(&url, 5000, WINDOW, Graphics::SoftwareWebGl, &png);
     assert_shows_the_arm("replay", &shot.console, &png, canvas_rect(&p));
+    assert_shows_timeline_and_plots("replay", &png);
+
+    // Without WebGL: the same frame, plots, timeline and events; one line for the 3D view.
+    let (flat, dom) = loaded_clean_with("replay without WebGL", &url, 5000, Graphics::NoWebGl);
+    assert_eq!(flat["webgl"], false, "WebGL was off: {flat}");
+    assert!(flat["drawn_frames"].as_u64().unwrap() >= 1);
+    assert_eq!(flat["t"], p["t"], "the same frame with and without WebGL");
+    assert_drawn_as_recorded(
+        "replay without WebGL",
+        &flat,
+        &t,
+        row,
+        Drawn {
+            q_column: "q_meas",
+            q_tolerance: 1e-4,
+            tip_tolerance: 1e-3,
+        },
+    );
+    assert!(
+        dom.contains("id=\"no-webgl\"") && dom.contains("The 3D view needs WebGL"),
+        "no line about WebGL in the page"
+    );
+    assert!(
+        !dom.contains("<canvas data-engine"),
+        "a 3D canvas without WebGL"
+    );
+    let rows = event_rows(&dom);
+    println!("replay without WebGL: {rows} event rows");
+    assert!(rows >= 4, "the event list has {rows} rows");
+    let png = shots_dir().join("walk_replay_no_webgl.png");
+    let shot = screenshot_with(&url, 5000, WINDOW, Graphics::NoWebGl, &png);
+    assert!(
+        console_errors(&shot.console).is_empty(),
+        "{:?}",
+        shot.console
+    );
+    assert_shows_timeline_and_plots("replay without WebGL", &png);
 
     // `armctl replay` rewrites the page from the same folder.
     std::fs::remove_file(&page).unwrap();
@@ -316,7 +420,7 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
         p["messages"]
     );
     let png = shots_dir().join("walk_live.png");
-    let shot = screenshot(&page_url, 3000, WINDOW, &png);
+    let shot = screenshot_with(&page_url, 3000, WINDOW, Graphics::SoftwareWebGl, &png);
 
     // The goal ends; stop is accepted through the same path.
     let status = loop {

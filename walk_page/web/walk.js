@@ -560,6 +560,25 @@ function startLive(view) {
   requestAnimationFrame(frame);
 }
 
+// ---------------------------------------------------------------- without WebGL
+// A browser without WebGL (off, blocked, or no GPU and no software renderer)
+// gets everything else: plots, timeline, events, the joints; the 3D view says why it is empty.
+function webglAvailable() {
+  try {
+    const c = document.createElement("canvas");
+    return !!(c.getContext("webgl2") || c.getContext("webgl"));
+  } catch (e) {
+    return false;
+  }
+}
+function flatView() {
+  const host = document.getElementById("view");
+  host.classList.add("no-webgl");
+  host.appendChild(el("p", { id: "no-webgl" },
+    "The 3D view needs WebGL, which this browser does not provide; the plots, timeline and events do not."));
+  return { setPose() {}, render() {}, scene: { userData: {} }, canvas: null };
+}
+
 // ---------------------------------------------------------------- start
 async function main() {
   document.getElementById("title").textContent = DATA.mode === "live"
@@ -569,9 +588,12 @@ async function main() {
   const source = document.getElementById("three-src").textContent;
   const url = URL.createObjectURL(new Blob([source], { type: "text/javascript" }));
   const THREE = await import(url);
-  const view = buildScene(THREE);
-  const r = view.canvas.getBoundingClientRect();
-  probe.canvas = [Math.round(r.left), Math.round(r.top), Math.round(r.width), Math.round(r.height)];
+  probe.webgl = webglAvailable();
+  const view = probe.webgl ? buildScene(THREE) : flatView();
+  if (view.canvas) {
+    const r = view.canvas.getBoundingClientRect();
+    probe.canvas = [Math.round(r.left), Math.round(r.top), Math.round(r.width), Math.round(r.height)];
+  }
   if (DATA.mode === "live") startLive(view); else startReplay(view);
   probe.ready = true;
   publishProbe();
