@@ -4,6 +4,8 @@
 //! as tf frames and a scene, the daemon's status, events and goals, and the
 //! run's setup files and latency figures as attachments.
 //!
+//! - `channels`: the topics, their schemas, and [`channels::TickEncoder`], the one
+//!   encoding of a tick into their messages (for the file and the live feed).
 //! - `recording`: [`RunRecording`], the writer (armd's telemetry thread runs it).
 //! - `convert`: a recording for an older run folder, from its `telemetry.csv`.
 //! - `ros2`: the ROS 2 message types, their `.msg` schemas and CDR encoding.
@@ -11,6 +13,7 @@
 //!   `setup_files`: the arm and world as TOML files.
 //! - `telemetry_file`: a run's `telemetry.csv` as [`Tick`]s; `run_events`: the
 //!   events between two ticks. The replay page reads both from here.
+pub mod channels;
 pub mod convert;
 pub mod frames;
 pub mod recording;

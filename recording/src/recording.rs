@@ -2,30 +2,17 @@
 //! the encodings the field's viewers read. Written on the thread that writes
 //! the telemetry, from the same records ([`Tick`]s), never on the loop.
 //!
-//! | topic | encoding | type | rate |
-//! |---|---|---|---|
-//! | `/joint_states` | CDR | `sensor_msgs/msg/JointState` (measured) | every tick |
-//! | `/joint_commands` | CDR | `sensor_msgs/msg/JointState` (setpoints) | every tick |
-//! | `/tf` | CDR | `tf2_msgs/msg/TFMessage` (`frames::ArmFrames`) | every [`TF_PERIOD_NS`] |
-//! | `/tf_static` | CDR | `tf2_msgs/msg/TFMessage` (bases, plates) | once |
-//! | `/robot_description` | CDR | `std_msgs/msg/String` (the URDF) | once |
-//! | `/inchworm/status` | JSON | `inchworm.Status` | every [`TF_PERIOD_NS`] and on a change |
-//! | `/inchworm/events` | JSON | `inchworm.Event` (`run_events::events_between`) | as they happen |
-//! | `/inchworm/goals` | JSON | `inchworm.Goal` | a goal's start and end |
-//! | `/scene` | JSON | `foxglove.SceneUpdate` (plates, solids) | once |
+//! The channels and what each carries: [`crate::channels`].
 //!
 //! Attachments, at the end: the arm and world files, the latency histograms
 //! (`*.hgrm`, `*.hlog`) and `summary.json` of the run folder.
-use crate::frames::{self, ArmFrames};
-use crate::ros2::{self, Header, JointState, MessageType, StringMessage, Time, TransformStamped};
-use crate::run_events::events_between;
+use crate::channels::{channel_specs, MessageSink, TickEncoder, Topic};
+use crate::ros2;
+use crate::setup_files;
 use crate::telemetry_file::Tick;
-use crate::{scene, setup_files};
-use inchworm_kinematics::urdf::{joint_name, to_urdf};
-use inchworm_kinematics::{ArmModel, World, JOINTS};
+use inchworm_kinematics::{ArmModel, World};
 use mcap::records::MessageHeader;
 use serde::Serialize;
-use serde_json::json;
 use std::borrow::Cow;
 use std::collections::BTreeMap;
 use std::fs::File;
@@ -36,34 +23,7 @@ use thiserror::Error;
 /// The recording's name in a run folder.
 pub const RECORDING_FILE: &str = "run.mcap";
 
-/// The topics a recording has, in the order their channels are made.
-pub const TOPICS: [&str; 9] = [
-    "/joint_states",
-    "/joint_commands",
-    "/tf",
-    "/tf_static",
-    "/robot_description",
-    "/inchworm/status",
-    "/inchworm/events",
-    "/inchworm/goals",
-    "/scene",
-];
-
-/// The fields of a `/inchworm/status` message.
-pub const STATUS_FIELDS: [&str; 8] = [
-    "tick",
-    "t_s",
-    "phase",
-    "support_end",
-    "magnet_on",
-    "latched",
-    "fault",
-    "tracking_error_rad",
-];
-
-/// `/tf` and the status are written once per this many ns of the run (100 Hz):
-/// enough for a viewer, a tenth of the joint states' size at 1 kHz.
-pub const TF_PERIOD_NS: u64 = 10_000_000;
+pub use crate::channels::{STATUS_FIELDS, TF_PERIOD_NS, TOPICS};
 
 #[derive(Debug, Error)]
 pub enum RecordingError {
@@ -159,18 +119,6 @@ pub struct RecordingSetup<'a> {
     pub rate_hz: f64,
 }
 
-struct Channels {
-    joint_states: u16,
-    joint_commands: u16,
-    tf: u16,
-    tf_static: u16,
-    robot_description: u16,
-    status: u16,
-    events: u16,
-    goals: u16,
-    scene: u16,
-}
-
 /// A recording being written. Every `record` after a failure is counted, not
 /// written; `finish` reports the first failure.
 pub struct RunRecording {
@@ -179,18 +127,13 @@ pub struct RunRecording {
     partial: PathBuf,
     writer: Option<mcap::Writer<BufWriter<File>>>,
     file: File,
-    channels: Channels,
+    /// The MCAP channel id of each topic, by [`Topic::index`].
+    channel_ids: [u16; 9],
     sequence: u32,
     clock: Clock,
-    frames: ArmFrames,
-    joint_names: Vec<String>,
-    world: World,
-    urdf: String,
+    encoder: TickEncoder,
     arm_file: String,
     world_file: String,
-    previous: Option<Tick>,
-    next_tf_ns: u64,
-    buffer: Vec<u8>,
     /// Ticks recorded, and not recorded (after a failure or past the bound).
     pub recorded: u64,
     pub skipped: u64,
@@ -198,9 +141,34 @@ pub struct RunRecording {
     failure: Option<RecordingError>,
 }
 
-fn json_schema(title: &str, properties: serde_json::Value) -> Vec<u8> {
-    serde_json::to_vec(&json!({"title": title, "type": "object", "properties": properties}))
-        .expect("a schema serialises")
+/// The recording's channels as a [`MessageSink`]: one message each, numbered.
+struct McapSink<'a> {
+    writer: &'a mut mcap::Writer<BufWriter<File>>,
+    channel_ids: &'a [u16; 9],
+    sequence: &'a mut u32,
+    path: &'a Path,
+}
+
+impl MessageSink for McapSink<'_> {
+    type Error = RecordingError;
+
+    fn message(&mut self, topic: Topic, log_time: u64, data: &[u8]) -> Result<(), RecordingError> {
+        *self.sequence = self.sequence.wrapping_add(1);
+        self.writer
+            .write_to_known_channel(
+                &MessageHeader {
+                    channel_id: self.channel_ids[topic.index()],
+                    sequence: *self.sequence,
+                    log_time,
+                    publish_time: log_time,
+                },
+                data,
+            )
+            .map_err(|source| RecordingError::Write {
+                path: self.path.to_path_buf(),
+                source,
+            })
+    }
 }
 
 impl RunRecording {
@@ -231,61 +199,20 @@ impl RunRecording {
             .compression_threads(0)
             .library(concat!("inchworm-recording ", env!("CARGO_PKG_VERSION")));
         let mut writer = options.create(BufWriter::new(file)).map_err(write_error)?;
-        let ros = |writer: &mut mcap::Writer<_>, topic: &str, kind: &MessageType| {
-            let schema = writer.add_schema(
-                kind.name,
-                ros2::SCHEMA_ENCODING,
-                kind.schema_text().as_bytes(),
-            )?;
-            writer.add_channel(schema, topic, ros2::MESSAGE_ENCODING, &BTreeMap::new())
-        };
-        let joint_states = ros(&mut writer, TOPICS[0], &ros2::JOINT_STATE);
-        let joint_commands = ros(&mut writer, TOPICS[1], &ros2::JOINT_STATE);
-        let tf = ros(&mut writer, TOPICS[2], &ros2::TF_MESSAGE);
-        let tf_static = ros(&mut writer, TOPICS[3], &ros2::TF_MESSAGE);
-        let robot_description = ros(&mut writer, TOPICS[4], &ros2::STRING);
-        let json_channel =
-            |writer: &mut mcap::Writer<_>, topic: &str, name: &str, schema: &[u8]| {
-                let schema = writer.add_schema(name, "jsonschema", schema)?;
-                writer.add_channel(schema, topic, "json", &BTreeMap::new())
-            };
-        let string = json!({"type": "string"});
-        let number = json!({"type": "number"});
-        let integer = json!({"type": "integer"});
-        let pair = |t: &serde_json::Value| json!({"type": "array", "items": t, "minItems": 2, "maxItems": 2});
-        let boolean = json!({"type": "boolean"});
-        let status_schema = json_schema(
-            "inchworm.Status",
-            json!({
-                "tick": integer, "t_s": number, "phase": string, "support_end": integer,
-                "magnet_on": pair(&boolean), "latched": pair(&boolean), "fault": string,
-                "tracking_error_rad": number,
-            }),
-        );
-        let event_schema = json_schema(
-            "inchworm.Event",
-            json!({"tick": integer, "t_s": number, "label": string}),
-        );
-        let goal_schema = json_schema(
-            "inchworm.Goal",
-            json!({"goal_id": integer, "state": string, "detail": string}),
-        );
-        let scene_schema = serde_json::to_vec(&scene::schema()).expect("a schema serialises");
-        let status = json_channel(&mut writer, TOPICS[5], "inchworm.Status", &status_schema);
-        let events = json_channel(&mut writer, TOPICS[6], "inchworm.Event", &event_schema);
-        let goals = json_channel(&mut writer, TOPICS[7], "inchworm.Goal", &goal_schema);
-        let scene = json_channel(&mut writer, TOPICS[8], scene::SCHEMA_NAME, &scene_schema);
-        let channels = Channels {
-            joint_states: joint_states.map_err(write_error)?,
-            joint_commands: joint_commands.map_err(write_error)?,
-            tf: tf.map_err(write_error)?,
-            tf_static: tf_static.map_err(write_error)?,
-            robot_description: robot_description.map_err(write_error)?,
-            status: status.map_err(write_error)?,
-            events: events.map_err(write_error)?,
-            goals: goals.map_err(write_error)?,
-            scene: scene.map_err(write_error)?,
-        };
+        let mut channel_ids = [0u16; 9];
+        for spec in channel_specs() {
+            let schema = writer
+                .add_schema(spec.schema_name, spec.schema_encoding, &spec.schema)
+                .map_err(write_error)?;
+            channel_ids[spec.topic.index()] = writer
+                .add_channel(
+                    schema,
+                    spec.topic.name(),
+                    spec.message_encoding,
+                    &BTreeMap::new(),
+                )
+                .map_err(write_error)?;
+        }
         let metadata = BTreeMap::from([
             ("instance".to_string(), setup.instance.to_string()),
             ("arm".to_string(), setup.model.name.clone()),
@@ -303,18 +230,12 @@ impl RunRecording {
             partial: partial.clone(),
             writer: Some(writer),
             file: probe,
-            channels,
+            channel_ids,
             sequence: 0,
             clock,
-            frames: ArmFrames::new(setup.model),
-            joint_names: (1..=JOINTS).map(joint_name).collect(),
-            world: setup.world.clone(),
-            urdf: to_urdf(setup.model),
+            encoder: TickEncoder::new(setup.model, setup.world),
             arm_file: setup_files::arm_toml(setup.model),
             world_file: setup_files::world_toml(setup.world),
-            previous: None,
-            next_tf_ns: 0,
-            buffer: Vec::with_capacity(4096),
             recorded: 0,
             skipped: 0,
             max_bytes,
@@ -339,91 +260,21 @@ impl RunRecording {
         self.writer = None;
     }
 
-    fn write(&mut self, channel_id: u16, log_time: u64, data: &[u8]) -> Result<(), RecordingError> {
+    /// Runs `encode` with the encoder and the file's channels (nothing once the file failed).
+    fn with_sink(
+        &mut self,
+        encode: impl FnOnce(&mut TickEncoder, &mut McapSink<'_>) -> Result<(), RecordingError>,
+    ) -> Result<(), RecordingError> {
         let Some(writer) = self.writer.as_mut() else {
             return Ok(());
         };
-        self.sequence = self.sequence.wrapping_add(1);
-        writer
-            .write_to_known_channel(
-                &MessageHeader {
-                    channel_id,
-                    sequence: self.sequence,
-                    log_time,
-                    publish_time: log_time,
-                },
-                data,
-            )
-            .map_err(|source| RecordingError::Write {
-                path: self.partial.clone(),
-                source,
-            })
-    }
-
-    fn write_cdr<T: Serialize>(
-        &mut self,
-        channel_id: u16,
-        log_time: u64,
-        kind: &MessageType,
-        message: &T,
-    ) -> Result<(), RecordingError> {
-        let mut buffer = std::mem::take(&mut self.buffer);
-        let result = ros2::encode_cdr(&mut buffer, kind.name, message)
-            .map_err(RecordingError::from)
-            .and_then(|()| self.write(channel_id, log_time, &buffer));
-        self.buffer = buffer;
-        result
-    }
-
-    fn write_json(
-        &mut self,
-        channel_id: u16,
-        log_time: u64,
-        value: &serde_json::Value,
-    ) -> Result<(), RecordingError> {
-        let data = serde_json::to_vec(value).expect("JSON serialises");
-        self.write(channel_id, log_time, &data)
-    }
-
-    /// The station, the URDF and the scene, once, at the first tick's time.
-    fn write_statics(&mut self, log_time: u64) -> Result<(), RecordingError> {
-        let stamp = Time::from_ns(log_time);
-        let station = frames::station_frames(&self.world);
-        let transforms: Vec<TransformStamped<'_>> = station
-            .iter()
-            .map(|f| TransformStamped {
-                header: Header {
-                    stamp,
-                    frame_id: &f.parent,
-                },
-                child_frame_id: &f.child,
-                transform: ros2::Transform::from_pose(&f.pose),
-            })
-            .collect();
-        let (tf_static, robot_description, scene) = (
-            self.channels.tf_static,
-            self.channels.robot_description,
-            self.channels.scene,
-        );
-        self.write_cdr(
-            tf_static,
-            log_time,
-            &ros2::TF_MESSAGE,
-            &ros2::TfMessage {
-                transforms: &transforms,
-            },
-        )?;
-        let urdf = std::mem::take(&mut self.urdf);
-        let written = self.write_cdr(
-            robot_description,
-            log_time,
-            &ros2::STRING,
-            &StringMessage { data: &urdf },
-        );
-        self.urdf = urdf;
-        written?;
-        let update = scene::station_update(&self.world, log_time);
-        self.write_json(scene, log_time, &update)
+        let mut sink = McapSink {
+            writer,
+            channel_ids: &self.channel_ids,
+            sequence: &mut self.sequence,
+            path: &self.partial,
+        };
+        encode(&mut self.encoder, &mut sink)
     }
 
     /// Writes one tick. Never fails: a failure is kept for `finish`, and later
@@ -458,99 +309,13 @@ impl RunRecording {
 
     fn record_tick(&mut self, tick: &Tick) -> Result<(), RecordingError> {
         let log_time = self.clock.log_time(tick.wall_ns);
-        let stamp = Time::from_ns(log_time);
-        let previous = self.previous.replace(*tick);
-        if previous.is_none() {
-            self.write_statics(log_time)?;
-        }
-        let names = std::mem::take(&mut self.joint_names);
-        let none: &[f64] = &[];
-        // A backend without torques reports zeros: its joint states carry no efforts.
-        let effort = tick.effort.filter(|e| e.iter().any(|v| *v != 0.0));
-        let measured = JointState {
-            header: Header {
-                stamp,
-                frame_id: "",
-            },
-            name: &names,
-            position: &tick.q_measured,
-            velocity: tick.qd_measured.as_ref().map_or(none, |v| v.as_slice()),
-            effort: effort.as_ref().map_or(none, |v| v.as_slice()),
-        };
-        let commanded = JointState {
-            position: &tick.q_set,
-            velocity: none,
-            effort: none,
-            ..measured.clone()
-        };
-        let (states, commands) = (self.channels.joint_states, self.channels.joint_commands);
-        let written = self
-            .write_cdr(states, log_time, &ros2::JOINT_STATE, &measured)
-            .and_then(|()| self.write_cdr(commands, log_time, &ros2::JOINT_STATE, &commanded));
-        self.joint_names = names;
-        written?;
-
-        let changed = previous.is_none_or(|p| {
-            p.phase != tick.phase
-                || p.fault != tick.fault
-                || p.latched != tick.latched
-                || p.magnet_on != tick.magnet_on
-                || p.support_end != tick.support_end
-        });
-        let periodic = tick.wall_ns >= self.next_tf_ns;
-        if periodic {
-            self.next_tf_ns = tick.wall_ns.saturating_add(TF_PERIOD_NS);
-            let transforms = self.frames.transforms(tick, stamp);
-            let data = {
-                let mut buffer = std::mem::take(&mut self.buffer);
-                let r = ros2::encode_cdr(
-                    &mut buffer,
-                    ros2::TF_MESSAGE.name,
-                    &ros2::TfMessage {
-                        transforms: &transforms,
-                    },
-                );
-                drop(transforms);
-                r.map(|()| buffer)?
-            };
-            let tf = self.channels.tf;
-            let written = self.write(tf, log_time, &data);
-            self.buffer = data;
-            written?;
-        }
-        if periodic || changed {
-            let tracking = tick
-                .q_set
-                .iter()
-                .zip(&tick.q_measured)
-                .map(|(s, m)| (s - m).abs())
-                .fold(0.0, f64::max);
-            let status = json!({
-                "tick": tick.tick,
-                "t_s": tick.t_s,
-                "phase": tick.phase.name(),
-                "support_end": tick.support_end,
-                "magnet_on": tick.magnet_on,
-                "latched": tick.latched,
-                "fault": tick.fault.name(),
-                "tracking_error_rad": tracking,
-            });
-            self.write_json(self.channels.status, log_time, &status)?;
-        }
-        if let Some(previous) = previous {
-            for event in events_between(&previous, tick, &self.world) {
-                let event = json!({"tick": tick.tick, "t_s": event.t, "label": event.label});
-                self.write_json(self.channels.events, log_time, &event)?;
-            }
-        }
-        Ok(())
+        self.with_sink(|encoder, sink| encoder.tick(tick, log_time, sink))
     }
 
     /// Writes a goal's start or end.
     pub fn goal(&mut self, note: &GoalNote) {
         let log_time = self.clock.log_time(note.wall_ns);
-        let value = serde_json::to_value(note).expect("a goal note serialises");
-        if let Err(e) = self.write_json(self.channels.goals, log_time, &value) {
+        if let Err(e) = self.with_sink(|encoder, sink| encoder.goal(note, log_time, sink)) {
             self.fail(e);
         }
     }
@@ -560,15 +325,16 @@ impl RunRecording {
     /// renames it into place (replacing a recording there). A recording that
     /// failed is removed (a file is whole or absent) and its first failure returned.
     pub fn finish(mut self, run_folder: &Path) -> Result<FinishedRecording, RecordingError> {
-        if self.previous.is_none() && self.writer.is_some() {
+        if self.encoder.previous().is_none() && self.writer.is_some() {
             // A run without a tick still says what it was of.
             let now = Clock::live().log_time(0);
-            if let Err(e) = self.write_statics(now) {
+            if let Err(e) = self.with_sink(|encoder, sink| encoder.statics(now, sink)) {
                 self.fail(e);
             }
         }
         let log_time = self
-            .previous
+            .encoder
+            .previous()
             .map(|t| self.clock.log_time(t.wall_ns))
             .unwrap_or(0);
         let mut attachments = vec![

@@ -24,7 +24,9 @@ import sys
 
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
-from rosbags.typesys import Stores, get_typestore, get_types_from_msg
+from rosbags.typesys import Stores, get_typestore
+
+from ros2_schema import SchemaError, register_schema
 
 
 def fail(message):
@@ -62,23 +64,6 @@ def rotate(q, v):
     return r[:3]
 
 
-def register_schema(typestore, name, text):
-    """The file's own .msg text, split at its separator lines, as rosbags types."""
-    parts = text.split("=" * 80 + "\n")
-    types = {}
-    types.update(get_types_from_msg(parts[0], name))
-    for part in parts[1:]:
-        header, _, body = part.partition("\n")
-        if not header.startswith("MSG: "):
-            fail(f"schema {name}: a nested part starts {header!r}")
-        nested = header[5:]
-        if "/msg/" not in nested:
-            pkg, _, msg = nested.partition("/")
-            nested = f"{pkg}/msg/{msg}"
-        types.update(get_types_from_msg(body, nested))
-    typestore.register(types)
-
-
 def main():
     folder = sys.argv[1]
     expect_goals = "--expect-goals" in sys.argv
@@ -109,7 +94,10 @@ def main():
                     decoders[schema.id] = factory.decoder_for("cdr", schema)
                 first = decoders[schema.id](message.data)
                 if schema.name not in registered:
-                    register_schema(typestore, schema.name, schema.data.decode())
+                    try:
+                        register_schema(typestore, schema.name, schema.data.decode())
+                    except SchemaError as e:
+                        fail(str(e))
                     registered.add(schema.name)
                 second = typestore.deserialize_cdr(message.data, schema.name)
                 decoded = (first, second)

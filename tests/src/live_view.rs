@@ -5,6 +5,20 @@ use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::time::Duration;
 
+/// The first word starting with `prefix` on the first line `running` printed
+/// (where `armctl view` says where it serves).
+pub fn printed_url(running: &mut Running, prefix: &str) -> String {
+    let mut first = String::new();
+    BufReader::new(running.child.as_mut().unwrap().stdout.as_mut().unwrap())
+        .read_line(&mut first)
+        .unwrap();
+    first
+        .split_whitespace()
+        .find(|w| w.starts_with(prefix))
+        .unwrap_or_else(|| panic!("{} printed no {prefix} URL: {first:?}", running.name))
+        .to_string()
+}
+
 /// A running `armctl view` and where it serves.
 pub struct LiveView {
     pub running: Running,
@@ -32,15 +46,7 @@ impl LiveView {
         let mut args = vec!["view", "--instance", instance, "--port", "0"];
         args.extend_from_slice(extra);
         let mut running = Running::spawn("armctl view", armctl(), &args);
-        let mut first = String::new();
-        BufReader::new(running.child.as_mut().unwrap().stdout.as_mut().unwrap())
-            .read_line(&mut first)
-            .unwrap();
-        let url = first
-            .split_whitespace()
-            .find(|w| w.starts_with("http://"))
-            .unwrap_or_else(|| panic!("armctl view printed no URL: {first:?}"))
-            .to_string();
+        let url = printed_url(&mut running, "http://");
         let rest = url.strip_prefix("http://").unwrap();
         let (address, path) = rest.split_once('/').unwrap();
         let port = address.rsplit(':').next().unwrap().parse().unwrap();

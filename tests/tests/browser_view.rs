@@ -180,6 +180,13 @@ struct Drawn {
     tip_tolerance: f64,
 }
 
+/// The replay page draws the measured joints, and end 1 where the telemetry has it.
+const REPLAY_DRAWN: Drawn = Drawn {
+    q_column: "q_meas",
+    q_tolerance: 1e-4,
+    tip_tolerance: 1e-3,
+};
+
 /// The page's frame `p` (`q`, `tip`) drew telemetry row `row` as `drawn` says.
 fn assert_drawn_as_recorded(
     what: &str,
@@ -280,11 +287,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
         &p,
         &t,
         row,
-        Drawn {
-            q_column: "q_meas",
-            q_tolerance: 1e-4,
-            tip_tolerance: 1e-3,
-        },
+        REPLAY_DRAWN,
     );
 
     assert_eq!(p["webgl"], true, "the software renderer gives WebGL: {p}");
@@ -303,11 +306,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
         &flat,
         &t,
         row,
-        Drawn {
-            q_column: "q_meas",
-            q_tolerance: 1e-4,
-            tip_tolerance: 1e-3,
-        },
+        REPLAY_DRAWN,
     );
     assert!(
         dom.contains("id=\"no-webgl\"") && dom.contains("The 3D view needs WebGL"),

@@ -43,6 +43,9 @@ pub struct Request {
     pub origin: Option<String>,
     pub content_type: Option<String>,
     pub body: Vec<u8>,
+    /// The request's head as it arrived (request line and headers), for a
+    /// route that hands the connection on (the Foxglove feed's gate).
+    pub head: Vec<u8>,
 }
 
 /// Why a request could not be read; answered with the code, or not at all.
@@ -183,11 +186,23 @@ pub fn read_request(stream: &mut TcpStream) -> Result<Request, ReadError> {
         request.body.extend_from_slice(&chunk[..n]);
     }
     request.body.truncate(length);
+    request.head = buf[..head_len].to_vec();
     Ok(request)
 }
 
 /// The request's fields; its body is empty with the capacity of its Content-Length.
+/// A second `Host` or `Origin` is refused: which one a check read would be a guess.
 fn request_of(parsed: &httparse::Request) -> Result<Request, ReadError> {
+    for name in ["host", "origin"] {
+        let count = parsed
+            .headers
+            .iter()
+            .filter(|h| h.name.eq_ignore_ascii_case(name))
+            .count();
+        if count > 1 {
+            return Err(ReadError::Malformed(format!("{count} `{name}` headers")));
+        }
+    }
     let header = |name: &str| {
         parsed
             .headers
@@ -217,6 +232,7 @@ fn request_of(parsed: &httparse::Request) -> Result<Request, ReadError> {
         origin: header("origin"),
         content_type: header("content-type"),
         body: Vec::with_capacity(length),
+        head: Vec::new(),
     })
 }
 
@@ -316,5 +332,26 @@ mod tests {
             read_request(&mut server),
             Err(ReadError::HeadTooLarge)
         ));
+    }
+
+    #[test]
+    fn a_second_host_or_origin_is_refused_and_the_head_is_kept() {
+        for twice in [
+            "Host: 127.0.0.1:1\r\nHost: evil.example\r\n",
+            "Host: 127.0.0.1:1\r\nOrigin: http://127.0.0.1:1\r\norigin: http://evil.example\r\n",
+        ] {
+            let (mut client, mut server) = pair();
+            client
+                .write_all(format!("GET / HTTP/1.1\r\n{twice}\r\n").as_bytes())
+                .unwrap();
+            assert!(
+                matches!(read_request(&mut server), Err(ReadError::Malformed(_))),
+                "{twice}"
+            );
+        }
+        let (mut client, mut server) = pair();
+        let head = "GET /t/ HTTP/1.1\r\nHost: 127.0.0.1:1\r\nUpgrade: websocket\r\n\r\n";
+        client.write_all(head.as_bytes()).unwrap();
+        assert_eq!(read_request(&mut server).unwrap().head, head.as_bytes());
     }
 }

@@ -5,9 +5,14 @@
 //! Every request passes `request_gate`: the view's own Host and Origin, and the
 //! run's token in its path. The daemon has one subscriber (this process),
 //! however many pages watch; a page that goes away or stops reading ends its
-//! own thread only.
+//! own thread only. With `--foxglove` it serves the channels of `run.mcap`
+//! live over the Foxglove WebSocket protocol instead (`foxglove_live`), behind
+//! the same gate (`foxglove_gate`).
 pub(crate) mod bounded_server;
 mod event_stream;
+mod foxglove_gate;
+mod foxglove_live;
+mod foxglove_tick;
 mod live_status;
 mod request_gate;
 mod routes;
@@ -23,9 +28,20 @@ pub struct ViewArgs {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
-    /// TCP port to serve on; 0 picks a free one (the URL is printed).
-    #[arg(long, default_value_t = 8740)]
-    port: u16,
+    /// TCP port to serve on (default 8740, with --foxglove 8765); 0 picks a
+    /// free one (the URL is printed).
+    #[arg(long)]
+    port: Option<u16>,
+    /// Serve the recording's channels live over the Foxglove WebSocket protocol
+    /// (for Foxglove or Lichtblick) instead of the HTML page.
+    #[arg(long)]
+    foxglove: bool,
+    /// With --foxglove: an Origin to let in besides the feed's own, as the
+    /// client's page sends it (e.g. `https://app.foxglove.dev`, or `file://`
+    /// for a desktop app that sends that); repeatable. Any page of that origin
+    /// can then read the feed (with the token).
+    #[arg(long, value_name = "ORIGIN", requires = "foxglove")]
+    allow_origin: Vec<String>,
     /// Address to listen on. Anything but a loopback address (127.0.0.1, ::1)
     /// exposes the page and its step and stop buttons, that is control of the
     /// arm, to every host that can reach this one and knows the token: it needs
@@ -49,13 +65,19 @@ pub struct ViewArgs {
 
 pub fn run(args: &ViewArgs) -> Result<i32, String> {
     let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
-    let listener = TcpListener::bind((args.bind, args.port))
-        .map_err(|e| format!("cannot listen on {}:{}: {e}", args.bind, args.port))?;
+    let port = args.port.unwrap_or(if args.foxglove { 8765 } else { 8740 });
+    let listener = TcpListener::bind((args.bind, port))
+        .map_err(|e| format!("cannot listen on {}:{port}: {e}", args.bind))?;
     let address = listener
         .local_addr()
         .map_err(|e| format!("cannot read the listening address: {e}"))?;
     let gate =
         request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
+    if args.foxglove {
+        let gate = gate.also_from(&args.allow_origin);
+        return foxglove_live::serve(listener, gate, &args.instance, model, world)
+            .map_err(|e| e.to_string());
+    }
     let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     println!(

@@ -43,6 +43,8 @@ pub enum TokenError {
 pub struct Gate {
     bound: SocketAddr,
     token: String,
+    /// Origins let in besides the view's own (`--allow-origin`, the Foxglove feed only).
+    also_origins: Vec<String>,
 }
 
 impl Gate {
@@ -67,7 +69,18 @@ impl Gate {
             None if bound.ip().is_loopback() => fresh_token()?,
             None => return Err(TokenError::NeededOffLoopback { bind: bound.ip() }),
         };
-        Ok(Gate { bound, token })
+        Ok(Gate {
+            bound,
+            token,
+            also_origins: Vec::new(),
+        })
+    }
+
+    /// The same gate letting in requests from `origins` too (an app's page, such
+    /// as a browser-based Foxglove, exactly as its `Origin` header names it).
+    pub fn also_from(mut self, origins: &[String]) -> Gate {
+        self.also_origins = origins.to_vec();
+        self
     }
 
     /// The page's URL (the one to open), for the address the view is bound at.
@@ -91,7 +104,7 @@ impl Gate {
             });
         }
         if let Some(origin) = origin {
-            if origin != format!("http://{host}") {
+            if origin != format!("http://{host}") && !self.also_origins.iter().any(|o| o == origin) {
                 return Err(Refusal::ForeignOrigin {
                     origin: origin.to_string(),
                     host: host.to_string(),
@@ -203,6 +216,21 @@ mod tests {
                 "{wrong}"
             );
         }
+    }
+
+    #[test]
+    fn an_origin_let_in_by_name_is_admitted_and_no_other() {
+        let g = loopback().also_from(&["https://app.example".to_string()]);
+        let (host, path) = (Some("127.0.0.1:8740"), "/a-token-of-16-chars/");
+        assert_eq!(g.admit(host, Some("https://app.example"), path), Ok("/"));
+        assert!(matches!(
+            g.admit(host, Some("https://app.example.evil"), path),
+            Err(Refusal::ForeignOrigin { .. })
+        ));
+        assert!(matches!(
+            loopback().admit(host, Some("https://app.example"), path),
+            Err(Refusal::ForeignOrigin { .. })
+        ));
     }
 
     #[test]
