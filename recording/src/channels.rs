@@ -125,7 +125,8 @@ pub fn channel_specs() -> Vec<ChannelSpec> {
     let string = json!({"type": "string"});
     let number = json!({"type": "number"});
     let integer = json!({"type": "integer"});
-    let pair = |t: &serde_json::Value| json!({"type": "array", "items": t, "minItems": 2, "maxItems": 2});
+    let pair =
+        |t: &serde_json::Value| json!({"type": "array", "items": t, "minItems": 2, "maxItems": 2});
     let boolean = json!({"type": "boolean"});
     let status_schema = json_schema(
         "inchworm.Status",
@@ -208,7 +209,6 @@ impl TickEncoder {
         self.previous.as_ref()
     }
 
-
     fn json<S: MessageSink>(
         sink: &mut S,
         topic: Topic,
@@ -240,9 +240,23 @@ impl TickEncoder {
             transforms: &transforms,
         };
         let buffer = &mut self.buffer;
-        send_cdr(buffer, sink, Topic::TfStatic, log_time, &ros2::TF_MESSAGE, &tf_static)?;
+        send_cdr(
+            buffer,
+            sink,
+            Topic::TfStatic,
+            log_time,
+            &ros2::TF_MESSAGE,
+            &tf_static,
+        )?;
         let urdf = StringMessage { data: &self.urdf };
-        send_cdr(buffer, sink, Topic::RobotDescription, log_time, &ros2::STRING, &urdf)?;
+        send_cdr(
+            buffer,
+            sink,
+            Topic::RobotDescription,
+            log_time,
+            &ros2::STRING,
+            &urdf,
+        )?;
         let update = scene::station_update(&self.world, log_time);
         Self::json(sink, Topic::Scene, log_time, &update)
     }
@@ -284,7 +298,16 @@ impl TickEncoder {
         let buffer = &mut self.buffer;
         let kind = &ros2::JOINT_STATE;
         let written = send_cdr(buffer, sink, Topic::JointStates, log_time, kind, &measured)
-            .and_then(|()| send_cdr(buffer, sink, Topic::JointCommands, log_time, kind, &commanded));
+            .and_then(|()| {
+                send_cdr(
+                    buffer,
+                    sink,
+                    Topic::JointCommands,
+                    log_time,
+                    kind,
+                    &commanded,
+                )
+            });
         self.joint_names = names;
         written?;
 
@@ -302,7 +325,14 @@ impl TickEncoder {
             let tf = ros2::TfMessage {
                 transforms: &transforms,
             };
-            send_cdr(&mut self.buffer, sink, Topic::Tf, log_time, &ros2::TF_MESSAGE, &tf)?;
+            send_cdr(
+                &mut self.buffer,
+                sink,
+                Topic::Tf,
+                log_time,
+                &ros2::TF_MESSAGE,
+                &tf,
+            )?;
         }
         if periodic || changed {
             let tracking = tick

@@ -282,13 +282,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
                 .total_cmp(&(t.get(b, "t_s") - frame_t).abs())
         })
         .unwrap();
-    assert_drawn_as_recorded(
-        "replay",
-        &p,
-        &t,
-        row,
-        REPLAY_DRAWN,
-    );
+    assert_drawn_as_recorded("replay", &p, &t, row, REPLAY_DRAWN);
 
     assert_eq!(p["webgl"], true, "the software renderer gives WebGL: {p}");
     let png = shots_dir().join("walk_replay.png");
@@ -301,13 +295,7 @@ fn the_replay_page_of_a_demo_loads_and_draws_the_recorded_arm() {
     assert_eq!(flat["webgl"], false, "WebGL was off: {flat}");
     assert!(flat["drawn_frames"].as_u64().unwrap() >= 1);
     assert_eq!(flat["t"], p["t"], "the same frame with and without WebGL");
-    assert_drawn_as_recorded(
-        "replay without WebGL",
-        &flat,
-        &t,
-        row,
-        REPLAY_DRAWN,
-    );
+    assert_drawn_as_recorded("replay without WebGL", &flat, &t, row, REPLAY_DRAWN);
     assert!(
         dom.contains("id=\"no-webgl\"") && dom.contains("The 3D view needs WebGL"),
         "no line about WebGL in the page"

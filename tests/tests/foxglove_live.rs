@@ -144,7 +144,10 @@ fn a_foxglove_client_decodes_live_joint_states_that_are_the_daemons() {
     let got: serde_json::Value = serde_json::from_slice(&client.stdout).expect("client JSON");
     let channels = got["channels"].as_object().unwrap();
     for topic in inchworm_recording::channels::TOPICS {
-        assert!(channels.contains_key(topic), "{topic} not advertised: {channels:?}");
+        assert!(
+            channels.contains_key(topic),
+            "{topic} not advertised: {channels:?}"
+        );
     }
     assert_eq!(channels["/joint_states"]["encoding"], "cdr");
     assert_eq!(
@@ -173,15 +176,21 @@ fn a_foxglove_client_decodes_live_joint_states_that_are_the_daemons() {
     assert_eq!(states[0]["names"][0], "joint_1");
     let moved = (0..7)
         .map(|j| {
-            let (lo, hi) = positions
-                .iter()
-                .fold((f64::MAX, f64::MIN), |(lo, hi), p| (lo.min(p[j]), hi.max(p[j])));
+            let (lo, hi) = positions.iter().fold((f64::MAX, f64::MIN), |(lo, hi), p| {
+                (lo.min(p[j]), hi.max(p[j]))
+            });
             hi - lo
         })
         .fold(0.0, f64::max);
-    println!("{} joint states; the joints moved up to {moved:.4} rad", states.len());
+    println!(
+        "{} joint states; the joints moved up to {moved:.4} rad",
+        states.len()
+    );
     assert!(moved > 0.01, "the positions did not move ({moved} rad)");
-    let times: Vec<u64> = states.iter().map(|s| s["log_time"].as_u64().unwrap()).collect();
+    let times: Vec<u64> = states
+        .iter()
+        .map(|s| s["log_time"].as_u64().unwrap())
+        .collect();
     assert!(times.windows(2).all(|w| w[0] < w[1]), "log times rise");
 
     // Each joint state sent with a status is the measured joints at its tick.
@@ -210,8 +219,14 @@ fn a_foxglove_client_decodes_live_joint_states_that_are_the_daemons() {
         }
         matched += 1;
     }
-    println!("{matched} of {} joint states came with their status's tick and match the telemetry", states.len());
-    assert!(matched * 2 >= states.len(), "only {matched} joint states had a status");
+    println!(
+        "{matched} of {} joint states came with their status's tick and match the telemetry",
+        states.len()
+    );
+    assert!(
+        matched * 2 >= states.len(),
+        "only {matched} joint states had a status"
+    );
 }
 
 #[test]
@@ -220,7 +235,14 @@ fn a_port_in_use_is_a_clear_error() {
     let port = taken.local_addr().unwrap().port().to_string();
     let out = run(
         armctl(),
-        &["view", "--foxglove", "--instance", "foxglove-port-taken", "--port", &port],
+        &[
+            "view",
+            "--foxglove",
+            "--instance",
+            "foxglove-port-taken",
+            "--port",
+            &port,
+        ],
         Duration::from_secs(30),
     );
     let err = text(&out.stderr);

@@ -12,7 +12,7 @@
 //! and every client comes in through the view's gate (`foxglove_gate`) on the
 //! port printed: the view's own Host and Origin, and the run's token in the
 //! path (`ws://127.0.0.1:8765/TOKEN/`), as for the HTML view.
-use super::foxglove_gate::{self, GateRoutes};
+use super::foxglove_gate::GateRoutes;
 use super::foxglove_tick::tick_of;
 use super::request_gate::Gate;
 use crate::daemon_link::DaemonLink;
@@ -110,7 +110,11 @@ pub fn serve(
         let channel = ChannelBuilder::new(topic)
             .context(&context)
             .message_encoding(spec.message_encoding)
-            .schema(Schema::new(spec.schema_name, spec.schema_encoding, spec.schema))
+            .schema(Schema::new(
+                spec.schema_name,
+                spec.schema_encoding,
+                spec.schema,
+            ))
             .build_raw()
             .map_err(|source| FoxgloveError::Channel { topic, source })?;
         channels.push(channel);

@@ -104,7 +104,8 @@ impl Gate {
             });
         }
         if let Some(origin) = origin {
-            if origin != format!("http://{host}") && !self.also_origins.iter().any(|o| o == origin) {
+            if origin != format!("http://{host}") && !self.also_origins.iter().any(|o| o == origin)
+            {
                 return Err(Refusal::ForeignOrigin {
                     origin: origin.to_string(),
                     host: host.to_string(),
