@@ -27,6 +27,15 @@ import time
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 
 
+def cpu_s(pid):
+    """CPU seconds (user + system) the process `pid` has used so far."""
+    try:
+        fields = open(f"/proc/{pid}/stat").read().rsplit(")", 1)[1].split()
+    except OSError:
+        return 0.0
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+
+
 def status(armctl, instance):
     out = subprocess.run([armctl, "status", "--json", "--instance", instance],
                          capture_output=True, timeout=20)
@@ -42,6 +51,8 @@ def main():
     ap.add_argument("--clients", type=int, default=5)
     ap.add_argument("--rounds", type=int, default=2)
     ap.add_argument("--bases", default="floor,wall", help="the two bases the arm steps between")
+    ap.add_argument("--rt", action="store_true",
+                    help="armd with its own real-time settings (SCHED_FIFO, mlock) instead of SCHED_OTHER")
     args = ap.parse_args()
     exe = lambda name: os.path.join(args.bin, name)
     python = os.path.join(ROOT, "target", "python-venv", "bin", "python")
@@ -51,8 +62,9 @@ def main():
     print("uptime:", subprocess.check_output(["uptime"], text=True).strip())
     procs = [
         subprocess.Popen([exe("armsim"), "--instance", instance]),
-        subprocess.Popen([exe("armd"), "--instance", instance, "--out", out,
-                          "--rt-priority", "0", "--no-mlock"], stderr=subprocess.DEVNULL),
+        subprocess.Popen([exe("armd"), "--instance", instance, "--out", out]
+                         + ([] if args.rt else ["--rt-priority", "0", "--no-mlock"]),
+                         stderr=subprocess.DEVNULL),
     ]
     try:
         deadline = time.monotonic() + 60
@@ -86,20 +98,28 @@ def main():
                            for _ in range(n)]
                 time.sleep(1.0)
                 a = status(exe("armctl"), instance)
+                feed_a, clients_a = cpu_s(feed.pid), sum(cpu_s(c.pid) for c in clients)
                 time.sleep(args.window)
                 b = status(exe("armctl"), instance)
+                feed_cpu = cpu_s(feed.pid) - feed_a
+                clients_cpu = sum(cpu_s(c.pid) for c in clients) - clients_a
                 taken = [json.loads(c.communicate(timeout=30)[0] or "{}").get("messages", 0)
                          for c in clients]
                 ticks = b["tick"] - a["tick"]
                 missed = b["missed_deadlines"] - a["missed_deadlines"]
-                rows.append((n, ticks, missed, 1000.0 * missed / max(1, ticks), sum(taken)))
+                rows.append((n, ticks, missed, 1000.0 * missed / max(1, ticks), sum(taken),
+                             feed_cpu / args.window, clients_cpu / args.window))
         walking.clear()
         base = [r[3] for r in rows if r[0] == 0]
         mean0 = sum(base) / len(base)
-        print(f"{'clients':>7} {'ticks':>7} {'missed':>7} {'per 1000':>9} {'ratio':>6} {'ticks/s':>8} {'msgs taken':>10}")
-        for n, ticks, missed, per, taken in rows:
+        print(f"armd: {'SCHED_FIFO (its own settings)' if args.rt else 'SCHED_OTHER (--rt-priority 0)'}; "
+              f"windows of {args.window} s; CPU as a share of one core")
+        print(f"{'clients':>7} {'ticks':>7} {'missed':>7} {'per 1000':>9} {'ratio':>6} {'ticks/s':>8} "
+              f"{'msgs taken':>10} {'feed CPU':>8} {'clients CPU':>11}")
+        for n, ticks, missed, per, taken, feed_cpu, clients_cpu in rows:
             ratio = per / mean0 if mean0 > 0 else float("nan")
-            print(f"{n:>7} {ticks:>7} {missed:>7} {per:>9.2f} {ratio:>6.2f} {ticks / args.window:>8.1f} {taken:>10}")
+            print(f"{n:>7} {ticks:>7} {missed:>7} {per:>9.2f} {ratio:>6.2f} {ticks / args.window:>8.1f} "
+                  f"{taken:>10} {feed_cpu:>8.2f} {clients_cpu:>11.2f}")
         print(f"baseline: the mean of the 0-client windows, {mean0:.2f} missed per 1000 ticks")
         print("uptime:", subprocess.check_output(["uptime"], text=True).strip())
     finally:
