@@ -347,7 +347,7 @@ impl LoopState {
     fn new(config: &DaemonConfig, first: Feedback) -> LoopState {
         LoopState {
             histograms: LatencyHistograms::new(),
-            view: view_of(&first),
+            view: FeedbackView::of(&first),
             last_feedback: first,
             supervisor: Supervisor::new(
                 &config.model,
@@ -642,7 +642,7 @@ impl LoopState {
         }
         self.feedback_received += 1;
         self.last_feedback = fb;
-        self.view = view_of(&fb);
+        self.view = FeedbackView::of(&fb);
     }
 
     /// Sleeps until the feedback of the setpoint just sent (`self.seq`, sent at `sent_ns`)
@@ -791,6 +791,8 @@ impl LoopState {
             brakes: self.estop.brakes(),
             brakes_engaged: self.last_feedback.brakes_engaged != 0,
             jog: self.jogger.active(),
+            coil_current_ma: self.view.coil_current_ma,
+            hold_pull_m: machine.hold_pull_m(),
         });
     }
 
@@ -826,14 +828,5 @@ impl LoopState {
             jog_latency: self.jogger.latency(),
             latch_health: machine.latch_health(),
         }
-    }
-}
-
-fn view_of(fb: &Feedback) -> FeedbackView {
-    FeedbackView {
-        latched: [fb.is_latched(0), fb.is_latched(1)],
-        latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
-        q: JointVector::from_column_slice(&fb.q),
-        effort: JointVector::from_column_slice(&fb.effort),
     }
 }
