@@ -56,5 +56,8 @@ pub fn tick_of(
         magnet_on: s.magnet_on.map(|m| m != 0),
         latched: s.latched.map(|l| l != 0),
         fault: s.fault().unwrap_or(DaemonFault::None),
+        // Neither is in the status.
+        coil_current_ma: None,
+        hold_pull_m: None,
     })
 }
