@@ -47,6 +47,7 @@ pub mod rt {
 pub mod service {
     pub mod command_service;
     pub mod planning_worker;
+    pub mod sequence_runner;
     pub mod systemd_notify;
 }
 
@@ -57,6 +58,7 @@ pub mod records {
     pub mod latency;
     pub mod mcap_sink;
     pub mod run_folder;
+    pub mod sequence_record;
     pub mod stance_record;
     pub mod telemetry;
 }

@@ -6,6 +6,7 @@
 //! - `cartesian_track`: the retimed straight-line moves (retreat, approach) and their tracking.
 //! - `stance`: which end holds which base; `latch_drop`: the stance after a torn latch.
 //! - `latch_load`: a payload's step slowed to keep the support latch within its rating.
+//! - `sequence`: a sequence's typed entries, its dry run and its wire form.
 //! - `route`: the search for a sequence of steps to a base; `tuning`: the planner's numbers.
 //! - `testing` (hidden): planners for tests, examples and benchmarks.
 
@@ -15,6 +16,7 @@ pub mod jog_check;
 pub mod latch_drop;
 pub mod latch_load;
 pub mod route;
+pub mod sequence;
 pub mod stance;
 pub mod step_plan;
 #[doc(hidden)]

@@ -20,6 +20,7 @@ pub mod payload;
 pub mod ports;
 pub mod reason;
 pub mod run_files;
+pub mod sequence;
 pub mod services;
 pub mod text;
 pub mod validation;
@@ -37,6 +38,10 @@ pub use logging::{set_log_level_exactly, set_log_level_quiet};
 pub use payload::*;
 pub use ports::*;
 pub use run_files::LATENCY_FIGURES;
+pub use sequence::{
+    SequenceItem, SequenceItemKind, SequenceRequest, SequenceState, SequenceStatus,
+    MAX_SEQUENCE_ENTRIES, MAX_SEQUENCE_ITEMS, MAX_SEQUENCE_WAIT_S,
+};
 pub use services::ServiceNames;
 pub use text::FixedText;
 pub use validation::*;
@@ -44,7 +49,7 @@ pub use wait_mode::WaitMode;
 pub use wire_enum::UnknownCode;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
-pub const PROTOCOL_VERSION: u32 = 6;
+pub const PROTOCOL_VERSION: u32 = 7;
 
 /// Default instance name (service prefix).
 pub const DEFAULT_INSTANCE: &str = "inchworm";

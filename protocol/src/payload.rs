@@ -2,6 +2,7 @@
 //! Booleans travel as `u8` (0 or 1) so that every bit pattern is valid.
 use crate::drives::DriveReports;
 use crate::latch_health::LatchHealth;
+use crate::sequence::{SequenceRequest, SequenceStatus};
 use crate::text::FixedText;
 use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
@@ -254,6 +255,10 @@ pub enum CommandKind {
     /// Jog the free end (`Command::jog`: `velocity` linear then angular, `frame`),
     /// good for 200 ms.
     JogCartesian = 8,
+    /// Run a sequence (`Command::sequence`); the daemon owns it once accepted.
+    SequenceRun = 9,
+    /// Go on from the checkpoint the running sequence holds at.
+    Proceed = 10,
 }
 
 crate::wire_enum! {
@@ -322,6 +327,8 @@ pub struct Command {
     pub bases: [Name; MAX_WALK_BASES],
     /// What a jog asks for (kinds `JogJoint` and `JogCartesian`; empty otherwise).
     pub jog: JogRequest,
+    /// The sequence to run (kind `SequenceRun`; empty otherwise).
+    pub sequence: SequenceRequest,
 }
 
 impl Command {
@@ -333,7 +340,18 @@ impl Command {
             _pad: [0; 2],
             bases: [Name::empty(); MAX_WALK_BASES],
             jog: JogRequest::none(),
+            sequence: SequenceRequest::none(),
         }
+    }
+    /// Run `sequence` (built by the planner's `Sequence::to_wire`).
+    pub fn sequence_run(sequence: SequenceRequest) -> Command {
+        let mut c = Command::empty(CommandKind::SequenceRun);
+        c.sequence = sequence;
+        c
+    }
+    /// Go on from the running sequence's checkpoint.
+    pub fn proceed() -> Command {
+        Command::empty(CommandKind::Proceed)
     }
     /// Jog joint `joint` (1 to 7) at `speed` (rad/s), stamped `sent_ns`.
     pub fn jog_joint(joint: u8, speed: f64, sent_ns: u64) -> Command {
@@ -406,6 +424,8 @@ impl Command {
             6 => Some(CommandKind::EmergencyStopRelease),
             7 => Some(CommandKind::JogJoint),
             8 => Some(CommandKind::JogCartesian),
+            9 => Some(CommandKind::SequenceRun),
+            10 => Some(CommandKind::Proceed),
             _ => None,
         }
     }
@@ -577,6 +597,12 @@ crate::wire_enum! {
         /// The new latch failed its hold test (the sensor let go, or the backend
         /// reported it torn, under the test's pull): the old support was kept.
         HoldTestFailed = 25 => "hold-test-failed",
+        /// `armctl stop` ended a sequence (the status's sequence entry names where).
+        StoppedInSequence = 26 => "stopped-in-sequence",
+        /// The daemon that ran a sequence ended before it did; it is not resumed.
+        InterruptedByRestart = 27 => "interrupted-by-restart",
+        /// `armctl proceed` with no sequence holding at a checkpoint.
+        NotAtCheckpoint = 28 => "not-at-checkpoint",
     }
 }
 
@@ -674,6 +700,8 @@ pub struct Status {
     pub jog_stop: Reason,
     /// Each end's newest latch: its time to latch and its hold test.
     pub latch_health: [LatchHealth; 2],
+    /// The newest sequence: its entry, its next checkpoint, how it ended.
+    pub sequence: SequenceStatus,
 }
 
 impl Status {
@@ -727,6 +755,7 @@ impl Status {
             jog_moved_ns: 0,
             jog_stop: Reason::empty(),
             latch_health: [LatchHealth::none(); 2],
+            sequence: SequenceStatus::none(),
         }
     }
     /// The emergency stop's state; an unknown byte is an error.

@@ -296,7 +296,9 @@ impl Command {
             | CommandKind::EmergencyStop
             | CommandKind::EmergencyStopRelease
             | CommandKind::JogJoint
-            | CommandKind::JogCartesian => count == 0,
+            | CommandKind::JogCartesian
+            | CommandKind::SequenceRun
+            | CommandKind::Proceed => count == 0,
         };
         if !fits {
             return Err(CommandError::BaseCount {

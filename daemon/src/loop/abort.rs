@@ -363,6 +363,53 @@ impl Abort {
         )
     }
 
+    /// A goal or a jog while a sequence runs (the sequence's own goals pass).
+    pub fn busy_with_sequence(entry: u16, entries: u16) -> Abort {
+        Abort::new(
+            AbortCause::Busy,
+            reason!("busy: a sequence runs (entry {entry} of {entries}); `armctl stop` ends it"),
+        )
+    }
+
+    /// `armctl stop` ended a sequence in entry `entry` (`what`, for people).
+    pub fn stopped_in_sequence(entry: u16, entries: u16, what: impl Display) -> Abort {
+        Abort::new(
+            AbortCause::StoppedInSequence,
+            reason!("{STOPPED_BY_REQUEST} in sequence entry {entry} of {entries} ({what})"),
+        )
+    }
+
+    /// Entry `entry` (`what`) ended the sequence: its goal ended or was refused for
+    /// `cause` (`why`, the goal's own words).
+    pub fn sequence_entry_failed(
+        cause: AbortCause,
+        entry: u16,
+        entries: u16,
+        what: impl Display,
+        why: impl Display,
+    ) -> Abort {
+        Abort::new(
+            cause,
+            reason!("sequence entry {entry} of {entries} ({what}): {why}"),
+        )
+    }
+
+    /// A daemon before this one ran the sequence `name` and ended in entry `entry`.
+    pub fn interrupted_by_restart(name: impl Display, entry: u16, entries: u16) -> Abort {
+        Abort::new(
+            AbortCause::InterruptedByRestart,
+            reason!("sequence {name} was interrupted at entry {entry} of {entries} by a daemon restart; it is not resumed: run it again"),
+        )
+    }
+
+    /// `armctl proceed` with no sequence at a checkpoint (`state`: where it stands).
+    pub fn not_at_checkpoint(state: impl Display) -> Abort {
+        Abort::new(
+            AbortCause::NotAtCheckpoint,
+            reason!("no sequence holds at a checkpoint (sequence: {state})"),
+        )
+    }
+
     /// A jog refused (`detail` says why).
     pub fn jog_refused(detail: impl Display) -> Abort {
         Abort::new(AbortCause::JogRefused, reason!("jog refused: {detail}"))

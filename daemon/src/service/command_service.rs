@@ -11,14 +11,17 @@ use crate::r#loop::emergency_stop;
 use crate::r#loop::goals_and_state::{GoalHandoff, Handoff, LoopEvent, LoopSnapshot};
 use crate::r#loop::jog::{JogFrame, JogKind, JogOrder};
 use crate::r#loop::step_machine::GoalEnd;
+use crate::records::sequence_record;
 use crate::records::stance_record::{self, StanceRecord};
 use crate::service::planning_worker::{PlanRequest, PlanningWorker};
+use crate::service::sequence_runner::SequenceRunner;
 use crate::service::systemd_notify::Notifier;
+use inchworm_planner::sequence::Sequence;
 use inchworm_planner::step_plan::{PlanError, Planner, WalkPlan};
 use inchworm_protocol::{
-    goal_id, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
-    EmergencyStopState, EventNotifier, HeldRequest, JogFrameCode, Name, Node, OpenError,
-    OutcomeCode, PhaseCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,
+    goal_id, AbortCause, Answer, Command, CommandKind, CommandResponse, DaemonEvent, DaemonFault,
+    EmergencyStopSource, EmergencyStopState, EventNotifier, HeldRequest, JogFrameCode, Name, Node,
+    OpenError, OutcomeCode, PhaseCode, Reason, Status, TopicPublisher, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
@@ -51,6 +54,8 @@ struct Planning {
     request: Option<HeldRequest>,
     /// A stop came while it was planned: the goal ends `aborted: stopped by request`.
     stopped: bool,
+    /// An entry of the running sequence (no client waits on it).
+    from_sequence: bool,
 }
 
 /// Runs until the loop has finished. Errors opening ports are returned at once.
@@ -82,7 +87,9 @@ pub fn run(
         planning: None,
         jog_check_stance: None,
         own_events: Vec::new(),
+        sequences: remembered_sequence(config),
     };
+    service.take_sequence_record();
     let mut systemd = Notifier::from_env(config.rate_hz);
     let mut stopping_told = false;
     let mut last_status = Instant::now() - STATUS_PERIOD;
@@ -100,6 +107,7 @@ pub fn run(
             service.hold(held);
         }
         service.answer_finished_plan();
+        service.run_sequence();
         for event in service.drain_events() {
             let _ = notifier.notify(event);
         }
@@ -149,6 +157,8 @@ struct CommandService<'a> {
     jog_check_stance: Option<inchworm_planner::stance::Stance>,
     /// Events of this thread's own (a goal stopped while it was planned).
     own_events: Vec<DaemonEvent>,
+    /// The daemon's run of a sequence (`sequence_runner`).
+    sequences: SequenceRunner,
 }
 
 impl CommandService<'_> {
@@ -250,7 +260,14 @@ impl CommandService<'_> {
                 p.stopped = true;
                 self.worker.stop();
             }
+            self.sequences.stop();
             return Answer::Now(CommandResponse::accepted(0));
+        }
+        if kind == CommandKind::Proceed {
+            return Answer::Now(match self.sequences.proceed() {
+                Ok(()) => CommandResponse::accepted(self.sequences.status().id),
+                Err(refusal) => refusal.response(),
+            });
         }
         if kind == CommandKind::Reset {
             return Answer::Now(self.reset());
@@ -266,6 +283,13 @@ impl CommandService<'_> {
         }
         if self.shutdown.load(Ordering::Relaxed) {
             return Answer::Now(Abort::shutdown().response());
+        }
+        if self.sequences.is_active() {
+            let s = self.sequences.status();
+            return Answer::Now(Abort::busy_with_sequence(s.entry, s.entries).response());
+        }
+        if kind == CommandKind::SequenceRun {
+            return Answer::Now(self.accept_sequence(cmd));
         }
         let names = cmd.base_names();
         let count_ok = match kind {
@@ -287,13 +311,6 @@ impl CommandService<'_> {
                 .response(),
             );
         }
-        if self.planning.is_some() {
-            return Answer::Now(Abort::busy_with_goal().response());
-        }
-        let snapshot = match self.ready_for_goal() {
-            Ok(s) => s,
-            Err(refusal) => return Answer::Now(refusal.response()),
-        };
         let planner = self.planner();
         let mut targets = Vec::with_capacity(names.len());
         for name in names {
@@ -302,16 +319,38 @@ impl CommandService<'_> {
                 Err(e) => return Answer::Now(Abort::bad_request(e).response()),
             }
         }
+        match self.start_goal(kind, targets, false) {
+            Ok(()) => Answer::Later,
+            Err(refusal) => Answer::Now(refusal.response()),
+        }
+    }
+
+    /// The one gate of a goal, a client's or a sequence entry's: refused unless the
+    /// arm is ready for one; else handed to the planning worker (the answer comes
+    /// when the plan is done).
+    fn start_goal(
+        &mut self,
+        kind: CommandKind,
+        targets: Vec<usize>,
+        from_sequence: bool,
+    ) -> Result<(), Box<Abort>> {
+        if self.planning.is_some() {
+            return Err(Box::new(Abort::busy_with_goal()));
+        }
+        let snapshot = self.ready_for_goal()?;
+        let names = targets
+            .iter()
+            .map(|&b| self.base_name(b as i32))
+            .collect::<Vec<_>>()
+            .join(" ");
         let request = PlanRequest {
             stance: snapshot.stance,
             q: snapshot.q,
             targets,
         };
         if let Err(e) = self.worker.plan(request) {
-            return Answer::Now(Abort::plan_refused(e).response());
+            return Err(Box::new(Abort::plan_refused(e)));
         }
-        let list: Vec<&str> = names.iter().map(|n| n.as_str()).collect();
-        let names = list.join(" ");
         if self.config.log_events {
             eprintln!("armd: planning {} {names}", kind_name(kind));
         }
@@ -321,8 +360,77 @@ impl CommandService<'_> {
             stance: snapshot.stance,
             request: None,
             stopped: false,
+            from_sequence,
         });
-        Answer::Later
+        Ok(())
+    }
+
+    /// `armctl sequence run`: takes the sequence if the arm is ready for a goal and
+    /// every entry names a base of the world; the runner then feeds its entries to
+    /// [`Self::start_goal`] one by one.
+    fn accept_sequence(&mut self, cmd: &Command) -> CommandResponse {
+        if self.planning.is_some() {
+            return Abort::busy_with_goal().response();
+        }
+        if let Err(refusal) = self.ready_for_goal() {
+            return refusal.response();
+        }
+        let entries = match Sequence::from_wire(&cmd.sequence, &self.planner()) {
+            Ok(entries) => entries,
+            Err(e) => return Abort::bad_request(format_args!("sequence refused: {e}")).response(),
+        };
+        self.goals_issued += 1;
+        let id = goal_id::goal_id(self.config.incarnation, self.goals_issued);
+        self.sequences.start(
+            id,
+            cmd.sequence.name.as_str(),
+            cmd.sequence.entries,
+            entries,
+            &self.config.world,
+        );
+        self.note_goal(
+            id,
+            "accepted",
+            format!("sequence {}", cmd.sequence.name.as_str()),
+        );
+        CommandResponse::accepted(id)
+    }
+
+    /// Moves the running sequence on: starts its next goal when the one before has
+    /// ended, and keeps its record and log.
+    fn run_sequence(&mut self) {
+        if self.planning.is_none() && !self.worker.is_planning() {
+            if let Some(order) = self.sequences.next_order(Instant::now()) {
+                if let Err(refusal) = self.start_goal(order.kind, order.targets, true) {
+                    self.sequences.goal_refused(*refusal);
+                }
+            }
+        }
+        self.take_sequence_record();
+    }
+
+    /// Writes the sequence record when it changed, and logs what the runner said.
+    fn take_sequence_record(&mut self) {
+        if self.config.log_events {
+            for line in self.sequences.said() {
+                eprintln!("{line}");
+            }
+        } else {
+            self.sequences.said();
+        }
+        if !self.config.record_stance {
+            return;
+        }
+        if let Some(record) = self.sequences.record() {
+            if let Err(e) = sequence_record::write(&self.config.instance, &record) {
+                if self.config.log_events {
+                    eprintln!(
+                        "armd: cannot write the sequence record {}: {e}; a daemon that replaces this one may not say the sequence was interrupted",
+                        sequence_record::path(&self.config.instance).display()
+                    );
+                }
+            }
+        }
     }
 
     /// The loop's newest state if a goal may start from it; else why not.
@@ -397,6 +505,20 @@ impl CommandService<'_> {
                 OutcomeCode::Rejected.name(),
                 format!("{asked}: {}", response.reason),
             );
+        }
+        if planning.from_sequence {
+            if response.accepted == 0 {
+                self.sequences.goal_refused(Abort {
+                    cause: response.cause().unwrap_or(AbortCause::NoOutcome),
+                    reason: response.reason,
+                });
+            } else {
+                self.sequences.goal_accepted(response.goal_id);
+                // A stop while it was planned ended it at once.
+                if let Some(end) = self.last_end.filter(|e| e.goal_id == response.goal_id) {
+                    self.sequences.goal_finished(&end);
+                }
+            }
         }
         if let Some(request) = planning.request {
             let _ = request.answer(response);
@@ -545,6 +667,8 @@ impl CommandService<'_> {
             if self.config.log_events {
                 eprintln!("armd: emergency stop requested");
             }
+            self.sequences
+                .end_for(Abort::emergency_stop(EmergencyStopSource::Command.name()));
             return CommandResponse::accepted(0);
         }
         self.refresh();
@@ -579,8 +703,11 @@ impl CommandService<'_> {
         let Some(s) = self.latest else {
             return Abort::loop_not_started().response();
         };
-        if s.goal_id.is_some() || self.handoff.goal_busy.load(Ordering::Acquire) {
-            return Abort::jog_refused("a goal is running; stop it first").response();
+        if s.goal_id.is_some()
+            || self.handoff.goal_busy.load(Ordering::Acquire)
+            || self.sequences.is_active()
+        {
+            return Abort::jog_refused("a goal or a sequence is running; stop it first").response();
         }
         if s.estop != EmergencyStopState::Clear {
             return Abort::jog_refused(
@@ -669,6 +796,7 @@ impl CommandService<'_> {
                         );
                     }
                     self.last_end = Some(end);
+                    self.sequences.goal_finished(&end);
                     self.note_goal(
                         end.goal_id,
                         end.outcome.name(),
@@ -798,7 +926,26 @@ impl CommandService<'_> {
             jog_moved_ns: s.jog_latency.1,
             jog_stop: s.jog_stop,
             latch_health: s.latch_health,
+            sequence: self.sequences.status(),
         })
+    }
+}
+
+/// The runner a daemon starts with: one that says the sequence a daemon before it was
+/// running was interrupted, if its record says one was under way; runs nothing.
+fn remembered_sequence(config: &DaemonConfig) -> SequenceRunner {
+    if !config.record_stance {
+        return SequenceRunner::new();
+    }
+    match sequence_record::read(&config.instance) {
+        Ok(Some(record)) if record.under_way => SequenceRunner::interrupted(&record),
+        Ok(_) => SequenceRunner::new(),
+        Err(e) => {
+            if config.log_events {
+                eprintln!("armd: {e}; it is ignored (no sequence is resumed either way)");
+            }
+            SequenceRunner::new()
+        }
     }
 }
 
@@ -825,5 +972,7 @@ fn kind_name(kind: CommandKind) -> &'static str {
         CommandKind::EmergencyStopRelease => "estop --release",
         CommandKind::JogJoint => "jog joint",
         CommandKind::JogCartesian => "jog cartesian",
+        CommandKind::SequenceRun => "sequence run",
+        CommandKind::Proceed => "proceed",
     }
 }
