@@ -17,6 +17,8 @@ mod offline;
 mod plan_commands;
 mod record_convert;
 mod replay;
+mod sequence_commands;
+mod sequence_file;
 mod status_view;
 mod tracking_report;
 mod view;
@@ -98,6 +100,11 @@ enum Command {
     /// own fault (a driver's drive fault: fault reset and enable where the arm is).
     /// Exits 1 unless the fault is cleared.
     Reset(goal_commands::Connection),
+    /// A sequence file of steps, walks, waits and checkpoints: `check` dry-runs it
+    /// with the daemon's planner (nothing moves), `run` hands it to the daemon.
+    Sequence(sequence_commands::SequenceArgs),
+    /// Go on from the checkpoint the daemon's sequence holds at.
+    Proceed(goal_commands::Connection),
     /// Walk two steps (first base to second to third) with armd and armsim in this process.
     Demo(demo::DemoArgs),
     /// Latency benchmarks beside baselines measured in the same run.
@@ -189,6 +196,14 @@ fn main() {
         Command::Reset(mut c) => {
             c.instance = daemon();
             report(goal_commands::reset(&c))
+        }
+        Command::Sequence(mut args) => {
+            args.instance = daemon();
+            report(sequence_commands::run(&args))
+        }
+        Command::Proceed(mut c) => {
+            c.instance = daemon();
+            report(sequence_commands::proceed(&c))
         }
         Command::Replay(args) => report(replay::run(&args)),
         Command::RecordConvert(args) => report(record_convert::run(&args, &daemon())),

@@ -309,7 +309,7 @@ fn print_route(json_out: bool, planner: &Planner, from: &str, to: &str, r: &Rout
     }
 }
 
-fn what_is_near(planner: &Planner, c: &Clearance) -> String {
+pub(crate) fn what_is_near(planner: &Planner, c: &Clearance) -> String {
     format!("link {} to {}", c.link, planner.obstacle_name(c.obstacle))
 }
 
@@ -353,7 +353,7 @@ fn clearance_json(planner: &Planner, c: &Clearance) -> Value {
     json!({"distance_m": c.distance, "link": c.link, "obstacle": planner.obstacle_name(c.obstacle)})
 }
 
-fn step_json(planner: &Planner, s: &StepPlan) -> Value {
+pub(crate) fn step_json(planner: &Planner, s: &StepPlan) -> Value {
     let world = planner.world;
     let mut phases = Vec::new();
     if let (Some(r), Some(c)) = (s.retreat, s.clearance.retreat) {

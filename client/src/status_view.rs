@@ -66,6 +66,7 @@ pub fn to_json(s: &Status) -> Value {
             .then(|| inchworm_daemon::records::stance_record::adopted_from(s.stance_record_unix_s)),
         "drives": drives_json(s),
         "latch_health": s.latch_health.iter().map(latch_health_json).collect::<Vec<_>>(),
+        "sequence": crate::sequence_commands::sequence_json(&s.sequence),
         "daemon_incarnation": format!("{:016x}", s.daemon_incarnation),
         "goal": {
             "active": s.goal_active != 0,
@@ -303,6 +304,9 @@ pub fn to_text(instance: &str, s: &Status) -> String {
     }
     if !s.jog_stop.is_empty() {
         out += &format!("  last jog stopped: {}\n", s.jog_stop);
+    }
+    if let Some(line) = crate::sequence_commands::sequence_text(&s.sequence) {
+        out += &line;
     }
     out += &backend_line(s);
     if s.stance_record_unix_s != 0 {

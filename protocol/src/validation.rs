@@ -381,6 +381,14 @@ impl Status {
             payload: "status",
             source,
         })?;
+        self.sequence
+            .state()
+            .map(|_| ())
+            .and_then(|()| crate::AbortCause::try_from(self.sequence.cause).map(|_| ()))
+            .map_err(|source| ReportError::Code {
+                payload: "status",
+                source,
+            })?;
         for health in &self.latch_health {
             health.hold_result().map_err(|source| ReportError::Code {
                 payload: "status",
