@@ -12,11 +12,9 @@ use crate::goal_commands::{goal_call_timeout, Connection, GoalArgs};
 use crate::plan_commands::{self, PlanCommandError, Setup, Standing};
 use crate::sequence_file::{self, SequenceFileError};
 use clap::{Args, Subcommand};
-use inchworm_planner::sequence::{Rehearsal, RehearsalError, Sequence, SequenceEntry};
 use inchworm_planner::sequence::SequenceShapeError;
-use inchworm_protocol::{
-    goal_id, AbortCause, Command, SequenceState, SequenceStatus,
-};
+use inchworm_planner::sequence::{Rehearsal, RehearsalError, Sequence, SequenceEntry};
+use inchworm_protocol::{goal_id, AbortCause, Command, SequenceState, SequenceStatus};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -261,9 +259,15 @@ fn run_sequence(
     let end = follow(&mut link, id, Duration::from_secs_f64(goal.timeout), c.json)?;
     let succeeded = end.state() == Ok(SequenceState::Succeeded);
     if c.json {
-        println!("{}", json!({"accepted": true, "sequence_id": id, "sequence": sequence_json(&end)}));
+        println!(
+            "{}",
+            json!({"accepted": true, "sequence_id": id, "sequence": sequence_json(&end)})
+        );
     } else if succeeded {
-        println!("sequence {}: succeeded ({} entries)", sequence.name, end.entries);
+        println!(
+            "sequence {}: succeeded ({} entries)",
+            sequence.name, end.entries
+        );
     } else {
         println!(
             "sequence {}: {}: {}",
@@ -330,7 +334,10 @@ pub fn proceed(c: &Connection) -> Result<i32, LinkError> {
             json!({"accepted": r.is_accepted(), "sequence_id": r.goal_id, "cause": AbortCause::describe(r.cause), "reason": r.reason.as_str()})
         );
     } else if r.is_accepted() {
-        println!("proceed: sequence {} goes on from its checkpoint", r.goal_id);
+        println!(
+            "proceed: sequence {} goes on from its checkpoint",
+            r.goal_id
+        );
     } else {
         println!("proceed refused: {}", r.reason);
     }

@@ -125,11 +125,9 @@ pub fn parse(
         };
         entries.push(match spanned.into_inner() {
             EntryForm::Step(b) => SequenceEntry::Step(base(&b)?),
-            EntryForm::Walk(bs) => SequenceEntry::Walk(
-                bs.iter()
-                    .map(|b| base(b))
-                    .collect::<Result<Vec<_>, _>>()?,
-            ),
+            EntryForm::Walk(bs) => {
+                SequenceEntry::Walk(bs.iter().map(|b| base(b)).collect::<Result<Vec<_>, _>>()?)
+            }
             EntryForm::WalkTo(b) => SequenceEntry::WalkTo(base(&b)?),
             EntryForm::Wait(s) => SequenceEntry::Wait(s),
             EntryForm::Checkpoint(label) => SequenceEntry::Checkpoint(label),
@@ -195,7 +193,10 @@ mod tests {
             other => panic!("{other}"),
         }
         let e = parsed("speed = 2\n[[entry]]\nstep = \"wall\"\n").unwrap_err();
-        assert!(matches!(e, SequenceFileError::Syntax { line: Some(1), .. }), "{e}");
+        assert!(
+            matches!(e, SequenceFileError::Syntax { line: Some(1), .. }),
+            "{e}"
+        );
     }
 
     #[test]
@@ -233,14 +234,24 @@ mod tests {
             ),
             "{e}"
         );
-        assert!(e.to_string().starts_with("t.toml:3: entry 2: a wait of -2 s"), "{e}");
+        assert!(
+            e.to_string()
+                .starts_with("t.toml:3: entry 2: a wait of -2 s"),
+            "{e}"
+        );
     }
 
     #[test]
     fn an_empty_or_too_long_sequence_is_refused() {
         let e = parsed("name = \"nothing\"\n").unwrap_err();
         assert!(
-            matches!(e, SequenceFileError::Shape { source: SequenceShapeError::Empty, .. }),
+            matches!(
+                e,
+                SequenceFileError::Shape {
+                    source: SequenceShapeError::Empty,
+                    ..
+                }
+            ),
             "{e}"
         );
         let long = "[[entry]]\nwait = 0\n".repeat(33);
