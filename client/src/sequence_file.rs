@@ -61,7 +61,7 @@ pub enum SequenceFileError {
         entry: usize,
         line: usize,
         #[source]
-        source: PlanError,
+        source: Box<PlanError>,
     },
     #[error("{path}{}: {source}", at_line(*line))]
     Shape {
@@ -120,7 +120,7 @@ pub fn parse(
                     path: path.to_string(),
                     entry: i + 1,
                     line: lines[i],
-                    source,
+                    source: Box::new(source),
                 })
         };
         entries.push(match spanned.into_inner() {
@@ -207,9 +207,12 @@ mod tests {
             SequenceFileError::Base {
                 entry,
                 line,
-                source: PlanError::UnknownBase { name, .. },
+                source,
                 ..
             } => {
+                let PlanError::UnknownBase { name, .. } = source.as_ref() else {
+                    panic!("{e}");
+                };
                 assert_eq!((*entry, *line), (2, 4), "{e}");
                 assert_eq!(name, "roof");
             }

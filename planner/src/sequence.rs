@@ -110,7 +110,7 @@ pub struct RehearsalError {
     /// The entry for people.
     pub what: String,
     #[source]
-    pub source: EntryPlanError,
+    pub source: Box<EntryPlanError>,
 }
 
 /// One entry as rehearsed: its steps (none for a wait or a checkpoint).
@@ -360,7 +360,7 @@ impl Planner<'_> {
             let refused = |source: EntryPlanError| RehearsalError {
                 entry: i + 1,
                 what: entry.describe(self.world),
-                source,
+                source: Box::new(source),
             };
             let steps: Vec<StepPlan> = match entry {
                 SequenceEntry::Step(b) => {
@@ -463,7 +463,7 @@ mod tests {
         assert_eq!(e.what, "step floor");
         assert!(
             matches!(
-                e.source,
+                *e.source,
                 EntryPlanError::Plan(PlanError::OccupiedBySupport { .. })
             ),
             "{e}"

@@ -703,11 +703,11 @@ impl CommandService<'_> {
         let Some(s) = self.latest else {
             return Abort::loop_not_started().response();
         };
-        if s.goal_id.is_some()
-            || self.handoff.goal_busy.load(Ordering::Acquire)
-            || self.sequences.is_active()
-        {
-            return Abort::jog_refused("a goal or a sequence is running; stop it first").response();
+        if s.goal_id.is_some() || self.handoff.goal_busy.load(Ordering::Acquire) {
+            return Abort::jog_refused("a goal is running; stop it first").response();
+        }
+        if self.sequences.is_active() {
+            return Abort::jog_refused("a sequence is running; `armctl stop` ends it").response();
         }
         if s.estop != EmergencyStopState::Clear {
             return Abort::jog_refused(

@@ -252,8 +252,9 @@ impl SequenceRunner {
         }
     }
 
-    /// `armctl proceed`: goes on from the checkpoint held at.
-    pub fn proceed(&mut self) -> Result<(), Abort> {
+    /// `armctl proceed`: goes on from the checkpoint held at. (The refusal is boxed:
+    /// an [`Abort`] carries its text inline.)
+    pub fn proceed(&mut self) -> Result<(), Box<Abort>> {
         match &self.run {
             Some(run) if run.stage == Stage::Checkpoint => {
                 let line = format!(
@@ -265,9 +266,9 @@ impl SequenceRunner {
                 self.advance();
                 Ok(())
             }
-            _ => Err(Abort::not_at_checkpoint(SequenceState::describe(
+            _ => Err(Box::new(Abort::not_at_checkpoint(SequenceState::describe(
                 self.shown.state,
-            ))),
+            )))),
         }
     }
 
