@@ -399,7 +399,7 @@ impl CommandService<'_> {
     /// Moves the running sequence on: starts its next goal when the one before has
     /// ended, and keeps its record and log.
     fn run_sequence(&mut self) {
-        if self.planning.is_none() && !self.worker.is_planning() {
+        if self.planning.is_none() && !self.worker.is_planning() && self.loop_is_idle() {
             if let Some(order) = self.sequences.next_order(Instant::now()) {
                 if let Err(refusal) = self.start_goal(order.kind, order.targets, true) {
                     self.sequences.goal_refused(*refusal);
@@ -409,7 +409,17 @@ impl CommandService<'_> {
         self.take_sequence_record();
     }
 
-    /// Writes the sequence record when it changed, and logs what the runner said.
+    /// The loop has no goal, handed over or running, in its newest snapshot (a goal's
+    /// end can reach this thread before the snapshot that shows the loop idle).
+    fn loop_is_idle(&mut self) -> bool {
+        self.refresh();
+        !self.handoff.goal_busy.load(Ordering::Acquire)
+            && self.latest.is_some_and(|s| s.goal_id.is_none())
+    }
+
+    /// Writes the sequence record when it changed, and logs what the runner said. Once
+    /// the daemon is leaving, a sequence that ends is not recorded as ended: the record
+    /// keeps the entry it was under way in, so the next daemon says it was interrupted.
     fn take_sequence_record(&mut self) {
         if self.config.log_events {
             for line in self.sequences.said() {
@@ -422,6 +432,9 @@ impl CommandService<'_> {
             return;
         }
         if let Some(record) = self.sequences.record() {
+            if !record.under_way && self.shutdown.load(Ordering::Acquire) {
+                return;
+            }
             if let Err(e) = sequence_record::write(&self.config.instance, &record) {
                 if self.config.log_events {
                     eprintln!(
