@@ -65,14 +65,20 @@ fn path_str(p: &Path) -> &str {
     p.to_str().unwrap()
 }
 
+/// The newest run under `out`, its walk invariants checked on every row.
+fn checked_run(out: &Path) -> Telemetry {
+    let t = Telemetry::read(&latest_run(out).join("telemetry.csv"));
+    let model = ArmModel::preset("default").unwrap();
+    let world = World::preset("default").unwrap();
+    assert_walk_invariants(&t, &model, &world, 1000.0);
+    t
+}
+
 /// Terminates armd and checks the walk invariants on every row of its run.
 fn finish(station: &mut Station) -> (Telemetry, String) {
     let (exit, stderr) = station.terminate_daemon();
     assert!(exit.success(), "{stderr}");
-    let t = Telemetry::read(&latest_run(&station.out_dir).join("telemetry.csv"));
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
-    assert_walk_invariants(&t, &model, &world, 1000.0);
+    let t = checked_run(&station.out_dir);
     remove_records(station);
     (t, stderr)
 }
@@ -266,6 +272,9 @@ fn a_restarted_daemon_says_the_sequence_was_interrupted_and_moves_nothing() {
     let armd = station.armd.take().unwrap();
     armd.signal(libc::SIGKILL);
     let _ = armd.wait_with_output(Duration::from_secs(10));
+    // The killed daemon's rows are whole and keep the invariants.
+    let first = checked_run(out.path());
+    assert!(!first.is_empty());
 
     let second = tempfile::tempdir().unwrap();
     station.armd = Some(station.spawn_armd(second.path()));
@@ -300,6 +309,34 @@ fn a_restarted_daemon_says_the_sequence_was_interrupted_and_moves_nothing() {
     );
     let proceed = station.armctl(&["proceed"], LONG);
     assert!(!proceed.status.success());
+    let (t, _) = finish(&mut station);
+    assert_still(&t);
+}
+
+#[test]
+fn a_daemon_told_to_exit_mid_sequence_leaves_it_interrupted_for_the_next() {
+    let out = tempfile::tempdir().unwrap();
+    let mut station = Station::start("seqterm", "default", "default", out.path());
+    let file = write_sequence(out.path(), "walk.toml", WITH_CHECKPOINT);
+    let run = station.armctl(
+        &["sequence", "run", path_str(&file), "--no-wait", "--json"],
+        LONG,
+    );
+    assert_eq!(json_of(&run)["accepted"], true);
+    // SIGTERM while the first step moves: its goal ends `shutdown`, and so does the
+    // sequence, but the record keeps it under way.
+    station.wait_status(LONG, |s| s["phase"] == "transfer");
+    let (exit, _) = station.terminate_daemon();
+    assert!(exit.success());
+    checked_run(out.path());
+    let second = tempfile::tempdir().unwrap();
+    station.armd = Some(station.spawn_armd(second.path()));
+    station.out_dir = second.path().to_path_buf();
+    let status = station.wait_status(LONG, |s| s["phase"] == "idle");
+    let q = &status["sequence"];
+    println!("after SIGTERM and a restart: {q}");
+    assert_eq!(q["state"], "interrupted", "{status}");
+    assert_eq!(q["entry"], 1, "{q}");
     let (t, _) = finish(&mut station);
     assert_still(&t);
 }
