@@ -399,7 +399,10 @@ impl CommandService<'_> {
     /// Moves the running sequence on: starts its next goal when the one before has
     /// ended, and keeps its record and log.
     fn run_sequence(&mut self) {
-        if self.planning.is_none() && !self.worker.is_planning() && self.loop_is_idle() {
+        if self.shutdown.load(Ordering::Acquire) {
+            // No entry starts once the daemon is leaving (as no client's goal does).
+            self.sequences.end_for(Abort::shutdown());
+        } else if self.planning.is_none() && !self.worker.is_planning() && self.loop_is_idle() {
             if let Some(order) = self.sequences.next_order(Instant::now()) {
                 if let Err(refusal) = self.start_goal(order.kind, order.targets, true) {
                     self.sequences.goal_refused(*refusal);
