@@ -311,33 +311,34 @@ impl CommandService<'_> {
                 .response(),
             );
         }
-        let planner = self.planner();
-        let mut targets = Vec::with_capacity(names.len());
-        for name in names {
-            match planner.resolve(name.as_str()) {
-                Ok(i) => targets.push(i),
-                Err(e) => return Answer::Now(Abort::bad_request(e).response()),
-            }
-        }
-        match self.start_goal(kind, targets, false) {
+        let resolve = |planner: &Planner| {
+            names
+                .iter()
+                .map(|name| planner.resolve(name.as_str()))
+                .collect::<Result<Vec<usize>, PlanError>>()
+                .map_err(|e| Box::new(Abort::bad_request(e)))
+        };
+        match self.start_goal(kind, resolve, false) {
             Ok(()) => Answer::Later,
             Err(refusal) => Answer::Now(refusal.response()),
         }
     }
 
     /// The one gate of a goal, a client's or a sequence entry's: refused unless the
-    /// arm is ready for one; else handed to the planning worker (the answer comes
-    /// when the plan is done).
+    /// arm is ready for one (busy before anything else, as while a goal runs); then
+    /// its bases (`targets`, resolved by the planner); then handed to the planning
+    /// worker (the answer comes when the plan is done).
     fn start_goal(
         &mut self,
         kind: CommandKind,
-        targets: Vec<usize>,
+        targets: impl FnOnce(&Planner) -> Result<Vec<usize>, Box<Abort>>,
         from_sequence: bool,
     ) -> Result<(), Box<Abort>> {
         if self.planning.is_some() {
             return Err(Box::new(Abort::busy_with_goal()));
         }
         let snapshot = self.ready_for_goal()?;
+        let targets = targets(&self.planner())?;
         let names = targets
             .iter()
             .map(|&b| self.base_name(b as i32))
@@ -404,7 +405,8 @@ impl CommandService<'_> {
             self.sequences.end_for(Abort::shutdown());
         } else if self.planning.is_none() && !self.worker.is_planning() && self.loop_is_idle() {
             if let Some(order) = self.sequences.next_order(Instant::now()) {
-                if let Err(refusal) = self.start_goal(order.kind, order.targets, true) {
+                let targets = order.targets;
+                if let Err(refusal) = self.start_goal(order.kind, |_| Ok(targets), true) {
                     self.sequences.goal_refused(*refusal);
                 }
             }
