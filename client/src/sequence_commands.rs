@@ -8,13 +8,15 @@
 //! then hands the sequence to the daemon, which owns it from then on: armctl only
 //! follows the status, and may go away.
 use crate::daemon_link::{DaemonLink, LinkError};
-use crate::goal_commands::{goal_call_timeout, Connection, GoalArgs};
+use crate::goal_commands::{Connection, GoalArgs};
 use crate::plan_commands::{self, PlanCommandError, Setup, Standing};
 use crate::sequence_file::{self, SequenceFileError};
 use clap::{Args, Subcommand};
 use inchworm_planner::sequence::SequenceShapeError;
 use inchworm_planner::sequence::{Rehearsal, RehearsalError, Sequence, SequenceEntry};
-use inchworm_protocol::{goal_id, AbortCause, Command, SequenceState, SequenceStatus};
+use inchworm_protocol::{
+    goal_call_timeout, goal_id, AbortCause, Command, SequenceState, SequenceStatus,
+};
 use serde_json::{json, Value};
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
