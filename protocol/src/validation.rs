@@ -312,7 +312,9 @@ impl Command {
             | CommandKind::EmergencyStop
             | CommandKind::EmergencyStopRelease
             | CommandKind::JogJoint
-            | CommandKind::JogCartesian => count == 0,
+            | CommandKind::JogCartesian
+            | CommandKind::SequenceRun
+            | CommandKind::Proceed => count == 0,
         };
         if !fits {
             return Err(CommandError::BaseCount {
@@ -395,6 +397,14 @@ impl Status {
             payload: "status",
             source,
         })?;
+        self.sequence
+            .state()
+            .map(|_| ())
+            .and_then(|()| crate::AbortCause::try_from(self.sequence.cause).map(|_| ()))
+            .map_err(|source| ReportError::Code {
+                payload: "status",
+                source,
+            })?;
         for health in &self.latch_health {
             health.hold_result().map_err(|source| ReportError::Code {
                 payload: "status",
