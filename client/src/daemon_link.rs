@@ -154,19 +154,6 @@ impl DaemonLink {
         }
     }
 
-    /// Waits until the daemon's loop runs (see [`Status::loop_running`]), at most `limit`;
-    /// returns the newest status either way, so the caller can say what it waits for.
-    pub fn wait_until_running(&mut self, limit: Duration) -> Result<Status, LinkError> {
-        let start = Instant::now();
-        loop {
-            let status = self.status(limit)?;
-            if status.loop_running() || start.elapsed() >= limit {
-                return Ok(status);
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
-    }
-
     /// Follows the daemon's status until goal `goal_id` ends; `on_status` sees every new status.
     pub fn wait_for_goal(
         &mut self,

@@ -6,10 +6,11 @@
 //! switched off, a free end's is); the brakes engage at rest and the backend holds
 //! there; a release then a reset clear it; and the next step plans from where the
 //! arm stands and is walked to its end.
-use inchworm_backend::{ActiveDriver, BackendSetup, Driver, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, SimulatorQueries};
 use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::emergency_stop::{EmergencyStop, EstopRefusal, EstopReset};
 use inchworm_daemon::r#loop::step_machine::StepMachine;
+use inchworm_hosting::active_driver;
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
@@ -40,11 +41,7 @@ impl Arm {
         let model = ArmModel::preset("default").unwrap();
         let world = World::preset("default").unwrap();
         let q0 = JointVector::from_column_slice(&world.home);
-        let backend = Driver::new(KinematicBackend::new())
-            .start(
-                BackendSetup::at_world_start(model.clone(), world.clone()),
-                0,
-            )
+        let backend = active_driver(KinematicBackend::new(), &model, &world, 0)
             .expect("configure and activate");
         let machine = StepMachine::new(
             &model,

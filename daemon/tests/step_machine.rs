@@ -1,9 +1,10 @@
 //! The step state machine driven tick by tick against the kinematic backend
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
-use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
+use inchworm_backend::SimulatorQueries;
 use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
+use inchworm_hosting::active_driver;
 use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
@@ -49,11 +50,7 @@ fn run_walk_stopping(
         .plan_walk(stance, q0, targets)
         .expect("the default walk plans");
 
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), sim_world.clone()),
-            0,
-        )
+    let mut backend = active_driver(KinematicBackend::new(), &model, &sim_world, 0)
         .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine
@@ -219,12 +216,8 @@ fn first_step(model: &ArmModel) -> (World, StepTuning, Stance, JointVector, Walk
 fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
     let model = ArmModel::preset("default").unwrap();
     let (world, tuning, stance, q0, plan) = first_step(&model);
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), world.clone()),
-            0,
-        )
-        .expect("configure and activate");
+    let mut backend =
+        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
@@ -311,12 +304,8 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         slowed < 1.0,
         "precondition: 200 kg slows the step ({slowed})"
     );
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), world.clone()),
-            0,
-        )
-        .expect("configure and activate");
+    let mut backend =
+        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
@@ -512,12 +501,8 @@ fn hold_run(
     let model = ArmModel::preset("default").unwrap();
     let (world, tuning, stance, q0, plan) = first_step(&model);
     let support = Chain::new(&model, ArmEnd::End0);
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), world.clone()),
-            0,
-        )
-        .expect("configure and activate");
+    let mut backend =
+        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
     let mut measured = backend.read();

@@ -13,8 +13,8 @@
 //! Each case runs its own daemon, so its counts are its own.
 use inchworm_daemon::records::latency::Figure;
 use inchworm_daemon::rt::rt_allocator::PoolingAllocator;
-use inchworm_daemon::rt::rt_settings::RtRequest;
-use inchworm_daemon::{DaemonConfig, DaemonError, DaemonReport, OutDir};
+use inchworm_daemon::{DaemonReport, OutDir};
+use inchworm_hosting::{HostedBackend, HostedStation, StationSpec};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{
     Command, CommandClient, FaultCode, Feedback, Node, OutcomeCode, Reason, Setpoint,
@@ -22,13 +22,15 @@ use inchworm_protocol::{
 };
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 #[global_allocator]
 static ALLOCATOR: PoolingAllocator = PoolingAllocator;
 
 type Stop = Arc<AtomicBool>;
+
+/// The simulator every case but the scripted one hosts.
+const SIMULATOR: &str = "kinematic";
 
 fn presets() -> (ArmModel, World) {
     (
@@ -37,27 +39,9 @@ fn presets() -> (ArmModel, World) {
     )
 }
 
-fn start_sim(instance: &str) -> (JoinHandle<()>, Stop) {
-    let (model, world) = presets();
-    let cfg = inchworm_backend::RunConfig {
-        instance: instance.to_string(),
-        arm: model,
-        world,
-        wait: inchworm_backend::WaitMode::Event,
-    };
-    let stop = Stop::default();
-    let flag = stop.clone();
-    let sim = std::thread::spawn(move || {
-        inchworm_backend::run(cfg, inchworm_sim::KinematicBackend::new(), &flag)
-            .expect("simulator ran");
-    });
-    (sim, stop)
-}
-
-/// A daemon on its own thread, and a client of it.
+/// A hosted daemon (and simulator, unless the test plays the backend), and a client of it.
 struct Daemon {
-    handle: JoinHandle<Result<DaemonReport, DaemonError>>,
-    stop: Stop,
+    station: HostedStation,
     client: CommandClient,
     status: TopicSubscriber<Status>,
     _out: tempfile::TempDir,
@@ -65,46 +49,41 @@ struct Daemon {
 }
 
 impl Daemon {
+    /// The daemon and the kinematic simulator on `instance`, once the loop runs.
     fn start(instance: &str) -> Daemon {
+        Daemon::hosting(instance, HostedBackend::Simulator(SIMULATOR.into()))
+    }
+
+    /// The daemon with `backend` on `instance`, once the loop runs.
+    fn hosting(instance: &str, backend: HostedBackend) -> Daemon {
         let (model, world) = presets();
         let out = tempfile::tempdir().unwrap();
-        let mut cfg = DaemonConfig::new(instance, model, world);
-        cfg.out_dir = OutDir::Exactly(out.path().to_path_buf());
-        cfg.log_events = false;
-        cfg.rt = RtRequest {
-            fifo_priority: None,
-            lock_memory: false,
-            ..RtRequest::default()
-        };
-        let stop = Stop::default();
-        let flag = stop.clone();
-        let handle = std::thread::spawn(move || inchworm_daemon::run(cfg, flag));
+        let mut spec = StationSpec::new(instance, model, world);
+        spec.backend = backend;
+        spec.out_dir = Some(OutDir::Exactly(out.path().to_path_buf()));
+        let station = HostedStation::start(spec).expect("the station started");
         let node = Node::open(instance).unwrap();
         let client = CommandClient::open(&node).unwrap();
         let status = TopicSubscriber::<Status>::open(&node).unwrap();
-        // armd answers while it waits for its backend: ready once its loop runs.
-        let start = Instant::now();
-        while !client.daemon_present()
-            || !status
-                .latest()
-                .ok()
-                .flatten()
-                .is_some_and(|s| s.loop_running())
-        {
-            assert!(
-                start.elapsed() < Duration::from_secs(60),
-                "daemon did not start"
-            );
-            std::thread::sleep(Duration::from_millis(20));
-        }
         Daemon {
-            handle,
-            stop,
+            station,
             client,
             status,
             _out: out,
             _node: node,
         }
+    }
+
+    /// The simulator goes: its loop ends and its ports close.
+    fn stop_simulator(&mut self) {
+        self.station.stop_backend().expect("the simulator ran");
+    }
+
+    /// A new simulator incarnation on the same instance.
+    fn restart_simulator(&mut self) {
+        self.station
+            .start_backend(SIMULATOR)
+            .expect("the simulator started");
     }
 
     fn step(&self, base: &str) -> u64 {
@@ -134,8 +113,10 @@ impl Daemon {
     }
 
     fn finish(self) -> DaemonReport {
-        self.stop.store(true, Ordering::SeqCst);
-        self.handle.join().unwrap().expect("daemon ran")
+        self.station
+            .stop()
+            .expect("daemon and simulator ran")
+            .daemon
     }
 }
 
@@ -174,15 +155,12 @@ fn assert_no_system_allocation(
 fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
     inchworm_protocol::set_log_level_quiet();
     let instance = format!("t{}-zero-alloc-walk", std::process::id());
-    let (sim, sim_stop) = start_sim(&instance);
     let daemon = Daemon::start(&instance);
     for base in ["wall", "ceiling"] {
         let goal = daemon.step(base);
         assert_eq!(daemon.outcome(goal), OutcomeCode::Succeeded);
     }
     let report = daemon.finish();
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap();
 
     let ik_calls = report.loop_report.histograms.get(Figure::Ik).len();
     assert!(ik_calls >= 1_000, "only {ik_calls} ticks ran IK");
@@ -203,7 +181,6 @@ fn the_loop_thread_makes_no_system_allocation_through_a_whole_walk() {
 fn a_stop_in_the_middle_of_a_step_allocates_nothing() {
     inchworm_protocol::set_log_level_quiet();
     let instance = format!("t{}-zero-alloc-stop", std::process::id());
-    let (sim, sim_stop) = start_sim(&instance);
     let daemon = Daemon::start(&instance);
     std::thread::sleep(Duration::from_millis(600)); // past the warm-up
     let goal = daemon.step("wall");
@@ -215,8 +192,6 @@ fn a_stop_in_the_middle_of_a_step_allocates_nothing() {
     assert!(r.is_accepted(), "{}", r.reason);
     assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
     let report = daemon.finish();
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap();
     assert_no_system_allocation("stop", &report, 300, 0);
 }
 
@@ -224,14 +199,11 @@ fn a_stop_in_the_middle_of_a_step_allocates_nothing() {
 fn losing_the_backend_in_the_middle_of_a_step_allocates_nothing() {
     inchworm_protocol::set_log_level_quiet();
     let instance = format!("t{}-zero-alloc-loss", std::process::id());
-    let (sim, sim_stop) = start_sim(&instance);
-    let daemon = Daemon::start(&instance);
+    let mut daemon = Daemon::start(&instance);
     std::thread::sleep(Duration::from_millis(600)); // past the warm-up
     let goal = daemon.step("wall");
     std::thread::sleep(Duration::from_millis(800));
-    // The backend goes: its loop ends and its ports close.
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap();
+    daemon.stop_simulator();
     assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
     std::thread::sleep(Duration::from_millis(1_000)); // the loop runs on without feedback
     let report = daemon.finish();
@@ -291,7 +263,7 @@ fn refused_setpoints_and_a_backend_fault_allocate_nothing() {
             }
         })
     };
-    let daemon = Daemon::start(&instance);
+    let daemon = Daemon::hosting(&instance, HostedBackend::External);
     let start = Instant::now();
     while answered.load(Ordering::SeqCst) < SCRIPT_SETPOINTS {
         assert!(
@@ -332,8 +304,7 @@ fn backend_loss_restart_and_reset_allocate_nothing() {
     use inchworm_protocol::DaemonFault;
     inchworm_protocol::set_log_level_quiet();
     let instance = format!("t{}-zero-alloc-restart", std::process::id());
-    let (sim, sim_stop) = start_sim(&instance);
-    let daemon = Daemon::start(&instance);
+    let mut daemon = Daemon::start(&instance);
     let goal = daemon.step("wall");
     assert_eq!(daemon.outcome(goal), OutcomeCode::Succeeded);
 
@@ -342,15 +313,14 @@ fn backend_loss_restart_and_reset_allocate_nothing() {
     wait_for_status(&daemon.status, "the step moving", |s| {
         s.step_progress > 0.05
     });
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap();
+    daemon.stop_simulator();
     assert_eq!(daemon.outcome(goal), OutcomeCode::Aborted);
     wait_for_status(&daemon.status, "backend lost", |s| {
         s.fault() == Ok(DaemonFault::BackendLost)
     });
 
     // Restarted at the world's start: the daemon held end 1 on the wall as well.
-    let (sim, sim_stop) = start_sim(&instance);
+    daemon.restart_simulator();
     wait_for_status(&daemon.status, "latch mismatch", |s| {
         s.fault() == Ok(DaemonFault::LatchMismatch)
     });
@@ -364,8 +334,6 @@ fn backend_loss_restart_and_reset_allocate_nothing() {
     });
 
     let report = daemon.finish();
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap();
     assert_no_system_allocation("backend loss, restart and reset", &report, 1_000, 400);
 }
 
@@ -373,7 +341,6 @@ fn backend_loss_restart_and_reset_allocate_nothing() {
 fn jogs_a_deadman_hold_and_an_emergency_stop_allocate_nothing() {
     inchworm_protocol::set_log_level_quiet();
     let instance = format!("t{}-zero-alloc-jog", std::process::id());
-    let (sim, sim_stop) = start_sim(&instance);
     let daemon = Daemon::start(&instance);
     // Let the warm-up pass, so the jogs run in the steady state.
     std::thread::sleep(Duration::from_millis(800));
@@ -414,7 +381,5 @@ fn jogs_a_deadman_hold_and_an_emergency_stop_allocate_nothing() {
         s.jog_commands >= 41
     });
     let report = daemon.finish();
-    sim_stop.store(true, Ordering::SeqCst);
-    sim.join().unwrap();
     assert_no_system_allocation("jog and estop", &report, 3_000, 0);
 }

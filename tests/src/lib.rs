@@ -593,25 +593,17 @@ impl Station {
     }
 }
 
+/// armd's (and `armctl bench`'s) flags for no real-time settings: the hosting harness's,
+/// so a test station runs as a hosted one does, unprivileged and beside others.
+pub use inchworm_hosting::UNPRIVILEGED_ARMD_FLAGS;
+
 /// armd on `instance` with `world`, writing into `out_dir`, without real-time settings
 /// (tests run unprivileged and side by side), not waited for.
 pub fn spawn_armd(instance: &str, world: &str, out_dir: &Path) -> Running {
     let out = out_dir.to_str().expect("utf-8 path");
-    Running::spawn(
-        "armd",
-        armd(),
-        &[
-            "--instance",
-            instance,
-            "--world",
-            world,
-            "--out",
-            out,
-            "--rt-priority",
-            "0",
-            "--no-mlock",
-        ],
-    )
+    let mut args = vec!["--instance", instance, "--world", world, "--out", out];
+    args.extend(UNPRIVILEGED_ARMD_FLAGS);
+    Running::spawn("armd", armd(), &args)
 }
 
 /// The largest gap between the commanded and the measured joints in a status.

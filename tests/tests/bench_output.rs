@@ -2,7 +2,7 @@
 //! ratio is a finite number or null where documented, and the histogram files
 //! and the plot are written. No timing threshold: this machine's figures are
 //! whatever they are.
-use inchworm_tests::{armctl, run, text, unique_instance};
+use inchworm_tests::{armctl, run, text, unique_instance, UNPRIVILEGED_ARMD_FLAGS};
 use serde_json::Value;
 use std::time::Duration;
 
@@ -18,7 +18,7 @@ fn a_short_bench_reports_every_figure_with_finite_ratios_and_writes_its_files() 
     let out_dir = tempfile::tempdir().expect("temp dir");
     let out = out_dir.path().to_str().expect("utf-8 path");
     let instance = unique_instance("bench");
-    let args = [
+    let mut args = vec![
         "bench",
         "--duration",
         "1",
@@ -29,10 +29,8 @@ fn a_short_bench_reports_every_figure_with_finite_ratios_and_writes_its_files() 
         out,
         "--instance",
         &instance,
-        "--rt-priority",
-        "0",
-        "--no-mlock",
     ];
+    args.extend(UNPRIVILEGED_ARMD_FLAGS);
     let output = run(armctl(), &args, Duration::from_secs(240));
     assert!(
         output.status.success(),

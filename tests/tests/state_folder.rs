@@ -3,7 +3,7 @@
 //! owner; a stance record changed by hand refuses armd's start, naming the record
 //! and the check; the untouched record is adopted and said so.
 use inchworm_protocol::STATE_DIR_VARIABLE;
-use inchworm_tests::{armd, armsim, unique_instance, Running, Station};
+use inchworm_tests::{armd, armsim, unique_instance, Running, Station, UNPRIVILEGED_ARMD_FLAGS};
 use std::path::Path;
 use std::process::{Command, Stdio};
 use std::time::Duration;
@@ -18,13 +18,8 @@ fn run_with_state(
 ) -> (bool, String) {
     let mut args = vec!["--instance", instance];
     if name == "armd" {
-        args.extend([
-            "--out",
-            out.to_str().unwrap(),
-            "--rt-priority",
-            "0",
-            "--no-mlock",
-        ]);
+        args.extend(["--out", out.to_str().unwrap()]);
+        args.extend(UNPRIVILEGED_ARMD_FLAGS);
     }
     let child = Command::new(program)
         .args(&args)

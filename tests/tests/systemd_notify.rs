@@ -5,7 +5,7 @@
 //! deadlines) the watchdog is not pinged and `STATUS=` says why, then the pings resume;
 //! `STOPPING=1` on SIGTERM. The shipped unit files pass `systemd-analyze verify`.
 use inchworm_tests::debian_tool::debian_tool;
-use inchworm_tests::{armd, armsim, unique_instance, Running};
+use inchworm_tests::{armd, armsim, unique_instance, Running, UNPRIVILEGED_ARMD_FLAGS};
 use std::os::unix::net::UnixDatagram;
 use std::path::Path;
 use std::process::{Command, Stdio};
@@ -50,15 +50,8 @@ fn armd_says_ready_with_a_live_backend_and_pings_only_while_it_keeps_its_deadlin
     let instance = unique_instance("systemd_notify");
     let out = dir.path().join("out");
     let child = Command::new(armd)
-        .args([
-            "--instance",
-            &instance,
-            "--out",
-            out.to_str().unwrap(),
-            "--rt-priority",
-            "0",
-            "--no-mlock",
-        ])
+        .args(["--instance", &instance, "--out", out.to_str().unwrap()])
+        .args(UNPRIVILEGED_ARMD_FLAGS)
         .env("NOTIFY_SOCKET", &path)
         // Ping every 250 ms.
         .env("WATCHDOG_USEC", "500000")

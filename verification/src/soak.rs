@@ -12,12 +12,12 @@
 //! counted, never panics.
 use crate::phase_table::transition_allowed;
 use inchworm_backend::{
-    feedback_from, ActiveDriver, BackendIdentity, BackendSetup, Driver, MeasuredState,
-    SimulatorQueries,
+    feedback_from, ActiveDriver, BackendIdentity, MeasuredState, SimulatorQueries,
 };
 use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
 use inchworm_daemon::r#loop::supervision::{Action, GoalActivity, SetupFingerprints, Supervisor};
 use inchworm_daemon::DaemonConfig;
+use inchworm_hosting::{active_driver, StationSpec};
 use inchworm_kinematics::{ArmModel, JointState, JointVector, World, JOINTS};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
@@ -231,7 +231,7 @@ fn outcome_label(outcome: OutcomeCode, cause: AbortCause) -> String {
 
 impl Soak {
     pub fn new(model: ArmModel, world: World) -> Soak {
-        let config = DaemonConfig::new("soak", model.clone(), world.clone());
+        let config = StationSpec::new("soak", model.clone(), world.clone()).daemon_config();
         Soak {
             tuning: config.tuning,
             config,
@@ -268,11 +268,7 @@ impl Soak {
     }
 
     fn backend(&self, world: &World, now_ns: u64) -> ActiveDriver<KinematicArm> {
-        Driver::new(KinematicBackend::new())
-            .start(
-                BackendSetup::at_world_start(self.model.clone(), world.clone()),
-                now_ns,
-            )
+        active_driver(KinematicBackend::new(), &self.model, world, now_ns)
             .expect("the kinematic backend configures and activates")
     }
 

@@ -2,8 +2,9 @@
 //! goal after goal, with every tick checked against the joint limits (and,
 //! when asked, the station's solids) independently of the planner.
 use super::tick_clearance::TickClearance;
-use inchworm_backend::{ActiveDriver, BackendSetup, Driver, MeasuredState, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, MeasuredState, SimulatorQueries};
 use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
+use inchworm_hosting::active_driver;
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{PlanError, Planner};
@@ -63,11 +64,7 @@ impl Walker {
         let tuning = StepTuning::default();
         let stance = Stance::initial(&world);
         let q0 = JointVector::from_column_slice(&world.home);
-        let backend = Driver::new(KinematicBackend::new())
-            .start(
-                BackendSetup::at_world_start(model.clone(), world.clone()),
-                0,
-            )
+        let backend = active_driver(KinematicBackend::new(), &model, &world, 0)
             .expect("configure and activate");
         let measured = backend.read();
         let machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
