@@ -8,8 +8,12 @@ use thiserror::Error;
 
 #[derive(Debug, Error)]
 pub enum LinkError {
-    #[error("cannot open iceoryx2 ports for instance `{instance}`: {reason}")]
-    Open { instance: String, reason: String },
+    #[error("cannot open iceoryx2 ports for instance `{instance}`: {source}")]
+    Open {
+        instance: String,
+        #[source]
+        source: inchworm_protocol::OpenError,
+    },
     #[error("cannot reach the daemon on instance `{instance}`: its files in {path} belong to {owner}, another user; run armctl as {owner} (iceoryx2 makes them readable by their owner only)")]
     ForeignFiles {
         instance: String,
@@ -20,8 +24,12 @@ pub enum LinkError {
     NoDaemon { instance: String },
     #[error("the daemon on instance `{instance}` did not answer within {timeout_s:.1} s")]
     Timeout { instance: String, timeout_s: f64 },
-    #[error("command to instance `{instance}` failed: {reason}")]
-    Call { instance: String, reason: String },
+    #[error("command to instance `{instance}` failed: {source}")]
+    Call {
+        instance: String,
+        #[source]
+        source: CallError,
+    },
     #[error("the daemon on instance `{instance}` is gone ({silent_s:.1} s without status); goal {goal_id} lost")]
     DaemonGone {
         instance: String,
@@ -67,9 +75,9 @@ pub struct DaemonLink {
 
 impl DaemonLink {
     pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
-        let open_err = |e: &dyn std::fmt::Display| LinkError::Open {
+        let open_err = |source| LinkError::Open {
             instance: instance.to_string(),
-            reason: e.to_string(),
+            source,
         };
         let node = Node::open_named(instance, "armctl").map_err(|e| {
             match inchworm_protocol::iceoryx2_files_of_another_user() {
@@ -78,11 +86,11 @@ impl DaemonLink {
                     path: path.display().to_string(),
                     owner,
                 },
-                None => open_err(&e),
+                None => open_err(e),
             }
         })?;
-        let client = CommandClient::open(&node).map_err(|e| open_err(&e))?;
-        let status = TopicSubscriber::<Status>::open(&node).map_err(|e| open_err(&e))?;
+        let client = CommandClient::open(&node).map_err(open_err)?;
+        let status = TopicSubscriber::<Status>::open(&node).map_err(open_err)?;
         Ok(DaemonLink {
             instance: instance.to_string(),
             client,
@@ -110,9 +118,9 @@ impl DaemonLink {
                 instance: self.instance.clone(),
                 timeout_s: timeout.as_secs_f64(),
             },
-            other => LinkError::Call {
+            source => LinkError::Call {
                 instance: self.instance.clone(),
-                reason: other.to_string(),
+                source,
             },
         })
     }

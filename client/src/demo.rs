@@ -2,8 +2,8 @@
 //! hosted in this process (still talking over iceoryx2), walking from the
 //! first base to the second, then to the third; the summary ends with the
 //! tracking error read back from the telemetry (`tracking_report.rs`).
-use crate::daemon_link::DaemonLink;
-use crate::hosted_station::{HostedConfig, HostedStation};
+use crate::daemon_link::{DaemonLink, LinkError};
+use crate::hosted_station::{HostError, HostedConfig, HostedStation};
 use crate::tracking_report::{self, TrackingReport};
 use clap::Args;
 use inchworm_daemon::rt::rt_settings::RtRequest;
@@ -48,17 +48,36 @@ struct StepRecord {
     duration_s: f64,
 }
 
-pub fn run(args: &DemoArgs) -> Result<i32, String> {
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
-    inchworm_kinematics::bounds::check_home(&world, &model).map_err(|e| e.to_string())?;
-    inchworm_daemon::config::rate_bound::check_rate("--rate", args.rate)
-        .map_err(|e| e.to_string())?;
+/// Why the demo did not walk (a walk that ran and failed is exit 1, not an error).
+#[derive(Debug, thiserror::Error)]
+pub enum DemoError {
+    #[error(transparent)]
+    Setup(#[from] inchworm_cli_args::SetupLoadError),
+    #[error(transparent)]
+    Home(#[from] inchworm_kinematics::bounds::HomeOutsideLimits),
+    #[error(transparent)]
+    Rate(#[from] inchworm_daemon::config::rate_bound::RateOutOfBounds),
+    #[error("the demo walks over three bases; world `{world}` has {bases}")]
+    TooFewBases { world: String, bases: usize },
+    #[error(transparent)]
+    Host(#[from] HostError),
+    #[error(transparent)]
+    Goal(#[from] inchworm_protocol::GoalRequestError),
+    #[error(transparent)]
+    Link(#[from] LinkError),
+    #[error(transparent)]
+    Json(#[from] serde_json::Error),
+}
+
+pub fn run(args: &DemoArgs) -> Result<i32, DemoError> {
+    let (model, world) = args.setup.load()?;
+    inchworm_kinematics::bounds::check_home(&world, &model)?;
+    inchworm_daemon::config::rate_bound::check_rate("--rate", args.rate)?;
     if world.bases.len() < 3 {
-        return Err(format!(
-            "the demo walks over three bases; world `{}` has {}",
-            world.name,
-            world.bases.len()
-        ));
+        return Err(DemoError::TooFewBases {
+            world: world.name.clone(),
+            bases: world.bases.len(),
+        });
     }
     let instance = args
         .instance
@@ -101,7 +120,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
         let mut json = summary_json(&steps, &final_status, &report.summary, run_dir, ok);
         json["walk_html"] = page.path.map_or(serde_json::Value::Null, |p| p.into());
         json["tracking"] = match &tracking {
-            Ok(t) => serde_json::to_value(t).map_err(|e| e.to_string())?,
+            Ok(t) => serde_json::to_value(t)?,
             Err(e) => json!({ "error": e.to_string() }),
         };
         println!("{json}");
@@ -116,7 +135,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, String> {
     Ok(if ok && page.written { 0 } else { 1 })
 }
 
-type Walk = Result<(Vec<StepRecord>, Option<Status>), String>;
+type Walk = Result<(Vec<StepRecord>, Option<Status>), DemoError>;
 
 fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) -> Walk {
     let mut steps = Vec::new();
@@ -131,12 +150,7 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
             base.axis.y,
             base.axis.z
         ));
-        let response = link
-            .call(
-                &Command::step(&base.name).map_err(|e| e.to_string())?,
-                Duration::from_secs(5),
-            )
-            .map_err(|e| e.to_string())?;
+        let response = link.call(&Command::step(&base.name)?, Duration::from_secs(5))?;
         let axis = [base.axis.x, base.axis.y, base.axis.z];
         if !response.is_accepted() {
             say(format!("  rejected: {}", response.reason));
@@ -152,19 +166,17 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
         }
         let started = Instant::now();
         let mut phase = None;
-        let result = link
-            .wait_for_goal(response.goal_id, Duration::from_secs(120), |s| {
-                let Ok(p) = s.phase() else { return };
-                if s.goal_active != 0 && phase != Some(p) && p != PhaseCode::Idle {
-                    phase = Some(p);
-                    say(format!(
-                        "  {:>6.2} s  {}",
-                        started.elapsed().as_secs_f64(),
-                        p.name()
-                    ));
-                }
-            })
-            .map_err(|e| e.to_string())?;
+        let result = link.wait_for_goal(response.goal_id, Duration::from_secs(120), |s| {
+            let Ok(p) = s.phase() else { return };
+            if s.goal_active != 0 && phase != Some(p) && p != PhaseCode::Idle {
+                phase = Some(p);
+                say(format!(
+                    "  {:>6.2} s  {}",
+                    started.elapsed().as_secs_f64(),
+                    p.name()
+                ));
+            }
+        })?;
         say(format!(
             "  {:>6.2} s  {}{}",
             result.duration_s,

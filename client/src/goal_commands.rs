@@ -34,14 +34,28 @@ pub struct GoalArgs {
 /// Longest `--timeout`: a day.
 const TIMEOUT_MAX_S: f64 = 86_400.0;
 
-fn timeout_seconds(text: &str) -> Result<f64, String> {
-    let s: f64 = text
-        .parse()
-        .map_err(|e| format!("`{text}` is not a number of seconds: {e}"))?;
+/// A `--timeout` that is not a wait armctl takes.
+#[derive(Debug, thiserror::Error)]
+enum TimeoutError {
+    #[error("`{text}` is not a number of seconds: {source}")]
+    NotANumber {
+        text: String,
+        #[source]
+        source: std::num::ParseFloatError,
+    },
+    #[error("{text} s is outside (0, {TIMEOUT_MAX_S}] s: the wait for a goal's outcome must be positive")]
+    OutOfRange { text: String },
+}
+
+fn timeout_seconds(text: &str) -> Result<f64, TimeoutError> {
+    let s: f64 = text.parse().map_err(|source| TimeoutError::NotANumber {
+        text: text.to_string(),
+        source,
+    })?;
     if !(s > 0.0 && s <= TIMEOUT_MAX_S) {
-        return Err(format!(
-            "{text} s is outside (0, {TIMEOUT_MAX_S}] s: the wait for a goal's outcome must be positive"
-        ));
+        return Err(TimeoutError::OutOfRange {
+            text: text.to_string(),
+        });
     }
     Ok(s)
 }

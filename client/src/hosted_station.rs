@@ -101,10 +101,3 @@ impl HostedStation {
         })
     }
 }
-
-// TEMPORARY (until demo and bench return typed errors).
-impl From<HostError> for String {
-    fn from(e: HostError) -> String {
-        e.to_string()
-    }
-}

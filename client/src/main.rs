@@ -215,11 +215,33 @@ fn exit_quietly_on_a_closed_pipe() {
     }
 }
 
-fn report<E: std::fmt::Display>(result: Result<i32, E>) -> i32 {
-    match result {
+/// Why an armctl command failed: one error for the binary, a variant per command's own.
+#[derive(Debug, thiserror::Error)]
+enum ArmctlError {
+    #[error(transparent)]
+    Link(#[from] daemon_link::LinkError),
+    #[error(transparent)]
+    Plan(#[from] plan_commands::PlanCommandError),
+    #[error(transparent)]
+    Demo(#[from] demo::DemoError),
+    #[error(transparent)]
+    Bench(#[from] bench::BenchError),
+    #[error(transparent)]
+    Replay(#[from] replay::ReplayError),
+    #[error(transparent)]
+    RecordConvert(#[from] record_convert::RecordConvertError),
+    #[error(transparent)]
+    View(#[from] view::ViewError),
+    #[error(transparent)]
+    Metrics(#[from] metrics::MetricsError),
+}
+
+/// The command's exit code; a failure is printed with its causes and exits 1.
+fn report<E: Into<ArmctlError>>(result: Result<i32, E>) -> i32 {
+    match result.map_err(Into::into) {
         Ok(code) => code,
         Err(e) => {
-            eprintln!("armctl: {e}");
+            eprintln!("armctl: {}", inchworm_cli_args::with_chain(&e));
             1
         }
     }

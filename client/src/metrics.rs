@@ -11,8 +11,8 @@
 //! period (10 ms) of the one before it counts once; latency percentiles are not
 //! in the status (armd writes them into its run folder when it stops) and are
 //! not served here.
-use crate::daemon_link::DaemonLink;
-use crate::view::bounded_server::{response_bytes, serve, Request};
+use crate::daemon_link::{DaemonLink, LinkError};
+use crate::view::bounded_server::{listen, response_bytes, serve, Request, ServerError};
 use clap::Args;
 use inchworm_protocol::{DaemonFault, OutcomeCode, Status};
 use prometheus_client::encoding::text::encode;
@@ -22,7 +22,7 @@ use prometheus_client::metrics::family::Family;
 use prometheus_client::metrics::gauge::Gauge;
 use prometheus_client::registry::Registry;
 use std::io::Write;
-use std::net::{IpAddr, Ipv4Addr, TcpListener, TcpStream};
+use std::net::{IpAddr, Ipv4Addr, TcpStream};
 use std::sync::atomic::{AtomicBool, AtomicU64, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -279,14 +279,19 @@ fn follow(instance: &str, figures: &Figures, stop: &AtomicBool) {
     }
 }
 
-pub fn run(args: &MetricsArgs) -> Result<i32, String> {
-    let listener = TcpListener::bind((args.bind, args.port))
-        .map_err(|e| format!("cannot listen on {}:{}: {e}", args.bind, args.port))?;
-    let address = listener
-        .local_addr()
-        .map_err(|e| format!("cannot read the listening address: {e}"))?;
+/// Why `armctl metrics` stopped serving (or never served).
+#[derive(Debug, thiserror::Error)]
+pub enum MetricsError {
+    #[error(transparent)]
+    Server(#[from] ServerError),
+    #[error(transparent)]
+    Link(#[from] LinkError),
+}
+
+pub fn run(args: &MetricsArgs) -> Result<i32, MetricsError> {
+    let (listener, address) = listen(args.bind, args.port)?;
     // Opened once here so that a bad instance fails before serving.
-    drop(DaemonLink::open(&args.instance).map_err(|e| e.to_string())?);
+    drop(DaemonLink::open(&args.instance)?);
     let (figures, registry) = Figures::registered();
     let stop = Arc::new(AtomicBool::new(false));
     {
@@ -298,7 +303,7 @@ pub fn run(args: &MetricsArgs) -> Result<i32, String> {
         std::thread::Builder::new()
             .name("metrics-feed".into())
             .spawn(move || follow(&instance, &figures, &stop))
-            .map_err(|e| format!("cannot start the status thread: {e}"))?
+            .map_err(ServerError::StatusThread)?
     };
     println!(
         "armctl metrics: instance {} on http://{address}/metrics (Ctrl-C to stop)",
@@ -318,7 +323,7 @@ pub fn run(args: &MetricsArgs) -> Result<i32, String> {
     );
     stop.store(true, Ordering::SeqCst);
     let _ = follower.join();
-    served.map_err(|e| format!("cannot serve: {e}"))?;
+    served.map_err(ServerError::Serve)?;
     Ok(0)
 }
 

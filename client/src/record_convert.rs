@@ -18,10 +18,18 @@ pub struct RecordConvertArgs {
     rate: f64,
 }
 
-pub fn run(args: &RecordConvertArgs, instance: &str) -> Result<i32, String> {
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
-    let done = convert_run_folder(&args.dir, instance, &model, &world, args.rate)
-        .map_err(|e| e.to_string())?;
+/// Why `armctl record-convert` wrote no recording.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordConvertError {
+    #[error(transparent)]
+    Setup(#[from] inchworm_cli_args::SetupLoadError),
+    #[error(transparent)]
+    Convert(#[from] inchworm_recording::ConvertError),
+}
+
+pub fn run(args: &RecordConvertArgs, instance: &str) -> Result<i32, RecordConvertError> {
+    let (model, world) = args.setup.load()?;
+    let done = convert_run_folder(&args.dir, instance, &model, &world, args.rate)?;
     let shown = std::fs::canonicalize(&done.path).unwrap_or(done.path);
     println!("recording: {} ({} ticks)", shown.display(), done.recorded);
     Ok(0)

@@ -13,20 +13,28 @@ pub struct ReplayArgs {
     setup: inchworm_cli_args::SetupArgs,
 }
 
-pub fn run(args: &ReplayArgs) -> Result<i32, String> {
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
+/// Why `armctl replay` wrote no page.
+#[derive(Debug, thiserror::Error)]
+pub enum ReplayError {
+    #[error(transparent)]
+    Setup(#[from] inchworm_cli_args::SetupLoadError),
+    #[error("no replay page: {0}")]
+    NoPage(#[source] PageError),
+}
+
+pub fn run(args: &ReplayArgs) -> Result<i32, ReplayError> {
+    let (model, world) = args.setup.load()?;
     let result = write_replay_page(&args.dir, &model, &world);
     let page = page_line(&result);
-    if let Ok((_, warnings)) = &result {
-        for w in warnings {
-            eprintln!("armctl: warning: {w}");
+    match result {
+        Ok((_, warnings)) => {
+            for w in warnings {
+                eprintln!("armctl: warning: {w}");
+            }
+            println!("{}", page.line);
+            Ok(0)
         }
-    }
-    if page.written {
-        println!("{}", page.line);
-        Ok(0)
-    } else {
-        Err(page.line)
+        Err(e) => Err(ReplayError::NoPage(e)),
     }
 }
 

@@ -99,27 +99,13 @@ enum ArmdError {
     RecordsUnwritten(Vec<String>),
 }
 
-/// `error` and every cause in its chain that its own words do not already say.
-fn with_chain(error: &dyn std::error::Error) -> String {
-    let mut text = error.to_string();
-    let mut source = error.source();
-    while let Some(cause) = source {
-        let said = cause.to_string();
-        if !text.contains(&said) {
-            text = format!("{text}: {said}");
-        }
-        source = cause.source();
-    }
-    text
-}
-
 fn main() {
     let args = Args::parse();
     args.verbose.apply();
     let code = match start(args) {
         Ok(()) => 0,
         Err(error) => {
-            eprintln!("armd: error: {}", with_chain(&error));
+            eprintln!("armd: error: {}", inchworm_cli_args::with_chain(&error));
             1
         }
     };
@@ -207,7 +193,11 @@ fn start(args: Args) -> Result<(), ArmdError> {
     if report.output_faults.is_empty() {
         return Ok(());
     }
-    let faults: Vec<String> = report.output_faults.iter().map(|e| with_chain(e)).collect();
+    let faults: Vec<String> = report
+        .output_faults
+        .iter()
+        .map(|e| inchworm_cli_args::with_chain(e))
+        .collect();
     Err(ArmdError::RecordsUnwritten(faults))
 }
 

@@ -50,7 +50,7 @@ fn run_walk_stopping(
         .plan_walk(stance, q0, targets)
         .expect("the default walk plans");
 
-    let mut backend = active_driver(KinematicBackend::new(), &model, &sim_world, 0)
+    let mut backend = active_driver(KinematicBackend::new(), &model, sim_world, 0)
         .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine

@@ -161,13 +161,13 @@ pub enum StopError {
     Daemon {
         instance: String,
         #[source]
-        source: DaemonError,
+        source: Box<DaemonError>,
     },
     #[error("armsim on `{instance}`: {source}")]
     Backend {
         instance: String,
         #[source]
-        source: RunError,
+        source: Box<RunError>,
     },
 }
 
@@ -288,7 +288,7 @@ impl HostedStation {
             .stop("simulator")?
             .map_err(|source| StopError::Backend {
                 instance: self.instance.clone(),
-                source,
+                source: Box::new(source),
             })?;
         Ok(Some(report))
     }
@@ -302,7 +302,7 @@ impl HostedStation {
         let backend = self.stop_backend();
         let daemon = daemon?.map_err(|source| StopError::Daemon {
             instance: self.instance.clone(),
-            source,
+            source: Box::new(source),
         })?;
         Ok(HostedReport {
             daemon,

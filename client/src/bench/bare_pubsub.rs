@@ -8,6 +8,7 @@
 //! ping-stamp, round trip is answer-seen minus ping-stamp: the same stamps the
 //! daemon's figures use. The services live under an instance of their own.
 use super::baseline_loop::latency_histogram;
+use super::error::BenchError;
 use hdrhistogram::Histogram;
 use inchworm_daemon::rt::deadline_clock::{monotonic_ns, DeadlineClock};
 use inchworm_daemon::rt::rt_settings::{self, RtRequest};
@@ -51,40 +52,44 @@ pub fn run(
     rate_hz: f64,
     duration: Duration,
     rt: RtRequest,
-) -> Result<BarePubSubRun, String> {
+) -> Result<BarePubSubRun, BenchError> {
     let stop = Arc::new(AtomicBool::new(false));
-    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), String>>();
+    let (ready_tx, ready_rx) = mpsc::channel::<Result<(), BenchError>>();
     let echo = {
         let instance = instance.to_string();
         let stop = stop.clone();
         std::thread::Builder::new()
             .name("bench-echo".into())
             .spawn(move || echo(&instance, wait, &stop, ready_tx))
-            .map_err(|e| format!("cannot start the echo thread: {e}"))?
+            .map_err(|source| BenchError::Thread {
+                thread: "echo",
+                source,
+            })?
     };
-    let ready = ready_rx
-        .recv()
-        .unwrap_or_else(|_| Err("the echo thread ended before it was ready".to_string()));
+    let ready = ready_rx.recv().unwrap_or(Err(BenchError::EchoNotReady));
     let pinger = match ready {
         Ok(()) => {
             let instance = instance.to_string();
             std::thread::Builder::new()
                 .name("bench-pinger".into())
                 .spawn(move || ping(&instance, rate_hz, duration, rt))
-                .map_err(|e| format!("cannot start the pinger thread: {e}"))
+                .map_err(|source| BenchError::Thread {
+                    thread: "pinger",
+                    source,
+                })
         }
         Err(e) => Err(e),
     };
     let result = match pinger {
         Ok(handle) => handle
             .join()
-            .unwrap_or_else(|_| Err("the pinger thread panicked".to_string())),
+            .unwrap_or(Err(BenchError::Panicked { thread: "pinger" })),
         Err(e) => Err(e),
     };
     stop.store(true, Ordering::SeqCst);
     let echo_result = echo
         .join()
-        .unwrap_or_else(|_| Err("the echo thread panicked".to_string()));
+        .unwrap_or(Err(BenchError::Panicked { thread: "echo" }));
     let run = result?;
     echo_result?;
     Ok(run)
@@ -94,31 +99,33 @@ fn echo(
     instance: &str,
     wait: WaitMode,
     stop: &AtomicBool,
-    ready: mpsc::Sender<Result<(), String>>,
-) -> Result<(), String> {
+    ready: mpsc::Sender<Result<(), BenchError>>,
+) -> Result<(), BenchError> {
     let opened = (|| {
-        let node = Node::open_named(instance, "bench-echo").map_err(|e| e.to_string())?;
-        let pings = TopicSubscriber::<Setpoint>::open_with(&node, &ping_spec(instance))
-            .map_err(|e| e.to_string())?;
-        let answers = TopicPublisher::<Feedback>::open_with(&node, &echo_spec(instance))
-            .map_err(|e| e.to_string())?;
-        Ok::<_, String>((node, pings, answers))
+        let node = Node::open_named(instance, "bench-echo")?;
+        let pings = TopicSubscriber::<Setpoint>::open_with(&node, &ping_spec(instance))?;
+        let answers = TopicPublisher::<Feedback>::open_with(&node, &echo_spec(instance))?;
+        Ok((node, pings, answers))
     })();
     let (_node, pings, answers) = match opened {
         Ok(ports) => {
             let _ = ready.send(Ok(()));
             ports
         }
-        Err(e) => {
-            let _ = ready.send(Err(format!("bare pub/sub echo on `{instance}`: {e}")));
-            return Err(e);
+        Err(source) => {
+            // The run reports it (it waits on `ready` before the pinger starts).
+            let _ = ready.send(Err(BenchError::EchoPorts {
+                instance: instance.to_string(),
+                source,
+            }));
+            return Ok(());
         }
     };
     while !stop.load(Ordering::Relaxed) {
         let received = match wait {
-            WaitMode::Event => pings.wait(ECHO_WAIT).map_err(|e| e.to_string())?,
+            WaitMode::Event => pings.wait(ECHO_WAIT)?,
             WaitMode::Poll => {
-                let sample = pings.try_recv().map_err(|e| e.to_string())?;
+                let sample = pings.try_recv()?;
                 if sample.is_none() {
                     std::hint::spin_loop();
                 }
@@ -147,14 +154,12 @@ fn ping(
     rate_hz: f64,
     duration: Duration,
     rt: RtRequest,
-) -> Result<BarePubSubRun, String> {
+) -> Result<BarePubSubRun, BenchError> {
     // The pinger plays the control loop: it gets the loop's real-time settings.
     rt_settings::apply(&rt);
-    let node = Node::open_named(instance, "bench-pinger").map_err(|e| e.to_string())?;
-    let pings = TopicPublisher::<Setpoint>::open_with(&node, &ping_spec(instance))
-        .map_err(|e| e.to_string())?;
-    let answers = TopicSubscriber::<Feedback>::open_with(&node, &echo_spec(instance))
-        .map_err(|e| e.to_string())?;
+    let node = Node::open_named(instance, "bench-pinger")?;
+    let pings = TopicPublisher::<Setpoint>::open_with(&node, &ping_spec(instance))?;
+    let answers = TopicSubscriber::<Feedback>::open_with(&node, &echo_spec(instance))?;
     let zeros = [0.0; JOINTS];
     let mut seq = 0u64;
     let send = |seq: u64| {
@@ -170,22 +175,18 @@ fn ping(
     loop {
         seq += 1;
         send(seq);
-        if answers
-            .wait(Duration::from_millis(10))
-            .map_err(|e| e.to_string())?
-            .is_some()
-        {
+        if answers.wait(Duration::from_millis(10))?.is_some() {
             break;
         }
         if Instant::now() >= connect_deadline {
-            return Err(format!(
-                "bare pub/sub on `{instance}`: no answer within {:.0} s",
-                CONNECT_TIMEOUT.as_secs_f64()
-            ));
+            return Err(BenchError::NoEcho {
+                instance: instance.to_string(),
+                seconds: CONNECT_TIMEOUT.as_secs_f64(),
+            });
         }
     }
     std::thread::sleep(Duration::from_millis(20));
-    while answers.try_recv().map_err(|e| e.to_string())?.is_some() {}
+    while answers.try_recv()?.is_some() {}
     let first_measured = seq + 1;
 
     let mut one_way = latency_histogram();
@@ -207,7 +208,7 @@ fn ping(
     loop {
         let wake = clock.wait();
         // Late answers to earlier pings: one-way only, as the daemon does.
-        while let Some(fb) = answers.try_recv().map_err(|e| e.to_string())? {
+        while let Some(fb) = answers.try_recv()? {
             record(&fb, None);
         }
         seq += 1;
@@ -217,10 +218,7 @@ fn ping(
             .saturating_sub(monotonic_ns())
             .saturating_sub(period_ns / 10);
         if budget > 0 {
-            if let Some(fb) = answers
-                .wait(Duration::from_nanos(budget))
-                .map_err(|e| e.to_string())?
-            {
+            if let Some(fb) = answers.wait(Duration::from_nanos(budget))? {
                 record(&fb, Some((seq, sent_ns)));
             }
         }

@@ -1,6 +1,7 @@
 //! Phase 1: the bare absolute-deadline sleep loop. It does nothing but wake on
 //! the same `DeadlineClock` the control loop uses, with the same real-time
 //! settings, so its wake latency and missed deadlines are the platform's own.
+use super::error::BenchError;
 use hdrhistogram::Histogram;
 pub use inchworm_daemon::records::latency::latency_histogram;
 use inchworm_daemon::rt::deadline_clock::{monotonic_ns, DeadlineClock};
@@ -43,10 +44,10 @@ pub struct BareLoopRun {
 }
 
 /// Runs the bare loop at `rate_hz` for `duration` on a thread of its own.
-pub fn run(rate_hz: f64, duration: Duration, rt: RtRequest) -> Result<BareLoopRun, String> {
+pub fn run(rate_hz: f64, duration: Duration, rt: RtRequest) -> Result<BareLoopRun, BenchError> {
     let period_ns = (1e9 / rate_hz).round() as u64;
     if period_ns == 0 {
-        return Err(format!("rate {rate_hz} Hz gives a zero period"));
+        return Err(BenchError::ZeroPeriod(rate_hz));
     }
     let thread = std::thread::Builder::new()
         .name("bench-bare-loop".into())
@@ -74,8 +75,11 @@ pub fn run(rate_hz: f64, duration: Duration, rt: RtRequest) -> Result<BareLoopRu
                 realtime,
             }
         })
-        .map_err(|e| format!("cannot start the bare loop thread: {e}"))?;
-    thread
-        .join()
-        .map_err(|_| "the bare loop thread panicked".to_string())
+        .map_err(|source| BenchError::Thread {
+            thread: "bare loop",
+            source,
+        })?;
+    thread.join().map_err(|_| BenchError::Panicked {
+        thread: "bare loop",
+    })
 }

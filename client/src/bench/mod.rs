@@ -11,6 +11,7 @@
 mod aims;
 mod bare_pubsub;
 mod baseline_loop;
+mod error;
 mod figures;
 mod plot;
 mod report;
@@ -18,6 +19,8 @@ mod report_json;
 mod report_table;
 mod sweep;
 mod workload;
+
+pub use error::BenchError;
 
 use bare_pubsub::BarePubSubRun;
 use baseline_loop::BareLoopRun;
@@ -95,26 +98,20 @@ pub struct BenchArgs {
 }
 
 impl BenchArgs {
-    fn validate(&self) -> Result<(), String> {
+    fn validate(&self) -> Result<(), BenchError> {
         if !(self.duration.is_finite() && self.duration > 0.0) {
-            return Err(format!(
-                "--duration must be a positive number of seconds, not {}",
-                self.duration
-            ));
+            return Err(BenchError::Duration(self.duration));
         }
         use inchworm_daemon::config::rate_bound::check_rate;
-        check_rate("--rate", self.rate).map_err(|e| e.to_string())?;
+        check_rate("--rate", self.rate)?;
         for r in &self.rates {
-            check_rate("--rates", *r).map_err(|e| e.to_string())?;
+            check_rate("--rates", *r)?;
         }
         if self.rates.is_empty() {
-            return Err("--rates needs at least one rate".to_string());
+            return Err(BenchError::NoRates);
         }
         if !(0..=99).contains(&self.rt_priority) {
-            return Err(format!(
-                "--rt-priority must be 0..=99, not {}",
-                self.rt_priority
-            ));
+            return Err(BenchError::RtPriority(self.rt_priority));
         }
         Ok(())
     }
@@ -137,15 +134,17 @@ fn progress(line: &str) {
 }
 
 /// Runs the benchmark; returns the process exit code.
-pub fn run(args: &BenchArgs) -> Result<i32, String> {
+pub fn run(args: &BenchArgs) -> Result<i32, BenchError> {
     args.validate()?;
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
+    let (model, world) = args.setup.load()?;
     let instance = args
         .instance
         .clone()
         .unwrap_or_else(|| format!("bench-{}", std::process::id()));
-    std::fs::create_dir_all(&args.out)
-        .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
+    std::fs::create_dir_all(&args.out).map_err(|source| BenchError::CreateOut {
+        path: args.out.clone(),
+        source,
+    })?;
     let setup = RunSetup {
         model: &model,
         world: &world,
@@ -210,7 +209,7 @@ struct Measured {
 }
 
 /// The four phases, one after another, each announced on stderr.
-fn measure(args: &BenchArgs, instance: &str, setup: &RunSetup) -> Result<Measured, String> {
+fn measure(args: &BenchArgs, instance: &str, setup: &RunSetup) -> Result<Measured, BenchError> {
     let d = args.duration;
     let rt = setup.rt;
     let started = Instant::now();
@@ -264,7 +263,7 @@ fn rate_sweep(
     args: &BenchArgs,
     instance: &str,
     setup: &RunSetup,
-) -> Result<Vec<SweepPoint>, String> {
+) -> Result<Vec<SweepPoint>, BenchError> {
     let d = args.duration;
     progress(&format!(
         "4/4 rate sweep over {:?} Hz, {} s per side and rate",
@@ -445,17 +444,28 @@ fn bench_report(
     }
 }
 
-fn timed(f: impl FnOnce() -> Result<WorkloadRun, String>) -> Result<(WorkloadRun, f64), String> {
+fn timed(
+    f: impl FnOnce() -> Result<WorkloadRun, BenchError>,
+) -> Result<(WorkloadRun, f64), BenchError> {
     let start = Instant::now();
     let run = f()?;
     Ok((run, start.elapsed().as_secs_f64()))
 }
 
-fn write_files(out: &Path, figures: &FigureSet, span: Duration) -> Result<Vec<PathBuf>, String> {
+fn write_files(
+    out: &Path,
+    figures: &FigureSet,
+    span: Duration,
+) -> Result<Vec<PathBuf>, BenchError> {
     let mut files = Vec::new();
     for row in &figures.rows {
-        let written = write_histogram(out, &row.name, &row.histogram, span)
-            .map_err(|e| format!("writing {} into {}: {e}", row.name, out.display()))?;
+        let written = write_histogram(out, &row.name, &row.histogram, span).map_err(|source| {
+            BenchError::Histogram {
+                name: row.name.clone(),
+                out: out.to_path_buf(),
+                source,
+            }
+        })?;
         files.extend(written);
     }
     let get = |name: &str| figures.get(name).map(|r| &r.histogram);

@@ -1,6 +1,7 @@
 //! The latency plot: percentile curves (x: "nines", 1 = p90, 2 = p99, 3 =
 //! p99.9; y: microseconds, log scale), one panel per comparison, as SVG. Text
 //! goes out as SVG `<text>` elements, so no font library is needed.
+use super::error::BenchError;
 use hdrhistogram::Histogram;
 use plotters::prelude::*;
 use std::path::Path;
@@ -32,11 +33,14 @@ fn curve(h: &Histogram<u64>) -> Vec<(f64, f64)> {
 }
 
 /// Writes the panels side by side into `path`.
-pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), String> {
-    let fail = |e: &dyn std::fmt::Display| format!("plotting {}: {e}", path.display());
+pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), BenchError> {
+    let fail = |source| BenchError::Plot {
+        path: path.to_path_buf(),
+        source,
+    };
     let width = 560 * panels.len().max(1) as u32;
     let root = SVGBackend::new(path, (width, 420)).into_drawing_area();
-    root.fill(&WHITE).map_err(|e| fail(&e))?;
+    root.fill(&WHITE).map_err(fail)?;
     let areas = root.split_evenly((1, panels.len().max(1)));
     for (panel, area) in panels.iter().zip(areas.iter()) {
         let curves: Vec<(&str, Vec<(f64, f64)>)> =
@@ -57,18 +61,18 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), String> {
             .x_label_area_size(40)
             .y_label_area_size(60)
             .build_cartesian_2d(0.0..right * 1.05, ((lo / 1.5)..(hi * 1.5)).log_scale())
-            .map_err(|e| fail(&e))?;
+            .map_err(fail)?;
         chart
             .configure_mesh()
             .x_desc("percentile (nines: 1 = p90, 2 = p99, 3 = p99.9)")
             .y_desc("latency (us)")
             .draw()
-            .map_err(|e| fail(&e))?;
+            .map_err(fail)?;
         for (i, (label, points)) in curves.into_iter().enumerate() {
             let colour = COLOURS[i % COLOURS.len()];
             chart
                 .draw_series(LineSeries::new(points, colour.stroke_width(2)))
-                .map_err(|e| fail(&e))?
+                .map_err(fail)?
                 .label(label)
                 .legend(move |(x, y)| {
                     PathElement::new(vec![(x, y), (x + 18, y)], colour.stroke_width(2))
@@ -80,8 +84,8 @@ pub fn write_svg(path: &Path, panels: &[Panel]) -> Result<(), String> {
             .background_style(WHITE.mix(0.8))
             .border_style(BLACK)
             .draw()
-            .map_err(|e| fail(&e))?;
+            .map_err(fail)?;
     }
-    root.present().map_err(|e| fail(&e))?;
+    root.present().map_err(fail)?;
     Ok(())
 }

@@ -4,6 +4,7 @@
 //! ticks plus missed, so that a baseline that missed nothing still gives a
 //! finite ratio.
 use super::baseline_loop::{self, DeadlineCount};
+use super::error::BenchError;
 use super::workload::{self, WorkloadSpec};
 use inchworm_daemon::records::latency::Figure;
 use serde::Serialize;
@@ -71,12 +72,14 @@ pub fn run<'a>(
     rt: inchworm_daemon::rt::rt_settings::RtRequest,
     mut spec_at: impl FnMut(f64, usize) -> WorkloadSpec<'a>,
     mut progress: impl FnMut(&SweepPoint),
-) -> Result<Vec<SweepPoint>, String> {
+) -> Result<Vec<SweepPoint>, BenchError> {
     let mut points = Vec::new();
     for (n, &rate) in rates.iter().enumerate() {
         let bare = baseline_loop::run(rate, duration, rt)?;
-        let looped =
-            workload::run(&spec_at(rate, n)).map_err(|e| format!("sweep at {rate} Hz: {e}"))?;
+        let looped = workload::run(&spec_at(rate, n)).map_err(|e| BenchError::Sweep {
+            rate,
+            source: Box::new(e),
+        })?;
         let point = SweepPoint::of(
             rate,
             bare.deadlines,

@@ -5,6 +5,7 @@
 //! out of reach), the station is restarted and the two-step demo walk
 //! (A to B to C) is repeated instead; the report says which workload ran.
 use super::baseline_loop::{latency_histogram, DeadlineCount};
+use super::error::BenchError;
 use crate::daemon_link::LinkError;
 use crate::hosted_station::{HostedConfig, HostedStation};
 use hdrhistogram::Histogram;
@@ -85,10 +86,13 @@ impl FigureHistograms {
         &self.histograms[i]
     }
 
-    fn add(&mut self, from: &LatencyHistograms) -> Result<(), String> {
+    fn add(&mut self, from: &LatencyHistograms) -> Result<(), BenchError> {
         for (h, figure) in self.histograms.iter_mut().zip(Figure::ALL) {
             h.add(from.get(figure))
-                .map_err(|e| format!("merging {}: {e:?}", figure.name()))?;
+                .map_err(|source| BenchError::Merge {
+                    figure: figure.name(),
+                    source,
+                })?;
         }
         Ok(())
     }
@@ -102,7 +106,7 @@ struct Tally {
 }
 
 impl Tally {
-    fn add(&mut self, report: &DaemonReport) -> Result<(), String> {
+    fn add(&mut self, report: &DaemonReport) -> Result<(), BenchError> {
         self.histograms.add(&report.loop_report.histograms)?;
         self.deadlines.ticks += report.loop_report.counters.ticks;
         self.deadlines.missed += report.loop_report.counters.missed_deadlines;
@@ -113,13 +117,12 @@ impl Tally {
 
 /// Runs the walking workload for `spec.duration`, but at least until the first step has
 /// succeeded (plus start-up and the final hold).
-pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
+pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, BenchError> {
     if spec.world.bases.len() < 3 {
-        return Err(format!(
-            "the bench walks over three bases; world `{}` has {}",
-            spec.world.name,
-            spec.world.bases.len()
-        ));
+        return Err(BenchError::TooFewBases {
+            world: spec.world.name.clone(),
+            bases: spec.world.bases.len(),
+        });
     }
     let mut tally = Tally {
         histograms: FigureHistograms::new(),
@@ -173,9 +176,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, String> {
             }
             Ok(StepOutcome::TimeUp) => break Ok(()),
             Ok(StepOutcome::Refused { base, reason }) if walk == WalkKind::RepeatedDemoWalk => {
-                break Err(format!(
-                    "the fallback demo walk's step to {base} failed: {reason}"
-                ));
+                break Err(BenchError::FallbackStep { base, reason });
             }
             Ok(StepOutcome::Refused { .. }) => {
                 walk = WalkKind::RepeatedDemoWalk;
@@ -212,7 +213,7 @@ fn drive_one_step(
     walk: WalkKind,
     step_no: usize,
     deadline: Instant,
-) -> Result<StepOutcome, String> {
+) -> Result<StepOutcome, BenchError> {
     let index = match walk {
         WalkKind::BaseToBase => [1, 2, 0][step_no % 3],
         WalkKind::RepeatedDemoWalk => [1, 2][step_no % 2],
@@ -222,12 +223,7 @@ fn drive_one_step(
     if Instant::now() >= deadline {
         return Ok(StepOutcome::TimeUp);
     }
-    let response = link
-        .call(
-            &Command::step(base).map_err(|e| e.to_string())?,
-            Duration::from_secs(5),
-        )
-        .map_err(|e| e.to_string())?;
+    let response = link.call(&Command::step(base)?, Duration::from_secs(5))?;
     if !response.is_accepted() {
         return Ok(StepOutcome::Refused {
             base: base.clone(),
@@ -242,6 +238,6 @@ fn drive_one_step(
             reason: format!("{}: {}", r.outcome.name(), r.reason),
         }),
         Err(LinkError::Timeout { .. }) => Ok(StepOutcome::TimeUp),
-        Err(e) => Err(e.to_string()),
+        Err(e) => Err(e.into()),
     }
 }

@@ -15,6 +15,38 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
 
+/// Why a server (the view's, the metrics') could not listen or stopped serving.
+#[derive(Debug, thiserror::Error)]
+pub enum ServerError {
+    #[error("cannot listen on {bind}:{port}: {source}")]
+    Listen {
+        bind: std::net::IpAddr,
+        port: u16,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("cannot read the listening address: {0}")]
+    Address(#[source] std::io::Error),
+    #[error("cannot start the status thread: {0}")]
+    StatusThread(#[source] std::io::Error),
+    #[error("cannot serve: {0}")]
+    Serve(#[source] std::io::Error),
+}
+
+/// A listener on `bind:port` and the address it has (`port` 0 picks a free one).
+pub fn listen(
+    bind: std::net::IpAddr,
+    port: u16,
+) -> Result<(TcpListener, std::net::SocketAddr), ServerError> {
+    let listener = TcpListener::bind((bind, port)).map_err(|source| ServerError::Listen {
+        bind,
+        port,
+        source,
+    })?;
+    let address = listener.local_addr().map_err(ServerError::Address)?;
+    Ok((listener, address))
+}
+
 /// Threads that read and answer requests.
 pub const WORKERS: usize = 8;
 /// Accepted connections waiting for a worker; beyond this, 503 at once.

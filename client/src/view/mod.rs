@@ -14,7 +14,7 @@ mod routes;
 mod status_feed;
 
 use clap::Args;
-use std::net::{IpAddr, Ipv4Addr, TcpListener};
+use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
@@ -47,15 +47,23 @@ pub struct ViewArgs {
     setup: inchworm_cli_args::SetupArgs,
 }
 
-pub fn run(args: &ViewArgs) -> Result<i32, String> {
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
-    let listener = TcpListener::bind((args.bind, args.port))
-        .map_err(|e| format!("cannot listen on {}:{}: {e}", args.bind, args.port))?;
-    let address = listener
-        .local_addr()
-        .map_err(|e| format!("cannot read the listening address: {e}"))?;
-    let gate =
-        request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
+/// Why `armctl view` stopped serving (or never served).
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    #[error(transparent)]
+    Setup(#[from] inchworm_cli_args::SetupLoadError),
+    #[error(transparent)]
+    Server(#[from] bounded_server::ServerError),
+    #[error(transparent)]
+    Token(#[from] request_gate::TokenError),
+    #[error(transparent)]
+    Link(#[from] crate::daemon_link::LinkError),
+}
+
+pub fn run(args: &ViewArgs) -> Result<i32, ViewError> {
+    let (model, world) = args.setup.load()?;
+    let (listener, address) = bounded_server::listen(args.bind, args.port)?;
+    let gate = request_gate::Gate::new(address, args.token.as_deref())?;
     let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     println!(
@@ -86,6 +94,6 @@ pub fn run(args: &ViewArgs) -> Result<i32, String> {
         &stop,
     );
     feed.stop.store(true, Ordering::SeqCst);
-    served.map_err(|e| format!("cannot serve: {e}"))?;
+    served.map_err(bounded_server::ServerError::Serve)?;
     Ok(0)
 }

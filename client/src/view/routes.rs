@@ -7,7 +7,7 @@
 use super::bounded_server::{response_bytes, Request};
 use super::event_stream;
 use super::request_gate::Gate;
-use super::status_feed::Feed;
+use super::status_feed::{CallError, Feed};
 use inchworm_protocol::Command;
 use std::io::Write;
 use std::net::TcpStream;
@@ -111,13 +111,12 @@ fn reply(stream: &mut TcpStream, code: u16, body: &serde_json::Value) {
 }
 
 /// The base a step body names: `{"base": "wall"}`.
-pub fn step_base(body: &str) -> Result<String, String> {
-    let v: serde_json::Value =
-        serde_json::from_str(body).map_err(|e| format!("the body is not JSON: {e}"))?;
+pub fn step_base(body: &str) -> Result<String, CallError> {
+    let v: serde_json::Value = serde_json::from_str(body).map_err(CallError::NotJson)?;
     v["base"]
         .as_str()
         .map(str::to_string)
-        .ok_or_else(|| "the body names no base: send {\"base\": NAME}".to_string())
+        .ok_or(CallError::NoBase)
 }
 
 /// Runs the command `path` names; the status code and the JSON answer.
@@ -126,7 +125,7 @@ fn command(body: &[u8], path: &str, feed: &Feed) -> (u16, serde_json::Value) {
     let cmd = match path {
         "/stop" => Ok(Command::stop()),
         "/estop" => Ok(Command::emergency_stop()),
-        _ => step_base(&body).and_then(|b| Command::step(&b).map_err(|e| e.to_string())),
+        _ => step_base(&body).and_then(|b| Ok(Command::step(&b)?)),
     };
     match cmd.and_then(|c| feed.call(c)) {
         Ok(r) => (
@@ -135,7 +134,7 @@ fn command(body: &[u8], path: &str, feed: &Feed) -> (u16, serde_json::Value) {
         ),
         Err(reason) => (
             400,
-            serde_json::json!({"accepted": false, "goal_id": 0, "reason": reason}),
+            serde_json::json!({"accepted": false, "goal_id": 0, "reason": reason.to_string()}),
         ),
     }
 }
@@ -146,10 +145,11 @@ mod tests {
 
     #[test]
     fn a_step_body_names_its_base_or_says_what_is_wrong() {
-        assert_eq!(step_base(r#"{"base": "wall"}"#), Ok("wall".to_string()));
-        assert!(step_base("wall").unwrap_err().contains("not JSON"));
-        assert!(step_base(r#"{"name": "wall"}"#)
-            .unwrap_err()
-            .contains("names no base"));
+        assert_eq!(step_base(r#"{"base": "wall"}"#).unwrap(), "wall");
+        assert!(matches!(step_base("wall"), Err(CallError::NotJson(_))));
+        assert!(matches!(
+            step_base(r#"{"name": "wall"}"#),
+            Err(CallError::NoBase)
+        ));
     }
 }

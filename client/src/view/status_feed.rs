@@ -2,7 +2,9 @@
 //! turns each new status into the page's message once (for every page), and
 //! runs the pages' step and stop commands through the same command service
 //! `armctl step` and `armctl stop` use.
-use crate::daemon_link::DaemonLink;
+use super::bounded_server::ServerError;
+use super::ViewError;
+use crate::daemon_link::{DaemonLink, LinkError};
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, CommandResponse};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -27,7 +29,24 @@ pub struct Latest {
 
 struct Call {
     command: Command,
-    reply: Sender<Result<CommandResponse, String>>,
+    reply: Sender<Result<CommandResponse, LinkError>>,
+}
+
+/// Why a command from the page got no answer from the daemon.
+#[derive(Debug, thiserror::Error)]
+pub enum CallError {
+    #[error("the body is not JSON: {0}")]
+    NotJson(#[source] serde_json::Error),
+    #[error("the body names no base: send {{\"base\": NAME}}")]
+    NoBase,
+    #[error(transparent)]
+    Goal(#[from] inchworm_protocol::GoalRequestError),
+    #[error("the daemon link has stopped")]
+    LinkStopped,
+    #[error("no answer from the daemon link")]
+    NoAnswer,
+    #[error(transparent)]
+    Link(#[from] LinkError),
 }
 
 pub struct Feed {
@@ -48,17 +67,17 @@ impl Feed {
         (guard.seq > seen).then(|| guard.clone())
     }
 
-    /// Runs `command` on the daemon; the error is for a person.
-    pub fn call(&self, command: Command) -> Result<CommandResponse, String> {
+    /// Runs `command` on the daemon.
+    pub fn call(&self, command: Command) -> Result<CommandResponse, CallError> {
         let (reply, answer) = mpsc::channel();
         self.calls
             .lock()
             .expect("feed lock")
             .send(Call { command, reply })
-            .map_err(|_| "the daemon link has stopped".to_string())?;
-        answer
+            .map_err(|_| CallError::LinkStopped)?;
+        Ok(answer
             .recv_timeout(CALL_TIMEOUT + Duration::from_secs(1))
-            .map_err(|_| "no answer from the daemon link".to_string())?
+            .map_err(|_| CallError::NoAnswer)??)
     }
 
     fn publish(&self, message: Option<Arc<str>>, note: Option<String>) {
@@ -73,7 +92,7 @@ impl Feed {
 }
 
 /// Starts the feed thread for `instance`.
-pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>, String> {
+pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>, ViewError> {
     let (calls, incoming) = mpsc::channel();
     let feed = Arc::new(Feed {
         latest: Mutex::new(Latest::default()),
@@ -81,14 +100,14 @@ pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>,
         calls: Mutex::new(calls),
         stop: AtomicBool::new(false),
     });
-    let link = DaemonLink::open(instance).map_err(|e| e.to_string())?;
+    let link = DaemonLink::open(instance)?;
     drop(link); // opened once here so that a bad instance fails before serving
     let thread_feed = feed.clone();
     let instance = instance.to_string();
     std::thread::Builder::new()
         .name("view-feed".into())
         .spawn(move || follow(&instance, &model, &world, &thread_feed, &incoming))
-        .map_err(|e| format!("cannot start the status thread: {e}"))?;
+        .map_err(ServerError::StatusThread)?;
     Ok(feed)
 }
 
@@ -106,10 +125,7 @@ fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &
     let mut silent = false;
     while !feed.stop.load(Ordering::Relaxed) {
         while let Ok(call) = calls.try_recv() {
-            let answer = link
-                .call(&call.command, CALL_TIMEOUT)
-                .map_err(|e| e.to_string());
-            let _ = call.reply.send(answer);
+            let _ = call.reply.send(link.call(&call.command, CALL_TIMEOUT));
         }
         match link.status(Duration::ZERO) {
             Ok(s) if last_tick != Some(s.tick) => {
