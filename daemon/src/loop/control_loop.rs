@@ -13,7 +13,7 @@ use crate::r#loop::emergency_stop::{EmergencyStop, EstopReset};
 use crate::r#loop::feedback_wait::{wait_ready_until, Woke};
 use crate::r#loop::goals_and_state::{Handoff, LoopEvent, LoopSnapshot};
 use crate::r#loop::jog::{JogStop, Jogger};
-use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine};
+use crate::r#loop::step_machine::{FeedbackView, GoalEnd, StartRefusal, StepMachine, TickOutput};
 use crate::r#loop::supervision::{
     Action, ActiveFault, GoalActivity, SetupFingerprints, SetupMismatch, Supervisor,
 };
@@ -135,44 +135,8 @@ pub fn run(
     let feedback = TopicSubscriber::<Feedback>::open(&node).map_err(ports_err)?;
 
     let first = wait_for_backend(config, &feedback, shutdown)?;
-    if let Some(differs) = config
-        .fingerprints()
-        .mismatch(&SetupFingerprints::of_feedback(&first))
-    {
-        return Err(LoopError::SetupMismatch {
-            instance: config.instance.clone(),
-            differs,
-        });
-    }
     let q0 = JointVector::from_column_slice(&first.q);
-    // The arm is where the backend says: a restarted daemon takes it from there (with
-    // the roll an earlier daemon recorded while this backend ran).
-    let remembered = config
-        .remembered_stance
-        .and_then(|r| r.valid_for(first.backend_incarnation, &config.fingerprints()));
-    if let (Some(record), Some(_)) = (config.remembered_stance, remembered) {
-        handoff
-            .stance_record_unix_s
-            .store(record.written_unix_s, Ordering::Relaxed);
-        if config.log_events {
-            eprintln!("armd: {}", record.adoption());
-        }
-    }
-    let stance = latched_bases_of(&config.world, first.latched_base)
-        .and_then(|latched| {
-            Stance::from_backend(
-                &config.world,
-                &Chain::new(&config.model, ArmEnd::End0),
-                latched,
-                &q0,
-                remembered,
-            )
-        })
-        .map_err(|source| LoopError::Adopt {
-            instance: config.instance.clone(),
-            bases: first.latched_base,
-            source,
-        })?;
+    let stance = adopt_backend(config, handoff, &first, &q0)?;
     let dt = 1.0 / config.rate_hz;
     let mut machine = StepMachine::new(&config.model, &config.world, config.tuning, dt, stance, q0);
     let mut state = LoopState::new(config, first);
@@ -199,45 +163,8 @@ pub fn run(
             stopping_for_shutdown = true;
             machine.abort(Abort::shutdown());
         }
-        if handoff.stop_requested.swap(false, Ordering::AcqRel) {
-            machine.request_stop();
-        }
-        state.take_feedback(&feedback, handoff, &mut machine, None);
-        let action = state.supervisor.on_tick(monotonic_ns());
-        state.act(action, &mut machine, handoff);
-        state.emergency_stop_requests(handoff, &mut machine);
-        if handoff.reset_requested.swap(false, Ordering::AcqRel) {
-            let measured = state.view.q;
-            if state.reset_emergency_stop(handoff, &mut machine) {
-                // The stop is cleared (or refused); its reset went to the backend too.
-            } else if state.supervisor.reset_goes_to_backend() {
-                // The backend clears its own fault (its setpoints carry the request).
-                state.reset_seq = state.reset_seq.wrapping_add(1);
-            } else if state.supervisor.reset(&machine.setpoint().q, &measured) {
-                handoff.push_event(LoopEvent::FaultCleared);
-            }
-        }
-        if let Some(goal) = handoff.goals.pop() {
-            state.start_goal(
-                &mut machine,
-                handoff,
-                goal.goal_id,
-                goal.plan,
-                stopping_for_shutdown,
-            );
-        }
-
-        let feedback_age_ns = state.supervisor.feedback_age_ns(monotonic_ns());
-        let out = machine.tick_aged(&state.view, feedback_age_ns);
-        state.jog(handoff, &mut machine, dt);
-        state
-            .estop
-            .after_tick(&mut machine, state.view.latched, &state.view.q);
-        state.report_estop(handoff);
-        if out.ik_ns > 0 {
-            state.histograms.record(Figure::Ik, out.ik_ns);
-        }
-        state.guard_trips += out.guard_tripped as u64;
+        state.take_requests(&feedback, handoff, &mut machine, stopping_for_shutdown);
+        let out = state.advance(handoff, &mut machine, dt);
 
         let ready_ns = monotonic_ns();
         state
@@ -274,25 +201,147 @@ pub fn run(
         _ => None,
     };
     handoff.loop_finished.store(true, Ordering::Release);
-    Ok(LoopReport {
-        steady_state_allocations,
-        histograms: state.histograms,
-        counters: LoopCounters {
-            ticks: state.ticks,
-            missed_deadlines: clock.missed_deadlines(),
-            late_wakes: clock.late_wakes(),
-            setpoints_sent: state.seq,
-            setpoints_refused_by_backend: state.refused,
-            feedback_received: state.feedback_received,
-            send_errors: state.send_errors,
-            guard_trips: state.guard_trips,
-            telemetry_dropped: telemetry.dropped(),
-        },
-        rt,
-        final_stance: machine.stance(),
-        final_q: machine.setpoint().q,
-        latch_trend: state.latch_trend,
-    })
+    Ok(state.report(&clock, &telemetry, rt, &machine, steady_state_allocations))
+}
+
+/// The backend's first feedback taken as the arm's state: its arm and world must be the
+/// daemon's, and its latched bases (with the roll an earlier daemon of this instance
+/// recorded while this backend ran, if any) give the stance.
+fn adopt_backend(
+    config: &DaemonConfig,
+    handoff: &Handoff,
+    first: &Feedback,
+    q0: &JointVector,
+) -> Result<Stance, LoopError> {
+    if let Some(differs) = config
+        .fingerprints()
+        .mismatch(&SetupFingerprints::of_feedback(first))
+    {
+        return Err(LoopError::SetupMismatch {
+            instance: config.instance.clone(),
+            differs,
+        });
+    }
+    // The arm is where the backend says: a restarted daemon takes it from there (with
+    // the roll an earlier daemon recorded while this backend ran).
+    let remembered = config
+        .remembered_stance
+        .and_then(|r| r.valid_for(first.backend_incarnation, &config.fingerprints()));
+    if let (Some(record), Some(_)) = (config.remembered_stance, remembered) {
+        handoff
+            .stance_record_unix_s
+            .store(record.written_unix_s, Ordering::Relaxed);
+        if config.log_events {
+            eprintln!("armd: {}", record.adoption());
+        }
+    }
+    latched_bases_of(&config.world, first.latched_base)
+        .and_then(|latched| {
+            Stance::from_backend(
+                &config.world,
+                &Chain::new(&config.model, ArmEnd::End0),
+                latched,
+                q0,
+                remembered,
+            )
+        })
+        .map_err(|source| LoopError::Adopt {
+            instance: config.instance.clone(),
+            bases: first.latched_base,
+            source,
+        })
+}
+
+impl LoopState {
+    /// What came in since the last tick, in order: a stop, the feedback, supervision's
+    /// verdict, emergency stops, a reset, a new goal.
+    fn take_requests(
+        &mut self,
+        feedback: &TopicSubscriber<Feedback>,
+        handoff: &Handoff,
+        machine: &mut StepMachine,
+        stopping_for_shutdown: bool,
+    ) {
+        if handoff.stop_requested.swap(false, Ordering::AcqRel) {
+            machine.request_stop();
+        }
+        self.take_feedback(feedback, handoff, machine, None);
+        let action = self.supervisor.on_tick(monotonic_ns());
+        self.act(action, machine, handoff);
+        self.emergency_stop_requests(handoff, machine);
+        if handoff.reset_requested.swap(false, Ordering::AcqRel) {
+            self.reset(handoff, machine);
+        }
+        if let Some(goal) = handoff.goals.pop() {
+            self.start_goal(
+                machine,
+                handoff,
+                goal.goal_id,
+                goal.plan,
+                stopping_for_shutdown,
+            );
+        }
+    }
+
+    /// A reset: of the emergency stop, else of the backend's own fault (its setpoints
+    /// carry the request), else of the daemon's fault.
+    fn reset(&mut self, handoff: &Handoff, machine: &mut StepMachine) {
+        let measured = self.view.q;
+        if self.reset_emergency_stop(handoff, machine) {
+            // The stop is cleared (or refused); its reset went to the backend too.
+        } else if self.supervisor.reset_goes_to_backend() {
+            self.reset_seq = self.reset_seq.wrapping_add(1);
+        } else if self.supervisor.reset(&machine.setpoint().q, &measured) {
+            handoff.push_event(LoopEvent::FaultCleared);
+        }
+    }
+
+    /// The machine's tick on the feedback's age, then a jog and the emergency stop on
+    /// its setpoint; IK time and guard trips counted.
+    fn advance(&mut self, handoff: &Handoff, machine: &mut StepMachine, dt: f64) -> TickOutput {
+        let feedback_age_ns = self.supervisor.feedback_age_ns(monotonic_ns());
+        let out = machine.tick_aged(&self.view, feedback_age_ns);
+        self.jog(handoff, machine, dt);
+        self.estop
+            .after_tick(machine, self.view.latched, &self.view.q);
+        self.report_estop(handoff);
+        if out.ik_ns > 0 {
+            self.histograms.record(Figure::Ik, out.ik_ns);
+        }
+        self.guard_trips += out.guard_tripped as u64;
+        out
+    }
+
+    /// What the loop did, once it has stopped.
+    fn report(
+        self,
+        clock: &DeadlineClock,
+        telemetry: &TelemetrySender,
+        rt: RtReport,
+        machine: &StepMachine,
+        steady_state_allocations: Option<SteadyStateAllocations>,
+    ) -> LoopReport {
+        let state = self;
+        LoopReport {
+            steady_state_allocations,
+            histograms: state.histograms,
+            counters: LoopCounters {
+                ticks: state.ticks,
+                missed_deadlines: clock.missed_deadlines(),
+                late_wakes: clock.late_wakes(),
+                setpoints_sent: state.seq,
+                setpoints_refused_by_backend: state.refused,
+                feedback_received: state.feedback_received,
+                send_errors: state.send_errors,
+                guard_trips: state.guard_trips,
+                telemetry_dropped: telemetry.dropped(),
+            },
+            rt,
+            final_stance: machine.stance(),
+            final_q: machine.setpoint().q,
+            latch_trend: state.latch_trend,
+        }
+    }
 }
 
 fn wait_for_backend(

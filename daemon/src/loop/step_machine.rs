@@ -584,7 +584,6 @@ impl StepMachine {
     /// (see [`StepTuning::feedback_late_s`]). No allocation.
     pub fn tick_aged(&mut self, fb: &FeedbackView, feedback_age_ns: u64) -> TickOutput {
         let mut out = TickOutput::default();
-        let dt = self.dt;
         let late = feedback_age_ns as f64 * 1e-9 > self.tuning.feedback_late_s;
         let slowing_for_late = late && self.late_hold_ramps && self.time_scale > 0.0;
         if late && !slowing_for_late && self.hold_for_late_feedback() {
@@ -592,7 +591,44 @@ impl StepMachine {
             out.finished = self.take_finished();
             return out;
         }
-        let ramp = dt / self.stop_ramp_s.max(dt);
+        self.update_time_scale(slowing_for_late);
+        let dt_traj = self.dt * self.time_scale;
+        match self.phase {
+            Phase::Idle => self.hold(),
+            Phase::Release { step, waited } => self.tick_release(fb, step, waited),
+            Phase::Retreat { track, .. }
+            | Phase::Approach { track, .. }
+            | Phase::BackOff { track, .. } => out.ik_ns = self.tick_track(track, dt_traj),
+            Phase::Transfer { step, t } => self.tick_transfer(step, t, dt_traj),
+            Phase::Latch {
+                step,
+                waited,
+                attempts,
+                energised: false,
+            } => self.tick_latch_settling(fb, step, waited, attempts),
+            Phase::Latch {
+                step,
+                waited,
+                attempts,
+                energised: true,
+            } => self.tick_latch_energised(fb, step, waited, attempts),
+            Phase::HoldTest { step, test } => self.tick_hold_test(fb, step, test),
+            Phase::DoubleSupport { step, waited } => self.tick_double_support(step, waited),
+            Phase::SupportSwap { step } => {
+                self.hold();
+                self.swap_support(step);
+            }
+            Phase::Decelerate { segment, t } => self.tick_decelerate(segment, t),
+        }
+        out.guard_tripped = self.guard_last_hold(fb);
+        out.finished = self.take_finished();
+        out
+    }
+
+    /// The trajectory clock's speed this tick: slowing while feedback is late on a
+    /// payload-slowed step, ramping down for a stop, back up to speed otherwise.
+    fn update_time_scale(&mut self, slowing_for_late: bool) {
+        let ramp = self.dt / self.stop_ramp_s.max(self.dt);
         if slowing_for_late && self.is_moving() {
             self.time_scale = (self.time_scale - self.late_slowing_per_tick()).max(0.0);
         } else if self.stop_requested && self.is_moving() {
@@ -601,206 +637,214 @@ impl StepMachine {
             // Back up to speed after feedback was late, as a stop slows.
             self.time_scale = (self.time_scale + ramp).min(1.0);
         }
-        let dt_traj = dt * self.time_scale;
-        let swing = self.stance.swing();
-        let support = self.stance.support;
+    }
 
-        match self.phase {
-            Phase::Idle => self.hold(),
-            Phase::Release { step, waited } => {
-                if !fb.latched[support.index()] {
-                    self.magnet_on[swing.index()] = true;
-                    self.abort_at_rest(Abort::support_not_latched(support.index()));
-                } else if !fb.latched[swing.index()] {
-                    self.hold();
-                    self.next_phase_or_stop(
-                        step.retreat.map(|track| Phase::Retreat { step, track }),
-                    );
-                } else if waited > self.tuning.release_timeout_s {
-                    self.magnet_on[swing.index()] = true;
-                    self.abort_at_rest(Abort::unlatch_not_confirmed(
-                        swing.index(),
-                        self.tuning.release_timeout_s,
-                    ));
-                } else {
-                    self.magnet_on[swing.index()] = false;
-                    self.hold();
-                    self.phase = Phase::Release {
-                        step,
-                        waited: waited + dt,
-                    };
+    /// Release: the swing end's magnet off until its latch lets go (the support must stay
+    /// latched), then the retreat.
+    fn tick_release(&mut self, fb: &FeedbackView, step: StepPlan, waited: f64) {
+        let (support, swing) = (self.stance.support.index(), self.stance.swing().index());
+        if !fb.latched[support] {
+            self.magnet_on[swing] = true;
+            self.abort_at_rest(Abort::support_not_latched(support));
+        } else if !fb.latched[swing] {
+            self.hold();
+            self.next_phase_or_stop(step.retreat.map(|track| Phase::Retreat { step, track }));
+        } else if waited > self.tuning.release_timeout_s {
+            self.magnet_on[swing] = true;
+            self.abort_at_rest(Abort::unlatch_not_confirmed(
+                swing,
+                self.tuning.release_timeout_s,
+            ));
+        } else {
+            self.magnet_on[swing] = false;
+            self.hold();
+            self.phase = Phase::Release {
+                step,
+                waited: waited + self.dt,
+            };
+        }
+    }
+
+    /// Retreat, approach or back-off: the Cartesian track advanced by `dt_traj` and solved
+    /// by IK on this tick. Returns the time IK took (ns, at least 1).
+    fn tick_track(&mut self, mut track: CartesianTrack, dt_traj: f64) -> u64 {
+        let chain = self.chains[self.stance.support.index()];
+        let start = crate::rt::deadline_clock::monotonic_ns();
+        let solved = track.advance(&chain, &self.limits, &self.setpoint.q, dt_traj, self.dt);
+        let ik_ns = crate::rt::deadline_clock::monotonic_ns()
+            .saturating_sub(start)
+            .max(1);
+        match solved {
+            Ok(q) => {
+                self.follow(q);
+                match &mut self.phase {
+                    Phase::Retreat { track: t, .. }
+                    | Phase::Approach { track: t, .. }
+                    | Phase::BackOff { track: t, .. } => *t = track,
+                    _ => {}
                 }
-            }
-            Phase::Retreat { mut track, .. }
-            | Phase::Approach { mut track, .. }
-            | Phase::BackOff { mut track, .. } => {
-                let chain = self.chains[support.index()];
-                let start = crate::rt::deadline_clock::monotonic_ns();
-                let solved = track.advance(&chain, &self.limits, &self.setpoint.q, dt_traj, dt);
-                out.ik_ns = crate::rt::deadline_clock::monotonic_ns()
-                    .saturating_sub(start)
-                    .max(1);
-                match solved {
-                    Ok(q) => {
-                        self.follow(q);
-                        match &mut self.phase {
-                            Phase::Retreat { track: t, .. }
-                            | Phase::Approach { track: t, .. }
-                            | Phase::BackOff { track: t, .. } => *t = track,
-                            _ => {}
-                        }
-                        if track.finished() {
-                            self.segment_finished();
-                        } else if self.stop_requested && self.time_scale <= 0.0 {
-                            self.stopped();
-                        }
-                    }
-                    Err(e) => {
-                        self.end_goal(OutcomeCode::Aborted, Abort::ik_failed(track.t, e));
-                        self.decelerate();
-                    }
-                }
-            }
-            Phase::Transfer { step, t } => {
-                let t = (t + dt_traj).min(step.transfer.duration());
-                let s = step.transfer.eval(t);
-                let k = self.time_scale;
-                self.setpoint = JointState {
-                    q: s.q,
-                    qd: s.qd * k,
-                    qdd: s.qdd * k * k,
-                };
-                self.phase = Phase::Transfer { step, t };
-                if t >= step.transfer.duration() {
-                    self.setpoint = JointState::at_rest(s.q);
-                    self.next_phase_or_stop(Some(Phase::Approach {
-                        step,
-                        track: step.approach,
-                        attempts: 0,
-                    }));
+                if track.finished() {
+                    self.segment_finished();
                 } else if self.stop_requested && self.time_scale <= 0.0 {
                     self.stopped();
                 }
             }
-            Phase::Latch {
-                step,
-                waited,
-                attempts,
-                energised: false,
-            } => {
-                self.hold();
-                let gap = (fb.q - self.setpoint.q).amax();
-                let settled = gap <= self.tuning.latch_settle_rad
-                    || waited >= self.tuning.latch_settle_timeout_s;
-                self.phase = Phase::Latch {
-                    step,
-                    waited: if settled { 0.0 } else { waited + dt },
-                    attempts,
-                    energised: settled,
-                };
-                if self.stop_requested {
-                    self.stopped();
-                }
-            }
-            Phase::Latch {
-                step,
-                waited,
-                attempts,
-                energised: true,
-            } => {
-                self.magnet_on[swing.index()] = true;
-                self.hold();
-                let failed = fb.latch_failed[swing.index()] && waited > LATCH_FAILED_GRACE_S;
-                if fb.latched[swing.index()] {
-                    self.latched_now(swing.index(), step.target_base, waited);
-                    self.phase = if self.tuning.hold_test_pull_m > 0.0 {
-                        Phase::HoldTest {
-                            step,
-                            test: HoldTest::new(
-                                &self.chains[support.index()],
-                                &step,
-                                self.setpoint.q,
-                                &self.tuning,
-                                &self.hold_acceleration(),
-                            ),
-                        }
-                    } else {
-                        Phase::DoubleSupport { step, waited: 0.0 }
-                    };
-                } else if failed || waited > self.tuning.latch_timeout_s {
-                    self.magnet_on[swing.index()] = false;
-                    if self.stop_requested {
-                        // A stop (or a lost backend) ends here, at rest: no back-off motion.
-                        self.stopped();
-                    } else {
-                        self.latch_attempt_failed(step, attempts + 1);
-                    }
-                } else {
-                    self.phase = Phase::Latch {
-                        step,
-                        waited: waited + dt,
-                        attempts,
-                        energised: true,
-                    };
-                }
-            }
-            Phase::HoldTest { step, mut test } => {
-                let chain = self.chains[support.index()];
-                if !fb.latched[swing.index()] {
-                    // The new latch let go under the pull: its magnet goes off, the old
-                    // support (still latched: its magnet was never commanded off) holds.
-                    self.magnet_on[swing.index()] = false;
-                    self.hold();
-                    self.phase = Phase::Idle;
-                    let name = self.base_names[step.target_base];
-                    let (force, torque) = test.peak_load;
-                    self.hold_tested(swing.index(), &test, HoldTestResult::Failed);
-                    self.end_goal(
-                        OutcomeCode::Aborted,
-                        Abort::hold_test_failed(name, test.pulled_m(), force, torque),
-                    );
-                } else {
-                    let cap = self.tuning.hold_test_rating_share.clamp(0.0, 1.0);
-                    let q = test.advance(&chain, fb, dt, &self.tuning, cap);
-                    self.follow(q);
-                    if test.finished(&self.tuning) {
-                        self.hold_tested(swing.index(), &test, HoldTestResult::Passed);
-                        self.setpoint = JointState::at_rest(test.q0);
-                        self.phase = Phase::DoubleSupport { step, waited: 0.0 };
-                    } else {
-                        self.phase = Phase::HoldTest { step, test };
-                    }
-                }
-            }
-            Phase::DoubleSupport { step, waited } => {
-                self.hold();
-                if waited >= self.tuning.double_support_dwell_s {
-                    self.phase = Phase::SupportSwap { step };
-                } else {
-                    self.phase = Phase::DoubleSupport {
-                        step,
-                        waited: waited + dt,
-                    };
-                }
-            }
-            Phase::SupportSwap { step } => {
-                self.hold();
-                self.swap_support(step);
-            }
-            Phase::Decelerate { segment, t } => {
-                let t = (t + dt).min(segment.duration);
-                self.setpoint = segment.eval(t);
-                self.phase = Phase::Decelerate { segment, t };
-                if t >= segment.duration {
-                    self.setpoint = JointState::at_rest(self.setpoint.q);
-                    self.phase = Phase::Idle;
-                }
+            Err(e) => {
+                self.end_goal(OutcomeCode::Aborted, Abort::ik_failed(track.t, e));
+                self.decelerate();
             }
         }
+        ik_ns
+    }
 
-        out.guard_tripped = self.guard_last_hold(fb);
-        out.finished = self.take_finished();
-        out
+    /// Transfer: the joint-space path evaluated at its clock, scaled by the time scale.
+    fn tick_transfer(&mut self, step: StepPlan, t: f64, dt_traj: f64) {
+        let t = (t + dt_traj).min(step.transfer.duration());
+        let s = step.transfer.eval(t);
+        let k = self.time_scale;
+        self.setpoint = JointState {
+            q: s.q,
+            qd: s.qd * k,
+            qdd: s.qdd * k * k,
+        };
+        self.phase = Phase::Transfer { step, t };
+        if t >= step.transfer.duration() {
+            self.setpoint = JointState::at_rest(s.q);
+            self.next_phase_or_stop(Some(Phase::Approach {
+                step,
+                track: step.approach,
+                attempts: 0,
+            }));
+        } else if self.stop_requested && self.time_scale <= 0.0 {
+            self.stopped();
+        }
+    }
+
+    /// Latch, magnet off: the swing end settles on the plate (or the settling times out),
+    /// then the magnet is energised.
+    fn tick_latch_settling(
+        &mut self,
+        fb: &FeedbackView,
+        step: StepPlan,
+        waited: f64,
+        attempts: u32,
+    ) {
+        self.hold();
+        let gap = (fb.q - self.setpoint.q).amax();
+        let settled =
+            gap <= self.tuning.latch_settle_rad || waited >= self.tuning.latch_settle_timeout_s;
+        self.phase = Phase::Latch {
+            step,
+            waited: if settled { 0.0 } else { waited + self.dt },
+            attempts,
+            energised: settled,
+        };
+        if self.stop_requested {
+            self.stopped();
+        }
+    }
+
+    /// Latch, magnet on: latched (then the hold test, or double support), failed or timed
+    /// out (back off and try again, or end), or still waiting.
+    fn tick_latch_energised(
+        &mut self,
+        fb: &FeedbackView,
+        step: StepPlan,
+        waited: f64,
+        attempts: u32,
+    ) {
+        let (support, swing) = (self.stance.support.index(), self.stance.swing().index());
+        self.magnet_on[swing] = true;
+        self.hold();
+        let failed = fb.latch_failed[swing] && waited > LATCH_FAILED_GRACE_S;
+        if fb.latched[swing] {
+            self.latched_now(swing, step.target_base, waited);
+            self.phase = if self.tuning.hold_test_pull_m > 0.0 {
+                Phase::HoldTest {
+                    step,
+                    test: HoldTest::new(
+                        &self.chains[support],
+                        &step,
+                        self.setpoint.q,
+                        &self.tuning,
+                        &self.hold_acceleration(),
+                    ),
+                }
+            } else {
+                Phase::DoubleSupport { step, waited: 0.0 }
+            };
+        } else if failed || waited > self.tuning.latch_timeout_s {
+            self.magnet_on[swing] = false;
+            if self.stop_requested {
+                // A stop (or a lost backend) ends here, at rest: no back-off motion.
+                self.stopped();
+            } else {
+                self.latch_attempt_failed(step, attempts + 1);
+            }
+        } else {
+            self.phase = Phase::Latch {
+                step,
+                waited: waited + self.dt,
+                attempts,
+                energised: true,
+            };
+        }
+    }
+
+    /// Hold test: the new latch pulled on while the old support holds; a latch that lets go
+    /// ends the goal, one that holds goes on to double support.
+    fn tick_hold_test(&mut self, fb: &FeedbackView, step: StepPlan, mut test: HoldTest) {
+        let (support, swing) = (self.stance.support.index(), self.stance.swing().index());
+        if !fb.latched[swing] {
+            // The new latch let go under the pull: its magnet goes off, the old
+            // support (still latched: its magnet was never commanded off) holds.
+            self.magnet_on[swing] = false;
+            self.hold();
+            self.phase = Phase::Idle;
+            let name = self.base_names[step.target_base];
+            let (force, torque) = test.peak_load;
+            self.hold_tested(swing, &test, HoldTestResult::Failed);
+            self.end_goal(
+                OutcomeCode::Aborted,
+                Abort::hold_test_failed(name, test.pulled_m(), force, torque),
+            );
+            return;
+        }
+        let chain = self.chains[support];
+        let cap = self.tuning.hold_test_rating_share.clamp(0.0, 1.0);
+        let q = test.advance(&chain, fb, self.dt, &self.tuning, cap);
+        self.follow(q);
+        if test.finished(&self.tuning) {
+            self.hold_tested(swing, &test, HoldTestResult::Passed);
+            self.setpoint = JointState::at_rest(test.q0);
+            self.phase = Phase::DoubleSupport { step, waited: 0.0 };
+        } else {
+            self.phase = Phase::HoldTest { step, test };
+        }
+    }
+
+    /// Double support: both ends latched for the dwell, then the support swap.
+    fn tick_double_support(&mut self, step: StepPlan, waited: f64) {
+        self.hold();
+        self.phase = if waited >= self.tuning.double_support_dwell_s {
+            Phase::SupportSwap { step }
+        } else {
+            Phase::DoubleSupport {
+                step,
+                waited: waited + self.dt,
+            }
+        };
+    }
+
+    /// A deceleration to rest along its joint segment, then idle.
+    fn tick_decelerate(&mut self, segment: JointQuintic, t: f64) {
+        let t = (t + self.dt).min(segment.duration);
+        self.setpoint = segment.eval(t);
+        self.phase = Phase::Decelerate { segment, t };
+        if t >= segment.duration {
+            self.setpoint = JointState::at_rest(self.setpoint.q);
+            self.phase = Phase::Idle;
+        }
     }
 
     /// Feedback is late: a motion holds its setpoint, at rest, its clock

@@ -289,6 +289,21 @@ impl Supervisor {
             }
             return Action::Nothing;
         }
+        if let Some(action) = self.on_backend_fault(fb, belief, measured, busy) {
+            return action;
+        }
+        self.on_tracking(fb, belief, commanded, measured, busy)
+    }
+
+    /// The backend's own fault in `fb`: raised, cleared, or none (`None`: supervision goes
+    /// on to the tracking check).
+    fn on_backend_fault(
+        &mut self,
+        fb: &Feedback,
+        belief: Stance,
+        measured: JointVector,
+        busy: bool,
+    ) -> Option<Action> {
         let backend_fault = match fb.fault() {
             Ok(FaultCode::None) => None,
             Ok(code) => Some(reason!("{}: {}", code.name(), fb.fault_detail)),
@@ -297,7 +312,7 @@ impl Supervisor {
         // A torn-off latch: hold on the end still latched (once, when it is raised).
         if let (Ok(FaultCode::LatchDropped), Some(detail)) = (fb.fault(), backend_fault) {
             if self.raise(DaemonFault::BackendFault, detail) {
-                return self.latch_dropped(fb, belief, measured, detail);
+                return Some(self.latch_dropped(fb, belief, measured, detail));
             }
         }
         match backend_fault {
@@ -305,9 +320,10 @@ impl Supervisor {
                 // Cleared (a driver's fault reset): hold where the arm is, latches compared.
                 self.fault = None;
                 let stance = self.with_reported_swing(belief, fb);
-                return self.resync(fb, stance, measured, Abort::resync("backend fault cleared"));
+                let why = Abort::resync("backend fault cleared");
+                Some(self.resync(fb, stance, measured, why))
             }
-            None => {}
+            None => None,
             Some(detail) => {
                 let new = self.raise(DaemonFault::BackendFault, detail);
                 // Hold where the arm is, not along the path:
@@ -325,20 +341,31 @@ impl Supervisor {
                 } else {
                     not_following(fb)
                 };
-                if hold_here {
-                    return Action::HoldAt {
+                Some(if hold_here {
+                    Action::HoldAt {
                         stance: self.with_reported_swing(belief, fb),
                         q: measured,
                         qd: JointVector::from_column_slice(&fb.qd),
                         abort: Abort::backend_fault(fb.fault(), detail),
-                    };
-                }
-                if new && busy {
-                    return Action::Abort(Abort::backend_fault(fb.fault(), detail));
-                }
-                return Action::Nothing;
+                    }
+                } else if new && busy {
+                    Action::Abort(Abort::backend_fault(fb.fault(), detail))
+                } else {
+                    Action::Nothing
+                })
             }
         }
+    }
+
+    /// The measured joints against the setpoint: a tracking error holds where the arm is.
+    fn on_tracking(
+        &mut self,
+        fb: &Feedback,
+        belief: Stance,
+        commanded: &JointVector,
+        measured: JointVector,
+        busy: bool,
+    ) -> Action {
         if let Some((joint, gap)) = self.bound.exceeded(commanded, &measured) {
             let detail = reason!(
                 "joint {} is {:.3} rad from its setpoint (bound {:.3} rad)",
