@@ -3,7 +3,7 @@ use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
 use inchworm_protocol::{
-    AbortCause, Command, DaemonFault, EmergencyStopState, OutcomeCode, PhaseCode,
+    AbortCause, Command, DaemonFault, EmergencyStopState, OutcomeCode, PhaseCode, Status,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
@@ -80,7 +80,7 @@ pub fn status(c: &Connection) -> Result<i32, LinkError> {
             instance: c.instance.clone(),
         });
     }
-    let s = link.status(Duration::from_secs(2))?;
+    let s = link.status(STATUS_WAIT)?;
     if c.json {
         println!("{}", status_view::to_json(&s));
     } else {
@@ -131,19 +131,10 @@ pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
     let r = link.call(&cmd, CALL_TIMEOUT)?;
     let mut braked = None;
     if r.is_accepted() && !args.release {
-        let start = std::time::Instant::now();
-        loop {
-            let s = link.status(Duration::from_secs(2))?;
-            if s.estop() == Ok(EmergencyStopState::Braked) && s.brakes_engaged != 0 {
-                braked = Some(true);
-                break;
-            }
-            if start.elapsed() >= ESTOP_BRAKE_WAIT {
-                braked = Some(false);
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        let (held, _) = status_within(&mut link, ESTOP_BRAKE_WAIT, |s| {
+            s.estop() == Ok(EmergencyStopState::Braked) && s.brakes_engaged != 0
+        })?;
+        braked = Some(held);
     }
     if c.json {
         println!(
@@ -186,7 +177,7 @@ pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
 pub fn reset(c: &Connection) -> Result<i32, LinkError> {
     let mut link = DaemonLink::open(&c.instance)?;
     // The daemon accepts a reset with nothing to clear: tell that case apart.
-    let before = link.status(Duration::from_secs(2))?;
+    let before = link.status(STATUS_WAIT)?;
     let had_fault = !matches!(before.fault(), Ok(DaemonFault::None));
     let r = link.call(&Command::reset(), CALL_TIMEOUT)?;
     if before.estop() != Ok(EmergencyStopState::Clear) {
@@ -244,15 +235,9 @@ fn estop_reset(
 ) -> Result<i32, LinkError> {
     let mut cleared = false;
     if r.is_accepted() {
-        let start = std::time::Instant::now();
-        while start.elapsed() < RESET_WAIT {
-            let s = link.status(Duration::from_secs(2))?;
-            if s.estop() == Ok(EmergencyStopState::Clear) && s.brakes_engaged == 0 {
-                cleared = true;
-                break;
-            }
-            std::thread::sleep(Duration::from_millis(10));
-        }
+        (cleared, _) = status_within(link, RESET_WAIT, |s| {
+            s.estop() == Ok(EmergencyStopState::Clear) && s.brakes_engaged == 0
+        })?;
     }
     if c.json {
         println!(
@@ -281,19 +266,40 @@ const RESET_WAIT: Duration = Duration::from_secs(2);
 
 /// The fault still standing `RESET_WAIT` after a reset went to the backend, if any.
 fn fault_after_reset(link: &mut DaemonLink) -> Result<Option<String>, LinkError> {
+    let (cleared, s) = status_within(link, RESET_WAIT, |s| s.fault() == Ok(DaemonFault::None))?;
+    if cleared {
+        return Ok(None);
+    }
+    let kind = s
+        .fault()
+        .map_or_else(|e| e.to_string(), |k| k.name().to_string());
+    Ok(Some(format!("{kind}: {}", s.fault_detail)))
+}
+
+/// Reads the daemon's status until `done` holds or `limit` has passed: whether it held,
+/// and the last status read.
+fn status_within(
+    link: &mut DaemonLink,
+    limit: Duration,
+    done: impl Fn(&Status) -> bool,
+) -> Result<(bool, Status), LinkError> {
     let start = std::time::Instant::now();
     loop {
-        let s = link.status(Duration::from_secs(2))?;
-        match s.fault() {
-            Ok(DaemonFault::None) => return Ok(None),
-            fault if start.elapsed() >= RESET_WAIT => {
-                let kind = fault.map_or_else(|e| e.to_string(), |k| k.name().to_string());
-                return Ok(Some(format!("{kind}: {}", s.fault_detail)));
-            }
-            _ => std::thread::sleep(Duration::from_millis(20)),
+        let s = link.status(STATUS_WAIT)?;
+        if done(&s) {
+            return Ok((true, s));
         }
+        if start.elapsed() >= limit {
+            return Ok((false, s));
+        }
+        std::thread::sleep(STATUS_POLL);
     }
 }
+
+/// How long one status read may wait.
+const STATUS_WAIT: Duration = Duration::from_secs(2);
+/// How often [`status_within`] reads the status.
+const STATUS_POLL: Duration = Duration::from_millis(10);
 
 pub fn step(args: &GoalArgs, base: &str) -> Result<i32, LinkError> {
     run_goal(

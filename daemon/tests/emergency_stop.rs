@@ -15,13 +15,11 @@ use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{
-    EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode, Setpoint,
-};
+use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode};
 use inchworm_sim::{KinematicArm, KinematicBackend};
 
 mod common;
-use common::walker::{array, view, DT};
+use common::walker::{setpoint_of, tick_ns, view, DT};
 
 struct Arm {
     model: ArmModel,
@@ -108,15 +106,8 @@ impl Arm {
             }
         }
         self.history = [self.history[1], s.q];
-        let now = (self.tick as f64 * DT * 1e9) as u64;
-        let mut sp = Setpoint::new(
-            self.tick,
-            now,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
-            self.machine.magnet_on(),
-        );
+        let now = tick_ns(self.tick);
+        let mut sp = setpoint_of(&self.machine, self.tick, now);
         sp.brakes = self.estop.brakes() as u8;
         self.backend.apply(&sp, now).unwrap();
         let after = view(&self.backend.read());

@@ -9,12 +9,12 @@ use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointVector, World}
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{AbortCause, HoldTestResult, OutcomeCode, PhaseCode, Setpoint};
+use inchworm_protocol::{AbortCause, HoldTestResult, OutcomeCode, PhaseCode};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
 mod common;
-use common::walker::{array, view, DT};
+use common::walker::{apply_setpoint, tick_ns, view, DT};
 
 struct Run {
     ends: Vec<GoalEnd>,
@@ -82,17 +82,8 @@ fn run_walk_stopping(
             assert!(s.q[j].is_finite() && s.qd[j].is_finite() && s.qdd[j].is_finite());
         }
         previous = s.q;
-        let now = (tick as f64 * DT * 1e9) as u64;
-        let sp = Setpoint::new(
-            tick,
-            now,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
-            machine.magnet_on(),
-        );
-        backend.apply(&sp, now).unwrap();
-        measured = backend.read();
+        let now = tick_ns(tick);
+        measured = apply_setpoint(&mut backend, &machine, tick, now);
         let latched = view(&measured).latched;
         assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
         assert!(
@@ -258,17 +249,8 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
                 assert_eq!(s.qd, JointVector::zeros(), "tick {tick}: at rest");
             }
         } else {
-            let now = (tick as f64 * DT * 1e9) as u64;
-            let sp = Setpoint::new(
-                tick,
-                now,
-                array(&s.q),
-                array(&s.qd),
-                array(&s.qdd),
-                machine.magnet_on(),
-            );
-            backend.apply(&sp, now).unwrap();
-            measured = backend.read();
+            let now = tick_ns(tick);
+            measured = apply_setpoint(&mut backend, &machine, tick, now);
         }
         if let Some(end) = out.finished {
             ends.push(end);
@@ -372,17 +354,8 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
                 came_to_rest = true;
             }
         } else {
-            let now = (tick as f64 * DT * 1e9) as u64;
-            let sp = Setpoint::new(
-                tick,
-                now,
-                array(&s.q),
-                array(&s.qd),
-                array(&s.qdd),
-                machine.magnet_on(),
-            );
-            backend.apply(&sp, now).unwrap();
-            measured = backend.read();
+            let now = tick_ns(tick);
+            measured = apply_setpoint(&mut backend, &machine, tick, now);
         }
         previous = s;
         if let Some(end) = out.finished {
@@ -523,16 +496,7 @@ fn hold_run(
         let out = machine.tick(&fb);
         let s = *machine.setpoint();
         let now = tick * 1_000_000;
-        let sp = Setpoint::new(
-            tick,
-            now,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
-            machine.magnet_on(),
-        );
-        backend.apply(&sp, now).unwrap();
-        measured = backend.read();
+        measured = apply_setpoint(&mut backend, &machine, tick, now);
         if let Some(end) = out.finished {
             return HoldRun {
                 end,

@@ -511,6 +511,20 @@ impl Station {
         answer
     }
 
+    /// `armctl step BASE --json`, which must succeed: its answer.
+    pub fn step_succeeds(&self, base: &str, limit: Duration) -> serde_json::Value {
+        let step = self.armctl(&["step", base, "--json"], limit);
+        assert!(
+            step.status.success(),
+            "{}{}",
+            text(&step.stdout),
+            text(&step.stderr)
+        );
+        let answer = stdout_json(&step);
+        assert_eq!(answer["outcome"], "succeeded", "{answer}");
+        answer
+    }
+
     pub fn status(&self) -> serde_json::Value {
         let out = self.armctl(&["status", "--json"], Duration::from_secs(20));
         assert!(out.status.success(), "status failed: {}", text(&out.stderr));
@@ -606,19 +620,32 @@ pub fn spawn_armd(instance: &str, world: &str, out_dir: &Path) -> Running {
     Running::spawn("armd", armd(), &args)
 }
 
+/// The joints a status JSON holds under `key` (`q_commanded`, `q_measured`).
+pub fn joints(status: &serde_json::Value, key: &str) -> Vec<f64> {
+    status[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("status has no {key}"))
+        .iter()
+        .map(|v| v.as_f64().expect("a number"))
+        .collect()
+}
+
 /// The largest gap between the commanded and the measured joints in a status.
 pub fn tracking_gap(status: &serde_json::Value) -> f64 {
-    let joints = |key: &str| -> Vec<f64> {
-        status[key]
-            .as_array()
-            .unwrap_or_else(|| panic!("status has no {key}"))
-            .iter()
-            .map(|v| v.as_f64().expect("a number"))
-            .collect()
-    };
-    joints("q_commanded")
+    joints(status, "q_commanded")
         .iter()
-        .zip(joints("q_measured"))
+        .zip(joints(status, "q_measured"))
         .map(|(c, m)| (c - m).abs())
         .fold(0.0, f64::max)
+}
+
+/// What a command printed on stdout, as JSON (its stdout and stderr in the panic if not).
+pub fn stdout_json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        )
+    })
 }

@@ -6,7 +6,7 @@
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{armhw, armsim, latest_run, text, Station, Telemetry};
+use inchworm_tests::{armhw, armsim, latest_run, stdout_json, text, Station, Telemetry};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
@@ -78,16 +78,6 @@ fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8
     // The row before the stop's first says the phase it came in (that row is already
     // `stopping`).
     t.get(first - 1, "phase") as u8
-}
-
-fn json(out: &std::process::Output) -> Value {
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "not JSON ({e}): {}\n{}",
-            text(&out.stdout),
-            text(&out.stderr)
-        )
-    })
 }
 
 #[test]
@@ -163,20 +153,13 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
 
     let reset = station.armctl(&["reset", "--json"], SHORT);
     assert!(reset.status.success(), "{}", text(&reset.stdout));
-    assert_eq!(json(&reset)["estop_cleared"], true);
+    assert_eq!(stdout_json(&reset)["estop_cleared"], true);
     let s = station.status();
     assert_eq!(s["estop"]["state"], "clear");
     assert_eq!(s["estop"]["brakes_engaged"], false);
 
     // The next step plans from where the arm stopped, mid-air.
-    let step = station.armctl(&["step", "ceiling", "--json"], LONG);
-    assert!(
-        step.status.success(),
-        "{}{}",
-        text(&step.stdout),
-        text(&step.stderr)
-    );
-    assert_eq!(json(&step)["outcome"], "succeeded");
+    station.step_succeeds("ceiling", LONG);
     let (exit, stderr) = station.terminate_daemon();
     assert!(exit.success(), "{stderr}");
     assert!(
@@ -207,14 +190,7 @@ fn the_stop_in_double_support_keeps_both_magnets_on() {
     let s = station.status();
     assert_eq!(s["estop"]["state"], "clear");
     // Standing on both bases: the next step plans from there (end 1 leaves the wall).
-    let step = station.armctl(&["step", "ceiling", "--json"], LONG);
-    assert!(
-        step.status.success(),
-        "{}{}",
-        text(&step.stdout),
-        text(&step.stderr)
-    );
-    assert_eq!(json(&step)["outcome"], "succeeded");
+    station.step_succeeds("ceiling", LONG);
     let (exit, stderr) = station.terminate_daemon();
     assert!(exit.success(), "{stderr}");
     let phase = check_telemetry(out.path(), &model, &world);

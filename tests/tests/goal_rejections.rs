@@ -1,18 +1,9 @@
 //! Goals that cannot be met are rejected before any motion, with a reason.
 use inchworm_kinematics::World;
 use inchworm_protocol::{AbortCause, Command, CommandClient, Node, PROTOCOL_VERSION};
-use inchworm_tests::{text, world_toml, Station};
+use inchworm_tests::{joints, text, world_toml, Station};
 use nalgebra::{Point3, Vector3};
 use std::time::Duration;
-
-fn q_of(status: &serde_json::Value) -> Vec<f64> {
-    status["q_commanded"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect()
-}
 
 #[test]
 fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
@@ -100,7 +91,11 @@ fn impossible_goals_are_rejected_with_reasons_and_the_arm_stays_put() {
     assert_eq!(r.cause(), Ok(AbortCause::BadRequest), "{:?}", r.reason);
 
     let after = station.status();
-    assert_eq!(q_of(&before), q_of(&after), "a rejected goal moved the arm");
+    assert_eq!(
+        joints(&before, "q_commanded"),
+        joints(&after, "q_commanded"),
+        "a rejected goal moved the arm"
+    );
     assert_eq!(after["phase"], "idle");
     assert_eq!(after["goal"]["active"], false);
 

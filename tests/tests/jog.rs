@@ -6,31 +6,12 @@
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, CollisionModel, JointVector, World};
 use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{latest_run, text, Station, Telemetry};
+use inchworm_tests::{joints, latest_run, stdout_json, text, Station, Telemetry};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
 const LONG: Duration = Duration::from_secs(120);
 const SHORT: Duration = Duration::from_secs(30);
-
-fn joints(s: &Value, key: &str) -> Vec<f64> {
-    s[key]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect()
-}
-
-fn json(out: &std::process::Output) -> Value {
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "not JSON ({e}): {}\n{}",
-            text(&out.stdout),
-            text(&out.stderr)
-        )
-    })
-}
 
 #[test]
 fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
@@ -113,17 +94,10 @@ fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
         text(&jog.stdout),
         text(&jog.stderr)
     );
-    assert_eq!(json(&jog)["accepted"], true);
+    assert_eq!(stdout_json(&jog)["accepted"], true);
 
     // The next step plans from where the jogs left the arm.
-    let step = station.armctl(&["step", "wall", "--json"], LONG);
-    assert!(
-        step.status.success(),
-        "{}{}",
-        text(&step.stdout),
-        text(&step.stderr)
-    );
-    assert_eq!(json(&step)["outcome"], "succeeded");
+    station.step_succeeds("wall", LONG);
 
     // A jog while a goal runs is refused.
     let walk = station.armctl(&["step", "ceiling", "--no-wait"], LONG);
@@ -216,7 +190,7 @@ fn a_jog_towards_a_solid_stops_short_of_the_margin_naming_link_and_solid() {
             text(&jog.stdout),
             text(&jog.stderr)
         );
-        let said = json(&jog);
+        let said = stdout_json(&jog);
         if let Some(why) = said["stopped"].as_str() {
             if why.contains("solid") {
                 stopped = Some((why.to_string(), said));
@@ -272,7 +246,7 @@ fn jog_latency_prints_its_percentiles_against_the_loop_period() {
         text(&run.stdout),
         text(&run.stderr)
     );
-    let v = json(&run);
+    let v = stdout_json(&run);
     assert_eq!(v["samples"], 10);
     let (p50, p99) = (v["p50_ms"].as_f64().unwrap(), v["p99_ms"].as_f64().unwrap());
     assert!(p50 > 0.0 && p99 >= p50, "{v}");

@@ -32,6 +32,37 @@ pub fn array(v: &JointVector) -> [f64; 7] {
     [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
 }
 
+/// The time of tick `tick` on the tests' clock (ns).
+pub fn tick_ns(tick: u64) -> u64 {
+    (tick as f64 * DT * 1e9) as u64
+}
+
+/// The machine's setpoint as the wire carries it at `tick`, sent at `now_ns`.
+pub fn setpoint_of(machine: &StepMachine, tick: u64, now_ns: u64) -> Setpoint {
+    let s = machine.setpoint();
+    Setpoint::new(
+        tick,
+        now_ns,
+        array(&s.q),
+        array(&s.qd),
+        array(&s.qdd),
+        machine.magnet_on(),
+    )
+}
+
+/// The machine's setpoint applied by the backend at `now_ns`; what it then measures.
+pub fn apply_setpoint(
+    backend: &mut ActiveDriver<KinematicArm>,
+    machine: &StepMachine,
+    tick: u64,
+    now_ns: u64,
+) -> MeasuredState {
+    backend
+        .apply(&setpoint_of(machine, tick, now_ns), now_ns)
+        .unwrap();
+    backend.read()
+}
+
 /// One arm on one station, walked goal after goal.
 pub struct Walker {
     pub model: ArmModel,
@@ -106,18 +137,8 @@ impl Walker {
             let out = self.machine.tick(&view(&self.measured));
             assert!(!out.guard_tripped, "tick {}: last hold released", self.tick);
             self.check_setpoint();
-            let s = *self.machine.setpoint();
-            let now = (self.tick as f64 * DT * 1e9) as u64;
-            let sp = Setpoint::new(
-                self.tick,
-                now,
-                array(&s.q),
-                array(&s.qd),
-                array(&s.qdd),
-                self.machine.magnet_on(),
-            );
-            self.backend.apply(&sp, now).unwrap();
-            self.measured = self.backend.read();
+            let now = tick_ns(self.tick);
+            self.measured = apply_setpoint(&mut self.backend, &self.machine, self.tick, now);
             let latched = view(&self.measured).latched;
             assert!(
                 latched[0] || latched[1],
