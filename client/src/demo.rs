@@ -3,7 +3,9 @@
 //! first base to the second, then to the third; the summary ends with the
 //! tracking error read back from the telemetry (`tracking_report.rs`).
 use crate::daemon_link::{DaemonLink, LinkError};
-use crate::hosted_station::{HostError, HostedConfig, HostedStation};
+use crate::hosted_station::{
+    check_three_bases, HostError, HostedConfig, HostedStation, TooFewBases,
+};
 use crate::tracking_report::{self, TrackingReport};
 use clap::Args;
 use inchworm_daemon::rt::rt_settings::RtRequest;
@@ -57,8 +59,8 @@ pub enum DemoError {
     Home(#[from] inchworm_kinematics::bounds::HomeOutsideLimits),
     #[error(transparent)]
     Rate(#[from] inchworm_daemon::config::rate_bound::RateOutOfBounds),
-    #[error("the demo walks over three bases; world `{world}` has {bases}")]
-    TooFewBases { world: String, bases: usize },
+    #[error(transparent)]
+    TooFewBases(#[from] TooFewBases),
     #[error(transparent)]
     Host(#[from] HostError),
     #[error(transparent)]
@@ -73,12 +75,7 @@ pub fn run(args: &DemoArgs) -> Result<i32, DemoError> {
     let (model, world) = args.setup.load()?;
     inchworm_kinematics::bounds::check_home(&world, &model)?;
     inchworm_daemon::config::rate_bound::check_rate("--rate", args.rate)?;
-    if world.bases.len() < 3 {
-        return Err(DemoError::TooFewBases {
-            world: world.name.clone(),
-            bases: world.bases.len(),
-        });
-    }
+    check_three_bases(&world, "demo")?;
     let instance = args
         .instance
         .clone()

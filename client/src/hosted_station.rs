@@ -37,6 +37,27 @@ pub struct HostedReport {
     pub page: Result<(PathBuf, Vec<String>), PageError>,
 }
 
+/// A world with fewer bases than the three a hosted walk (the demo's, the bench's) visits.
+#[derive(Debug, thiserror::Error)]
+#[error("the {walk} walks over three bases; world `{world}` has {bases}")]
+pub struct TooFewBases {
+    pub walk: &'static str,
+    pub world: String,
+    pub bases: usize,
+}
+
+/// The one check that `world` has the three bases a hosted walk (`walk`) visits.
+pub fn check_three_bases(world: &World, walk: &'static str) -> Result<(), TooFewBases> {
+    if world.bases.len() < 3 {
+        return Err(TooFewBases {
+            walk,
+            world: world.name.clone(),
+            bases: world.bases.len(),
+        });
+    }
+    Ok(())
+}
+
 /// Why a hosted station did not start or did not end cleanly.
 #[derive(Debug, thiserror::Error)]
 pub enum HostError {

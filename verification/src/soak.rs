@@ -170,16 +170,6 @@ fn plan_key(stance: &Stance, q: &JointVector, targets: &[usize]) -> Vec<u64> {
     key
 }
 
-/// The machine's view of a feedback, as the loop makes it.
-fn view_of(fb: &Feedback) -> FeedbackView {
-    FeedbackView {
-        latched: [fb.is_latched(0), fb.is_latched(1)],
-        latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
-        q: JointVector::from_column_slice(&fb.q),
-        effort: JointVector::from_column_slice(&fb.effort),
-    }
-}
-
 /// Carries out a supervision decision on the machine, as the loop's `act` does.
 /// Returns the goal end a hold produced, and whether the arm was held at its measured joints.
 fn act(action: Action, machine: &mut StepMachine) -> (Option<GoalEnd>, bool) {
@@ -428,7 +418,7 @@ impl Sequence {
             incarnation,
             now_ns,
         );
-        let view = view_of(&feedback);
+        let view = FeedbackView::of(&feedback);
         let supervisor = Supervisor::new(
             &soak.model,
             &soak.world,
@@ -554,7 +544,7 @@ impl Sequence {
                 self.feedback.latched[x.end] = 0;
                 self.feedback.latched_base[x.end] = -1;
             }
-            self.view = view_of(&self.feedback);
+            self.view = FeedbackView::of(&self.feedback);
             let action = self.supervisor.on_feedback(
                 &self.feedback,
                 self.now_ns,

@@ -41,8 +41,8 @@ pub enum BenchError {
         #[source]
         source: hdrhistogram::errors::AdditionError,
     },
-    #[error("the bench walks over three bases; world `{world}` has {bases}")]
-    TooFewBases { world: String, bases: usize },
+    #[error(transparent)]
+    TooFewBases(#[from] crate::hosted_station::TooFewBases),
     #[error(transparent)]
     Host(#[from] HostError),
     #[error(transparent)]

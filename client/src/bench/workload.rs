@@ -7,7 +7,7 @@
 use super::baseline_loop::{latency_histogram, DeadlineCount};
 use super::error::BenchError;
 use crate::daemon_link::LinkError;
-use crate::hosted_station::{HostedConfig, HostedStation};
+use crate::hosted_station::{check_three_bases, HostedConfig, HostedStation};
 use hdrhistogram::Histogram;
 use inchworm_daemon::records::latency::{Figure, LatencyHistograms};
 use inchworm_daemon::rt::rt_settings::RtRequest;
@@ -118,12 +118,7 @@ impl Tally {
 /// Runs the walking workload for `spec.duration`, but at least until the first step has
 /// succeeded (plus start-up and the final hold).
 pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, BenchError> {
-    if spec.world.bases.len() < 3 {
-        return Err(BenchError::TooFewBases {
-            world: spec.world.name.clone(),
-            bases: spec.world.bases.len(),
-        });
-    }
+    check_three_bases(spec.world, "bench")?;
     let mut tally = Tally {
         histograms: FigureHistograms::new(),
         deadlines: DeadlineCount::default(),

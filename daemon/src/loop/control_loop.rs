@@ -396,7 +396,7 @@ impl LoopState {
     fn new(config: &DaemonConfig, first: Feedback) -> LoopState {
         LoopState {
             histograms: LatencyHistograms::new(),
-            view: view_of(&first),
+            view: FeedbackView::of(&first),
             last_feedback: first,
             supervisor: Supervisor::new(
                 &config.model,
@@ -691,7 +691,7 @@ impl LoopState {
         }
         self.feedback_received += 1;
         self.last_feedback = fb;
-        self.view = view_of(&fb);
+        self.view = FeedbackView::of(&fb);
     }
 
     /// Sleeps until the feedback of the setpoint just sent (`self.seq`, sent at `sent_ns`)
@@ -875,14 +875,5 @@ impl LoopState {
             jog_latency: self.jogger.latency(),
             latch_health: machine.latch_health(),
         }
-    }
-}
-
-fn view_of(fb: &Feedback) -> FeedbackView {
-    FeedbackView {
-        latched: [fb.is_latched(0), fb.is_latched(1)],
-        latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
-        q: JointVector::from_column_slice(&fb.q),
-        effort: JointVector::from_column_slice(&fb.effort),
     }
 }

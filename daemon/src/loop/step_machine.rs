@@ -24,6 +24,18 @@ pub struct FeedbackView {
     pub effort: JointVector,
 }
 
+impl FeedbackView {
+    /// What the machine reads of a wire feedback (the loop's one conversion; no allocation).
+    pub fn of(fb: &inchworm_protocol::Feedback) -> FeedbackView {
+        FeedbackView {
+            latched: [fb.is_latched(0), fb.is_latched(1)],
+            latch_failed: [fb.latch_failed[0] != 0, fb.latch_failed[1] != 0],
+            q: JointVector::from_column_slice(&fb.q),
+            effort: JointVector::from_column_slice(&fb.effort),
+        }
+    }
+}
+
 // Each phase of a step carries the step it belongs to (a copy of its plan, a
 // few KiB) and its own progress, so nothing on the loop looks a step up and
 // `expect`s it; phases live inline in the machine (no heap on the loop), so

@@ -536,6 +536,22 @@ mod tests {
         fb
     }
 
+    /// The default world, the backend's first feedback there (incarnation 7), and a
+    /// supervisor started on it with its stance and joints.
+    fn started() -> (World, Feedback, Supervisor, Stance, JointVector) {
+        let (_, world) = setup();
+        let first = start_feedback(&world, 7);
+        let (s, stance, q) = supervisor(&first);
+        (world, first, s, stance, q)
+    }
+
+    /// `fb` reporting the backend fault `code`.
+    fn faulted(fb: &Feedback, code: FaultCode) -> Feedback {
+        let mut faulty = *fb;
+        faulty.fault_code = code as u8;
+        faulty
+    }
+
     fn supervisor(first: &Feedback) -> (Supervisor, Stance, JointVector) {
         let (model, world) = setup();
         let s = Supervisor::new(&model, &world, 0.5, SetupFingerprints::default(), first, 0);
@@ -569,9 +585,7 @@ mod tests {
 
     #[test]
     fn a_new_incarnation_holds_at_the_measured_joints() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
+        let (world, _, mut s, stance, q) = started();
         let mut again = start_feedback(&world, 8);
         again.q[1] = 0.3;
         let action = s.on_feedback(&again, 1_000_000, stance, &q, GoalActivity::Idle);
@@ -586,9 +600,7 @@ mod tests {
 
     #[test]
     fn a_restart_with_other_latches_is_a_fault_until_reset() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, _, q) = supervisor(&first);
+        let (world, _, mut s, _, q) = started();
         // The daemon believed end 1 on the wall as well.
         let belief = Stance {
             swing_base: Some(1),
@@ -617,11 +629,8 @@ mod tests {
 
     #[test]
     fn a_backend_fault_aborts_once_and_clears_when_the_backend_does() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
-        let mut faulty = first;
-        faulty.fault_code = FaultCode::DriveFault as u8;
+        let (_, first, mut s, stance, q) = started();
+        let mut faulty = faulted(&first, FaultCode::DriveFault);
         faulty.fault_detail = Reason::new("joint 3 drive");
         let Action::Abort(abort) = s.on_feedback(&faulty, 1, stance, &q, GoalActivity::Running)
         else {
@@ -654,11 +663,9 @@ mod tests {
 
     #[test]
     fn idle_under_a_backend_fault_the_setpoint_is_where_the_arm_stopped() {
-        let (model, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
-        let mut stopped = first;
-        stopped.fault_code = FaultCode::DriveFault as u8;
+        let (model, _) = setup();
+        let (_, first, mut s, stance, q) = started();
+        let mut stopped = faulted(&first, FaultCode::DriveFault);
         // Quick-stopped far from the daemon's setpoint: no tracking error on top.
         stopped.q[2] += 3.0 * TrackingBound::from_model(&model).per_joint[2];
         assert!(matches!(
@@ -679,16 +686,13 @@ mod tests {
 
     #[test]
     fn a_fault_between_release_and_latch_takes_the_swing_end_as_the_backend_reports_it() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, _, q) = supervisor(&first);
+        let (world, first, mut s, _, q) = started();
         // The machine's stance still names the wall the swing end left; it is free.
         let belief = Stance {
             swing_base: Some(1),
             ..Stance::initial(&world)
         };
-        let mut faulty = first;
-        faulty.fault_code = FaultCode::DriveFault as u8;
+        let faulty = faulted(&first, FaultCode::DriveFault);
         s.on_feedback(&faulty, 1, belief, &q, GoalActivity::Running);
         let Action::HoldAt { stance, .. } =
             s.on_feedback(&faulty, 2, belief, &q, GoalActivity::Idle)
@@ -710,11 +714,8 @@ mod tests {
 
     #[test]
     fn a_backend_fault_cleared_with_other_latches_is_a_latch_mismatch() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
-        let mut faulty = first;
-        faulty.fault_code = FaultCode::LatchDropped as u8;
+        let (_, first, mut s, stance, q) = started();
+        let faulty = faulted(&first, FaultCode::LatchDropped);
         s.on_feedback(&faulty, 1, stance, &q, GoalActivity::Idle);
         // The support end's sensor no longer confirms the latch after the reset.
         let mut cleared = first;
@@ -729,16 +730,13 @@ mod tests {
 
     #[test]
     fn a_dropped_swing_latch_holds_on_the_support_and_says_why() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
+        let (_, first, mut s, stance, q) = started();
         // Double support on the wall; the wall's latch tears off.
         let belief = Stance {
             swing_base: Some(1),
             ..stance
         };
-        let mut torn = first;
-        torn.fault_code = FaultCode::LatchDropped as u8;
+        let mut torn = faulted(&first, FaultCode::LatchDropped);
         torn.fault_detail = Reason::new("end 1 tore off base 1");
         let action = s.on_feedback(&torn, 1, belief, &q, GoalActivity::Running);
         let Action::HoldAt {
@@ -775,9 +773,8 @@ mod tests {
 
     #[test]
     fn a_gap_beyond_the_bound_is_a_tracking_error() {
-        let (model, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
+        let (model, _) = setup();
+        let (_, first, mut s, stance, q) = started();
         let bound = TrackingBound::from_model(&model).per_joint[2];
         let mut near = first;
         near.q[2] += 0.5 * bound;
@@ -807,11 +804,8 @@ mod tests {
 
     #[test]
     fn a_backend_tracking_error_mid_goal_holds_where_the_arm_is() {
-        let (_, world) = setup();
-        let first = start_feedback(&world, 7);
-        let (mut s, stance, q) = supervisor(&first);
-        let mut lagging = first;
-        lagging.fault_code = FaultCode::TrackingError as u8;
+        let (_, first, mut s, stance, q) = started();
+        let mut lagging = faulted(&first, FaultCode::TrackingError);
         lagging.fault_detail = Reason::new("joint 3 is 0.210 rad from its reference");
         lagging.q[2] -= 0.1;
         let action = s.on_feedback(&lagging, 1, stance, &q, GoalActivity::Running);
@@ -831,8 +825,7 @@ mod tests {
         assert_eq!(s.fault().unwrap().kind, DaemonFault::BackendFault);
         // A drive fault mid-goal still decelerates first (the drive quick-stops anyway).
         let (mut s, stance, q) = supervisor(&first);
-        let mut faulty = first;
-        faulty.fault_code = FaultCode::DriveFault as u8;
+        let faulty = faulted(&first, FaultCode::DriveFault);
         assert!(matches!(
             s.on_feedback(&faulty, 1, stance, &q, GoalActivity::Running),
             Action::Abort(_)
