@@ -92,49 +92,24 @@ impl Figures {
             drop(figures.fault_active.get_or_create(&label));
         }
         let mut registry = Registry::with_prefix("inchworm");
-        let f = &figures;
-        registry.register("loop_ticks", "Ticks of the daemon's loop", f.ticks.clone());
-        registry.register(
-            "missed_deadlines",
-            "Loop deadlines missed (skipped, never replayed)",
-            f.missed_deadlines.clone(),
-        );
-        registry.register(
-            "goals",
-            "Goals that ended, by outcome, as this exporter saw them end",
-            f.goals.clone(),
-        );
-        registry.register(
-            "faults",
-            "Faults raised, by fault, as this exporter saw them raised",
-            f.faults.clone(),
-        );
-        registry.register(
-            "fault_active",
-            "1 for the daemon's active fault",
-            f.fault_active.clone(),
-        );
-        registry.register(
-            "daemon_up",
-            "1 while the daemon's status is newer than 1 s",
-            f.daemon_up.clone(),
-        );
-        registry.register(
-            "backend_alive",
-            "1 while the backend answers (feedback younger than the daemon's timeout)",
-            f.backend_alive.clone(),
-        );
-        registry.register(
-            "backend_feedback_age_seconds",
-            "Age of the backend's newest feedback",
-            f.feedback_age_seconds.clone(),
-        );
-        registry.register("goal_active", "1 while a goal runs", f.goal_active.clone());
-        registry.register(
-            "records_unwritten",
-            "Records the daemon could not write (a full disk)",
-            f.records_unwritten.clone(),
-        );
+        // One row per metric: its name, its help, the figure that holds it.
+        macro_rules! register {
+            ($($name:literal, $help:literal => $field:ident;)*) => {
+                $(registry.register($name, $help, figures.$field.clone());)*
+            };
+        }
+        register! {
+            "loop_ticks", "Ticks of the daemon's loop" => ticks;
+            "missed_deadlines", "Loop deadlines missed (skipped, never replayed)" => missed_deadlines;
+            "goals", "Goals that ended, by outcome, as this exporter saw them end" => goals;
+            "faults", "Faults raised, by fault, as this exporter saw them raised" => faults;
+            "fault_active", "1 for the daemon's active fault" => fault_active;
+            "daemon_up", "1 while the daemon's status is newer than 1 s" => daemon_up;
+            "backend_alive", "1 while the backend answers (feedback younger than the daemon's timeout)" => backend_alive;
+            "backend_feedback_age_seconds", "Age of the backend's newest feedback" => feedback_age_seconds;
+            "goal_active", "1 while a goal runs" => goal_active;
+            "records_unwritten", "Records the daemon could not write (a full disk)" => records_unwritten;
+        }
         (figures, registry)
     }
 }

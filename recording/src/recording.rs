@@ -662,6 +662,25 @@ pub struct FinishedRecording {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A fresh folder and the default arm and world.
+    fn fixture() -> (tempfile::TempDir, ArmModel, World) {
+        (
+            tempfile::tempdir().unwrap(),
+            ArmModel::preset("default").unwrap(),
+            World::preset("default").unwrap(),
+        )
+    }
+
+    /// The recording's setup for a test run at 1 kHz.
+    fn test_setup<'a>(model: &'a ArmModel, world: &'a World) -> RecordingSetup<'a> {
+        RecordingSetup {
+            instance: "test",
+            model,
+            world,
+            rate_hz: 1000.0,
+        }
+    }
     use inchworm_protocol::{DaemonFault, PhaseCode};
 
     fn tick(n: u64, phase: PhaseCode) -> Tick {
@@ -694,15 +713,8 @@ mod tests {
         BTreeMap<String, usize>,
         Vec<u8>,
     ) {
-        let dir = tempfile::tempdir().unwrap();
-        let model = ArmModel::preset("default").unwrap();
-        let world = World::preset("default").unwrap();
-        let setup = RecordingSetup {
-            instance: "test",
-            model: &model,
-            world: &world,
-            rate_hz: 1000.0,
-        };
+        let (dir, model, world) = fixture();
+        let setup = test_setup(&model, &world);
         std::fs::write(dir.path().join("summary.json"), "{}").unwrap();
         let path = dir.path().join(RECORDING_FILE);
         let mut recording =
@@ -773,15 +785,8 @@ mod tests {
 
     #[test]
     fn a_recording_is_written_beside_its_name_and_renamed_when_finished() {
-        let dir = tempfile::tempdir().unwrap();
-        let model = ArmModel::preset("default").unwrap();
-        let world = World::preset("default").unwrap();
-        let setup = RecordingSetup {
-            instance: "test",
-            model: &model,
-            world: &world,
-            rate_hz: 1000.0,
-        };
+        let (dir, model, world) = fixture();
+        let setup = test_setup(&model, &world);
         let path = dir.path().join(RECORDING_FILE);
         std::fs::write(&path, b"an older recording").unwrap();
         let mut recording =
