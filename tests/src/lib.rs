@@ -639,6 +639,20 @@ pub fn tracking_gap(status: &serde_json::Value) -> f64 {
         .fold(0.0, f64::max)
 }
 
+/// The built-in arm and station (`default`, `default`).
+pub fn default_presets() -> (inchworm_kinematics::ArmModel, inchworm_kinematics::World) {
+    (
+        inchworm_kinematics::ArmModel::preset("default").expect("the default arm"),
+        inchworm_kinematics::World::preset("default").expect("the default world"),
+    )
+}
+
+/// A command that failed and said `words` on stdout.
+pub fn assert_refused_saying(out: &Output, words: &str) {
+    assert!(!out.status.success(), "not refused: {}", text(&out.stdout));
+    assert!(text(&out.stdout).contains(words), "{}", text(&out.stdout));
+}
+
 /// What a command printed on stdout, as JSON (its stdout and stderr in the panic if not).
 pub fn stdout_json(out: &Output) -> serde_json::Value {
     serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {

@@ -6,7 +6,10 @@
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{armhw, armsim, latest_run, stdout_json, text, Station, Telemetry};
+use inchworm_tests::{
+    armhw, armsim, assert_refused_saying, default_presets, latest_run, stdout_json, text, Station,
+    Telemetry,
+};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
@@ -83,8 +86,7 @@ fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8
 #[test]
 fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() {
     let out = tempfile::tempdir().unwrap();
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
+    let (model, world) = default_presets();
     let mut station = Station::start("estop", "default", "default", out.path());
     let walk = station.armctl(&["walk", "wall", "ceiling", "--no-wait"], LONG);
     assert!(walk.status.success(), "{}", text(&walk.stderr));
@@ -136,12 +138,7 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
         text(&step.stderr)
     );
     let early = station.armctl(&["reset"], SHORT);
-    assert!(!early.status.success());
-    assert!(
-        text(&early.stdout).contains("`armctl estop --release` first"),
-        "{}",
-        text(&early.stdout)
-    );
+    assert_refused_saying(&early, "`armctl estop --release` first");
 
     let release = station.armctl(&["estop", "--release"], SHORT);
     assert!(release.status.success(), "{}", text(&release.stdout));
@@ -173,8 +170,7 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
 #[test]
 fn the_stop_in_double_support_keeps_both_magnets_on() {
     let out = tempfile::tempdir().unwrap();
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
+    let (model, world) = default_presets();
     let mut station = Station::start("estopds", "default", "default", out.path());
     let walk = station.armctl(&["walk", "wall", "--no-wait"], LONG);
     assert!(walk.status.success(), "{}", text(&walk.stderr));
@@ -200,8 +196,7 @@ fn the_stop_in_double_support_keeps_both_magnets_on() {
 #[test]
 fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
     let out = tempfile::tempdir().unwrap();
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
+    let (model, world) = default_presets();
     // Pressed 4 s of bus time after armhw starts, let go 5 s later.
     let mut station = Station::with_backend(
         "estophw",
@@ -233,12 +228,7 @@ fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
     assert!(text(&step.stderr).contains("emergency stop"));
     // The release is refused while the input is pressed.
     let release = station.armctl(&["estop", "--release"], SHORT);
-    assert!(!release.status.success());
-    assert!(
-        text(&release.stdout).contains("input is still pressed"),
-        "{}",
-        text(&release.stdout)
-    );
+    assert_refused_saying(&release, "input is still pressed");
     station.wait_status(LONG, |s| s["estop"]["input_pressed"] == false);
     let release = station.armctl(&["estop", "--release"], SHORT);
     assert!(release.status.success(), "{}", text(&release.stdout));
@@ -275,8 +265,7 @@ fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
 #[test]
 fn on_the_physics_backend_the_brakes_hold_the_stopped_arm() {
     let out = tempfile::tempdir().unwrap();
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
+    let (model, world) = default_presets();
     let mut station = Station::with_backend(
         "estopphys",
         armsim(),

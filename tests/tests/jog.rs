@@ -6,7 +6,10 @@
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, CollisionModel, JointVector, World};
 use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{joints, latest_run, stdout_json, text, Station, Telemetry};
+use inchworm_tests::{
+    assert_refused_saying, default_presets, joints, latest_run, stdout_json, text, Station,
+    Telemetry,
+};
 use serde_json::Value;
 use std::time::{Duration, Instant};
 
@@ -16,8 +19,7 @@ const SHORT: Duration = Duration::from_secs(30);
 #[test]
 fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
     let out = tempfile::tempdir().unwrap();
-    let model = ArmModel::preset("default").unwrap();
-    let world = World::preset("default").unwrap();
+    let (model, world) = default_presets();
     let mut station = Station::start("jogdeadman", "default", "default", out.path());
     let before = joints(&station.status(), "q_commanded");
 
@@ -104,12 +106,7 @@ fn the_deadman_holds_a_released_jog_and_the_next_step_plans_from_there() {
     assert!(walk.status.success());
     station.wait_status(LONG, |s| s["goal"]["active"] == true);
     let refused = station.armctl(&["jog", "joint", "3", "0.1"], SHORT);
-    assert!(!refused.status.success());
-    assert!(
-        text(&refused.stdout).contains("a goal is running"),
-        "{}",
-        text(&refused.stdout)
-    );
+    assert_refused_saying(&refused, "a goal is running");
     station.wait_status(LONG, |s| s["goal"]["active"] == false);
 
     let (exit, stderr) = station.terminate_daemon();
@@ -158,12 +155,7 @@ fn a_jog_in_double_support_is_refused() {
     let s = station.status();
     assert_eq!(s["latched"], serde_json::json!([true, true]));
     let jog = station.armctl(&["jog", "joint", "4", "0.1"], SHORT);
-    assert!(!jog.status.success());
-    assert!(
-        text(&jog.stdout).contains("jog refused: the arm stands in double support"),
-        "{}",
-        text(&jog.stdout)
-    );
+    assert_refused_saying(&jog, "jog refused: the arm stands in double support");
     let s = station.status();
     assert_eq!(
         s["magnet_on"],
