@@ -6,21 +6,20 @@
 //! switched off, a free end's is); the brakes engage at rest and the backend holds
 //! there; a release then a reset clear it; and the next step plans from where the
 //! arm stands and is walked to its end.
-use inchworm_backend::{ActiveDriver, BackendSetup, Driver, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, SimulatorQueries};
 use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::emergency_stop::{EmergencyStop, EstopRefusal, EstopReset};
 use inchworm_daemon::r#loop::step_machine::StepMachine;
+use inchworm_hosting::active_driver;
 use inchworm_kinematics::{ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::Planner;
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{
-    EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode, Setpoint,
-};
+use inchworm_protocol::{EmergencyStopSource, EmergencyStopState, OutcomeCode, PhaseCode};
 use inchworm_sim::{KinematicArm, KinematicBackend};
 
 mod common;
-use common::walker::{array, view, DT};
+use common::walker::{setpoint_of, tick_ns, view, DT};
 
 struct Arm {
     model: ArmModel,
@@ -40,11 +39,7 @@ impl Arm {
         let model = ArmModel::preset("default").unwrap();
         let world = World::preset("default").unwrap();
         let q0 = JointVector::from_column_slice(&world.home);
-        let backend = Driver::new(KinematicBackend::new())
-            .start(
-                BackendSetup::at_world_start(model.clone(), world.clone()),
-                0,
-            )
+        let backend = active_driver(KinematicBackend::new(), &model, &world, 0)
             .expect("configure and activate");
         let machine = StepMachine::new(
             &model,
@@ -111,15 +106,8 @@ impl Arm {
             }
         }
         self.history = [self.history[1], s.q];
-        let now = (self.tick as f64 * DT * 1e9) as u64;
-        let mut sp = Setpoint::new(
-            self.tick,
-            now,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
-            self.machine.magnet_on(),
-        );
+        let now = tick_ns(self.tick);
+        let mut sp = setpoint_of(&self.machine, self.tick, now);
         sp.brakes = self.estop.brakes() as u8;
         self.backend.apply(&sp, now).unwrap();
         let after = view(&self.backend.read());

@@ -1,19 +1,20 @@
 //! The step state machine driven tick by tick against the kinematic backend
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
-use inchworm_backend::{BackendSetup, Driver, SimulatorQueries};
+use inchworm_backend::SimulatorQueries;
 use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
+use inchworm_hosting::active_driver;
 use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
-use inchworm_protocol::{AbortCause, HoldTestResult, OutcomeCode, PhaseCode, Setpoint};
+use inchworm_protocol::{AbortCause, HoldTestResult, OutcomeCode, PhaseCode};
 use inchworm_sim::KinematicBackend;
 use proptest::prelude::*;
 
 mod common;
-use common::walker::{array, view, DT};
+use common::walker::{apply_setpoint, tick_ns, view, DT};
 
 struct Run {
     ends: Vec<GoalEnd>,
@@ -49,11 +50,7 @@ fn run_walk_stopping(
         .plan_walk(stance, q0, targets)
         .expect("the default walk plans");
 
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), sim_world.clone()),
-            0,
-        )
+    let mut backend = active_driver(KinematicBackend::new(), &model, sim_world, 0)
         .expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine
@@ -85,17 +82,8 @@ fn run_walk_stopping(
             assert!(s.q[j].is_finite() && s.qd[j].is_finite() && s.qdd[j].is_finite());
         }
         previous = s.q;
-        let now = (tick as f64 * DT * 1e9) as u64;
-        let sp = Setpoint::new(
-            tick,
-            now,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
-            machine.magnet_on(),
-        );
-        backend.apply(&sp, now).unwrap();
-        measured = backend.read();
+        let now = tick_ns(tick);
+        measured = apply_setpoint(&mut backend, &machine, tick, now);
         let latched = view(&measured).latched;
         assert!(latched[0] || latched[1], "tick {tick}: both ends unlatched");
         assert!(
@@ -219,12 +207,8 @@ fn first_step(model: &ArmModel) -> (World, StepTuning, Stance, JointVector, Walk
 fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
     let model = ArmModel::preset("default").unwrap();
     let (world, tuning, stance, q0, plan) = first_step(&model);
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), world.clone()),
-            0,
-        )
-        .expect("configure and activate");
+    let mut backend =
+        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
@@ -265,17 +249,8 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
                 assert_eq!(s.qd, JointVector::zeros(), "tick {tick}: at rest");
             }
         } else {
-            let now = (tick as f64 * DT * 1e9) as u64;
-            let sp = Setpoint::new(
-                tick,
-                now,
-                array(&s.q),
-                array(&s.qd),
-                array(&s.qdd),
-                machine.magnet_on(),
-            );
-            backend.apply(&sp, now).unwrap();
-            measured = backend.read();
+            let now = tick_ns(tick);
+            measured = apply_setpoint(&mut backend, &machine, tick, now);
         }
         if let Some(end) = out.finished {
             ends.push(end);
@@ -311,12 +286,8 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         slowed < 1.0,
         "precondition: 200 kg slows the step ({slowed})"
     );
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), world.clone()),
-            0,
-        )
-        .expect("configure and activate");
+    let mut backend =
+        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
 
@@ -383,17 +354,8 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
                 came_to_rest = true;
             }
         } else {
-            let now = (tick as f64 * DT * 1e9) as u64;
-            let sp = Setpoint::new(
-                tick,
-                now,
-                array(&s.q),
-                array(&s.qd),
-                array(&s.qdd),
-                machine.magnet_on(),
-            );
-            backend.apply(&sp, now).unwrap();
-            measured = backend.read();
+            let now = tick_ns(tick);
+            measured = apply_setpoint(&mut backend, &machine, tick, now);
         }
         previous = s;
         if let Some(end) = out.finished {
@@ -507,12 +469,8 @@ fn hold_run(
     let model = ArmModel::preset("default").unwrap();
     let (world, tuning, stance, q0, plan) = first_step(&model);
     let support = Chain::new(&model, ArmEnd::End0);
-    let mut backend = Driver::new(KinematicBackend::new())
-        .start(
-            BackendSetup::at_world_start(model.clone(), world.clone()),
-            0,
-        )
-        .expect("configure and activate");
+    let mut backend =
+        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
     let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
     machine.start(7, plan).unwrap();
     let mut measured = backend.read();
@@ -533,16 +491,7 @@ fn hold_run(
         let out = machine.tick(&fb);
         let s = *machine.setpoint();
         let now = tick * 1_000_000;
-        let sp = Setpoint::new(
-            tick,
-            now,
-            array(&s.q),
-            array(&s.qd),
-            array(&s.qdd),
-            machine.magnet_on(),
-        );
-        backend.apply(&sp, now).unwrap();
-        measured = backend.read();
+        measured = apply_setpoint(&mut backend, &machine, tick, now);
         if let Some(end) = out.finished {
             return HoldRun {
                 end,

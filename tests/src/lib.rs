@@ -517,6 +517,20 @@ impl Station {
         answer
     }
 
+    /// `armctl step BASE --json`, which must succeed: its answer.
+    pub fn step_succeeds(&self, base: &str, limit: Duration) -> serde_json::Value {
+        let step = self.armctl(&["step", base, "--json"], limit);
+        assert!(
+            step.status.success(),
+            "{}{}",
+            text(&step.stdout),
+            text(&step.stderr)
+        );
+        let answer = stdout_json(&step);
+        assert_eq!(answer["outcome"], "succeeded", "{answer}");
+        answer
+    }
+
     pub fn status(&self) -> serde_json::Value {
         let out = self.armctl(&["status", "--json"], Duration::from_secs(20));
         assert!(out.status.success(), "status failed: {}", text(&out.stderr));
@@ -599,40 +613,59 @@ impl Station {
     }
 }
 
+/// armd's (and `armctl bench`'s) flags for no real-time settings: the hosting harness's,
+/// so a test station runs as a hosted one does, unprivileged and beside others.
+pub use inchworm_hosting::UNPRIVILEGED_ARMD_FLAGS;
+
 /// armd on `instance` with `world`, writing into `out_dir`, without real-time settings
 /// (tests run unprivileged and side by side), not waited for.
 pub fn spawn_armd(instance: &str, world: &str, out_dir: &Path) -> Running {
     let out = out_dir.to_str().expect("utf-8 path");
-    Running::spawn(
-        "armd",
-        armd(),
-        &[
-            "--instance",
-            instance,
-            "--world",
-            world,
-            "--out",
-            out,
-            "--rt-priority",
-            "0",
-            "--no-mlock",
-        ],
-    )
+    let mut args = vec!["--instance", instance, "--world", world, "--out", out];
+    args.extend(UNPRIVILEGED_ARMD_FLAGS);
+    Running::spawn("armd", armd(), &args)
+}
+
+/// The joints a status JSON holds under `key` (`q_commanded`, `q_measured`).
+pub fn joints(status: &serde_json::Value, key: &str) -> Vec<f64> {
+    status[key]
+        .as_array()
+        .unwrap_or_else(|| panic!("status has no {key}"))
+        .iter()
+        .map(|v| v.as_f64().expect("a number"))
+        .collect()
 }
 
 /// The largest gap between the commanded and the measured joints in a status.
 pub fn tracking_gap(status: &serde_json::Value) -> f64 {
-    let joints = |key: &str| -> Vec<f64> {
-        status[key]
-            .as_array()
-            .unwrap_or_else(|| panic!("status has no {key}"))
-            .iter()
-            .map(|v| v.as_f64().expect("a number"))
-            .collect()
-    };
-    joints("q_commanded")
+    joints(status, "q_commanded")
         .iter()
-        .zip(joints("q_measured"))
+        .zip(joints(status, "q_measured"))
         .map(|(c, m)| (c - m).abs())
         .fold(0.0, f64::max)
+}
+
+/// The built-in arm and station (`default`, `default`).
+pub fn default_presets() -> (inchworm_kinematics::ArmModel, inchworm_kinematics::World) {
+    (
+        inchworm_kinematics::ArmModel::preset("default").expect("the default arm"),
+        inchworm_kinematics::World::preset("default").expect("the default world"),
+    )
+}
+
+/// A command that failed and said `words` on stdout.
+pub fn assert_refused_saying(out: &Output, words: &str) {
+    assert!(!out.status.success(), "not refused: {}", text(&out.stdout));
+    assert!(text(&out.stdout).contains(words), "{}", text(&out.stdout));
+}
+
+/// What a command printed on stdout, as JSON (its stdout and stderr in the panic if not).
+pub fn stdout_json(out: &Output) -> serde_json::Value {
+    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
+        panic!(
+            "not JSON ({e}): {}\n{}",
+            text(&out.stdout),
+            text(&out.stderr)
+        )
+    })
 }

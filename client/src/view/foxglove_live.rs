@@ -219,15 +219,14 @@ fn follow(
             Ok(s) if last_tick != Some(s.tick) => {
                 last_tick = Some(s.tick);
                 last_news = Instant::now();
-                let sent = tick_of(&s, model, world, now)
-                    .map_err(|e| e.to_string())
-                    .and_then(|tick| {
-                        encoder
-                            .tick(&tick, clock.log_time(now), &mut channels)
-                            .map_err(|e| e.to_string())
-                    });
-                if let Err(note) = sent {
-                    say(note);
+                // Told to a person once: the feed goes on with the next status.
+                match tick_of(&s, model, world, now) {
+                    Ok(tick) => {
+                        if let Err(e) = encoder.tick(&tick, clock.log_time(now), &mut channels) {
+                            say(e.to_string());
+                        }
+                    }
+                    Err(e) => say(e.to_string()),
                 }
             }
             _ if last_news.elapsed() > SILENCE => say(format!(

@@ -19,7 +19,7 @@ mod routes;
 mod status_feed;
 
 use clap::Args;
-use std::net::{IpAddr, Ipv4Addr, TcpListener};
+use std::net::{IpAddr, Ipv4Addr};
 use std::sync::atomic::{AtomicBool, AtomicUsize, Ordering};
 use std::sync::Arc;
 
@@ -63,20 +63,35 @@ pub struct ViewArgs {
     setup: inchworm_cli_args::SetupArgs,
 }
 
-pub fn run(args: &ViewArgs) -> Result<i32, String> {
-    let (model, world) = args.setup.load().map_err(|e| e.to_string())?;
+/// Why `armctl view` stopped serving (or never served).
+#[derive(Debug, thiserror::Error)]
+pub enum ViewError {
+    #[error(transparent)]
+    Setup(#[from] inchworm_cli_args::SetupLoadError),
+    #[error(transparent)]
+    Server(#[from] bounded_server::ServerError),
+    #[error(transparent)]
+    Token(#[from] request_gate::TokenError),
+    #[error(transparent)]
+    Link(#[from] crate::daemon_link::LinkError),
+    #[error(transparent)]
+    Foxglove(#[from] foxglove_live::FoxgloveError),
+}
+
+pub fn run(args: &ViewArgs) -> Result<i32, ViewError> {
+    let (model, world) = args.setup.load()?;
     let port = args.port.unwrap_or(if args.foxglove { 8765 } else { 8740 });
-    let listener = TcpListener::bind((args.bind, port))
-        .map_err(|e| format!("cannot listen on {}:{port}: {e}", args.bind))?;
-    let address = listener
-        .local_addr()
-        .map_err(|e| format!("cannot read the listening address: {e}"))?;
-    let gate =
-        request_gate::Gate::new(address, args.token.as_deref()).map_err(|e| e.to_string())?;
+    let (listener, address) = bounded_server::listen(args.bind, port)?;
+    let gate = request_gate::Gate::new(address, args.token.as_deref())?;
     if args.foxglove {
         let gate = gate.also_from(&args.allow_origin);
-        return foxglove_live::serve(listener, gate, &args.instance, model, world)
-            .map_err(|e| e.to_string());
+        return Ok(foxglove_live::serve(
+            listener,
+            gate,
+            &args.instance,
+            model,
+            world,
+        )?);
     }
     let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
@@ -108,6 +123,6 @@ pub fn run(args: &ViewArgs) -> Result<i32, String> {
         &stop,
     );
     feed.stop.store(true, Ordering::SeqCst);
-    served.map_err(|e| format!("cannot serve: {e}"))?;
+    served.map_err(bounded_server::ServerError::Serve)?;
     Ok(0)
 }

@@ -2,8 +2,9 @@
 //! goal after goal, with every tick checked against the joint limits (and,
 //! when asked, the station's solids) independently of the planner.
 use super::tick_clearance::TickClearance;
-use inchworm_backend::{ActiveDriver, BackendSetup, Driver, MeasuredState, SimulatorQueries};
+use inchworm_backend::{ActiveDriver, MeasuredState, SimulatorQueries};
 use inchworm_daemon::r#loop::step_machine::{FeedbackView, GoalEnd, StepMachine};
+use inchworm_hosting::active_driver;
 use inchworm_kinematics::{ArmEnd, ArmModel, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{PlanError, Planner};
@@ -34,6 +35,37 @@ pub fn view(m: &MeasuredState) -> FeedbackView {
 /// A joint vector as the wire's array.
 pub fn array(v: &JointVector) -> [f64; 7] {
     [v[0], v[1], v[2], v[3], v[4], v[5], v[6]]
+}
+
+/// The time of tick `tick` on the tests' clock (ns).
+pub fn tick_ns(tick: u64) -> u64 {
+    (tick as f64 * DT * 1e9) as u64
+}
+
+/// The machine's setpoint as the wire carries it at `tick`, sent at `now_ns`.
+pub fn setpoint_of(machine: &StepMachine, tick: u64, now_ns: u64) -> Setpoint {
+    let s = machine.setpoint();
+    Setpoint::new(
+        tick,
+        now_ns,
+        array(&s.q),
+        array(&s.qd),
+        array(&s.qdd),
+        machine.magnet_on(),
+    )
+}
+
+/// The machine's setpoint applied by the backend at `now_ns`; what it then measures.
+pub fn apply_setpoint(
+    backend: &mut ActiveDriver<KinematicArm>,
+    machine: &StepMachine,
+    tick: u64,
+    now_ns: u64,
+) -> MeasuredState {
+    backend
+        .apply(&setpoint_of(machine, tick, now_ns), now_ns)
+        .unwrap();
+    backend.read()
 }
 
 /// One arm on one station, walked goal after goal.
@@ -68,11 +100,7 @@ impl Walker {
         let tuning = StepTuning::default();
         let stance = Stance::initial(&world);
         let q0 = JointVector::from_column_slice(&world.home);
-        let backend = Driver::new(KinematicBackend::new())
-            .start(
-                BackendSetup::at_world_start(model.clone(), world.clone()),
-                0,
-            )
+        let backend = active_driver(KinematicBackend::new(), &model, &world, 0)
             .expect("configure and activate");
         let measured = backend.read();
         let machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
@@ -114,18 +142,8 @@ impl Walker {
             let out = self.machine.tick(&view(&self.measured));
             assert!(!out.guard_tripped, "tick {}: last hold released", self.tick);
             self.check_setpoint();
-            let s = *self.machine.setpoint();
-            let now = (self.tick as f64 * DT * 1e9) as u64;
-            let sp = Setpoint::new(
-                self.tick,
-                now,
-                array(&s.q),
-                array(&s.qd),
-                array(&s.qdd),
-                self.machine.magnet_on(),
-            );
-            self.backend.apply(&sp, now).unwrap();
-            self.measured = self.backend.read();
+            let now = tick_ns(self.tick);
+            self.measured = apply_setpoint(&mut self.backend, &self.machine, self.tick, now);
             let latched = view(&self.measured).latched;
             assert!(
                 latched[0] || latched[1],
