@@ -490,7 +490,9 @@ impl Station {
             armd: Some(armd),
             out_dir: out_dir.to_path_buf(),
         };
-        wait_for_daemon(&station.instance, Duration::from_secs(60));
+        // A bound, not a figure: a 10,000-base world (planning_worker.rs) takes armd
+        // 45 to 80 s to load on a loaded 2-core machine.
+        wait_for_daemon(&station.instance, Duration::from_secs(180));
         station
     }
 
