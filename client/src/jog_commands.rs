@@ -4,12 +4,12 @@
 use crate::daemon_link::{DaemonLink, LinkError};
 use crate::goal_commands::Connection;
 use clap::{Args, Subcommand, ValueEnum};
+use inchworm_protocol::CALL_TIMEOUT;
 use inchworm_protocol::{monotonic_ns, Command, JogFrameCode, Status};
 use std::time::{Duration, Instant};
 
 /// How often a held jog is sent again (well inside the daemon's 200 ms deadman).
 const RESEND: Duration = Duration::from_millis(50);
-const CALL_TIMEOUT: Duration = Duration::from_secs(5);
 
 #[derive(Debug, Args)]
 pub struct JogArgs {

@@ -19,6 +19,7 @@ use crossterm::event::{
 };
 use crossterm::{cursor, execute, queue, terminal};
 use inchworm_kinematics::{Chain, CollisionModel, JointVector, Pose, JOINTS};
+use inchworm_protocol::CALL_TIMEOUT;
 use inchworm_protocol::{monotonic_ns, Command, JogFrameCode, Status};
 use std::io::{IsTerminal, Write};
 use std::time::{Duration, Instant};
@@ -32,7 +33,6 @@ pub const REPEAT_HOLD: Duration = Duration::from_millis(120);
 const RESEND: Duration = Duration::from_millis(50);
 /// How often the screen is redrawn from a new status.
 const REDRAW: Duration = Duration::from_millis(100);
-const CALL_TIMEOUT: Duration = Duration::from_secs(5);
 /// The speed steps `[` and `]` choose from: shares of the daemon's jog caps.
 const SPEED_STEPS: [f64; 5] = [0.0625, 0.125, 0.25, 0.5, 1.0];
 /// Joint jogs are asked at up to this speed (rad/s; the daemon caps it per joint).

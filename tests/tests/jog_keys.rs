@@ -8,18 +8,8 @@
 //! nearest obstacle; armctl exits 0. Every telemetry row keeps the walk's invariants.
 use inchworm_tests::python::run_stdlib_script;
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{armctl, latest_run, text, Station, Telemetry};
-use serde_json::Value;
+use inchworm_tests::{armctl, joints, latest_run, text, Station, Telemetry};
 use std::time::{Duration, Instant};
-
-fn joints(s: &Value, key: &str) -> Vec<f64> {
-    s[key]
-        .as_array()
-        .unwrap_or_else(|| panic!("no {key}: {s}"))
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect()
-}
 
 #[test]
 fn held_keys_jog_one_joint_and_the_arm_rests_once_the_repeats_stop() {

@@ -6,6 +6,7 @@ use super::bounded_server::ServerError;
 use super::ViewError;
 use crate::daemon_link::{DaemonLink, LinkError};
 use inchworm_kinematics::{ArmModel, World};
+use inchworm_protocol::CALL_TIMEOUT;
 use inchworm_protocol::{Command, CommandResponse};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc::{self, Receiver, Sender};
@@ -16,7 +17,6 @@ use std::time::{Duration, Instant};
 const POLL: Duration = Duration::from_millis(4);
 /// After this long without a new status the pages are told the daemon is silent.
 const SILENCE: Duration = Duration::from_secs(1);
-const CALL_TIMEOUT: Duration = Duration::from_secs(5);
 
 /// What the pages read: the newest message, numbered.
 #[derive(Debug, Clone, Default)]
