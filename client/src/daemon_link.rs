@@ -1,10 +1,39 @@
 //! A client's connection to a running daemon: commands, status, outcomes.
+//!
+//! One command layer ([`DaemonLink`]) over two links ([`Transport`]): the daemon's
+//! iceoryx2 services on this host ([`LocalLink`]), or armgw over zenoh from another
+//! host (`ground_link::RemoteLink`, `armctl --connect`).
 use inchworm_protocol::{
     goal_id, AbortCause, CallError, Command, CommandClient, CommandResponse, Node, OutcomeCode,
     Status, TopicSubscriber,
 };
 use std::time::{Duration, Instant};
 use thiserror::Error;
+
+/// What the command layer needs of a link to the daemon.
+pub trait Transport {
+    /// The instance, for messages.
+    fn instance(&self) -> &str;
+    /// Whether a daemon serves commands at the other end.
+    fn daemon_present(&mut self) -> Result<bool, LinkError>;
+    fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError>;
+    /// A status the daemon published since the last call, if any (unchecked: the
+    /// command layer validates every status, whatever the link).
+    fn newest(&mut self) -> Result<Option<Status>, LinkError>;
+    /// How long nothing at all came over the link (a status or armgw's heartbeat);
+    /// `None` for a link with nothing between this client and the daemon.
+    fn link_silence(&self) -> Option<Duration> {
+        None
+    }
+    /// Age of the newest status now, where the link can tell it.
+    fn status_age(&self) -> Option<Duration> {
+        None
+    }
+    /// The far end's locator, for a link to another host.
+    fn locator(&self) -> Option<&str> {
+        None
+    }
+}
 
 #[derive(Debug, Error)]
 pub enum LinkError {
@@ -40,6 +69,16 @@ pub enum LinkError {
     DaemonRestarted { instance: String, goal_id: u64 },
     #[error(transparent)]
     Request(#[from] inchworm_protocol::GoalRequestError),
+    #[error(transparent)]
+    Ground(#[from] inchworm_gateway::GroundError),
+    #[error("link lost; goal {goal_id} still running on the arm (no word from armgw at {locator} for {silent_s:.1} s); `armctl --connect {locator} status` shows its outcome once the link is back")]
+    LinkLost {
+        locator: String,
+        goal_id: u64,
+        silent_s: f64,
+    },
+    #[error("goal {goal_id} ended while armctl could not see it: the daemon has run goal {newer} since; `armctl status` shows the newest goal only")]
+    Superseded { goal_id: u64, newer: u64 },
     #[error("no status from the daemon on instance `{instance}` within {timeout_s:.1} s")]
     NoStatus { instance: String, timeout_s: f64 },
     #[error(
@@ -64,17 +103,17 @@ pub struct GoalResult {
     pub final_status: Status,
 }
 
-pub struct DaemonLink {
+/// The daemon's iceoryx2 services on this host.
+pub struct LocalLink {
     instance: String,
     client: CommandClient,
     status: TopicSubscriber<Status>,
-    newest: Option<Status>,
     // The node must outlive its ports.
     _node: Node,
 }
 
-impl DaemonLink {
-    pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
+impl LocalLink {
+    pub fn open(instance: &str) -> Result<LocalLink, LinkError> {
         let open_err = |source| LinkError::Open {
             instance: instance.to_string(),
             source,
@@ -91,25 +130,25 @@ impl DaemonLink {
         })?;
         let client = CommandClient::open(&node).map_err(open_err)?;
         let status = TopicSubscriber::<Status>::open(&node).map_err(open_err)?;
-        Ok(DaemonLink {
+        Ok(LocalLink {
             instance: instance.to_string(),
             client,
             status,
-            newest: None,
             _node: node,
         })
     }
+}
 
-    /// Whether a daemon serves commands on this instance.
-    pub fn daemon_present(&self) -> bool {
-        self.client.daemon_present()
-    }
-
-    pub fn instance(&self) -> &str {
+impl Transport for LocalLink {
+    fn instance(&self) -> &str {
         &self.instance
     }
 
-    pub fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
+    fn daemon_present(&mut self) -> Result<bool, LinkError> {
+        Ok(self.client.daemon_present())
+    }
+
+    fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
         self.client.call(cmd, timeout).map_err(|e| match e {
             CallError::NoDaemon { .. } => LinkError::NoDaemon {
                 instance: self.instance.clone(),
@@ -125,14 +164,71 @@ impl DaemonLink {
         })
     }
 
+    fn newest(&mut self) -> Result<Option<Status>, LinkError> {
+        Ok(self.status.latest().ok().flatten())
+    }
+}
+
+/// The commands and waits every command of armctl shares, over either link.
+pub struct DaemonLink {
+    link: Box<dyn Transport>,
+    newest: Option<Status>,
+}
+
+impl DaemonLink {
+    /// The daemon of `instance` on this host.
+    pub fn open(instance: &str) -> Result<DaemonLink, LinkError> {
+        Ok(DaemonLink::over(Box::new(LocalLink::open(instance)?)))
+    }
+
+    /// The daemon of `instance`, here or (with `remote`) through armgw.
+    pub fn connect(
+        instance: &str,
+        remote: Option<&crate::ground_link::RemoteTarget>,
+    ) -> Result<DaemonLink, LinkError> {
+        match remote {
+            None => DaemonLink::open(instance),
+            Some(target) => Ok(DaemonLink::over(Box::new(
+                crate::ground_link::RemoteLink::connect(instance, target)?,
+            ))),
+        }
+    }
+
+    pub fn over(link: Box<dyn Transport>) -> DaemonLink {
+        DaemonLink { link, newest: None }
+    }
+
+    /// Whether a daemon serves commands on this instance.
+    pub fn daemon_present(&mut self) -> Result<bool, LinkError> {
+        self.link.daemon_present()
+    }
+
+    pub fn instance(&self) -> &str {
+        self.link.instance()
+    }
+
+    pub fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {
+        self.link.call(cmd, timeout)
+    }
+
+    /// Age of the newest status, where the link can tell it (over armgw).
+    pub fn status_age(&self) -> Option<Duration> {
+        self.link.status_age()
+    }
+
+    /// The far end's locator when the daemon is on another host.
+    pub fn locator(&self) -> Option<&str> {
+        self.link.locator()
+    }
+
     /// The newest status received since the last call, checked
     /// ([`Status::validate`]) before anything reads it.
     fn receive(&mut self) -> Result<Option<Status>, LinkError> {
-        let Ok(Some(s)) = self.status.latest() else {
+        let Some(s) = self.link.newest()? else {
             return Ok(None);
         };
         s.validate().map_err(|source| LinkError::BadStatus {
-            instance: self.instance.clone(),
+            instance: self.link.instance().to_string(),
             source,
         })?;
         self.newest = Some(s);
@@ -153,7 +249,7 @@ impl DaemonLink {
                 return match self.newest {
                     Some(s) => Ok(s),
                     None => Err(LinkError::NoStatus {
-                        instance: self.instance.clone(),
+                        instance: self.link.instance().to_string(),
                         timeout_s: timeout.as_secs_f64(),
                     }),
                 };
@@ -163,6 +259,10 @@ impl DaemonLink {
     }
 
     /// Follows the daemon's status until goal `goal_id` ends; `on_status` sees every new status.
+    ///
+    /// Over armgw a silent link is not a lost goal: the daemon owns it. armctl says so
+    /// once (`link lost; goal N still running on the arm`) and goes on waiting for the
+    /// link, and the outcome, until `timeout`.
     pub fn wait_for_goal(
         &mut self,
         goal_id: u64,
@@ -172,11 +272,12 @@ impl DaemonLink {
         let start = Instant::now();
         let mut last_tick = None;
         let mut last_news = Instant::now();
+        let mut lost: Option<f64> = None;
         loop {
             if let Some(s) = self.receive()? {
                 if !goal_id::issued_by(goal_id, s.daemon_incarnation) {
                     return Err(LinkError::DaemonRestarted {
-                        instance: self.instance.clone(),
+                        instance: self.instance().to_string(),
                         goal_id,
                     });
                 }
@@ -199,16 +300,51 @@ impl DaemonLink {
                         final_status: s,
                     });
                 }
+                // The daemon numbers its goals in order: a newer one finished or running
+                // means this one ended unseen (while the link was down).
+                let newest = s.last_goal_id.max(s.active_goal_id);
+                if newest > goal_id && s.active_goal_id != goal_id {
+                    return Err(LinkError::Superseded {
+                        goal_id,
+                        newer: newest,
+                    });
+                }
+            }
+            match self.link.link_silence() {
+                Some(silent) if silent >= STATUS_SILENCE => {
+                    if lost.is_none() {
+                        eprintln!("armctl: link lost; goal {goal_id} still running on the arm");
+                        lost = Some(silent.as_secs_f64());
+                    }
+                    // Nothing is known of the daemon while the link is down.
+                    last_news = Instant::now();
+                }
+                _ => {
+                    if lost.take().is_some() {
+                        eprintln!("armctl: link back; following goal {goal_id}");
+                    }
+                }
             }
             if start.elapsed() >= timeout {
+                if let (Some(silent), Some(locator), true) = (
+                    self.link.link_silence(),
+                    self.link.locator(),
+                    lost.is_some(),
+                ) {
+                    return Err(LinkError::LinkLost {
+                        locator: locator.to_string(),
+                        goal_id,
+                        silent_s: silent.as_secs_f64(),
+                    });
+                }
                 return Err(LinkError::Timeout {
-                    instance: self.instance.clone(),
+                    instance: self.instance().to_string(),
                     timeout_s: timeout.as_secs_f64(),
                 });
             }
             if last_news.elapsed() >= STATUS_SILENCE {
                 return Err(LinkError::DaemonGone {
-                    instance: self.instance.clone(),
+                    instance: self.instance().to_string(),
                     goal_id,
                     silent_s: STATUS_SILENCE.as_secs_f64(),
                 });
@@ -220,3 +356,144 @@ impl DaemonLink {
 
 /// The daemon publishes status every 10 ms; this much silence means it is gone.
 const STATUS_SILENCE: Duration = Duration::from_secs(2);
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use inchworm_protocol::{goal_id, Status};
+
+    const INCARNATION: u64 = 0x0123_4567_89ab_cdef;
+
+    /// A link that hands out scripted statuses at given times; `remote` says whether it
+    /// reports link silence (as the link through armgw does) or not (as iceoryx2).
+    struct Scripted {
+        start: Instant,
+        script: Vec<(Duration, Status)>,
+        next: usize,
+        last_word: Instant,
+        remote: bool,
+    }
+
+    impl Scripted {
+        fn new(remote: bool, script: Vec<(Duration, Status)>) -> Scripted {
+            Scripted {
+                start: Instant::now(),
+                script,
+                next: 0,
+                last_word: Instant::now(),
+                remote,
+            }
+        }
+    }
+
+    impl Transport for Scripted {
+        fn instance(&self) -> &str {
+            "scripted"
+        }
+        fn daemon_present(&mut self) -> Result<bool, LinkError> {
+            Ok(true)
+        }
+        fn call(&self, _: &Command, _: Duration) -> Result<CommandResponse, LinkError> {
+            Ok(CommandResponse::accepted(1))
+        }
+        fn newest(&mut self) -> Result<Option<Status>, LinkError> {
+            let mut out = None;
+            while self.next < self.script.len() && self.start.elapsed() >= self.script[self.next].0
+            {
+                out = Some(self.script[self.next].1);
+                self.last_word = Instant::now();
+                self.next += 1;
+            }
+            Ok(out)
+        }
+        fn link_silence(&self) -> Option<Duration> {
+            self.remote.then(|| self.last_word.elapsed())
+        }
+        fn locator(&self) -> Option<&str> {
+            self.remote.then_some("tls/arm:7447")
+        }
+    }
+
+    fn running(goal: u64, tick: u64) -> Status {
+        Status {
+            daemon_incarnation: INCARNATION,
+            goal_active: 1,
+            active_goal_id: goal,
+            steps_total: 1,
+            tick,
+            ..Status::empty()
+        }
+    }
+
+    fn ended(goal: u64, tick: u64) -> Status {
+        Status {
+            daemon_incarnation: INCARNATION,
+            last_goal_id: goal,
+            last_outcome: OutcomeCode::Succeeded as u8,
+            tick,
+            ..Status::empty()
+        }
+    }
+
+    #[test]
+    fn over_a_remote_link_silence_is_not_a_lost_goal_and_the_outcome_comes_after() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        // Nothing at all for 2.6 s (more than the silence bound), then the outcome.
+        let script = vec![
+            (Duration::ZERO, running(goal, 1)),
+            (Duration::from_millis(2600), ended(goal, 2600)),
+        ];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(true, script)));
+        let r = link
+            .wait_for_goal(goal, Duration::from_secs(20), |_| {})
+            .expect("the goal's outcome after the link came back");
+        assert_eq!(r.goal_id, goal);
+        assert_eq!(r.outcome, OutcomeCode::Succeeded);
+    }
+
+    #[test]
+    fn over_a_remote_link_that_stays_silent_the_wait_ends_saying_the_goal_runs_on() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        let script = vec![(Duration::ZERO, running(goal, 1))];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(true, script)));
+        let e = link
+            .wait_for_goal(goal, Duration::from_millis(2500), |_| {})
+            .unwrap_err();
+        assert!(
+            matches!(e, LinkError::LinkLost { goal_id, .. } if goal_id == goal),
+            "{e}"
+        );
+        assert!(e
+            .to_string()
+            .starts_with(&format!("link lost; goal {goal} still running on the arm")));
+    }
+
+    #[test]
+    fn over_iceoryx2_the_same_silence_means_the_daemon_is_gone() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        let script = vec![
+            (Duration::ZERO, running(goal, 1)),
+            (Duration::from_millis(2600), ended(goal, 2600)),
+        ];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(false, script)));
+        let e = link
+            .wait_for_goal(goal, Duration::from_secs(20), |_| {})
+            .unwrap_err();
+        assert!(matches!(e, LinkError::DaemonGone { .. }), "{e}");
+    }
+
+    #[test]
+    fn a_newer_goal_in_the_status_means_ours_ended_unseen() {
+        let goal = goal_id::goal_id(INCARNATION, 3);
+        let newer = goal_id::goal_id(INCARNATION, 4);
+        let script = vec![(Duration::ZERO, ended(newer, 9))];
+        let mut link = DaemonLink::over(Box::new(Scripted::new(true, script)));
+        let e = link
+            .wait_for_goal(goal, Duration::from_secs(5), |_| {})
+            .unwrap_err();
+        assert!(
+            matches!(e, LinkError::Superseded { newer: n, .. } if n == newer),
+            "{e}"
+        );
+    }
+}

@@ -1,5 +1,6 @@
 //! `armctl status`, `step`, `walk`, `stop`: talking to a running daemon.
 use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
+use crate::ground_link::RemoteTarget;
 use crate::status_view;
 use clap::Args;
 use inchworm_protocol::{
@@ -14,6 +15,9 @@ pub struct Connection {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
+    /// The global --connect: armgw on the arm's host (set by `main`).
+    #[arg(skip)]
+    pub remote: Option<RemoteTarget>,
     /// Print JSON instead of text.
     #[arg(long)]
     pub json: bool,
@@ -61,24 +65,48 @@ fn timeout_seconds(text: &str) -> Result<f64, TimeoutError> {
     Ok(s)
 }
 
+/// A status older than this is shown as stale, never as the arm now (the daemon
+/// publishes every 10 ms, armgw at least every 100 ms).
+pub const STALE_AFTER: Duration = Duration::from_secs(1);
+
+impl Connection {
+    pub(crate) fn link(&self) -> Result<DaemonLink, LinkError> {
+        DaemonLink::connect(&self.instance, self.remote.as_ref())
+    }
+}
+
 pub fn status(c: &Connection) -> Result<i32, LinkError> {
-    let mut link = DaemonLink::open(&c.instance)?;
-    if !link.daemon_present() {
+    let mut link = c.link()?;
+    if !link.daemon_present()? {
         return Err(LinkError::NoDaemon {
             instance: c.instance.clone(),
         });
     }
     let s = link.status(STATUS_WAIT)?;
+    let age = link.status_age();
+    let stale = age.filter(|a| *a > STALE_AFTER);
     if c.json {
-        println!("{}", status_view::to_json(&s));
+        let mut json = status_view::to_json(&s);
+        if let (Some(age), Some(fields)) = (age, json.as_object_mut()) {
+            fields.insert("age_s".into(), serde_json::json!(age.as_secs_f64()));
+            fields.insert("stale".into(), serde_json::json!(stale.is_some()));
+        }
+        println!("{json}");
     } else {
+        if let Some(age) = stale {
+            println!(
+                "STALE: this status is {:.1} s old (more than {:.0} s): the daemon or the link to armgw is silent; it is not the arm now",
+                age.as_secs_f64(),
+                STALE_AFTER.as_secs_f64()
+            );
+        }
         println!("{}", status_view::to_text(link.instance(), &s));
     }
     Ok(0)
 }
 
 pub fn stop(c: &Connection) -> Result<i32, LinkError> {
-    let link = DaemonLink::open(&c.instance)?;
+    let link = c.link()?;
     let r = link.call(&Command::stop(), CALL_TIMEOUT)?;
     if c.json {
         println!(
@@ -110,7 +138,7 @@ const ESTOP_BRAKE_WAIT: Duration = Duration::from_secs(10);
 /// lets the stop be reset.
 pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
     let c = &args.connection;
-    let mut link = DaemonLink::open(&c.instance)?;
+    let mut link = c.link()?;
     let cmd = if args.release {
         Command::emergency_stop_release()
     } else {
@@ -163,7 +191,7 @@ pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
 }
 
 pub fn reset(c: &Connection) -> Result<i32, LinkError> {
-    let mut link = DaemonLink::open(&c.instance)?;
+    let mut link = c.link()?;
     // The daemon accepts a reset with nothing to clear: tell that case apart.
     let before = link.status(STATUS_WAIT)?;
     let had_fault = !matches!(before.fault(), Ok(DaemonFault::None));
@@ -318,7 +346,7 @@ fn run_goal(
     call_timeout: Duration,
 ) -> Result<i32, LinkError> {
     let c = &args.connection;
-    let mut link = DaemonLink::open(&c.instance)?;
+    let mut link = c.link()?;
     let response = link.call(cmd, call_timeout)?;
     if !response.is_accepted() {
         if c.json {

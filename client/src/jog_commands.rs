@@ -23,6 +23,9 @@ pub struct JogArgs {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
+    /// The global --connect: armgw on the arm's host (set by `main`; timed jogs only).
+    #[arg(skip)]
+    pub remote: Option<crate::ground_link::RemoteTarget>,
     /// Print JSON instead of text.
     #[arg(long, global = true)]
     pub json: bool,
@@ -119,9 +122,10 @@ pub enum JogError {
 fn run_timed(args: &JogArgs, what: &JogWhat) -> Result<i32, LinkError> {
     let c = &Connection {
         instance: args.instance.clone(),
+        remote: args.remote.clone(),
         json: args.json,
     };
-    let mut link = DaemonLink::open(&c.instance)?;
+    let mut link = c.link()?;
     let seconds = match what {
         JogWhat::Latency { samples } => return latency(&mut link, c, *samples),
         JogWhat::Joint { seconds, .. } | JogWhat::Cartesian { seconds, .. } => *seconds,

@@ -10,6 +10,7 @@ mod bench;
 mod daemon_link;
 mod demo;
 mod goal_commands;
+mod ground_link;
 mod hosted_station;
 mod jog_commands;
 mod jog_interactive;
@@ -39,6 +40,19 @@ struct Cli {
     /// Show iceoryx2's own warnings and infos (hidden by default; `IOX2_LOG_LEVEL` also works).
     #[arg(long, global = true)]
     verbose: bool,
+    /// Reach the daemon on another host through its armgw: a zenoh locator,
+    /// tls/HOST:PORT (tcp/HOST:PORT with --plaintext). For status, step, walk,
+    /// stop, estop, reset, proceed, `jog joint`, `jog cartesian` and view. Before or
+    /// after the subcommand.
+    #[arg(long, global = true, value_name = "LOCATOR")]
+    connect: Option<String>,
+    /// With --connect: the folder with this console's ca.pem, cert.pem and key.pem
+    /// (deploy/make-test-certs.sh makes one per role).
+    #[arg(long, global = true, value_name = "DIR", env = "INCHWORM_TLS_DIR")]
+    tls_dir: Option<std::path::PathBuf>,
+    /// With --connect: a plain TCP link, neither encrypted nor authenticated.
+    #[arg(long, global = true)]
+    plaintext: bool,
 }
 
 #[derive(Debug, Subcommand)]
@@ -139,6 +153,28 @@ fn main() {
     ) {
         exit_quietly_on_a_closed_pipe();
     }
+    let remote = cli.connect.as_deref().map(|locator| {
+        ground_link::RemoteTarget::from_flags(locator, cli.tls_dir.as_deref(), cli.plaintext)
+            .unwrap_or_else(|e| {
+                eprintln!("armctl: {}", inchworm_cli_args::with_chain(&e));
+                std::process::exit(2);
+            })
+    });
+    let over_link = matches!(
+        cli.command,
+        Command::Status(_)
+            | Command::Step { .. }
+            | Command::Stop(_)
+            | Command::Estop(_)
+            | Command::Reset(_)
+            | Command::Proceed(_)
+            | Command::View(_)
+    ) || matches!(&cli.command, Command::Walk { to: None, .. })
+        || matches!(&cli.command, Command::Jog(j) if matches!(j.what, Some(jog_commands::JogWhat::Joint { .. } | jog_commands::JogWhat::Cartesian { .. })));
+    if remote.is_some() && !over_link {
+        eprintln!("armctl: --connect serves status, step, walk (a list of bases), stop, estop, reset, proceed, timed jogs (`jog joint`, `jog cartesian`) and view (the HTML page); run the others on the arm's host");
+        std::process::exit(2);
+    }
     let instance = cli.instance;
     let daemon = || {
         instance
@@ -149,10 +185,12 @@ fn main() {
         Command::Offline(cmd) => offline::run(cmd),
         Command::Status(mut c) => {
             c.instance = daemon();
+            c.remote = remote;
             report(goal_commands::status(&c))
         }
         Command::Step { base, mut goal } => {
             goal.connection.instance = daemon();
+            goal.connection.remote = remote;
             report(goal_commands::step(&goal, &base))
         }
         Command::Walk {
@@ -162,6 +200,7 @@ fn main() {
             mut goal,
         } => {
             goal.connection.instance = daemon();
+            goal.connection.remote = remote;
             match to {
                 Some(base) => report(plan_commands::walk_to(&goal, &setup, &base)),
                 None => report(goal_commands::walk(&goal, &bases, 0.0)),
@@ -177,6 +216,7 @@ fn main() {
         }
         Command::Stop(mut c) => {
             c.instance = daemon();
+            c.remote = remote;
             report(goal_commands::stop(&c))
         }
         Command::Demo(mut args) => {
@@ -189,14 +229,17 @@ fn main() {
         }
         Command::Jog(mut args) => {
             args.instance = daemon();
+            args.remote = remote;
             report(jog_commands::run(&args))
         }
         Command::Estop(mut args) => {
             args.connection.instance = daemon();
+            args.connection.remote = remote;
             report(goal_commands::estop(&args))
         }
         Command::Reset(mut c) => {
             c.instance = daemon();
+            c.remote = remote;
             report(goal_commands::reset(&c))
         }
         Command::Sequence(mut args) => {
@@ -205,12 +248,14 @@ fn main() {
         }
         Command::Proceed(mut c) => {
             c.instance = daemon();
+            c.remote = remote;
             report(sequence_commands::proceed(&c))
         }
         Command::Replay(args) => report(replay::run(&args)),
         Command::RecordConvert(args) => report(record_convert::run(&args, &daemon())),
         Command::View(mut args) => {
             args.instance = daemon();
+            args.remote = remote;
             report(view::run(&args))
         }
         Command::Metrics(mut args) => {

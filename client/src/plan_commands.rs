@@ -109,7 +109,7 @@ pub fn standing(instance: &str, args: &Setup) -> Result<Standing, PlanCommandErr
     let world = World::load(&args.world)?;
     let mut link = DaemonLink::open(instance)?;
     let instance = instance.to_string();
-    if !link.daemon_present() {
+    if !link.daemon_present()? {
         return Err(LinkError::NoDaemon { instance }.into());
     }
     let status = link.status(Duration::from_secs(2))?;

@@ -328,7 +328,7 @@ fn follow(
 
 /// `armctl proceed`: the running sequence goes on from its checkpoint.
 pub fn proceed(c: &Connection) -> Result<i32, LinkError> {
-    let link = DaemonLink::open(&c.instance)?;
+    let link = c.link()?;
     let r = link.call(&Command::proceed(), Duration::from_secs(5))?;
     if c.json {
         println!(

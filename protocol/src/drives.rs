@@ -22,7 +22,7 @@ crate::wire_enum! {
 }
 
 /// One drive as its backend last saw it.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct DriveReport {
     /// Target minus actual position (rad of joint motion).
@@ -51,7 +51,7 @@ impl DriveReport {
 
 /// The drives a backend reports: none (`count` 0) or one per joint
 /// (`count` [`JOINTS`], model numbering).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct DriveReports {
     /// 0 (the backend has no drives) or [`JOINTS`].

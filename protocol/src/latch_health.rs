@@ -20,7 +20,7 @@ crate::wire_enum! {
 }
 
 /// One end's newest latch.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct LatchHealth {
     /// From the magnet energised to the sensor's confirmation (s).

@@ -49,7 +49,7 @@ pub use wait_mode::WaitMode;
 pub use wire_enum::UnknownCode;
 
 /// Bumped on every incompatible payload change; peers refuse a mismatch.
-pub const PROTOCOL_VERSION: u32 = 8;
+pub const PROTOCOL_VERSION: u32 = 9;
 
 /// Default instance name (service prefix).
 pub const DEFAULT_INSTANCE: &str = "inchworm";

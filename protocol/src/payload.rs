@@ -7,6 +7,7 @@ use crate::text::FixedText;
 use crate::wire_enum::UnknownCode;
 use crate::PROTOCOL_VERSION;
 use iceoryx2::prelude::*;
+use serde::{Deserialize, Serialize};
 
 pub const JOINTS: usize = 7;
 /// Longest base name on the wire (bytes).
@@ -265,6 +266,24 @@ pub enum CommandKind {
     Proceed = 10,
 }
 
+impl CommandKind {
+    /// The command as armctl names it, for logs and refusals.
+    pub fn name(self) -> &'static str {
+        match self {
+            CommandKind::Step => "step",
+            CommandKind::Walk => "walk",
+            CommandKind::Stop => "stop",
+            CommandKind::Reset => "reset",
+            CommandKind::EmergencyStop => "estop",
+            CommandKind::EmergencyStopRelease => "estop --release",
+            CommandKind::JogJoint => "jog joint",
+            CommandKind::JogCartesian => "jog cartesian",
+            CommandKind::SequenceRun => "sequence run",
+            CommandKind::Proceed => "proceed",
+        }
+    }
+}
+
 crate::wire_enum! {
     /// The frame a Cartesian jog's velocities are given in.
     pub enum JogFrameCode ("jog frame") {
@@ -275,7 +294,7 @@ crate::wire_enum! {
 }
 
 /// A jog's request, in a [`Command`] of kind `JogJoint` or `JogCartesian`.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::JogRequest")]
 #[repr(C)]
 pub struct JogRequest {
@@ -319,7 +338,7 @@ pub enum GoalRequestError {
 }
 
 /// Client to daemon (request-response request).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::Command")]
 #[repr(C)]
 pub struct Command {
@@ -439,7 +458,7 @@ impl Command {
 }
 
 /// Daemon to client (request-response response).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::CommandResponse")]
 #[repr(C)]
 pub struct CommandResponse {
@@ -611,7 +630,7 @@ crate::wire_enum! {
 }
 
 /// Daemon to clients, published continuously.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, Serialize, Deserialize)]
 #[type_name("inchworm::Status")]
 #[repr(C)]
 pub struct Status {
@@ -706,6 +725,9 @@ pub struct Status {
     pub latch_health: [LatchHealth; 2],
     /// The newest sequence: its entry, its next checkpoint, how it ended.
     pub sequence: SequenceStatus,
+    /// When the daemon published this status, CLOCK_MONOTONIC of its host (ns): a
+    /// reader on that host (armgw) tells its age from it.
+    pub published_ns: u64,
 }
 
 impl Status {
@@ -760,6 +782,7 @@ impl Status {
             jog_stop: Reason::empty(),
             latch_health: [LatchHealth::none(); 2],
             sequence: SequenceStatus::none(),
+            published_ns: 0,
         }
     }
     /// The emergency stop's state; an unknown byte is an error.

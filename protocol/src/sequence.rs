@@ -28,7 +28,7 @@ crate::wire_enum! {
 }
 
 /// One item: an entry, or one base of a walk entry.
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct SequenceItem {
     /// The entry's number in the file, from 1.
@@ -55,7 +55,9 @@ impl SequenceItem {
 }
 
 /// A whole sequence as `armctl sequence run` sends it (kind `SequenceRun`).
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+// serde derives arrays of at most 32; serde_with carries the 64 items.
+#[serde_with::serde_as]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct SequenceRequest {
     /// The sequence's name (the file's), for status and the log.
@@ -66,6 +68,7 @@ pub struct SequenceRequest {
     /// Items used in `items`.
     pub count: u16,
     pub _pad: [u8; 4],
+    #[serde_as(as = "[_; MAX_SEQUENCE_ITEMS]")]
     pub items: [SequenceItem; MAX_SEQUENCE_ITEMS],
 }
 
@@ -104,7 +107,7 @@ crate::wire_enum! {
 }
 
 /// The daemon's newest sequence, in [`crate::Status`].
-#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend)]
+#[derive(Debug, Clone, Copy, PartialEq, ZeroCopySend, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 pub struct SequenceStatus {
     /// The sequence's id (numbered with the goals; 0: none).

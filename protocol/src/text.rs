@@ -105,6 +105,21 @@ impl<const N: usize> core::fmt::Display for FixedText<N> {
     }
 }
 
+/// On a serialised wire (armgw's zenoh link) the text travels as a string.
+impl<const N: usize> serde::Serialize for FixedText<N> {
+    fn serialize<S: serde::Serializer>(&self, serializer: S) -> Result<S::Ok, S::Error> {
+        serializer.serialize_str(self.as_str())
+    }
+}
+
+/// A string longer than `N` bytes is refused, never cut: the peer is not this version.
+impl<'de, const N: usize> serde::Deserialize<'de> for FixedText<N> {
+    fn deserialize<D: serde::Deserializer<'de>>(deserializer: D) -> Result<Self, D::Error> {
+        let text = <std::borrow::Cow<'de, str>>::deserialize(deserializer)?;
+        Self::checked(&text).map_err(serde::de::Error::custom)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

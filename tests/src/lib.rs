@@ -4,6 +4,7 @@
 pub mod chromium;
 pub mod debian_tool;
 pub mod fault_checks;
+pub mod ground;
 pub mod live_view;
 pub mod python;
 pub mod scripted_backend;
@@ -92,7 +93,7 @@ fn this_test_target() -> Option<String> {
 /// them for that package alone and compiled a second copy of the whole
 /// dependency tree (iceoryx2, rapier, zstd ...): ten minutes and more on a
 /// loaded machine, which is why the recording test once never finished.
-fn build(bin: &str) -> PathBuf {
+pub(crate) fn build(bin: &str) -> PathBuf {
     if let Some(path) = prebuilt(bin) {
         return path;
     }

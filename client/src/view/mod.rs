@@ -28,6 +28,9 @@ pub struct ViewArgs {
     /// The global --instance (set by `main`).
     #[arg(skip)]
     pub instance: String,
+    /// The global --connect: armgw on the arm's host (set by `main`).
+    #[arg(skip)]
+    pub remote: Option<crate::ground_link::RemoteTarget>,
     /// TCP port to serve on (default 8740, with --foxglove 8765); 0 picks a
     /// free one (the URL is printed).
     #[arg(long)]
@@ -76,10 +79,15 @@ pub enum ViewError {
     Link(#[from] crate::daemon_link::LinkError),
     #[error(transparent)]
     Foxglove(#[from] foxglove_live::FoxgloveError),
+    #[error("--foxglove serves the daemon on this host only; over --connect, `armctl view` serves the HTML page")]
+    FoxgloveRemote,
 }
 
 pub fn run(args: &ViewArgs) -> Result<i32, ViewError> {
     let (model, world) = args.setup.load()?;
+    if args.foxglove && args.remote.is_some() {
+        return Err(ViewError::FoxgloveRemote);
+    }
     let port = args.port.unwrap_or(if args.foxglove { 8765 } else { 8740 });
     let (listener, address) = bounded_server::listen(args.bind, port)?;
     let gate = request_gate::Gate::new(address, args.token.as_deref())?;
@@ -93,7 +101,12 @@ pub fn run(args: &ViewArgs) -> Result<i32, ViewError> {
             world,
         )?);
     }
-    let feed = status_feed::start(&args.instance, model.clone(), world.clone())?;
+    let feed = status_feed::start(
+        &args.instance,
+        args.remote.clone(),
+        model.clone(),
+        world.clone(),
+    )?;
     let page = inchworm_walk_page::live_page(&model, &world, &args.instance);
     println!(
         "armctl view: instance {} on {} (Ctrl-C to stop)",

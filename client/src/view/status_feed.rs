@@ -5,6 +5,7 @@
 use super::bounded_server::ServerError;
 use super::ViewError;
 use crate::daemon_link::{DaemonLink, LinkError};
+use crate::ground_link::RemoteTarget;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::CALL_TIMEOUT;
 use inchworm_protocol::{Command, CommandResponse};
@@ -91,8 +92,13 @@ impl Feed {
     }
 }
 
-/// Starts the feed thread for `instance`.
-pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>, ViewError> {
+/// Starts the feed thread for `instance`, here or (with `remote`) through armgw.
+pub fn start(
+    instance: &str,
+    remote: Option<RemoteTarget>,
+    model: ArmModel,
+    world: World,
+) -> Result<Arc<Feed>, ViewError> {
     let (calls, incoming) = mpsc::channel();
     let feed = Arc::new(Feed {
         latest: Mutex::new(Latest::default()),
@@ -100,20 +106,36 @@ pub fn start(instance: &str, model: ArmModel, world: World) -> Result<Arc<Feed>,
         calls: Mutex::new(calls),
         stop: AtomicBool::new(false),
     });
-    let link = DaemonLink::open(instance)?;
+    let link = DaemonLink::connect(instance, remote.as_ref())?;
     drop(link); // opened once here so that a bad instance fails before serving
     let thread_feed = feed.clone();
     let instance = instance.to_string();
     std::thread::Builder::new()
         .name("view-feed".into())
-        .spawn(move || follow(&instance, &model, &world, &thread_feed, &incoming))
+        .spawn(move || {
+            follow(
+                &instance,
+                remote.as_ref(),
+                &model,
+                &world,
+                &thread_feed,
+                &incoming,
+            )
+        })
         .map_err(ServerError::StatusThread)?;
     Ok(feed)
 }
 
-fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &Receiver<Call>) {
+fn follow(
+    instance: &str,
+    remote: Option<&RemoteTarget>,
+    model: &ArmModel,
+    world: &World,
+    feed: &Feed,
+    calls: &Receiver<Call>,
+) {
     let started = Instant::now();
-    let mut link = match DaemonLink::open(instance) {
+    let mut link = match DaemonLink::connect(instance, remote) {
         Ok(link) => link,
         Err(e) => {
             feed.publish(None, Some(e.to_string()));
@@ -147,9 +169,15 @@ fn follow(instance: &str, model: &ArmModel, world: &World, feed: &Feed, calls: &
                 silent = true;
                 feed.publish(
                     None,
-                    Some(format!(
-                        "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
-                    )),
+                    Some(match link.locator() {
+                        Some(locator) => format!(
+                            "no new status through armgw at {locator} for {:.0} s: the link or the daemon is silent; what is drawn is stale",
+                            SILENCE.as_secs_f64()
+                        ),
+                        None => format!(
+                            "no status from a daemon on instance `{instance}` (start armd and armsim with --instance {instance})"
+                        ),
+                    }),
                 );
             }
             _ => {}

@@ -300,7 +300,7 @@ impl CommandService<'_> {
             return Answer::Now(
                 Abort::malformed(format_args!(
                     "{} takes {} base name(s), got {}",
-                    kind_name(kind),
+                    kind.name(),
                     if kind == CommandKind::Step {
                         "1"
                     } else {
@@ -353,7 +353,7 @@ impl CommandService<'_> {
             return Err(Box::new(Abort::plan_refused(e)));
         }
         if self.config.log_events {
-            eprintln!("armd: planning {} {names}", kind_name(kind));
+            eprintln!("armd: planning {} {names}", kind.name());
         }
         self.planning = Some(Planning {
             kind,
@@ -517,7 +517,7 @@ impl CommandService<'_> {
             Err(e) => Abort::plan_refused(e).response(),
         };
         if response.accepted == 0 {
-            let asked = format!("{} {}", kind_name(planning.kind), planning.names);
+            let asked = format!("{} {}", planning.kind.name(), planning.names);
             self.note_goal(
                 0,
                 OutcomeCode::Rejected.name(),
@@ -551,7 +551,7 @@ impl CommandService<'_> {
         if self.config.log_events {
             eprintln!(
                 "armd: goal {goal_id} ({} {}) {}: {} while it was planned",
-                kind_name(planning.kind),
+                planning.kind.name(),
                 planning.names,
                 OutcomeCode::Aborted.name(),
                 abort.reason
@@ -609,14 +609,14 @@ impl CommandService<'_> {
         if self.config.log_events {
             eprintln!(
                 "armd: goal {goal_id} accepted: {} {}",
-                kind_name(planning.kind),
+                planning.kind.name(),
                 planning.names
             );
         }
         self.note_goal(
             goal_id,
             "accepted",
-            format!("{} {}", kind_name(planning.kind), planning.names),
+            format!("{} {}", planning.kind.name(), planning.names),
         );
         CommandResponse::accepted(goal_id)
     }
@@ -876,6 +876,7 @@ impl CommandService<'_> {
                 arm_fingerprint: fingerprints.arm,
                 world_fingerprint: fingerprints.world,
                 rate_hz: self.config.rate_hz,
+                published_ns: inchworm_protocol::monotonic_ns(),
                 ..Status::empty()
             });
         };
@@ -945,6 +946,8 @@ impl CommandService<'_> {
             jog_stop: s.jog_stop,
             latch_health: s.latch_health,
             sequence: self.sequences.status(),
+            // Stamped as it is built: `status()` is called right before the send.
+            published_ns: inchworm_protocol::monotonic_ns(),
         })
     }
 }
@@ -980,17 +983,3 @@ fn remedy(kind: DaemonFault) -> &'static str {
     }
 }
 
-fn kind_name(kind: CommandKind) -> &'static str {
-    match kind {
-        CommandKind::Step => "step",
-        CommandKind::Walk => "walk",
-        CommandKind::Stop => "stop",
-        CommandKind::Reset => "reset",
-        CommandKind::EmergencyStop => "estop",
-        CommandKind::EmergencyStopRelease => "estop --release",
-        CommandKind::JogJoint => "jog joint",
-        CommandKind::JogCartesian => "jog cartesian",
-        CommandKind::SequenceRun => "sequence run",
-        CommandKind::Proceed => "proceed",
-    }
-}
