@@ -49,9 +49,6 @@ impl RemoteTarget {
     }
 }
 
-/// How long `daemon_present` waits for armgw's first word.
-const FIRST_WORD: Duration = Duration::from_secs(3);
-
 pub struct RemoteLink {
     instance: String,
     link: GroundLink,
@@ -77,21 +74,9 @@ impl Transport for RemoteLink {
         &self.instance
     }
 
+    /// As armgw last said (the link has its first envelope once connected).
     fn daemon_present(&mut self) -> Result<bool, LinkError> {
-        let start = Instant::now();
-        loop {
-            if let Some(r) = self.link.poll()? {
-                return Ok(r.envelope.daemon_present);
-            }
-            if start.elapsed() >= FIRST_WORD {
-                return Err(inchworm_gateway::GroundError::NoAnswer {
-                    locator: self.link.locator().to_string(),
-                    timeout_s: FIRST_WORD.as_secs_f64(),
-                }
-                .into());
-            }
-            std::thread::sleep(Duration::from_millis(2));
-        }
+        Ok(self.link.poll()?.is_some_and(|r| r.envelope.daemon_present))
     }
 
     fn call(&self, cmd: &Command, timeout: Duration) -> Result<CommandResponse, LinkError> {

@@ -36,6 +36,8 @@ pub enum GroundError {
     },
     #[error("no answer from armgw at {locator} within {timeout_s:.1} s: the link is down, or this certificate has no role in armgw's roles file")]
     NoAnswer { locator: String, timeout_s: f64 },
+    #[error("connected to {locator}, but no status from armgw came within {timeout_s:.1} s: is armgw serving this --instance there, and does this certificate have a role in its roles file?")]
+    Silent { locator: String, timeout_s: f64 },
     #[error("refused by armgw at {locator}: {command} needs role {needs}; this certificate has role {role}")]
     Refused {
         locator: String,
@@ -101,13 +103,23 @@ impl GroundLink {
                 key: keys.status(),
                 reason: e.to_string(),
             })?;
-        Ok(GroundLink {
+        let mut link = GroundLink {
             locator: locator.to_string(),
             keys,
             session,
             status,
             newest: None,
-        })
+        };
+        // The first envelope proves the route to armgw: its queryables were declared
+        // before its publisher, so a command sent after it finds them. A query sent
+        // sooner ends at once with no reply.
+        if first_envelope(&mut link, OPEN_TIMEOUT)?.is_none() {
+            return Err(GroundError::Silent {
+                locator: locator.to_string(),
+                timeout_s: OPEN_TIMEOUT.as_secs_f64(),
+            });
+        }
+        Ok(link)
     }
 
     pub fn locator(&self) -> &str {

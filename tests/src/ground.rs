@@ -391,6 +391,36 @@ impl ArmHost {
         serde_json::from_slice(&out.stdout).expect("status JSON")
     }
 
+    /// As [`ArmHost::wait_local`] while `client` runs: panics with the client's
+    /// output if it ends before `done` holds.
+    pub fn wait_local_during(
+        &self,
+        client: &mut Running,
+        limit: Duration,
+        done: impl Fn(&serde_json::Value) -> bool,
+    ) -> serde_json::Value {
+        let start = Instant::now();
+        loop {
+            let s = self.local_status();
+            if done(&s) {
+                return s;
+            }
+            if client.has_exited() {
+                let name = client.name.clone();
+                let ended = Running {
+                    child: client.child.take(),
+                    name: name.clone(),
+                };
+                let (status, out, err) = ended.wait_with_output(Duration::from_secs(5));
+                panic!("{name} ended ({status}) before the status met the condition\nstdout:\n{out}\nstderr:\n{err}\nlast status: {s}");
+            }
+            if start.elapsed() > limit {
+                panic!("the local status never met the condition within {limit:?}; last: {s}");
+            }
+            std::thread::sleep(Duration::from_millis(50));
+        }
+    }
+
     /// Polls the local status until `done` holds; panics after `limit`.
     pub fn wait_local(
         &self,

@@ -187,6 +187,13 @@ impl Running {
         self.child.as_ref().expect("running").id() as i32
     }
 
+    /// Whether the process has ended (it is not reaped of its output: see
+    /// [`Running::wait_with_output`]).
+    pub fn has_exited(&mut self) -> bool {
+        let child = self.child.as_mut().expect("running");
+        matches!(child.try_wait(), Ok(Some(_)))
+    }
+
     /// Sends a signal (SIGTERM, SIGINT).
     pub fn signal(&self, signal: i32) {
         // SAFETY: kill on our own child's pid.

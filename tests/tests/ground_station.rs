@@ -83,8 +83,8 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     assert_eq!(after["goal"]["active"], false);
 
     // A safety console's stop takes effect during an operator's goal.
-    let walker = arm.spawn_ground("operator walk", "operator", &["walk", b1, b2]);
-    arm.wait_local(Duration::from_secs(120), |s| {
+    let mut walker = arm.spawn_ground("operator walk", "operator", &["walk", b1, b2]);
+    arm.wait_local_during(&mut walker, Duration::from_secs(120), |s| {
         s["goal"]["active"] == true && s["goal"]["step_progress"].as_f64().unwrap_or(0.0) > 0.05
     });
     let stop = arm.ground("safety", &["stop"], Duration::from_secs(30));
@@ -158,8 +158,8 @@ fn a_link_cut_mid_step_leaves_the_step_to_the_arm_and_the_client_reports_loss_th
     );
     let world = World::preset("default").unwrap();
     let b1 = world.bases[1].name.as_str();
-    let walker = arm.spawn_ground("operator step", "operator", &["step", b1]);
-    let running = arm.wait_local(Duration::from_secs(120), |s| {
+    let mut walker = arm.spawn_ground("operator step", "operator", &["step", b1]);
+    let running = arm.wait_local_during(&mut walker, Duration::from_secs(120), |s| {
         s["goal"]["active"] == true && s["goal"]["step_progress"].as_f64().unwrap_or(0.0) > 0.02
     });
     let goal = running["goal"]["id"].as_u64().unwrap();
