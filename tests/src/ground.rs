@@ -296,6 +296,17 @@ pub struct ArmHost {
 
 impl ArmHost {
     pub fn start(test: &str) -> ArmHost {
+        ArmHost::start_at(test, 0)
+    }
+
+    /// With armd's loop at SCHED_FIFO `rt_priority` (1 to 99), as on a real arm host,
+    /// so that what else runs on this one machine (the "ground" is the same CPUs)
+    /// preempts it no more than a real host's other work would.
+    pub fn start_realtime(test: &str, rt_priority: u8) -> ArmHost {
+        ArmHost::start_at(test, rt_priority)
+    }
+
+    fn start_at(test: &str, rt_priority: u8) -> ArmHost {
         let hosts = TwoHosts::make();
         let instance = unique_instance(test);
         let certs = tempfile::tempdir().unwrap();
@@ -312,7 +323,7 @@ impl ArmHost {
                 "--out",
                 &out_dir,
                 "--rt-priority",
-                "0",
+                &rt_priority.to_string(),
                 "--no-mlock",
             ],
         );

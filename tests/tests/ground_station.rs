@@ -233,7 +233,7 @@ fn ground_watchers(arm: &ArmHost, n: usize, seconds: f64) -> Vec<Running> {
 
 #[test]
 fn twenty_ground_watchers_leave_the_loop_alone() {
-    let arm = ArmHost::start("gs-load");
+    let arm = ArmHost::start_realtime("gs-load", 50);
     let window = Duration::from_secs(8);
     let (none_missed, none_ticks) = missed_over(&arm, window);
     let watchers = ground_watchers(&arm, 20, window.as_secs_f64() + 6.0);
