@@ -18,7 +18,9 @@ pub struct RemoteTarget {
 pub enum TargetError {
     #[error(transparent)]
     Locator(ConfigError),
-    #[error("--connect {locator} needs --tls-dir DIR (with ca.pem, cert.pem, key.pem) or --plaintext")]
+    #[error(
+        "--connect {locator} needs --tls-dir DIR (with ca.pem, cert.pem, key.pem) or --plaintext"
+    )]
     NoTlsDir { locator: String },
     #[error("--tls-dir: {0}")]
     Tls(ConfigError),

@@ -241,10 +241,7 @@ fn serve(client: &CommandClient, role: Role, query: &Query) -> CommandReply {
         )));
     };
     if !role.may(kind) {
-        eprintln!(
-            "armgw: refused {} from a {role} console",
-            kind.name()
-        );
+        eprintln!("armgw: refused {} from a {role} console", kind.name());
         return CommandReply::Refused {
             command: kind.name().to_string(),
             role,

@@ -54,7 +54,6 @@ impl std::fmt::Display for Role {
     }
 }
 
-
 /// "operator", "operator or safety": the roles of a refusal, for a person.
 pub fn role_list(roles: &[Role]) -> String {
     let names: Vec<&str> = roles.iter().map(|r| r.name()).collect();

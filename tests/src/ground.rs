@@ -189,39 +189,32 @@ impl TwoHosts {
     }
 
     /// Delays every packet leaving the arm's host by `ms` (tc netem; 0 removes it).
-    pub fn delay(&self, ms: u32) {
-        let ns = self.arm_ns().expect("netem needs the namespaces");
-        let args: Vec<String> = if ms == 0 {
-            vec![
-                "qdisc".into(),
-                "del".into(),
-                "dev".into(),
-                self.arm_dev.clone(),
-                "root".into(),
-            ]
+    /// Fails on a kernel built without netem (`Specified qdisc kind is unknown`).
+    pub fn netem_delay(&self, ms: u32) -> Result<(), String> {
+        let dev = self.arm_dev.clone();
+        let delay = format!("{ms}ms");
+        let args: Vec<&str> = if ms == 0 {
+            vec!["qdisc", "del", "dev", &dev, "root"]
         } else {
             vec![
-                "qdisc".into(),
-                "replace".into(),
-                "dev".into(),
-                self.arm_dev.clone(),
-                "root".into(),
-                "netem".into(),
-                "delay".into(),
-                format!("{ms}ms"),
+                "qdisc", "replace", "dev", &dev, "root", "netem", "delay", &delay,
             ]
         };
+        let ns = self.arm_ns().ok_or("netem needs the namespaces")?;
         let out = Command::new("ip")
             .args(["netns", "exec", ns, "tc"])
             .args(&args)
             .output()
-            .expect("tc");
-        assert!(
-            out.status.success(),
-            "tc {}: {}",
-            args.join(" "),
-            text(&out.stderr)
-        );
+            .map_err(|e| format!("tc: {e}"))?;
+        if out.status.success() {
+            Ok(())
+        } else {
+            Err(format!(
+                "tc {}: {}",
+                args.join(" "),
+                text(&out.stderr).trim()
+            ))
+        }
     }
 }
 
@@ -356,6 +349,42 @@ impl ArmHost {
         };
         host.wait_local(Duration::from_secs(60), |s| s["phase"] == "idle");
         host
+    }
+
+    /// A locator on which what armgw sends reaches the ground `ms` later: armgw's own
+    /// with tc netem on the arm's veth, or, on a kernel without netem, through
+    /// [`ArmHost::relay`]. Returns the locator, the relay if any, and which it is.
+    /// With `ms` 0: armgw's own locator as it is.
+    pub fn delayed(&self, ms: u32) -> (String, Option<Running>, &'static str) {
+        if ms == 0 {
+            return (self.locator.clone(), None, "direct");
+        }
+        match self.hosts.netem_delay(ms) {
+            Ok(()) => (self.locator.clone(), None, "netem"),
+            Err(e) => {
+                assert!(
+                    e.contains("qdisc kind is unknown"),
+                    "tc netem failed otherwise than for want of netem: {e}"
+                );
+                let (locator, relay) = self.relay(ms);
+                (locator, Some(relay), "relay")
+            }
+        }
+    }
+
+    /// armgw-probe's relay on the arm's host (port `PORT + 1 + ms`), holding back the
+    /// bytes from armgw by `ms`; its locator and the process (stop it after use).
+    pub fn relay(&self, ms: u32) -> (String, Running) {
+        let port = PORT + 1 + ms as u16;
+        let listen = format!("{}:{port}", self.hosts.arm_addr);
+        let to = format!("{}:{PORT}", self.hosts.arm_addr);
+        let relay = self.hosts.spawn_on_arm(
+            "relay",
+            probe(),
+            &["relay", &listen, &to, "--delay-ms", &ms.to_string()],
+        );
+        std::thread::sleep(Duration::from_millis(300));
+        (format!("tls/{listen}"), relay)
     }
 
     /// `armctl ARGS` on the arm's host, the local way.

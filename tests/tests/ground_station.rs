@@ -270,19 +270,31 @@ fn twenty_ground_watchers_leave_the_loop_alone() {
 }
 
 /// Figures, not a test: status age at the ground (through armgw) against the same
-/// figure on the arm's host, in the same run, and with 0 to 100 ms of netem delay on
-/// the link. `cargo test -p inchworm-tests --test ground_station -- --ignored --nocapture`
+/// figure on the arm's host, in the same run, with 0 to 100 ms added to what armgw
+/// sends (tc netem where the kernel has it, else armgw-probe's delaying relay).
+/// `cargo test --workspace --locked --test ground_station -- --ignored --nocapture`
 #[test]
 #[ignore = "prints figures: run with --ignored --nocapture"]
 fn status_age_figures() {
-    let arm = ArmHost::start("gs-age");
+    let arm = ArmHost::start_realtime("gs-age", 50);
     let dir = arm.certs.path().join("monitor");
     let seconds = "6";
-    println!("delay_ms side count p50_ms p99_ms max_ms");
-    for delay in [0u32, 25, 50, 100] {
-        if delay > 0 {
-            arm.hosts.delay(delay);
-        }
+    println!("delay_ms via side count p50_ms p99_ms max_ms");
+    // With no netem, the relay's own cost shows in its 0 ms row.
+    let relay_zero = arm.hosts.netem_delay(1).is_err();
+    let _ = arm.hosts.netem_delay(0);
+    let mut rows = vec![(0u32, false)];
+    if relay_zero {
+        rows.push((0, true));
+    }
+    rows.extend([(25, false), (50, false), (100, false)]);
+    for (delay, zero_relay) in rows {
+        let (locator, relay, via) = if zero_relay {
+            let (l, r) = arm.relay(0);
+            (l, Some(r), "relay")
+        } else {
+            arm.delayed(delay)
+        };
         let local = arm.hosts.spawn_on_arm(
             "local probe",
             probe(),
@@ -296,7 +308,7 @@ fn status_age_figures() {
                 "--instance",
                 &arm.instance,
                 "--connect",
-                &arm.locator,
+                &locator,
                 "--tls-dir",
                 dir.to_str().unwrap(),
                 "--seconds",
@@ -308,7 +320,7 @@ fn status_age_figures() {
             assert!(status.success(), "probe: {err}");
             let v: Value = serde_json::from_str(out.trim()).unwrap();
             println!(
-                "{delay} {} {} {:.2} {:.2} {:.2}",
+                "{delay} {via} {} {} {:.2} {:.2} {:.2}",
                 v["side"].as_str().unwrap(),
                 v["count"],
                 v["p50_ms"].as_f64().unwrap_or(f64::NAN),
@@ -316,6 +328,9 @@ fn status_age_figures() {
                 v["max_ms"].as_f64().unwrap_or(f64::NAN)
             );
         }
+        drop(relay);
+        if via == "netem" {
+            let _ = arm.hosts.netem_delay(0);
+        }
     }
-    arm.hosts.delay(0);
 }

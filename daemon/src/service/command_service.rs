@@ -982,4 +982,3 @@ fn remedy(kind: DaemonFault) -> &'static str {
         DaemonFault::SetupMismatch => "start both with the same --arm and --world",
     }
 }
-
