@@ -69,6 +69,15 @@ fn timeout_seconds(text: &str) -> Result<f64, TimeoutError> {
 /// publishes every 10 ms, armgw at least every 100 ms).
 pub const STALE_AFTER: Duration = Duration::from_secs(1);
 
+/// What a status of `age` (more than [`STALE_AFTER`]) is, for a person.
+pub fn stale_text(age: Duration) -> String {
+    format!(
+        "this status is {:.1} s old (more than {:.0} s): the daemon or the link to armgw is silent or late; it is not the arm now",
+        age.as_secs_f64(),
+        STALE_AFTER.as_secs_f64()
+    )
+}
+
 impl Connection {
     pub(crate) fn link(&self) -> Result<DaemonLink, LinkError> {
         DaemonLink::connect(&self.instance, self.remote.as_ref())
@@ -94,11 +103,7 @@ pub fn status(c: &Connection) -> Result<i32, LinkError> {
         println!("{json}");
     } else {
         if let Some(age) = stale {
-            println!(
-                "STALE: this status is {:.1} s old (more than {:.0} s): the daemon or the link to armgw is silent; it is not the arm now",
-                age.as_secs_f64(),
-                STALE_AFTER.as_secs_f64()
-            );
+            println!("STALE: {}", stale_text(age));
         }
         println!("{}", status_view::to_text(link.instance(), &s));
     }

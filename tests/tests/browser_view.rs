@@ -406,6 +406,10 @@ fn the_live_view_follows_the_daemon_during_a_walk_and_sends_its_goals() {
         "the page drew {} status messages",
         p["messages"]
     );
+    assert_eq!(
+        p["stale"], false,
+        "a page that draws the arm now is not greyed"
+    );
     let png = shots_dir().join("walk_live.png");
     let shot = screenshot_with(&page_url, 3000, WINDOW, Graphics::SoftwareWebGl, &png);
 

@@ -120,6 +120,65 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     let s = arm.local_status();
     assert_eq!(s["support_base"], b2);
 
+    // A silent daemon (SIGSTOP): the ground shows its last status as stale, never as now.
+    let armd = arm.armd.as_ref().unwrap();
+    armd.signal(libc::SIGSTOP);
+    std::thread::sleep(Duration::from_millis(1500));
+    let silent = arm.ground("monitor", &["status", "--json"], Duration::from_secs(30));
+    let silent_text = arm.ground("monitor", &["status"], Duration::from_secs(30));
+    armd.signal(libc::SIGCONT);
+    assert!(silent.status.success(), "{}", text(&silent.stderr));
+    let silent = json(&silent);
+    assert_eq!(silent["stale"], true, "{silent}");
+    assert!(silent["age_s"].as_f64().unwrap() > 1.0, "{silent}");
+    assert!(
+        text(&silent_text.stdout).starts_with("STALE: this status is "),
+        "{}",
+        text(&silent_text.stdout)
+    );
+    let back = arm.wait_local(Duration::from_secs(30), |s| s["phase"] == "idle");
+    let fresh = json(&arm.ground("monitor", &["status", "--json"], Duration::from_secs(30)));
+    assert_eq!(fresh["stale"], false, "{fresh}");
+    assert!(fresh["tick"].as_u64() >= back["tick"].as_u64(), "{fresh}");
+
+    // The emergency stop: a safety console may, a monitor may not; its release is
+    // the operator's. The arm is at rest, braked, then released and reset.
+    let refused = arm.ground("monitor", &["estop"], Duration::from_secs(30));
+    assert_eq!(refused.status.code(), Some(1));
+    assert!(
+        text(&refused.stderr)
+            .contains("estop needs role operator or safety; this certificate has role monitor"),
+        "{}",
+        text(&refused.stderr)
+    );
+    let braked = arm.ground("safety", &["estop"], Duration::from_secs(60));
+    assert!(
+        braked.status.success(),
+        "safety estop: {}",
+        text(&braked.stderr)
+    );
+    assert!(
+        text(&braked.stdout).contains("the arm is at rest and braked"),
+        "{}",
+        text(&braked.stdout)
+    );
+    assert_eq!(arm.local_status()["estop"]["state"], "braked");
+    let release = arm.ground("safety", &["estop", "--release"], Duration::from_secs(30));
+    assert_eq!(release.status.code(), Some(1));
+    assert!(
+        text(&release.stderr)
+            .contains("estop --release needs role operator; this certificate has role safety"),
+        "{}",
+        text(&release.stderr)
+    );
+    let release = arm.ground("operator", &["estop", "--release"], Duration::from_secs(30));
+    assert!(release.status.success(), "{}", text(&release.stderr));
+    let reset = arm.ground("operator", &["reset"], Duration::from_secs(60));
+    assert!(reset.status.success(), "{}", text(&reset.stderr));
+    let cleared = arm.local_status();
+    assert_eq!(cleared["estop"]["state"], "clear", "{cleared}");
+    assert_eq!(cleared["estop"]["brakes_engaged"], false, "{cleared}");
+
     // A certificate from another CA is never connected.
     let stranger = tempfile::tempdir().unwrap();
     make_certs(stranger.path(), &arm.hosts.arm_addr);

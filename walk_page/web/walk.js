@@ -518,10 +518,18 @@ function startLive(view) {
   const arrivals = [];
   const source = new EventSource("status");
   source.onopen = () => { probe.connected = true; publishProbe(); };
-  source.onerror = () => { probe.connected = false; document.getElementById("status").textContent = "no connection to armctl view; retrying"; publishProbe(); };
-  source.addEventListener("daemon", (e) => { document.getElementById("status").textContent = JSON.parse(e.data).message; });
+  // Greyed while what is drawn is not the arm now: no daemon, a silent or late status, no view.
+  const setStale = (stale) => { document.body.classList.toggle("stale", stale); probe.stale = stale; };
+  source.onerror = () => { probe.connected = false; setStale(true); document.getElementById("status").textContent = "no connection to armctl view; retrying"; publishProbe(); };
+  source.addEventListener("daemon", (e) => {
+    const message = JSON.parse(e.data).message;
+    document.getElementById("status").textContent = message;
+    setStale(message !== "");
+    publishProbe();
+  });
   source.onmessage = (e) => {
     const s = JSON.parse(e.data);
+    setStale(false);
     latest = s;
     view.setPose(s.pose, s.magnets);
     const now = performance.now();

@@ -5,6 +5,7 @@
 use super::bounded_server::ServerError;
 use super::ViewError;
 use crate::daemon_link::{DaemonLink, LinkError};
+use crate::goal_commands::{stale_text, STALE_AFTER};
 use crate::ground_link::RemoteTarget;
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_protocol::CALL_TIMEOUT;
@@ -154,6 +155,11 @@ fn follow(
                 last_tick = Some(s.tick);
                 last_news = Instant::now();
                 silent = false;
+                // Over armgw a new status may still be old (a late link): never drawn as now.
+                if let Some(age) = link.status_age().filter(|a| *a > STALE_AFTER) {
+                    feed.publish(None, Some(stale_text(age)));
+                    continue;
+                }
                 let t = started.elapsed().as_secs_f64();
                 let message = super::live_status::message(&s, model, world, t)
                     .map(|m| Arc::<str>::from(m.to_string()));
