@@ -8,7 +8,7 @@ use crate::wire::{
 };
 use crossbeam::channel::{bounded, Receiver, RecvTimeoutError, Sender, TrySendError};
 use inchworm_protocol::{
-    monotonic_ns, CallError, CommandClient, DaemonEvent, EventListener, Node, Status,
+    monotonic_ns, CallError, CommandClient, DaemonEvent, EventListener, Node, OpenError, Status,
     TopicSubscriber, PROTOCOL_VERSION,
 };
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -33,12 +33,22 @@ const CALL_TIMEOUT_MAX: Duration = Duration::from_secs(600);
 
 #[derive(Debug, Error)]
 pub enum BridgeError {
-    #[error("armgw cannot open the daemon's iceoryx2 ports on instance `{instance}`: {reason}")]
-    Local { instance: String, reason: String },
-    #[error("armgw cannot declare `{key}` on zenoh: {reason}")]
-    Declare { key: String, reason: String },
-    #[error("armgw's command worker cannot start: {0}")]
-    Worker(String),
+    #[error("armgw cannot open the daemon's iceoryx2 ports on instance `{instance}`")]
+    Local {
+        instance: String,
+        #[source]
+        source: OpenError,
+    },
+    #[error("armgw cannot declare `{key}` on zenoh")]
+    Declare {
+        key: String,
+        #[source]
+        source: zenoh::Error,
+    },
+    #[error("armgw's command worker cannot start")]
+    Spawn(#[source] std::io::Error),
+    #[error("armgw's command worker ended before it was ready")]
+    WorkerLost,
 }
 
 /// Runs the bridge on `session` until `shutdown` is set.
@@ -48,18 +58,18 @@ pub fn run(
     keys: &Keys,
     shutdown: &Arc<AtomicBool>,
 ) -> Result<(), BridgeError> {
-    let local = |e: &dyn std::fmt::Display| BridgeError::Local {
+    let local = |source| BridgeError::Local {
         instance: instance.to_string(),
-        reason: e.to_string(),
+        source,
     };
-    let declare = |key: &str, e: &dyn std::fmt::Display| BridgeError::Declare {
+    let declare = |key: &str, source| BridgeError::Declare {
         key: key.to_string(),
-        reason: e.to_string(),
+        source,
     };
-    let node = Node::open_named(instance, "armgw").map_err(|e| local(&e))?;
-    let status_in = TopicSubscriber::<Status>::open(&node).map_err(|e| local(&e))?;
-    let events_in = EventListener::open(&node).map_err(|e| local(&e))?;
-    let presence = CommandClient::open(&node).map_err(|e| local(&e))?;
+    let node = Node::open_named(instance, "armgw").map_err(local)?;
+    let status_in = TopicSubscriber::<Status>::open(&node).map_err(local)?;
+    let events_in = EventListener::open(&node).map_err(local)?;
+    let presence = CommandClient::open(&node).map_err(local)?;
 
     // A status is worth only its newest value: a slow link drops, never blocks.
     let status_out = session
@@ -67,12 +77,12 @@ pub fn run(
         .congestion_control(CongestionControl::Drop)
         .express(true)
         .wait()
-        .map_err(|e| declare(&keys.status(), &e))?;
+        .map_err(|e| declare(&keys.status(), e))?;
     let events_out = session
         .declare_publisher(keys.events())
         .congestion_control(CongestionControl::Drop)
         .wait()
-        .map_err(|e| declare(&keys.events(), &e))?;
+        .map_err(|e| declare(&keys.events(), e))?;
 
     let (requests, queue) = bounded::<(Role, Query)>(COMMAND_QUEUE);
     let mut queryables = Vec::new();
@@ -83,7 +93,7 @@ pub fn run(
             .declare_queryable(&key)
             .callback(move |query| enqueue(&requests, role, query))
             .wait()
-            .map_err(|e| declare(&key, &e))?;
+            .map_err(|e| declare(&key, e))?;
         queryables.push(q);
     }
     let workers = start_workers(instance, &queue, shutdown)?;
@@ -180,19 +190,14 @@ fn start_workers(
 ) -> Result<Vec<std::thread::JoinHandle<()>>, BridgeError> {
     let mut workers = Vec::new();
     for n in 0..COMMAND_WORKERS {
-        let (instance, queue, shutdown) = (instance.to_string(), queue.clone(), shutdown.clone());
-        let (ready_tx, ready_rx) = bounded::<Result<(), String>>(1);
+        let (name, queue, shutdown) = (instance.to_string(), queue.clone(), shutdown.clone());
+        let (ready_tx, ready_rx) = bounded::<Result<(), OpenError>>(1);
         let handle = std::thread::Builder::new()
             .name(format!("armgw-cmd{n}"))
             .spawn(move || {
                 // iceoryx2 ports are not Send: each worker opens its own client.
-                let opened = Node::open_named(&instance, "armgw-cmd")
-                    .map_err(|e| e.to_string())
-                    .and_then(|node| {
-                        CommandClient::open(&node)
-                            .map(|c| (node, c))
-                            .map_err(|e| e.to_string())
-                    });
+                let opened = Node::open_named(&name, "armgw-cmd")
+                    .and_then(|node| CommandClient::open(&node).map(|c| (node, c)));
                 let (_node, client) = match opened {
                     Ok(pair) => {
                         let _ = ready_tx.send(Ok(()));
@@ -214,11 +219,14 @@ fn start_workers(
                     }
                 }
             })
-            .map_err(|e| BridgeError::Worker(e.to_string()))?;
+            .map_err(BridgeError::Spawn)?;
         ready_rx
             .recv()
-            .map_err(|e| BridgeError::Worker(e.to_string()))?
-            .map_err(BridgeError::Worker)?;
+            .map_err(|_| BridgeError::WorkerLost)?
+            .map_err(|source| BridgeError::Local {
+                instance: instance.to_string(),
+                source,
+            })?;
         workers.push(handle);
     }
     Ok(workers)

@@ -26,13 +26,24 @@ pub enum GroundError {
     Config(#[from] ConfigError),
     #[error(transparent)]
     Key(#[from] KeyError),
-    #[error("cannot connect to armgw at {locator}: {reason} (is armgw listening there, and does it trust this certificate?)")]
-    Open { locator: String, reason: String },
-    #[error("cannot subscribe to {key} at {locator}: {reason}")]
+    #[error("cannot connect to armgw at {locator} (is armgw listening there, and does it trust this certificate?)")]
+    Open {
+        locator: String,
+        #[source]
+        source: zenoh::Error,
+    },
+    #[error("cannot subscribe to {key} at {locator}")]
     Subscribe {
         locator: String,
         key: String,
-        reason: String,
+        #[source]
+        source: zenoh::Error,
+    },
+    #[error("cannot send a query to armgw at {locator}")]
+    Query {
+        locator: String,
+        #[source]
+        source: zenoh::Error,
     },
     #[error("no answer from armgw at {locator} within {timeout_s:.1} s: the link is down, or this certificate has no role in armgw's roles file")]
     NoAnswer { locator: String, timeout_s: f64 },
@@ -90,18 +101,20 @@ impl GroundLink {
     ) -> Result<GroundLink, GroundError> {
         let keys = Keys::new(instance)?;
         let config = ground_config(locator, security, OPEN_TIMEOUT.as_millis() as u64)?;
-        let session = zenoh::open(config).wait().map_err(|e| GroundError::Open {
-            locator: locator.to_string(),
-            reason: e.to_string(),
-        })?;
+        let session = zenoh::open(config)
+            .wait()
+            .map_err(|source| GroundError::Open {
+                locator: locator.to_string(),
+                source,
+            })?;
         let status = session
             .declare_subscriber(keys.status())
             .with(RingChannel::new(1))
             .wait()
-            .map_err(|e| GroundError::Subscribe {
+            .map_err(|source| GroundError::Subscribe {
                 locator: locator.to_string(),
                 key: keys.status(),
-                reason: e.to_string(),
+                source,
             })?;
         let mut link = GroundLink {
             locator: locator.to_string(),
@@ -179,9 +192,9 @@ impl GroundLink {
                     }
                 })
                 .wait()
-                .map_err(|e| GroundError::Gateway {
+                .map_err(|source| GroundError::Query {
                     locator: self.locator.clone(),
-                    failure: GatewayFailure::Call(e.to_string()),
+                    source,
                 })?;
         }
         drop(tx);

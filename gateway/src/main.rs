@@ -50,8 +50,12 @@ enum GatewayError {
     Roles(#[from] inchworm_gateway::roles::RolesError),
     #[error(transparent)]
     Key(#[from] inchworm_gateway::keys::KeyError),
-    #[error("zenoh cannot listen on {listen}: {reason}")]
-    Open { listen: String, reason: String },
+    #[error("zenoh cannot listen on {listen}")]
+    Open {
+        listen: String,
+        #[source]
+        source: zenoh::Error,
+    },
     #[error(transparent)]
     Bridge(#[from] bridge::BridgeError),
     #[error("cannot install the signal handler: {0}")]
@@ -67,7 +71,7 @@ fn main() {
         inchworm_protocol::set_log_level_quiet();
     }
     if let Err(e) = run(&args) {
-        eprintln!("armgw: {e}");
+        eprintln!("armgw: {}", inchworm_cli_args::with_chain(&e));
         std::process::exit(1);
     }
 }
@@ -90,10 +94,12 @@ fn run(args: &Args) -> Result<(), GatewayError> {
     };
     let keys = Keys::new(&args.instance)?;
     let config = gateway_config(&args.listen, &security, &keys, &roles, args.plaintext_role)?;
-    let session = zenoh::open(config).wait().map_err(|e| GatewayError::Open {
-        listen: args.listen.clone(),
-        reason: e.to_string(),
-    })?;
+    let session = zenoh::open(config)
+        .wait()
+        .map_err(|source| GatewayError::Open {
+            listen: args.listen.clone(),
+            source,
+        })?;
     let shutdown = Arc::new(AtomicBool::new(false));
     let flag = shutdown.clone();
     ctrlc::set_handler(move || flag.store(true, Ordering::Relaxed))?;

@@ -40,8 +40,12 @@ pub enum ConfigError {
         locator: String,
         expected: &'static str,
     },
-    #[error("zenoh refused its configuration at `{key}`: {reason}")]
-    Zenoh { key: &'static str, reason: String },
+    #[error("zenoh refused its configuration at `{key}`")]
+    Zenoh {
+        key: &'static str,
+        #[source]
+        source: zenoh::Error,
+    },
 }
 
 impl TlsFiles {
@@ -96,10 +100,7 @@ fn insert(
 ) -> Result<(), ConfigError> {
     config
         .insert_json5(key, &value.to_string())
-        .map_err(|e| ConfigError::Zenoh {
-            key,
-            reason: e.to_string(),
-        })
+        .map_err(|source| ConfigError::Zenoh { key, source })
 }
 
 fn common(mode: &str, security: &Security) -> Result<zenoh::Config, ConfigError> {
