@@ -3,8 +3,8 @@ use crate::daemon_link::{DaemonLink, GoalResult, LinkError};
 use crate::status_view;
 use clap::Args;
 use inchworm_protocol::{
-    goal_call_timeout, AbortCause, Command, DaemonFault, EmergencyStopState, OutcomeCode,
-    PhaseCode, Status, CALL_TIMEOUT,
+    goal_call_timeout, AbortCause, Command, CommandResponse, DaemonFault, EmergencyStopState,
+    OutcomeCode, PhaseCode, Status, CALL_TIMEOUT,
 };
 use indicatif::{ProgressBar, ProgressStyle};
 use std::time::Duration;
@@ -81,10 +81,7 @@ pub fn stop(c: &Connection) -> Result<i32, LinkError> {
     let link = DaemonLink::open(&c.instance)?;
     let r = link.call(&Command::stop(), CALL_TIMEOUT)?;
     if c.json {
-        println!(
-            "{}",
-            serde_json::json!({"accepted": r.is_accepted(), "reason": r.reason.as_str()})
-        );
+        print_answer_json(&r, serde_json::json!({}));
     } else if r.is_accepted() {
         println!("stop sent: the arm decelerates to a hold");
     } else {
@@ -100,6 +97,19 @@ pub struct EstopArgs {
     /// Release the emergency stop (the brakes stay on until `armctl reset`).
     #[arg(long)]
     pub release: bool,
+}
+
+/// An answer to `stop`, `estop` or `reset` as `--json` prints it: whether it was
+/// accepted, the daemon's reason, and the command's own fields `more` (an object).
+fn print_answer_json(r: &CommandResponse, more: serde_json::Value) {
+    let mut answer = serde_json::json!({
+        "accepted": r.is_accepted(),
+        "reason": r.reason.as_str(),
+    });
+    if let (Some(answer), serde_json::Value::Object(more)) = (answer.as_object_mut(), more) {
+        answer.extend(more);
+    }
+    println!("{answer}");
 }
 
 /// How long `estop` waits for the brakes once the daemon has the stop.
@@ -125,14 +135,7 @@ pub fn estop(args: &EstopArgs) -> Result<i32, LinkError> {
         braked = Some(held);
     }
     if c.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "accepted": r.is_accepted(),
-                "reason": r.reason.as_str(),
-                "brakes_engaged": braked,
-            })
-        );
+        print_answer_json(&r, serde_json::json!({ "brakes_engaged": braked }));
     } else if !r.is_accepted() {
         println!(
             "{} refused: {}",
@@ -180,14 +183,9 @@ pub fn reset(c: &Connection) -> Result<i32, LinkError> {
     };
     let cleared = r.is_accepted() && standing.is_none();
     if c.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "accepted": r.is_accepted(),
-                "reason": r.reason.as_str(),
-                "had_fault": had_fault,
-                "fault_standing": standing,
-            })
+        print_answer_json(
+            &r,
+            serde_json::json!({ "had_fault": had_fault, "fault_standing": standing }),
         );
     } else if !r.is_accepted() {
         println!("reset refused: {}", r.reason);
@@ -219,7 +217,7 @@ pub fn reset(c: &Connection) -> Result<i32, LinkError> {
 fn estop_reset(
     c: &Connection,
     link: &mut DaemonLink,
-    r: inchworm_protocol::CommandResponse,
+    r: CommandResponse,
 ) -> Result<i32, LinkError> {
     let mut cleared = false;
     if r.is_accepted() {
@@ -228,14 +226,7 @@ fn estop_reset(
         })?;
     }
     if c.json {
-        println!(
-            "{}",
-            serde_json::json!({
-                "accepted": r.is_accepted(),
-                "reason": r.reason.as_str(),
-                "estop_cleared": cleared,
-            })
-        );
+        print_answer_json(&r, serde_json::json!({ "estop_cleared": cleared }));
     } else if !r.is_accepted() {
         println!("reset refused: {}", r.reason);
     } else if cleared {

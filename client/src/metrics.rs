@@ -314,6 +314,11 @@ mod tests {
         s
     }
 
+    /// The exposition's line of `series` reads `series value`.
+    fn assert_sample(text: &str, series: &str, value: &str) {
+        assert_eq!(line(text, series), format!("{series} {value}"));
+    }
+
     fn line<'a>(text: &'a str, name: &str) -> &'a str {
         text.lines()
             .find(|l| l.starts_with(name))
@@ -342,30 +347,20 @@ mod tests {
         follower.observe(&restarted, &figures);
 
         let text = exposition(&registry);
-        assert_eq!(
-            line(&text, "inchworm_loop_ticks_total"),
-            "inchworm_loop_ticks_total 190"
-        );
-        assert_eq!(
-            line(&text, "inchworm_missed_deadlines_total"),
-            "inchworm_missed_deadlines_total 2"
-        );
-        assert_eq!(
-            line(&text, "inchworm_goals_total{outcome=\"rejected\"}"),
-            "inchworm_goals_total{outcome=\"rejected\"} 1"
-        );
-        assert_eq!(
-            line(&text, "inchworm_goals_total{outcome=\"succeeded\"}"),
-            "inchworm_goals_total{outcome=\"succeeded\"} 0"
-        );
+        assert_sample(&text, "inchworm_loop_ticks_total", "190");
+        assert_sample(&text, "inchworm_missed_deadlines_total", "2");
+        assert_sample(&text, "inchworm_goals_total{outcome=\"rejected\"}", "1");
+        assert_sample(&text, "inchworm_goals_total{outcome=\"succeeded\"}", "0");
         let lost = DaemonFault::BackendLost.name();
-        assert_eq!(
-            line(&text, &format!("inchworm_faults_total{{fault=\"{lost}\"}}")),
-            format!("inchworm_faults_total{{fault=\"{lost}\"}} 1")
+        assert_sample(
+            &text,
+            &format!("inchworm_faults_total{{fault=\"{lost}\"}}"),
+            "1",
         );
-        assert_eq!(
-            line(&text, &format!("inchworm_fault_active{{fault=\"{lost}\"}}")),
-            format!("inchworm_fault_active{{fault=\"{lost}\"}} 1")
+        assert_sample(
+            &text,
+            &format!("inchworm_fault_active{{fault=\"{lost}\"}}"),
+            "1",
         );
         assert!(text.contains("# TYPE inchworm_loop_ticks_total counter\n"));
         assert!(text.contains("# HELP inchworm_loop_ticks_total Ticks of the daemon's loop.\n"));

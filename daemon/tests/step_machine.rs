@@ -1,11 +1,11 @@
 //! The step state machine driven tick by tick against the kinematic backend
 //! (no processes, no clocks): property tests over stops at random ticks and
 //! targets the magnet cannot capture, checking the invariants on every tick.
-use inchworm_backend::SimulatorQueries;
+use inchworm_backend::{MeasuredState, SimulatorQueries};
 use inchworm_daemon::r#loop::abort::Abort;
 use inchworm_daemon::r#loop::step_machine::{GoalEnd, StepMachine};
 use inchworm_hosting::active_driver;
-use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointVector, World};
+use inchworm_kinematics::{jacobian, ArmEnd, ArmModel, Chain, JointState, JointVector, World};
 use inchworm_planner::stance::Stance;
 use inchworm_planner::step_plan::{Planner, WalkPlan};
 use inchworm_planner::tuning::StepTuning;
@@ -200,32 +200,55 @@ fn first_step(model: &ArmModel) -> (World, StepTuning, Stance, JointVector, Walk
     (world, tuning, stance, q0, plan)
 }
 
-/// The backend stalls mid-transfer for `stall_ticks` (nothing is applied, its feedback
-/// ages): the machine's setpoint runs on for at most the late bound, then holds at rest
-/// where it is; once feedback is fresh the clock ramps up again and the step succeeds.
-#[test]
-fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
-    let model = ArmModel::preset("default").unwrap();
-    let (world, tuning, stance, q0, plan) = first_step(&model);
-    let mut backend =
-        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
-    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
-    machine.start(7, plan).unwrap();
+/// What a late-feedback run shows of one tick, after the machine ticked.
+struct LateTick<'a> {
+    tick: u64,
+    /// Ticks since the stall began, while it lasts.
+    stalled_for: Option<u64>,
+    /// The stall began on this tick.
+    stall_began: bool,
+    previous: &'a JointState,
+    setpoint: &'a JointState,
+    measured: &'a MeasuredState,
+    hold_acceleration: [f64; 7],
+}
 
-    let stall_ticks = 800u64;
-    let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
+/// How a late-feedback run went.
+struct LateRun {
+    stall_from: Option<u64>,
+    ends: Vec<GoalEnd>,
+}
+
+/// One step of `model` on the default station, driven against the kinematic backend
+/// for at most `max_ticks`: from the first tick `stall_when(ticks in transfer, previous
+/// setpoint)` holds, the backend stalls for `stall_ticks` (nothing is applied, its
+/// feedback ages a millisecond a tick); `each` sees every tick once the machine ticked.
+/// Ends when the machine is idle again.
+fn run_with_late_feedback(
+    model: &ArmModel,
+    max_ticks: u64,
+    stall_ticks: u64,
+    stall_when: impl Fn(u64, &JointState) -> bool,
+    mut each: impl FnMut(&LateTick),
+) -> LateRun {
+    let (world, tuning, stance, q0, plan) = first_step(model);
+    let mut backend =
+        active_driver(KinematicBackend::new(), model, &world, 0).expect("configure and activate");
+    let mut machine = StepMachine::new(model, &world, tuning, DT, stance, q0);
+    machine.start(7, plan).unwrap();
     let mut stall_from = None;
     let mut measured = backend.read();
     let mut ends = Vec::new();
-    let mut held_at = None;
     let mut in_transfer = 0u64;
     let mut tick = 0u64;
-    while tick < 200_000 {
+    let mut previous = *machine.setpoint();
+    while tick < max_ticks {
         tick += 1;
         if machine.phase_code() == PhaseCode::Transfer {
             in_transfer += 1;
         }
-        if stall_from.is_none() && in_transfer == 300 {
+        let stall_began = stall_from.is_none() && stall_when(in_transfer, &previous);
+        if stall_began {
             stall_from = Some(tick);
         }
         let stalled_for = stall_from
@@ -234,24 +257,19 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         let age_ns = stalled_for.map_or(0, |n| (n + 1) * 1_000_000);
         let out = machine.tick_aged(&view(&measured), age_ns);
         let s = *machine.setpoint();
-        if let Some(n) = stalled_for {
-            let ahead = (s.q - measured.q).amax();
-            assert!(
-                ahead <= (late_bound_ticks + 1) as f64 * DT + 1e-9,
-                "tick {tick}: the setpoint ran {ahead} rad ahead of the stalled arm"
-            );
-            if n > late_bound_ticks {
-                let held = *held_at.get_or_insert(s.q);
-                assert_eq!(
-                    s.q, held,
-                    "tick {tick}: the setpoint holds while feedback is late"
-                );
-                assert_eq!(s.qd, JointVector::zeros(), "tick {tick}: at rest");
-            }
-        } else {
-            let now = tick_ns(tick);
-            measured = apply_setpoint(&mut backend, &machine, tick, now);
+        each(&LateTick {
+            tick,
+            stalled_for,
+            stall_began,
+            previous: &previous,
+            setpoint: &s,
+            measured: &measured,
+            hold_acceleration: machine.hold_acceleration(),
+        });
+        if stalled_for.is_none() {
+            measured = apply_setpoint(&mut backend, &machine, tick, tick_ns(tick));
         }
+        previous = s;
         if let Some(end) = out.finished {
             ends.push(end);
         }
@@ -259,16 +277,52 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
             break;
         }
     }
+    LateRun { stall_from, ends }
+}
+
+/// The backend stalls mid-transfer for `stall_ticks` (nothing is applied, its feedback
+/// ages): the machine's setpoint runs on for at most the late bound, then holds at rest
+/// where it is; once feedback is fresh the clock ramps up again and the step succeeds.
+#[test]
+fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
+    let model = ArmModel::preset("default").unwrap();
+    let late_bound_ticks = (StepTuning::default().feedback_late_s / DT).round() as u64;
+    let mut held_at = None;
+    let run = run_with_late_feedback(
+        &model,
+        200_000,
+        800,
+        |in_transfer, _| in_transfer == 300,
+        |t| {
+            let Some(n) = t.stalled_for else { return };
+            let s = t.setpoint;
+            let ahead = (s.q - t.measured.q).amax();
+            assert!(
+                ahead <= (late_bound_ticks + 1) as f64 * DT + 1e-9,
+                "tick {}: the setpoint ran {ahead} rad ahead of the stalled arm",
+                t.tick
+            );
+            if n > late_bound_ticks {
+                let held = *held_at.get_or_insert(s.q);
+                assert_eq!(
+                    s.q, held,
+                    "tick {}: the setpoint holds while feedback is late",
+                    t.tick
+                );
+                assert_eq!(s.qd, JointVector::zeros(), "tick {}: at rest", t.tick);
+            }
+        },
+    );
     assert!(
-        stall_from.is_some() && held_at.is_some(),
+        run.stall_from.is_some() && held_at.is_some(),
         "the stall happened"
     );
-    assert_eq!(ends.len(), 1);
+    assert_eq!(run.ends.len(), 1);
     assert_eq!(
-        ends[0].outcome,
+        run.ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        ends[0].abort
+        run.ends[0].abort
     );
 }
 
@@ -280,55 +334,38 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
 fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
     let mut model = ArmModel::preset("default").unwrap();
     model.payload_kg = 200.0;
-    let (world, tuning, stance, q0, plan) = first_step(&model);
+    let (_, tuning, _, _, plan) = first_step(&model);
     let slowed = plan.step(0).expect("one step").timing_fraction;
     assert!(
         slowed < 1.0,
         "precondition: 200 kg slows the step ({slowed})"
     );
-    let mut backend =
-        active_driver(KinematicBackend::new(), &model, &world, 0).expect("configure and activate");
-    let mut machine = StepMachine::new(&model, &world, tuning, DT, stance, q0);
-    machine.start(7, plan).unwrap();
-
     let late_bound_ticks = (tuning.feedback_late_s / DT).round() as u64;
-    let stall_ticks = 6000u64;
-    let mut stall_from = None;
-    let mut measured = backend.read();
-    let mut ends = Vec::new();
-    let mut in_transfer = 0u64;
     let mut came_to_rest = false;
     let mut fastest_at_stall = 0.0f64;
     let mut speeds_at_stall = JointVector::zeros();
-    let mut tick = 0u64;
-    let mut previous = *machine.setpoint();
-    while tick < 400_000 {
-        tick += 1;
-        if machine.phase_code() == PhaseCode::Transfer {
-            in_transfer += 1;
-        }
-        if stall_from.is_none() && in_transfer > 0 && previous.qd.amax() > 0.05 {
-            stall_from = Some(tick);
-            fastest_at_stall = previous.qd.amax();
-            speeds_at_stall = previous.qd;
-        }
-        let stalled_for = stall_from
-            .map(|from| tick - from)
-            .filter(|&n| n < stall_ticks);
-        let age_ns = stalled_for.map_or(0, |n| (n + 1) * 1_000_000);
-        let out = machine.tick_aged(&view(&measured), age_ns);
-        let s = *machine.setpoint();
-        let allowed = machine.hold_acceleration();
-        for (j, share) in allowed.iter().enumerate() {
-            let acceleration = (s.qd[j] - previous.qd[j]).abs() / DT;
-            assert!(
-                acceleration <= 2.0 * share + 1e-6,
-                "tick {tick}: joint {} changes speed at {acceleration} rad/s^2, beyond twice the \
-                 hold share {share}",
-                j + 1,
-            );
-        }
-        if let Some(n) = stalled_for {
+    let run = run_with_late_feedback(
+        &model,
+        400_000,
+        6000,
+        |in_transfer, previous| in_transfer > 0 && previous.qd.amax() > 0.05,
+        |t| {
+            let (tick, s, previous) = (t.tick, t.setpoint, t.previous);
+            if t.stall_began {
+                fastest_at_stall = previous.qd.amax();
+                speeds_at_stall = previous.qd;
+            }
+            let allowed = t.hold_acceleration;
+            for (j, share) in allowed.iter().enumerate() {
+                let acceleration = (s.qd[j] - previous.qd[j]).abs() / DT;
+                assert!(
+                    acceleration <= 2.0 * share + 1e-6,
+                    "tick {tick}: joint {} changes speed at {acceleration} rad/s^2, beyond \
+                     twice the hold share {share}",
+                    j + 1,
+                );
+            }
+            let Some(n) = t.stalled_for else { return };
             // Ahead of the stalled arm by no more than the late bound's travel plus the
             // fastest speed since the stall for the time the hold share takes to bring the
             // most constrained joint to rest from it (not half that: the plan's own
@@ -343,30 +380,21 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
             for j in 0..7 {
                 let v = speeds_at_stall[j];
                 let bound = (late_bound_ticks + 1) as f64 * DT * v + v * time_to_rest;
-                let ahead = (s.q[j] - measured.q[j]).abs();
+                let ahead = (s.q[j] - t.measured.q[j]).abs();
                 assert!(
                     ahead <= bound + 1e-3,
-                    "tick {tick}: joint {} ran {ahead} rad ahead of the stalled arm (bound {bound})",
+                    "tick {tick}: joint {} ran {ahead} rad ahead of the stalled arm (bound \
+                     {bound})",
                     j + 1
                 );
             }
             if n > late_bound_ticks && s.qd == JointVector::zeros() {
                 came_to_rest = true;
             }
-        } else {
-            let now = tick_ns(tick);
-            measured = apply_setpoint(&mut backend, &machine, tick, now);
-        }
-        previous = s;
-        if let Some(end) = out.finished {
-            ends.push(end);
-        }
-        if !machine.is_busy() && machine.phase_code() == PhaseCode::Idle {
-            break;
-        }
-    }
+        },
+    );
     assert!(
-        stall_from.is_some(),
+        run.stall_from.is_some(),
         "the stall happened while the arm moved"
     );
     assert!(
@@ -377,12 +405,12 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         came_to_rest,
         "the setpoint came to rest while feedback was late"
     );
-    assert_eq!(ends.len(), 1);
+    assert_eq!(run.ends.len(), 1);
     assert_eq!(
-        ends[0].outcome,
+        run.ends[0].outcome,
         OutcomeCode::Succeeded,
         "{:?}",
-        ends[0].abort
+        run.ends[0].abort
     );
 }
 

@@ -420,6 +420,47 @@ mod tests {
         }
     }
 
+    /// A joint vector with the chain's end joint (`tip`) locked at its value there,
+    /// folded into the head and tail the closed form solves between.
+    struct Locked {
+        /// The locked joint (chain order).
+        joint: usize,
+        first: usize,
+        head: Frame,
+        tail: Frame,
+    }
+
+    impl Locked {
+        fn new(chain: &Chain, tip: bool, q: &JointVector) -> Locked {
+            let joint = if tip { JOINTS - 1 } else { 0 };
+            let (first, head, tail) = chain.fold_lock(tip, chain.theta(joint, q));
+            Locked {
+                joint,
+                first,
+                head,
+                tail,
+            }
+        }
+
+        /// The six free joints' forward kinematics at `q`.
+        fn fk(&self, chain: &Chain, q: &JointVector) -> Frame {
+            chain.fk_six(q, self.first, &self.head, &self.tail)
+        }
+
+        /// The split check (at `split`) that reaches `target` within `tolerance`.
+        fn check(&self, chain: &Chain, split: usize, target: Frame, tolerance: f64) -> BranchCheck {
+            BranchCheck::new(
+                chain,
+                self.first,
+                split,
+                self.head,
+                self.tail,
+                target,
+                GapBound::new(tolerance),
+            )
+        }
+    }
+
     /// Every chain and lock the closed form solves, with its split.
     fn setups() -> Vec<(Chain, bool, usize)> {
         let mut out = Vec::new();
@@ -447,9 +488,8 @@ mod tests {
         for (chain, tip, _) in setups() {
             for _ in 0..300 {
                 let q = JointVector::from_fn(|_, _| 9.0 * unit(&mut state) - 4.5);
-                let locked = if tip { JOINTS - 1 } else { 0 };
-                let (first, head, tail) = chain.fold_lock(tip, chain.theta(locked, &q));
-                let exact = chain.fk_six(&q, first, &head, &tail);
+                let locked = Locked::new(&chain, tip, &q);
+                let exact = locked.fk(&chain, &q);
                 for (distance, angle) in [
                     (0.0, 0.0),
                     (0.5e-9, 0.0),
@@ -465,15 +505,7 @@ mod tests {
                     let target = moved(&exact, distance, angle, &mut state);
                     let full = exact.within(&target, tolerance);
                     for split in [1, 2] {
-                        let mut check = BranchCheck::new(
-                            &chain,
-                            first,
-                            split,
-                            head,
-                            tail,
-                            target,
-                            GapBound::new(tolerance),
-                        );
+                        let mut check = locked.check(&chain, split, target, tolerance);
                         assert_eq!(
                             check.passes(&chain, &q),
                             full,
@@ -496,29 +528,20 @@ mod tests {
         let mut state = 0xc0ff_ee11_u64;
         for (chain, tip, split) in setups() {
             let q = JointVector::from_fn(|_, _| 6.0 * unit(&mut state) - 3.0);
-            let locked = if tip { JOINTS - 1 } else { 0 };
-            let (first, head, tail) = chain.fold_lock(tip, chain.theta(locked, &q));
-            let target = chain.fk_six(&q, first, &head, &tail);
-            let mut check = BranchCheck::new(
-                &chain,
-                first,
-                split,
-                head,
-                tail,
-                target,
-                GapBound::new(1e-9),
-            );
+            let locked = Locked::new(&chain, tip, &q);
+            let target = locked.fk(&chain, &q);
+            let mut check = locked.check(&chain, split, target, 1e-9);
             assert!(check.passes(&chain, &q));
             for free in 0..6 {
                 let mut other = q;
-                other[chain.model_index[first + free]] += 1e-6;
+                other[chain.model_index[locked.first + free]] += 1e-6;
                 assert!(!check.passes(&chain, &other), "free joint {free}");
                 assert!(check.passes(&chain, &q), "back from free joint {free}");
                 assert!(!check.passes(&chain, &other), "free joint {free} again");
             }
             // The locked joint is folded into head and tail: not a free joint.
             let mut locked_moved = q;
-            locked_moved[chain.model_index[locked]] += 1e-6;
+            locked_moved[chain.model_index[locked.joint]] += 1e-6;
             assert!(check.passes(&chain, &locked_moved));
         }
     }

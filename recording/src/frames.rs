@@ -133,7 +133,7 @@ pub fn stamped(frames: &[StaticFrame], stamp: Time) -> Vec<TransformStamped<'_>>
 mod tests {
     use super::*;
     use inchworm_kinematics::{ArmEnd, Chain, JointVector};
-    use inchworm_protocol::{DaemonFault, PhaseCode};
+    use inchworm_protocol::PhaseCode;
 
     #[test]
     fn the_tf_chain_from_the_world_ends_at_end_1() {
@@ -144,25 +144,16 @@ mod tests {
         let far = root * Chain::new(&model, ArmEnd::End0).fk(&JointVector::from(q));
         let r = root.rotation;
         let tick = Tick {
-            tick: 1,
             wall_ns: 0,
             t_s: 0.0,
-            phase: PhaseCode::Idle,
-            support_end: 0,
             q_set: q,
             q_measured: q,
-            qd_measured: None,
-            effort: None,
             end_position: [
                 root.translation.vector.into(),
                 far.translation.vector.into(),
             ],
             end0_orientation: [r.w, r.i, r.j, r.k],
-            magnet_on: [true, false],
-            latched: [true, false],
-            fault: DaemonFault::None,
-            coil_current_ma: None,
-            hold_pull_m: None,
+            ..Tick::sample(1, PhaseCode::Idle)
         };
         let frames = ArmFrames::new(&model);
         let stamped = frames.transforms(&tick, Time { sec: 0, nanosec: 0 });

@@ -447,26 +447,16 @@ mod tests {
             rate_hz: 1000.0,
         }
     }
-    use inchworm_protocol::{DaemonFault, PhaseCode};
+    use inchworm_protocol::PhaseCode;
 
     fn tick(n: u64, phase: PhaseCode) -> Tick {
         Tick {
-            tick: n,
-            wall_ns: 1_000_000 * n,
-            t_s: n as f64 * 1e-3,
-            phase,
-            support_end: 0,
             q_set: [0.01 * n as f64; 7],
             q_measured: [0.01 * n as f64 - 0.001; 7],
             qd_measured: Some([0.5; 7]),
             effort: Some([0.0; 7]),
             end_position: [[0.0; 3], [0.3, 0.0, 0.4]],
-            end0_orientation: [1.0, 0.0, 0.0, 0.0],
-            magnet_on: [true, false],
-            latched: [true, false],
-            fault: DaemonFault::None,
-            coil_current_ma: None,
-            hold_pull_m: None,
+            ..Tick::sample(n, phase)
         }
     }
 

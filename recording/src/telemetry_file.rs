@@ -66,6 +66,33 @@ pub struct Tick {
     pub hold_pull_m: Option<f64>,
 }
 
+#[cfg(any(test, feature = "test-support"))]
+impl Tick {
+    /// The one tick the tests start from: tick `n` of a 1 kHz run (its wall and
+    /// trajectory clocks from `n`) in `phase`, standing on end 0 with end 1 free, every
+    /// joint at zero, no fault and no optional column. Tests set what they look at.
+    pub fn sample(n: u64, phase: PhaseCode) -> Tick {
+        Tick {
+            tick: n,
+            wall_ns: 1_000_000 * n,
+            t_s: n as f64 * 1e-3,
+            phase,
+            support_end: 0,
+            q_set: [0.0; 7],
+            q_measured: [0.0; 7],
+            qd_measured: None,
+            effort: None,
+            end_position: [[0.0; 3]; 2],
+            end0_orientation: [1.0, 0.0, 0.0, 0.0],
+            magnet_on: [true, false],
+            latched: [true, false],
+            fault: DaemonFault::None,
+            coil_current_ma: None,
+            hold_pull_m: None,
+        }
+    }
+}
+
 impl Tick {
     /// DH frame 0 in the world: the record's end-0 position and (w, x, y, z) orientation.
     pub fn frame0(&self) -> Pose {

@@ -222,133 +222,209 @@ fn setup_mismatch(s: &Status, model: &ArmModel, world: &World) -> Option<String>
     None
 }
 
+/// The daemon's iceoryx2 ports the bridge uses: its command service and status topic.
+struct DaemonPorts {
+    commands: CommandClient,
+    statuses: TopicSubscriber<Status>,
+}
+
+impl DaemonPorts {
+    fn open(instance: &str) -> Result<DaemonPorts, BridgeError> {
+        let daemon_err = |e: &dyn std::fmt::Display| BridgeError::Daemon {
+            instance: instance.to_string(),
+            reason: e.to_string(),
+        };
+        let iox = IoxNode::open_named(instance, "armros2").map_err(|e| daemon_err(&e))?;
+        Ok(DaemonPorts {
+            commands: CommandClient::open(&iox).map_err(|e| daemon_err(&e))?,
+            statuses: TopicSubscriber::<Status>::open(&iox).map_err(|e| daemon_err(&e))?,
+        })
+    }
+}
+
+/// The bridge's DDS topics and services.
+struct RosPorts<'a> {
+    joint_states: Publisher<JointState<'a>>,
+    tf: Publisher<TfMessage<'a>>,
+    tf_static: Publisher<TfMessage<'a>>,
+    description: Publisher<StringMessage<'a>>,
+    diagnostics: Publisher<DiagnosticArray<'a>>,
+    goal_result: Publisher<StringMessage<'a>>,
+    step_goals: Subscription<OwnedString>,
+    walk_goals: Subscription<OwnedString>,
+    stop_service: Server<TriggerRequest, TriggerResponse>,
+    reset_service: Server<TriggerRequest, TriggerResponse>,
+}
+
+impl RosPorts<'_> {
+    fn open<'a>(dds: &mut Dds, mapping: ServiceMapping) -> Result<RosPorts<'a>, BridgeError> {
+        Ok(RosPorts {
+            joint_states: dds.publisher(
+                JOINT_STATES,
+                type_name(&msg::JOINT_STATE),
+                qos(Durability::Volatile, 10),
+            )?,
+            tf: dds.publisher(
+                TF,
+                type_name(&msg::TF_MESSAGE),
+                qos(Durability::Volatile, 100),
+            )?,
+            tf_static: dds.publisher(
+                TF_STATIC,
+                type_name(&msg::TF_MESSAGE),
+                qos(Durability::TransientLocal, 1),
+            )?,
+            description: dds.publisher(
+                ROBOT_DESCRIPTION,
+                type_name(&msg::STRING),
+                qos(Durability::TransientLocal, 1),
+            )?,
+            diagnostics: dds.publisher(
+                DIAGNOSTICS,
+                MessageTypeName::new(DIAGNOSTIC_ARRAY.0, DIAGNOSTIC_ARRAY.1),
+                qos(Durability::Volatile, 10),
+            )?,
+            goal_result: dds.publisher(
+                GOAL_RESULT,
+                type_name(&msg::STRING),
+                qos(Durability::Volatile, 10),
+            )?,
+            step_goals: dds.subscription(STEP)?,
+            walk_goals: dds.subscription(WALK)?,
+            stop_service: dds.trigger(STOP, mapping)?,
+            reset_service: dds.trigger(RESET, mapping)?,
+        })
+    }
+}
+
 /// Runs the bridge until `stop` is set.
 pub fn run(options: &Options, stop: &AtomicBool) -> Result<(), BridgeError> {
     let instance = options.instance.as_str();
-    let daemon_err = |e: &dyn std::fmt::Display| BridgeError::Daemon {
-        instance: instance.to_string(),
-        reason: e.to_string(),
-    };
-    let iox = IoxNode::open_named(instance, "armros2").map_err(|e| daemon_err(&e))?;
-    let commands = CommandClient::open(&iox).map_err(|e| daemon_err(&e))?;
-    let statuses = TopicSubscriber::<Status>::open(&iox).map_err(|e| daemon_err(&e))?;
-
+    let daemon = DaemonPorts::open(instance)?;
     let mut dds = Dds::start(options)?;
-    let joint_states = dds.publisher::<JointState<'_>>(
-        JOINT_STATES,
-        type_name(&msg::JOINT_STATE),
-        qos(Durability::Volatile, 10),
-    )?;
-    let tf = dds.publisher::<TfMessage<'_>>(
-        TF,
-        type_name(&msg::TF_MESSAGE),
-        qos(Durability::Volatile, 100),
-    )?;
-    let tf_static = dds.publisher::<TfMessage<'_>>(
-        TF_STATIC,
-        type_name(&msg::TF_MESSAGE),
-        qos(Durability::TransientLocal, 1),
-    )?;
-    let description = dds.publisher::<StringMessage<'_>>(
-        ROBOT_DESCRIPTION,
-        type_name(&msg::STRING),
-        qos(Durability::TransientLocal, 1),
-    )?;
-    let diagnostics = dds.publisher::<DiagnosticArray<'_>>(
-        DIAGNOSTICS,
-        MessageTypeName::new(DIAGNOSTIC_ARRAY.0, DIAGNOSTIC_ARRAY.1),
-        qos(Durability::Volatile, 10),
-    )?;
-    let goal_result = dds.publisher::<StringMessage<'_>>(
-        GOAL_RESULT,
-        type_name(&msg::STRING),
-        qos(Durability::Volatile, 10),
-    )?;
-    let step_goals = dds.subscription(STEP)?;
-    let walk_goals = dds.subscription(WALK)?;
-    let stop_service = dds.trigger(STOP, options.service_mapping)?;
-    let reset_service = dds.trigger(RESET, options.service_mapping)?;
-
+    let ros = RosPorts::open(&mut dds, options.service_mapping)?;
     let mut failures = 0u64;
-    // Transient local: late subscribers get these from the writers' history.
+    publish_setup(&ros, options, &mut failures);
+    let mut follower = StatusFollower::new(options);
+    while !stop.load(Ordering::Relaxed) {
+        if let Ok(Some(s)) = daemon.statuses.latest() {
+            follower.take(&s, &ros, &mut failures);
+        }
+        follower.publish_diagnostics(instance, &ros, &mut failures);
+        serve_requests(&daemon.commands, instance, &ros, &mut failures);
+        std::thread::sleep(POLL);
+    }
+    Ok(())
+}
+
+/// The arm's URDF and the station's frames, once: transient local, so late subscribers
+/// get them from the writers' history.
+fn publish_setup(ros: &RosPorts, options: &Options, failures: &mut u64) {
     let urdf = to_urdf(&options.model);
-    send(&description, StringMessage { data: &urdf }, &mut failures);
+    send(&ros.description, StringMessage { data: &urdf }, failures);
     let station = frames::station_frames(&options.world);
     let station_tf = frames::stamped(&station, now());
     send(
-        &tf_static,
+        &ros.tf_static,
         TfMessage {
             transforms: &station_tf,
         },
-        &mut failures,
+        failures,
     );
+}
 
-    let arm_frames = ArmFrames::new(&options.model);
-    let names: Vec<String> = (1..=JOINTS).map(joint_name).collect();
-    let started = Instant::now();
-    // The newest status with the time its tick last advanced, and when any status last came.
-    let mut newest: Option<(Status, Instant)> = None;
-    let mut received = Instant::now();
-    let mut mismatch: Option<String> = None;
-    let mut last_outcome = None;
-    let mut last_diagnostics: Option<(Instant, u8)> = None;
+/// What the bridge keeps of the daemon's statuses between two polls.
+struct StatusFollower<'o> {
+    options: &'o Options,
+    arm_frames: ArmFrames,
+    names: Vec<String>,
+    started: Instant,
+    /// The newest status with the time its tick last advanced.
+    newest: Option<(Status, Instant)>,
+    /// When any valid status last came.
+    received: Instant,
+    mismatch: Option<String>,
+    last_outcome: Option<(u64, u8)>,
+    last_diagnostics: Option<(Instant, u8)>,
+}
 
-    while !stop.load(Ordering::Relaxed) {
-        if let Ok(Some(s)) = statuses.latest() {
-            let valid = s.validate().is_ok();
-            if valid {
-                received = Instant::now();
-            }
-            if valid && newest.map(|(n, _)| n.tick) != Some(s.tick) {
-                newest = Some((s, Instant::now()));
-                mismatch = setup_mismatch(&s, &options.model, &options.world);
-                let stamp = now();
-                let header = Header {
-                    stamp,
-                    frame_id: "",
-                };
+impl<'o> StatusFollower<'o> {
+    fn new(options: &'o Options) -> StatusFollower<'o> {
+        StatusFollower {
+            options,
+            arm_frames: ArmFrames::new(&options.model),
+            names: (1..=JOINTS).map(joint_name).collect(),
+            started: Instant::now(),
+            newest: None,
+            received: Instant::now(),
+            mismatch: None,
+            last_outcome: None,
+            last_diagnostics: None,
+        }
+    }
+
+    /// A status read: when it is valid and its tick new, publishes the joint states, the
+    /// arm's frames (unless the daemon runs another setup) and a goal's new outcome.
+    fn take(&mut self, s: &Status, ros: &RosPorts, failures: &mut u64) {
+        let valid = s.validate().is_ok();
+        if valid {
+            self.received = Instant::now();
+        }
+        if !valid || self.newest.map(|(n, _)| n.tick) == Some(s.tick) {
+            return;
+        }
+        let (model, world) = (&self.options.model, &self.options.world);
+        self.newest = Some((*s, Instant::now()));
+        self.mismatch = setup_mismatch(s, model, world);
+        let stamp = now();
+        let header = Header {
+            stamp,
+            frame_id: "",
+        };
+        send(
+            &ros.joint_states,
+            JointState {
+                header,
+                name: &self.names,
+                position: &s.q_measured,
+                velocity: &[],
+                effort: &[],
+            },
+            failures,
+        );
+        if self.mismatch.is_none() {
+            if let Some(root) = live_root(s, model, world) {
+                let transforms = self.arm_frames.transforms_at(&root, &s.q_measured, stamp);
                 send(
-                    &joint_states,
-                    JointState {
-                        header,
-                        name: &names,
-                        position: &s.q_measured,
-                        velocity: &[],
-                        effort: &[],
+                    &ros.tf,
+                    TfMessage {
+                        transforms: &transforms,
                     },
-                    &mut failures,
+                    failures,
                 );
-                if mismatch.is_none() {
-                    if let Some(root) = live_root(&s, &options.model, &options.world) {
-                        let transforms = arm_frames.transforms_at(&root, &s.q_measured, stamp);
-                        send(
-                            &tf,
-                            TfMessage {
-                                transforms: &transforms,
-                            },
-                            &mut failures,
-                        );
-                    }
-                }
-                let outcome = (s.last_goal_id, s.last_outcome);
-                if s.last_goal_id != 0
-                    && s.last_outcome != OutcomeCode::None as u8
-                    && last_outcome.is_some_and(|o| o != outcome)
-                {
-                    let text = outcome_text(&s);
-                    send(&goal_result, StringMessage { data: &text }, &mut failures);
-                }
-                last_outcome = Some(outcome);
             }
         }
+        let outcome = (s.last_goal_id, s.last_outcome);
+        if s.last_goal_id != 0
+            && s.last_outcome != OutcomeCode::None as u8
+            && self.last_outcome.is_some_and(|o| o != outcome)
+        {
+            let text = outcome_text(s);
+            send(&ros.goal_result, StringMessage { data: &text }, failures);
+        }
+        self.last_outcome = Some(outcome);
+    }
 
-        let seen = match &newest {
+    /// `/diagnostics` for the daemon as last seen: every period, and at once when its
+    /// level changes.
+    fn publish_diagnostics(&mut self, instance: &str, ros: &RosPorts, failures: &mut u64) {
+        let seen = match &self.newest {
             None => Seen::Never {
-                waited_s: started.elapsed().as_secs_f64(),
+                waited_s: self.started.elapsed().as_secs_f64(),
             },
-            Some((s, _)) if received.elapsed() > SILENCE => Seen::Silent {
+            Some((s, _)) if self.received.elapsed() > SILENCE => Seen::Silent {
                 last: s,
-                silent_s: received.elapsed().as_secs_f64(),
+                silent_s: self.received.elapsed().as_secs_f64(),
             },
             Some((s, at)) if at.elapsed() > SILENCE => Seen::Stalled {
                 last: s,
@@ -356,32 +432,35 @@ pub fn run(options: &Options, stop: &AtomicBool) -> Result<(), BridgeError> {
             },
             Some((s, _)) => Seen::Live(s),
         };
-        let entry = daemon_status(instance, seen, mismatch.as_deref());
-        let due = last_diagnostics
+        let entry = daemon_status(instance, seen, self.mismatch.as_deref());
+        let due = self
+            .last_diagnostics
             .is_none_or(|(at, level)| at.elapsed() >= DIAGNOSTICS_PERIOD || level != entry.level);
         if due {
-            last_diagnostics = Some((Instant::now(), entry.level));
-            publish_diagnostics(&diagnostics, entry, &mut failures);
+            self.last_diagnostics = Some((Instant::now(), entry.level));
+            publish_diagnostics(&ros.diagnostics, entry, failures);
         }
-
-        for (subscription, walk) in [(&step_goals, false), (&walk_goals, true)] {
-            while let Ok(Some((goal, _))) = subscription.take() {
-                let text = run_goal(&commands, instance, &goal.data, walk);
-                send(&goal_result, StringMessage { data: &text }, &mut failures);
-            }
-        }
-        for (server, command, what) in [
-            (&stop_service, Command::stop(), "stop"),
-            (&reset_service, Command::reset(), "reset"),
-        ] {
-            while let Ok(Some((id, _))) = server.receive_request() {
-                let response = trigger(&commands, instance, &command, what);
-                let _ = server.send_response(id, response);
-            }
-        }
-        std::thread::sleep(POLL);
     }
-    Ok(())
+}
+
+/// The goals, stops and resets that came over DDS, each through the daemon's command
+/// service; the goals' answers go to the goal-result topic.
+fn serve_requests(commands: &CommandClient, instance: &str, ros: &RosPorts, failures: &mut u64) {
+    for (subscription, walk) in [(&ros.step_goals, false), (&ros.walk_goals, true)] {
+        while let Ok(Some((goal, _))) = subscription.take() {
+            let text = run_goal(commands, instance, &goal.data, walk);
+            send(&ros.goal_result, StringMessage { data: &text }, failures);
+        }
+    }
+    for (server, command, what) in [
+        (&ros.stop_service, Command::stop(), "stop"),
+        (&ros.reset_service, Command::reset(), "reset"),
+    ] {
+        while let Ok(Some((id, _))) = server.receive_request() {
+            let response = trigger(commands, instance, &command, what);
+            let _ = server.send_response(id, response);
+        }
+    }
 }
 
 fn publish_diagnostics(

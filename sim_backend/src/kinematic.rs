@@ -21,9 +21,10 @@
 //! [`SimulatorQueries::free_floating`] says so. Joints moving in double
 //! support are not resisted (no closed-chain constraint): the daemon must
 //! not do that. Efforts are zero: this model has no forces.
+use crate::magnet_ends::end_states;
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendSetup, ConfiguredBackend, EndState,
-    MeasuredState, SimulatorQueries,
+    Backend, BackendCommand, BackendError, BackendSetup, ConfiguredBackend, MeasuredState,
+    SimulatorQueries,
 };
 use inchworm_kinematics::{
     capturing_base, ArmEnd, ArmModel, Chain, Electromagnet, JointVector, LatchChange, MagnetTiming,
@@ -290,22 +291,12 @@ impl KinematicArm {
     }
 
     fn measured(&self) -> MeasuredState {
-        let end_state = |end: ArmEnd| {
-            let magnet = &self.magnets[end.index()];
-            EndState {
-                magnet_on: magnet.is_on(),
-                latched_base: magnet.latched_base(),
-                latch_failed: magnet.latch_failed(),
-                // A simulated magnet has no current sense.
-                coil_current_ma: 0,
-            }
-        };
         MeasuredState {
             time_ns: self.now_ns.unwrap_or(0),
             q: self.q,
             qd: self.qd,
             effort: JointVector::zeros(),
-            ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
+            ends: end_states(&self.magnets),
             fault: None,
             brakes_engaged: self.brakes,
             estop_input: false,

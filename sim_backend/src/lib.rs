@@ -10,6 +10,7 @@
 
 pub mod inject;
 pub mod kinematic;
+mod magnet_ends;
 pub mod physics;
 pub mod registry;
 

@@ -3,6 +3,7 @@
 //! reading telemetry.
 pub mod chromium;
 pub mod debian_tool;
+pub mod estop;
 pub mod fault_checks;
 pub mod live_view;
 pub mod python;
@@ -256,6 +257,17 @@ pub fn run_command(command: &mut Command, name: &str, limit: Duration) -> Output
         stdout: stdout.into_bytes(),
         stderr: stderr.into_bytes(),
     }
+}
+
+/// Asserts that the process of `out` exited 0; else fails saying `what`, then its
+/// stdout and stderr.
+pub fn assert_succeeded(out: &Output, what: &str) {
+    assert!(
+        out.status.success(),
+        "{what}\n{}{}",
+        text(&out.stdout),
+        text(&out.stderr)
+    );
 }
 
 pub fn text(bytes: &[u8]) -> String {

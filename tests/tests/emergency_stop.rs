@@ -4,41 +4,67 @@
 //! every row (never both ends free, no setpoint step beyond the velocity limit) and to
 //! the stop's: a magnet on exactly where a latch is, the brakes commanded only at rest.
 use inchworm_kinematics::{ArmModel, World};
-use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
+use inchworm_protocol::{PhaseCode, Status};
+use inchworm_tests::estop::{estop_when, release_and_reset};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
 use inchworm_tests::{
     armhw, armsim, assert_refused_saying, default_presets, latest_run, stdout_json, text, Station,
     Telemetry,
 };
 use serde_json::Value;
-use std::time::{Duration, Instant};
+use std::path::Path;
+use std::time::Duration;
 
 const LONG: Duration = Duration::from_secs(120);
 const SHORT: Duration = Duration::from_secs(20);
 
-/// Sends the emergency stop itself the moment the daemon's status shows `phase` on
-/// step `steps_done` (status comes every 10 ms; armctl would add a process start).
-fn estop_when(instance: &str, phase: PhaseCode, steps_done: u8, limit: Duration) -> Status {
-    let node = Node::open_named(instance, "estop-test").expect("node");
-    let client = CommandClient::open(&node).expect("command client");
-    let status = TopicSubscriber::<Status>::open(&node).expect("status subscriber");
-    let start = Instant::now();
-    loop {
-        if let Ok(Some(s)) = status.latest() {
-            if s.phase() == Ok(phase) && s.steps_done == steps_done && s.goal_active != 0 {
-                let r = client
-                    .call(&Command::emergency_stop(), Duration::from_secs(5))
-                    .expect("estop answered");
-                assert!(r.is_accepted(), "estop refused: {}", r.reason);
-                return s;
-            }
+/// The emergency stop the moment the status shows `phase` on step `steps_done` of a
+/// running goal.
+fn estop_in(instance: &str, phase: PhaseCode, steps_done: u8) -> Status {
+    estop_when(
+        instance,
+        LONG,
+        &format!("{phase:?} on step {}", steps_done + 1),
+        |s| s.phase() == Ok(phase) && s.steps_done == steps_done && s.goal_active != 0,
+    )
+}
+
+/// A station of one test: `backend` with `backend_args` under armd on the default world,
+/// writing into a folder of its own, and the presets its telemetry is held to.
+struct StopRun {
+    out: tempfile::TempDir,
+    model: ArmModel,
+    world: World,
+    station: Station,
+}
+
+impl StopRun {
+    fn start(test: &str, backend: &Path, backend_args: &[&str]) -> StopRun {
+        let out = tempfile::tempdir().unwrap();
+        let (model, world) = default_presets();
+        let station = Station::with_backend(test, backend, backend_args, "default", out.path());
+        StopRun {
+            out,
+            model,
+            world,
+            station,
         }
-        assert!(
-            start.elapsed() < limit,
-            "the walk never showed {phase:?} on step {}",
-            steps_done + 1
-        );
-        std::thread::sleep(Duration::from_micros(500));
+    }
+
+    /// `armctl walk BASES --no-wait`, which must be taken.
+    fn walk(&self, bases: &[&str]) {
+        let args = [&["walk"], bases, &["--no-wait"]].concat();
+        let walk = self.station.armctl(&args, LONG);
+        assert!(walk.status.success(), "{}", text(&walk.stderr));
+    }
+
+    /// Ends armd, which must exit cleanly, and holds the run's telemetry to
+    /// [`check_telemetry`]: armd's stderr and the phase the stop came in.
+    fn finish(mut self) -> (String, u8) {
+        let (exit, stderr) = self.station.terminate_daemon();
+        assert!(exit.success(), "{stderr}");
+        let phase = check_telemetry(self.out.path(), &self.model, &self.world);
+        (stderr, phase)
     }
 }
 
@@ -46,7 +72,7 @@ fn estop_when(instance: &str, phase: PhaseCode, steps_done: u8, limit: Duration)
 /// on exactly where the backend reports a latch (from the row after the stop's first),
 /// the setpoint standing while the brakes are commanded. Returns the phase the stop
 /// came in.
-fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8 {
+fn check_telemetry(out: &Path, model: &ArmModel, world: &World) -> u8 {
     let t = Telemetry::read(&latest_run(out).join("telemetry.csv"));
     assert_walk_invariants(&t, model, world, 1000.0);
     let first = (0..t.len())
@@ -85,14 +111,12 @@ fn check_telemetry(out: &std::path::Path, model: &ArmModel, world: &World) -> u8
 
 #[test]
 fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() {
-    let out = tempfile::tempdir().unwrap();
-    let (model, world) = default_presets();
-    let mut station = Station::start("estop", "default", "default", out.path());
-    let walk = station.armctl(&["walk", "wall", "ceiling", "--no-wait"], LONG);
-    assert!(walk.status.success(), "{}", text(&walk.stderr));
+    let run = StopRun::start("estop", armsim(), &["--world", "default"]);
+    run.walk(&["wall", "ceiling"]);
+    let station = &run.station;
 
     // In the second step's transfer: end 0 has let go of the floor, end 1 holds the wall.
-    let seen = estop_when(&station.instance, PhaseCode::Transfer, 1, LONG);
+    let seen = estop_in(&station.instance, PhaseCode::Transfer, 1);
     assert_eq!(seen.latched, [0, 1]);
     // armctl estop waits for the brakes (a second press changes nothing).
     let estop = station.armctl(&["estop"], SHORT);
@@ -157,54 +181,37 @@ fn armctl_estop_mid_step_brakes_refuses_goals_and_waits_for_release_and_reset() 
 
     // The next step plans from where the arm stopped, mid-air.
     station.step_succeeds("ceiling", LONG);
-    let (exit, stderr) = station.terminate_daemon();
-    assert!(exit.success(), "{stderr}");
+    let (stderr, phase) = run.finish();
     assert!(
         stderr.contains("armd: emergency stop (armctl estop): braked"),
         "{stderr}"
     );
-    let phase = check_telemetry(out.path(), &model, &world);
     assert_eq!(phase, PhaseCode::Transfer as u8);
 }
 
 #[test]
 fn the_stop_in_double_support_keeps_both_magnets_on() {
-    let out = tempfile::tempdir().unwrap();
-    let (model, world) = default_presets();
-    let mut station = Station::start("estopds", "default", "default", out.path());
-    let walk = station.armctl(&["walk", "wall", "--no-wait"], LONG);
-    assert!(walk.status.success(), "{}", text(&walk.stderr));
-    estop_when(&station.instance, PhaseCode::DoubleSupport, 0, LONG);
+    let run = StopRun::start("estopds", armsim(), &["--world", "default"]);
+    run.walk(&["wall"]);
+    let station = &run.station;
+    estop_in(&station.instance, PhaseCode::DoubleSupport, 0);
     let s = station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
     assert_eq!(s["latched"], serde_json::json!([true, true]), "{s:#}");
     assert_eq!(s["magnet_on"], serde_json::json!([true, true]));
-    assert!(station
-        .armctl(&["estop", "--release"], SHORT)
-        .status
-        .success());
-    assert!(station.armctl(&["reset"], SHORT).status.success());
+    release_and_reset(station, SHORT);
     let s = station.status();
     assert_eq!(s["estop"]["state"], "clear");
     // Standing on both bases: the next step plans from there (end 1 leaves the wall).
     station.step_succeeds("ceiling", LONG);
-    let (exit, stderr) = station.terminate_daemon();
-    assert!(exit.success(), "{stderr}");
-    let phase = check_telemetry(out.path(), &model, &world);
+    let (_, phase) = run.finish();
     assert_eq!(phase, PhaseCode::DoubleSupport as u8);
 }
 
 #[test]
 fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
-    let out = tempfile::tempdir().unwrap();
-    let (model, world) = default_presets();
     // Pressed 4 s of bus time after armhw starts, let go 5 s later.
-    let mut station = Station::with_backend(
-        "estophw",
-        armhw(),
-        &["--inject", "estop:at=4,for=5"],
-        "default",
-        out.path(),
-    );
+    let run = StopRun::start("estophw", armhw(), &["--inject", "estop:at=4,for=5"]);
+    let station = &run.station;
     let _ = station.armctl(&["walk", "wall", "ceiling", "--no-wait"], LONG);
     let s = station.wait_status(LONG, |s| {
         s["estop"]["state"] == "braked" && s["estop"]["input_pressed"] == true
@@ -230,15 +237,7 @@ fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
     let release = station.armctl(&["estop", "--release"], SHORT);
     assert_refused_saying(&release, "input is still pressed");
     station.wait_status(LONG, |s| s["estop"]["input_pressed"] == false);
-    let release = station.armctl(&["estop", "--release"], SHORT);
-    assert!(release.status.success(), "{}", text(&release.stdout));
-    let reset = station.armctl(&["reset"], SHORT);
-    assert!(
-        reset.status.success(),
-        "{}{}",
-        text(&reset.stdout),
-        text(&reset.stderr)
-    );
+    release_and_reset(station, SHORT);
     let s = station.wait_status(SHORT, |s| {
         s["drives"]
             .as_array()
@@ -250,32 +249,16 @@ fn the_hardware_stubs_estop_input_stops_brakes_and_disables_the_drives() {
     } else {
         "wall"
     };
-    let step = station.armctl(&["step", free, "--json"], LONG);
-    assert!(
-        step.status.success(),
-        "{}{}",
-        text(&step.stdout),
-        text(&step.stderr)
-    );
-    let (exit, stderr) = station.terminate_daemon();
-    assert!(exit.success(), "{stderr}");
-    check_telemetry(out.path(), &model, &world);
+    station.step_succeeds(free, LONG);
+    run.finish();
 }
 
 #[test]
 fn on_the_physics_backend_the_brakes_hold_the_stopped_arm() {
-    let out = tempfile::tempdir().unwrap();
-    let (model, world) = default_presets();
-    let mut station = Station::with_backend(
-        "estopphys",
-        armsim(),
-        &["--backend", "physics"],
-        "default",
-        out.path(),
-    );
-    let walk = station.armctl(&["walk", "wall", "--no-wait"], LONG);
-    assert!(walk.status.success(), "{}", text(&walk.stderr));
-    estop_when(&station.instance, PhaseCode::Transfer, 0, LONG);
+    let run = StopRun::start("estopphys", armsim(), &["--backend", "physics"]);
+    run.walk(&["wall"]);
+    let station = &run.station;
+    estop_in(&station.instance, PhaseCode::Transfer, 0);
     let braked = station.wait_status(SHORT, |s| {
         s["estop"]["state"] == "braked" && s["estop"]["brakes_engaged"] == true
     });
@@ -295,19 +278,7 @@ fn on_the_physics_backend_the_brakes_hold_the_stopped_arm() {
         .map(|(a, b)| (a - b).abs())
         .fold(0.0, f64::max);
     assert!(drift < 2e-3, "braked, the arm moved {drift} rad in 1 s");
-    assert!(station
-        .armctl(&["estop", "--release"], SHORT)
-        .status
-        .success());
-    assert!(station.armctl(&["reset"], SHORT).status.success());
-    let step = station.armctl(&["step", "wall", "--json"], LONG);
-    assert!(
-        step.status.success(),
-        "{}{}",
-        text(&step.stdout),
-        text(&step.stderr)
-    );
-    let (exit, stderr) = station.terminate_daemon();
-    assert!(exit.success(), "{stderr}");
-    check_telemetry(out.path(), &model, &world);
+    release_and_reset(station, SHORT);
+    station.step_succeeds("wall", LONG);
+    run.finish();
 }

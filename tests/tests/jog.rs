@@ -5,6 +5,7 @@
 //! latency` prints its figures. Every telemetry row is held to the walk's invariants.
 use inchworm_kinematics::{ArmEnd, ArmModel, Chain, CollisionModel, JointVector, World};
 use inchworm_protocol::{Command, CommandClient, Node, PhaseCode, Status, TopicSubscriber};
+use inchworm_tests::estop::{estop_when, release_and_reset};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
 use inchworm_tests::{
     assert_refused_saying, default_presets, joints, latest_run, stdout_json, text, Station,
@@ -130,28 +131,11 @@ fn a_jog_in_double_support_is_refused() {
     let walk = station.armctl(&["step", "wall", "--no-wait"], LONG);
     assert!(walk.status.success());
     // Hold the arm in double support: an emergency stop there, released and reset.
-    let node = Node::open_named(&station.instance, "jog-test").unwrap();
-    let client = CommandClient::open(&node).unwrap();
-    let status = TopicSubscriber::<Status>::open(&node).unwrap();
-    let start = Instant::now();
-    loop {
-        if let Ok(Some(s)) = status.latest() {
-            if s.phase() == Ok(PhaseCode::DoubleSupport) {
-                client
-                    .call(&Command::emergency_stop(), Duration::from_secs(5))
-                    .unwrap();
-                break;
-            }
-        }
-        assert!(start.elapsed() < LONG, "no double support");
-        std::thread::sleep(Duration::from_micros(500));
-    }
+    estop_when(&station.instance, LONG, "double support", |s| {
+        s.phase() == Ok(PhaseCode::DoubleSupport)
+    });
     station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
-    assert!(station
-        .armctl(&["estop", "--release"], SHORT)
-        .status
-        .success());
-    assert!(station.armctl(&["reset"], SHORT).status.success());
+    release_and_reset(&station, SHORT);
     let s = station.status();
     assert_eq!(s["latched"], serde_json::json!([true, true]));
     let jog = station.armctl(&["jog", "joint", "4", "0.1"], SHORT);

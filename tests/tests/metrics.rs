@@ -5,7 +5,7 @@
 //! `promtool check metrics` (Debian's `prometheus` package, installed by the test if missing).
 use inchworm_kinematics::World;
 use inchworm_tests::debian_tool::debian_tool;
-use inchworm_tests::{armctl, text, Running, Station};
+use inchworm_tests::{armctl, assert_succeeded, text, Running, Station};
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::TcpStream;
 use std::path::PathBuf;
@@ -150,11 +150,9 @@ fn the_metrics_count_a_step_and_a_stopped_one_and_promtool_accepts_them() {
             .unwrap();
         child.wait_with_output().unwrap()
     };
-    assert!(
-        checked.status.success(),
-        "promtool check metrics refused the exposition:\n{}{}\n{body}",
-        text(&checked.stdout),
-        text(&checked.stderr)
+    assert_succeeded(
+        &checked,
+        &format!("promtool check metrics refused the exposition:\n{body}"),
     );
     eprintln!(
         "promtool check metrics: exit 0 {}{}({} lines, {ticks_after} ticks)",

@@ -2,7 +2,7 @@
 //! (`--cpu`) and on SCHED_FIFO (`--rt-priority`): its planning thread runs on the default
 //! scheduler below the loop, and on every CPU the process may use but the loop's. Read from
 //! the kernel (`/proc/PID/task/TID`), not from armd's own report.
-use inchworm_tests::{armd, armsim, text, unique_instance, wait_for_daemon, Running, Station};
+use inchworm_tests::{armd, armsim, unique_instance, wait_for_daemon, Running, Station};
 use std::time::Duration;
 
 /// What the kernel says of one of armd's threads.
@@ -121,15 +121,6 @@ fn the_planning_thread_runs_below_the_loop_and_off_its_cpu() {
     assert_eq!(planner.cpus, others, "and on every other CPU: {planner:?}");
 
     // A plan still runs there: a step is planned and walked.
-    let step = station.armctl(&["step", "wall", "--json"], Duration::from_secs(300));
-    assert!(
-        step.status.success(),
-        "{}{}",
-        text(&step.stdout),
-        text(&step.stderr)
-    );
-    println!(
-        "loop {control:?}; planner {planner:?}; step: {}",
-        text(&step.stdout).trim()
-    );
+    let step = station.step_succeeds("wall", Duration::from_secs(300));
+    println!("loop {control:?}; planner {planner:?}; step: {step}");
 }

@@ -223,6 +223,85 @@ impl ArmState {
         )
     }
 
+    /// A goal of `steps` steps asked for: refused unless the daemon is idle on live
+    /// feedback with its support latched; taken, it starts with a release (or with the
+    /// transfer when the swing end is free already).
+    fn request(&mut self, steps: u8) {
+        let id = self.requested;
+        self.requested += 1;
+        let ready = self.feedback_live()
+            && !self.resyncing
+            && self.goal.is_none()
+            && self.phase == PhaseCode::Idle
+            && self.believed_latched[self.support];
+        if !ready {
+            self.record(id, Outcome::Rejected);
+            return;
+        }
+        self.accepted[id as usize] = true;
+        self.goal = Some(Goal {
+            id,
+            steps_left: steps,
+            ending: None,
+        });
+        self.stop_requested = false;
+        self.attempts = 0;
+        self.phase = if self.believed_latched[self.swing()] {
+            PhaseCode::Release
+        } else {
+            PhaseCode::Transfer
+        };
+    }
+
+    /// End `end`'s magnet settles: it latches (on, and capturable there) or lets go (off);
+    /// `None` when neither can happen.
+    fn settle(&mut self, end: usize) -> Option<()> {
+        let capturable = end == self.support || (self.swing_at_base && !self.target_uncapturable);
+        if self.applied_magnets[end] && !self.latched[end] && capturable {
+            self.latched[end] = true;
+        } else if !self.applied_magnets[end] && self.latched[end] {
+            self.latched[end] = false;
+        } else {
+            return None;
+        }
+        Some(())
+    }
+
+    /// A new backend incarnation comes up (a simulator at the world's start reports end 0
+    /// latched, end 1 free) and energises the magnets of the ends it reports latched.
+    fn backend_restart(&mut self, at_world_start: bool) {
+        self.faults += 1;
+        self.backend_up = true;
+        self.incarnation += 1;
+        if at_world_start {
+            self.latched = [true, false];
+        }
+        self.applied_magnets = self.latched;
+    }
+
+    /// A new daemon: the old one's goal is lost (its client learns so); the new one starts
+    /// from the backend's first feedback, adopts the latches it reports (support: a
+    /// latched end) and commands those magnets on (published by the caller).
+    fn daemon_restart(&mut self) {
+        self.faults += 1;
+        if let Some(g) = self.goal.take() {
+            self.record(g.id, g.ending.unwrap_or(Outcome::LostWithDaemon));
+        }
+        self.phase = PhaseCode::Idle;
+        self.stop_requested = false;
+        self.attempts = 0;
+        self.moving = false;
+        self.moved_blind = false;
+        self.seen_incarnation = self.incarnation;
+        self.resyncing = false;
+        self.believed_latched = self.latched;
+        self.magnet_on = self.latched;
+        if !self.latched[self.support] {
+            self.support = 1 - self.support;
+        }
+        self.swing_at_base = self.latched[1 - self.support];
+    }
+
     /// Whether the support end is physically held and the swing end's state is known.
     fn belief_matches(&self) -> bool {
         self.believed_latched[self.support]
@@ -231,40 +310,88 @@ impl ArmState {
     }
 }
 
+/// One tick's move from one phase to the next, as the phase rules read it.
+#[derive(Clone, Copy)]
+struct PhaseMove {
+    from: PhaseCode,
+    to: PhaseCode,
+    /// A stop was asked for before this tick.
+    stop: bool,
+    /// The goal has its outcome already and is winding down.
+    ending: bool,
+    support: usize,
+    swing: usize,
+}
+
 impl StepModel {
     /// The successor phases a tick may reach from `s`, and the effects on the state.
     fn tick(&self, s: &ArmState, next: PhaseCode) -> Option<ArmState> {
         let mut n = s.clone();
         n.moving = false;
         n.moved_blind = false;
-        let (support, swing) = (s.support, s.swing());
-
-        // Read the feedback.
         if !s.backend_up && self.hold_without_feedback {
-            // No feedback: the goal ends with that cause; motion decelerates to a hold
-            // (`Stopping`), anything else holds at once. Nothing reaches a backend that is gone.
-            if s.goal.is_some() {
-                n.end_goal(Outcome::AbortedBackendLost);
-                n.stop_requested = true;
-            }
-            let allowed: &[PhaseCode] = match s.phase {
-                PhaseCode::Stopping => &[PhaseCode::Stopping, PhaseCode::Idle],
-                p if ArmState::is_motion(p) => &[PhaseCode::Stopping],
-                _ => &[PhaseCode::Idle],
-            };
-            if !allowed.contains(&next) {
-                return None;
-            }
-            n.phase = next;
-            n.moving = next == PhaseCode::Stopping;
-            n.report_if_idle();
-            return Some(n);
+            return Self::hold_without_feedback(s, n, next);
         }
+        Self::read_feedback(s, &mut n);
+        if n.resyncing {
+            return Self::resync(n, next).map(|n| self.publish(n));
+        }
+
+        // Advance the phase: `next` must be the phase itself or one of the table's successors.
+        if next != s.phase && !successors(s.phase).any(|p| p == next) {
+            return None;
+        }
+        let step = PhaseMove {
+            from: s.phase,
+            to: next,
+            stop: s.stop_requested,
+            ending: s.goal.and_then(|g| g.ending).is_some(),
+            support: s.support,
+            swing: s.swing(),
+        };
+        match (s.phase, next) {
+            (PhaseCode::Idle, PhaseCode::Idle) => {}
+            (PhaseCode::Idle, _) => return None, // goals start in `Request`
+            (PhaseCode::Release, _) => Self::release(&mut n, step)?,
+            (from, _) if ArmState::is_motion(from) => Self::motion(&mut n, step)?,
+            (PhaseCode::Latch, _) => self.latch(&mut n, step)?,
+            (PhaseCode::DoubleSupport, PhaseCode::DoubleSupport | PhaseCode::SupportSwap) => {}
+            (PhaseCode::SupportSwap, _) => Self::support_swap(&mut n, step)?,
+            _ => return None,
+        }
+        n.phase = next;
+        n.report_if_idle();
+        Some(self.publish(n))
+    }
+
+    /// No feedback: the goal ends with that cause; motion decelerates to a hold
+    /// (`Stopping`), anything else holds at once. Nothing reaches a backend that is gone.
+    fn hold_without_feedback(s: &ArmState, mut n: ArmState, next: PhaseCode) -> Option<ArmState> {
+        if s.goal.is_some() {
+            n.end_goal(Outcome::AbortedBackendLost);
+            n.stop_requested = true;
+        }
+        let allowed: &[PhaseCode] = match s.phase {
+            PhaseCode::Stopping => &[PhaseCode::Stopping, PhaseCode::Idle],
+            p if ArmState::is_motion(p) => &[PhaseCode::Stopping],
+            _ => &[PhaseCode::Idle],
+        };
+        if !allowed.contains(&next) {
+            return None;
+        }
+        n.phase = next;
+        n.moving = next == PhaseCode::Stopping;
+        n.report_if_idle();
+        Some(n)
+    }
+
+    /// Reads the feedback: the latches it reports, and a new incarnation, which holds where
+    /// it is, adopts nothing blindly and ends the goal.
+    fn read_feedback(s: &ArmState, n: &mut ArmState) {
         if s.backend_up {
             n.believed_latched = s.latched;
         }
         if s.backend_up && s.seen_incarnation != s.incarnation {
-            // A new incarnation: hold where it is, adopt nothing blindly, end the goal.
             n.seen_incarnation = s.incarnation;
             n.resyncing = true;
             if s.goal.is_some() {
@@ -273,128 +400,148 @@ impl StepModel {
             n.phase = PhaseCode::Idle;
             n.report_if_idle();
         }
-        if n.resyncing {
-            // Hold; re-assert the magnets of the latched ends; take the stance the backend reports.
-            if next != PhaseCode::Idle {
-                return None;
-            }
-            n.magnet_on = n.believed_latched;
-            if !n.believed_latched[support] && n.believed_latched[swing] {
-                n.support = swing;
-            }
-            n.swing_at_base = n.believed_latched[n.swing()];
-            n.resyncing = !n.belief_matches();
-            return Some(self.publish(n));
-        }
+    }
 
-        // Advance the phase: `next` must be the phase itself or one of the table's successors.
-        if next != s.phase && !successors(s.phase).any(|p| p == next) {
+    /// Resyncing: hold; re-assert the magnets of the latched ends; take the stance the
+    /// backend reports.
+    fn resync(mut n: ArmState, next: PhaseCode) -> Option<ArmState> {
+        if next != PhaseCode::Idle {
             return None;
         }
-        let stop = s.stop_requested;
-        let ending = s.goal.and_then(|g| g.ending).is_some();
-        match (s.phase, next) {
-            (PhaseCode::Idle, PhaseCode::Idle) => {}
-            (PhaseCode::Idle, _) => return None, // goals start in `Request`
-            (PhaseCode::Release, p) => {
-                n.magnet_on[swing] = false;
-                if !n.believed_latched[support] {
-                    // Release refused: the support end is not confirmed latched.
-                    if p != PhaseCode::Idle {
-                        return None;
-                    }
-                    n.magnet_on[swing] = true;
-                    n.end_goal(Outcome::AbortedRelease);
-                } else if !n.believed_latched[swing] {
-                    match p {
-                        PhaseCode::Retreat if !stop => n.swing_at_base = false,
-                        PhaseCode::Idle if stop => n.end_goal(Outcome::AbortedStopped),
-                        _ => return None,
-                    }
-                } else if p == PhaseCode::Idle {
-                    // Unlatch not confirmed in time.
-                    n.magnet_on[swing] = true;
-                    n.end_goal(Outcome::AbortedRelease);
-                } else if p != PhaseCode::Release {
+        let (support, swing) = (n.support, n.swing());
+        n.magnet_on = n.believed_latched;
+        if !n.believed_latched[support] && n.believed_latched[swing] {
+            n.support = swing;
+        }
+        n.swing_at_base = n.believed_latched[n.swing()];
+        n.resyncing = !n.belief_matches();
+        Some(n)
+    }
+
+    /// Out of `Release`: refused unless the support is latched, on once the swing end let go.
+    fn release(n: &mut ArmState, step: PhaseMove) -> Option<()> {
+        let PhaseMove {
+            to: p,
+            stop,
+            support,
+            swing,
+            ..
+        } = step;
+        n.magnet_on[swing] = false;
+        if !n.believed_latched[support] {
+            // Release refused: the support end is not confirmed latched.
+            if p != PhaseCode::Idle {
+                return None;
+            }
+            n.magnet_on[swing] = true;
+            n.end_goal(Outcome::AbortedRelease);
+        } else if !n.believed_latched[swing] {
+            match p {
+                PhaseCode::Retreat if !stop => n.swing_at_base = false,
+                PhaseCode::Idle if stop => n.end_goal(Outcome::AbortedStopped),
+                _ => return None,
+            }
+        } else if p == PhaseCode::Idle {
+            // Unlatch not confirmed in time.
+            n.magnet_on[swing] = true;
+            n.end_goal(Outcome::AbortedRelease);
+        } else if p != PhaseCode::Release {
+            return None;
+        }
+        Some(())
+    }
+
+    /// Out of a motion phase (retreat, transfer, approach, back-off, stopping).
+    fn motion(n: &mut ArmState, step: PhaseMove) -> Option<()> {
+        let PhaseMove {
+            from,
+            to: p,
+            stop,
+            ending,
+            swing,
+            ..
+        } = step;
+        n.moving = true;
+        n.swing_at_base = false;
+        match p {
+            // A stop nobody asked for is an IK failure decelerating.
+            PhaseCode::Stopping if !stop => n.end_goal(Outcome::AbortedIk),
+            PhaseCode::Stopping => {}
+            PhaseCode::Idle => {
+                if from == PhaseCode::BackOff && ending {
+                } else if from == PhaseCode::Stopping {
+                    n.end_goal(if stop {
+                        Outcome::AbortedStopped
+                    } else {
+                        Outcome::AbortedIk
+                    });
+                } else if stop {
+                    n.end_goal(Outcome::AbortedStopped);
+                } else {
                     return None;
                 }
             }
-            (from, p) if ArmState::is_motion(from) => {
-                n.moving = true;
-                n.swing_at_base = false;
-                match p {
-                    // A stop nobody asked for is an IK failure decelerating.
-                    PhaseCode::Stopping if !stop => n.end_goal(Outcome::AbortedIk),
-                    PhaseCode::Stopping => {}
-                    PhaseCode::Idle => {
-                        if from == PhaseCode::BackOff && ending {
-                        } else if from == PhaseCode::Stopping {
-                            n.end_goal(if stop {
-                                Outcome::AbortedStopped
-                            } else {
-                                Outcome::AbortedIk
-                            });
-                        } else if stop {
-                            n.end_goal(Outcome::AbortedStopped);
-                        } else {
-                            return None;
-                        }
-                    }
-                    PhaseCode::Latch => {
-                        n.moving = false;
-                        n.swing_at_base = true;
-                        n.magnet_on[swing] = true;
-                    }
-                    PhaseCode::Approach if from == PhaseCode::BackOff && (ending || stop) => {
-                        return None
-                    }
-                    _ if stop && p != from => return None,
-                    _ => {}
-                }
-            }
-            (PhaseCode::Latch, p) => {
-                n.magnet_on[swing] = true;
-                match p {
-                    PhaseCode::DoubleSupport if n.believed_latched[swing] => {}
-                    PhaseCode::Idle if !n.believed_latched[swing] && stop => {
-                        n.magnet_on[swing] = false;
-                        n.end_goal(Outcome::AbortedStopped);
-                    }
-                    PhaseCode::BackOff if !n.believed_latched[swing] && !stop => {
-                        n.magnet_on[swing] = false;
-                        n.attempts += 1;
-                        if n.attempts >= self.latch_attempts {
-                            n.end_goal(Outcome::AbortedLatch);
-                        }
-                    }
-                    PhaseCode::Latch if !n.believed_latched[swing] => {}
-                    _ => return None,
-                }
-            }
-            (PhaseCode::DoubleSupport, PhaseCode::DoubleSupport | PhaseCode::SupportSwap) => {}
-            (PhaseCode::SupportSwap, p) => {
-                if p == PhaseCode::SupportSwap {
-                    return None;
-                }
-                n.support = swing;
-                n.attempts = 0;
+            PhaseCode::Latch => {
+                n.moving = false;
                 n.swing_at_base = true;
-                let g = n.goal.as_mut()?;
-                g.steps_left -= 1;
-                let last = g.steps_left == 0;
-                match p {
-                    PhaseCode::Idle if last => n.end_goal(Outcome::Succeeded),
-                    PhaseCode::Idle if stop => n.end_goal(Outcome::AbortedStopped),
-                    // The next step: the new swing end is latched, so it starts with a release.
-                    PhaseCode::Release if !last && !stop => {}
-                    _ => return None,
+                n.magnet_on[swing] = true;
+            }
+            PhaseCode::Approach if from == PhaseCode::BackOff && (ending || stop) => return None,
+            _ if stop && p != from => return None,
+            _ => {}
+        }
+        Some(())
+    }
+
+    /// Out of `Latch`: double support once latched, a back-off (and another attempt, up
+    /// to the limit) when not, idle on a stop.
+    fn latch(&self, n: &mut ArmState, step: PhaseMove) -> Option<()> {
+        let PhaseMove {
+            to: p, stop, swing, ..
+        } = step;
+        n.magnet_on[swing] = true;
+        match p {
+            PhaseCode::DoubleSupport if n.believed_latched[swing] => {}
+            PhaseCode::Idle if !n.believed_latched[swing] && stop => {
+                n.magnet_on[swing] = false;
+                n.end_goal(Outcome::AbortedStopped);
+            }
+            PhaseCode::BackOff if !n.believed_latched[swing] && !stop => {
+                n.magnet_on[swing] = false;
+                n.attempts += 1;
+                if n.attempts >= self.latch_attempts {
+                    n.end_goal(Outcome::AbortedLatch);
                 }
             }
+            PhaseCode::Latch if !n.believed_latched[swing] => {}
             _ => return None,
         }
-        n.phase = next;
-        n.report_if_idle();
-        Some(self.publish(n))
+        Some(())
+    }
+
+    /// Out of `SupportSwap`: the swing end is the support now; the goal succeeds after
+    /// its last step, or the next step starts with a release.
+    fn support_swap(n: &mut ArmState, step: PhaseMove) -> Option<()> {
+        let PhaseMove {
+            to: p, stop, swing, ..
+        } = step;
+        if p == PhaseCode::SupportSwap {
+            return None;
+        }
+        n.support = swing;
+        n.attempts = 0;
+        n.swing_at_base = true;
+        let g = n.goal.as_mut()?;
+        g.steps_left -= 1;
+        let last = g.steps_left == 0;
+        match p {
+            PhaseCode::Idle if last => n.end_goal(Outcome::Succeeded),
+            PhaseCode::Idle if stop => n.end_goal(Outcome::AbortedStopped),
+            // The next step: the new swing end is latched, so it starts with a release.
+            PhaseCode::Release if !last && !stop => {}
+            _ => return None,
+        }
+        Some(())
     }
 
     /// The guard, then the setpoint reaches the backend.
@@ -473,32 +620,7 @@ impl Model for StepModel {
     fn next_state(&self, s: &ArmState, action: Action) -> Option<ArmState> {
         let mut n = s.clone();
         match action {
-            Action::Request { steps } => {
-                let id = n.requested;
-                n.requested += 1;
-                let ready = n.feedback_live()
-                    && !n.resyncing
-                    && n.goal.is_none()
-                    && n.phase == PhaseCode::Idle
-                    && n.believed_latched[n.support];
-                if !ready {
-                    n.record(id, Outcome::Rejected);
-                    return Some(n);
-                }
-                n.accepted[id as usize] = true;
-                n.goal = Some(Goal {
-                    id,
-                    steps_left: steps,
-                    ending: None,
-                });
-                n.stop_requested = false;
-                n.attempts = 0;
-                n.phase = if n.believed_latched[n.swing()] {
-                    PhaseCode::Release
-                } else {
-                    PhaseCode::Transfer
-                };
-            }
+            Action::Request { steps } => n.request(steps),
             Action::Stop => n.stop_requested = true,
             Action::Shutdown => {
                 n.shutting_down = true;
@@ -517,16 +639,7 @@ impl Model for StepModel {
                 }
                 n = self.tick(s, next)?;
             }
-            Action::Settle { end } => {
-                let capturable = end == n.support || (n.swing_at_base && !n.target_uncapturable);
-                if n.applied_magnets[end] && !n.latched[end] && capturable {
-                    n.latched[end] = true;
-                } else if !n.applied_magnets[end] && n.latched[end] {
-                    n.latched[end] = false;
-                } else {
-                    return None;
-                }
-            }
+            Action::Settle { end } => n.settle(end)?,
             Action::LatchFailure => {
                 n.faults += 1;
                 n.target_uncapturable = true;
@@ -540,38 +653,9 @@ impl Model for StepModel {
                 n.faults += 1;
                 n.backend_up = false;
             }
-            Action::BackendRestart { at_world_start } => {
-                n.faults += 1;
-                n.backend_up = true;
-                n.incarnation += 1;
-                if at_world_start {
-                    // A simulator starts over: it reports end 0 latched, end 1 free.
-                    n.latched = [true, false];
-                }
-                // A starting backend energises the magnets of the ends it reports latched.
-                n.applied_magnets = n.latched;
-            }
+            Action::BackendRestart { at_world_start } => n.backend_restart(at_world_start),
             Action::DaemonRestart => {
-                n.faults += 1;
-                // The old daemon's goal is lost; its client learns so.
-                if let Some(g) = n.goal.take() {
-                    n.record(g.id, g.ending.unwrap_or(Outcome::LostWithDaemon));
-                }
-                // The new daemon starts from the backend's first feedback: it adopts the
-                // latches it reports (support: a latched end) and commands those magnets on.
-                n.phase = PhaseCode::Idle;
-                n.stop_requested = false;
-                n.attempts = 0;
-                n.moving = false;
-                n.moved_blind = false;
-                n.seen_incarnation = n.incarnation;
-                n.resyncing = false;
-                n.believed_latched = n.latched;
-                n.magnet_on = n.latched;
-                if !n.latched[n.support] {
-                    n.support = 1 - n.support;
-                }
-                n.swing_at_base = n.latched[1 - n.support];
+                n.daemon_restart();
                 n = self.publish(n);
             }
         }

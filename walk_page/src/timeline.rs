@@ -92,22 +92,12 @@ mod tests {
 
     fn tick(t_s: f64, phase: PhaseCode, latched1: bool, end1: [f64; 3]) -> Tick {
         Tick {
-            tick: (t_s * 1000.0) as u64,
             wall_ns: (t_s * 1e9) as u64,
             t_s,
-            phase,
-            support_end: 0,
-            q_set: [0.0; 7],
-            q_measured: [0.0; 7],
-            qd_measured: None,
-            effort: None,
             end_position: [[0.0; 3], end1],
-            end0_orientation: [1.0, 0.0, 0.0, 0.0],
             magnet_on: [true, latched1],
             latched: [true, latched1],
-            fault: DaemonFault::None,
-            coil_current_ma: None,
-            hold_pull_m: None,
+            ..Tick::sample((t_s * 1000.0) as u64, phase)
         }
     }
 

@@ -429,36 +429,19 @@ mod tests {
         let stance = Stance::initial(&world);
         let mut jog = Jogger::new(&model);
         let mut s = JointState::at_rest(home);
-        jog.take(
-            order(
-                JogKind::Joint {
-                    joint: 6,
-                    speed: 0.25,
-                },
-                stance,
-                Some(planner.jog_check(&stance)),
-            ),
-            0,
-            &world,
-        );
+        let towards_limit = JogKind::Joint {
+            joint: 6,
+            speed: 0.25,
+        };
+        let check = Some(planner.jog_check(&stance));
+        jog.take(order(towards_limit, stance, check), 0, &world);
         let mut now = 0;
         while let Some(next) = jog.tick(now, &s, &stance, 1e-3) {
             s = next;
             now += 1_000_000;
             // Commands keep coming.
             if now % 50_000_000 == 0 {
-                jog.take(
-                    order(
-                        JogKind::Joint {
-                            joint: 6,
-                            speed: 0.25,
-                        },
-                        stance,
-                        None,
-                    ),
-                    now,
-                    &world,
-                );
+                jog.take(order(towards_limit, stance, None), now, &world);
             }
             assert!(now < 5_000_000_000);
         }

@@ -49,6 +49,18 @@ fn standing(model: &ArmModel, world: &World, keep: Keep) -> Standing {
     }
 }
 
+impl Standing {
+    /// Standing on a random world of `bases` bases drawn from `rng`.
+    fn on_random_world(rng: &mut ChaCha8Rng, model: &ArmModel, bases: usize, keep: Keep) -> Self {
+        standing(model, &random_world(rng, bases), keep)
+    }
+
+    /// Parry's distance of the arm at `q` from the solids and between its links.
+    fn exact_distance(&self, q: &JointVector) -> f64 {
+        self.exact.clearance(&self.chain, &self.root, q).distance
+    }
+}
+
 /// 1 cm from solids and from the arm's other links.
 const KEEP_1_CM: Keep = Keep {
     solid: 0.01,
@@ -112,18 +124,12 @@ fn the_sphere_check_is_not_far_more_cautious_than_parry() {
     let mut rng = ChaCha8Rng::seed_from_u64(16);
     let (mut compared, mut agreed) = (0, 0);
     for _ in 0..20 {
-        let world = random_world(&mut rng, 2);
-        let Standing {
-            exact,
-            chain,
-            root,
-            fast,
-        } = standing(&model, &world, KEEP_1_CM);
+        let arm = Standing::on_random_world(&mut rng, &model, 2, KEEP_1_CM);
         for _ in 0..100 {
             let q = random_q(&mut rng, &model);
-            if exact.clearance(&chain, &root, &q).distance >= 0.02 {
+            if arm.exact_distance(&q) >= 0.02 {
                 compared += 1;
-                agreed += usize::from(fast.check(&q).is_ok());
+                agreed += usize::from(arm.fast.check(&q).is_ok());
             }
         }
     }
@@ -138,8 +144,7 @@ fn the_sphere_check_is_not_far_more_cautious_than_parry() {
 fn a_batch_reports_its_first_blocked_configuration() {
     let model = ArmModel::preset("default").unwrap();
     let mut rng = ChaCha8Rng::seed_from_u64(17);
-    let world = random_world(&mut rng, 3);
-    let fast = standing(&model, &world, KEEP_1_CM).fast;
+    let fast = Standing::on_random_world(&mut rng, &model, 3, KEEP_1_CM).fast;
     let mut seen_blocked = 0;
     for _ in 0..200 {
         let qs: [JointVector; BATCH] = std::array::from_fn(|_| random_q(&mut rng, &model));
@@ -159,13 +164,8 @@ fn a_validated_edge_keeps_the_margin_between_its_samples() {
     let (margin, step) = (0.01, 0.01);
     let (mut accepted, mut ends_clear) = (0, 0);
     for _ in 0..30 {
-        let world = random_world(&mut rng, 2);
-        let Standing {
-            exact,
-            chain,
-            root,
-            fast,
-        } = standing(&model, &world, edge::sample_keep(margin, step));
+        let arm = Standing::on_random_world(&mut rng, &model, 2, edge::sample_keep(margin, step));
+        let fast = &arm.fast;
         for _ in 0..40 {
             let a = random_q(&mut rng, &model);
             let b = a + (random_q(&mut rng, &model) - a) * 0.15;
@@ -173,11 +173,11 @@ fn a_validated_edge_keeps_the_margin_between_its_samples() {
                 continue;
             }
             ends_clear += 1;
-            if edge::edge_contact(&fast, &a, &b, step).is_none() {
+            if edge::edge_contact(fast, &a, &b, step).is_none() {
                 accepted += 1;
                 for i in 0..=100 {
                     let q = a + (b - a) * (i as f64 / 100.0);
-                    let d = exact.clearance(&chain, &root, &q).distance;
+                    let d = arm.exact_distance(&q);
                     assert!(d >= margin, "{d} at {i}/100");
                 }
             }

@@ -135,11 +135,16 @@ impl<'a> GoalSearch<'a> {
             } else {
                 (&mut self.goals, &mut self.start)
             };
-            let Some(new) = extend(self.check, &self.moves, &self.dropped, grow, &target) else {
+            let growth = Growth {
+                check: self.check,
+                moves: &self.moves,
+                dropped: &self.dropped,
+            };
+            let Some(new) = growth.extend(grow, &target) else {
                 continue;
             };
             let q_new = grow.nodes[new].q;
-            if let Some(met) = connect(self.check, &self.moves, &self.dropped, other, &q_new) {
+            if let Some(met) = growth.connect(other, &q_new) {
                 let (in_start, in_goals) = if from_start { (new, met) } else { (met, new) };
                 return Some(self.path(in_start, in_goals));
             }
@@ -179,46 +184,46 @@ fn nearest(tree: &Tree, dropped: &[bool], q: &JointVector) -> Option<usize> {
         .map(|(i, _)| i)
 }
 
-/// Grows `tree` one step from its nearest node toward `target`; the new node.
-fn extend(
-    check: &SphereCheck,
-    moves: &Moves,
-    dropped: &[bool],
-    tree: &mut Tree,
-    target: &JointVector,
-) -> Option<usize> {
-    let near = nearest(tree, dropped, target)?;
-    let from = tree.nodes[near].q;
-    let gap = target - from;
-    let distance = gap.norm();
-    let to = if distance <= moves.extend_rad {
-        *target
-    } else {
-        from + gap * (moves.extend_rad / distance)
-    };
-    if check.check(&to).is_err() || edge_contact(check, &from, &to, moves.check_step_m).is_some() {
-        return None;
-    }
-    tree.nodes.push(Node {
-        q: to,
-        parent: near,
-        root: tree.nodes[near].root,
-    });
-    Some(tree.nodes.len() - 1)
+/// What every growth step reads: the collision check, the step sizes and the goals
+/// dropped so far.
+struct Growth<'a> {
+    check: &'a SphereCheck,
+    moves: &'a Moves,
+    dropped: &'a [bool],
 }
 
-/// Grows `tree` toward `target` until it reaches it (the node there) or is blocked.
-fn connect(
-    check: &SphereCheck,
-    moves: &Moves,
-    dropped: &[bool],
-    tree: &mut Tree,
-    target: &JointVector,
-) -> Option<usize> {
-    loop {
-        let new = extend(check, moves, dropped, tree, target)?;
-        if tree.nodes[new].q == *target {
-            return Some(new);
+impl Growth<'_> {
+    /// Grows `tree` one step from its nearest node toward `target`; the new node.
+    fn extend(&self, tree: &mut Tree, target: &JointVector) -> Option<usize> {
+        let near = nearest(tree, self.dropped, target)?;
+        let from = tree.nodes[near].q;
+        let gap = target - from;
+        let distance = gap.norm();
+        let to = if distance <= self.moves.extend_rad {
+            *target
+        } else {
+            from + gap * (self.moves.extend_rad / distance)
+        };
+        if self.check.check(&to).is_err()
+            || edge_contact(self.check, &from, &to, self.moves.check_step_m).is_some()
+        {
+            return None;
+        }
+        tree.nodes.push(Node {
+            q: to,
+            parent: near,
+            root: tree.nodes[near].root,
+        });
+        Some(tree.nodes.len() - 1)
+    }
+
+    /// Grows `tree` toward `target` until it reaches it (the node there) or is blocked.
+    fn connect(&self, tree: &mut Tree, target: &JointVector) -> Option<usize> {
+        loop {
+            let new = self.extend(tree, target)?;
+            if tree.nodes[new].q == *target {
+                return Some(new);
+            }
         }
     }
 }

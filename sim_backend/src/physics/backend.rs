@@ -7,8 +7,9 @@ use super::model::RapierArm;
 use super::motors;
 use super::options::PhysicsOptions;
 use super::reference::MotorReference;
+use crate::magnet_ends::end_states;
 use inchworm_backend::{
-    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend, EndState,
+    Backend, BackendCommand, BackendError, BackendFault, BackendSetup, ConfiguredBackend,
     MeasuredState, SimulatorQueries,
 };
 use inchworm_kinematics::{
@@ -244,22 +245,12 @@ impl ConfiguredBackend for PhysicsArm {
                 &sim.options,
             )
         };
-        let end_state = |end: ArmEnd| {
-            let magnet = &sim.magnets[end.index()];
-            EndState {
-                magnet_on: magnet.is_on(),
-                latched_base: magnet.latched_base(),
-                latch_failed: magnet.latch_failed(),
-                // A simulated magnet has no current sense.
-                coil_current_ma: 0,
-            }
-        };
         MeasuredState {
             time_ns: sim.now_ns.unwrap_or(0),
             q,
             qd,
             effort,
-            ends: [end_state(ArmEnd::End0), end_state(ArmEnd::End1)],
+            ends: end_states(&sim.magnets),
             fault: sim.fault,
             brakes_engaged: sim.brakes,
             estop_input: false,
