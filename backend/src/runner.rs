@@ -28,9 +28,9 @@
 //! Wait modes: [`WaitMode::Event`] sleeps on the setpoint ready event (with a
 //! timeout so that shutdown and idle feedback are never late);
 //! [`WaitMode::Poll`] spins on the subscriber, which costs a whole core.
-use crate::backend::Backend;
-use crate::driver::Driver;
-use crate::error::RunError;
+use crate::backend::{Backend, ConfiguredBackend};
+use crate::driver::{ActiveDriver, Driver};
+use crate::error::{RunError, TimeWentBackwards};
 use crate::feedback::{drive_reports, feedback_from, BackendIdentity};
 use crate::setup::BackendSetup;
 use inchworm_kinematics::{arm_fingerprint, setup_fingerprint, world_fingerprint, ArmModel, World};
@@ -43,6 +43,9 @@ use std::time::Duration;
 
 /// Idle feedback period: feedback is published at least this often.
 pub const IDLE_FEEDBACK_PERIOD: Duration = Duration::from_millis(100);
+
+/// [`IDLE_FEEDBACK_PERIOD`] in nanoseconds.
+const IDLE_PERIOD_NS: u64 = IDLE_FEEDBACK_PERIOD.as_nanos() as u64;
 
 /// Longest single wait for a setpoint in [`WaitMode::Event`], so that the
 /// shutdown flag is seen promptly.
@@ -111,21 +114,10 @@ pub fn run<B: Backend>(
         world,
         wait,
     } = config;
-    let open_error = |what: &'static str, reason: String| RunError::Open {
-        what,
-        instance: instance.clone(),
-        reason,
-    };
     // One backend per instance: held until this function returns.
     let _owner = InstanceOwner::claim(&instance, Role::Backend)
         .map_err(|source| RunError::InstanceTaken { source })?;
-    let node = Node::open_named(&instance, "armsim")
-        .map_err(|e| open_error("iceoryx2 node", e.to_string()))?;
-    let setpoints = TopicSubscriber::<Setpoint>::open(&node)
-        .map_err(|e| open_error("setpoint subscriber", e.to_string()))?;
-    let feedback = TopicPublisher::<Feedback>::open(&node)
-        .map_err(|e| open_error("feedback publisher", e.to_string()))?;
-
+    let ports = Ports::open(&instance)?;
     let identity = BackendIdentity {
         incarnation: new_incarnation_id(),
         setup_fingerprint: setup_fingerprint(&arm, &world),
@@ -135,91 +127,167 @@ pub fn run<B: Backend>(
     let mut driver = Driver::new(backend);
     driver.set_incarnation(identity.incarnation);
     let name = driver.name();
-    let time_error = |source| RunError::Time {
-        backend: name,
-        source,
-    };
-    let mut driver = driver
+    let driver = driver
         .start(BackendSetup::at_world_start(arm, world), monotonic_ns())
         .map_err(|source| RunError::Backend {
             backend: name,
             source,
         })?;
-
-    let mut report = RunReport::default();
-    let idle_period_ns = IDLE_FEEDBACK_PERIOD.as_nanos() as u64;
-    let mut last_feedback_ns = 0u64;
-    let publish = |fb: &mut Feedback, report: &mut RunReport| {
-        fb.sent_ns = monotonic_ns();
-        if fb.fault_code != 0 {
-            report.faulted_feedback += 1;
-        }
-        let ok = feedback.send_and_notify(fb).is_ok();
-        if !ok {
-            report.feedback_failures += 1;
-        }
-        ok
+    let mut serving = Serving {
+        instance: &instance,
+        ports,
+        driver,
+        identity,
+        report: RunReport::default(),
+        last_feedback_ns: 0,
     };
-
     while !shutdown.load(Ordering::Relaxed) {
-        let now = monotonic_ns();
-        if now.saturating_sub(last_feedback_ns) >= idle_period_ns {
-            driver.advance_to(now).map_err(time_error)?;
-            let state = driver.read();
-            let mut fb = feedback_from(&state, identity, 0, 0, now, SetpointVerdict::Applied);
-            fb.drives = drive_reports(driver.drives());
-            if publish(&mut fb, &mut report) {
-                report.idle_feedback_published += 1;
-            }
-            last_feedback_ns = now;
+        serving.idle_feedback_if_due()?;
+        if let Some(setpoint) = serving.receive(wait)? {
+            serving.answer(&setpoint)?;
         }
-        let received = match wait {
+    }
+    serving.driver.deactivate();
+    Ok(serving.report)
+}
+
+/// The runner's iceoryx2 node and ports: setpoints in, feedback out.
+struct Ports {
+    _node: Node,
+    setpoints: TopicSubscriber<Setpoint>,
+    feedback: TopicPublisher<Feedback>,
+}
+
+impl Ports {
+    fn open(instance: &str) -> Result<Ports, RunError> {
+        let open_error = |what: &'static str, reason: String| RunError::Open {
+            what,
+            instance: instance.to_string(),
+            reason,
+        };
+        let node = Node::open_named(instance, "armsim")
+            .map_err(|e| open_error("iceoryx2 node", e.to_string()))?;
+        let setpoints = TopicSubscriber::<Setpoint>::open(&node)
+            .map_err(|e| open_error("setpoint subscriber", e.to_string()))?;
+        let feedback = TopicPublisher::<Feedback>::open(&node)
+            .map_err(|e| open_error("feedback publisher", e.to_string()))?;
+        Ok(Ports {
+            _node: node,
+            setpoints,
+            feedback,
+        })
+    }
+}
+
+/// An active backend being served: its ports, its identity in every feedback, and
+/// what was done so far.
+struct Serving<'a, C: ConfiguredBackend> {
+    instance: &'a str,
+    ports: Ports,
+    driver: ActiveDriver<C>,
+    identity: BackendIdentity,
+    report: RunReport,
+    last_feedback_ns: u64,
+}
+
+impl<C: ConfiguredBackend> Serving<'_, C> {
+    fn time_error(&self, source: TimeWentBackwards) -> RunError {
+        RunError::Time {
+            backend: self.driver.name(),
+            source,
+        }
+    }
+
+    /// An idle feedback (`seq` 0) when none went out for [`IDLE_FEEDBACK_PERIOD`].
+    fn idle_feedback_if_due(&mut self) -> Result<(), RunError> {
+        let now = monotonic_ns();
+        if now.saturating_sub(self.last_feedback_ns) < IDLE_PERIOD_NS {
+            return Ok(());
+        }
+        self.driver
+            .advance_to(now)
+            .map_err(|e| self.time_error(e))?;
+        let state = self.driver.read();
+        let mut fb = feedback_from(&state, self.identity, 0, 0, now, SetpointVerdict::Applied);
+        if self.publish(&mut fb) {
+            self.report.idle_feedback_published += 1;
+        }
+        self.last_feedback_ns = now;
+        Ok(())
+    }
+
+    /// The next setpoint, waited for as `wait` says (in event mode no longer than the
+    /// next idle feedback or the shutdown poll).
+    fn receive(&self, wait: WaitMode) -> Result<Option<Setpoint>, RunError> {
+        let receive_error = |reason: String| RunError::Receive {
+            instance: self.instance.to_string(),
+            reason,
+        };
+        match wait {
             WaitMode::Event => {
-                let until_idle =
-                    idle_period_ns.saturating_sub(monotonic_ns().saturating_sub(last_feedback_ns));
+                let since = monotonic_ns().saturating_sub(self.last_feedback_ns);
+                let until_idle = IDLE_PERIOD_NS.saturating_sub(since);
                 let timeout = Duration::from_nanos(until_idle).min(SHUTDOWN_POLL_PERIOD);
-                setpoints.wait(timeout).map_err(|e| RunError::Receive {
-                    instance: instance.clone(),
-                    reason: e.to_string(),
-                })?
+                self.ports
+                    .setpoints
+                    .wait(timeout)
+                    .map_err(|e| receive_error(e.to_string()))
             }
             WaitMode::Poll => {
-                let sample = setpoints.try_recv().map_err(|e| RunError::Receive {
-                    instance: instance.clone(),
-                    reason: e.to_string(),
-                })?;
+                let sample = self
+                    .ports
+                    .setpoints
+                    .try_recv()
+                    .map_err(|e| receive_error(e.to_string()))?;
                 if sample.is_none() {
                     std::hint::spin_loop();
                 }
-                sample
+                Ok(sample)
             }
-        };
-        let Some(setpoint) = received else {
-            continue;
-        };
-        let received_ns = monotonic_ns();
-        report.setpoints_received += 1;
-        let verdict = driver.apply(&setpoint, received_ns).map_err(time_error)?;
-        if verdict == SetpointVerdict::Applied {
-            report.setpoints_applied += 1;
-        } else {
-            report.setpoints_rejected += 1;
         }
-        let state = driver.read();
+    }
+
+    /// Applies `setpoint` and publishes the feedback that answers it.
+    fn answer(&mut self, setpoint: &Setpoint) -> Result<(), RunError> {
+        let received_ns = monotonic_ns();
+        self.report.setpoints_received += 1;
+        let verdict = self
+            .driver
+            .apply(setpoint, received_ns)
+            .map_err(|e| self.time_error(e))?;
+        if verdict == SetpointVerdict::Applied {
+            self.report.setpoints_applied += 1;
+        } else {
+            self.report.setpoints_rejected += 1;
+        }
+        let state = self.driver.read();
         let mut fb = feedback_from(
             &state,
-            identity,
+            self.identity,
             setpoint.seq,
             setpoint.sent_ns,
             received_ns,
             verdict,
         );
-        fb.drives = drive_reports(driver.drives());
-        if publish(&mut fb, &mut report) {
-            report.feedback_published += 1;
+        if self.publish(&mut fb) {
+            self.report.feedback_published += 1;
         }
-        last_feedback_ns = received_ns;
+        self.last_feedback_ns = received_ns;
+        Ok(())
     }
-    driver.deactivate();
-    Ok(report)
+
+    /// Adds the drives, stamps `sent_ns` and sends `fb`; a failed send is counted, and
+    /// the loop goes on (false).
+    fn publish(&mut self, fb: &mut Feedback) -> bool {
+        fb.drives = drive_reports(self.driver.drives());
+        fb.sent_ns = monotonic_ns();
+        if fb.fault_code != 0 {
+            self.report.faulted_feedback += 1;
+        }
+        let ok = self.ports.feedback.send_and_notify(fb).is_ok();
+        if !ok {
+            self.report.feedback_failures += 1;
+        }
+        ok
+    }
 }

@@ -13,6 +13,7 @@ use serde::Serialize;
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::thread::JoinHandle;
 use std::time::Instant;
 use thiserror::Error;
 
@@ -83,88 +84,25 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
     let _owner = InstanceOwner::claim(&config.instance, Role::Daemon)?;
     let out_dir = config.out_dir.create(std::time::SystemTime::now())?;
     let handoff = Arc::new(Handoff::default());
-    let (telemetry_tx, telemetry_rx) = telemetry::channel(1 << 16);
-    let telemetry_path = out_dir.join("telemetry.csv");
-    let mut recording_faults = Vec::new();
-    let mut sink = McapSink {
+    let mut output_faults = Vec::new();
+    let sink = McapSink {
         recording: mcap_recording(&config, &out_dir)
-            .map_err(|e| recording_faults.push(DaemonError::Recording(e)))
+            .map_err(|e| output_faults.push(DaemonError::Recording(e)))
             .ok(),
         handoff: handoff.clone(),
     };
-    let writer = {
-        let path = telemetry_path.clone();
-        let handoff = handoff.clone();
-        let bound = config.telemetry_bound;
-        std::thread::Builder::new()
-            .name("armd-telemetry".into())
-            .spawn(move || {
-                let rows =
-                    telemetry::write_csv(&path, telemetry_rx, bound, &handoff.output, &mut sink);
-                (rows, sink)
-            })
-            .expect("spawn telemetry writer")
-    };
-
-    let service = {
-        let cfg = config.clone();
-        let handoff = handoff.clone();
-        let shutdown = shutdown.clone();
-        std::thread::Builder::new()
-            .name("armd-commands".into())
-            .spawn(move || command_service::run(&cfg, &handoff, &shutdown))
-            .expect("spawn command thread")
-    };
-
-    let started = Instant::now();
-    let loop_cfg = config.clone();
-    let control = {
-        let handoff = handoff.clone();
-        let shutdown = shutdown.clone();
-        let log = config.log_events;
-        std::thread::Builder::new()
-            .name("armd-loop".into())
-            .spawn(move || {
-                let result = control_loop::run(&loop_cfg, &handoff, telemetry_tx, &shutdown);
-                handoff.loop_finished.store(true, Ordering::Release);
-                if let (true, Ok(r)) = (log, &result) {
-                    eprintln!("armd: loop stopped after {} ticks", r.counters.ticks);
-                }
-                result
-            })
-            .expect("spawn control loop")
-    };
-
-    let loop_result = control.join().map_err(|_| DaemonError::Panicked {
-        which: "control loop",
-    })?;
-    let service_result = service.join().map_err(|_| DaemonError::Panicked {
-        which: "command thread",
-    })?;
-    let (telemetry_rows, sink) = writer.join().map_err(|_| DaemonError::Panicked {
-        which: "telemetry writer",
-    })?;
-    let loop_report = loop_result?;
-    service_result?;
+    let threads = Threads::spawn(&config, &handoff, &shutdown, sink, &out_dir);
+    let started = threads.started;
+    let (loop_report, telemetry_rows, sink) = threads.join()?;
 
     let duration = started.elapsed();
-    let mut output_faults = recording_faults;
     if let Some(reason) = handoff.output.first_error() {
         output_faults.push(DaemonError::Unwritten {
             records: handoff.output.unwritten(),
             reason: reason.to_string(),
         });
     }
-    for figure in Figure::ALL {
-        if let Err(e) = histogram_files::write_histogram(
-            &out_dir,
-            figure.name(),
-            loop_report.histograms.get(figure),
-            duration,
-        ) {
-            output_faults.push(output_error(&out_dir.join(figure.name()), e));
-        }
-    }
+    write_histograms(&out_dir, &loop_report, duration, &mut output_faults);
     let summary = DaemonSummary {
         instance: config.instance.clone(),
         rate_hz: config.rate_hz,
@@ -182,12 +120,7 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         steady_state_allocations: loop_report.steady_state_allocations,
         latch_trend: loop_report.latch_trend.entries(),
     };
-    let summary_path = out_dir.join("summary.json");
-    let json = serde_json::to_string_pretty(&summary).expect("summary serialises");
-    // Whole or not at all: a full disk leaves no empty summary.
-    if let Err(e) = inchworm_protocol::replace_file(&summary_path, json.as_bytes()) {
-        output_faults.push(output_error(&summary_path, e));
-    }
+    write_summary(&out_dir, &summary, &mut output_faults);
     if let Some(recording) = sink.recording {
         if let Err(e) = recording.finish(&out_dir) {
             output_faults.push(DaemonError::Recording(e));
@@ -199,6 +132,125 @@ pub fn run(config: DaemonConfig, shutdown: Arc<AtomicBool>) -> Result<DaemonRepo
         out_dir,
         output_faults,
     })
+}
+
+/// The daemon's three threads, running.
+struct Threads {
+    writer: JoinHandle<(u64, McapSink)>,
+    service: JoinHandle<Result<(), CommandError>>,
+    control: JoinHandle<Result<LoopReport, LoopError>>,
+    /// When the control loop's thread was started.
+    started: Instant,
+}
+
+impl Threads {
+    /// Starts the telemetry writer (into `out_dir`'s `telemetry.csv` and `sink`), the
+    /// command thread, then the control loop.
+    fn spawn(
+        config: &DaemonConfig,
+        handoff: &Arc<Handoff>,
+        shutdown: &Arc<AtomicBool>,
+        mut sink: McapSink,
+        out_dir: &Path,
+    ) -> Threads {
+        let (telemetry_tx, telemetry_rx) = telemetry::channel(1 << 16);
+        let writer = {
+            let path = out_dir.join("telemetry.csv");
+            let handoff = handoff.clone();
+            let bound = config.telemetry_bound;
+            std::thread::Builder::new()
+                .name("armd-telemetry".into())
+                .spawn(move || {
+                    let rows = telemetry::write_csv(
+                        &path,
+                        telemetry_rx,
+                        bound,
+                        &handoff.output,
+                        &mut sink,
+                    );
+                    (rows, sink)
+                })
+                .expect("spawn telemetry writer")
+        };
+        let service = {
+            let cfg = config.clone();
+            let handoff = handoff.clone();
+            let shutdown = shutdown.clone();
+            std::thread::Builder::new()
+                .name("armd-commands".into())
+                .spawn(move || command_service::run(&cfg, &handoff, &shutdown))
+                .expect("spawn command thread")
+        };
+        let started = Instant::now();
+        let control = {
+            let loop_cfg = config.clone();
+            let handoff = handoff.clone();
+            let shutdown = shutdown.clone();
+            let log = config.log_events;
+            std::thread::Builder::new()
+                .name("armd-loop".into())
+                .spawn(move || {
+                    let result = control_loop::run(&loop_cfg, &handoff, telemetry_tx, &shutdown);
+                    handoff.loop_finished.store(true, Ordering::Release);
+                    if let (true, Ok(r)) = (log, &result) {
+                        eprintln!("armd: loop stopped after {} ticks", r.counters.ticks);
+                    }
+                    result
+                })
+                .expect("spawn control loop")
+        };
+        Threads {
+            writer,
+            service,
+            control,
+            started,
+        }
+    }
+
+    /// Waits for all three (the loop, the command thread, the writer, in that order):
+    /// the loop's report, the telemetry rows written and the recording's sink.
+    fn join(self) -> Result<(LoopReport, u64, McapSink), DaemonError> {
+        let loop_result = self.control.join().map_err(|_| DaemonError::Panicked {
+            which: "control loop",
+        })?;
+        let service_result = self.service.join().map_err(|_| DaemonError::Panicked {
+            which: "command thread",
+        })?;
+        let (telemetry_rows, sink) = self.writer.join().map_err(|_| DaemonError::Panicked {
+            which: "telemetry writer",
+        })?;
+        let loop_report = loop_result?;
+        service_result?;
+        Ok((loop_report, telemetry_rows, sink))
+    }
+}
+
+/// Each figure's histogram files; a file not written is an output fault.
+fn write_histograms(
+    out_dir: &Path,
+    loop_report: &LoopReport,
+    duration: std::time::Duration,
+    output_faults: &mut Vec<DaemonError>,
+) {
+    for figure in Figure::ALL {
+        if let Err(e) = histogram_files::write_histogram(
+            out_dir,
+            figure.name(),
+            loop_report.histograms.get(figure),
+            duration,
+        ) {
+            output_faults.push(output_error(&out_dir.join(figure.name()), e));
+        }
+    }
+}
+
+/// `summary.json`, whole or not at all: a full disk leaves no empty summary.
+fn write_summary(out_dir: &Path, summary: &DaemonSummary, output_faults: &mut Vec<DaemonError>) {
+    let summary_path = out_dir.join("summary.json");
+    let json = serde_json::to_string_pretty(summary).expect("summary serialises");
+    if let Err(e) = inchworm_protocol::replace_file(&summary_path, json.as_bytes()) {
+        output_faults.push(output_error(&summary_path, e));
+    }
 }
 
 /// The run's `run.mcap`, bounded as the telemetry is (the same cap).

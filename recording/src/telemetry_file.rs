@@ -113,102 +113,105 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, TelemetryFileError> {
     })?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
-    let col = |name: &str| {
-        header
-            .iter()
-            .position(|h| *h == name)
-            .ok_or_else(|| TelemetryFileError::MissingColumn {
-                path: path.to_path_buf(),
-                column: name.to_string(),
-            })
-    };
-    let cols = |names: &[String]| names.iter().map(|n| col(n)).collect::<Result<Vec<_>, _>>();
-    let named =
-        |prefix: &str, n: usize| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
-    let tick = col("tick")?;
-    let t_s = col("t_s")?;
-    let phase = col("phase")?;
-    let support = col("support_end")?;
-    let q_set = cols(&named("q_set_", 7))?;
-    let q_meas = cols(&named("q_meas_", 7))?;
-    let pos = [
-        cols(&["end0_x", "end0_y", "end0_z"].map(String::from))?,
-        cols(&["end1_x", "end1_y", "end1_z"].map(String::from))?,
-    ];
-    let orientation = cols(&["end0_qw", "end0_qx", "end0_qy", "end0_qz"].map(String::from))?;
-    let magnet = cols(&["magnet0", "magnet1"].map(String::from))?;
-    let latched = cols(&["latched0", "latched1"].map(String::from))?;
-    let fault = col("fault").ok();
-    let wall_ns = col("wall_ns").ok();
-    let q_vel = cols(&named("q_vel_", 7)).ok();
-    let effort = cols(&named("effort_", 7)).ok();
-    let coil = cols(&["coil_ma0", "coil_ma1"].map(String::from)).ok();
-    let hold_pull = col("hold_pull_m").ok();
-
+    let columns = Columns::find(&header, path)?;
     let mut ticks = Vec::new();
     for (n, line) in lines.enumerate() {
         if line.is_empty() {
             continue;
         }
-        let fields: Vec<&str> = line.split(',').collect();
-        let number = |i: usize| -> Result<f64, TelemetryFileError> {
-            let raw = fields.get(i).copied().unwrap_or("");
-            raw.parse::<f64>()
-                .map_err(|_| TelemetryFileError::BadNumber {
-                    path: path.to_path_buf(),
-                    line: n + 2,
-                    column: header[i].to_string(),
-                    value: raw.to_string(),
-                })
-        };
-        // A wire code: a whole number that decodes as one of `T`'s codes.
-        fn code<T: TryFrom<u8, Error = UnknownCode>>(value: f64) -> Result<T, String> {
-            if value.fract() != 0.0 || !(0.0..=255.0).contains(&value) {
-                return Err("not a byte".to_string());
-            }
-            T::try_from(value as u8).map_err(|e| e.to_string())
-        }
-        let bad_code = |i: usize, reason: String| TelemetryFileError::BadCode {
-            path: path.to_path_buf(),
+        let row = Row {
+            path,
+            header: &header,
+            fields: line.split(',').collect(),
             line: n + 2,
-            column: header[i].to_string(),
-            value: fields.get(i).copied().unwrap_or("").to_string(),
-            reason,
         };
-        let array7 = |c: &[usize]| -> Result<[f64; 7], TelemetryFileError> {
-            let mut out = [0.0; 7];
-            for (o, &i) in out.iter_mut().zip(c) {
-                *o = number(i)?;
-            }
-            Ok(out)
+        ticks.push(columns.tick(&row)?);
+    }
+    if ticks.is_empty() {
+        return Err(TelemetryFileError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    Ok(ticks)
+}
+
+/// Where each of a [`Tick`]'s columns stands in the file (the optional ones `None` in
+/// files without them).
+struct Columns {
+    tick: usize,
+    t_s: usize,
+    phase: usize,
+    support: usize,
+    q_set: Vec<usize>,
+    q_meas: Vec<usize>,
+    pos: [Vec<usize>; 2],
+    orientation: Vec<usize>,
+    magnet: Vec<usize>,
+    latched: Vec<usize>,
+    fault: Option<usize>,
+    wall_ns: Option<usize>,
+    q_vel: Option<Vec<usize>>,
+    effort: Option<Vec<usize>>,
+    coil: Option<Vec<usize>>,
+    hold_pull: Option<usize>,
+}
+
+impl Columns {
+    /// The columns in `header`; a required one missing is an error.
+    fn find(header: &[&str], path: &Path) -> Result<Columns, TelemetryFileError> {
+        let col = |name: &str| {
+            header.iter().position(|h| *h == name).ok_or_else(|| {
+                TelemetryFileError::MissingColumn {
+                    path: path.to_path_buf(),
+                    column: name.to_string(),
+                }
+            })
         };
+        let cols = |names: &[String]| names.iter().map(|n| col(n)).collect::<Result<Vec<_>, _>>();
+        let named =
+            |prefix: &str, n: usize| (1..=n).map(|i| format!("{prefix}{i}")).collect::<Vec<_>>();
+        Ok(Columns {
+            tick: col("tick")?,
+            t_s: col("t_s")?,
+            phase: col("phase")?,
+            support: col("support_end")?,
+            q_set: cols(&named("q_set_", 7))?,
+            q_meas: cols(&named("q_meas_", 7))?,
+            pos: [
+                cols(&["end0_x", "end0_y", "end0_z"].map(String::from))?,
+                cols(&["end1_x", "end1_y", "end1_z"].map(String::from))?,
+            ],
+            orientation: cols(&["end0_qw", "end0_qx", "end0_qy", "end0_qz"].map(String::from))?,
+            magnet: cols(&["magnet0", "magnet1"].map(String::from))?,
+            latched: cols(&["latched0", "latched1"].map(String::from))?,
+            fault: col("fault").ok(),
+            wall_ns: col("wall_ns").ok(),
+            q_vel: cols(&named("q_vel_", 7)).ok(),
+            effort: cols(&named("effort_", 7)).ok(),
+            coil: cols(&["coil_ma0", "coil_ma1"].map(String::from)).ok(),
+            hold_pull: col("hold_pull_m").ok(),
+        })
+    }
+
+    /// The tick of one row.
+    fn tick(&self, row: &Row) -> Result<Tick, TelemetryFileError> {
+        let number = |i: usize| row.number(i);
+        let array7 = |c: &[usize]| row.array7(c);
         let point = |c: &[usize]| -> Result<[f64; 3], TelemetryFileError> {
             Ok([number(c[0])?, number(c[1])?, number(c[2])?])
         };
-        ticks.push(Tick {
-            tick: number(tick)? as u64,
-            wall_ns: match wall_ns {
-                // Parsed whole: monotonic nanoseconds exceed what an f64 holds exactly.
-                Some(i) => {
-                    let raw = fields.get(i).copied().unwrap_or("");
-                    raw.parse::<u64>()
-                        .map_err(|_| TelemetryFileError::BadNumber {
-                            path: path.to_path_buf(),
-                            line: n + 2,
-                            column: header[i].to_string(),
-                            value: raw.to_string(),
-                        })?
-                }
-                None => 0,
-            },
-            t_s: number(t_s)?,
-            phase: code(number(phase)?).map_err(|r| bad_code(phase, r))?,
-            support_end: number(support)? as u8,
-            q_set: array7(&q_set)?,
-            q_measured: array7(&q_meas)?,
-            qd_measured: q_vel.as_deref().map(array7).transpose()?,
-            effort: effort.as_deref().map(array7).transpose()?,
-            end_position: [point(&pos[0])?, point(&pos[1])?],
+        let (magnet, latched, orientation) = (&self.magnet, &self.latched, &self.orientation);
+        Ok(Tick {
+            tick: number(self.tick)? as u64,
+            wall_ns: self.wall_ns.map_or(Ok(0), |i| row.whole(i))?,
+            t_s: number(self.t_s)?,
+            phase: row.code(self.phase)?,
+            support_end: number(self.support)? as u8,
+            q_set: array7(&self.q_set)?,
+            q_measured: array7(&self.q_meas)?,
+            qd_measured: self.q_vel.as_deref().map(array7).transpose()?,
+            effort: self.effort.as_deref().map(array7).transpose()?,
+            end_position: [point(&self.pos[0])?, point(&self.pos[1])?],
             end0_orientation: [
                 number(orientation[0])?,
                 number(orientation[1])?,
@@ -217,21 +220,75 @@ pub fn read_ticks(path: &Path) -> Result<Vec<Tick>, TelemetryFileError> {
             ],
             magnet_on: [number(magnet[0])? > 0.5, number(magnet[1])? > 0.5],
             latched: [number(latched[0])? > 0.5, number(latched[1])? > 0.5],
-            fault: match fault {
-                Some(i) => code(number(i)?).map_err(|r| bad_code(i, r))?,
+            fault: match self.fault {
+                Some(i) => row.code(i)?,
                 None => DaemonFault::None,
             },
-            coil_current_ma: match &coil {
+            coil_current_ma: match &self.coil {
                 Some(c) => Some([number(c[0])?, number(c[1])?]),
                 None => None,
             },
-            hold_pull_m: hold_pull.map(number).transpose()?,
-        });
+            hold_pull_m: self.hold_pull.map(number).transpose()?,
+        })
     }
-    if ticks.is_empty() {
-        return Err(TelemetryFileError::Empty {
-            path: path.to_path_buf(),
-        });
+}
+
+/// One line of the file, split into its fields, and how its values read.
+struct Row<'a> {
+    path: &'a Path,
+    header: &'a [&'a str],
+    fields: Vec<&'a str>,
+    /// Its line number in the file (the header is line 1).
+    line: usize,
+}
+
+impl Row<'_> {
+    fn raw(&self, i: usize) -> &str {
+        self.fields.get(i).copied().unwrap_or("")
     }
-    Ok(ticks)
+
+    fn bad_number(&self, i: usize) -> TelemetryFileError {
+        TelemetryFileError::BadNumber {
+            path: self.path.to_path_buf(),
+            line: self.line,
+            column: self.header[i].to_string(),
+            value: self.raw(i).to_string(),
+        }
+    }
+
+    /// Column `i` as a number.
+    fn number(&self, i: usize) -> Result<f64, TelemetryFileError> {
+        self.raw(i).parse::<f64>().map_err(|_| self.bad_number(i))
+    }
+
+    /// Column `i` parsed whole: monotonic nanoseconds exceed what an f64 holds exactly.
+    fn whole(&self, i: usize) -> Result<u64, TelemetryFileError> {
+        self.raw(i).parse::<u64>().map_err(|_| self.bad_number(i))
+    }
+
+    /// Column `i` as a wire code: a whole number that decodes as one of `T`'s codes.
+    fn code<T: TryFrom<u8, Error = UnknownCode>>(&self, i: usize) -> Result<T, TelemetryFileError> {
+        let value = self.number(i)?;
+        let decoded = if value.fract() != 0.0 || !(0.0..=255.0).contains(&value) {
+            Err("not a byte".to_string())
+        } else {
+            T::try_from(value as u8).map_err(|e| e.to_string())
+        };
+        decoded.map_err(|reason| TelemetryFileError::BadCode {
+            path: self.path.to_path_buf(),
+            line: self.line,
+            column: self.header[i].to_string(),
+            value: self.raw(i).to_string(),
+            reason,
+        })
+    }
+
+    /// Seven columns (a joint vector) as numbers.
+    fn array7(&self, c: &[usize]) -> Result<[f64; 7], TelemetryFileError> {
+        let mut out = [0.0; 7];
+        for (o, &i) in out.iter_mut().zip(c) {
+            *o = self.number(i)?;
+        }
+        Ok(out)
+    }
 }

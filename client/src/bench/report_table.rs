@@ -12,6 +12,21 @@ fn ratio_cell(r: Option<f64>) -> String {
 
 pub fn render(report: &BenchReport) -> String {
     let mut out = String::new();
+    write_header(&mut out, report);
+    write_figures(&mut out, report);
+    write_deadlines(&mut out, report);
+    write_sweep(&mut out, report);
+    write_aims(&mut out, report);
+    let _ = writeln!(
+        out,
+        "\nhistograms (.hlog, .hgrm) and latency plot in {}",
+        report.out_dir.display()
+    );
+    out
+}
+
+/// What ran: the rate, the phases' length, the backend, the real-time settings and each workload.
+fn write_header(out: &mut String, report: &BenchReport) {
     let _ = writeln!(
         out,
         "armctl bench: {} Hz, {:.1} s per phase, backend {}, instance {}",
@@ -25,6 +40,10 @@ pub fn render(report: &BenchReport) -> String {
             w.wait_mode, w.walk, w.steps_succeeded, w.restarts, w.duration_s
         );
     }
+}
+
+/// The table of figures: percentiles, counts and ratios against each row's baseline.
+fn write_figures(out: &mut String, report: &BenchReport) {
     let _ = writeln!(out);
     let _ = write!(
         out,
@@ -65,7 +84,10 @@ pub fn render(report: &BenchReport) -> String {
         "tick_compute, publish, notify, telemetry_handoff and ik have no same-run baseline: their ratio is the fraction of the period."
     );
     let _ = writeln!(out, "{ROUND_TRIP_BASELINE}.");
+}
 
+/// The missed deadlines of the bare loop and of each workload's control loop.
+fn write_deadlines(out: &mut String, report: &BenchReport) {
     let _ = writeln!(out, "\nmissed deadlines at {} Hz:", report.rate_hz);
     let line = |who: &str, d: &super::baseline_loop::DeadlineCount| {
         format!(
@@ -86,7 +108,10 @@ pub fn render(report: &BenchReport) -> String {
             )
         );
     }
+}
 
+/// The rate sweep and the highest rate within the baseline's bound.
+fn write_sweep(out: &mut String, report: &BenchReport) {
     let _ = writeln!(
         out,
         "\nrate sweep (bare loop {0:.2} s; control loop at least {0:.2} s and one whole step):",
@@ -118,7 +143,10 @@ pub fn render(report: &BenchReport) -> String {
         "  highest rate within 1.2 x the baseline's missed rate: {highest}"
     );
     let _ = writeln!(out, "  {SWEEP_SMOOTHING}.");
+}
 
+/// Each aim: met, not met or not measured.
+fn write_aims(out: &mut String, report: &BenchReport) {
     let _ = writeln!(out, "\naims (issues 4, 7 and 20):");
     for aim in &report.aims {
         let verdict = match aim.met {
@@ -136,10 +164,4 @@ pub fn render(report: &BenchReport) -> String {
             aim.aim, aim.limit
         );
     }
-    let _ = writeln!(
-        out,
-        "\nhistograms (.hlog, .hgrm) and latency plot in {}",
-        report.out_dir.display()
-    );
-    out
 }

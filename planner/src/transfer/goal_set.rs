@@ -21,6 +21,24 @@ enum GoalRefusal {
     Strands(PlanError),
 }
 
+/// The goals reached and refused so far: how many, and the first refusal of each kind.
+#[derive(Default)]
+struct Refusals {
+    tried: usize,
+    approach: Option<MoveError>,
+    stranded: Option<PlanError>,
+}
+
+impl Refusals {
+    fn note(&mut self, refusal: GoalRefusal) {
+        self.tried += 1;
+        match refusal {
+            GoalRefusal::Approach(e) => self.approach = self.approach.take().or(Some(e)),
+            GoalRefusal::Strands(e) => self.stranded = self.stranded.take().or(Some(e)),
+        }
+    }
+}
+
 impl Planner<'_> {
     /// The step through the cheapest usable goal the search reaches within
     /// its budget: straight edges to the cheapest goals first, then RRT-Connect.
@@ -44,28 +62,7 @@ impl Planner<'_> {
                 keep: keep.solid,
             });
         }
-        // The goal set: the candidates that keep clear, cheapest first.
-        let mut first_contact: Option<Contact> = None;
-        let goals: Vec<&Candidate> = candidates
-            .iter()
-            .filter(|c| match check.check(&c.pre_q) {
-                Ok(()) => true,
-                Err(contact) => {
-                    first_contact = first_contact.or(Some(contact));
-                    false
-                }
-            })
-            .collect();
-        if goals.is_empty() {
-            let c = first_contact.expect("candidates is never empty here");
-            return Err(PlanError::GoalsBlocked {
-                base,
-                goals: candidates.len(),
-                link: c.link,
-                obstacle: self.obstacle_name(c.obstacle),
-                keep: keep.solid,
-            });
-        }
+        let goals = self.goal_set(&check, candidates, &base, keep.solid)?;
         let goal_qs: Vec<JointVector> = goals.iter().map(|c| c.pre_q).collect();
         let moves = Moves {
             extend_rad: t.transfer_extend_rad,
@@ -80,25 +77,20 @@ impl Planner<'_> {
             &goal_qs,
             rng.clone(),
         );
-        let mut refusals = (0, None, None);
-        type Refusals = (usize, Option<MoveError>, Option<PlanError>);
+        let mut refusals = Refusals::default();
         let mut take = |found: Found, search: &mut GoalSearch, refusals: &mut Refusals| {
             let goal = found.goal;
             match self.finish_step(request, chain, root, goals[goal], found, &check, &mut rng) {
                 Ok(plan) => Some(plan),
                 Err(refusal) => {
-                    refusals.0 += 1;
-                    match refusal {
-                        GoalRefusal::Approach(e) => refusals.1 = refusals.1.take().or(Some(e)),
-                        GoalRefusal::Strands(e) => refusals.2 = refusals.2.take().or(Some(e)),
-                    }
+                    refusals.note(refusal);
                     search.drop_goal(goal);
                     None
                 }
             }
         };
         for goal in 0..goals.len().min(t.direct_goals) {
-            if refusals.0 >= t.goal_tries {
+            if refusals.tried >= t.goal_tries {
                 break;
             }
             if let Some(found) = search.direct(goal) {
@@ -107,7 +99,7 @@ impl Planner<'_> {
                 }
             }
         }
-        while search.iterations < t.transfer_iterations && refusals.0 < t.goal_tries {
+        while search.iterations < t.transfer_iterations && refusals.tried < t.goal_tries {
             let Some(found) = search.run(t.transfer_iterations - search.iterations) else {
                 break;
             };
@@ -115,27 +107,76 @@ impl Planner<'_> {
                 return Ok(plan);
             }
         }
-        let (tried, approach, stranded) = refusals;
+        Err(self.no_goal_taken(request, base, refusals, goals.len()))
+    }
+
+    /// The goal set: the candidates whose pre-approach keeps clear, cheapest first; none
+    /// is an error naming the first contact.
+    fn goal_set<'c>(
+        &self,
+        check: &SphereCheck,
+        candidates: &'c [Candidate],
+        base: &str,
+        keep: f64,
+    ) -> Result<Vec<&'c Candidate>, PlanError> {
+        let mut first_contact: Option<Contact> = None;
+        let goals: Vec<&Candidate> = candidates
+            .iter()
+            .filter(|c| match check.check(&c.pre_q) {
+                Ok(()) => true,
+                Err(contact) => {
+                    first_contact = first_contact.or(Some(contact));
+                    false
+                }
+            })
+            .collect();
+        if goals.is_empty() {
+            let c = first_contact.expect("candidates is never empty here");
+            return Err(PlanError::GoalsBlocked {
+                base: base.to_string(),
+                goals: candidates.len(),
+                link: c.link,
+                obstacle: self.obstacle_name(c.obstacle),
+                keep,
+            });
+        }
+        Ok(goals)
+    }
+
+    /// Why no goal of the `goals` searched was taken: a stranding latch first, then a
+    /// blocked approach, else no path within the budget.
+    fn no_goal_taken(
+        &self,
+        request: &StepRequest,
+        base: String,
+        refusals: Refusals,
+        goals: usize,
+    ) -> PlanError {
+        let Refusals {
+            tried,
+            approach,
+            stranded,
+        } = refusals;
         if let Some(reason) = stranded {
-            return Err(PlanError::WouldStrand {
+            return PlanError::WouldStrand {
                 base,
                 from: self.base_name(request.stance.support_base),
                 tried,
                 reason: Box::new(reason),
-            });
+            };
         }
         if let Some(reason) = approach {
-            return Err(PlanError::ApproachBlocked {
+            return PlanError::ApproachBlocked {
                 base,
                 tried,
                 reason,
-            });
+            };
         }
-        Err(PlanError::NoTransferPath {
+        PlanError::NoTransferPath {
             base,
-            iterations: t.transfer_iterations,
-            goals: goals.len(),
-        })
+            iterations: self.tuning.transfer_iterations,
+            goals,
+        }
     }
 
     /// The step through `goal` reached by `found`: its approach, the strand
