@@ -4,7 +4,8 @@
 //! tracking error read back from the telemetry (`tracking_report.rs`).
 use crate::daemon_link::{DaemonLink, LinkError};
 use crate::hosted_station::{
-    check_three_bases, HostError, HostedConfig, HostedStation, TooFewBases,
+    check_three_bases, hosted_instance, HostError, HostedArgs, HostedConfig, HostedSetup,
+    HostedStation,
 };
 use crate::tracking_report::{self, TrackingReport};
 use clap::Args;
@@ -22,12 +23,8 @@ pub struct DemoArgs {
     /// The global --instance [default: demo-<process id>, so a demo never meets a running daemon].
     #[arg(skip)]
     pub instance: Option<String>,
-    /// `--arm` and `--world`; the walk visits the world's first three bases.
     #[command(flatten)]
-    setup: inchworm_cli_args::SetupArgs,
-    /// The simulator the daemon drives.
-    #[command(flatten)]
-    backend: inchworm_sim::SimulatorArg,
+    hosted: HostedArgs,
     /// Control rate in Hz.
     #[arg(long, default_value_t = 1000.0)]
     rate: f64,
@@ -60,11 +57,7 @@ pub enum DemoError {
     #[error(transparent)]
     Rate(#[from] inchworm_daemon::config::rate_bound::RateOutOfBounds),
     #[error(transparent)]
-    TooFewBases(#[from] TooFewBases),
-    #[error(transparent)]
     Host(#[from] HostError),
-    #[error(transparent)]
-    Goal(#[from] inchworm_protocol::GoalRequestError),
     #[error(transparent)]
     Link(#[from] LinkError),
     #[error(transparent)]
@@ -72,14 +65,11 @@ pub enum DemoError {
 }
 
 pub fn run(args: &DemoArgs) -> Result<i32, DemoError> {
-    let (model, world) = args.setup.load()?;
+    let (model, world) = args.hosted.setup.load()?;
     inchworm_kinematics::bounds::check_home(&world, &model)?;
     inchworm_daemon::config::rate_bound::check_rate("--rate", args.rate)?;
     check_three_bases(&world, "demo")?;
-    let instance = args
-        .instance
-        .clone()
-        .unwrap_or_else(|| format!("demo-{}", std::process::id()));
+    let instance = hosted_instance(&args.instance, "demo");
     let say = |line: String| {
         if !args.json {
             println!("{line}");
@@ -90,18 +80,20 @@ pub fn run(args: &DemoArgs) -> Result<i32, DemoError> {
         model.name,
         model.span(),
         world.name,
-        args.backend.name,
+        args.hosted.backend.name,
         args.rate
     ));
 
     let mut station = HostedStation::start(HostedConfig {
         instance: instance.clone(),
-        model: &model,
-        world: &world,
-        backend: &args.backend.name,
-        rate_hz: args.rate,
-        wait: WaitMode::Event,
-        rt: RtRequest::default(),
+        setup: HostedSetup {
+            model: &model,
+            world: &world,
+            backend: &args.hosted.backend.name,
+            rate_hz: args.rate,
+            wait: WaitMode::Event,
+            rt: RtRequest::default(),
+        },
         out_dir: inchworm_daemon::OutDir::NewRunUnder(args.out.clone()),
     })?;
     let walk = walk_two_steps(station.link(), &world, &say);
@@ -147,7 +139,8 @@ fn walk_two_steps(link: &mut DaemonLink, world: &World, say: &dyn Fn(String)) ->
             base.axis.y,
             base.axis.z
         ));
-        let response = link.call(&Command::step(&base.name)?, Duration::from_secs(5))?;
+        let step = Command::step(&base.name).map_err(HostError::from)?;
+        let response = link.call(&step, Duration::from_secs(5))?;
         let axis = [base.axis.x, base.axis.y, base.axis.z];
         if !response.is_accepted() {
             say(format!("  rejected: {}", response.reason));

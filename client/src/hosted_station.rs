@@ -3,6 +3,7 @@
 //! When both have stopped, the replay page `walk.html` is written from the daemon's run
 //! folder (the daemon writes only its records).
 use crate::daemon_link::{DaemonLink, LinkError};
+use clap::Args;
 use inchworm_backend::WaitMode;
 use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::{DaemonReport, OutDir};
@@ -15,9 +16,30 @@ use std::time::Duration;
 /// How long a hosted daemon may take to run its loop.
 const READY_LIMIT: Duration = Duration::from_secs(60);
 
-/// What to host.
-pub struct HostedConfig<'a> {
-    pub instance: String,
+/// The flags `armctl demo` and `armctl bench` share: the arm and the world (the walk
+/// visits the world's first three bases) and the simulator the hosted daemon drives.
+#[derive(Debug, Args)]
+pub struct HostedArgs {
+    /// `--arm` and `--world`.
+    #[command(flatten)]
+    pub setup: inchworm_cli_args::SetupArgs,
+    /// The simulator the daemon drives.
+    #[command(flatten)]
+    pub backend: inchworm_sim::SimulatorArg,
+}
+
+/// A hosted run's instance: the global `--instance`, or `<walk>-<process id>` so that a
+/// hosted run never meets a running daemon.
+pub fn hosted_instance(instance: &Option<String>, walk: &str) -> String {
+    instance
+        .clone()
+        .unwrap_or_else(|| format!("{walk}-{}", std::process::id()))
+}
+
+/// What every hosted station of a run shares: the arm, the world, the simulator, the
+/// rate, the wait mode and the real-time request.
+#[derive(Clone, Copy)]
+pub struct HostedSetup<'a> {
     pub model: &'a ArmModel,
     pub world: &'a World,
     /// The simulator's name in `inchworm_sim::SIMULATORS`.
@@ -25,6 +47,12 @@ pub struct HostedConfig<'a> {
     pub rate_hz: f64,
     pub wait: WaitMode,
     pub rt: RtRequest,
+}
+
+/// What to host.
+pub struct HostedConfig<'a> {
+    pub instance: String,
+    pub setup: HostedSetup<'a>,
     /// Where the daemon writes its telemetry and histograms: this folder, or a new run
     /// folder under it.
     pub out_dir: OutDir,
@@ -47,20 +75,25 @@ pub struct TooFewBases {
 }
 
 /// The one check that `world` has the three bases a hosted walk (`walk`) visits.
-pub fn check_three_bases(world: &World, walk: &'static str) -> Result<(), TooFewBases> {
+pub fn check_three_bases(world: &World, walk: &'static str) -> Result<(), HostError> {
     if world.bases.len() < 3 {
-        return Err(TooFewBases {
+        return Err(HostError::TooFewBases(TooFewBases {
             walk,
             world: world.name.clone(),
             bases: world.bases.len(),
-        });
+        }));
     }
     Ok(())
 }
 
-/// Why a hosted station did not start or did not end cleanly.
+/// Why a hosted walk (the demo's, the bench's) did not start, go on or end cleanly.
 #[derive(Debug, thiserror::Error)]
 pub enum HostError {
+    #[error(transparent)]
+    TooFewBases(#[from] TooFewBases),
+    /// A step's request could not be made (a base name too long for the wire).
+    #[error(transparent)]
+    Goal(#[from] inchworm_protocol::GoalRequestError),
     #[error(transparent)]
     Start(#[from] StartError),
     #[error(transparent)]
@@ -81,12 +114,12 @@ pub struct HostedStation {
 impl HostedStation {
     /// Starts both and waits until the daemon's loop runs.
     pub fn start(config: HostedConfig) -> Result<HostedStation, HostError> {
-        let mut spec =
-            StationSpec::new(&config.instance, config.model.clone(), config.world.clone());
-        spec.backend = HostedBackend::Simulator(config.backend.to_string());
-        spec.rate_hz = Some(config.rate_hz);
-        spec.wait = config.wait;
-        spec.rt = config.rt;
+        let setup = config.setup;
+        let mut spec = StationSpec::new(&config.instance, setup.model.clone(), setup.world.clone());
+        spec.backend = HostedBackend::Simulator(setup.backend.to_string());
+        spec.rate_hz = Some(setup.rate_hz);
+        spec.wait = setup.wait;
+        spec.rt = setup.rt;
         spec.out_dir = Some(config.out_dir);
         spec.ready_limit = READY_LIMIT;
         let station = inchworm_hosting::HostedStation::start(spec)?;
@@ -100,8 +133,8 @@ impl HostedStation {
         Ok(HostedStation {
             station,
             link,
-            model: config.model.clone(),
-            world: config.world.clone(),
+            model: setup.model.clone(),
+            world: setup.world.clone(),
         })
     }
 

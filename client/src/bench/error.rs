@@ -42,11 +42,7 @@ pub enum BenchError {
         source: hdrhistogram::errors::AdditionError,
     },
     #[error(transparent)]
-    TooFewBases(#[from] crate::hosted_station::TooFewBases),
-    #[error(transparent)]
     Host(#[from] HostError),
-    #[error(transparent)]
-    Goal(#[from] inchworm_protocol::GoalRequestError),
     #[error(transparent)]
     Link(#[from] LinkError),
     #[error("the fallback demo walk's step to {base} failed: {reason}")]

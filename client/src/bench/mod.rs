@@ -22,6 +22,7 @@ mod workload;
 
 pub use error::BenchError;
 
+use crate::hosted_station::{hosted_instance, HostedArgs, HostedSetup};
 use bare_pubsub::BarePubSubRun;
 use baseline_loop::BareLoopRun;
 use clap::Args;
@@ -83,12 +84,9 @@ pub struct BenchArgs {
     /// The global --instance: prefix of every service [default: bench-<process id>].
     #[arg(skip)]
     pub instance: Option<String>,
-    /// `--arm` and `--world`; the walk uses the world's first three bases.
+    /// The arm, the world and the simulator the daemon drives in every phase.
     #[command(flatten)]
-    setup: inchworm_cli_args::SetupArgs,
-    /// The simulator the daemon drives in every phase.
-    #[command(flatten)]
-    backend: inchworm_sim::SimulatorArg,
+    hosted: HostedArgs,
     /// SCHED_FIFO priority of the loop threads (daemon loop, bare loop, bare pinger); 0: none.
     #[arg(long, default_value_t = 80, value_name = "N")]
     rt_priority: i32,
@@ -136,11 +134,8 @@ fn progress(line: &str) {
 /// Runs the benchmark; returns the process exit code.
 pub fn run(args: &BenchArgs) -> Result<i32, BenchError> {
     args.validate()?;
-    let (model, world) = args.setup.load()?;
-    let instance = args
-        .instance
-        .clone()
-        .unwrap_or_else(|| format!("bench-{}", std::process::id()));
+    let (model, world) = args.hosted.setup.load()?;
+    let instance = hosted_instance(&args.instance, "bench");
     std::fs::create_dir_all(&args.out).map_err(|source| BenchError::CreateOut {
         path: args.out.clone(),
         source,
@@ -148,7 +143,7 @@ pub fn run(args: &BenchArgs) -> Result<i32, BenchError> {
     let setup = RunSetup {
         model: &model,
         world: &world,
-        backend: &args.backend.name,
+        backend: &args.hosted.backend.name,
         rt: args.rt(),
         runs_dir: args.out.join("runs"),
     };
@@ -186,13 +181,15 @@ impl RunSetup<'_> {
     ) -> WorkloadSpec<'s> {
         WorkloadSpec {
             instance,
-            model: self.model,
-            world: self.world,
-            backend: self.backend,
-            rate_hz,
-            wait,
+            setup: HostedSetup {
+                model: self.model,
+                world: self.world,
+                backend: self.backend,
+                rate_hz,
+                wait,
+                rt: self.rt,
+            },
             duration: secs(seconds),
-            rt: self.rt,
             out_dir: self.runs_dir.join(label),
         }
     }
@@ -425,7 +422,7 @@ fn bench_report(
     };
     BenchReport {
         instance,
-        backend: args.backend.name.clone(),
+        backend: args.hosted.backend.name.clone(),
         rate_hz: args.rate,
         duration_s: args.duration,
         realtime: format!(

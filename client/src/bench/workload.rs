@@ -7,14 +7,14 @@
 use super::baseline_loop::{latency_histogram, DeadlineCount};
 use super::error::BenchError;
 use crate::daemon_link::LinkError;
-use crate::hosted_station::{check_three_bases, HostedConfig, HostedStation};
+use crate::hosted_station::{
+    check_three_bases, HostError, HostedConfig, HostedSetup, HostedStation,
+};
 use hdrhistogram::Histogram;
 use inchworm_daemon::records::latency::{Figure, LatencyHistograms};
-use inchworm_daemon::rt::rt_settings::RtRequest;
 use inchworm_daemon::DaemonReport;
-use inchworm_kinematics::{ArmModel, World};
+use inchworm_kinematics::World;
 use inchworm_protocol::{Command, OutcomeCode};
-use inchworm_sim::WaitMode;
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
 
@@ -41,15 +41,10 @@ impl WalkKind {
 
 /// One workload run to do.
 pub struct WorkloadSpec<'a> {
+    /// The instance the run's stations are named after (`<instance>-s<n>`).
     pub instance: &'a str,
-    pub model: &'a ArmModel,
-    pub world: &'a World,
-    /// The simulator's name in `inchworm_sim::SIMULATORS`.
-    pub backend: &'a str,
-    pub rate_hz: f64,
-    pub wait: WaitMode,
+    pub setup: HostedSetup<'a>,
     pub duration: Duration,
-    pub rt: RtRequest,
     /// Where the daemon writes its own telemetry and histograms.
     pub out_dir: PathBuf,
 }
@@ -118,7 +113,7 @@ impl Tally {
 /// Runs the walking workload for `spec.duration`, but at least until the first step has
 /// succeeded (plus start-up and the final hold).
 pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, BenchError> {
-    check_three_bases(spec.world, "bench")?;
+    check_three_bases(spec.setup.world, "bench")?;
     let mut tally = Tally {
         histograms: FigureHistograms::new(),
         deadlines: DeadlineCount::default(),
@@ -134,12 +129,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, BenchError> {
         };
         HostedStation::start(HostedConfig {
             instance,
-            model: spec.model,
-            world: spec.world,
-            backend: spec.backend,
-            rate_hz: spec.rate_hz,
-            wait: spec.wait,
-            rt: spec.rt,
+            setup: spec.setup,
             out_dir: inchworm_daemon::OutDir::Exactly(out_dir),
         })
     };
@@ -157,7 +147,7 @@ pub fn run(spec: &WorkloadSpec) -> Result<WorkloadRun, BenchError> {
         } else {
             deadline
         };
-        match drive_one_step(&mut station, spec.world, walk, step_no, step_deadline) {
+        match drive_one_step(&mut station, spec.setup.world, walk, step_no, step_deadline) {
             Ok(StepOutcome::Succeeded) => {
                 steps_succeeded += 1;
                 step_no += 1;
@@ -218,7 +208,8 @@ fn drive_one_step(
     if Instant::now() >= deadline {
         return Ok(StepOutcome::TimeUp);
     }
-    let response = link.call(&Command::step(base)?, Duration::from_secs(5))?;
+    let step = Command::step(base).map_err(HostError::from)?;
+    let response = link.call(&step, Duration::from_secs(5))?;
     if !response.is_accepted() {
         return Ok(StepOutcome::Refused {
             base: base.clone(),
