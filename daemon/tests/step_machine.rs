@@ -23,6 +23,17 @@ struct Run {
     ticks: u64,
 }
 
+/// The goal ended once, and succeeded.
+fn assert_one_success(ends: &[GoalEnd]) {
+    assert_eq!(ends.len(), 1);
+    assert_eq!(
+        ends[0].outcome,
+        OutcomeCode::Succeeded,
+        "{:?}",
+        ends[0].abort
+    );
+}
+
 /// Runs a walk to `targets` with the backend seeing `sim_world`; stops at `stop_at` if given.
 fn run_walk(targets: &[usize], sim_world: &World, stop_at: Option<u64>) -> Run {
     run_walk_stopping(targets, sim_world, stop_at, None)
@@ -110,13 +121,7 @@ fn run_walk_stopping(
 fn a_two_step_walk_succeeds_and_ends_in_double_support_on_the_third_base() {
     let world = World::preset("default").unwrap();
     let run = run_walk(&[1, 2], &world, None);
-    assert_eq!(run.ends.len(), 1);
-    assert_eq!(
-        run.ends[0].outcome,
-        OutcomeCode::Succeeded,
-        "{:?}",
-        run.ends[0].abort
-    );
+    assert_one_success(&run.ends);
     assert_eq!(run.ends[0].goal_id, 7);
     assert_eq!(run.final_latched, [true, true]);
     assert_eq!(run.final_stance.support_base, 2);
@@ -162,13 +167,7 @@ proptest! {
 fn a_stop_in_double_support_completes_that_step() {
     let world = World::preset("default").unwrap();
     let last = run_walk_stopping(&[1], &world, None, Some(PhaseCode::DoubleSupport));
-    assert_eq!(last.ends.len(), 1);
-    assert_eq!(
-        last.ends[0].outcome,
-        OutcomeCode::Succeeded,
-        "{:?}",
-        last.ends[0].abort
-    );
+    assert_one_success(&last.ends);
     assert_eq!(last.final_latched, [true, true]);
 
     let first_of_two = run_walk_stopping(&[1, 2], &world, None, Some(PhaseCode::DoubleSupport));
@@ -317,13 +316,7 @@ fn late_feedback_holds_the_setpoint_and_the_step_resumes() {
         run.stall_from.is_some() && held_at.is_some(),
         "the stall happened"
     );
-    assert_eq!(run.ends.len(), 1);
-    assert_eq!(
-        run.ends[0].outcome,
-        OutcomeCode::Succeeded,
-        "{:?}",
-        run.ends[0].abort
-    );
+    assert_one_success(&run.ends);
 }
 
 /// A step slowed for a heavy payload, its feedback late mid-transfer: the setpoint is
@@ -405,13 +398,7 @@ fn late_feedback_on_a_heavy_step_slows_within_the_hold_share() {
         came_to_rest,
         "the setpoint came to rest while feedback was late"
     );
-    assert_eq!(run.ends.len(), 1);
-    assert_eq!(
-        run.ends[0].outcome,
-        OutcomeCode::Succeeded,
-        "{:?}",
-        run.ends[0].abort
-    );
+    assert_one_success(&run.ends);
 }
 
 /// A fault hold mid-transfer (the arm lagging its setpoint): the setpoint starts from the

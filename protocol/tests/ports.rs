@@ -347,16 +347,11 @@ fn an_instance_name_too_long_for_iceoryx2_is_refused_with_the_name() {
 }
 
 fn feedback() -> Feedback {
+    // Every other field as empty() has it: zero clocks, joints at zero.
     Feedback {
         magnet_on: [1, 0],
         latched: [1, 0],
         latched_base: [0, -1],
-        seq: 0,
-        setpoint_sent_ns: 0,
-        received_ns: 0,
-        sent_ns: 0,
-        q: [0.0; JOINTS],
-        qd: [0.0; JOINTS],
         ..Feedback::empty()
     }
 }

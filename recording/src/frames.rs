@@ -142,17 +142,14 @@ mod tests {
         let root = Pose::translation(0.5, -0.25, 1.0)
             * nalgebra::UnitQuaternion::from_euler_angles(0.3, 0.2, -0.4);
         let far = root * Chain::new(&model, ArmEnd::End0).fk(&JointVector::from(q));
-        let r = root.rotation;
+        let (end_position, end0_orientation) = Tick::end_fields(&root, &far);
         let tick = Tick {
             wall_ns: 0,
             t_s: 0.0,
             q_set: q,
             q_measured: q,
-            end_position: [
-                root.translation.vector.into(),
-                far.translation.vector.into(),
-            ],
-            end0_orientation: [r.w, r.i, r.j, r.k],
+            end_position,
+            end0_orientation,
             ..Tick::sample(1, PhaseCode::Idle)
         };
         let frames = ArmFrames::new(&model);

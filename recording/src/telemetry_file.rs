@@ -94,6 +94,19 @@ impl Tick {
 }
 
 impl Tick {
+    /// The record's `end_position` and `end0_orientation` from DH frame 0 and end 1's
+    /// frame in the world: the inverse of [`Tick::frame0`].
+    pub fn end_fields(frame0: &Pose, end1: &Pose) -> ([[f64; 3]; 2], [f64; 4]) {
+        let r = frame0.rotation;
+        (
+            [
+                frame0.translation.vector.into(),
+                end1.translation.vector.into(),
+            ],
+            [r.w, r.i, r.j, r.k],
+        )
+    }
+
     /// DH frame 0 in the world: the record's end-0 position and (w, x, y, z) orientation.
     pub fn frame0(&self) -> Pose {
         let [x, y, z] = self.end_position[0];

@@ -203,8 +203,7 @@ mod tests {
         s.backend_alive = 0;
         s.feedback_age_ms = 700;
         let d = daemon_status("i", Seen::Live(&s), None);
-        assert_eq!(d.level, Level::Error as u8);
-        assert!(d.message.contains("700 ms"), "{}", d.message);
+        assert_error_saying(&d, "700 ms");
 
         let d = daemon_status("i", Seen::Live(&live()), Some("another arm"));
         assert_eq!(
@@ -213,41 +212,30 @@ mod tests {
         );
     }
 
+    /// `d` is an error whose message says `words`.
+    fn assert_error_saying(d: &DiagnosticStatus, words: &str) {
+        assert_eq!(d.level, Level::Error as u8, "{}", d.message);
+        assert!(d.message.contains(words), "{}", d.message);
+    }
+
     #[test]
     fn a_silent_or_absent_daemon_is_an_error_naming_the_instance() {
         let s = live();
-        let d = daemon_status(
-            "arm7",
-            Seen::Silent {
-                last: &s,
-                silent_s: 2.5,
-            },
-            None,
-        );
-        assert_eq!(d.level, Level::Error as u8);
-        assert!(
-            d.message.contains("`arm7` is gone: no status for 2.5 s"),
-            "{}",
-            d.message
-        );
+        let silent = Seen::Silent {
+            last: &s,
+            silent_s: 2.5,
+        };
+        let d = daemon_status("arm7", silent, None);
+        assert_error_saying(&d, "`arm7` is gone: no status for 2.5 s");
         assert!(!d.values.is_empty());
-        let d = daemon_status(
-            "arm7",
-            Seen::Stalled {
-                last: &s,
-                stalled_s: 1.5,
-            },
-            None,
-        );
-        assert_eq!(d.level, Level::Error as u8);
-        assert!(
-            d.message.contains("loop has not ticked for 1.5 s"),
-            "{}",
-            d.message
-        );
+        let stalled = Seen::Stalled {
+            last: &s,
+            stalled_s: 1.5,
+        };
+        let d = daemon_status("arm7", stalled, None);
+        assert_error_saying(&d, "loop has not ticked for 1.5 s");
         let d = daemon_status("arm7", Seen::Never { waited_s: 1.0 }, None);
-        assert_eq!(d.level, Level::Error as u8);
-        assert!(d.message.contains("--instance arm7"), "{}", d.message);
+        assert_error_saying(&d, "--instance arm7");
         assert!(d.values.is_empty());
     }
 }

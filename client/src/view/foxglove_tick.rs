@@ -35,7 +35,7 @@ pub fn tick_of(
     let frame0 = root_from_support(model, world, support, base, s.support_roll, &s.q_measured)
         .ok_or(no_base)?;
     let frame7 = frame0 * Chain::new(model, ArmEnd::End0).fk(&JointVector::from(s.q_measured));
-    let r = frame0.rotation;
+    let (end_position, end0_orientation) = Tick::end_fields(&frame0, &frame7);
     let rate = if s.rate_hz > 0.0 { s.rate_hz } else { 1000.0 };
     Ok(Tick {
         tick: s.tick,
@@ -48,11 +48,8 @@ pub fn tick_of(
         q_measured: s.q_measured,
         qd_measured: None,
         effort: None,
-        end_position: [
-            frame0.translation.vector.into(),
-            frame7.translation.vector.into(),
-        ],
-        end0_orientation: [r.w, r.i, r.j, r.k],
+        end_position,
+        end0_orientation,
         magnet_on: s.magnet_on.map(|m| m != 0),
         latched: s.latched.map(|l| l != 0),
         fault: s.fault().unwrap_or(DaemonFault::None),
