@@ -212,19 +212,7 @@ fn summary() {
         &s.cases,
         5,
     );
-    // Outside the timing: every branch checked again by the full FK, and
-    // the generating configuration looked for among the branches.
-    let (mut verified, mut generating) = (0, 0);
-    for c in &s.cases {
-        if let Ok(found) = solve_closed_form(&s.chain, limits, &c.target, LockedJoint::Base(c.q[0]))
-        {
-            verified += usize::from(found.as_slice().iter().all(|q| {
-                let (p, r) = residuals(&s.chain, q, &c.target);
-                p < 1e-9 && r < 1e-9
-            }));
-            generating += usize::from(found.as_slice().iter().any(|q| same_angles(q, &c.q)));
-        }
-    }
+    let (verified, generating) = verify_closed_form(&s);
     let mut all = measure(
         |c| solve_closed_form(&s.chain, limits, &c.target, LockedJoint::Base(c.q[0])).is_ok(),
         &s.cases,
@@ -270,6 +258,41 @@ fn summary() {
         &s.cases,
         2000,
     );
+    print_summary(
+        &[
+            ("closed form, all branches", &all),
+            ("closed form, nearest branch", &nearest),
+            ("numeric DLS (start q +- 0.1)", &numeric),
+            ("k JacobianIkSolver (same start)", &k),
+            ("FK", &fk),
+            ("quintic eval (7 joints)", &quintic),
+        ],
+        &k,
+        verified,
+        generating,
+    );
+}
+
+/// Outside the timing: every closed-form branch checked again by the full FK (the poses
+/// whose branches all pass), and the generating configuration looked for among the
+/// branches (the poses where it is found).
+fn verify_closed_form(s: &Setup) -> (usize, usize) {
+    let (mut verified, mut generating) = (0, 0);
+    for c in &s.cases {
+        let locked = LockedJoint::Base(c.q[0]);
+        if let Ok(found) = solve_closed_form(&s.chain, &s.model.limits, &c.target, locked) {
+            verified += usize::from(found.as_slice().iter().all(|q| {
+                let (p, r) = residuals(&s.chain, q, &c.target);
+                p < 1e-9 && r < 1e-9
+            }));
+            generating += usize::from(found.as_slice().iter().any(|q| same_angles(q, &c.q)));
+        }
+    }
+    (verified, generating)
+}
+
+/// The summary table: each method's figures and its ratio against k's.
+fn print_summary(rows: &[(&str, &Figures)], k: &Figures, verified: usize, generating: usize) {
     println!(
         "\nsummary over {POSES} seeded reachable poses (default arm, End0 chain, joint 1 locked);\n\
          ns per call at the 10th and 50th percentile of the rounds over all poses:"
@@ -278,14 +301,7 @@ fn summary() {
         "{:<34} {:>10} {:>10} {:>16} {:>10}",
         "method", "p10 ns", "p50 ns", "k p50 / ours p50", "success"
     );
-    for (name, figures) in [
-        ("closed form, all branches", &all),
-        ("closed form, nearest branch", &nearest),
-        ("numeric DLS (start q +- 0.1)", &numeric),
-        ("k JacobianIkSolver (same start)", &k),
-        ("FK", &fk),
-        ("quintic eval (7 joints)", &quintic),
-    ] {
+    for &(name, figures) in rows {
         println!(
             "{name:<34} {:>10.1} {:>10.1} {:>16.1} {:>9.1}%",
             figures.p10,
