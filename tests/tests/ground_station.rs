@@ -120,6 +120,26 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     let s = arm.local_status();
     assert_eq!(s["support_base"], b2);
 
+    // The live view on the ground: its status stream carries the daemon's ticks.
+    let view_args = arm.ground_args("monitor", &["view", "--port", "0"]);
+    let view_args: Vec<&str> = view_args.iter().map(String::as_str).collect();
+    let mut view = arm
+        .hosts
+        .spawn_on_ground("ground view", inchworm_tests::armctl(), &view_args);
+    let url = inchworm_tests::live_view::printed_url(&mut view, "http://");
+    let script = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("python/sse_events.py");
+    let events = arm.hosts.run_on_ground(
+        std::path::Path::new("python3"),
+        &[script.to_str().unwrap(), &format!("{url}status"), "20"],
+        Duration::from_secs(60),
+    );
+    drop(view);
+    assert!(events.status.success(), "{}", text(&events.stderr));
+    let events: Vec<Value> = serde_json::from_slice(&events.stdout).unwrap();
+    let ticks: Vec<u64> = events.iter().map(|e| e["tick"].as_u64().unwrap()).collect();
+    assert!(ticks.windows(2).all(|w| w[0] < w[1]), "{ticks:?}");
+    assert!(ticks[19] <= arm.local_status()["tick"].as_u64().unwrap());
+
     // A silent daemon (SIGSTOP): the ground shows its last status as stale, never as now.
     let armd = arm.armd.as_ref().unwrap();
     armd.signal(libc::SIGSTOP);
