@@ -24,7 +24,12 @@ pub fn probe() -> &'static Path {
 pub const PORT: u16 = 7447;
 
 fn ip(args: &[&str]) -> Result<(), String> {
-    let out = Command::new("ip")
+    static IP: OnceLock<Option<PathBuf>> = OnceLock::new();
+    let program = IP
+        .get_or_init(|| crate::debian_tool::find_or_install("ip", "iproute2"))
+        .as_ref()
+        .ok_or("no `ip` (Debian's iproute2) and no apt-get to install it")?;
+    let out = Command::new(program)
         .args(args)
         .stdin(Stdio::null())
         .output()
@@ -261,6 +266,7 @@ impl Drop for ArmHost {
 
 /// Test certificates from `deploy/make-test-certs.sh`, for a gateway at `address`.
 pub fn make_certs(dir: &Path, address: &str) {
+    crate::debian_tool::debian_tool("openssl", "openssl");
     let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/make-test-certs.sh");
     let out = run(
         Path::new("sh"),
