@@ -3,14 +3,15 @@
 use crate::keys::{KeyError, Keys};
 use crate::roles::{role_list, Role};
 use crate::wire::{
-    encode, unix_now_ns, CommandReply, CommandRequest, GatewayFailure, StatusEnvelope, WireError,
+    encode, unix_now_ns, CommandReply, CommandRequest, EventMessage, GatewayFailure,
+    StatusEnvelope, WireError,
 };
 use crate::zenoh_config::{ground_config, ConfigError, Security};
 use crossbeam::channel::{unbounded, RecvTimeoutError};
 use inchworm_protocol::{Command, CommandResponse};
 use std::time::{Duration, Instant};
 use thiserror::Error;
-use zenoh::handlers::{RingChannel, RingChannelHandler};
+use zenoh::handlers::{FifoChannelHandler, RingChannel, RingChannelHandler};
 use zenoh::pubsub::Subscriber;
 use zenoh::sample::Sample;
 use zenoh::Wait;
@@ -139,6 +140,23 @@ impl GroundLink {
         &self.locator
     }
 
+    /// Follows the daemon's events (goal finished, latched, unlatched, fault) from now on.
+    pub fn watch_events(&self) -> Result<EventWatch, GroundError> {
+        let events = self
+            .session
+            .declare_subscriber(self.keys.events())
+            .wait()
+            .map_err(|source| GroundError::Subscribe {
+                locator: self.locator.clone(),
+                key: self.keys.events(),
+                source,
+            })?;
+        Ok(EventWatch {
+            locator: self.locator.clone(),
+            events,
+        })
+    }
+
     /// The newest envelope taken so far, without taking more.
     pub fn newest(&self) -> Option<&Received> {
         self.newest.as_ref()
@@ -227,6 +245,27 @@ impl GroundLink {
                 locator: self.locator.clone(),
                 failure,
             }),
+        }
+    }
+}
+
+/// The daemon's events as they come, in order (a queue: none is dropped on the ground).
+pub struct EventWatch {
+    locator: String,
+    events: Subscriber<FifoChannelHandler<Sample>>,
+}
+
+impl EventWatch {
+    /// The next event that has arrived, if any.
+    pub fn try_next(&self) -> Result<Option<EventMessage>, GroundError> {
+        match self.events.try_recv() {
+            Ok(Some(sample)) => EventMessage::decode(&sample.payload().to_bytes())
+                .map(Some)
+                .map_err(|source| GroundError::Wire {
+                    locator: self.locator.clone(),
+                    source,
+                }),
+            _ => Ok(None),
         }
     }
 }

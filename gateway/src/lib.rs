@@ -13,7 +13,7 @@ pub mod wire;
 pub mod zenoh_config;
 
 pub use bridge::HEARTBEAT;
-pub use ground::{GroundError, GroundLink, Received};
+pub use ground::{EventWatch, GroundError, GroundLink, Received};
 pub use keys::Keys;
 pub use roles::{Role, Roles};
 pub use wire::StatusEnvelope;

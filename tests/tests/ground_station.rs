@@ -6,6 +6,7 @@ use inchworm_kinematics::World;
 use inchworm_tests::ground::{make_certs, probe, ArmHost};
 use inchworm_tests::{text, Running};
 use serde_json::Value;
+use std::io::{BufRead, BufReader};
 use std::time::{Duration, Instant};
 
 const GOAL_LIMIT: Duration = Duration::from_secs(240);
@@ -99,8 +100,44 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     let stopped = arm.wait_local(Duration::from_secs(30), |s| s["goal"]["active"] == false);
     assert_eq!(stopped["last_goal"]["outcome"], "aborted");
 
-    // The walk from the ground succeeds, with the same output as the local walk.
+    // The walk from the ground succeeds, with the same output as the local walk; a
+    // monitor on the ground hears its events.
+    let monitor = arm.certs.path().join("monitor");
+    let mut events = arm.hosts.spawn_on_ground(
+        "events",
+        probe(),
+        &[
+            "events",
+            "--instance",
+            &arm.instance,
+            "--connect",
+            &arm.locator,
+            "--tls-dir",
+            monitor.to_str().unwrap(),
+            "--seconds",
+            "240",
+            "--until",
+            "goal_finished",
+        ],
+    );
+    let mut ready = String::new();
+    BufReader::new(events.child.as_mut().unwrap().stderr.as_mut().unwrap())
+        .read_line(&mut ready)
+        .unwrap();
+    assert!(ready.contains("watching events"), "{ready}");
+    // A step releases the free end first if it is latched (as after a step), then
+    // latches it on the new base.
+    let both_latched = arm.local_status()["latched"] == serde_json::json!([true, true]);
     let ground_walk = arm.ground("operator", &["walk", b1], GOAL_LIMIT);
+    let (status, out, err) = events.wait_with_output(Duration::from_secs(60));
+    assert!(status.success(), "events: {err}");
+    let names: Vec<String> = serde_json::from_str(out.trim()).unwrap();
+    let expected: &[&str] = if both_latched {
+        &["unlatched", "latched", "goal_finished"]
+    } else {
+        &["latched", "goal_finished"]
+    };
+    assert_eq!(names, expected, "events heard on the ground");
     assert!(
         ground_walk.status.success(),
         "ground walk\nstdout:\n{}\nstderr:\n{}",

@@ -45,6 +45,19 @@ enum What {
         #[arg(long)]
         plaintext: bool,
     },
+    /// On the ground, through armgw: the daemon's events for a while, as one JSON list
+    /// of names.
+    Events {
+        #[command(flatten)]
+        watch: Watch,
+        #[arg(long)]
+        connect: String,
+        #[arg(long)]
+        tls_dir: PathBuf,
+        /// Stop at the first event of this name (or after --seconds).
+        #[arg(long)]
+        until: Option<String>,
+    },
     /// Forward connections on LISTEN to TO, holding back the bytes from TO by
     /// --delay-ms (the other way is not delayed).
     Relay {
@@ -99,6 +112,14 @@ fn main() {
                 .and_then(|security| watch_ground(watch, connect, &security))
                 .map(|ages| summary("ground", ages))
         }
+        What::Events {
+            watch,
+            connect,
+            tls_dir,
+            until,
+        } => TlsFiles::in_dir(tls_dir)
+            .map_err(ProbeError::from)
+            .and_then(|tls| watch_events(watch, connect, &Security::Tls(tls), until.as_deref())),
         What::Relay {
             listen,
             to,
@@ -144,6 +165,32 @@ fn watch_local(watch: &Watch) -> Result<Vec<u64>, ProbeError> {
 fn watch_ground(watch: &Watch, locator: &str, security: &Security) -> Result<Vec<u64>, ProbeError> {
     let mut link = GroundLink::connect(locator, &watch.instance, security)?;
     ages(watch, || Ok(link.poll()?.and_then(|r| r.envelope.status)))
+}
+
+fn watch_events(
+    watch: &Watch,
+    locator: &str,
+    security: &Security,
+    until: Option<&str>,
+) -> Result<serde_json::Value, ProbeError> {
+    let link = GroundLink::connect(locator, &watch.instance, security)?;
+    let events = link.watch_events()?;
+    // Ready: the test starts what makes the events once it reads this.
+    eprintln!("armgw-probe: watching events");
+    let limit = Duration::from_secs_f64(watch.seconds);
+    let start = Instant::now();
+    let mut names = Vec::new();
+    'watch: while start.elapsed() < limit {
+        while let Some(e) = events.try_next()? {
+            let last = until == Some(e.event.as_str());
+            names.push(e.event);
+            if last {
+                break 'watch;
+            }
+        }
+        std::thread::sleep(POLL);
+    }
+    Ok(serde_json::json!(names))
 }
 
 fn summary(side: &str, mut ages: Vec<u64>) -> serde_json::Value {
