@@ -4,22 +4,12 @@
 //! made, and then the link-cut test cannot run and fails saying so).
 use inchworm_kinematics::World;
 use inchworm_tests::ground::{make_certs, probe, ArmHost};
-use inchworm_tests::{text, Running};
+use inchworm_tests::{stdout_json, text, Running};
 use serde_json::Value;
 use std::io::{BufRead, BufReader};
 use std::time::{Duration, Instant};
 
 const GOAL_LIMIT: Duration = Duration::from_secs(240);
-
-fn json(out: &std::process::Output) -> Value {
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "not JSON ({e})\nstdout:\n{}\nstderr:\n{}",
-            text(&out.stdout),
-            text(&out.stderr)
-        )
-    })
-}
 
 /// A goal's text line with the base names and the seconds taken out.
 fn shape(line: &str, bases: &[&str]) -> String {
@@ -46,7 +36,7 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     // The status on the ground is the daemon's, current.
     let out = arm.ground("operator", &["status", "--json"], Duration::from_secs(30));
     assert!(out.status.success(), "ground status: {}", text(&out.stderr));
-    let ground = json(&out);
+    let ground = stdout_json(&out);
     let local = arm.local_status();
     for key in [
         "phase",
@@ -185,7 +175,7 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
     let silent_text = arm.ground("monitor", &["status"], Duration::from_secs(30));
     armd.signal(libc::SIGCONT);
     assert!(silent.status.success(), "{}", text(&silent.stderr));
-    let silent = json(&silent);
+    let silent = stdout_json(&silent);
     assert_eq!(silent["stale"], true, "{silent}");
     assert!(silent["age_s"].as_f64().unwrap() > 1.0, "{silent}");
     assert!(
@@ -194,7 +184,7 @@ fn from_the_ground_status_walk_roles_stop_and_identity() {
         text(&silent_text.stdout)
     );
     let back = arm.wait_local(Duration::from_secs(30), |s| s["phase"] == "idle");
-    let fresh = json(&arm.ground("monitor", &["status", "--json"], Duration::from_secs(30)));
+    let fresh = stdout_json(&arm.ground("monitor", &["status", "--json"], Duration::from_secs(30)));
     assert_eq!(fresh["stale"], false, "{fresh}");
     assert!(fresh["tick"].as_u64() >= back["tick"].as_u64(), "{fresh}");
 
@@ -302,7 +292,7 @@ fn a_link_cut_mid_step_leaves_the_step_to_the_arm_and_the_client_reports_loss_th
     assert!(status.success(), "stdout {out}\nstderr {err}");
     let after = arm.ground("monitor", &["status", "--json"], Duration::from_secs(30));
     assert!(after.status.success(), "{}", text(&after.stderr));
-    let after = json(&after);
+    let after = stdout_json(&after);
     assert_eq!(after["last_goal"]["id"], goal);
     assert_eq!(after["last_goal"]["outcome"], "succeeded");
     assert_eq!(after["stale"], false);

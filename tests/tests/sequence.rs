@@ -12,7 +12,7 @@
 //! setpoint jump).
 use inchworm_kinematics::{ArmModel, World};
 use inchworm_tests::walk_invariants::assert_walk_invariants;
-use inchworm_tests::{armctl, latest_run, text, Running, Station, Telemetry};
+use inchworm_tests::{armctl, latest_run, stdout_json, text, Running, Station, Telemetry};
 use serde_json::Value;
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -49,16 +49,6 @@ fn remove_records(station: &Station) {
             inchworm_protocol::default_location().join(format!("{}.{kind}.json", station.instance)),
         );
     }
-}
-
-fn json_of(out: &std::process::Output) -> Value {
-    serde_json::from_slice(&out.stdout).unwrap_or_else(|e| {
-        panic!(
-            "no JSON ({e}): stdout:\n{}\nstderr:\n{}",
-            text(&out.stdout),
-            text(&out.stderr)
-        )
-    })
 }
 
 fn path_str(p: &Path) -> &str {
@@ -108,7 +98,7 @@ fn check_refuses_a_sequence_whose_step_cannot_be_done_and_nothing_moves() {
     let before = station.status();
     let check = station.armctl(&["sequence", "check", path_str(&bad), "--json"], LONG);
     assert!(!check.status.success(), "the check passed");
-    let answer = json_of(&check);
+    let answer = stdout_json(&check);
     println!("check: {answer}");
     assert_eq!(answer["accepted"], false, "{answer}");
     assert_eq!(answer["entry"], 2, "{answer}");
@@ -123,7 +113,7 @@ fn check_refuses_a_sequence_whose_step_cannot_be_done_and_nothing_moves() {
     // `run` refuses it the same way before the daemon sees it.
     let run = station.armctl(&["sequence", "run", path_str(&bad), "--json"], LONG);
     assert!(!run.status.success());
-    assert_eq!(json_of(&run)["entry"], 2);
+    assert_eq!(stdout_json(&run)["entry"], 2);
 
     // A wrong file names its line.
     let typo = write_sequence(
@@ -204,7 +194,7 @@ fn a_sequence_goes_on_without_its_client_holds_at_its_checkpoint_and_proceeds() 
     // Nothing to proceed from any more.
     let again = station.armctl(&["proceed", "--json"], LONG);
     assert!(!again.status.success());
-    assert_eq!(json_of(&again)["cause"], "not-at-checkpoint");
+    assert_eq!(stdout_json(&again)["cause"], "not-at-checkpoint");
     let (t, _) = finish(&mut station);
     println!("{} telemetry rows", t.len());
 }
@@ -222,7 +212,7 @@ fn a_stop_mid_sequence_ends_it_with_one_outcome_naming_the_entry() {
         &["sequence", "run", path_str(&file), "--no-wait", "--json"],
         LONG,
     );
-    let accepted = json_of(&run);
+    let accepted = stdout_json(&run);
     assert_eq!(accepted["accepted"], true, "{accepted}");
     let id = accepted["sequence_id"].as_u64().unwrap();
     station.wait_status(LONG, |s| {
@@ -266,7 +256,7 @@ fn a_restarted_daemon_says_the_sequence_was_interrupted_and_moves_nothing() {
         &["sequence", "run", path_str(&file), "--no-wait", "--json"],
         LONG,
     );
-    assert_eq!(json_of(&run)["accepted"], true);
+    assert_eq!(stdout_json(&run)["accepted"], true);
     let held = station.wait_status(LONG, |s| s["sequence"]["state"] == "at-checkpoint");
     assert!(sequence_record(&station).exists());
     let armd = station.armd.take().unwrap();
@@ -322,7 +312,7 @@ fn a_daemon_told_to_exit_mid_sequence_leaves_it_interrupted_for_the_next() {
         &["sequence", "run", path_str(&file), "--no-wait", "--json"],
         LONG,
     );
-    assert_eq!(json_of(&run)["accepted"], true);
+    assert_eq!(stdout_json(&run)["accepted"], true);
     // SIGTERM while the first step moves: its goal ends `shutdown`, and so does the
     // sequence, but the record keeps it under way.
     station.wait_status(LONG, |s| s["phase"] == "transfer");
