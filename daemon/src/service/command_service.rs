@@ -92,7 +92,9 @@ pub fn run(
     service.take_sequence_record();
     let mut systemd = Notifier::from_env(config.rate_hz);
     let mut stopping_told = false;
-    let mut last_status = Instant::now() - STATUS_PERIOD;
+    // Statuses go out on a 10 ms grid, not 10 ms after the last one: this thread wakes
+    // every 2 ms at most, so "10 ms since the last" came out at 12 to 16 ms (62 a second).
+    let mut next_status = Instant::now();
     while !handoff.loop_finished.load(Ordering::Acquire) {
         let _ = server.wait_for_requests(Duration::from_millis(2));
         service.refresh();
@@ -115,13 +117,18 @@ pub fn run(
         if service.output_fault_is_new() {
             let _ = notifier.notify(DaemonEvent::Fault);
         }
-        if last_status.elapsed() >= STATUS_PERIOD {
+        let now = Instant::now();
+        if now >= next_status {
             if let Some(status) = service.status() {
                 if status_pub.send(&status).is_ok() {
                     let _ = notifier.notify(DaemonEvent::StatusUpdated);
                 }
             }
-            last_status = Instant::now();
+            next_status += STATUS_PERIOD;
+            // After a stall, one status now and the grid from here: no burst to catch up.
+            if next_status <= now {
+                next_status = now + STATUS_PERIOD;
+            }
         }
     }
     // Last words: a plan under way is refused, then the final status and any events
