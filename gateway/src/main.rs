@@ -28,18 +28,11 @@ struct Args {
     #[arg(long)]
     plaintext: bool,
     /// The role of every peer over --plaintext.
-    #[arg(long, default_value = "monitor", value_parser = parse_role, requires = "plaintext")]
+    #[arg(long, value_enum, default_value_t = Role::Monitor, requires = "plaintext")]
     plaintext_role: Role,
     /// Show zenoh's and iceoryx2's own logs.
     #[arg(long)]
     verbose: bool,
-}
-
-fn parse_role(text: &str) -> Result<Role, String> {
-    Role::ALL
-        .into_iter()
-        .find(|r| r.name() == text)
-        .ok_or_else(|| format!("`{text}` is not a role: monitor, operator or safety"))
 }
 
 #[derive(Debug, thiserror::Error)]

@@ -445,26 +445,7 @@ impl ArmHost {
         limit: Duration,
         done: impl Fn(&serde_json::Value) -> bool,
     ) -> serde_json::Value {
-        let start = Instant::now();
-        loop {
-            let s = self.local_status();
-            if done(&s) {
-                return s;
-            }
-            if client.has_exited() {
-                let name = client.name.clone();
-                let ended = Running {
-                    child: client.child.take(),
-                    name: name.clone(),
-                };
-                let (status, out, err) = ended.wait_with_output(Duration::from_secs(5));
-                panic!("{name} ended ({status}) before the status met the condition\nstdout:\n{out}\nstderr:\n{err}\nlast status: {s}");
-            }
-            if start.elapsed() > limit {
-                panic!("the local status never met the condition within {limit:?}; last: {s}");
-            }
-            std::thread::sleep(Duration::from_millis(50));
-        }
+        self.poll_local(Some(client), limit, done)
     }
 
     /// Polls the local status until `done` holds; panics after `limit`.
@@ -473,20 +454,40 @@ impl ArmHost {
         limit: Duration,
         done: impl Fn(&serde_json::Value) -> bool,
     ) -> serde_json::Value {
+        self.poll_local(None, limit, done)
+    }
+
+    fn poll_local(
+        &self,
+        mut client: Option<&mut Running>,
+        limit: Duration,
+        done: impl Fn(&serde_json::Value) -> bool,
+    ) -> serde_json::Value {
         let start = Instant::now();
         loop {
             let out = self.local(&["status", "--json"], Duration::from_secs(20));
-            if out.status.success() {
+            let last = if out.status.success() {
                 let s: serde_json::Value =
                     serde_json::from_slice(&out.stdout).expect("status JSON");
                 if done(&s) {
                     return s;
                 }
-                if start.elapsed() > limit {
-                    panic!("the local status never met the condition within {limit:?}; last: {s}");
-                }
-            } else if start.elapsed() > limit {
-                panic!("no local status within {limit:?}: {}", text(&out.stderr));
+                s.to_string()
+            } else {
+                format!("no local status: {}", text(&out.stderr))
+            };
+            let ended = client.as_deref_mut().is_some_and(Running::has_exited);
+            if let (true, Some(client)) = (ended, client.as_deref_mut()) {
+                let name = client.name.clone();
+                let ended = Running {
+                    child: client.child.take(),
+                    name: name.clone(),
+                };
+                let (status, out, err) = ended.wait_with_output(Duration::from_secs(5));
+                panic!("{name} ended ({status}) before the status met the condition\nstdout:\n{out}\nstderr:\n{err}\nlast status: {last}");
+            }
+            if start.elapsed() > limit {
+                panic!("the local status never met the condition within {limit:?}; last: {last}");
             }
             std::thread::sleep(Duration::from_millis(50));
         }
