@@ -7,19 +7,22 @@
 //! (`planner/src/latch_load.rs`), so a payload up to 1000 kg walks, slowly; a step that
 //! still falls behind aborts as a tracking error with the arm on its support.
 //!
-//! CI runs 200 kg (the payload that tore the latch before the motors were counted) and
-//! the heaviest (`cargo test -p inchworm-tests --test payload_sweep`); the
-//! whole sweep is `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
+//! CI runs 200 kg (the payload that tore the latch before the motors were counted; its
+//! first step is slowed from 4.6 s to about 17 s) and 2000 kg (refused)
+//! (`cargo test -p inchworm-tests --test payload_sweep`). The whole sweep, with 1000 kg
+//! (a first step of about 70 s), is
+//! `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
 use inchworm_tests::{armctl, run, run_demo, text, unique_instance, Telemetry};
 use std::time::Duration;
 
 /// Every payload of the sweep (kg).
 const SWEEP_KG: [u32; 9] = [0, 50, 100, 200, 300, 500, 700, 1000, 2000];
-/// The ones CI runs.
-const CI_KG: [u32; 3] = [200, 1000, 2000];
+/// The ones CI runs: the heaviest accepted payload walks for over a minute, so it is
+/// left to the whole sweep.
+const CI_KG: [u32; 2] = [200, 2000];
 
 #[test]
-fn the_payload_that_tore_and_the_heaviest_succeed_or_abort_on_a_latch() {
+fn the_payload_that_tore_succeeds_or_aborts_on_a_latch_and_one_too_heavy_is_refused() {
     for kg in CI_KG {
         walk_with_payload(kg);
     }

@@ -9,6 +9,8 @@ use std::time::{Duration, Instant};
 
 /// Status samples taken while the plan runs.
 const SAMPLES: usize = 5;
+/// How long one sample may wait for a newer status than the one before.
+const STATUS_WAIT: Duration = Duration::from_secs(10);
 
 #[test]
 fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
@@ -74,23 +76,38 @@ fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
         assert!(began.elapsed() < limit, "the walk was never seen planning");
     }
 
-    let mut ticks = Vec::new();
+    // Each sample waits for a status newer than the one before. The host may stall any
+    // process for a while, so a sample may read the same status twice; a command thread
+    // blocked by the plan would give the same status until the plan ends.
+    let mut ticks: Vec<u64> = Vec::new();
     for _ in 0..SAMPLES {
-        let s = station.status();
-        assert_eq!(s["goal"]["active"], false, "{s}");
-        assert_eq!(
-            s["q_commanded"], before["q_commanded"],
-            "nothing moves while planning"
-        );
-        ticks.push(s["tick"].as_u64().unwrap());
+        let waited = Instant::now();
+        loop {
+            let s = station.status();
+            assert_eq!(s["goal"]["active"], false, "{s}");
+            assert_eq!(
+                s["q_commanded"], before["q_commanded"],
+                "nothing moves while planning"
+            );
+            let tick = s["tick"].as_u64().unwrap();
+            if ticks.last().is_none_or(|&last| tick > last) {
+                ticks.push(tick);
+                break;
+            }
+            assert_eq!(
+                ticks.last(),
+                Some(&tick),
+                "status went back: {ticks:?}, {tick}"
+            );
+            assert!(
+                waited.elapsed() < STATUS_WAIT,
+                "no newer status than tick {tick} within {STATUS_WAIT:?} while planning"
+            );
+        }
     }
     assert!(
         walk.child.as_mut().unwrap().try_wait().unwrap().is_none(),
-        "the plan still runs after {SAMPLES} status samples"
-    );
-    assert!(
-        ticks.windows(2).all(|w| w[1] > w[0]),
-        "each status sample is newer than the one before: {ticks:?}"
+        "the plan still runs after {SAMPLES} status samples ({ticks:?})"
     );
 
     let stop = station.armctl(&["stop"], limit);
