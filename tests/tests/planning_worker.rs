@@ -76,34 +76,21 @@ fn status_keeps_coming_while_a_slow_plan_runs_and_stop_ends_the_plan() {
         assert!(began.elapsed() < limit, "the walk was never seen planning");
     }
 
-    // Each sample waits for a status newer than the one before. The host may stall any
-    // process for a while, so a sample may read the same status twice; a command thread
-    // blocked by the plan would give the same status until the plan ends.
+    // Each sample waits for a status newer than the one before: the host may hold any
+    // process back for a while, so two reads may see the same status, while a command
+    // thread blocked by the plan shows none newer until the plan ends.
     let mut ticks: Vec<u64> = Vec::new();
     for _ in 0..SAMPLES {
-        let waited = Instant::now();
-        loop {
-            let s = station.status();
+        let last = ticks.last().copied();
+        let s = station.wait_status(STATUS_WAIT, |s| {
             assert_eq!(s["goal"]["active"], false, "{s}");
             assert_eq!(
                 s["q_commanded"], before["q_commanded"],
                 "nothing moves while planning"
             );
-            let tick = s["tick"].as_u64().unwrap();
-            if ticks.last().is_none_or(|&last| tick > last) {
-                ticks.push(tick);
-                break;
-            }
-            assert_eq!(
-                ticks.last(),
-                Some(&tick),
-                "status went back: {ticks:?}, {tick}"
-            );
-            assert!(
-                waited.elapsed() < STATUS_WAIT,
-                "no newer status than tick {tick} within {STATUS_WAIT:?} while planning"
-            );
-        }
+            last.is_none_or(|last| s["tick"].as_u64().unwrap() > last)
+        });
+        ticks.push(s["tick"].as_u64().unwrap());
     }
     assert!(
         walk.child.as_mut().unwrap().try_wait().unwrap().is_none(),

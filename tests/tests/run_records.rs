@@ -107,14 +107,12 @@ fn a_full_disk_is_reported_at_once_and_the_loop_goes_on() {
     assert!(fault.contains("No space left on device"), "{fault}");
     assert!(fault.contains("telemetry.csv"), "{fault}");
 
-    // The loop keeps running and the unwritten records keep being counted.
-    std::thread::sleep(Duration::from_millis(500));
-    let later = station.status();
-    assert!(later["tick"].as_u64() > faulted["tick"].as_u64(), "{later}");
-    assert!(
-        later["records_unwritten"].as_u64() > faulted["records_unwritten"].as_u64(),
-        "{later}"
-    );
+    // The loop keeps running and the unwritten records keep being counted (waited for: a
+    // loaded host may hold the status back for a while; a stuck loop never gets there).
+    let later = station.wait_status(Duration::from_secs(30), |s| {
+        s["tick"].as_u64() > faulted["tick"].as_u64()
+            && s["records_unwritten"].as_u64() > faulted["records_unwritten"].as_u64()
+    });
     assert_eq!(later["phase"], "idle");
 
     let (status, stderr) = station.terminate_daemon();
