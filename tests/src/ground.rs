@@ -476,8 +476,10 @@ impl ArmHost {
             } else {
                 format!("no local status: {}", text(&out.stderr))
             };
-            let ended = client.as_deref_mut().is_some_and(Running::has_exited);
-            if let (true, Some(client)) = (ended, client.as_deref_mut()) {
+            if let Some(client) = client
+                .as_deref_mut()
+                .and_then(|c| c.has_exited().then_some(c))
+            {
                 let name = client.name.clone();
                 let ended = Running {
                     child: client.child.take(),

@@ -7,11 +7,10 @@
 //! (`planner/src/latch_load.rs`), so a payload up to 1000 kg walks, slowly; a step that
 //! still falls behind aborts as a tracking error with the arm on its support.
 //!
-//! CI runs 200 kg (the payload that tore the latch before the motors were counted; its
-//! first step is slowed from 4.6 s to about 17 s) and 2000 kg (refused)
-//! (`cargo test -p inchworm-tests --test payload_sweep`). The whole sweep, with 1000 kg
-//! (a first step of about 70 s), is
-//! `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
+//! CI (`cargo test -p inchworm-tests --test payload_sweep`) runs 200 kg, the payload that
+//! tore the latch before the motors were counted (its first step slowed from 4.6 s to
+//! about 17 s), and 2000 kg, which is refused. The whole sweep, with 1000 kg and its first
+//! step of about 70 s, is `cargo test -p inchworm-tests --test payload_sweep -- --ignored`.
 use inchworm_tests::{armctl, run, run_demo, text, unique_instance, Telemetry};
 use std::time::Duration;
 
