@@ -17,6 +17,8 @@ use std::time::Duration;
 
 const LONG: Duration = Duration::from_secs(120);
 const SHORT: Duration = Duration::from_secs(20);
+/// More braked rows than this in every run's telemetry ([`check_telemetry`]).
+const BRAKED_ROWS: u64 = 100;
 
 /// The emergency stop the moment the status shows `phase` on step `steps_done` of a
 /// running goal.
@@ -27,6 +29,21 @@ fn estop_in(instance: &str, phase: PhaseCode, steps_done: u8) -> Status {
         &format!("{phase:?} on step {}", steps_done + 1),
         |s| s.phase() == Ok(phase) && s.steps_done == steps_done && s.goal_active != 0,
     )
+}
+
+/// Waits for the brakes, then holds them for twice [`BRAKED_ROWS`] ticks (a test that
+/// releases at once would leave the telemetry check as few rows as its own commands take)
+/// and returns the last status, still braked.
+fn hold_braked(station: &Station) -> Value {
+    let braked = station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
+    let from = braked["tick"].as_u64().unwrap();
+    station.wait_status(SHORT, |s| {
+        assert_eq!(
+            s["estop"]["state"], "braked",
+            "released before the hold ended: {s}"
+        );
+        s["tick"].as_u64().unwrap() >= from + 2 * BRAKED_ROWS
+    })
 }
 
 /// A station of one test: `backend` with `backend_args` under armd on the default world,
@@ -103,7 +120,10 @@ fn check_telemetry(out: &Path, model: &ArmModel, world: &World) -> u8 {
             }
         }
     }
-    assert!(braked_rows > 100, "braked for {braked_rows} rows only");
+    assert!(
+        braked_rows > BRAKED_ROWS,
+        "braked for {braked_rows} rows only"
+    );
     // The row before the stop's first says the phase it came in (that row is already
     // `stopping`).
     t.get(first - 1, "phase") as u8
@@ -195,7 +215,7 @@ fn the_stop_in_double_support_keeps_both_magnets_on() {
     run.walk(&["wall"]);
     let station = &run.station;
     estop_in(&station.instance, PhaseCode::DoubleSupport, 0);
-    let s = station.wait_status(SHORT, |s| s["estop"]["state"] == "braked");
+    let s = hold_braked(station);
     assert_eq!(s["latched"], serde_json::json!([true, true]), "{s:#}");
     assert_eq!(s["magnet_on"], serde_json::json!([true, true]));
     release_and_reset(station, SHORT);
